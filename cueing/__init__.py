@@ -41,7 +41,9 @@ DEFAULT_HOME = (0.0, 0.0, -0.45, 0.0, 0.0, 0.0)
 DEFAULT_CG_PLATFORM = (0.0, 0.0, -0.05)
 
 
-def washout(flight, params, *, home=DEFAULT_HOME, cg_platform=DEFAULT_CG_PLATFORM, scale=1.0) -> CueResult:
+def washout(
+    flight, params, *, home=DEFAULT_HOME, cg_platform=DEFAULT_CG_PLATFORM, scale=1.0, record_events=True
+) -> CueResult:
     """Cue a flight series into a platform demand.
 
     Runs the classical washout or the attitude replay, as ``params.mode``
@@ -62,6 +64,9 @@ def washout(flight, params, *, home=DEFAULT_HOME, cg_platform=DEFAULT_CG_PLATFOR
         Default: the embedded payload CG (0, 0, -0.05).
     scale : float
         Multiplies every cue gain (``--scale``), > 0.
+    record_events : bool
+        False: leave ``.events`` empty (faster, for runs that only need the
+        demand).
 
     Returns
     -------
@@ -92,5 +97,5 @@ def washout(flight, params, *, home=DEFAULT_HOME, cg_platform=DEFAULT_CG_PLATFOR
     home = np.asarray(home, dtype=float)
     cg = np.asarray(cg_platform, dtype=float)
     if params.mode == "attitude_replay":
-        return attitude_replay(flight, params, home=home, cg_platform=cg)
-    return classical_washout(flight, params, home=home, cg_platform=cg)
+        return attitude_replay(flight, params, home=home, cg_platform=cg, record_events=record_events)
+    return classical_washout(flight, params, home=home, cg_platform=cg, record_events=record_events)

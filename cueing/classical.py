@@ -36,7 +36,7 @@ from auditor.logs.series import FlightSeries
 from auditor.platform.demand import PlatformDemand
 from auditor.platform.kinematics import demand_about_point
 from cueing import filters
-from cueing.limiters import events_from_mask, soft_limit
+from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
 from cueing.result import (
     G_BASE,
@@ -102,7 +102,7 @@ def _scaled_specific_force(flight, params, fs, events):
     lim = np.asarray(params.limits.specific_force_m_s2)
     dev_l, _, _, active = soft_limit(dev, lim, params.limits.linear_fraction)
     for i in range(3):
-        events += events_from_mask("limiter", f"specific_force_{_XYZ[i]}", flight.t_s, active[:, i], dev[:, i], lim[i])
+        events.add("limiter", f"specific_force_{_XYZ[i]}", flight.t_s, active[:, i], dev[:, i], lim[i])
     return f_1g + dev_l
 
 
@@ -115,7 +115,7 @@ def _finish(flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, 
     demand = demand_about_point(point, c)
     return CueResult(
         demand=demand,
-        events=tuple(events),
+        events=tuple(events.events),
         translation=tr,
         tilt=tilt,
         rotation=rot,
@@ -125,7 +125,9 @@ def _finish(flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, 
     )
 
 
-def classical_washout(flight: FlightSeries, params: CueingParams, *, home, cg_platform) -> CueResult:
+def classical_washout(
+    flight: FlightSeries, params: CueingParams, *, home, cg_platform, record_events: bool = True
+) -> CueResult:
     """Classical washout of a flight into a platform demand.
 
     Parameters
@@ -139,6 +141,9 @@ def classical_washout(flight: FlightSeries, params: CueingParams, *, home, cg_pl
         Home pose of P in B: x, y, z (m), roll, pitch, yaw (rad).
     cg_platform : array_like, shape (3,)
         Cueing reference point in P coordinates, m.
+    record_events : bool
+        False: skip the cue events (``events`` is empty), for runs that only
+        need the demand.
 
     Returns
     -------
@@ -157,14 +162,14 @@ def classical_washout(flight: FlightSeries, params: CueingParams, *, home, cg_pl
     )
     n = len(flight)
     t = flight.t_s
-    events: list = []
+    events = EventLog(record_events)
     f_s = _scaled_specific_force(flight, params, fs, events)
 
     w_s = np.asarray(params.scale.body_rate) * flight.omega_body
     w_lim = np.radians(params.limits.body_rate_deg_s)
     w_l, _, _, w_act = soft_limit(w_s, w_lim, params.limits.linear_fraction)
     for i in range(3):
-        events += events_from_mask("limiter", f"body_rate_{_PQR[i]}", t, w_act[:, i], w_s[:, i], w_lim[i])
+        events.add("limiter", f"body_rate_{_PQR[i]}", t, w_act[:, i], w_s[:, i], w_lim[i])
 
     # tilt coordination
     tilt, tilt_r, tilt_a = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
@@ -179,12 +184,8 @@ def classical_washout(flight: FlightSeries, params: CueingParams, *, home, cg_pl
             res = limited_lowpass2(cmd_l[:, i], fs, tp.lp_cutoff_hz, tp.lp_damping, tp.rate_limit, tp.angle_limit)
             loop_steps += res.loop_steps
             tilt[:, i], tilt_r[:, i], tilt_a[:, i] = res.angle, res.rate, res.acc
-            events += events_from_mask(
-                "tilt_rate", f"tilt_{_RPY[i]}", t, res.rate_active, res.rate_demanded, tp.rate_limit
-            )
-            events += events_from_mask(
-                "tilt_angle", f"tilt_{_RPY[i]}", t, cmd_act[:, i] | res.angle_active, cmd[:, i], tp.angle_limit
-            )
+            events.add("tilt_rate", f"tilt_{_RPY[i]}", t, res.rate_active, res.rate_demanded, tp.rate_limit)
+            events.add("tilt_angle", f"tilt_{_RPY[i]}", t, cmd_act[:, i] | res.angle_active, cmd[:, i], tp.angle_limit)
 
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
@@ -224,7 +225,9 @@ def classical_washout(flight: FlightSeries, params: CueingParams, *, home, cg_pl
     )
 
 
-def attitude_replay(flight: FlightSeries, params: CueingParams, *, home, cg_platform) -> CueResult:
+def attitude_replay(
+    flight: FlightSeries, params: CueingParams, *, home, cg_platform, record_events: bool = True
+) -> CueResult:
     """Attitude replay for device testing: the platform follows the attitude.
 
     Roll, pitch and yaw (yaw referred to its first sample, all unwrapped)
@@ -254,7 +257,7 @@ def attitude_replay(flight: FlightSeries, params: CueingParams, *, home, cg_plat
     n = len(flight)
     t = flight.t_s
     h = 1.0 / fs
-    events: list = []
+    events = EventLog(record_events)
 
     att = np.unwrap(flight.rpy, axis=0)
     att[:, 2] -= att[0, 2]
@@ -278,7 +281,7 @@ def attitude_replay(flight: FlightSeries, params: CueingParams, *, home, cg_plat
     y, dy, d2y, act = soft_limit(x, lim, params.limits.linear_fraction)
     rot, rot_r, rot_a = y, dy * xr, d2y * xr * xr + dy * xa
     for i in range(3):
-        events += events_from_mask("limiter", f"attitude_{_RPY[i]}", t, act[:, i], x[:, i], lim[i])
+        events.add("limiter", f"attitude_{_RPY[i]}", t, act[:, i], x[:, i], lim[i])
 
     f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs)
     level = flight.rpy.copy()
@@ -288,7 +291,7 @@ def attitude_replay(flight: FlightSeries, params: CueingParams, *, home, cg_plat
     a_lim = np.asarray(params.limits.specific_force_m_s2)
     a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)
     for i in range(3):
-        events += events_from_mask("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
+        events.add("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
     tr, tr_v, tr_a = _translation(params, a_l, fs)
     z = np.zeros((n, 3))
     return _finish(flight, params, home, c, tr, tr_v, tr_a, z, z, z, rot, rot_r, rot_a, events, 0, "attitude_replay")

@@ -119,3 +119,21 @@ def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:
         CueEvent(kind, channel, float(t_s[i0]), float(t_s[i1 - 1]), float(a[i0:i1].max()), float(limit))
         for i0, i1 in intervals(mask)
     ]
+
+
+class EventLog:
+    """Collects :class:`CueEvent` s as the washout finds them.
+
+    ``EventLog(enabled=False)`` collects nothing, for runs that only need
+    the demand (the suggested-scale search): building one object per
+    clipped interval costs more than the limiting itself.
+    """
+
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
+        self.events: list[CueEvent] = []
+
+    def add(self, kind, channel, t_s, mask, value, limit) -> None:
+        """Add one event per run of True in ``mask`` (see :func:`events_from_mask`)."""
+        if self.enabled:
+            self.events += events_from_mask(kind, channel, t_s, mask, value, limit)

@@ -280,7 +280,7 @@ def test_eq17_round_trip_and_capacity(platform):
 def test_condition_bounds_hold_and_certification_keeps_pass_fail(platform):
     """Weyl's bound is never below the true condition number; certified loads
     agree with exact ones wherever a sample could exceed the threshold."""
-    from auditor.platform.dynamics import condition_bounds, with_certified_condition
+    from auditor.platform.dynamics import condition_bounds
 
     rng = np.random.default_rng(60)
     demand, _ = random_motion(rng, np.linspace(0, 20, 400), platform.home, trans_amp=0.08, rot_amp=0.5)
@@ -289,7 +289,7 @@ def test_condition_bounds_hold_and_certification_keeps_pass_fail(platform):
     assert np.all(bound >= exact.condition * (1 - 1e-12))
     assert 0.0 < np.isfinite(bound).mean() < 1.0  # near home the bound is finite; far out, not
     thr = float(np.median(exact.condition))  # both sides of the threshold occur
-    fast = with_certified_condition(platform, inverse_dynamics(platform, demand, condition=False), thr)
+    fast = inverse_dynamics(platform, demand, condition=thr)
     assert np.all(fast.condition >= exact.condition * (1 - 1e-12))
     np.testing.assert_array_equal(fast.condition > thr, exact.condition > thr)
     np.testing.assert_array_equal(fast.force, exact.force)

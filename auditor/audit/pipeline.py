@@ -13,7 +13,7 @@ from auditor.audit.attribution import attribute
 from auditor.audit.result import AuditResult, SuggestedScale
 from auditor.audit.scale import search_scale
 from auditor.platform import PlatformDemand, inverse_dynamics
-from auditor.platform.dynamics import check_model, with_certified_condition
+from auditor.platform.dynamics import check_model
 
 
 def _load_inputs(log, platform, cueing, system, component):
@@ -58,7 +58,7 @@ class _Evaluator:
         self.timings = timings
         self.runs = 0
 
-    def cue(self, k_translation: float, k_rotation: float):
+    def cue(self, k_translation: float, k_rotation: float, record_events: bool = True):
         from cueing import washout
 
         p = self.params
@@ -77,19 +77,16 @@ class _Evaluator:
         if self.progress:
             self.progress(f"cue and model, run {self.runs}")
         with _timed(self.timings, "cueing"):
-            return washout(self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg)
+            return washout(self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=record_events)
 
     def loads(self, demand, exact_condition: bool = True):
         """Loads and checked values; with ``exact_condition=False`` the
         condition numbers are certified against the singularity limit rather
         than computed everywhere (pass/fail is the same, see
-        :func:`~auditor.platform.dynamics.with_certified_condition`)."""
+        :func:`~auditor.platform.dynamics.inverse_dynamics`)."""
         with _timed(self.timings, "model (kinematics, dynamics, limits)"):
-            if exact_condition:
-                loads = inverse_dynamics(self.platform, demand, self.model)
-            else:
-                loads = inverse_dynamics(self.platform, demand, self.model, condition=False)
-                loads = with_certified_condition(self.platform, loads, self.limits["singularity"])
+            condition = True if exact_condition else self.limits["singularity"]
+            loads = inverse_dynamics(self.platform, demand, self.model, condition=condition)
             return loads, lim.checked_values(self.platform, loads)
 
     def run(self, k_translation: float, k_rotation: float):
@@ -98,8 +95,9 @@ class _Evaluator:
         return (cue, *self.loads(cue.demand))
 
     def worst(self, k_translation: float, k_rotation: float, samples=None):
-        """Worst utilisation on ``samples`` (indices; None: all), and the failing ones."""
-        demand = self.cue(k_translation, k_rotation).demand
+        """Worst utilisation on ``samples`` (indices; None: all), the failing
+        samples (indices), and the checked values on ``samples``."""
+        demand = self.cue(k_translation, k_rotation, record_events=False).demand
         if samples is not None:
             demand = _rows(demand, samples)
         values = self.loads(demand, exact_condition=False)[1]
@@ -107,50 +105,84 @@ class _Evaluator:
         failing = np.flatnonzero(util > 1.0)
         if samples is not None:
             failing = np.asarray(samples)[failing]
-        return float(util.max()), failing
+        return float(util.max()), failing, values
 
 
 def _rows(demand: PlatformDemand, idx) -> PlatformDemand:
     return PlatformDemand(**{f: getattr(demand, f)[idx] for f in demand.__dataclass_fields__})
 
 
-def _candidates(values_at_1: dict, home_values: dict, limits: dict, fraction: float = 0.25):
-    """Samples that can bind when the cue is scaled down.
+def _candidates(values: dict, home_values: dict, limits: dict, fraction: float) -> np.ndarray:
+    """Samples that can bind at cue scales near the one ``values`` came from.
 
-    A sample whose excess over its home value is under ``fraction`` of the
-    largest excess (per limit) at full cue cannot become the worst one
-    unless the scaled cue reorders the samples a great deal; the search runs
-    the model on the others only, and verifies every answer on all samples
-    (adding any that fail), so a wrong guess costs time, never correctness.
+    Each checked value's *excess* is its utilisation above the worst home
+    utilisation of its limit. A sample whose largest excess is under
+    ``fraction`` of the largest excess of any limit anywhere can become the
+    worst one only if the scale changes the motion's shape a great deal, so
+    the search runs the model on the others only. Every answer is verified
+    on all samples (adding any that fail), so a wrong guess costs time,
+    never correctness.
+
+    Returns
+    -------
+    ndarray of int
+        Indices into the samples ``values`` holds.
     """
-    keep = None
-    for name, v in values_at_1.items():
-        h = float(np.max(home_values[name]))
-        x = (v if v.ndim == 1 else v.max(axis=1)) - h
-        sel = x >= fraction * x.max() if x.max() > 0 else np.zeros(x.shape, bool)
-        keep = sel if keep is None else keep | sel
-    return np.flatnonzero(keep)
+    excess = None
+    for name, v in values.items():
+        x = (v if v.ndim == 1 else v.max(axis=1)) / limits[name] - float(np.max(home_values[name])) / limits[name]
+        excess = x if excess is None else np.maximum(excess, x)
+    top = float(np.max(excess))
+    if not top > 0:
+        return np.arange(excess.shape[0])
+    return np.flatnonzero(excess >= fraction * top)
 
 
-def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
-    """Guided search on the candidate samples, verified on all of them."""
-    samples = candidates
-    while True:
+#: Candidates from the full-cue run, where the limiters reorder samples most.
+FRACTION_FROM_FULL = 0.25
+#: Candidates from a trial run, whose neighbours in the bracket are close in scale.
+FRACTION_FROM_TRIAL = 0.5
+#: Search rounds on candidate samples before searching on all of them.
+MAX_GUESSES = 3
+
+
+def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates, home_values):
+    """Guided search on the candidate samples, verified on all of them.
+
+    After each trial the candidates are narrowed to the samples that can
+    bind near that trial's scale (:func:`_candidates`): the trials close in
+    on the crossing, so the model runs on ever fewer samples. Samples that
+    failed a verification are never narrowed away, so each new round of the
+    search holds at least one more of them; after :data:`MAX_GUESSES` missed
+    rounds the search runs on every sample, which its verification cannot
+    contradict.
+    """
+    pinned = np.zeros(0, dtype=np.int64)
+    every = np.arange(len(ev.flight))
+    for guess in range(MAX_GUESSES + 1):
         memo = {}
+        if guess == MAX_GUESSES:
+            candidates = pinned = every
+        state = {"samples": np.union1d(candidates, pinned)}
 
-        def worst(k, memo=memo, samples=samples):
+        def worst(k, memo=memo, state=state, pinned=pinned):
             if k not in memo:
-                memo[k] = ev.worst(*pair(k), samples=samples)
-            return memo[k][0]
+                sub = state["samples"]
+                w, _, values = ev.worst(*pair(k), samples=sub)
+                memo[k] = w
+                keep = sub[_candidates(values, home_values, ev.limits, FRACTION_FROM_TRIAL)]
+                state["samples"] = np.union1d(keep, pinned)
+            return memo[k]
 
         w0 = w_zero if w_zero is not None else worst(0.0)
         k = search_scale(worst, w_full, w0)
         if k is None or k == 1.0:
             return k
-        w_all, failing = ev.worst(*pair(k))
+        w_all, failing, _ = ev.worst(*pair(k))
         if w_all <= 1.0:
             return k
-        samples = np.union1d(samples, failing)  # the guess missed these: search again
+        pinned = np.union1d(pinned, failing)  # the guess missed these: search again with them
+    raise AssertionError("unreachable: the last round searches every sample")
 
 
 def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -> SuggestedScale:
@@ -175,14 +207,14 @@ def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -
         return SuggestedScale(None, None, None, 0, tuple(notes))
     values_1 = main_values if base_scale == 1.0 else ev.run(1.0, 1.0)[2]
     w_full = lim.worst_utilisation(values_1, ev.limits)
-    cand = _candidates(values_1, home_values, ev.limits)
-    overall = _largest_scale(ev, lambda k: (k, k), w_full, w_home, cand)
+    cand = _candidates(values_1, home_values, ev.limits, FRACTION_FROM_FULL)
+    overall = _largest_scale(ev, lambda k: (k, k), w_full, w_home, cand, home_values)
     if overall is None:
         notes.append("no cue scale passes")
     trans = rot = None
     if overall is not None and overall < 1.0:
-        trans = _largest_scale(ev, lambda k: (k, 1.0), w_full, None, cand)
-        rot = _largest_scale(ev, lambda k: (1.0, k), w_full, None, cand)
+        trans = _largest_scale(ev, lambda k: (k, 1.0), w_full, None, cand, home_values)
+        rot = _largest_scale(ev, lambda k: (1.0, k), w_full, None, cand, home_values)
         if trans is None:
             notes.append("scaling the specific-force (translational and tilt) cues alone cannot pass")
         if rot is None:

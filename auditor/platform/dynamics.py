@@ -173,7 +173,7 @@ def _solve(A: NDArray, b: NDArray) -> NDArray:
 
 
 def inverse_dynamics(
-    platform, demand: PlatformDemand | LegKinematics, model: str = "paper", condition: bool = True
+    platform, demand: PlatformDemand | LegKinematics, model: str = "paper", condition: bool | float = True
 ) -> ActuatorLoads:
     """Actuator forces for a demand (Eq 15), per sample.
 
@@ -184,11 +184,16 @@ def inverse_dynamics(
         The motion, n samples; kinematics are computed if not given.
     model : {"paper", "exact"}
         See the module docstring.
-    condition : bool
-        Also compute Eq 15's condition number per sample (an SVD per sample,
-        the costliest step) and report forces at numerically singular poses
-        as NaN. With False only an exactly singular matrix gives NaN: use it
-        only for poses known to be far from singular.
+    condition : bool or float
+        True: also compute Eq 15's condition number per sample (an SVD per
+        sample, the costliest step) and report forces at numerically
+        singular poses as NaN. A number: certify the condition number
+        against that threshold instead; it is exact only where
+        :func:`condition_bounds` cannot prove it below the threshold, and an
+        upper bound elsewhere (pass/fail against the threshold is the same
+        as with True, at a fraction of the cost). False: none, and only an
+        exactly singular matrix gives NaN: use it only for poses known to be
+        far from singular.
 
     Returns
     -------
@@ -203,6 +208,8 @@ def inverse_dynamics(
     array([[9.336, 9.336, 9.336, 9.336, 9.336, 9.336]])
     """
     check_model(model)
+    if condition is not True and condition is not False:
+        condition = (float(condition), _home_singular_values(platform))
     if isinstance(demand, LegKinematics):
         n = demand.length.shape[0]
         return map_chunks(lambda sl: _dynamics(platform, _slice(demand, sl), model, condition), n)
@@ -210,6 +217,14 @@ def inverse_dynamics(
         lambda sl: _dynamics(platform, _kinematics(platform, _slice(demand, sl)), model, condition),
         len(demand),
     )
+
+
+def _home_singular_values(platform):
+    """Eq 15's matrix at home and its largest and smallest singular values."""
+    home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
+    A0 = structure_matrices(platform, inverse_kinematics(platform, home))[0][0]
+    sv = np.linalg.svd(A0, compute_uv=False)
+    return A0, float(sv[0]), float(sv[-1])
 
 
 def _slice(data, sl):
@@ -227,9 +242,15 @@ def _dynamics(platform, kin: LegKinematics, model: str, condition: bool) -> Actu
     b = np.concatenate([force_need - legs_force, moment_need - legs_moment], axis=-1)
     F_a = _solve(A, b)
     cond = None
-    if condition:
-        cond = np.linalg.cond(A)
-        cond[~np.isfinite(cond)] = np.inf
+    if condition is True:
+        cond = _exact_condition(A)
+    elif condition is not False:
+        threshold, (A0, s_max, s_min) = condition
+        cond = _weyl_bound(A, A0, s_max, s_min)
+        need = np.flatnonzero(~(cond <= min(threshold, SINGULAR_CONDITION)))
+        if need.shape[0]:
+            cond[need] = _exact_condition(A[need])
+    if cond is not None:
         F_a[cond > SINGULAR_CONDITION] = np.nan
     joint_force = (F_a + k)[..., None] * kin.axis + F_T
     return ActuatorLoads(F_a, joint_force, cond, model, kin)
@@ -250,36 +271,23 @@ def condition_bounds(platform, kin: LegKinematics) -> NDArray:
     -------
     bound : ndarray, shape (n,)
     """
-    home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
-    A0 = structure_matrices(platform, inverse_kinematics(platform, home))[0][0]
-    sv = np.linalg.svd(A0, compute_uv=False)
-    A = structure_matrices(platform, kin)[0]
-    d = np.sqrt(((A - A0) ** 2).sum(axis=(1, 2)))
+    A0, s_max, s_min = _home_singular_values(platform)
+    return _weyl_bound(structure_matrices(platform, kin)[0], A0, s_max, s_min)
+
+
+def _weyl_bound(A, A0, s_max, s_min):
+    """:func:`condition_bounds` for the matrices ``A`` (n, 6, 6)."""
+    diff = (A - A0).reshape(A.shape[0], -1)
+    d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
     with np.errstate(divide="ignore"):
-        return np.where(d < sv[-1], (sv[0] + d) / (sv[-1] - d), np.inf)
+        return np.where(d < s_min, (s_max + d) / (s_min - d), np.inf)
 
 
-def with_certified_condition(platform, loads: ActuatorLoads, threshold: float) -> ActuatorLoads:
-    """Loads whose condition numbers are exact only where they may exceed ``threshold``.
-
-    Elsewhere :func:`condition_bounds` proves the condition number below
-    ``threshold`` and stands in for it (an upper bound, never an
-    understatement). Forces at poses above :data:`SINGULAR_CONDITION` become
-    NaN as in :func:`inverse_dynamics`. For pass/fail searches on many runs;
-    the reported audit keeps exact values.
-    """
-    kin = loads.kinematics
-    cond = condition_bounds(platform, kin)
-    need = ~(cond <= min(threshold, SINGULAR_CONDITION))
-    force = loads.force
-    if need.any():
-        A = structure_matrices(platform, _slice(kin, need))[0]
-        exact = np.linalg.cond(A)
-        exact[~np.isfinite(exact)] = np.inf
-        cond[need] = exact
-        force = force.copy()
-        force[np.flatnonzero(need)[exact > SINGULAR_CONDITION]] = np.nan
-    return ActuatorLoads(force, loads.joint_force, cond, loads.model, kin)
+def _exact_condition(A):
+    """2-norm condition numbers of the matrices ``A`` (n, 6, 6); ``inf`` if singular."""
+    cond = np.linalg.cond(A)
+    cond[~np.isfinite(cond)] = np.inf
+    return cond
 
 
 def eq17_payload(platform, demand, leg: int, force: float, model: str = "paper") -> tuple[NDArray, NDArray]:
