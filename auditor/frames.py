@@ -12,11 +12,55 @@ Conventions (DESIGN.md), stated once here:
   body frame; Euler rates are ``rpy_rate`` (Eqs 8 and 9).
 
 All functions take time-first arrays: ``(n, 3)`` in, ``(n, 3)`` or
-``(n, 3, 3)`` out.
+``(n, 3, 3)`` out. Wherever they take ``rpy`` they also take an
+:class:`EulerTrig` of it, which computes its sines and cosines once for
+several calls.
 """
+
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
+
+
+class EulerTrig:
+    """Cosines and sines of roll, pitch and yaw, each computed once.
+
+    Every function here accepts one in place of ``rpy``, so a caller that
+    needs several of them on the same attitudes pays for the trigonometric
+    functions (the costly part on long series) once.
+
+    Parameters
+    ----------
+    rpy : ndarray, shape (..., 3)
+        Roll, pitch, yaw in rad.
+
+    Attributes
+    ----------
+    roll, pitch, yaw : tuple of ndarray
+        ``(cos, sin)`` of each angle, shape ``rpy.shape[:-1]``.
+    """
+
+    def __init__(self, rpy: NDArray):
+        self.rpy = np.asarray(rpy, dtype=float)
+        self.shape = self.rpy.shape
+
+    @cached_property
+    def roll(self) -> tuple[NDArray, NDArray]:
+        return np.cos(self.rpy[..., 0]), np.sin(self.rpy[..., 0])
+
+    @cached_property
+    def pitch(self) -> tuple[NDArray, NDArray]:
+        return np.cos(self.rpy[..., 1]), np.sin(self.rpy[..., 1])
+
+    @cached_property
+    def yaw(self) -> tuple[NDArray, NDArray]:
+        return np.cos(self.rpy[..., 2]), np.sin(self.rpy[..., 2])
+
+
+def euler_trig(rpy) -> EulerTrig:
+    """``rpy`` as an :class:`EulerTrig` (returned as is if it is one)."""
+    return rpy if isinstance(rpy, EulerTrig) else EulerTrig(rpy)
 
 
 def matrices_from_rpy(rpy: NDArray) -> NDArray:
@@ -32,10 +76,10 @@ def matrices_from_rpy(rpy: NDArray) -> NDArray:
     R : ndarray, shape (n, 3, 3)
         Maps body (P) coordinates to reference (B) coordinates.
     """
-    rpy = np.asarray(rpy, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
-    cp, sp = np.cos(rpy[..., 2]), np.sin(rpy[..., 2])
+    rpy = euler_trig(rpy)
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
+    cp, sp = rpy.yaw
     R = np.empty(rpy.shape[:-1] + (3, 3))
     R[..., 0, 0] = cp * ct
     R[..., 0, 1] = cp * st * sf - sp * cf
@@ -47,6 +91,47 @@ def matrices_from_rpy(rpy: NDArray) -> NDArray:
     R[..., 2, 1] = ct * sf
     R[..., 2, 2] = ct * cf
     return R
+
+
+def rotate(rpy: NDArray, *vectors: NDArray) -> tuple[NDArray, ...]:
+    """``R(rpy) v`` for each of ``vectors``, without forming the matrices.
+
+    The same rotation as :func:`matrices_from_rpy` (body/P coordinates to
+    reference/B coordinates), written out per component: on long series it
+    is several times faster than ``einsum`` over stored matrices.
+
+    Parameters
+    ----------
+    rpy : ndarray, shape (n, 3), or EulerTrig
+        Roll, pitch, yaw in rad.
+    *vectors : ndarray, shape (n, 3) or (3,)
+        Vectors in body (P) coordinates; a (3,) vector is the same for every
+        sample.
+
+    Returns
+    -------
+    tuple of ndarray, shape (n, 3)
+        Each vector in reference (B) coordinates, in the order given.
+    """
+    rpy = euler_trig(rpy)
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
+    cp, sp = rpy.yaw
+    st_sf, st_cf = st * sf, st * cf
+    rows = (
+        (cp * ct, cp * st_sf - sp * cf, cp * st_cf + sp * sf),
+        (sp * ct, sp * st_sf + cp * cf, sp * st_cf - cp * sf),
+        (-st, ct * sf, ct * cf),
+    )
+    out = []
+    for v in vectors:
+        v = np.asarray(v, dtype=float)
+        x, y, z = (v[..., 0], v[..., 1], v[..., 2])
+        r = np.empty(rpy.shape)
+        for i, (a, b, c) in enumerate(rows):
+            r[:, i] = a * x + b * y + c * z
+        out.append(r)
+    return tuple(out)
 
 
 def rate_matrices_from_rpy(rpy: NDArray) -> NDArray:
@@ -61,9 +146,9 @@ def rate_matrices_from_rpy(rpy: NDArray) -> NDArray:
     -------
     E : ndarray, shape (n, 3, 3)
     """
-    rpy = np.asarray(rpy, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    rpy = euler_trig(rpy)
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
     E = np.zeros(rpy.shape[:-1] + (3, 3))
     E[..., 0, 0] = 1.0
     E[..., 0, 2] = -st
@@ -89,10 +174,10 @@ def body_rates_from_euler_rates(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     omega_body : ndarray, shape (n, 3)
         (p, q, r) in rad/s, body frame.
     """
-    rpy = np.asarray(rpy, dtype=float)
+    rpy = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
     return np.stack(
         [
             d[..., 0] - st * d[..., 2],
@@ -121,10 +206,11 @@ def euler_rates_from_body_rates(rpy: NDArray, omega_body: NDArray) -> NDArray:
     rpy_rate : ndarray, shape (n, 3)
         In rad/s.
     """
-    rpy = np.asarray(rpy, dtype=float)
+    rpy = euler_trig(rpy)
     w = np.asarray(omega_body, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, tt = np.cos(rpy[..., 1]), np.tan(rpy[..., 1])
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
+    tt = st / ct
     q_r = sf * w[..., 1] + cf * w[..., 2]
     return np.stack(
         [w[..., 0] + tt * q_r, cf * w[..., 1] - sf * w[..., 2], q_r / ct],
@@ -145,10 +231,10 @@ def rate_matrix_derivatives(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     E_dot : ndarray, shape (n, 3, 3)
         In 1/s.
     """
-    rpy = np.asarray(rpy, dtype=float)
+    rpy = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
     fd, td = d[..., 0], d[..., 1]
     Ed = np.zeros(rpy.shape[:-1] + (3, 3))
     Ed[..., 0, 2] = -ct * td
@@ -171,11 +257,11 @@ def body_accelerations_from_euler(rpy: NDArray, rpy_rate: NDArray, rpy_acc: NDAr
     alpha_body : ndarray, shape (n, 3)
         In rad/s^2, body frame.
     """
-    rpy = np.asarray(rpy, dtype=float)
+    rpy = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
     dd = np.asarray(rpy_acc, dtype=float)
-    cf, sf = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])
-    ct, st = np.cos(rpy[..., 1]), np.sin(rpy[..., 1])
+    cf, sf = rpy.roll
+    ct, st = rpy.pitch
     fd, td, pd = d[..., 0], d[..., 1], d[..., 2]
     # E rpy_acc + E_dot rpy_rate, written out (E and E_dot as in the functions above)
     yaw_term = sf * ct * dd[..., 2] + (cf * ct * fd - sf * st * td) * pd

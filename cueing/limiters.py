@@ -33,18 +33,19 @@ def soft_limit(x: NDArray, limit, linear_fraction: float):
     x = np.asarray(x, dtype=float)
     limit = np.broadcast_to(np.asarray(limit, dtype=float), x.shape[1:] if x.ndim > 1 else ())
     k = linear_fraction * limit
-    m = limit - k
-    ax = np.abs(x)
-    active = ax > k
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d = np.where(active, (ax - k) / m, 0.0)
-    th = np.tanh(d)
-    sech2 = 1.0 - th * th
-    s = np.sign(x)
-    y = np.where(active, s * (k + m * th), x)
-    dy = np.where(active, sech2, 1.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d2y = np.where(active, -2.0 * s * th * sech2 / m, 0.0)
+    active = np.abs(x) > k
+    y, dy, d2y = x.copy(), np.ones(x.shape), np.zeros(x.shape)
+    if active.any():
+        # only the samples beyond the knee need the bend (few, in a cue that mostly passes)
+        xa = x[active]
+        ka = np.broadcast_to(k, x.shape)[active]
+        ma = np.broadcast_to(limit - k, x.shape)[active]
+        s = np.sign(xa)
+        th = np.tanh((np.abs(xa) - ka) / ma)
+        sech2 = 1.0 - th * th
+        y[active] = s * (ka + ma * th)
+        dy[active] = sech2
+        d2y[active] = -2.0 * s * th * sech2 / ma
     return y, dy, d2y, active
 
 

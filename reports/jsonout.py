@@ -23,8 +23,11 @@ def to_json(result, *, indent: int | None = 2) -> str:
     -------
     text : str
         The report, ending in a newline. Keys keep the order of
-        :meth:`AuditResult.to_dict` (schema first, verdict second), so two
-        runs diff cleanly. No ``NaN`` or ``Infinity`` ever appears: any
+        :meth:`AuditResult.to_dict` (schema first, verdict second), and
+        with an ``indent`` every violation and event (any object inside a
+        list) is one line, so two runs diff cleanly, line by line, and the
+        text is written by json's C encoder (a long flight has thousands of
+        them). No ``NaN`` or ``Infinity`` ever appears: any
         non-finite number is written as ``null`` (unbounded), as the
         schema says, and numpy scalars and arrays become plain JSON.
 
@@ -33,7 +36,26 @@ def to_json(result, *, indent: int | None = 2) -> str:
     reports.load_schema : the JSON Schema the text validates against.
     """
     data = jsonable(report_dict(result))
-    return json.dumps(data, indent=indent, allow_nan=False, ensure_ascii=False) + "\n"
+    if indent is None:
+        return _one_line(data) + "\n"
+    return _indented(data, indent, 0) + "\n"
+
+
+def _one_line(x) -> str:
+    return json.dumps(x, allow_nan=False, ensure_ascii=False, separators=(", ", ": "))
+
+
+def _indented(x, indent: int, level: int) -> str:
+    """Like ``json.dumps(x, indent=indent)``, but records (objects inside a
+    list) and lists of plain values on one line each."""
+    inner = " " * (indent * (level + 1))
+    if isinstance(x, dict) and x:
+        items = (f"{inner}{_one_line(k)}: {_indented(v, indent, level + 1)}" for k, v in x.items())
+        return "{\n" + ",\n".join(items) + "\n" + " " * (indent * level) + "}"
+    if isinstance(x, list) and any(isinstance(v, dict | list) for v in x):
+        items = (inner + (_one_line(v) if isinstance(v, dict) else _indented(v, indent, level + 1)) for v in x)
+        return "[\n" + ",\n".join(items) + "\n" + " " * (indent * level) + "]"
+    return _one_line(x)
 
 
 def jsonable(x):
@@ -56,19 +78,24 @@ def jsonable(x):
     TypeError
         For a value JSON cannot hold (the message names its type).
     """
-    if x is None or isinstance(x, (str, bool)):
+    t = type(x)
+    if t is float:  # the common case first: a report is mostly floats
+        return x if math.isfinite(x) else None
+    if x is None or t is str or t is bool or t is int:
         return x
-    if isinstance(x, (int, np.integer)) and not isinstance(x, np.bool_):
-        return int(x)
+    if t is dict or isinstance(x, Mapping):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if t is list or t is tuple:
+        return [jsonable(v) for v in x]
     if isinstance(x, np.bool_):
         return bool(x)
-    if isinstance(x, (float, np.floating)):
+    if isinstance(x, int | np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
         x = float(x)
         return x if math.isfinite(x) else None
-    if isinstance(x, Mapping):
-        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, np.ndarray):
         return jsonable(x.tolist())
-    if isinstance(x, (list, tuple)):
+    if isinstance(x, list | tuple):
         return [jsonable(v) for v in x]
     raise TypeError(f"cannot write a {type(x).__name__} into a JSON report")

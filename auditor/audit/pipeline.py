@@ -13,6 +13,7 @@ from auditor.audit.attribution import attribute
 from auditor.audit.result import AuditResult, SuggestedScale
 from auditor.audit.scale import search_scale
 from auditor.platform import PlatformDemand, inverse_dynamics
+from auditor.platform.chunks import map_chunks
 from auditor.platform.dynamics import check_model
 
 
@@ -48,7 +49,9 @@ class _Evaluator:
 
     The cue always runs over the whole flight (its filters have memory);
     the model can run on a subset of samples, since it is evaluated sample
-    by sample.
+    by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
+    chunk keeps only what its caller needs: the full leg kinematics of a
+    long flight would be about 1 kB per sample.
     """
 
     def __init__(self, flight, platform, params, model, limit_values, progress=None, timings=None):
@@ -57,6 +60,10 @@ class _Evaluator:
         self.progress = progress
         self.timings = timings
         self.runs = 0
+        home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
+        #: the checked values at home, with no motion (n = 1)
+        self.home_values = lim.checked_values(platform, inverse_dynamics(platform, home, model))
+        self._home_util = {k: float(np.max(v)) / limit_values[k] for k, v in self.home_values.items()}
 
     def cue(self, k_translation: float, k_rotation: float, record_events: bool = True):
         from cueing import washout
@@ -79,59 +86,95 @@ class _Evaluator:
         with _timed(self.timings, "cueing"):
             return washout(self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=record_events)
 
-    def loads(self, demand, exact_condition: bool = True):
-        """Loads and checked values; with ``exact_condition=False`` the
-        condition numbers are certified against the singularity limit rather
-        than computed everywhere (pass/fail is the same, see
-        :func:`~auditor.platform.dynamics.inverse_dynamics`)."""
+    def _model(self, demand, condition, keep):
+        """``keep(demand_chunk, loads_chunk, values_chunk) -> dict`` over the
+        demand's samples, joined."""
+        pf, model = self.platform, self.model
+
+        def chunk(sl):
+            d = _rows(demand, sl)
+            loads = inverse_dynamics(pf, d, model, condition=condition)
+            return keep(d, loads, lim.checked_values(pf, loads))
+
         with _timed(self.timings, "model (kinematics, dynamics, limits)"):
-            condition = True if exact_condition else self.limits["singularity"]
-            loads = inverse_dynamics(self.platform, demand, self.model, condition=condition)
-            return loads, lim.checked_values(self.platform, loads)
+            return map_chunks(chunk, len(demand.t_s))
+
+    def series(self, demand):
+        """The reported run: checked values and the per-leg series, exact
+        condition numbers."""
+
+        def keep(d, loads, values):
+            kin = loads.kinematics
+            return {
+                "values": values,
+                "leg_length": kin.length,
+                "leg_speed": kin.speed,
+                "leg_force": loads.force,
+                "condition": loads.condition,
+                "platform_joints_base": kin.rho_base + np.asarray(d.p_base)[:, None, :],
+            }
+
+        return self._model(demand, True, keep)
+
+    def margins(self, demand):
+        """Per sample: the worst utilisation of any limit and leg, and the
+        worst *excess* (utilisation above its limit's home value). Condition
+        numbers are certified against the singularity limit rather than
+        computed everywhere (pass/fail is the same, see
+        :func:`~auditor.platform.dynamics.inverse_dynamics`)."""
+
+        def keep(d, loads, values):
+            return self.margins_of(values)
+
+        return self._model(demand, self.limits["singularity"], keep)
+
+    def margins_of(self, values: dict) -> dict:
+        """:meth:`margins` from checked values."""
+        util = excess = None
+        for name, v in values.items():
+            u = (v if v.ndim == 1 else v.max(axis=1)) / self.limits[name]
+            x = u - self._home_util[name]
+            util = u if util is None else np.maximum(util, u)
+            excess = x if excess is None else np.maximum(excess, x)
+        return {"utilisation": util, "excess": excess}
 
     def run(self, k_translation: float, k_rotation: float):
-        """The whole pipeline on every sample: cue, loads and checked values."""
+        """The whole pipeline on every sample: the cue and :meth:`series`."""
         cue = self.cue(k_translation, k_rotation)
-        return (cue, *self.loads(cue.demand))
+        return cue, self.series(cue.demand)
 
     def worst(self, k_translation: float, k_rotation: float, samples=None):
         """Worst utilisation on ``samples`` (indices; None: all), the failing
-        samples (indices), and the checked values on ``samples``."""
+        samples (indices), and each of ``samples``' excess (see :meth:`margins`)."""
         demand = self.cue(k_translation, k_rotation, record_events=False).demand
         if samples is not None:
             demand = _rows(demand, samples)
-        values = self.loads(demand, exact_condition=False)[1]
-        util = lim.sample_utilisation(values, self.limits)
-        failing = np.flatnonzero(util > 1.0)
+        m = self.margins(demand)
+        failing = np.flatnonzero(m["utilisation"] > 1.0)
         if samples is not None:
             failing = np.asarray(samples)[failing]
-        return float(util.max()), failing, values
+        return float(m["utilisation"].max()), failing, m["excess"]
 
 
 def _rows(demand: PlatformDemand, idx) -> PlatformDemand:
     return PlatformDemand(**{f: getattr(demand, f)[idx] for f in demand.__dataclass_fields__})
 
 
-def _candidates(values: dict, home_values: dict, limits: dict, fraction: float) -> np.ndarray:
-    """Samples that can bind at cue scales near the one ``values`` came from.
+def _candidates(excess, fraction: float) -> np.ndarray:
+    """Samples that can bind at cue scales near the one ``excess`` came from.
 
-    Each checked value's *excess* is its utilisation above the worst home
-    utilisation of its limit. A sample whose largest excess is under
-    ``fraction`` of the largest excess of any limit anywhere can become the
-    worst one only if the scale changes the motion's shape a great deal, so
-    the search runs the model on the others only. Every answer is verified
-    on all samples (adding any that fail), so a wrong guess costs time,
-    never correctness.
+    ``excess`` is each sample's worst utilisation above its limit's home
+    value (:meth:`_Evaluator.margins`). A sample whose excess is under
+    ``fraction`` of the largest can become the worst one only if the scale
+    changes the motion's shape a great deal, so the search runs the model
+    on the others only. Every answer is verified on all samples (adding any
+    that fail), so a wrong guess costs time, never correctness.
 
     Returns
     -------
     ndarray of int
-        Indices into the samples ``values`` holds.
+        Indices into ``excess``.
     """
-    excess = None
-    for name, v in values.items():
-        x = (v if v.ndim == 1 else v.max(axis=1)) / limits[name] - float(np.max(home_values[name])) / limits[name]
-        excess = x if excess is None else np.maximum(excess, x)
     top = float(np.max(excess))
     if not top > 0:
         return np.arange(excess.shape[0])
@@ -146,7 +189,7 @@ FRACTION_FROM_TRIAL = 0.5
 MAX_GUESSES = 3
 
 
-def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates, home_values):
+def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
     """Guided search on the candidate samples, verified on all of them.
 
     After each trial the candidates are narrowed to the samples that can
@@ -168,9 +211,9 @@ def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates, home
         def worst(k, memo=memo, state=state, pinned=pinned):
             if k not in memo:
                 sub = state["samples"]
-                w, _, values = ev.worst(*pair(k), samples=sub)
+                w, _, excess = ev.worst(*pair(k), samples=sub)
                 memo[k] = w
-                keep = sub[_candidates(values, home_values, ev.limits, FRACTION_FROM_TRIAL)]
+                keep = sub[_candidates(excess, FRACTION_FROM_TRIAL)]
                 state["samples"] = np.union1d(keep, pinned)
             return memo[k]
 
@@ -192,11 +235,9 @@ def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -
     ``base_scale`` this run used (``main_values`` are that run's).
     """
     ev = evaluator
-    pf = ev.platform
     notes = []
     runs0 = ev.runs
-    home = PlatformDemand.static([0.0], pf.home[:3], pf.home[3:])
-    home_values = lim.checked_values(pf, inverse_dynamics(pf, home, ev.model))
+    home_values = ev.home_values
     w_home = lim.worst_utilisation(home_values, ev.limits)
     if w_home > 1.0:
         worst = max(home_values, key=lambda k: float(np.max(home_values[k])) / ev.limits[k])
@@ -205,16 +246,19 @@ def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -
             f"({float(np.max(home_values[worst])):.4g} against {ev.limits[worst]:.4g})"
         )
         return SuggestedScale(None, None, None, 0, tuple(notes))
-    values_1 = main_values if base_scale == 1.0 else ev.run(1.0, 1.0)[2]
-    w_full = lim.worst_utilisation(values_1, ev.limits)
-    cand = _candidates(values_1, home_values, ev.limits, FRACTION_FROM_FULL)
-    overall = _largest_scale(ev, lambda k: (k, k), w_full, w_home, cand, home_values)
+    if base_scale == 1.0:
+        at_1 = ev.margins_of(main_values)
+        w_full, excess_1 = float(at_1["utilisation"].max()), at_1["excess"]
+    else:
+        w_full, _, excess_1 = ev.worst(1.0, 1.0)
+    cand = _candidates(excess_1, FRACTION_FROM_FULL)
+    overall = _largest_scale(ev, lambda k: (k, k), w_full, w_home, cand)
     if overall is None:
         notes.append("no cue scale passes")
     trans = rot = None
     if overall is not None and overall < 1.0:
-        trans = _largest_scale(ev, lambda k: (k, 1.0), w_full, None, cand, home_values)
-        rot = _largest_scale(ev, lambda k: (1.0, k), w_full, None, cand, home_values)
+        trans = _largest_scale(ev, lambda k: (k, 1.0), w_full, None, cand)
+        rot = _largest_scale(ev, lambda k: (1.0, k), w_full, None, cand)
         if trans is None:
             notes.append("scaling the specific-force (translational and tilt) cues alone cannot pass")
         if rot is None:
@@ -277,7 +321,8 @@ def check(
     limits = lim.limit_values(pf)
     ev = _Evaluator(flight, pf, params, model, limits, progress, timings)
     say(f"cueing and model: {len(flight)} samples")
-    cue, loads, values = ev.run(scale, scale)
+    cue, run = ev.run(scale, scale)
+    values = run["values"]
     t = np.asarray(cue.demand.t_s)
 
     say("limits and attribution")
@@ -295,29 +340,28 @@ def check(
             f"the cue was clipped in {len(cue.events)} intervals ({what}): there the platform "
             "does not follow the scaled flight (see the cue events)"
         )
-    singular = int(np.isnan(loads.force).any(axis=1).sum())
+    singular = int(np.isnan(run["leg_force"]).any(axis=1).sum())
     if singular:
         warnings.append(f"{singular} samples are at a singular pose: their forces are unbounded")
-    kin = loads.kinematics
     util = lim.utilisations(values, limits)
     series = {
-        "leg_length": kin.length,
-        "leg_speed": kin.speed,
-        "leg_force": loads.force,
-        "condition": loads.condition,
+        "leg_length": run["leg_length"],
+        "leg_speed": run["leg_speed"],
+        "leg_force": run["leg_force"],
+        "condition": run["condition"],
         **{f"utilisation_{k}": v for k, v in util.items()},
         "rpy": np.asarray(flight.rpy),
         "omega_body": np.asarray(flight.omega_body),
         "f_body": np.asarray(flight.f_body),
         "p_base": np.asarray(cue.demand.p_base),
         "rpy_platform": np.asarray(cue.demand.rpy),
-        "platform_joints_base": kin.rho_base + np.asarray(cue.demand.p_base)[:, None, :],
+        "platform_joints_base": run["platform_joints_base"],
     }
     events = tuple(e.to_dict() for e in cue.events)
     summaries = lim.summaries(t, values, limits)
-    # The search holds cue runs of its own: free this run's kinematics and
-    # cue channels first, so the peak memory is not the sum of both.
-    del kin, loads, cue, util
+    # The search holds cue runs of its own: free this run's cue channels
+    # first, so the peak memory is not the sum of both.
+    del cue, run, util
     if suggest:
         with _timed(timings, "suggested scale (total)"):
             suggested = suggest_scale(ev, scale, values)

@@ -19,8 +19,9 @@ CHUNK = 4096
 def map_chunks(fn, n: int, chunk: int = CHUNK):
     """Run ``fn(slice)`` over consecutive chunks of ``range(n)`` and join them.
 
-    ``fn`` returns a dataclass whose array fields have the sample axis first;
-    the joined result has the same type, arrays filled chunk by chunk into
+    ``fn`` returns a dataclass or a dict whose arrays have the sample axis
+    first (nested dataclasses and dicts too); the joined result has the same
+    type, arrays filled chunk by chunk into
     arrays allocated once (vectors of shape (n, ..., 3) stored
     component-major), other fields taken from the first chunk. Each chunk's
     result is dropped as soon as it is copied, so memory stays at the output
@@ -54,6 +55,14 @@ def _allocate(template, n: int):
                 f(getattr(part, name), sl)
 
         return (lambda: type(template)(**{k: b() for k, (b, _) in subs.items()})), fill
+    if isinstance(template, dict):
+        subs = {k: _allocate(v, n) for k, v in template.items()}
+
+        def fill(part, sl):
+            for k, (_, f) in subs.items():
+                f(part[k], sl)
+
+        return (lambda: {k: b() for k, (b, _) in subs.items()}), fill
     if isinstance(template, np.ndarray) and template.ndim >= 1:
         shape = (n,) + template.shape[1:]
         if template.ndim >= 3 and template.shape[-1] == 3 and template.shape[-2] != 3:

@@ -102,11 +102,11 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
 
 def _kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     """:func:`inverse_kinematics` on one chunk (component arithmetic, see :mod:`vec`)."""
-    R = frames.matrices_from_rpy(demand.rpy)
-    omega_p = frames.body_rates_from_euler_rates(demand.rpy, demand.rpy_rate)
-    alpha_p = frames.body_accelerations_from_euler(demand.rpy, demand.rpy_rate, demand.rpy_acc)
-    om = vec.columns(np.einsum("nij,nj->ni", R, omega_p))
-    al = vec.columns(np.einsum("nij,nj->ni", R, alpha_p))
+    trig = frames.EulerTrig(demand.rpy)
+    R = frames.matrices_from_rpy(trig)
+    omega_p = frames.body_rates_from_euler_rates(trig, demand.rpy_rate)
+    alpha_p = frames.body_accelerations_from_euler(trig, demand.rpy_rate, demand.rpy_acc)
+    om, al = (vec.columns(x) for x in frames.rotate(trig, omega_p, alpha_p))
     p, v, a = (vec.columns(np.asarray(x)) for x in (demand.p_base, demand.v_base, demand.a_base))
 
     r, b = platform.platform_joints, platform.base_joints
@@ -202,10 +202,13 @@ def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDema
         The same motion, described by P's origin.
     """
     d = point_demand
-    R = frames.matrices_from_rpy(d.rpy)
-    omega = np.einsum("nij,nj->ni", R, frames.body_rates_from_euler_rates(d.rpy, d.rpy_rate))
-    alpha = np.einsum("nij,nj->ni", R, frames.body_accelerations_from_euler(d.rpy, d.rpy_rate, d.rpy_acc))
-    rc = np.einsum("nij,j->ni", R, np.asarray(c_platform, dtype=float))
+    trig = frames.EulerTrig(d.rpy)
+    omega, alpha, rc = frames.rotate(
+        trig,
+        frames.body_rates_from_euler_rates(trig, d.rpy_rate),
+        frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
+        np.asarray(c_platform, dtype=float),
+    )
     return PlatformDemand(
         t_s=d.t_s,
         p_base=d.p_base - rc,
