@@ -92,7 +92,7 @@ class _Evaluator:
         pf, model = self.platform, self.model
 
         def chunk(sl):
-            d = _rows(demand, sl)
+            d = demand.rows(sl)
             loads = inverse_dynamics(pf, d, model, condition=condition)
             return keep(d, loads, lim.checked_values(pf, loads))
 
@@ -148,16 +148,12 @@ class _Evaluator:
         samples (indices), and each of ``samples``' excess (see :meth:`margins`)."""
         demand = self.cue(k_translation, k_rotation, record_events=False).demand
         if samples is not None:
-            demand = _rows(demand, samples)
+            demand = demand.rows(samples)
         m = self.margins(demand)
         failing = np.flatnonzero(m["utilisation"] > 1.0)
         if samples is not None:
             failing = np.asarray(samples)[failing]
         return float(m["utilisation"].max()), failing, m["excess"]
-
-
-def _rows(demand: PlatformDemand, idx) -> PlatformDemand:
-    return PlatformDemand(**{f: getattr(demand, f)[idx] for f in demand.__dataclass_fields__})
 
 
 def _candidates(excess, fraction: float) -> np.ndarray:

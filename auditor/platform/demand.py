@@ -49,6 +49,10 @@ class PlatformDemand:
     def __len__(self) -> int:
         return self.t_s.shape[0]
 
+    def rows(self, idx) -> "PlatformDemand":
+        """The samples ``idx`` (a slice gives views, indices copies)."""
+        return PlatformDemand(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
+
     @classmethod
     def static(cls, t_s, p_base, rpy) -> "PlatformDemand":
         """A demand with zero velocity and acceleration at the given poses."""

@@ -214,7 +214,7 @@ def inverse_dynamics(
         n = demand.length.shape[0]
         return map_chunks(lambda sl: _dynamics(platform, _slice(demand, sl), model, condition), n)
     return map_chunks(
-        lambda sl: _dynamics(platform, _kinematics(platform, _slice(demand, sl)), model, condition),
+        lambda sl: _dynamics(platform, _kinematics(platform, demand.rows(sl)), model, condition),
         len(demand),
     )
 

@@ -93,11 +93,7 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     """
     from auditor.platform.chunks import map_chunks
 
-    def chunk(sl):
-        d = PlatformDemand(**{f: getattr(demand, f)[sl] for f in demand.__dataclass_fields__})
-        return _kinematics(platform, d)
-
-    return map_chunks(chunk, len(demand))
+    return map_chunks(lambda sl: _kinematics(platform, demand.rows(sl)), len(demand))
 
 
 def _kinematics(platform, demand: PlatformDemand) -> LegKinematics:
@@ -201,13 +197,22 @@ def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDema
     PlatformDemand
         The same motion, described by P's origin.
     """
+    from auditor.platform.chunks import map_chunks
+
+    c = np.asarray(c_platform, dtype=float)
     d = point_demand
+    # pointwise in time: in cache-sized chunks, on all cores, like the model
+    return map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d))
+
+
+def _about_point(d: PlatformDemand, c) -> PlatformDemand:
+    """:func:`demand_about_point` on one chunk."""
     trig = frames.EulerTrig(d.rpy)
     omega, alpha, rc = frames.rotate(
         trig,
         frames.body_rates_from_euler_rates(trig, d.rpy_rate),
         frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
-        np.asarray(c_platform, dtype=float),
+        c,
     )
     return PlatformDemand(
         t_s=d.t_s,
