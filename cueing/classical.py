@@ -35,7 +35,7 @@ from auditor.frames import euler_rates_from_body_rates, matrices_from_rpy, rotat
 from auditor.logs.series import FlightSeries
 from auditor.platform.chunks import map_chunks
 from auditor.platform.demand import PlatformDemand
-from auditor.platform.kinematics import demand_about_point
+from auditor.platform.kinematics import POINTWISE_CHUNK, demand_about_point
 from cueing import filters
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
@@ -203,7 +203,7 @@ def classical_washout(
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
-    a_in = map_chunks(lambda sl: rotate(att[sl], f_s[sl])[0], n) + G_BASE
+    a_in = map_chunks(lambda sl: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
     tr, tr_v, tr_a = _translation(params, a_in, fs)
 
     return _finish(
@@ -287,7 +287,7 @@ def attitude_replay(
     f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs)
     level = flight.rpy.copy()
     level[:, 2] = 0.0
-    a_h = map_chunks(lambda sl: rotate(level[sl], f_ref[sl])[0], n) + G_BASE
+    a_h = map_chunks(lambda sl: rotate(level[sl], f_ref[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
     a_s = np.asarray(params.scale.specific_force) * a_h
     a_lim = np.asarray(params.limits.specific_force_m_s2)
     a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)

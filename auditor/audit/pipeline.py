@@ -60,6 +60,7 @@ class _Evaluator:
         self.progress = progress
         self.timings = timings
         self.runs = 0
+        self._passing = None  # (scales, demand) of the last passing trial on a subset
         home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
         #: the checked values at home, with no motion (n = 1)
         self.home_values = lim.checked_values(platform, inverse_dynamics(platform, home, model))
@@ -146,14 +147,22 @@ class _Evaluator:
     def worst(self, k_translation: float, k_rotation: float, samples=None):
         """Worst utilisation on ``samples`` (indices; None: all), the failing
         samples (indices), and each of ``samples``' excess (see :meth:`margins`)."""
-        demand = self.cue(k_translation, k_rotation, record_events=False).demand
-        if samples is not None:
-            demand = demand.rows(samples)
+        key = (k_translation, k_rotation)
+        if self._passing is not None and self._passing[0] == key:
+            full = self._passing[1]
+        else:
+            full = self.cue(k_translation, k_rotation, record_events=False).demand
+        demand = full if samples is None else full.rows(samples)
         m = self.margins(demand)
+        w = float(m["utilisation"].max())
         failing = np.flatnonzero(m["utilisation"] > 1.0)
         if samples is not None:
             failing = np.asarray(samples)[failing]
-        return float(m["utilisation"].max()), failing, m["excess"]
+            if w <= 1.0:
+                # the search's new passing end: its verification on every
+                # sample comes next (or after a failing trial) and reuses this cue
+                self._passing = (key, full)
+        return w, failing, m["excess"]
 
 
 def _candidates(excess, fraction: float) -> np.ndarray:

@@ -50,8 +50,22 @@ class PlatformDemand:
         return self.t_s.shape[0]
 
     def rows(self, idx) -> "PlatformDemand":
-        """The samples ``idx`` (a slice gives views, indices copies)."""
-        return PlatformDemand(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
+        """The samples ``idx``, increasing (a slice gives views, indices copies).
+
+        Not validated again: rows of a valid demand are one (this runs once
+        per chunk of every model run, where validation would cost more than
+        some chunks' arithmetic).
+        """
+        return PlatformDemand.trusted(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
+
+    @classmethod
+    def trusted(cls, **fields) -> "PlatformDemand":
+        """A demand from arrays known to be valid (computed from a valid
+        one), without the checks of the constructor."""
+        out = object.__new__(cls)
+        for name in cls.__dataclass_fields__:
+            object.__setattr__(out, name, fields[name])
+        return out
 
     @classmethod
     def static(cls, t_s, p_base, rpy) -> "PlatformDemand":

@@ -174,6 +174,10 @@ def structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
     return A, vec.stacked(u)
 
 
+#: Samples per chunk for light pointwise work (fewer, larger chunks than the model's).
+POINTWISE_CHUNK = 16384
+
+
 def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDemand:
     """Convert a demand given for a point c of the platform to P's origin.
 
@@ -202,11 +206,11 @@ def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDema
     c = np.asarray(c_platform, dtype=float)
     d = point_demand
     # pointwise in time: in cache-sized chunks, on all cores, like the model
-    return map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d))
+    return map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
 
 
 def _about_point(d: PlatformDemand, c) -> PlatformDemand:
-    """:func:`demand_about_point` on one chunk."""
+    """:func:`demand_about_point` on one chunk (unchecked: see PlatformDemand.rows)."""
     trig = frames.EulerTrig(d.rpy)
     omega, alpha, rc = frames.rotate(
         trig,
@@ -214,7 +218,7 @@ def _about_point(d: PlatformDemand, c) -> PlatformDemand:
         frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
         c,
     )
-    return PlatformDemand(
+    return PlatformDemand.trusted(
         t_s=d.t_s,
         p_base=d.p_base - rc,
         rpy=d.rpy,
