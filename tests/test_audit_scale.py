@@ -37,3 +37,38 @@ def test_guided_search_steps_over_a_thin_failing_pocket():
 
     k = search_scale(worst, worst(1.0), 0.0)
     assert worst(k) <= 1.0 and worst(1.01 * k) > 1.0
+
+
+def test_a_wrong_guess_of_the_binding_samples_costs_runs_not_correctness():
+    """The search runs the model on guessed candidate samples only, then
+    verifies on every sample and searches again with any that failed. Start
+    it from the worst possible guess (the one sample least likely to bind)
+    and from every sample: both answers must meet the definition on the whole
+    flight, k passes and 1.01 k fails, and the bad guess must have needed
+    the verification to put it right (more pipeline runs)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from auditor.audit import limits as lim
+    from auditor.audit.pipeline import _Evaluator, _largest_scale, _load_inputs
+
+    sample = Path(__file__).parents[1] / "samples" / "flight.tlog"
+    flight, platform, params = _load_inputs(sample, None, None, None, None)
+    ev = _Evaluator(flight, platform, params, "paper", lim.limit_values(platform))
+    w_home = lim.worst_utilisation(ev.home_values, ev.limits)
+    w_full, _, excess = ev.worst(1.0, 1.0)
+    assert w_full > 1.0 >= w_home
+
+    def both(k):
+        return (k, k)
+
+    answers = {}
+    for guess, start in (("every sample", np.arange(len(flight))), ("worst guess", np.array([np.argmin(excess)]))):
+        runs0 = ev.runs
+        k = _largest_scale(ev, both, w_full, w_home, start)
+        answers[guess] = (k, ev.runs - runs0)
+        assert ev.worst(k, k)[0] <= 1.0
+        assert ev.worst(1.01 * k, 1.01 * k)[0] > 1.0
+    assert answers["worst guess"][1] > answers["every sample"][1]
+    assert answers["worst guess"][0] == pytest.approx(answers["every sample"][0], rel=0.011)

@@ -320,6 +320,8 @@ def check(
 
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
     say = progress or (lambda stage: None)
+    with _timed(timings, "importing the cueing (scipy.signal)"):
+        import cueing as _  # noqa: F401  (timed on its own: ~0.6 s, not part of reading)
     say("reading the log")
     with _timed(timings, "reading the log"):
         flight, pf, params = _load_inputs(log, platform, cueing, system, component)
