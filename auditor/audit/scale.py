@@ -72,8 +72,12 @@ def search_scale(worst, w_full: float, w_zero: float, tolerance: float = TOLERAN
             k = lo * (1 + tolerance)  # the crossing is within tolerance: test the top of it
         else:
             k = k_line * (1 - tolerance / 2)  # just below the crossing
+        # keep each trial off the bracket's ends, where false position stalls;
+        # above a passing end, one tolerance step is far enough (a step of 2%
+        # of a wide bracket would overshoot a crossing just above it)
         span = hi - lo
-        k = min(max(k, lo + 0.02 * span), hi - 0.02 * span)
+        low_step = 0.02 * span if lo == 0 else min(0.02 * span, tolerance * lo)
+        k = min(max(k, lo + low_step), hi - 0.02 * span)
         side = "lo" if at(k) <= 1.0 else "hi"
         if side == "lo":
             lo, weight_lo = k, 1.0
