@@ -28,6 +28,7 @@ Bytes outside accepted records are counted as skipped, never hidden.
 """
 
 import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -153,14 +154,19 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
         order = np.argsort(span, kind="stable")
         ci, span = ci[order], span[order]
         bounds = np.flatnonzero(np.diff(span)) + 1
-        for grp in np.split(np.arange(ci.shape[0]), bounds):
-            if grp.shape[0] == 0:
-                continue
+
+        def check_group(grp):
             k = ci[grp]
             got = frame_crcs(pad, cand[k] + 1, int(span[grp[0]]), extras[pos[k]])
             crc_at = cand[k] + hdr[k] + plen[k]
             sent = pad[crc_at].astype(np.uint16) | (pad[crc_at + 1].astype(np.uint16) << 8)
-            ok[k] = got == sent
+            return k, got == sent
+
+        groups = [g for g in np.split(np.arange(ci.shape[0]), bounds) if g.shape[0]]
+        # the groups are independent and numpy releases the GIL inside each step
+        with ThreadPoolExecutor(min(len(groups), os.cpu_count() or 1)) as pool:
+            for k, good in pool.map(check_group, groups):
+                ok[k] = good
 
     vi = np.flatnonzero(ok)
     vs, ve = cand[vi], cand[vi] + total[vi]
@@ -239,6 +245,26 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
 
 
 def _resolve_overlaps(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Which of the CRC-valid frames (``starts`` sorted) are the records.
+
+    A frame that overlaps no other is one. The others come in clusters of
+    mutually overlapping frames, a few in a million; each cluster is
+    decided by :func:`_resolve_cluster` on it and its two neighbours either
+    side (its chained records), not on the whole file.
+    """
+    prev_end = np.concatenate(([0], np.maximum.accumulate(ends)[:-1]))
+    clash = starts - STAMP_LEN < prev_end  # overlaps an earlier frame
+    member = clash | np.concatenate((clash[1:], [False]))  # ... or a later one
+    keep = np.ones(starts.shape, dtype=bool)
+    idx = np.flatnonzero(member)
+    if idx.shape[0]:
+        win = np.unique(np.clip(idx[:, None] + np.arange(-2, 3), 0, starts.shape[0] - 1))
+        decided = _resolve_cluster(starts[win], ends[win])
+        keep[win] = decided | ~member[win]  # the neighbours overlap nothing: records
+    return keep
+
+
+def _resolve_cluster(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
     """Which of overlapping CRC-valid frames are the records.
 
     A real record is chained to its neighbours (the previous record ends
