@@ -142,3 +142,31 @@ def test_frames_reader_empty(tmp_path):
     p.write_bytes(b"")
     with pytest.raises(LogFormatError):
         read_tlog_frames(p)
+
+
+def test_overlaps_resolved_per_cluster_equal_the_whole_file_resolution():
+    """The scan settles overlapping CRC-valid frames cluster by cluster (each
+    with two neighbours either side); on random chains of records with chance
+    frames inside them and dropped records, that equals running the
+    resolution over every frame at once."""
+    import numpy as np
+
+    from auditor.logs.tlog import STAMP_LEN, _resolve_cluster, _resolve_overlaps
+
+    rng = np.random.default_rng(1)
+    clustered = 0
+    for _ in range(2000):
+        n = rng.integers(3, 60)
+        lens = rng.integers(12, 60, n)
+        s = np.cumsum(np.r_[STAMP_LEN, lens[:-1] + STAMP_LEN])
+        e = s + lens
+        if rng.random() < 0.3:  # a lost record
+            j = rng.integers(0, n)
+            s, e = np.delete(s, j), np.delete(e, j)
+        m = rng.integers(0, 6)  # chance CRC matches inside records
+        cs = rng.integers(STAMP_LEN, e[-1], m)
+        starts, first = np.unique(np.r_[s, cs], return_index=True)
+        ends = np.r_[e, cs + rng.integers(12, 80, m)][first]
+        clustered += int(np.any(starts[1:] - STAMP_LEN < np.maximum.accumulate(ends)[:-1]))
+        np.testing.assert_array_equal(_resolve_overlaps(starts, ends), _resolve_cluster(starts, ends))
+    assert clustered > 1000  # most cases had overlaps to settle
