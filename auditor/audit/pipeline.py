@@ -199,14 +199,17 @@ def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
 
     After each trial the candidates are narrowed to the samples that can
     bind near that trial's scale (:func:`_candidates`): the trials close in
-    on the crossing, so the model runs on ever fewer samples. Samples that
-    failed a verification are never narrowed away, so each new round of the
-    search holds at least one more of them; after :data:`MAX_GUESSES` missed
+    on the crossing, so the model runs on ever fewer samples. A verification
+    that fails tells three things, all used by the next round: the scale
+    fails on the whole flight (the new top of the bracket), which samples
+    fail (never narrowed away again, so each round holds more of them), and
+    which bind there (the new candidates). After :data:`MAX_GUESSES` missed
     rounds the search runs on every sample, which its verification cannot
     contradict.
     """
     pinned = np.zeros(0, dtype=np.int64)
     every = np.arange(len(ev.flight))
+    k_top, w_top = 1.0, w_full
     for guess in range(MAX_GUESSES + 1):
         memo = {}
         if guess == MAX_GUESSES:
@@ -223,13 +226,18 @@ def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
             return memo[k]
 
         w0 = w_zero if w_zero is not None else worst(0.0)
-        k = search_scale(worst, w_full, w0)
+        k = search_scale(worst, w_top, w0, k_full=k_top)
         if k is None or k == 1.0:
             return k
-        w_all, failing, _ = ev.worst(*pair(k))
+        w_all, failing, excess = ev.worst(*pair(k))
         if w_all <= 1.0:
             return k
-        pinned = np.union1d(pinned, failing)  # the guess missed these: search again with them
+        # The guess missed these samples: search again with them, below k,
+        # which is now known to fail on the whole flight, on the samples
+        # that bind there.
+        pinned = np.union1d(pinned, failing)
+        k_top, w_top = k, w_all
+        candidates = _candidates(excess, FRACTION_FROM_FULL)
     raise AssertionError("unreachable: the last round searches every sample")
 
 

@@ -13,7 +13,9 @@ all (the margin is not monotonic in k), the search goes on above it.
 TOLERANCE = 0.01
 
 
-def search_scale(worst, w_full: float, w_zero: float, tolerance: float = TOLERANCE, max_runs: int = 60):
+def search_scale(
+    worst, w_full: float, w_zero: float, tolerance: float = TOLERANCE, max_runs: int = 60, k_full: float = 1.0
+):
     """Largest k in (0, 1] with ``worst(k) <= 1``, guided by the margin.
 
     Like :func:`largest_passing_scale`, but ``worst(k)`` returns the worst
@@ -27,13 +29,16 @@ def search_scale(worst, w_full: float, w_zero: float, tolerance: float = TOLERAN
     worst : callable
         ``worst(k) -> float``, the largest utilisation at scale k.
     w_full, w_zero : float
-        ``worst(1)`` and the utilisation with no cue at all (k -> 0), known
-        to the caller.
+        ``worst(k_full)`` and the utilisation with no cue at all (k -> 0),
+        known to the caller.
     tolerance : float
         The result k passes and ``(1 + tolerance) k`` fails, unless k = 1.
     max_runs : int
         Give up (return the best passing k found, which may be less tight)
         after this many calls; never reached on well-behaved margins.
+    k_full : float
+        Where ``w_full`` was measured: 1, or a smaller scale already known to
+        fail (``w_full > 1``), which then bounds the search from above.
 
     Returns
     -------
@@ -44,14 +49,14 @@ def search_scale(worst, w_full: float, w_zero: float, tolerance: float = TOLERAN
         return 1.0
     if w_zero > 1.0:
         return None
-    points = {0.0: w_zero, 1.0: w_full}
+    points = {0.0: w_zero, 1.0: w_full} if k_full == 1.0 else {0.0: w_zero, k_full: w_full}
 
     def at(k):
         if k not in points:
             points[k] = worst(k)
         return points[k]
 
-    lo, hi = 0.0, 1.0
+    lo, hi = 0.0, k_full
     # Illinois variant of false position: when one end of the bracket has
     # stayed put twice, its margin is halved towards 1 so the line moves.
     weight_lo = weight_hi = 1.0
