@@ -7,8 +7,8 @@ Usage::
 Generates the log with ``samples/make_flight.py --hour --duration 3600``
 when it is missing (about 44 MB, a few minutes, not committed). Then:
 
-1. auditor (best of three runs; peak memory from a fourth, traced): ``scan_tlog`` (vectorised walk and CRC check of every frame)
-   plus ``decode`` of the messages the flight series uses; timed, with the
+1. auditor (best of three runs; peak memory from a fourth, traced):
+   ``scan_tlog`` (vectorised walk and CRC check of every frame) plus ``decode`` of the messages the flight series uses; timed, with the
    peak of traced memory (numpy reports its buffers to tracemalloc);
 2. the same followed by the whole ``read_flight`` (selection, clock
    cleaning, 50 Hz resampling);
@@ -82,13 +82,15 @@ def main(argv=None):
             n_checked += len(msgs)
     n_msgs = sum(len(v) for v in ref.values())
     print(
-        f"log: {args.log} ({size / 1e6:.1f} MB, {len(frames)} frames, {n_msgs} extracted messages, {len(series)} series samples)"
+        f"log: {args.log} ({size / 1e6:.1f} MB, {len(frames)} frames, {n_msgs} extracted messages, "
+        f"{len(series)} series samples)"
     )
     print(f"auditor scan + decode: {t_ours:.3f} s  (peak traced memory {peak / 1e6:.0f} MB, file {size / 1e6:.0f} MB)")
     print(f"auditor read_flight (whole series): {t_series:.3f} s")
     print(f"pymavlink mavlink_connection + recv_match: {t_ref:.3f} s")
     print(
-        f"speed-up: {t_ref / t_ours:.1f}x (scan + decode), {t_ref / t_series:.1f}x (read_flight); values identical: {n_checked} field values x messages checked"
+        f"speed-up: {t_ref / t_ours:.1f}x (scan + decode), {t_ref / t_series:.1f}x (read_flight); "
+        f"values identical: {n_checked} field values x messages checked"
     )
 
 

@@ -238,9 +238,10 @@ def attitude_replay(
     through ``HP``, integrated, starting at 0. Then everything is smoothly
     limited to ``replay.angle_limit_deg``. Rates and accelerations are the
     derivatives of the scaled attitude (central differences of the input)
-    through the same filters and the limiter's chain rule. Translations: the vehicle's acceleration in its heading frame,
-    ``R(roll, pitch, 0) f_ref + g``, scaled, limited and washed out by the
-    translational high-pass. No tilt coordination.
+    through the same filters and the limiter's chain rule. Translations: the
+    vehicle's acceleration in its heading frame, ``R(roll, pitch, 0) f_ref + g``,
+    scaled, limited and washed out by the translational high-pass. No tilt
+    coordination.
 
     Parameters and returns as :func:`classical_washout`.
     """

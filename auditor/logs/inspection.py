@@ -1,5 +1,6 @@
 """What a log holds: the result behind ``auditor inspect``."""
 
+import contextlib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -120,10 +121,8 @@ def _tlog_inventory(path, system, component):
 
     frames = open_tlog(path)
     chosen = None
-    try:
+    with contextlib.suppress(LogFormatError):  # no autopilot to choose: list the vehicles anyway
         chosen = choose_vehicle(frames, system, component)[:2]
-    except LogFormatError:
-        pass
     vs = [
         {"system": v.system, "component": v.component, "frames": v.frames, "type": v.mav_type,
          "autopilot": v.autopilot, "chosen": (v.system, v.component) == chosen}

@@ -251,10 +251,12 @@ def assemble_series(
         if c.resets or c.steps_back or c.duplicates:
             warns.append(
                 f"{q} ({s.source}): clock had {c.resets} reset(s), {c.steps_back} step(s) back and "
-                f"{c.duplicates} duplicate time(s); samples out of order were dropped, segments after a reset placed by the receive clock"
+                f"{c.duplicates} duplicate time(s); samples out of order were dropped, "
+                "segments after a reset placed by the receive clock"
                 if r is not None else
                 f"{q} ({s.source}): clock had {c.resets} reset(s), {c.steps_back} step(s) back and "
-                f"{c.duplicates} duplicate time(s); samples out of order were dropped, segments after a reset placed one interval apart"
+                f"{c.duplicates} duplicate time(s); samples out of order were dropped, "
+                "segments after a reset placed one interval apart"
             )  # fmt: skip
         for k in ("resets", "steps_back", "duplicates"):
             clock[k] += getattr(c, k)

@@ -37,7 +37,8 @@ def open_tlog(path) -> TlogFrames:
     frames = read_tlog_frames(path)
     if len(frames) == 0:
         raise LogFormatError(
-            f"{Path(path).name}: no valid MAVLink frame in {frames.data.shape[0]} bytes (not a telemetry log, or damaged throughout)"
+            f"{Path(path).name}: no valid MAVLink frame in {frames.data.shape[0]} bytes "
+            "(not a telemetry log, or damaged throughout)"
         )
     return frames
 
