@@ -8,7 +8,8 @@ Generates the log with ``samples/make_flight.py --hour --duration 3600``
 when it is missing (about 44 MB, a few minutes, not committed). Then:
 
 1. auditor (best of three runs; peak memory from a fourth, traced):
-   ``scan_tlog`` (vectorised walk and CRC check of every frame) plus ``decode`` of the messages the flight series uses; timed, with the
+   ``scan_tlog`` (vectorised walk and CRC check of every frame) plus
+   ``decode`` of the messages the flight series uses; timed, with the
    peak of traced memory (numpy reports its buffers to tracemalloc);
 2. the same followed by the whole ``read_flight`` (selection, clock
    cleaning, 50 Hz resampling);
