@@ -26,7 +26,7 @@ from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamic
 CHANNELS = ("translation", "tilt", "rotation")
 
 
-def attribute(platform, cue, model, violations, window: int = 2) -> list:
+def attribute(platform, cue, model, violations, window: int = 2, condition: bool | float = True) -> list:
     """Return the violations with ``channel`` and ``channel_shares`` filled in.
 
     Parameters
@@ -39,6 +39,11 @@ def attribute(platform, cue, model, violations, window: int = 2) -> list:
     violations : list of Violation
     window : int
         Samples either side of the peak used for the differences.
+    condition : bool or float
+        How the model computes condition numbers (see
+        :func:`~auditor.platform.inverse_dynamics`): exact (True), or
+        certified against the singularity limit, enough when no violation is
+        a singularity one.
     """
     if not violations:
         return []
@@ -57,7 +62,7 @@ def attribute(platform, cue, model, violations, window: int = 2) -> list:
     q = {}
     for removed in (None, *CHANNELS):
         d = _demand_without(platform, cue, idx, removed, centre)
-        values = checked_values(platform, inverse_dynamics(platform, d, model))
+        values = checked_values(platform, inverse_dynamics(platform, d, model, condition=condition))
         q[removed] = values
     out = []
     for j, v in enumerate(violations):

@@ -343,7 +343,9 @@ def check(
     say("limits and attribution")
     with _timed(timings, "violations and attribution"):
         violations = lim.violation_intervals(t, values, limits)
-        violations = attribute(pf, cue, model, violations)
+        # condition numbers are compared only for singularity violations
+        exact = any(v.limit == "singularity" for v in violations)
+        violations = attribute(pf, cue, model, violations, condition=True if exact else limits["singularity"])
     passed = not violations
     warnings = list(flight.warnings) + list(cue.warnings)
     if cue.events:
