@@ -141,13 +141,3 @@ def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> list[tuple[int, in
 def worst_utilisation(values: dict, limits: dict) -> float:
     """The largest utilisation of any limit anywhere (the pass/fail number)."""
     return max(float(np.max(v)) / limits[k] for k, v in values.items())
-
-
-def sample_utilisation(values: dict, limits: dict) -> NDArray:
-    """The largest utilisation of any limit and leg, per sample, shape (n,)."""
-    out = None
-    for k, v in values.items():
-        u = v / limits[k]
-        u = u if u.ndim == 1 else u.max(axis=1)
-        out = u if out is None else np.maximum(out, u)
-    return out

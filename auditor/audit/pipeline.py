@@ -2,6 +2,7 @@
 
 import dataclasses
 import hashlib
+import importlib
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -98,7 +99,7 @@ class _Evaluator:
             return keep(d, loads, lim.checked_values(pf, loads))
 
         with _timed(self.timings, "model (kinematics, dynamics, limits)"):
-            return map_chunks(chunk, len(demand.t_s))
+            return map_chunks(chunk, len(demand))
 
     def series(self, demand):
         """The reported run: checked values and the per-leg series, exact
@@ -329,7 +330,7 @@ def check(
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
     say = progress or (lambda stage: None)
     with _timed(timings, "importing the cueing (scipy.signal)"):
-        import cueing as _  # noqa: F401  (timed on its own: ~0.6 s, not part of reading)
+        importlib.import_module("cueing")  # on its own line: ~0.6 s, not part of reading
     say("reading the log")
     with _timed(timings, "reading the log"):
         flight, pf, params = _load_inputs(log, platform, cueing, system, component)
