@@ -28,6 +28,30 @@ def test_rotation_matches_scipy_zyx():
     np.testing.assert_allclose(frames.matrices_from_rpy(rpy), ref, rtol=0, atol=1e-15)
 
 
+def test_rotate_equals_the_matrices_and_trig_once_equals_trig_each_time():
+    """frames.rotate is R(rpy) v written out; every function given an
+    EulerTrig returns exactly what it returns for the angles themselves."""
+    rng = np.random.default_rng(3)
+    rpy, v, w, acc = (rng.uniform(-1.5, 1.5, size=(40, 3)) for _ in range(4))
+    R = frames.matrices_from_rpy(rpy)
+    c = np.array([0.1, -0.2, 0.3])
+    rv, rc = frames.rotate(rpy, v, c)
+    np.testing.assert_allclose(rv, np.einsum("nij,nj->ni", R, v), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rc, R @ c, rtol=0, atol=1e-15)
+    trig = frames.EulerTrig(rpy)
+    for fn, args in (
+        (frames.matrices_from_rpy, ()),
+        (frames.rate_matrices_from_rpy, ()),
+        (frames.body_rates_from_euler_rates, (w,)),
+        (frames.euler_rates_from_body_rates, (w,)),
+        (frames.rate_matrix_derivatives, (w,)),
+        (frames.body_accelerations_from_euler, (w, acc)),
+        (frames.euler_accelerations_from_body, (w, acc)),
+    ):
+        np.testing.assert_array_equal(fn(trig, *args), fn(rpy, *args), err_msg=fn.__name__)
+    np.testing.assert_array_equal(frames.rotate(trig, v)[0], rv)
+
+
 def test_euler_rate_maps_invert_each_other():
     rng = np.random.default_rng(2)
     rpy = rng.uniform(-1.2, 1.2, size=(100, 3))
