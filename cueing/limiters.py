@@ -103,6 +103,16 @@ def intervals(mask: NDArray) -> NDArray:
     return edges.reshape(-1, 2)
 
 
+def run_maxima(a: NDArray, runs: NDArray) -> NDArray:
+    """The largest value of ``a[start:stop]`` for each run of :func:`intervals`.
+
+    One ``reduceat`` over the run boundaries: the even slots reduce the
+    runs, the odd ones the gaps between them (discarded); a zero appended to
+    ``a`` lets the last run end at the end of the data.
+    """
+    return np.maximum.reduceat(np.append(a, 0.0), runs.ravel())[::2]
+
+
 def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:
     """One :class:`CueEvent` per run of True in ``mask``.
 
@@ -115,10 +125,16 @@ def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:
         The unlimited quantity whose peak magnitude is reported.
     limit : float
     """
+    runs = intervals(mask)
+    if runs.shape[0] == 0:
+        return []
     a = np.abs(np.asarray(value, dtype=float))
+    peaks = run_maxima(a, runs)
+    t = np.asarray(t_s, dtype=float)
+    limit = float(limit)
     return [
-        CueEvent(kind, channel, float(t_s[i0]), float(t_s[i1 - 1]), float(a[i0:i1].max()), float(limit))
-        for i0, i1 in intervals(mask)
+        CueEvent(kind, channel, t0, t1, peak, limit)
+        for t0, t1, peak in zip(t[runs[:, 0]].tolist(), t[runs[:, 1] - 1].tolist(), peaks.tolist())
     ]
 
 

@@ -14,6 +14,11 @@ def platform():
     return load_platform()
 
 
+def _pairs(runs):
+    """(first, last) index arrays as a list of pairs."""
+    return list(zip(runs[0].tolist(), runs[1].tolist()))
+
+
 def _heave(platform, t, amp, omega):
     z = platform.home[2] + amp * np.sin(omega * t)
     zeros = np.zeros_like(t)
@@ -57,8 +62,8 @@ def test_runs_merge_short_gaps_only():
     t = np.arange(20) * 0.02
     mask = np.zeros(20, bool)
     mask[[2, 3, 5, 6, 15]] = True  # gap of one sample (0.04 s) merges; 0.18 s does not
-    assert lim._runs(mask, t, 0.1) == [(2, 6), (15, 15)]
-    assert lim._runs(np.zeros(20, bool), t, 0.1) == []
+    assert _pairs(lim._runs(mask, t, 0.1)) == [(2, 6), (15, 15)]
+    assert _pairs(lim._runs(np.zeros(20, bool), t, 0.1)) == []
 
 
 def test_singular_forces_count_as_unbounded(platform):
@@ -117,6 +122,20 @@ def test_gap_of_exactly_the_merge_gap_merges_whatever_the_rounding():
         t = t0 + np.arange(100) / 50.0
         mask = np.zeros(100, bool)
         mask[[10, 11, 16, 17]] = True  # samples 11 and 16 are 5 samples = 0.1 s apart
-        assert lim._runs(mask, t, 0.1) == [(10, 17)]
+        assert _pairs(lim._runs(mask, t, 0.1)) == [(10, 17)]
         mask[16] = False  # 0.12 s apart: separate
-        assert lim._runs(mask, t, 0.1) == [(10, 11), (17, 17)]
+        assert _pairs(lim._runs(mask, t, 0.1)) == [(10, 11), (17, 17)]
+
+
+def test_run_peaks_equal_a_loop_over_the_runs():
+    """Violation peaks are found for all runs at once (reduceat); they equal
+    the first argmax of each run taken one by one, ties and run ends included."""
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        a = rng.integers(0, 4, size=rng.integers(1, 60)).astype(float)  # many ties
+        mask = rng.random(a.shape[0]) < 0.5
+        first, last = lim._runs(mask, np.arange(a.shape[0]) * 0.02, 0.05)
+        if first.shape[0] == 0:
+            continue
+        loop = [i0 + int(np.argmax(a[i0 : i1 + 1])) for i0, i1 in zip(first, last)]
+        assert lim._run_argmax(a, first, last).tolist() == loop

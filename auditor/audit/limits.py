@@ -104,29 +104,47 @@ def violation_intervals(t_s: NDArray, values: dict, limits: dict, merge_gap_s: f
         Sorted by start time; ``channel`` not yet attributed.
     """
     out = []
+    t = np.asarray(t_s, dtype=float)
     for name, v in values.items():
         over = v > limits[name]
         cols = over if over.ndim == 2 else over[:, None]
         vals = v if v.ndim == 2 else v[:, None]
         for leg in np.flatnonzero(cols.any(axis=0)):
-            for i0, i1 in _runs(cols[:, leg], t_s, merge_gap_s):
-                k = i0 + int(np.argmax(vals[i0 : i1 + 1, leg]))
-                out.append(
-                    Violation(
-                        limit=name,
-                        leg=int(leg) + 1 if v.ndim == 2 else None,
-                        t_start=float(t_s[i0]),
-                        t_end=float(t_s[i1]),
-                        t_peak=float(t_s[k]),
-                        peak=float(vals[k, leg]),
-                        limit_value=float(limits[name]),
-                    )
+            first, last = _runs(cols[:, leg], t, merge_gap_s)
+            peak = _run_argmax(vals[:, leg], first, last)
+            out += [
+                Violation(
+                    limit=name,
+                    leg=int(leg) + 1 if v.ndim == 2 else None,
+                    t_start=t0,
+                    t_end=t1,
+                    t_peak=tp,
+                    peak=x,
+                    limit_value=float(limits[name]),
                 )
+                for t0, t1, tp, x in zip(
+                    t[first].tolist(), t[last].tolist(), t[peak].tolist(), vals[peak, leg].tolist()
+                )
+            ]
     return sorted(out, key=lambda x: (x.t_start, x.limit, x.leg or 0))
 
 
-def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> list[tuple[int, int]]:
-    """(first, last) sample index of each run of True, closing small gaps."""
+def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
+    """Index of the first largest value of ``a[first:last + 1]``, per run."""
+    from cueing.limiters import run_maxima
+
+    peak = run_maxima(a, np.stack([first, last + 1], axis=1))
+    # every sample of every run, flat: its run and its index into a
+    length = last - first + 1
+    run = np.repeat(np.arange(first.shape[0]), length)
+    offset = np.arange(length.sum()) - np.repeat(np.cumsum(length) - length, length)
+    pos = first[run] + offset
+    at_peak = np.flatnonzero(a[pos] == peak[run])
+    return pos[at_peak[np.searchsorted(run[at_peak], np.arange(first.shape[0]))]]
+
+
+def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> tuple[NDArray, NDArray]:
+    """First and last sample index of each run of True, closing small gaps."""
     edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
     starts = np.flatnonzero(edges == 1)
     ends = np.flatnonzero(edges == -1) - 1
@@ -135,7 +153,7 @@ def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> list[tuple[int, in
         keep = gap > merge_gap_s + 1e-9  # a gap of exactly merge_gap_s merges, whatever the rounding of t
         starts = np.r_[starts[0], starts[1:][keep]]
         ends = np.r_[ends[:-1][keep], ends[-1]]
-    return list(zip(starts.tolist(), ends.tolist()))
+    return starts, ends
 
 
 def worst_utilisation(values: dict, limits: dict) -> float:
