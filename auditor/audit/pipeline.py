@@ -126,15 +126,15 @@ class _Evaluator:
         :func:`~auditor.platform.dynamics.inverse_dynamics`)."""
 
         def keep(d, loads, values):
-            return self.margins_of(values)
+            return self.margins_of(lim.utilisations(values, self.limits))
 
         return self._model(demand, self.limits["singularity"], keep)
 
-    def margins_of(self, values: dict) -> dict:
-        """:meth:`margins` from checked values."""
+    def margins_of(self, utilisations: dict) -> dict:
+        """:meth:`margins` from the utilisations of each limit (per sample and leg)."""
         util = excess = None
-        for name, v in values.items():
-            u = (v if v.ndim == 1 else v.max(axis=1)) / self.limits[name]
+        for name, v in utilisations.items():
+            u = v if v.ndim == 1 else v.max(axis=1)
             x = u - self._home_util[name]
             util = u if util is None else np.maximum(util, u)
             excess = x if excess is None else np.maximum(excess, x)
@@ -242,11 +242,12 @@ def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
     raise AssertionError("unreachable: the last round searches every sample")
 
 
-def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -> SuggestedScale:
+def suggest_scale(evaluator: _Evaluator, base_scale: float, main_util: dict) -> SuggestedScale:
     """Overall, translational-only and rotational-only scales (see module doc).
 
     Scales are absolute: a value to pass to ``--scale``, whatever
-    ``base_scale`` this run used (``main_values`` are that run's).
+    ``base_scale`` this run used (``main_util``, the utilisations of each
+    limit, are that run's).
     """
     ev = evaluator
     notes = []
@@ -261,7 +262,7 @@ def suggest_scale(evaluator: _Evaluator, base_scale: float, main_values: dict) -
         )
         return SuggestedScale(None, None, None, 0, tuple(notes))
     if base_scale == 1.0:
-        at_1 = ev.margins_of(main_values)
+        at_1 = ev.margins_of(main_util)
         w_full, excess_1 = float(at_1["utilisation"].max()), at_1["excess"]
     else:
         w_full, _, excess_1 = ev.worst(1.0, 1.0)
@@ -361,7 +362,9 @@ def check(
     singular = int(np.isnan(run["leg_force"]).any(axis=1).sum())
     if singular:
         warnings.append(f"{singular} samples are at a singular pose: their forces are unbounded")
+    summaries = lim.summaries(t, values, limits)
     util = lim.utilisations(values, limits)
+    del values, run["values"]  # the utilisations hold the same numbers from here on
     series = {
         "leg_length": run["leg_length"],
         "leg_speed": run["leg_speed"],
@@ -376,13 +379,12 @@ def check(
         "platform_joints_base": run["platform_joints_base"],
     }
     events = tuple(e.to_dict() for e in cue.events)
-    summaries = lim.summaries(t, values, limits)
     # The search holds cue runs of its own: free this run's cue channels
     # first, so the peak memory is not the sum of both.
-    del cue, run, util
+    del cue, run
     if suggest:
         with _timed(timings, "suggested scale (total)"):
-            suggested = suggest_scale(ev, scale, values)
+            suggested = suggest_scale(ev, scale, util)
     else:
         suggested = SuggestedScale(None, notes=("not searched (--no-suggest)",))
     warnings += list(suggested.notes) if suggested.overall is None and suggest else []
