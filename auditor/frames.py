@@ -77,20 +77,24 @@ def matrices_from_rpy(rpy: NDArray) -> NDArray:
         Maps body (P) coordinates to reference (B) coordinates.
     """
     rpy = euler_trig(rpy)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
-    cp, sp = rpy.yaw
     R = np.empty(rpy.shape[:-1] + (3, 3))
-    R[..., 0, 0] = cp * ct
-    R[..., 0, 1] = cp * st * sf - sp * cf
-    R[..., 0, 2] = cp * st * cf + sp * sf
-    R[..., 1, 0] = sp * ct
-    R[..., 1, 1] = sp * st * sf + cp * cf
-    R[..., 1, 2] = sp * st * cf - cp * sf
-    R[..., 2, 0] = -st
-    R[..., 2, 1] = ct * sf
-    R[..., 2, 2] = ct * cf
+    for i, row in enumerate(_rotation_rows(rpy)):
+        for j, entry in enumerate(row):
+            R[..., i, j] = entry
     return R
+
+
+def _rotation_rows(trig: EulerTrig) -> tuple:
+    """The entries of Eq 2's matrix, row by row, from the angles' sines and cosines."""
+    cf, sf = trig.roll
+    ct, st = trig.pitch
+    cp, sp = trig.yaw
+    st_sf, st_cf = st * sf, st * cf
+    return (
+        (cp * ct, cp * st_sf - sp * cf, cp * st_cf + sp * sf),
+        (sp * ct, sp * st_sf + cp * cf, sp * st_cf - cp * sf),
+        (-st, ct * sf, ct * cf),
+    )
 
 
 def rotate(rpy: NDArray, *vectors: NDArray) -> tuple[NDArray, ...]:
@@ -114,15 +118,7 @@ def rotate(rpy: NDArray, *vectors: NDArray) -> tuple[NDArray, ...]:
         Each vector in reference (B) coordinates, in the order given.
     """
     rpy = euler_trig(rpy)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
-    cp, sp = rpy.yaw
-    st_sf, st_cf = st * sf, st * cf
-    rows = (
-        (cp * ct, cp * st_sf - sp * cf, cp * st_cf + sp * sf),
-        (sp * ct, sp * st_sf + cp * cf, sp * st_cf - cp * sf),
-        (-st, ct * sf, ct * cf),
-    )
+    rows = _rotation_rows(rpy)
     out = []
     for v in vectors:
         v = np.asarray(v, dtype=float)
