@@ -113,7 +113,9 @@ def _scale_lines(s: dict) -> list[str]:
         out.append("  one channel alone: " + ", ".join(parts))
     if s.get("evaluations"):
         n = s["evaluations"]
-        out.append(f"  found in {n} evaluation{'s' * (n != 1)} of the full pipeline")
+        out.append(
+            f"  found in {n} run{'s' * (n != 1)} of the cueing over the whole flight (and the model where it can bind)"
+        )
     for note in s.get("notes", []):
         out += textwrap.wrap(str(note), WIDTH, initial_indent="  - ", subsequent_indent="    ")
     return out
