@@ -8,6 +8,8 @@ Measured in the same run, each as a separate process (so imports count):
    audit uses, to the end of the file (the usual script's floor);
 2. ``auditor check LOG --json F`` (with the suggested-scale search);
 3. the same with ``--rrd F``;
+4. auditor's own floor: a process that only imports scipy.signal (which
+   the cueing needs) and reads the log into a flight series, no audit;
 
 and prints the ratios, the peak resident memory of each auditor run and
 auditor's own stage profile (``--profile``). ``--hours N`` first writes an
@@ -39,6 +41,10 @@ PEAK = (
     "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, file=sys.stderr); "
     "sys.exit(p.returncode)"
 )
+
+
+# What any audit must do before its first cue: import the filters and read the log.
+FLOOR = "import sys, scipy.signal; from auditor.logs import read_flight; read_flight(sys.argv[1])"
 
 
 def timed(cmd):
@@ -77,6 +83,7 @@ def main():
         t_chk, rss_chk, prof, rc = timed([*auditor, "check", str(log), "--json", json_f, "-q", "--profile"])
         t_rrd, rss_rrd, _, _ = timed([*auditor, "check", str(log), "--json", json_f, "--rrd", rrd_f, "-q"])
         rrd_mb = os.path.getsize(rrd_f) / 2**20 if os.path.exists(rrd_f) else float("nan")
+    t_floor, _, _, _ = timed([sys.executable, "-c", FLOOR, str(log)])
     print(f"log: {log} ({size:.0f} MB, {args.hours} h)")
     print(f"pymavlink read (mavlink_connection + recv_match): {t_mav:8.2f} s{env_note}")
     print(
@@ -86,6 +93,10 @@ def main():
     print(
         f"auditor check --json --rrd:                        {t_rrd:8.2f} s  "
         f"= {t_rrd / t_mav:.3f} x pymavlink (target <= 0.2), peak RSS {rss_rrd:.0f} MB, .rrd {rrd_mb:.0f} MiB"
+    )
+    print(
+        f"floor: import scipy.signal + read_flight:          {t_floor:8.2f} s  "
+        f"= {t_floor / t_mav:.3f} x pymavlink (no cueing or model yet)"
     )
     print("\n".join(line for line in prof.splitlines() if not line.startswith("auditor: warning")))
 
