@@ -184,3 +184,23 @@ def test_gap_and_low_rate_are_reported(tmp_path):
     assert any("too slow for a faithful audit" in w for w in s.warnings)
     assert any("gap" in w and "5 s" in w for w in s.warnings)
     assert s.clock["gaps"] >= 1
+
+
+def test_crcs_of_frames_of_every_length_at_once_equal_pymavlink():
+    """frame_crcs runs all frames together, longest first, two bytes a step;
+    for random spans (odd and even), offsets (both parities) and CRC_EXTRA
+    bytes it must equal pymavlink's x25crc frame by frame."""
+    from pymavlink.generator.mavcrc import x25crc
+
+    from auditor.logs.crc import crc_bytes, frame_crcs
+
+    rng = np.random.default_rng(8)
+    data = rng.integers(0, 256, 20000, dtype=np.uint8)
+    data[-300:] = 0  # padding after the last frame
+    first = rng.integers(0, 19000, 500)
+    span = rng.integers(0, 290, 500)
+    extra = rng.integers(0, 256, 500, dtype=np.uint8)
+    got = frame_crcs(data, first, span, extra)
+    for f, s, e, g in zip(first.tolist(), span.tolist(), extra.tolist(), got.tolist()):
+        buf = data[f : f + s].tobytes() + bytes([e])
+        assert g == x25crc(buf).crc == crc_bytes(buf)

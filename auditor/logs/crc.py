@@ -2,10 +2,12 @@
 
 pymavlink's ``x25crc`` checks one frame per call; a one-hour telemetry log
 holds about a million frames, so a Python call per frame would dominate
-the read. Here the frames are grouped by checked length and the CRC state
-of every frame in a group is advanced together, two bytes per numpy step,
-with a 65536-entry table (the 16-bit state is fully shifted out by two
-input bytes, so one table look-up replaces two byte steps).
+the read. Here the CRC state of every frame is advanced together, two bytes
+per numpy step, with a 65536-entry table (the 16-bit state is fully
+shifted out by two input bytes, so one table look-up replaces two byte
+steps). Frames are sorted by length, longest first, so at each step the
+frames still running are a prefix of the arrays: about 140 numpy steps for
+a whole log, whatever its mix of message lengths.
 """
 
 import numpy as np
@@ -54,21 +56,21 @@ def crc_bytes(buf: bytes, crc: int = 0xFFFF) -> int:
 def frame_crcs(
     data: NDArray[np.uint8],
     first: NDArray[np.int64],
-    span: int,
+    span,
     extra: NDArray[np.uint8],
 ) -> NDArray[np.uint16]:
-    """CRCs of many frames that cover the same number of bytes.
+    """CRCs of many frames at once.
 
     Parameters
     ----------
     data : ndarray of uint8, shape (N,)
-        The whole file, with at least ``span + 1`` bytes of padding after
-        the last frame checked.
+        The whole file, with at least 2 bytes of padding after the last
+        frame checked.
     first : ndarray of int64, shape (n,)
         Offset of the first checked byte of each frame (the byte after the
         magic marker).
-    span : int
-        Number of checked bytes in each frame (header after the marker and
+    span : int or ndarray of int, shape (n,)
+        Number of checked bytes of each frame (header after the marker and
         payload).
     extra : ndarray of uint8, shape (n,)
         The message type's CRC_EXTRA byte, appended after the checked bytes.
@@ -83,6 +85,8 @@ def frame_crcs(
     ``data`` (even and odd offsets), so no word array is built: a frame's
     parity never changes as it advances two bytes at a time.
     """
+    first = np.asarray(first, dtype=np.int64)
+    span = np.broadcast_to(np.asarray(span, dtype=np.int64), first.shape)
     crc = np.full(first.shape, 0xFFFF, dtype=np.uint16)
     m = (data.shape[0] - 1) // 2 * 2
     even = data[:m].view("<u2")
@@ -91,14 +95,18 @@ def frame_crcs(
         sel = np.flatnonzero((first & 1) == parity)
         if sel.shape[0] == 0:
             continue
+        sel = sel[np.argsort(-(span[sel] // 2), kind="stable")]  # longest first
+        steps = span[sel] // 2
+        # frames still running at word step j: those with more than j steps, a prefix
+        running = sel.shape[0] - np.searchsorted(steps[::-1], np.arange(steps[0]), side="right")
         c = crc[sel]
         idx = first[sel] >> 1
-        for _ in range(span // 2):
-            np.bitwise_xor(c, words[idx], out=c)
-            c = _T16[c]
-            idx += 1
+        for j, a in enumerate(running.tolist()):
+            c[:a] = _T16[c[:a] ^ words[idx[:a] + j]]
         crc[sel] = c
-    if span % 2:
-        crc = (crc >> 8) ^ _T8[(crc ^ data[first + span - 1]) & 0xFF]
+    tail = np.flatnonzero(span % 2)  # the odd last byte
+    if tail.shape[0]:
+        c = crc[tail]
+        crc[tail] = (c >> 8) ^ _T8[(c ^ data[first[tail] + span[tail] - 1]) & 0xFF]
     crc = (crc >> 8) ^ _T8[(crc ^ extra) & 0xFF]
     return crc.astype(np.uint16)

@@ -13,7 +13,7 @@ The walk is vectorised rather than byte-by-byte:
    id and version follow from the header bytes, read for all candidates
    at once;
 2. candidates whose id pymavlink knows and whose frame fits in the file are
-   CRC-checked with the id's CRC_EXTRA (:func:`auditor.logs.crc.frame_crcs`);
+   CRC-checked with the id's CRC_EXTRA, all at once (:func:`auditor.logs.crc.frame_crcs`);
 3. frames that pass and do not overlap an earlier accepted record (its
    8-byte stamp included) are the records. Only when two passing
    candidates overlap (a chance CRC match inside another frame or inside
@@ -149,24 +149,11 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
 
     ok = np.zeros(cand.shape, dtype=bool)
     if check.any():
-        ci = np.flatnonzero(check)
-        span = hdr[ci] - 1 + plen[ci]
-        order = np.argsort(span, kind="stable")
-        ci, span = ci[order], span[order]
-        bounds = np.flatnonzero(np.diff(span)) + 1
-
-        def check_group(grp):
-            k = ci[grp]
-            got = frame_crcs(pad, cand[k] + 1, int(span[grp[0]]), extras[pos[k]])
-            crc_at = cand[k] + hdr[k] + plen[k]
-            sent = pad[crc_at].astype(np.uint16) | (pad[crc_at + 1].astype(np.uint16) << 8)
-            return k, got == sent
-
-        groups = [g for g in np.split(np.arange(ci.shape[0]), bounds) if g.shape[0]]
-        # the groups are independent and numpy releases the GIL inside each step
-        with ThreadPoolExecutor(min(len(groups), os.cpu_count() or 1)) as pool:
-            for k, good in pool.map(check_group, groups):
-                ok[k] = good
+        k = np.flatnonzero(check)
+        crc_at = cand[k] + hdr[k] + plen[k]
+        sent = pad[crc_at].astype(np.uint16) | (pad[crc_at + 1].astype(np.uint16) << 8)
+        got = _crcs_on_all_cores(pad, cand[k] + 1, hdr[k] - 1 + plen[k], extras[pos[k]])
+        ok[k] = got == sent
 
     vi = np.flatnonzero(ok)
     vs, ve = cand[vi], cand[vi] + total[vi]
@@ -242,6 +229,23 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
         unknown_frames=int(unk.shape[0]),
         unknown_ids=unknown_ids,
     )
+
+
+#: Frames below which the CRCs are computed on one thread (a second one
+#: costs more than it saves).
+PARALLEL_CRC_FRAMES = 50_000
+
+
+def _crcs_on_all_cores(data, first, span, extra):
+    """:func:`frame_crcs`, the frames split between two threads when there
+    are many (numpy releases the GIL inside each step)."""
+    n = first.shape[0]
+    if n < PARALLEL_CRC_FRAMES or (os.cpu_count() or 1) < 2:
+        return frame_crcs(data, first, span, extra)
+    parts = (slice(0, n // 2), slice(n // 2, n))
+    with ThreadPoolExecutor(2) as pool:
+        halves = list(pool.map(lambda sl: frame_crcs(data, first[sl], span[sl], extra[sl]), parts))
+    return np.concatenate(halves)
 
 
 def _resolve_overlaps(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
