@@ -23,6 +23,7 @@ The transfer functions (``w = 2 pi f``, ``z`` damping):
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -93,9 +94,17 @@ class ContinuousFilter:
         -------
         sos : ndarray, shape (m, 6)
         """
-        z, p, k = signal.tf2zpk(self.b, self.a)
-        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
-        return signal.zpk2sos(zd, pd, kd)
+        return _bilinear_sos(self.b, self.a, float(fs)).copy()  # scipy's sosfilt wants it writable
+
+
+@lru_cache(maxsize=256)
+def _bilinear_sos(b: tuple, a: tuple, fs: float) -> NDArray:
+    """Tustin discretisation as sos; cached, since every run of the washout
+    (several in one audit's scale search) designs the same filters, and the
+    design costs more than filtering a short flight."""
+    z, p, k = signal.tf2zpk(b, a)
+    zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
+    return signal.zpk2sos(zd, pd, kd)
 
 
 def _omega(cutoff_hz: float) -> float:
