@@ -5,6 +5,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.runs import intervals, run_maxima
+
 
 def soft_limit(x: NDArray, limit, linear_fraction: float):
     """Smooth limiter: linear up to a knee, then a tanh bend to ``limit``.
@@ -88,29 +90,6 @@ class CueEvent:
             "peak": self.peak,
             "limit": self.limit,
         }
-
-
-def intervals(mask: NDArray) -> NDArray:
-    """Runs of True in a boolean mask as ``(start, stop)`` index pairs.
-
-    Returns
-    -------
-    runs : ndarray of int, shape (m, 2)
-        ``mask[start:stop]`` is all True, maximal.
-    """
-    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
-    edges = np.flatnonzero(m[1:] != m[:-1])
-    return edges.reshape(-1, 2)
-
-
-def run_maxima(a: NDArray, runs: NDArray) -> NDArray:
-    """The largest value of ``a[start:stop]`` for each run of :func:`intervals`.
-
-    One ``reduceat`` over the run boundaries: the even slots reduce the
-    runs, the odd ones the gaps between them (discarded); a zero appended to
-    ``a`` lets the last run end at the end of the data.
-    """
-    return np.maximum.reduceat(np.append(a, 0.0), runs.ravel())[::2]
 
 
 def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:

@@ -85,7 +85,7 @@ def jsonable(x):
         return x
     if t is dict or isinstance(x, Mapping):
         return {str(k): jsonable(v) for k, v in x.items()}
-    if t is list or t is tuple:
+    if isinstance(x, list | tuple):
         return [jsonable(v) for v in x]
     if isinstance(x, np.bool_):
         return bool(x)
@@ -96,6 +96,4 @@ def jsonable(x):
         return x if math.isfinite(x) else None
     if isinstance(x, np.ndarray):
         return jsonable(x.tolist())
-    if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
     raise TypeError(f"cannot write a {type(x).__name__} into a JSON report")

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit.result import LimitSummary, Violation
+from auditor.runs import intervals, run_maxima
 
 #: Runs of violating samples this close or closer (from the last sample of
 #: one to the first of the next) are reported as one interval, so a signal
@@ -131,8 +132,6 @@ def violation_intervals(t_s: NDArray, values: dict, limits: dict, merge_gap_s: f
 
 def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
     """Index of the first largest value of ``a[first:last + 1]``, per run."""
-    from cueing.limiters import run_maxima
-
     peak = run_maxima(a, np.stack([first, last + 1], axis=1))
     # every sample of every run, flat: its run and its index into a
     length = last - first + 1
@@ -145,9 +144,8 @@ def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
 
 def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> tuple[NDArray, NDArray]:
     """First and last sample index of each run of True, closing small gaps."""
-    edges = np.diff(np.r_[0, mask.astype(np.int8), 0])
-    starts = np.flatnonzero(edges == 1)
-    ends = np.flatnonzero(edges == -1) - 1
+    starts, stops = intervals(mask).T
+    ends = stops - 1
     if starts.size > 1:
         gap = t_s[starts[1:]] - t_s[ends[:-1]]
         keep = gap > merge_gap_s + 1e-9  # a gap of exactly merge_gap_s merges, whatever the rounding of t

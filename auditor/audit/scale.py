@@ -49,7 +49,7 @@ def search_scale(
         return 1.0
     if w_zero > 1.0:
         return None
-    points = {0.0: w_zero, 1.0: w_full} if k_full == 1.0 else {0.0: w_zero, k_full: w_full}
+    points = {0.0: w_zero, k_full: w_full}
 
     def at(k):
         if k not in points:

@@ -1,0 +1,32 @@
+"""Runs of True in a boolean mask over samples, and values over each run.
+
+Shared by the cue events (:mod:`cueing.limiters`) and the violation
+intervals (:mod:`auditor.audit.limits`); everything is vectorised over the
+runs, so a flight with thousands of them costs a few numpy calls.
+"""
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def intervals(mask: NDArray) -> NDArray:
+    """Runs of True in a boolean mask as ``(start, stop)`` index pairs.
+
+    Returns
+    -------
+    runs : ndarray of int, shape (m, 2)
+        ``mask[start:stop]`` is all True, maximal.
+    """
+    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    edges = np.flatnonzero(m[1:] != m[:-1])
+    return edges.reshape(-1, 2)
+
+
+def run_maxima(a: NDArray, runs: NDArray) -> NDArray:
+    """The largest value of ``a[start:stop]`` for each run of :func:`intervals`.
+
+    One ``reduceat`` over the run boundaries: the even slots reduce the
+    runs, the odd ones the gaps between them (discarded); a zero appended to
+    ``a`` lets the last run end at the end of the data.
+    """
+    return np.maximum.reduceat(np.append(a, 0.0), runs.ravel())[::2]
