@@ -5,6 +5,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.errors import ShapeError
 from auditor.validate import check_array, check_times, frozen
 
 
@@ -42,6 +43,11 @@ class FlightSeries:
         The original clock: ``"field"`` (e.g. ``"time_boot_ms"``) and
         ``"t0_s"``, the vehicle-clock time (s) at ``t_s = 0``, plus counts of
         ``"resets"``, ``"steps_back"``, ``"duplicates"`` and ``"gaps"``.
+    segments : tuple of (int, int)
+        Half-open sample ranges ``(start, stop)`` that cover ``0..n`` in
+        order. Within a segment ``t_s`` is uniform; between two segments
+        lies a gap in the log too long to bridge, where ``t_s`` jumps by the
+        gap's real length and no samples exist. Default: one segment.
     """
 
     t_s: NDArray[np.float64]
@@ -54,6 +60,7 @@ class FlightSeries:
     native_rate_hz: dict = field(default_factory=dict)
     faithful: bool = True
     clock: dict = field(default_factory=dict)
+    segments: tuple = ()
 
     def __post_init__(self):
         t = check_times(self.t_s)
@@ -62,6 +69,36 @@ class FlightSeries:
         for name in ("rpy", "omega_body", "f_body"):
             object.__setattr__(self, name, frozen(check_array(getattr(self, name), name, (n, 3))))
         object.__setattr__(self, "warnings", tuple(self.warnings))
+        object.__setattr__(self, "segments", check_segments(self.segments, n))
+
+    @property
+    def gaps(self) -> tuple:
+        """The gaps between segments, as ``(t_last_s, t_next_s)`` pairs of ``t_s``.
+
+        ``t_last_s`` is the last sample before the gap, ``t_next_s`` the
+        first after it.
+        """
+        return tuple((float(self.t_s[a - 1]), float(self.t_s[a])) for a, _ in self.segments[1:])
 
     def __len__(self) -> int:
         return self.t_s.shape[0]
+
+
+def check_segments(segments, n: int) -> tuple:
+    """Validate half-open ``(start, stop)`` ranges that tile ``0..n``.
+
+    An empty ``segments`` means one segment, ``((0, n),)``.
+
+    Raises
+    ------
+    ShapeError
+        When the ranges are empty, overlap, leave samples out or run past n.
+    """
+    if not segments:
+        return ((0, n),)
+    out = tuple((int(a), int(b)) for a, b in segments)
+    ok = out[0][0] == 0 and out[-1][1] == n and all(a < b for a, b in out)
+    ok = ok and all(b == a2 for (_, b), (a2, _) in zip(out[:-1], out[1:]))
+    if not ok:
+        raise ShapeError(f"expected (start, stop) ranges that tile 0..{n} in order, got {out}, for `segments`")
+    return out
