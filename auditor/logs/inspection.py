@@ -8,7 +8,7 @@ import numpy as np
 
 from auditor.errors import LogFormatError
 from auditor.logs.sniff import detect_format
-from auditor.logs.streams import clean_clock, find_gaps, median_rate_hz
+from auditor.logs.streams import clean_clock, median_rate_hz
 
 
 @dataclass(frozen=True)
@@ -36,9 +36,12 @@ class LogInspection:
     faithful : bool or None
         Whether the series supports a faithful audit (None: no series).
     gaps : list of dict
-        ``quantity``, ``t_s`` (start, from the series start), ``length_s``.
+        ``quantity``, ``t_s`` (start, in series time), ``length_s``,
+        ``bridged`` (False: too long, the series is split there).
     clock : dict
-        Clock field, resets, steps back, duplicates.
+        As ``FlightSeries.clock``: clock field, resets of the vehicle
+        (counted once, not per quantity), steps back, duplicates, stale
+        samples, outliers (once per clock), gaps, ``gap_list``.
     skipped_bytes, skipped_regions : int
         Bytes outside any valid record, and in how many runs.
     warnings : list of str
@@ -92,10 +95,12 @@ class LogInspection:
             c = self.clock
             lines.append(
                 f"clock: {c.get('field', '')}: {c.get('resets', 0)} reset(s), {c.get('steps_back', 0)} step(s) back, "
-                f"{c.get('duplicates', 0)} duplicate(s), {len(self.gaps)} gap(s)"
+                f"{c.get('duplicates', 0)} duplicate(s), {c.get('stale', 0)} stale, {c.get('outliers', 0)} outlier(s), "
+                f"{len(self.gaps)} gap(s), {len(c.get('gap_list', []))} not bridged"
             )
         for g in self.gaps[:20]:
-            lines.append(f"   gap in {g['quantity']}: {g['length_s']:.3f} s at t = {g['t_s']:.3f} s")
+            how = "bridged" if g.get("bridged", True) else "series split"
+            lines.append(f"   gap in {g['quantity']}: {g['length_s']:.3f} s at t = {g['t_s']:.3f} s ({how})")
         if len(self.gaps) > 20:
             lines.append(f"   ... and {len(self.gaps) - 20} more")
         if self.faithful is not None:
@@ -110,7 +115,10 @@ class LogInspection:
 def _rate(t: np.ndarray) -> float:
     if t.shape[0] < 2:
         return 0.0
-    c = clean_clock(t)
+    try:
+        c = clean_clock(t)
+    except LogFormatError:  # a clock that steps back throughout has no rate to speak of
+        return 0.0
     return round(median_rate_hz(c.t_s[c.keep]), 3)
 
 
@@ -232,10 +240,10 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
     if series is not None:
         if fmt == "csv":
             inv["messages"] = [{"name": "rows", "count": len(series), "rate_hz": series.native_rate_hz["attitude"]}]
-        t0 = series.clock.get("t0_s", 0.0)
         extra = dict(sources=dict(series.sources), native_rate_hz=dict(series.native_rate_hz),
                      faithful=series.faithful, clock=dict(series.clock))  # fmt: skip
-        gaps = _series_gaps(p, fmt, system, component, t0)
+        gaps = [{"quantity": q, "t_s": t, "length_s": length, "bridged": bridged}
+                for q, t, length, bridged in series.clock.get("quantity_gaps", [])]  # fmt: skip
     warns = list(inv["warnings"])
     if series is not None:
         warns += [w for w in series.warnings if w not in warns]
@@ -246,32 +254,3 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
         skipped_bytes=inv["skipped_bytes"], skipped_regions=inv["skipped_regions"],
         warnings=warns, error=error, **extra,
     )  # fmt: skip
-
-
-def _series_gaps(p, fmt, system, component, t0):
-    """Gaps of each chosen source, with times from the series start."""
-    from auditor.logs.streams import QUANTITIES
-
-    if fmt == "tlog":
-        from auditor.logs.tlog_reader import open_tlog
-        from auditor.logs.tlog_series import choose_vehicle, tlog_streams
-
-        frames = open_tlog(p)
-        streams = tlog_streams(frames, *choose_vehicle(frames, system, component)[:2])
-    elif fmt == "dataflash":
-        from auditor.logs.dataflash import dataflash_streams, read_dataflash
-
-        streams = dataflash_streams(read_dataflash(p))
-    elif fmt == "ulog":
-        from auditor.logs.ulog import open_ulog, ulog_streams
-
-        streams = ulog_streams(open_ulog(p), p.name)
-    else:
-        return []
-    out = []
-    for q in QUANTITIES:
-        s = streams[q]
-        c = clean_clock(s.t_s, s.receive_s)
-        for start, length in find_gaps(c.t_s[c.keep]):
-            out.append({"quantity": q, "t_s": round(start - t0, 6), "length_s": round(length, 6)})
-    return out

@@ -1,25 +1,31 @@
-"""From raw per-message streams to one FlightSeries on a uniform time base.
+"""From raw per-message streams to one FlightSeries on a common time base.
 
 Every reader reduces its log to three :class:`Stream` objects (attitude,
 body rates, specific force), each with the vehicle's own clock. This module
 does what is common to all formats:
 
-1. **clock cleaning** (:func:`clean_clock`): a step back of more than
-   ``RESET_S`` is a reset (reboot) and starts a new segment; within a
-   segment a sample whose time is not later than every earlier one (a
-   duplicate or a small step back) is dropped and counted. Segments are laid
-   end to end: the gap between them is the receive-clock gap when the log
-   has one (tlog), else one median interval.
-2. **alignment**: streams on different clock bases (e.g. boot time and
-   Unix time) are put on the attitude stream's base through the receive
-   clock; streams on the same base are left alone.
-3. **resampling** (:func:`resample`) onto ``t_s = k / rate_hz`` over the
-   span every quantity covers. A source faster than 1.5 times the rate is
-   averaged over each output interval (a box filter, so vibration does not
-   alias into the cue); a slower one is interpolated linearly, and the
-   series says so in ``warnings``. Angles are unwrapped before either; yaw
-   stays unwrapped (continuous) in the result, roll is wrapped back to
-   (-pi, pi].
+1. **clock cleaning and one time base** (:mod:`auditor.logs.timebase`):
+   isolated outlier stamps, stale (late or repeated) samples, duplicates and
+   small steps back are dropped and counted; a step back to a new boot is a
+   reset. Every boot gets ONE offset, shared by all quantities of the
+   vehicle and estimated from all streams together, so samples the vehicle
+   stamped with the same time land on the same series time. Streams on
+   different clock bases (boot time and Unix time) are aligned through the
+   receive clock, and only they.
+2. **segments**: a quantity's gap up to :data:`MAX_BRIDGE_S` (or up to
+   ``GAP_FACTOR`` of its own median intervals, for a slow stream) is bridged
+   by interpolation, with a warning; a longer one ends a segment. The
+   series covers the stretches where every quantity is present; stretches
+   shorter than :data:`MIN_SEGMENT_S` are dropped with a warning. Nothing is
+   allocated for a gap.
+3. **resampling** (:func:`resample`) onto ``t_s = t_seg + k / rate_hz``
+   within each segment (``t_seg`` its start on the common time base, so
+   ``t_s`` jumps by the gap's real length between segments). A source
+   faster than 1.5 times the rate is averaged over each output interval (a
+   box filter, so vibration does not alias into the cue); a slower one is
+   interpolated linearly, and the series says so in ``warnings``. Angles
+   are unwrapped before either; yaw stays unwrapped (continuous) in the
+   result, roll and pitch are wrapped back to (-pi, pi].
 """
 
 from dataclasses import dataclass
@@ -29,6 +35,16 @@ from numpy.typing import NDArray
 
 from auditor.errors import LogFormatError
 from auditor.logs.series import FlightSeries
+from auditor.logs.timebase import (
+    RESET_S,
+    CleanClock,
+    align_by_receive,
+    clean_clock,
+    common_time,
+    different_base,
+)
+
+__all__ = ["RESET_S", "CleanClock", "Stream", "assemble_series", "clean_clock", "find_gaps", "resample"]
 
 DEFAULT_RATE_HZ = 50.0
 """Default output rate: well above the 0.1-5 Hz band washout filters and
@@ -38,8 +54,17 @@ MIN_FAITHFUL_RATE_HZ = 10.0
 """Below this source rate an audit is not faithful: motion above half the
 rate (5 Hz at 10 Hz), which drives actuator speed and force, is absent."""
 
-RESET_S = 1.0
-"""A step back in vehicle time larger than this is a clock reset (reboot)."""
+MAX_BRIDGE_S = 1.0
+"""The faithfulness limit for gaps, s: a longer gap is not bridged (for a
+stream slower than GAP_FACTOR / MAX_BRIDGE_S, not one longer than
+GAP_FACTOR of its intervals); the series is split there."""
+
+MIN_SEGMENT_S = 0.25
+MIN_SEGMENT_SAMPLES = 3
+"""A stretch shorter than MIN_SEGMENT_S, or with fewer output samples, is too short to audit and dropped."""
+
+MAX_SERIES_SAMPLES = 20_000_000
+"""A series of more samples (111 h at 50 Hz, 1.6 GB) is refused before it is allocated."""
 
 GAP_FACTOR = 5.0
 GAP_MIN_S = 0.2
@@ -74,77 +99,6 @@ class Stream:
     clock_field: str = ""
 
 
-@dataclass(frozen=True)
-class CleanClock:
-    """Result of :func:`clean_clock`.
-
-    Attributes
-    ----------
-    keep : ndarray of bool, shape (n,)
-        Samples kept (strictly increasing time within and across segments).
-    t_s : ndarray, shape (n,)
-        Continuous time, s, on the first segment's clock (for all samples;
-        only ``t_s[keep]`` is strictly increasing).
-    resets, steps_back, duplicates : int
-    segment_offsets_s : tuple of float
-        Offset added to each segment's vehicle time.
-    """
-
-    keep: NDArray[np.bool_]
-    t_s: NDArray[np.float64]
-    resets: int
-    steps_back: int
-    duplicates: int
-    segment_offsets_s: tuple
-
-
-def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
-    """Make a vehicle clock strictly increasing, keeping resets in order.
-
-    Parameters
-    ----------
-    t_s : array_like, shape (n,)
-        Vehicle time of each sample in file order, s.
-    receive_s : array_like, shape (n,), optional
-        Receive time of each sample, s; places segments after a reset.
-    reset_s : float
-        A step back larger than this starts a new segment.
-
-    Returns
-    -------
-    CleanClock
-    """
-    t = np.asarray(t_s, dtype=np.float64)
-    n = t.shape[0]
-    if n == 0:
-        return CleanClock(np.zeros(0, bool), t, 0, 0, 0, ())
-    d = np.diff(t)
-    starts = np.concatenate(([0], np.flatnonzero(d < -reset_s) + 1, [n]))
-    good = d[(d > 0) & (d < 10)]
-    median_dt = float(np.median(good)) if good.size else 0.02
-    out = t.copy()
-    offsets = []
-    last = -np.inf
-    last_recv = None
-    for a, b in zip(starts[:-1], starts[1:]):
-        if a == 0:
-            off = 0.0
-        else:
-            gap = median_dt
-            if receive_s is not None:
-                gap = max(gap, float(receive_s[a] - last_recv))
-            off = last + gap - t[a]
-        out[a:b] = t[a:b] + off
-        offsets.append(off)
-        last = float(np.max(out[a:b]))
-        last_recv = None if receive_s is None else float(np.max(receive_s[a:b]))
-    prev_max = np.concatenate(([-np.inf], np.maximum.accumulate(out)[:-1]))
-    keep = out > prev_max
-    dup = int(np.count_nonzero(out == prev_max))
-    back = int(np.count_nonzero(out < prev_max))
-    return CleanClock(keep, out, len(offsets) - 1, back, dup, tuple(offsets))
-
-
 def find_gaps(t_s: NDArray, min_gap_s: float | None = None) -> list[tuple[float, float]]:
     """Intervals with no samples, as (start, length) in s.
 
@@ -167,7 +121,7 @@ def median_rate_hz(t_s: NDArray) -> float:
     return float(1.0 / np.median(d)) if d.size else 0.0
 
 
-def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float) -> NDArray:
+def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src_rate_hz=None) -> NDArray:
     """Values on a uniform grid: box average or linear interpolation.
 
     Parameters
@@ -180,6 +134,8 @@ def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float) -> 
         Uniform output times, s, within ``[t_src[0], t_src[-1]]``.
     rate_hz : float
         Output rate (``1 / (t_out[1] - t_out[0])``).
+    src_rate_hz : float, optional
+        The source's rate, Hz, when known (default: its median rate here).
 
     Returns
     -------
@@ -190,7 +146,7 @@ def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float) -> 
     """
     x_src = np.asarray(x_src, dtype=np.float64)
     out = np.column_stack([np.interp(t_out, t_src, x_src[:, k]) for k in range(x_src.shape[1])])
-    if median_rate_hz(t_src) > 1.5 * rate_hz:
+    if (median_rate_hz(t_src) if src_rate_hz is None else src_rate_hz) > 1.5 * rate_hz:
         h = 0.5 / rate_hz
         lo = np.searchsorted(t_src, t_out - h, side="left")
         hi = np.searchsorted(t_src, t_out + h, side="left")
@@ -201,12 +157,117 @@ def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float) -> 
     return out
 
 
-def _clock_base_offset(ref: Stream, other: Stream) -> float:
-    """Offset to add to ``other``'s clock to put it on ``ref``'s base."""
-    if ref.receive_s is None or other.receive_s is None:
-        return 0.0
-    d = float(np.median(ref.receive_s - ref.t_s) - np.median(other.receive_s - other.t_s))
-    return d if abs(d) > 1.0 else 0.0
+def _intersect(a: list, b: list) -> list:
+    """Intersection of two sorted lists of disjoint closed intervals ``(start, stop)``."""
+    out, i, j = [], 0, 0
+    while i < len(a) and j < len(b):
+        lo, hi = max(a[i][0], b[j][0]), min(a[i][1], b[j][1])
+        if lo <= hi:
+            out.append((lo, hi))
+        if a[i][1] < b[j][1]:
+            i += 1
+        else:
+            j += 1
+    return out
+
+
+def _clock_counts(cleaned: dict) -> dict:
+    """Steps back, duplicates, stale samples and outliers, counted once per clock (not per quantity)."""
+    out = {"steps_back": 0, "duplicates": 0, "stale": 0, "outliers": 0}
+    seen = []
+    for q in QUANTITIES:
+        t, c = cleaned[q]["t_raw"], cleaned[q]["clean"]
+        if any(t.shape == u.shape and np.array_equal(t, u) for u in seen):
+            continue  # the same message's clock (attitude and rates from ATTITUDE)
+        seen.append(t)
+        for k in out:
+            out[k] += getattr(c, k)
+    return out
+
+
+def _clean_all(streams: dict, name: str, warns: list) -> dict:
+    """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`)."""
+    cleaned = {}
+    for q in QUANTITIES:
+        s = streams[q]
+        t_all = np.asarray(s.t_s, dtype=np.float64)
+        v_all = np.asarray(s.values, dtype=np.float64)
+        finite = np.isfinite(t_all) & np.all(np.isfinite(v_all), axis=1)
+        if not finite.all():
+            warns.append(f"{q}: dropped {int(np.count_nonzero(~finite))} samples with NaN or infinite values")
+        t, v = t_all[finite], v_all[finite]
+        r = None if s.receive_s is None else np.asarray(s.receive_s, dtype=np.float64)[finite]
+        try:
+            c = clean_clock(t)
+        except LogFormatError as e:
+            raise LogFormatError(f"{name}: {q} ({s.source}): {e}") from None
+        if np.count_nonzero(c.keep) < 2:
+            raise LogFormatError(f"{name}: too few usable {q} samples ({int(np.count_nonzero(c.keep))}) from {s.source}")
+        if c.stale or c.outliers or c.steps_back or c.duplicates:
+            warns.append(
+                f"{q} ({s.source}): dropped {c.outliers} isolated outlier stamp(s) (far ahead of their neighbours), "
+                f"{c.stale} stale sample(s) (a step back into the time already covered: late or repeated data), "
+                f"{c.steps_back} small step(s) back and {c.duplicates} duplicate time(s)"
+            )
+        cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c}
+    return cleaned
+
+
+def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tuple]:
+    """Each quantity's kept samples on the attitude stream's time base, one offset per boot.
+
+    Returns ``({q: (T, values)}, boots, boot_offsets_s)``.
+    """
+    ref = cleaned["attitude"]
+    t_ref_kept = ref["t_raw"][ref["clean"].keep]
+    same = [q for q in QUANTITIES
+            if not different_base(cleaned[q]["t_raw"][cleaned[q]["clean"].keep], t_ref_kept)]  # fmt: skip
+    ct = common_time({q: (cleaned[q]["t_raw"], cleaned[q]["r"], cleaned[q]["clean"].keep, cleaned[q]["clean"].boot)
+                      for q in same})  # fmt: skip
+    warns.extend(ct.warnings)
+    out = {}
+    for q in same:
+        c = cleaned[q]["clean"]
+        k = c.keep
+        out[q] = (cleaned[q]["t_raw"][k] + ct.offsets[q][c.boot[k]], cleaned[q]["v"][k], cleaned[q]["r"])
+    T_ref = out["attitude"][0]
+    r_ref = None if ref["r"] is None else ref["r"][ref["clean"].keep]
+    for q in QUANTITIES:
+        if q in same:
+            continue
+        c, t, r = cleaned[q]["clean"], cleaned[q]["t_raw"], cleaned[q]["r"]
+        what = f"{name}: {q} and attitude are on different clock bases (median {np.median(t[c.keep]):.6g} s and " \
+               f"{np.median(t_ref_kept):.6g} s)"  # fmt: skip
+        if r is None or r_ref is None:
+            raise LogFormatError(f"{what} and the log has no receive clock to align them")
+        T = np.empty(0)
+        vals = []
+        for b in range(int(c.boot[c.keep].max()) + 1):
+            sel = c.keep & (c.boot == b)
+            off = align_by_receive(T_ref, r_ref, t[sel], r[sel])
+            if off is None:
+                raise LogFormatError(f"{what} and they do not overlap in receive time")
+            T = np.concatenate((T, t[sel] + off))
+            vals.append(cleaned[q]["v"][sel])
+        warns.append(f"{q}: its clock is on another base than attitude's; aligned through the receive clock")
+        out[q] = (T, np.concatenate(vals), r)
+    for q in QUANTITIES:  # a boot placed by a broken receive clock could still overlap: keep time increasing
+        T, v, r = out[q]
+        prev = np.concatenate(([-np.inf], np.maximum.accumulate(T)[:-1]))
+        ok = T > prev
+        if not ok.all():
+            warns.append(f"{q}: {int(np.count_nonzero(~ok))} sample(s) fell before earlier ones after the boots "
+                         "were placed, and were dropped")  # fmt: skip
+        out[q] = (T[ok], v[ok])
+    return out, ct.boots, ct.boot_offsets_s
+
+
+def _coverage(T: NDArray, split_s: float) -> list:
+    """Closed intervals a quantity covers without a gap longer than ``split_s``."""
+    cut = np.flatnonzero(np.diff(T) > split_s)
+    starts = np.concatenate(([0], cut + 1))
+    stops = np.concatenate((cut, [T.shape[0] - 1]))
+    return list(zip(T[starts].tolist(), T[stops].tolist()))
 
 
 def assemble_series(
@@ -227,60 +288,88 @@ def assemble_series(
     extra_sources : dict, optional
         More entries for ``sources`` (e.g. ``"vehicle"``).
 
+    Returns
+    -------
+    FlightSeries
+        With ``segments`` (one per stretch between gaps too long to bridge)
+        and in ``clock``: ``"resets"`` (per vehicle), ``"steps_back"``,
+        ``"duplicates"``, ``"stale"``, ``"outliers"`` (per clock), ``"gaps"``
+        (count of gaps of any quantity), ``"gap_list"`` (``(t_start_s,
+        length_s)`` of each gap between segments, in series time: ``t_start_s``
+        is the last sample before it), ``"quantity_gaps"`` (``(quantity,
+        t_start_s, length_s, bridged)``), ``"boot_offsets_s"``, ``"t0_s"``.
+
     Raises
     ------
     LogFormatError
-        When a quantity has fewer than two usable samples or the quantities
-        do not overlap in time.
+        When a quantity has fewer than two usable samples, the quantities
+        never overlap for :data:`MIN_SEGMENT_S`, or the series would exceed
+        :data:`MAX_SERIES_SAMPLES`.
     """
     rate = float(rate_hz) if rate_hz is not None else DEFAULT_RATE_HZ
     if not np.isfinite(rate) or rate <= 0:
         raise LogFormatError(f"{name}: expected a positive rate in Hz, got {rate_hz}")
     warns = list(warnings)
     ref = streams["attitude"]
-    cleaned = {}
-    clock = {"field": ref.clock_field, "resets": 0, "steps_back": 0, "duplicates": 0, "gaps": 0}
+    cleaned = _clean_all(streams, name, warns)
+    placed, boots, boot_offsets = _common_base(cleaned, name, warns)
+    if boots > 1:
+        warns.append(
+            f"the vehicle clock has {boots - 1} reset(s) (reboot): each boot placed with one offset for every "
+            + ("quantity, from the receive clock" if all(streams[q].receive_s is not None for q in QUANTITIES)
+               else "quantity, one interval after the previous boot")
+        )  # fmt: skip
+    split = {q: max(MAX_BRIDGE_S, GAP_FACTOR * float(np.median(np.diff(placed[q][0])))) for q in QUANTITIES}
+    cover = None
     for q in QUANTITIES:
-        s = streams[q]
-        finite = np.isfinite(s.t_s) & np.all(np.isfinite(s.values), axis=1)
-        if not finite.all():
-            warns.append(f"{q}: dropped {int(np.count_nonzero(~finite))} samples with NaN or infinite values")
-        t, v = s.t_s[finite], s.values[finite]
-        r = None if s.receive_s is None else s.receive_s[finite]
-        c = clean_clock(t, r)
-        if c.resets or c.steps_back or c.duplicates:
-            warns.append(
-                f"{q} ({s.source}): clock had {c.resets} reset(s), {c.steps_back} step(s) back and "
-                f"{c.duplicates} duplicate time(s); samples out of order were dropped, "
-                "segments after a reset placed by the receive clock"
-                if r is not None else
-                f"{q} ({s.source}): clock had {c.resets} reset(s), {c.steps_back} step(s) back and "
-                f"{c.duplicates} duplicate time(s); samples out of order were dropped, "
-                "segments after a reset placed one interval apart"
-            )  # fmt: skip
-        for k in ("resets", "steps_back", "duplicates"):
-            clock[k] += getattr(c, k)
-        tk = c.t_s[c.keep] + _clock_base_offset(ref, s)
-        vk = v[c.keep]
-        if tk.shape[0] < 2:
-            raise LogFormatError(f"{name}: too few usable {q} samples ({tk.shape[0]}) from {s.source}")
-        cleaned[q] = (tk, vk)
-    t0 = max(cleaned[q][0][0] for q in QUANTITIES)
-    t1 = min(cleaned[q][0][-1] for q in QUANTITIES)
-    if t1 <= t0:
+        cq = _coverage(placed[q][0], split[q])
+        cover = cq if cover is None else _intersect(cover, cq)
+    if not cover:
         raise LogFormatError(f"{name}: attitude, rates and specific force do not overlap in time")
-    n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
+    lengths = [int(np.floor((b - a) * rate + 1e-9)) + 1 for a, b in cover]
+    ok = [(b - a) >= MIN_SEGMENT_S and m >= MIN_SEGMENT_SAMPLES for (a, b), m in zip(cover, lengths)]
+    if not any(ok):
+        raise LogFormatError(
+            f"{name}: no stretch of at least {MIN_SEGMENT_S:g} s where attitude, rates and specific force are all "
+            "present without a gap"
+        )
+    if not all(ok):
+        short = [b - a for (a, b), k in zip(cover, ok) if not k]
+        warns.append(f"{len(short)} stretch(es) shorter than {MIN_SEGMENT_S:g} s between gaps "
+                     f"({sum(short):.3g} s in all) are too short to audit and were dropped")  # fmt: skip
+    cover = [c for c, k in zip(cover, ok) if k]
+    lengths = [m for m, k in zip(lengths, ok) if k]
+    n_out = sum(lengths)
+    if n_out > MAX_SERIES_SAMPLES:
+        raise LogFormatError(
+            f"{name}: the series would hold {n_out} samples at {rate:g} Hz, over the limit of {MAX_SERIES_SAMPLES}; "
+            "use a lower rate"
+        )
+    t0 = cover[0][0]
     # Work in time from t0: clocks near the Unix epoch (PX4 SITL) hold ~1.7e9 s,
     # where a float64 resolves only ~0.2 us, and t0 + k/rate - t0 would not be uniform.
-    t_out = np.arange(n) / rate
-    rates, faithful, out = {}, True, {}
+    seg_t = [np.asarray(a - t0) + np.arange(m) / rate for (a, _), m in zip(cover, lengths)]
+    t_out = np.concatenate(seg_t)
+    bounds = np.cumsum([0] + lengths)
+    segments = tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
+    first_t, last_t = t0, cover[-1][1]
+    rates, faithful, out, qgaps = {}, True, {}, []
     for q in QUANTITIES:
-        tq, vq = cleaned[q]
-        tq = tq - t0
+        T, vq = placed[q]
+        tq = T - t0
         if q == "attitude":
             vq = np.unwrap(vq, axis=0)
-        out[q] = resample(tq, vq, t_out, rate)
         rates[q] = round(median_rate_hz(tq), 3)
+        col = np.empty((n_out, vq.shape[1]))
+        for (a, b), grid, (i0, i1) in zip(cover, seg_t, segments):
+            lo = max(int(np.searchsorted(T, a, side="left")) - 1, 0)
+            hi = int(np.searchsorted(T, b, side="right")) + 1
+            col[i0:i1] = resample(tq[lo:hi], vq[lo:hi], grid, rate, src_rate_hz=rates[q])
+        out[q] = col
+        lost = (first_t - T[0]) + (T[-1] - last_t)
+        if lost > split[q]:
+            warns.append(f"{q}: {lost:.3g} s of it lie before or after the stretch every quantity covers "
+                         "and are not in the series")  # fmt: skip
         if rates[q] < rate / 1.5:
             warns.append(
                 f"{q}: the log holds it at {rates[q]:g} Hz; interpolated linearly to {rate:g} Hz, "
@@ -293,19 +382,29 @@ def assemble_series(
                 f"(motion above {rates[q] / 2:g} Hz, which drives actuator speed and force, is missing)"
             )
         gaps = find_gaps(tq)
-        clock["gaps"] += len(gaps)
-        if gaps:
-            worst = max(gaps, key=lambda g: g[1])
+        bridged = [g for g in gaps if g[1] <= split[q]]
+        qgaps += [(q, round(g[0], 6), round(g[1], 6), g[1] <= split[q]) for g in gaps]
+        if bridged:
+            worst = max(bridged, key=lambda g: g[1])
             warns.append(
-                f"{q}: {len(gaps)} gap(s) in the data, longest {worst[1]:.3g} s at t = {worst[0]:.3f} s; "
-                f"bridged by linear interpolation"
+                f"{q}: {len(bridged)} gap(s) in the data up to {split[q]:.3g} s, longest {worst[1]:.3g} s at "
+                f"t = {worst[0]:.3f} s; bridged by linear interpolation"
             )
-            if worst[1] > 1.0:
-                faithful = False
+    gap_list = [(float(t_out[a - 1]), float(t_out[a] - t_out[a - 1])) for a, _ in segments[1:]]
+    if gap_list:
+        faithful = False
+        worst = max(gap_list, key=lambda g: g[1])
+        warns.append(
+            f"{len(gap_list)} gap(s) too long to bridge (longest {worst[1]:.3g} s at t = {worst[0]:.3f} s): the series "
+            f"is split into {len(segments)} segments; nothing is invented across a gap, and the audit cannot see "
+            "what happened in one"
+        )
     rpy = out["attitude"].copy()
     rpy[:, 0] = np.angle(np.exp(1j * rpy[:, 0]))
     rpy[:, 1] = np.angle(np.exp(1j * rpy[:, 1]))
-    clock["t0_s"] = float(t0)
+    clock = {"field": ref.clock_field, "t0_s": float(t0), "resets": boots - 1, **_clock_counts(cleaned),
+             "gaps": len(qgaps), "gap_list": gap_list, "quantity_gaps": qgaps,
+             "boot_offsets_s": [float(x) for x in boot_offsets]}  # fmt: skip
     sources = {q: streams[q].source for q in QUANTITIES}
     sources["time"] = f"{ref.clock_field} (vehicle clock), resampled to {rate:g} Hz"
     if extra_sources:
@@ -321,6 +420,7 @@ def assemble_series(
         native_rate_hz=rates,
         faithful=faithful,
         clock=clock,
+        segments=segments,
     )
 
 
