@@ -203,11 +203,12 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
             raise LogFormatError(f"{name}: {q} ({s.source}): {e}") from None
         if np.count_nonzero(c.keep) < 2:
             raise LogFormatError(f"{name}: too few usable {q} samples ({int(np.count_nonzero(c.keep))}) from {s.source}")
-        if c.stale or c.outliers or c.steps_back or c.duplicates:
+        same = [p for p in cleaned if cleaned[p]["t_raw"].shape == t.shape and np.array_equal(cleaned[p]["t_raw"], t)]
+        if (c.stale or c.outliers or c.steps_back or c.duplicates) and not same:  # once per clock
             warns.append(
-                f"{q} ({s.source}): dropped {c.outliers} isolated outlier stamp(s) (far ahead of their neighbours), "
-                f"{c.stale} stale sample(s) (a step back into the time already covered: late or repeated data), "
-                f"{c.steps_back} small step(s) back and {c.duplicates} duplicate time(s)"
+                f"{s.clock_field or q} ({q}): dropped {c.outliers} isolated outlier stamp(s) (far ahead of their "
+                f"neighbours), {c.stale} stale sample(s) (a step back into the time already covered: late or "
+                f"repeated data), {c.steps_back} small step(s) back and {c.duplicates} duplicate time(s)"
             )
         cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c}
     return cleaned
@@ -230,6 +231,13 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
         c = cleaned[q]["clean"]
         k = c.keep
         out[q] = (cleaned[q]["t_raw"][k] + ct.offsets[q][c.boot[k]], cleaned[q]["v"][k], cleaned[q]["r"])
+    starts = []  # common time at which each boot after the first starts: nothing is bridged across a reboot
+    for g in range(1, ct.boots):
+        firsts = [cleaned[q]["t_raw"][cleaned[q]["clean"].keep & (cleaned[q]["clean"].boot == b)][0] + ct.offsets[q][b]
+                  for q in same for b in range(ct.offsets[q].shape[0])
+                  if ct.offsets[q][b] == ct.boot_offsets_s[g] and np.any(cleaned[q]["clean"].boot == b)]  # fmt: skip
+        if firsts:
+            starts.append(min(firsts))
     T_ref = out["attitude"][0]
     r_ref = None if ref["r"] is None else ref["r"][ref["clean"].keep]
     for q in QUANTITIES:
@@ -240,15 +248,25 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
                f"{np.median(t_ref_kept):.6g} s)"  # fmt: skip
         if r is None or r_ref is None:
             raise LogFormatError(f"{what} and the log has no receive clock to align them")
-        T = np.empty(0)
-        vals = []
+        # one offset per piece: per boot of this stream, and per boot of the attitude's (by receive time)
+        g_ref = np.searchsorted(np.asarray(starts), T_ref, side="right")
+        r_starts = np.array([r_ref[g_ref == g].min() for g in range(1, len(starts) + 1) if np.any(g_ref == g)])
+        g_s = np.searchsorted(r_starts, r, side="right")
+        T, vals = [], []
         for b in range(int(c.boot[c.keep].max()) + 1):
-            sel = c.keep & (c.boot == b)
-            off = align_by_receive(T_ref, r_ref, t[sel], r[sel])
-            if off is None:
-                raise LogFormatError(f"{what} and they do not overlap in receive time")
-            T = np.concatenate((T, t[sel] + off))
-            vals.append(cleaned[q]["v"][sel])
+            for g in range(len(r_starts) + 1):
+                sel = c.keep & (c.boot == b) & (g_s == g)
+                if not np.any(sel):
+                    continue
+                ins = g_ref == g
+                off = align_by_receive(T_ref[ins], r_ref[ins], t[sel], r[sel]) if np.any(ins) else None
+                if off is None:
+                    off = align_by_receive(T_ref, r_ref, t[sel], r[sel])
+                if off is None:
+                    raise LogFormatError(f"{what} and they do not overlap in receive time")
+                T.append(t[sel] + off)
+                vals.append(cleaned[q]["v"][sel])
+        T = np.concatenate(T)
         warns.append(f"{q}: its clock is on another base than attitude's; aligned through the receive clock")
         out[q] = (T, np.concatenate(vals), r)
     for q in QUANTITIES:  # a boot placed by a broken receive clock could still overlap: keep time increasing
@@ -259,12 +277,15 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
             warns.append(f"{q}: {int(np.count_nonzero(~ok))} sample(s) fell before earlier ones after the boots "
                          "were placed, and were dropped")  # fmt: skip
         out[q] = (T[ok], v[ok])
-    return out, ct.boots, ct.boot_offsets_s
+    return out, ct.boots, ct.boot_offsets_s, starts
 
 
-def _coverage(T: NDArray, split_s: float) -> list:
-    """Closed intervals a quantity covers without a gap longer than ``split_s``."""
-    cut = np.flatnonzero(np.diff(T) > split_s)
+def _coverage(T: NDArray, split_s: float, cuts=()) -> list:
+    """Closed intervals a quantity covers without a gap longer than ``split_s`` or a boot start in ``cuts``."""
+    gap = np.diff(T) > split_s
+    for c in cuts:
+        gap |= (T[:-1] < c) & (T[1:] >= c)
+    cut = np.flatnonzero(gap)
     starts = np.concatenate(([0], cut + 1))
     stops = np.concatenate((cut, [T.shape[0] - 1]))
     return list(zip(T[starts].tolist(), T[stops].tolist()))
@@ -312,7 +333,7 @@ def assemble_series(
     warns = list(warnings)
     ref = streams["attitude"]
     cleaned = _clean_all(streams, name, warns)
-    placed, boots, boot_offsets = _common_base(cleaned, name, warns)
+    placed, boots, boot_offsets, boot_starts = _common_base(cleaned, name, warns)
     if boots > 1:
         warns.append(
             f"the vehicle clock has {boots - 1} reset(s) (reboot): each boot placed with one offset for every "
@@ -322,7 +343,7 @@ def assemble_series(
     split = {q: max(MAX_BRIDGE_S, GAP_FACTOR * float(np.median(np.diff(placed[q][0])))) for q in QUANTITIES}
     cover = None
     for q in QUANTITIES:
-        cq = _coverage(placed[q][0], split[q])
+        cq = _coverage(placed[q][0], split[q], boot_starts)
         cover = cq if cover is None else _intersect(cover, cq)
     if not cover:
         raise LogFormatError(f"{name}: attitude, rates and specific force do not overlap in time")
