@@ -264,3 +264,45 @@ def test_ubc_tlog_with_a_reboot_spliced_in(tmp_path):
         again = np.interp(c[second] - off, c[first], x[first])
         step = np.abs(np.diff(x[first])).max()
         assert np.abs(x[second] - again).max() <= step + 1e-9
+
+
+# CSV: a table, not a vehicle clock
+
+HEADER = "t,roll,pitch,yaw,p,q,r,fx,fy,fz"
+
+
+def _csv(path, t, header=HEADER, extra=None):
+    x = np.column_stack([t, 0.1 * np.sin(t)] + [0 * t] * 7 + [0 * t - 9.8])
+    if extra is not None:
+        x = np.column_stack([x, extra])
+    np.savetxt(path, x, delimiter=",", header=header, comments="")
+    return path
+
+
+def test_shuffled_csv_is_sorted_with_a_warning(tmp_path):
+    t = np.arange(0, 20, 0.02)
+    rng = np.random.default_rng(1)
+    p = _csv(tmp_path / "shuffled.csv", t[rng.permutation(t.size)])
+    s = read_flight(p)
+    assert len(s) == t.size and s.clock["resets"] == 0
+    assert s.t_s[-1] == pytest.approx(19.98)
+    np.testing.assert_allclose(s.rpy[:, 0], 0.1 * np.sin(s.t_s), atol=1e-9)
+    assert any("sorted by t" in w for w in s.warnings)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda p: _csv(p, np.arange(0, 2, 0.02), HEADER + ",roll", np.zeros(100)), "column\\(s\\) roll more than once"),
+        (lambda p: _csv(p, np.array([0.0, 0.02])), "holds 2 row\\(s\\)"),
+        (lambda p: _csv(p, np.arange(0, 20, 0.02) * 1e6), "time step 20000 s"),
+        (lambda p: _csv(p, np.arange(1000) * 1e-9), "time step 1e-09 s"),
+        (lambda p: p.write_text(HEADER + "\n") and p, "a header but no rows"),
+    ],
+    ids=["duplicated column", "two rows", "t in us", "1e-9 s step", "header only"],
+)
+def test_bad_csv_is_refused_naming_the_file(tmp_path, make, match, recwarn):
+    p = make(tmp_path / "bad.csv")
+    with pytest.raises(LogFormatError, match="bad.csv: .*" + match):
+        read_flight(p)
+    assert not [w for w in recwarn if "loadtxt" in str(w.message)]

@@ -5,6 +5,7 @@ attitude in rad (ZYX, body w.r.t. NED), body rates in rad/s, specific force
 in m/s^2 (body frame), one header line, comma-separated, no index column.
 """
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,14 @@ from auditor.errors import LogFormatError
 from auditor.logs.series import FlightSeries
 
 COLUMNS = ("t", "roll", "pitch", "yaw", "p", "q", "r", "fx", "fy", "fz")
+
+MIN_ROWS = 3
+"""Fewer rows than this are not a flight (the cueing needs three samples)."""
+
+MIN_RATE_HZ = 1.0
+MAX_RATE_HZ = 10_000.0
+"""The median time step of a CSV must lie within 1 / MAX_RATE_HZ .. 1 / MIN_RATE_HZ s: outside it, t is not
+in seconds (ms, us) or the file is not a flight (a step of 1e-9 s)."""
 
 
 def write_csv(series: FlightSeries, path) -> Path:
@@ -40,52 +49,87 @@ def write_csv(series: FlightSeries, path) -> Path:
 def read_csv(path, *, rate_hz=None) -> FlightSeries:
     """Read a CSV in the export format into a FlightSeries.
 
-    Columns are found by name (order free, extra columns ignored). Rows with
-    a repeated or earlier time are dropped with a warning. A CSV on a
-    uniform time base is kept as it is unless ``rate_hz`` is given; otherwise
-    it is resampled (default 50 Hz).
+    Columns are found by name (order free, extra columns ignored; a name
+    given twice is refused). A CSV is a table, not a vehicle clock: rows out
+    of time order are sorted by ``t`` with a warning, and rows with a
+    repeated time are dropped with a warning. A CSV on a uniform time base is
+    kept as it is unless ``rate_hz`` is given; otherwise it is resampled
+    (default 50 Hz), and gaps split it into segments as for any log.
 
     Raises
     ------
     LogFormatError
-        When a column is missing, a value is not a number, or fewer than two
-        rows remain.
+        When a column is missing or duplicated, a value is not a number,
+        fewer than :data:`MIN_ROWS` rows remain, or the time step is outside
+        :data:`MIN_RATE_HZ` .. :data:`MAX_RATE_HZ` (t not in s).
     """
     from auditor.logs.streams import Stream, assemble_series
 
     p = Path(path)
     with open(p, encoding="utf-8-sig") as fh:
-        lines = [ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
-        raise LogFormatError(f"{p.name}: empty CSV")
-    header = [h.strip() for h in lines[0].split(",")]
-    missing = [c for c in COLUMNS if c not in header]
-    if missing:
-        raise LogFormatError(f"{p.name}: CSV lacks column(s) {', '.join(missing)}; expected {','.join(COLUMNS)}")
-    try:
-        table = np.loadtxt(lines[1:], delimiter=",", ndmin=2, dtype=np.float64)
-    except ValueError as e:
-        raise LogFormatError(f"{p.name}: not a numeric CSV ({e})") from None
-    if table.shape[0] < 2 or table.shape[1] != len(header):
-        raise LogFormatError(f"{p.name}: expected at least two rows of {len(header)} values, got shape {table.shape}")
+        header_line = ""
+        for ln in fh:
+            if ln.strip() and not ln.lstrip().startswith("#"):
+                header_line = ln
+                break
+        if not header_line:
+            raise LogFormatError(f"{p.name}: empty CSV")
+        header = [h.strip() for h in header_line.split(",")]
+        dup = sorted({h for h in header if header.count(h) > 1})
+        if dup:
+            raise LogFormatError(f"{p.name}: CSV has column(s) {', '.join(dup)} more than once")
+        missing = [c for c in COLUMNS if c not in header]
+        if missing:
+            raise LogFormatError(f"{p.name}: CSV lacks column(s) {', '.join(missing)}; expected {','.join(COLUMNS)}")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "input contained no data": said below, in one line
+                table = np.loadtxt(fh, delimiter=",", comments="#", ndmin=2, dtype=np.float64)
+        except ValueError as e:
+            raise LogFormatError(f"{p.name}: not a numeric CSV ({e})") from None
+    if table.size == 0:
+        raise LogFormatError(f"{p.name}: CSV has a header but no rows")
+    if table.shape[1] != len(header):
+        raise LogFormatError(f"{p.name}: expected rows of {len(header)} values, got {table.shape[1]}")
+    if table.shape[0] < MIN_ROWS:
+        raise LogFormatError(f"{p.name}: CSV holds {table.shape[0]} row(s); at least {MIN_ROWS} are needed")
     col = {h: table[:, i] for i, h in enumerate(header)}
     t = col["t"]
+    warns = []
+    d = np.diff(t)
+    if np.any(d < 0):
+        order = np.argsort(t, kind="stable")
+        warns.append(
+            f"{int(np.count_nonzero(d < 0))} row(s) out of time order: rows sorted by t (a CSV carries no clock "
+            "to tell late rows from a reset)"
+        )
+        table = table[order]
+        col = {h: table[:, i] for i, h in enumerate(header)}
+        t = col["t"]
+        d = np.diff(t)
+    pos = d[d > 0]
+    step = float(np.median(pos)) if pos.size else 0.0
+    if not pos.size or not np.isfinite(step) or not MIN_RATE_HZ <= 1 / step <= MAX_RATE_HZ:
+        raise LogFormatError(
+            f"{p.name}: time step {step:g} s is outside {1 / MAX_RATE_HZ:g} .. {1 / MIN_RATE_HZ:g} s "
+            f"({MIN_RATE_HZ:g} Hz to {MAX_RATE_HZ:g} Hz); column t must be in seconds"
+        )
     rpy = np.column_stack([col[c] for c in ("roll", "pitch", "yaw")])
     w = np.column_stack([col[c] for c in ("p", "q", "r")])
     f = np.column_stack([col[c] for c in ("fx", "fy", "fz")])
-    d = np.diff(t)
     uniform = np.all(d > 0) and np.ptp(d) <= 1e-6 * np.mean(d)
     if uniform and rate_hz is None and np.all(np.isfinite(table)):
         return FlightSeries(
-            t_s=t - t[0], rpy=rpy, omega_body=w, f_body=f, name=p.name,
+            t_s=t - t[0], rpy=rpy, omega_body=w, f_body=f, name=p.name, warnings=tuple(warns),
             sources={q: f"CSV columns {c}" for q, c in (("attitude", "roll,pitch,yaw"), ("rates", "p,q,r"),
                                                           ("specific_force", "fx,fy,fz"), ("time", "t"))},
             native_rate_hz={q: float(1 / np.mean(d)) for q in ("attitude", "rates", "specific_force")},
-            clock={"field": "t", "t0_s": float(t[0]), "resets": 0, "steps_back": 0, "duplicates": 0, "gaps": 0},
+            clock={"field": "t", "t0_s": float(t[0]), "resets": 0, "steps_back": 0, "duplicates": 0, "stale": 0,
+                   "outliers": 0, "gaps": 0, "gap_list": [], "quantity_gaps": [], "boot_offsets_s": [0.0]},
         )  # fmt: skip
     streams = {
         "attitude": Stream(t, rpy, "CSV columns roll,pitch,yaw (rad)", clock_field="t"),
         "rates": Stream(t, w, "CSV columns p,q,r (rad/s)", clock_field="t"),
         "specific_force": Stream(t, f, "CSV columns fx,fy,fz (m/s^2)", clock_field="t"),
     }
-    return assemble_series(streams, name=p.name, rate_hz=rate_hz)
+    return assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns)
