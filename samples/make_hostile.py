@@ -127,18 +127,19 @@ def tlog_records(sc: Scenario) -> list:
     rpy, omega, _ = _states(sc, wa)
     boot, vt = boot_of(sc, wa)
     for w, v, a, o in zip(wa, vt, rpy, omega):
-        emit(w + sc.latency["ATTITUDE"], mavlink.MAVLink_attitude_message(int(round(v * 1000)), *map(float, a), *map(float, o)))
+        msg = mavlink.MAVLink_attitude_message(int(round(v * 1000)), *map(float, a), *map(float, o))
+        emit(w + sc.latency["ATTITUDE"], msg)
     if sc.stale_at is not None:
         ws = sc.stale_at - STALE_BACK_S + np.array([0.0, 0.24, 0.5])
         r, o, _ = _states(sc, ws)
         _, v = boot_of(sc, ws)
         for k in range(3):  # received between two on-time frames
-            emit(sc.stale_at + 0.001 * (k + 1) + sc.latency["ATTITUDE"],
-                 mavlink.MAVLink_attitude_message(int(round(v[k] * 1000)), *map(float, r[k]), *map(float, o[k])))  # fmt: skip
+            msg = mavlink.MAVLink_attitude_message(int(round(v[k] * 1000)), *map(float, r[k]), *map(float, o[k]))
+            emit(sc.stale_at + 0.001 * (k + 1) + sc.latency["ATTITUDE"], msg)
     if sc.absurd_at is not None:
         _, v = boot_of(sc, [sc.absurd_at])
-        emit(sc.absurd_at + 0.003 + sc.latency["ATTITUDE"],
-             mavlink.MAVLink_attitude_message(int(round((v[0] + ABSURD_S["tlog"]) * 1000)), 1.0, 0.5, 0.0, 0, 0, 0))  # fmt: skip
+        msg = mavlink.MAVLink_attitude_message(int(round((v[0] + ABSURD_S["tlog"]) * 1000)), 1.0, 0.5, 0.0, 0, 0, 0)
+        emit(sc.absurd_at + 0.003 + sc.latency["ATTITUDE"], msg)
     wi = _samples(sc, 0.004, sc.imu_from)
     _, omega_i, f = _states(sc, wi)
     _, vi = boot_of(sc, wi)
@@ -147,7 +148,8 @@ def tlog_records(sc: Scenario) -> list:
     acc = np.round(f / 9.80665 * 1000).astype(int)
     gyr = np.round(omega_i * 1000).astype(int)
     for w, v, a, g in zip(wi, vi, acc, gyr):
-        emit(w + sc.latency["RAW_IMU"], mavlink.MAVLink_raw_imu_message(int(round(v * 1e6)), *map(int, a), *map(int, g), 0, 0, 0, 0, 0))
+        msg = mavlink.MAVLink_raw_imu_message(int(round(v * 1e6)), *map(int, a), *map(int, g), 0, 0, 0, 0, 0)
+        emit(w + sc.latency["RAW_IMU"], msg)
     for w in np.arange(0.05, sc.duration, 1.0):
         if sc.reboot_at is None or not (sc.reboot_at <= w < sc.reboot_at + sc.reboot_s):
             emit(w, mavlink.MAVLink_heartbeat_message(2, 3, 0x59, 5, 4, 3))

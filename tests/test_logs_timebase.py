@@ -7,7 +7,6 @@ vehicle time.
 """
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +42,8 @@ def _assert_truth(s, sc: Scenario):
         after = truth(sc, boot, vt + step)[0 if name == "roll" else 1]
         tol = np.maximum(np.abs(after - want), np.abs(before - want)) + quant
         err = np.abs(got - want)
-        assert np.all(err <= tol), f"{name}: worst {err.max():.4g} at t = {s.t_s[np.argmax(err.max(axis=-1) if err.ndim > 1 else err)]:.3f} s"
+        worst = np.argmax(err.max(axis=-1) if err.ndim > 1 else err)
+        assert np.all(err <= tol), f"{name}: worst {err.max():.4g} at t = {s.t_s[worst]:.3f} s"
         # the check can fail: five samples off is outside it
         shifted = truth(sc, boot, vt + 5 * step)[0 if name == "roll" else 1]
         assert np.any(np.abs(got - shifted) > tol)
@@ -293,7 +293,7 @@ def test_shuffled_csv_is_sorted_with_a_warning(tmp_path):
 @pytest.mark.parametrize(
     "make, match",
     [
-        (lambda p: _csv(p, np.arange(0, 2, 0.02), HEADER + ",roll", np.zeros(100)), "column\\(s\\) roll more than once"),
+        (lambda p: _csv(p, np.arange(0, 2, 0.02), HEADER + ",roll", np.zeros(100)), "roll more than once"),
         (lambda p: _csv(p, np.array([0.0, 0.02])), "holds 2 row\\(s\\)"),
         (lambda p: _csv(p, np.arange(0, 20, 0.02) * 1e6), "time step 20000 s"),
         (lambda p: _csv(p, np.arange(1000) * 1e-9), "time step 1e-09 s"),

@@ -202,7 +202,8 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
         except LogFormatError as e:
             raise LogFormatError(f"{name}: {q} ({s.source}): {e}") from None
         if np.count_nonzero(c.keep) < 2:
-            raise LogFormatError(f"{name}: too few usable {q} samples ({int(np.count_nonzero(c.keep))}) from {s.source}")
+            n_ok = int(np.count_nonzero(c.keep))
+            raise LogFormatError(f"{name}: too few usable {q} samples ({n_ok}) from {s.source}")
         same = [p for p in cleaned if cleaned[p]["t_raw"].shape == t.shape and np.array_equal(cleaned[p]["t_raw"], t)]
         if (c.stale or c.outliers or c.steps_back or c.duplicates) and not same:  # once per clock
             warns.append(

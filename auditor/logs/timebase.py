@@ -316,7 +316,9 @@ def common_time(streams: dict) -> CommonTime:
             if by_receive + t_start > t_end:
                 off = by_receive
             else:
-                warns.append(f"boot {g + 1} would start before boot {g} ends by the receive clock: placed one interval after it")
+                warns.append(
+                    f"boot {g + 1} would start before boot {g} ends by the receive clock: placed one interval after it"
+                )
         boot_off.append(off)
     offsets = {key: np.zeros(max([p[1] + 1 for p in parts if p[0] == key], default=1)) for key in streams}
     for g, members in enumerate(groups):
