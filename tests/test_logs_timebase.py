@@ -306,3 +306,16 @@ def test_bad_csv_is_refused_naming_the_file(tmp_path, make, match, recwarn):
     with pytest.raises(LogFormatError, match="bad.csv: .*" + match):
         read_flight(p)
     assert not [w for w in recwarn if "loadtxt" in str(w.message)]
+
+
+def test_a_receive_clock_that_stands_still_is_not_used():
+    """tlog stamps all equal: boots matched by order, no quantity shifted against another."""
+    t = np.arange(0, 40, 0.02)
+    ti = np.arange(20, 40, 0.02)
+    st = _streams(t, t_imu=ti)
+    st["attitude"] = Stream(t, st["attitude"].values, "A", receive_s=0 * t + 1.7e9, clock_field="A.t")
+    st["rates"] = Stream(t, st["rates"].values, "W", receive_s=0 * t + 1.7e9)
+    st["specific_force"] = Stream(ti, np.column_stack((np.sin(ti), 0 * ti, 0 * ti - 9.8)), "F", receive_s=0 * ti)
+    s = assemble_series(st, name="x", rate_hz=RATE)
+    np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock["t0_s"]), atol=1e-3)
+    assert any("receive clock does not follow" in w for w in s.warnings)

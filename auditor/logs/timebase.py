@@ -240,6 +240,16 @@ def _edges(t, r, n_edge=_EDGE):
     return float(np.median(e[:n_edge])), float(np.median(e[-n_edge:]))
 
 
+def _receive_plausible(t: NDArray, r: NDArray) -> bool:
+    """Whether a boot's receive stamps run forward at between half and twice the vehicle clock's speed."""
+    span_t = float(t[-1] - t[0])
+    if span_t < 10.0:
+        return True  # too short to judge; a few stamps cannot mislead much
+    span_r = float(r[-1] - r[0])
+    back = np.count_nonzero(np.diff(r) < -1.0)
+    return 0.5 * span_t <= span_r <= 2.0 * span_t and back <= 0.01 * r.shape[0]
+
+
 def common_time(streams: dict) -> CommonTime:
     """One offset per boot of the vehicle, shared by every stream.
 
@@ -264,6 +274,10 @@ def common_time(streams: dict) -> CommonTime:
                 parts.append((key, b, t[sel], None if r is None else r[sel]))
     warns = []
     with_receive = bool(parts) and all(p[3] is not None for p in parts)
+    if with_receive and not all(_receive_plausible(p[2], p[3]) for p in parts):
+        with_receive = False
+        warns.append("the receive clock does not follow the vehicle clock (it stands still, runs back or at another "
+                     "speed): boots placed without it")  # fmt: skip
     groups = []  # each: list of part indices, in boot order
     if with_receive:
         order = sorted(range(len(parts)), key=lambda i: parts[i][3][0])
