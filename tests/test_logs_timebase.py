@@ -319,3 +319,31 @@ def test_a_receive_clock_that_stands_still_is_not_used():
     s = assemble_series(st, name="x", rate_hz=RATE)
     np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock["t0_s"]), atol=1e-3)
     assert any("receive clock does not follow" in w for w in s.warnings)
+
+
+def test_a_spike_whose_successor_is_damaged_too_is_not_a_reset():
+    """Corrupt DataFlash stamps come in pairs: one far ahead, the next far behind; neither is a boot."""
+    t = np.arange(100, 140, 0.02)
+    t[1000] = 3778.9
+    t[1001] = 12.0
+    c = clean_clock(t)
+    assert c.resets == 0 and not c.keep[1000] and not c.keep[1001]
+    assert c.keep.sum() == t.size - 2
+
+
+def test_flipped_bytes_in_a_dataflash_log_keep_its_duration():
+    """1 % of the motor-failure log's bytes flipped: corrupt stamps do not stretch the flight (was 1e8 s)."""
+    d = np.fromfile(_shared("copter_real_motorfail_ac321.BIN"), dtype=np.uint8)
+    rng = np.random.default_rng(3)
+    i = rng.choice(d.size, d.size // 100, replace=False)
+    d[i] = rng.integers(0, 256, i.size)
+    import tempfile
+    import warnings
+
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "flipped.BIN"
+        d.tofile(p)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # NaN casts in the reader's decode
+            s = read_flight(p)
+    assert s.t_s[-1] < 150 and len(s) < 8000 and s.clock["resets"] == 0

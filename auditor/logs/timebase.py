@@ -166,21 +166,35 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
         raise LogFormatError(f"vehicle clock unusable: it steps back {triggers.shape[0]} times in {n} samples")
     drop = np.zeros(m, dtype=bool)
     starts = [0]
-    run_max, scanned, boot_first, stale = -np.inf, 0, tt[0] if m else 0.0, 0
+    run_max, scanned, boot_first, stale, late_out = -np.inf, 0, tt[0] if m else 0.0, 0, 0
     for k in triggers.tolist():
         if k < scanned:
             continue  # inside a stale run already dropped
-        run_max = max(run_max, float(np.max(tt[scanned:k])))
+        # the boot's latest time, without the last few samples when they stand above it (a spike
+        # the vectorised pass missed because the sample after it is damaged too)
+        cut = max(scanned, k - OUTLIER_MAX_RUN)
+        if cut > scanned:
+            run_max = max(run_max, float(np.max(tt[scanned:cut])))
+        tail = np.arange(cut, k)
+        spike = tail[tt[tail] > run_max + reset_s] if np.isfinite(run_max) else tail[:0]
+        rest = np.setdiff1d(tail, spike)
+        base = max([run_max] + tt[rest].tolist())
         scanned = k
-        if tt[k] >= run_max - reset_s:
+        if tt[k] >= base - reset_s:
+            drop[spike] = True
+            late_out += spike.shape[0]
+            run_max = base
             continue
-        depth = run_max - tt[k]
+        depth = base - tt[k]
         w_lim = int(min(STALE_DENSITY * depth * rate + 2, STALE_MAX_SAMPLES))
-        above = np.flatnonzero(tt[k : k + w_lim + 1] > run_max)
+        above = np.flatnonzero(tt[k : k + w_lim + 1] > base)
         if above.size:
+            drop[spike] = True
+            late_out += spike.shape[0]
             drop[k : k + above[0]] = True
             stale += int(above[0])
             scanned = k + int(above[0])
+            run_max = base
         elif k + w_lim + 1 >= m and tt[k] >= boot_first:
             drop[k:] = True  # the last few samples step back inside the span covered: stale
             stale += m - k
@@ -208,7 +222,7 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
     single = common_time({"s": (t, None if receive_s is None else np.asarray(receive_s, np.float64), keep, boot)})
     cont = np.where(keep, t + single.offsets["s"][np.maximum(boot, 0)], t)
     return CleanClock(
-        keep, cont, boot, len(starts) - 2, back, dup, stale, int(np.count_nonzero(out)),
+        keep, cont, boot, len(starts) - 2, back, dup, stale, int(np.count_nonzero(out)) + late_out,
         tuple(float(x) for x in single.offsets["s"]),
     )  # fmt: skip
 
