@@ -52,8 +52,11 @@ def washout(
     Parameters
     ----------
     flight : auditor.logs.series.FlightSeries
-        Uniform time base; attitude (rad), body rates (rad/s), specific force
-        (m/s^2, body frame, at the IMU).
+        Uniform time base within each of its ``segments``; attitude (rad),
+        body rates (rad/s), specific force (m/s^2, body frame, at the IMU).
+        Each segment is cued on its own, restarted from rest as a flight's
+        start is, so nothing is filtered or differentiated across a gap
+        (:mod:`cueing.segments`).
     params : CueingParams
         From :func:`load_cueing`.
     home : array_like, shape (6,)
@@ -79,7 +82,7 @@ def washout(
     ConfigError
         A cut-off at or above the Nyquist frequency, or a bad scale.
     ShapeError
-        Too few samples or a non-uniform time base.
+        Too few samples or a time base not uniform within its segments.
 
     Examples
     --------

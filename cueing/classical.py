@@ -26,7 +26,8 @@ Classical washout, per sample (vectorised over samples):
 
 High-pass channels start in their steady state (no start-up transient);
 the tilt starts level. The rotational angle is referred to its first
-sample, so the platform starts at home.
+sample, so the platform starts at home. A flight with gaps restarts all of
+this at the first sample after each gap (:mod:`cueing.segments`).
 """
 
 import numpy as np
@@ -39,6 +40,7 @@ from auditor.platform.kinematics import POINTWISE_CHUNK, demand_about_point
 from cueing import filters
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
+from cueing.segments import per_segment
 from cueing.result import (
     G_BASE,
     CueResult,
@@ -149,8 +151,17 @@ def classical_washout(
     Returns
     -------
     CueResult
+
+    Notes
+    -----
+    A flight with gaps (several ``segments``) is cued segment by segment,
+    each restarted from rest as a flight's start is (:mod:`cueing.segments`).
     """
     home, c = check_pose_inputs(home, cg_platform)
+    if len(flight.segments) > 1:
+        return per_segment(
+            classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events
+        )
     fs = sample_rate(flight)
     check_cutoffs(
         fs,
@@ -243,9 +254,14 @@ def attitude_replay(
     scaled, limited and washed out by the translational high-pass. No tilt
     coordination.
 
-    Parameters and returns as :func:`classical_washout`.
+    Parameters and returns as :func:`classical_washout`; a flight with gaps
+    is replayed segment by segment in the same way.
     """
     home, c = check_pose_inputs(home, cg_platform)
+    if len(flight.segments) > 1:
+        return per_segment(
+            attitude_replay, "attitude_replay", flight, params, home=home, cg_platform=c, record_events=record_events
+        )
     fs = sample_rate(flight)
     rp = params.replay
     check_cutoffs(

@@ -40,6 +40,9 @@ class CueResult:
     loop_steps : int
         Samples that went through the sequential tilt-rate limiter loop.
     warnings : tuple of str
+    segments : tuple of (int, int)
+        The flight's segments (:attr:`FlightSeries.segments`), each cued on
+        its own; empty means one.
     """
 
     demand: PlatformDemand
@@ -50,6 +53,7 @@ class CueResult:
     mode: str
     loop_steps: int = 0
     warnings: tuple = ()
+    segments: tuple = ()
 
     def __post_init__(self):
         n = len(self.demand)
@@ -60,17 +64,26 @@ class CueResult:
 
 
 def sample_rate(flight: FlightSeries) -> float:
-    """The uniform sample rate of a flight series, Hz.
+    """The uniform sample rate of a flight series within its segments, Hz.
+
+    The steps between two segments (a gap, :attr:`FlightSeries.segments`)
+    are not sample intervals and are left out; every other step must be
+    the same.
 
     Raises
     ------
     ShapeError
-        Fewer than 3 samples, or a time base that is not uniform.
+        Fewer than 3 samples, no segment of 2 or more, or a time base that is
+        not uniform within its segments.
     """
     t = flight.t_s
     if t.shape[0] < 3:
         raise ShapeError(f"expected at least 3 samples, got {t.shape[0]}, for `t_s`")
     dt = np.diff(t)
+    if len(flight.segments) > 1:
+        dt = np.delete(dt, [a - 1 for a, _ in flight.segments[1:]])
+        if dt.size == 0:
+            raise ShapeError("expected a segment of at least 2 samples, got single samples between gaps, for `t_s`")
     h = float(np.mean(dt))
     if np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
         raise ShapeError("expected a uniform time base (resample first), got uneven steps, for `t_s`")
