@@ -9,16 +9,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def intervals(mask: NDArray) -> NDArray:
+def intervals(mask: NDArray, breaks=None) -> NDArray:
     """Runs of True in a boolean mask as ``(start, stop)`` index pairs.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (n,)
+    breaks : array_like of int, optional
+        Indices where a run must end and a new one begin even if the mask
+        stays True (the first sample after a gap in the data), so no run
+        spans one.
 
     Returns
     -------
     runs : ndarray of int, shape (m, 2)
-        ``mask[start:stop]`` is all True, maximal.
+        ``mask[start:stop]`` is all True, maximal (between breaks).
     """
-    m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]])
+    mask = np.asarray(mask, dtype=bool)
+    m = np.concatenate([[False], mask, [False]])
     edges = np.flatnonzero(m[1:] != m[:-1])
+    if breaks is not None and len(breaks):
+        b = np.asarray(breaks, dtype=np.int64)
+        b = b[(b > 0) & (b < mask.shape[0])]
+        cut = b[mask[b - 1] & mask[b]]
+        if cut.size:
+            # a stop and a start at each cut: sorted, they pair up again
+            edges = np.sort(np.concatenate([edges, np.repeat(cut, 2)]))
     return edges.reshape(-1, 2)
 
 

@@ -11,8 +11,9 @@ force, ...) would be *without* that channel, the other two unchanged:
 
 The channel with the largest share drives the violation. Channel
 velocities and accelerations are taken by differences of the channel's
-pose (second order, over the five samples around the peak): the
-attribution needs only their sizes, not round-off accuracy. A violation
+pose (second order, over the five samples around the peak, all inside the
+peak's segment, never across a gap in the data): the attribution needs
+only their sizes, not round-off accuracy. A violation
 that no channel makes worse (say, a force limit already exceeded at home)
 is attributed to none.
 """
@@ -34,7 +35,9 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     platform : Platform
     cue : cueing.CueResult
         Its ``translation`` (n, 3, m, B), ``tilt`` and ``rotation`` (n, 3,
-        rad) contributions, and ``demand.t_s``.
+        rad) contributions, ``demand.t_s`` and ``segments``: the differences
+        stay inside the peak's segment; a violation in a segment shorter
+        than ``2 * window + 1`` samples is left unattributed.
     model : str
     violations : list of Violation
     window : int
@@ -54,18 +57,30 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     if n < 2 * window + 1:
         return list(violations)
     peaks = np.searchsorted(t, [v.t_peak for v in violations]).clip(0, n - 1)
-    # Windows of 2*window+1 samples around each peak, kept inside the record.
-    start = np.clip(peaks - window, 0, n - (2 * window + 1))
-    idx = start[:, None] + np.arange(2 * window + 1)
-    centre = peaks - start
+    # Windows of 2*window+1 samples around each peak, kept inside the peak's
+    # segment: no difference is taken across a gap in the data.
+    width = 2 * window + 1
+    seg = np.asarray(getattr(cue, "segments", ()) or ((0, n),), dtype=np.int64)
+    k = np.searchsorted(seg[:, 0], peaks, "right") - 1
+    lo, hi = seg[k, 0], seg[k, 1]
+    fits = np.flatnonzero(hi - lo >= width)  # a shorter segment cannot be differenced: left unattributed
+    start = np.clip(peaks[fits] - window, lo[fits], hi[fits] - width)
+    idx = start[:, None] + np.arange(width)
+    centre = peaks[fits] - start
+    row = np.full(len(violations), -1)
+    row[fits] = np.arange(fits.size)
 
     q = {}
-    for removed in (None, *CHANNELS):
-        d = _demand_without(platform, cue, idx, removed, centre)
-        values = checked_values(platform, inverse_dynamics(platform, d, model, condition=condition))
-        q[removed] = values
+    if fits.size:
+        for removed in (None, *CHANNELS):
+            d = _demand_without(platform, cue, idx, removed, centre)
+            values = checked_values(platform, inverse_dynamics(platform, d, model, condition=condition))
+            q[removed] = values
     out = []
-    for j, v in enumerate(violations):
+    for j, v in zip(row.tolist(), violations):
+        if j < 0:
+            out.append(dataclasses.replace(v, channel=None, channel_shares={}))
+            continue
         full = _pick(q[None], v, j)
         red = {c: max(full - _pick(q[c], v, j), 0.0) for c in CHANNELS}
         total = sum(red.values())

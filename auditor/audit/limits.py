@@ -23,6 +23,8 @@ from auditor.runs import intervals, run_maxima
 #: dithering across a limit gives one finding, not dozens.
 MERGE_GAP_S = 0.1
 
+_NO_BREAKS = np.zeros(0, dtype=np.int64)
+
 
 def home_condition(platform) -> float:
     """Eq 15's condition number at the home pose."""
@@ -96,8 +98,22 @@ def summaries(t_s: NDArray, values: dict, limits: dict) -> dict:
     return out
 
 
-def violation_intervals(t_s: NDArray, values: dict, limits: dict, merge_gap_s: float = MERGE_GAP_S) -> list:
+def violation_intervals(
+    t_s: NDArray, values: dict, limits: dict, merge_gap_s: float = MERGE_GAP_S, segments=None
+) -> list:
     """Merged intervals where each limit is exceeded, per leg.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,)
+    values, limits : dict
+        From :func:`checked_values` and :func:`limit_values`.
+    merge_gap_s : float
+        Runs this close are merged (:data:`MERGE_GAP_S`).
+    segments : tuple of (int, int), optional
+        The flight's segments (:attr:`FlightSeries.segments`): no interval
+        spans a gap between two, and runs either side of one are never
+        merged, however short the gap.
 
     Returns
     -------
@@ -106,12 +122,13 @@ def violation_intervals(t_s: NDArray, values: dict, limits: dict, merge_gap_s: f
     """
     out = []
     t = np.asarray(t_s, dtype=float)
+    breaks = np.array([a for a, _ in segments[1:]], dtype=np.int64) if segments else _NO_BREAKS
     for name, v in values.items():
         over = v > limits[name]
         cols = over if over.ndim == 2 else over[:, None]
         vals = v if v.ndim == 2 else v[:, None]
         for leg in np.flatnonzero(cols.any(axis=0)):
-            first, last = _runs(cols[:, leg], t, merge_gap_s)
+            first, last = _runs(cols[:, leg], t, merge_gap_s, breaks)
             peak = _run_argmax(vals[:, leg], first, last)
             out += [
                 Violation(
@@ -142,13 +159,17 @@ def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
     return pos[at_peak[np.searchsorted(run[at_peak], np.arange(first.shape[0]))]]
 
 
-def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float) -> tuple[NDArray, NDArray]:
-    """First and last sample index of each run of True, closing small gaps."""
-    starts, stops = intervals(mask).T
+def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float, breaks: NDArray = _NO_BREAKS) -> tuple[NDArray, NDArray]:
+    """First and last sample index of each run of True, closing small gaps
+    within a segment (``breaks``: the first sample of each segment after the first)."""
+    starts, stops = intervals(mask, breaks).T
     ends = stops - 1
     if starts.size > 1:
         gap = t_s[starts[1:]] - t_s[ends[:-1]]
         keep = gap > merge_gap_s + 1e-9  # a gap of exactly merge_gap_s merges, whatever the rounding of t
+        if breaks.size:
+            # a run after a gap in the data never merges with one before it
+            keep |= np.searchsorted(breaks, starts[1:], "right") != np.searchsorted(breaks, ends[:-1], "right")
         starts = np.r_[starts[0], starts[1:][keep]]
         ends = np.r_[ends[:-1][keep], ends[-1]]
     return starts, ends

@@ -344,7 +344,7 @@ def check(
 
     say("limits and attribution")
     with _timed(timings, "violations and attribution"):
-        violations = lim.violation_intervals(t, values, limits)
+        violations = lim.violation_intervals(t, values, limits, segments=flight.segments)
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
         violations = attribute(pf, cue, model, violations, condition=True if exact else limits["singularity"])
@@ -409,6 +409,7 @@ def check(
         events=events,
         t_s=t,
         series=series,
+        gaps=flight.gaps,
     )
 
 
@@ -418,5 +419,9 @@ def _log_info(log, flight) -> dict:
         out["sha256"] = hashlib.sha256(Path(log).read_bytes()).hexdigest()
     t = np.asarray(flight.t_s)
     if t.size > 1:
-        out["sample_rate_hz"] = float((t.size - 1) / (t[-1] - t[0]))
+        # the rate within segments: the time across a gap holds no samples
+        steps = t.size - len(flight.segments)
+        span = t[-1] - t[0] - sum(b - a for a, b in flight.gaps)
+        if steps > 0 and span > 0:
+            out["sample_rate_hz"] = float(steps / span)
     return out

@@ -172,6 +172,11 @@ class AuditResult:
         "omega_body", "f_body" (n, 3) and the platform output "p_base",
         "rpy_platform" (n, 3); "platform_joints_base" (n, 6, 3), the platform
         joints in B, m (the base joints are ``info["platform"]["base_joints"]``).
+    gaps : tuple of (float, float)
+        Gaps in the log between two segments (:attr:`FlightSeries.gaps`):
+        the last sample time before each and the first after it, s. No
+        samples lie inside one, so nothing there is audited; the cue restarts
+        from rest after each (:mod:`cueing.segments`).
     """
 
     verdict: str
@@ -185,6 +190,7 @@ class AuditResult:
     events: tuple
     t_s: NDArray[np.float64]
     series: dict
+    gaps: tuple = ()
 
     @property
     def passed(self) -> bool:
@@ -198,8 +204,13 @@ class AuditResult:
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0]) if self.samples else 0.0
 
+    def gap_dicts(self) -> list:
+        """The gaps as JSON records: ``t_start``, ``t_end`` and ``duration_s``, s."""
+        return [{"t_start": a, "t_end": b, "duration_s": b - a} for a, b in self.gaps]
+
     def to_dict(self) -> dict:
-        """The JSON report (schema ``auditor.report/1``)."""
+        """The JSON report (schema ``auditor.report/1``); ``gaps`` only when
+        the log has some."""
         return {
             "schema": SCHEMA,
             "verdict": self.verdict,
@@ -207,6 +218,7 @@ class AuditResult:
             "scale": self.scale,
             "samples": self.samples,
             "duration_s": self.duration_s,
+            **({"gaps": self.gap_dicts()} if self.gaps else {}),
             "limits": {k: v.to_dict() for k, v in self.limits.items()},
             "violations": [v.to_dict() for v in self.violations],
             "suggested_scale": self.suggested_scale.to_dict(),
