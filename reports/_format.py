@@ -19,6 +19,9 @@ MAX_VIOLATIONS = 10
 #: Cue events listed in full; the rest are counted.
 MAX_EVENTS = 10
 
+#: Gaps in the log listed in the Markdown and HTML tables; the rest are counted.
+MAX_GAPS = 50
+
 # Non-ASCII characters that warnings or names may carry, spelt in ASCII.
 _ASCII = {
     "\u00b0": " deg",
@@ -215,9 +218,50 @@ def source_line(report: Mapping) -> list[tuple[str, str]]:
     out.append(("samples", str(report.get("samples", "-"))))
     if report.get("duration_s") is not None:
         out.append(("duration", f"{float(report['duration_s']):.3f} s"))
+    if report.get("gaps"):
+        out.append(("gaps", gap_summary(report["gaps"])))
     if report.get("auditor_version"):
         out.append(("auditor", str(report["auditor_version"])))
     return out
+
+
+#: Gaps spelt out in the one-line summary; the rest are counted.
+GAPS_LISTED = 2
+
+
+def gap_span(g: Mapping) -> str:
+    """ "12.300-45.600 s": one gap's times."""
+    return f"{seconds(g.get('t_start'))}-{seconds(g.get('t_end'))} s"
+
+
+def gap_summary(gaps, listed: int = GAPS_LISTED) -> str:
+    """One line for the gaps of a report: how many, how long, where.
+
+    "2 not audited (48.8 s): 12.300-45.600 s, 80.000-95.500 s": the time in
+    all of them, then each; beyond ``listed`` the rest are counted
+    ("... and 4 more"), so the line fits the text summary's 100 columns.
+    """
+    gaps = list(gaps)
+    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    shown, rest = capped(gaps, listed)
+    spans = ", ".join(gap_span(g) for g in shown) + (f", ... and {len(rest)} more" if rest else "")
+    return f"{len(gaps)} not audited ({total:.1f} s): {spans}"
+
+
+#: What a gap means for the audit, one sentence every format shows beside the gaps.
+GAP_NOTE = (
+    "No samples lie in a gap, so the flight there is not audited, nor is how a replay would park or ramp "
+    "the platform across it; the cue restarts from rest after each gap, as at the start of a flight."
+)
+
+
+#: Column headers of :func:`gap_row`.
+GAP_HEADERS = ["start [s]", "end [s]", "duration [s]"]
+
+
+def gap_row(g: Mapping) -> list[str]:
+    """One gap as table cells (GAP_HEADERS)."""
+    return [seconds(g.get("t_start")), seconds(g.get("t_end")), seconds(g.get("duration_s"))]
 
 
 def to_ascii(text: str) -> str:

@@ -37,6 +37,7 @@ LEG_PLOTS = {
 UTILISATION = "/verdict/utilisation"
 VIOLATION_LOG = "/verdict/violations"
 EVENT_LOG = "/cueing/events"
+GAP_LOG = "/flight/gaps"
 FLIGHT = ("/flight/rpy_deg", "/flight/omega_body_deg_s", "/flight/f_body")
 CUE = ("/cueing/rpy_platform_deg", "/cueing/p_base")
 
@@ -105,7 +106,8 @@ def build_blueprint(result) -> rrb.Blueprint:
     rrb.Blueprint
         The 3D platform view, the leg length, speed and force plots against
         their limits, the violation log (and, in tabs, utilisation, flight
-        input, cue output, cue events); the time panel on ``flight_time``,
+        input, cue output, cue events, and the gaps when the log has some);
+        the time panel on ``flight_time``,
         paused, the worst violation's interval selected.
 
     Notes
@@ -142,6 +144,8 @@ def build_blueprint(result) -> rrb.Blueprint:
         rrb.Tabs(
             rrb.TextLogView(origin=VIOLATION_LOG, name="violations"),
             rrb.TextLogView(origin=EVENT_LOG, name="cue events"),
+            # only a log with gaps has this tab: a flight without is unchanged
+            *([rrb.TextLogView(origin=GAP_LOG, name="gaps (not audited)")] if getattr(result, "gaps", ()) else []),
         ),
         row_shares=[3, 2],
     )

@@ -56,7 +56,8 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     Returns
     -------
     text : str
-        One HTML5 document with sections ``run``, ``warnings``, ``limits``,
+        One HTML5 document with sections ``run``, ``gaps`` (only when the
+        log has gaps), ``warnings``, ``limits``,
         ``scale``, ``violations``, ``events`` and ``figures``; each figure
         is a ``<figure>`` holding one ``<img>`` with a data URI.
     """
@@ -70,6 +71,8 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
 
     body = [f'<header class="{_e(verdict)}"><h1>{_e(title)}</h1><p>{_e(_headline(r, counts))}</p></header>']
     body.append(_section("run", "Run", _kv(f.source_line(r))))
+    if r.get("gaps"):
+        body.append(_section("gaps", "Gaps in the log (not audited)", _gaps(r["gaps"])))
     body.append(_warnings(r.get("warnings", [])))
     body.append(_section("limits", "Limits", _limits(r, counts)))
     body.append(_section("scale", "Suggested scale", _scale(r.get("suggested_scale") or {})))
@@ -152,6 +155,16 @@ def _limits(r, counts) -> str:
         {2, 3, 4, 5, 6, 7},
         classes,
     )
+
+
+def _gaps(gaps) -> str:
+    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    shown, rest = f.capped(gaps, f.MAX_GAPS)
+    out = f"<p>{len(gaps)} gap{'s' * (len(gaps) != 1)}, {total:.1f} s in all. {_e(f.GAP_NOTE)}</p>"
+    out += _table("gaps-table", f.GAP_HEADERS, [f.gap_row(g) for g in shown], {0, 1, 2})
+    if rest:
+        out += f"<p>... and {len(rest)} more gaps</p>"
+    return out
 
 
 def _scale(s) -> str:

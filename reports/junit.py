@@ -4,7 +4,8 @@ CI systems (GitLab, Jenkins, GitHub test reporters) read JUnit XML; here
 each limit the audit checks is a test case, failing exactly when the
 result holds violations of that limit, with the violations in the failure
 text. The warnings go to ``<system-out>``, where CI systems show them
-beside the test.
+beside the test, with one line per gap in the log (time not audited;
+the ``gaps`` property counts them).
 """
 
 import re
@@ -78,6 +79,10 @@ def to_junit(result, *, suite: str = "auditor") -> str:
             )
 
     lines = [f"verdict: {r.get('verdict')}", f"suggested scale: {f.scale(scale)}"]
+    gaps = r.get("gaps") or []
+    lines += [f"gap not audited: {f.gap_span(g)} ({f.seconds(g.get('duration_s'))} s)" for g in gaps]
+    if gaps:
+        lines.append(f"gaps: {f.GAP_NOTE}")
     lines += [f"warning: {w}" for w in r.get("warnings", [])]
     ET.SubElement(ts, "system-out").text = _clean("\n".join(lines))
     ET.indent(root)

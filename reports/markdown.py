@@ -11,7 +11,9 @@ from reports import _format as f
 _ICON = {"pass": "\u2705", "fail": "\u274c"}
 
 
-def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVENTS) -> str:
+def to_markdown(
+    result, *, max_violations: int = 20, max_events: int = f.MAX_EVENTS, max_gaps: int = f.MAX_GAPS
+) -> str:
     """The Markdown report of an audit.
 
     Parameters
@@ -22,6 +24,8 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
         Violations listed (worst first); the rest are counted per limit.
     max_events : int, optional
         Cue events listed in a collapsed section; the rest are counted.
+    max_gaps : int, optional
+        Gaps in the log listed (in time order); the rest are counted.
 
     Returns
     -------
@@ -39,6 +43,7 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     out = [f"## {_ICON.get(verdict, '')} auditor check: **{verdict.upper()}**".replace("  ", " "), ""]
     meta = [f"{k}: {_code(v) if k in ('log', 'platform', 'cueing') else esc(v)}" for k, v in f.source_line(r)]
     out += [" \u00b7 ".join(meta), ""]
+    out += _gaps(r.get("gaps") or [], max_gaps)
 
     out += [
         "### Limits",
@@ -101,6 +106,24 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     out += ["### Warnings", ""]
     out += [f"- \u26a0\ufe0f {esc(str(w))}" for w in warnings] if warnings else ["None."]
     return "\n".join(out) + "\n"
+
+
+def _gaps(gaps: list, cap: int) -> list[str]:
+    """The gaps in the log, not audited: a line and a short table (none: nothing)."""
+    if not gaps:
+        return []
+    shown, rest = f.capped(gaps, cap)
+    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    out = [
+        f"**Not audited: {len(gaps)} gap{'s' * (len(gaps) != 1)} in the log** ({total:.1f} s). {esc(f.GAP_NOTE)}",
+        "",
+        "| " + " | ".join(f.GAP_HEADERS) + " |",
+        "|---:|---:|---:|",
+    ]
+    out += [_row(f.gap_row(g)) for g in shown]
+    if rest:
+        out += ["", f"_... and {len(rest)} more gaps_"]
+    return out + [""]
 
 
 def _scale(s: dict) -> list[str]:

@@ -4,7 +4,8 @@ Each figure plots series the result holds against limits the result (or
 its platform) holds; nothing is computed but what drawing needs: long
 series are decimated keeping each bucket's minimum and maximum (so no peak,
 and so no violation, disappears), non-finite values are drawn at the edge
-of the plotted range, and violation intervals are shaded.
+of the plotted range, violation intervals are shaded, and lines break at
+each gap in the log (where there are no samples).
 
 Figures are built with :class:`matplotlib.figure.Figure` directly, never
 pyplot: no global state, no GUI backend, safe in threads and in CI.
@@ -142,6 +143,8 @@ class _Context:
         self.limits = self.report.get("limits", {})
         self.violations = self.report.get("violations", [])
         self.events = self.report.get("events", [])
+        #: first sample time after each gap in the log (lines break there)
+        self.gap_ends = np.array([b for _, b in getattr(result, "gaps", ())], dtype=float)
         span = float(self.t[-1] - self.t[0]) if self.t.size > 1 else 1.0
         self.min_width = span / 1000.0  # shaded intervals stay visible
 
@@ -155,6 +158,12 @@ class _Context:
 
     def line(self, ax, y, **kw):
         td, yd = decimate(self.t, y, self.max_points)
+        if self.gap_ends.size:
+            # a NaN at each gap in the log breaks the line: no samples lie there
+            at = np.searchsorted(td, self.gap_ends)
+            at = at[(at > 0) & (at < td.size)]
+            td = np.insert(td, at, td[at - 1])
+            yd = np.insert(yd, at, np.nan)
         ax.plot(td, yd, lw=0.9, **kw)
 
     def shade(self, ax, intervals, colour, label):

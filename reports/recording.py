@@ -17,6 +17,7 @@ sample. Entity paths are ``/stage/signal``:
 ``/cueing/p_base``                  platform position in B, m
 ``/cueing/rpy_platform_deg``        platform attitude in B, deg
 ``/cueing/events``                  text log, one entry per cue clipping interval
+``/flight/gaps``                    text log, one entry per gap in the log (not audited), if any
 ``/platform/leg_length``            (n, 6) m; ``/limits``: usable min and max
 ``/platform/leg_speed``             (n, 6) m/s; ``/limits``: -max and +max speed
 ``/platform/leg_force``             (n, 6) N; ``/limits``: -max and +max force
@@ -27,7 +28,10 @@ sample. Entity paths are ``/stage/signal``:
 ==================================  ===========================================
 
 The verdict, the platform and the log's name are recording properties
-(``/__properties/audit``).
+(``/__properties/audit``); so is ``gaps``, their count, when the log has
+gaps. No samples lie in a gap: the viewer draws each series' line straight
+across one, and the ``/flight/gaps`` entry at its start says it is not
+audited.
 """
 
 from pathlib import Path
@@ -198,6 +202,7 @@ def _send_all(rec, result, display_rate_hz):
             focus_t_s=float(t_focus),
             display_rate_hz=float(display_rate_hz),
             auditor_version=str(info.get("auditor_version", "")),
+            **({"gaps": len(result.gaps)} if getattr(result, "gaps", ()) else {}),
         ),
     )
 
@@ -324,6 +329,13 @@ def _send_text_logs(rec, result):
             indexes=[rr.TimeColumn(bp.TIMELINE, duration=[e["t_start"] for e in ev])],
             columns=rr.TextLog.columns(text=[event_text(e) for e in ev], level=["INFO"] * len(ev)),
         )
+    gaps = getattr(result, "gaps", ())
+    if gaps:
+        rec.send_columns(
+            bp.GAP_LOG,
+            indexes=[rr.TimeColumn(bp.TIMELINE, duration=[a for a, _ in gaps])],
+            columns=rr.TextLog.columns(text=[gap_text(a, b) for a, b in gaps], level=["WARN"] * len(gaps)),
+        )
 
 
 def violation_text(v) -> str:
@@ -336,6 +348,14 @@ def violation_text(v) -> str:
     return (
         f"{who} {v.limit} {v.utilisation:.2f}x: {v.peak:.4g} {unit} against {v.limit_value:.4g} {unit} "
         f"at {v.t_peak:.2f} s ({v.t_start:.2f}-{v.t_end:.2f} s){why}"
+    )
+
+
+def gap_text(t_last: float, t_next: float) -> str:
+    """One line per gap in the log, at its start."""
+    return (
+        f"gap {t_last:.2f}-{t_next:.2f} s ({t_next - t_last:.2f} s): no samples, not audited; "
+        f"the cue restarts from rest at {t_next:.2f} s"
     )
 
 
