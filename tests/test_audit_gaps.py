@@ -1,0 +1,346 @@
+"""A flight with a gap: two segments, each cued from rest, audited and reported apart.
+
+The flights are built by hand as FlightSeries with ``segments``: uniform
+at 50 Hz within a segment, a 30 s jump in ``t_s`` between them.
+"""
+
+import json
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import cueing
+import reports
+from auditor.audit import check
+from auditor.audit import limits as lim
+from auditor.errors import ShapeError
+from auditor.logs.series import FlightSeries
+from auditor.runs import intervals
+from cueing.segments import segment_of
+
+G = 9.80665
+FS = 50.0
+HOME = np.array([0.0, 0.0, -0.45, 0.0, 0.0, 0.0])
+CG = np.array([0.0, 0.0, -0.05])
+
+
+def two_segments(first_s=20.0, gap_s=30.0, second_s=20.0, fs=FS):
+    """Times of two segments (0..first_s, then after a gap of gap_s) and the segments."""
+    t1 = np.arange(0.0, first_s, 1.0 / fs)
+    t2 = t1[-1] + gap_s + np.arange(0.0, second_s, 1.0 / fs)
+    return np.r_[t1, t2], ((0, t1.size), (t1.size, t1.size + t2.size))
+
+
+def moving_flight(seed=3):
+    """Smooth random motion in both segments, strong enough to clip cues and break limits."""
+    from scipy import signal
+
+    from auditor.frames import body_rates_from_euler_rates
+
+    t, segs = two_segments()
+    rng = np.random.default_rng(seed)
+    lp = signal.butter(2, 0.8, fs=FS, output="sos")
+    rpy = signal.sosfiltfilt(lp, rng.normal(0, 1.5, (t.size, 3)), axis=0)
+    rate = np.gradient(rpy, 1.0 / FS, axis=0)  # within the synthetic truth, not part of the audit
+    w = body_rates_from_euler_rates(rpy, rate) * 3.0
+    f = np.array([0.0, 0.0, -G]) + signal.sosfiltfilt(lp, rng.normal(0, 25.0, (t.size, 3)), axis=0)
+    return FlightSeries(t, rpy, w, f, name="two segments", segments=segs)
+
+
+def yaw_pulse_in_second_segment(t_pulse_after_start=10.0):
+    """Hover in the first segment; in the second, a 1 s yaw-rate pulse of 0.8 rad/s."""
+    t, segs = two_segments()
+    t_pulse = t[segs[1][0]] + t_pulse_after_start
+    r = np.where((t >= t_pulse - 1e-9) & (t < t_pulse + 1.0 - 1e-9), 0.8, 0.0)
+    yaw = np.cumsum(r) / FS
+    z = np.zeros_like(t)
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    return FlightSeries(t, np.stack([z, z, yaw], 1), np.stack([z, z, r], 1), f, name="pulse", segments=segs), t_pulse
+
+
+def _demand_arrays(d):
+    return [d.p_base, d.rpy, d.v_base, d.rpy_rate, d.a_base, d.rpy_acc]
+
+
+@pytest.mark.parametrize("preset", [None, "attitude-replay"])
+def test_each_segment_equals_its_washout_alone_bit_for_bit(preset):
+    fl = moving_flight()
+    params = cueing.load_cueing(preset)
+    joined = cueing.washout(fl, params, home=HOME, cg_platform=CG)
+    assert joined.segments == fl.segments
+    assert np.array_equal(joined.demand.t_s, fl.t_s)
+    n_events = 0
+    for a, b in fl.segments:
+        alone = cueing.washout(segment_of(fl, a, b), params, home=HOME, cg_platform=CG)
+        for x, y in zip(_demand_arrays(joined.demand), _demand_arrays(alone.demand)):
+            assert np.array_equal(x[a:b], y)
+        for name in ("translation", "tilt", "rotation"):
+            assert np.array_equal(getattr(joined, name)[a:b], getattr(alone, name))
+        mine = [e for e in joined.events if fl.t_s[a] <= e.t_start <= fl.t_s[b - 1]]
+        assert sorted(mine, key=repr) == sorted(alone.events, key=repr)
+        n_events += len(alone.events)
+        # each segment starts from rest, as a flight does: no translation yet
+        np.testing.assert_allclose(joined.translation[a], 0.0, atol=1e-9)
+    assert len(joined.events) == n_events > 0
+
+
+def test_one_segment_flight_is_unchanged_by_the_segment_path():
+    """A flight of one segment never goes through the per-segment join."""
+    t = np.arange(0.0, 20.0, 1.0 / FS)
+    fl = moving_flight()
+    one = FlightSeries(t, fl.rpy[: t.size], fl.omega_body[: t.size], fl.f_body[: t.size])
+    res = cueing.washout(one, cueing.load_cueing(), home=HOME, cg_platform=CG)
+    assert res.segments == ()
+
+
+def _spans_a_gap(t0, t1, gaps):
+    return any(t0 <= a and t1 >= b for a, b in gaps)
+
+
+def test_no_violation_or_event_interval_spans_the_gap():
+    fl = moving_flight()
+    res = check(fl, suggest=False)
+    assert res.gaps == fl.gaps and len(res.gaps) == 1
+    assert res.violations and res.events
+    a, b = res.gaps[0]
+    for v in res.violations:
+        assert not _spans_a_gap(v.t_start, v.t_end, res.gaps), v
+        assert not (a < v.t_peak < b)
+    for e in res.events:
+        assert not _spans_a_gap(e["t_start"], e["t_end"], res.gaps), e
+
+
+def test_violation_runs_break_at_a_gap_and_never_merge_across_it():
+    """Violating on both sides of a gap: two intervals, even for a gap under MERGE_GAP_S."""
+    t = np.r_[np.arange(10) * 0.02, 0.18 + 0.05 + np.arange(10) * 0.02]  # a 0.05 s gap after sample 9
+    segs = ((0, 10), (10, 20))
+    over = np.zeros(20, bool)
+    over[6:14] = True
+    values = {"speed": np.where(over, 2.0, 0.5)[:, None] * np.ones((1, 6))}
+    found = lim.violation_intervals(t, values, {"speed": 1.0}, segments=segs)
+    leg1 = [(v.t_start, v.t_end) for v in found if v.leg == 1]
+    assert leg1 == [(t[6], t[9]), (t[10], t[13])]
+    # without the segments the same mask is one interval (the test can fail)
+    assert len([v for v in lim.violation_intervals(t, values, {"speed": 1.0}) if v.leg == 1]) == 1
+    assert intervals(over, [10]).tolist() == [[6, 10], [10, 14]]
+    assert intervals(over, [3, 10, 16]).tolist() == [[6, 10], [10, 14]]
+    assert intervals(over).tolist() == [[6, 14]]
+
+
+def test_cue_events_end_and_restart_at_the_gap():
+    """A body rate beyond its limiter throughout: one event per segment, each ending at its segment's edge."""
+    t, segs = two_segments()
+    z = np.zeros((t.size, 3))
+    w = np.tile([0.0, 0.0, 3.0], (t.size, 1))
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    fl = FlightSeries(t, z, w, f, segments=segs)
+    res = cueing.washout(fl, cueing.load_cueing(), home=HOME, cg_platform=CG)
+    ev = [(e.t_start, e.t_end) for e in res.events if e.channel == "body_rate_r"]
+    (a, b), (c, d) = segs
+    assert ev == [(t[a], t[b - 1]), (t[c], t[d - 1])]
+
+
+def test_a_violation_in_the_second_segment_alone_is_reported_there():
+    fl, t_pulse = yaw_pulse_in_second_segment()
+    res = check(fl)
+    a, b = fl.segments[1]
+    t2 = fl.t_s[a:b]
+    assert {v.limit for v in res.violations} == {"speed"}
+    assert all(t2[0] <= v.t_start <= v.t_peak <= v.t_end <= t2[-1] for v in res.violations)
+    assert {round(v.t_start, 9) for v in res.violations} == {round(t_pulse, 9), round(t_pulse + 1.0, 9)}
+    assert all(v.channel == "rotation" for v in res.violations)
+    # the same as auditing the second segment on its own
+    alone = check(segment_of(fl, a, b))
+    key = [(v.limit, v.leg, v.t_start, v.t_end, v.t_peak, v.peak, v.channel) for v in res.violations]
+    assert key == [(v.limit, v.leg, v.t_start, v.t_end, v.t_peak, v.peak, v.channel) for v in alone.violations]
+    assert res.limits["speed"].worst == alone.limits["speed"].worst
+    assert res.limits["speed"].t == alone.limits["speed"].t
+    # the scale search cues every segment at each trial, and finds the same scale
+    k = res.suggested_scale.overall
+    assert 0 < k < 1 and k == pytest.approx(alone.suggested_scale.overall, rel=0.011)
+    assert check(fl, scale=k, suggest=False).verdict == "pass"
+    assert check(fl, scale=1.01 * k, suggest=False).verdict == "fail"
+
+
+def test_a_step_in_attitude_across_the_gap_gives_no_velocity_spike():
+    """Level, then rolled 0.3 rad after the gap: replayed, the platform holds each attitude still."""
+    t, segs = two_segments()
+    z = np.zeros((t.size, 3))
+    rpy = z.copy()
+    rpy[segs[1][0] :, 0] = 0.3
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    fl = FlightSeries(t, rpy, z, f, segments=segs)
+    res = cueing.washout(fl, cueing.load_cueing("attitude-replay"), home=HOME, cg_platform=CG)
+    d = res.demand
+    # differenced across the gap, the step would be a rate of 0.15 / (2 / 50) = 3.75 rad/s
+    assert np.max(np.abs(d.rpy_rate)) < 1e-9 and np.max(np.abs(d.rpy_acc)) < 1e-9
+    assert d.rpy[0, 0] == 0.0 and d.rpy[-1, 0] > 0.1  # the second segment is rolled
+    audit = check(fl, cueing="attitude-replay", suggest=False)
+    assert np.max(np.abs(audit.series["leg_speed"])) < 1e-9
+
+
+def test_a_step_in_body_rate_across_the_gap_gives_no_angular_acceleration():
+    """The moved specific force differentiates the body rates: never across the gap."""
+    t, segs = two_segments()
+    w = np.zeros((t.size, 3))
+    w[segs[1][0] :, 2] = 0.5
+    f = np.tile([0.0, 0.0, -G], (t.size, 1))
+    fl = FlightSeries(t, np.zeros((t.size, 3)), w, f, segments=segs)
+    params = cueing.params_from_dict({"reference": {"offset_body_m": [0.3, 0.0, 0.0]}})
+    joined = cueing.washout(fl, params, home=HOME, cg_platform=CG)
+    for a, b in segs:
+        alone = cueing.washout(segment_of(fl, a, b), params, home=HOME, cg_platform=CG)
+        assert np.array_equal(joined.demand.a_base[a:b], alone.demand.a_base)
+    # a constant rate after the gap: no onset at its first sample (differenced
+    # across the gap, alpha = 0.5 / (2 / 50) rad/s^2 would push the moved
+    # specific force by 3.75 m/s^2; here only the tilt's slow start is left)
+    a = segs[1][0]
+    assert np.max(np.abs(joined.demand.a_base[a : a + 3])) < 0.01
+
+
+def test_sample_rate_is_taken_within_segments():
+    from cueing.result import sample_rate
+
+    fl = moving_flight()
+    assert sample_rate(fl) == pytest.approx(FS, rel=1e-12)
+    t, segs = two_segments()
+    t2 = np.r_[t[: segs[0][1]], t[segs[1][0]] + np.arange(segs[1][1] - segs[1][0]) / 25.0]
+    z = np.zeros((t.size, 3))
+    with pytest.raises(ShapeError, match="uniform"):
+        sample_rate(FlightSeries(t2, z, z, z, segments=segs))
+    # and with one segment a jump is still uneven steps
+    with pytest.raises(ShapeError, match="uniform"):
+        sample_rate(FlightSeries(t, z, z, z))
+
+
+def test_a_segment_too_short_to_cue_is_held_at_home_with_a_warning():
+    t, segs = two_segments()
+    t = np.r_[t[: segs[0][1]], t[segs[0][1]] + 0.0, t[segs[0][1]] + 40.0 + np.arange(100) / FS]
+    n1 = segs[0][1]
+    segs = ((0, n1), (n1, n1 + 1), (n1 + 1, t.size))
+    fl = moving_flight()
+    rpy = np.r_[fl.rpy[:n1], fl.rpy[n1 : n1 + 101]]
+    w = np.r_[fl.omega_body[:n1], fl.omega_body[n1 : n1 + 101]]
+    f = np.r_[fl.f_body[:n1], fl.f_body[n1 : n1 + 101]]
+    short = FlightSeries(t, rpy, w, f, segments=segs)
+    res = cueing.washout(short, cueing.load_cueing(), home=HOME, cg_platform=CG)
+    assert np.array_equal(res.demand.p_base[n1], HOME[:3]) and np.all(res.demand.v_base[n1] == 0)
+    assert any("fewer than 3 samples" in w and "held at home" in w for w in res.warnings)
+    audit = check(short, suggest=False)
+    assert len(audit.gaps) == 2 and any("held at home" in w for w in audit.warnings)
+
+
+# --- reports ------------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def gap_result():
+    fl, _ = yaw_pulse_in_second_segment()
+    return check(fl)
+
+
+def test_json_lists_the_gap_and_validates(gap_result, tmp_path):
+    import jsonschema
+
+    d = json.loads(reports.to_json(gap_result))
+    jsonschema.validate(d, reports.load_schema())
+    (a, b) = gap_result.gaps[0]
+    assert d["gaps"] == [{"t_start": a, "t_end": b, "duration_s": b - a}]
+    assert d["gaps"][0]["duration_s"] == pytest.approx(30.0)
+    assert list(d)[: list(d).index("gaps") + 1][-2:] == ["duration_s", "gaps"]
+    assert d["log"]["sample_rate_hz"] == pytest.approx(FS, rel=1e-9)
+    # a malformed gap is refused by the schema (the test can fail)
+    bad = dict(d, gaps=[{"t_start": a, "t_end": b}])
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, reports.load_schema())
+
+
+def test_every_format_names_the_gap(gap_result):
+    (a, b) = gap_result.gaps[0]
+    span = f"{a:.3f}-{b:.3f} s"
+    text = reports.to_text(gap_result)
+    lines = [ln for ln in text.splitlines() if "not audited" in ln]
+    assert len(lines) == 1 and span in lines[0] and "1 not audited (30.0 s)" in lines[0]
+    assert max(len(ln) for ln in text.splitlines()) <= 100
+    md = reports.to_markdown(gap_result)
+    assert "Not audited: 1 gap in the log" in md and f"| {a:.3f} | {b:.3f} | 30.000 |" in md
+    html = reports.to_html(gap_result, plots=False)
+    assert 'id="gaps"' in html and 'id="gaps-table"' in html and f"{a:.3f}" in html
+    root = ET.fromstring(reports.to_junit(gap_result))
+    props = {p.get("name"): p.get("value") for p in root.iter("property")}
+    assert span in props["gaps"]
+    out = root.find("testsuite").findall("system-out")[-1].text
+    assert f"gap not audited: {span} (30.000 s)" in out
+
+
+def test_text_caps_the_gap_listing_to_one_line():
+    gaps = [{"t_start": 1000.0 * i, "t_end": 1000.0 * i + 12.5, "duration_s": 12.5} for i in range(1, 8)]
+    from reports import _format as f
+
+    line = f.gap_summary(gaps)
+    assert line.startswith("7 not audited (87.5 s): 1000.000-1012.500 s, 2000.000-2012.500 s, ... and 5 more")
+
+
+def test_reports_without_gaps_say_nothing_about_them(passing):
+    assert "gaps" not in passing.to_dict()
+    assert "not audited" not in reports.to_text(passing)
+    assert "gap" not in reports.to_markdown(passing).lower()
+
+
+def test_recording_marks_the_gap(gap_result, tmp_path):
+    from reports import blueprint as bp
+    from reports import recording
+
+    path = recording.write_recording(gap_result, tmp_path / "gap.rrd")
+    props = recording.read_properties(path)
+    assert props["gaps"] == 1
+    import rerun as rr
+
+    texts = []
+    for chunk in rr.chunk.RrdReader(str(path)).stream().filter(content=bp.GAP_LOG):
+        batch = chunk.to_record_batch()
+        for name in batch.schema.names:
+            if name.endswith("TextLog:text"):
+                texts += [x for cell in batch.column(name).to_pylist() for x in (cell or [])]
+    (a, b) = gap_result.gaps[0]
+    assert texts == [recording.gap_text(a, b)] and "not audited" in texts[0]
+
+
+def test_plot_lines_break_at_the_gap(gap_result):
+    from reports import plots
+
+    (a, b) = gap_result.gaps[0]
+    fig = plots.figures(gap_result)[1].figure  # leg speed
+    line = fig.axes[0].get_lines()[0]
+    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
+    k = np.flatnonzero(np.isnan(y))
+    assert k.size == 1 and x[k[0] - 1] == a and x[k[0] + 1] == b
+
+
+@pytest.mark.parametrize("mode", ["classical", "attitude_replay"])
+def test_the_join_of_one_segment_is_the_washout_itself(mode):
+    """per_segment on a one-segment flight reproduces the direct path bit for bit,
+    so splitting a flight changes nothing but where the filters restart."""
+    from cueing import classical
+    from cueing.segments import per_segment
+
+    fl = moving_flight()
+    a, b = fl.segments[0]
+    one = segment_of(fl, a, b)
+    fn = getattr(classical, "classical_washout" if mode == "classical" else "attitude_replay")
+    params = cueing.load_cueing(None if mode == "classical" else "attitude-replay")
+    direct = fn(one, params, home=HOME, cg_platform=CG)
+    joined = per_segment(fn, mode, one, params, home=HOME, cg_platform=CG, record_events=True)
+    for x, y in zip(_demand_arrays(direct.demand), _demand_arrays(joined.demand)):
+        assert np.array_equal(x, y)
+    assert joined.events == direct.events and joined.mode == direct.mode
+
+
+def test_a_flight_without_gaps_writes_no_gaps_key():
+    """The sample's report is unchanged by the gap handling: no new key, no new line."""
+    from pathlib import Path
+
+    r = check(Path(__file__).parents[1] / "samples" / "flight.tlog", suggest=False)
+    assert r.gaps == () and "gaps" not in r.to_dict()
+    assert "gaps" not in reports.to_text(r) and "gap" not in reports.to_junit(r)
