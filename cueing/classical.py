@@ -88,13 +88,8 @@ def replay_filter(params: CueingParams, axis: int) -> filters.ContinuousFilter:
 
 def _translation(params, a_in, fs):
     """Run the three translational filters per axis; returns p, v, a (n, 3)."""
-    p, v, a = (np.empty_like(a_in) for _ in range(3))
-    for i in range(3):
-        fp, fv, fa = translational_filters(params, i)
-        p[:, i] = filters.apply(fp.sos(fs), a_in[:, i], steady=True)
-        v[:, i] = filters.apply(fv.sos(fs), a_in[:, i], steady=True)
-        a[:, i] = filters.apply(fa.sos(fs), a_in[:, i], steady=True)
-    return p, v, a
+    designs = [translational_filters(params, i) for i in range(3)]
+    return tuple(filters.apply_per_column([d[k].sos(fs) for d in designs], a_in, steady=True) for k in range(3))
 
 
 def _scaled_specific_force(flight, params, fs, events):
@@ -202,14 +197,11 @@ def classical_washout(
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
     e_acc = np.gradient(e_rate, 1.0 / fs, axis=0)
-    rot, rot_r, rot_a = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    for i in range(3):
-        hp = rotational_filter(params, i)
-        rot[:, i] = filters.apply(hp.integrated(1).sos(fs), e_rate[:, i], steady=True)
-        sos = hp.sos(fs)
-        rot_r[:, i] = filters.apply(sos, e_rate[:, i], steady=True)
-        # the rate was steady before t0, so its derivative was zero: start at rest
-        rot_a[:, i] = filters.apply(sos, e_acc[:, i], steady=False)
+    hps = [rotational_filter(params, i) for i in range(3)]
+    rot = filters.apply_per_column([hp.integrated(1).sos(fs) for hp in hps], e_rate, steady=True)
+    rot_r = filters.apply_per_column([hp.sos(fs) for hp in hps], e_rate, steady=True)
+    # the rate was steady before t0, so its derivative was zero: start at rest
+    rot_a = filters.apply_per_column([hp.sos(fs) for hp in hps], e_acc, steady=False)
     rot -= rot[0]  # first-order washout holds rate/w in a steady turn: start at home
 
     # translational channel, with the simulator attitude

@@ -67,12 +67,7 @@ class ContinuousFilter:
             If the result would be improper or have a pole at ``s = 0``
             (the numerator lacks ``times`` factors of ``s``).
         """
-        b = np.asarray(self.b)
-        for _ in range(times):
-            if b[-1] != 0.0 or b.size == 1:
-                raise ValueError("integrating this filter leaves a pole at s = 0")
-            b = b[:-1]
-        return ContinuousFilter(b, self.a)
+        return _integrated(self, times)
 
     def freqs(self, f_hz: NDArray) -> NDArray:
         """Complex frequency response at ``f_hz`` (Hz), via scipy.signal.freqs."""
@@ -97,6 +92,22 @@ class ContinuousFilter:
         return _bilinear_sos(self.b, self.a, float(fs)).copy()  # scipy's sosfilt wants it writable
 
 
+# The designs below are cached: a flight with gaps runs the washout once per
+# segment (cueing.segments), and building the same transfer functions and
+# initial states again for every short segment would cost more than
+# filtering it. Every cached value is immutable or copied before use.
+
+
+@lru_cache(maxsize=512)
+def _integrated(f: ContinuousFilter, times: int) -> ContinuousFilter:
+    b = np.asarray(f.b)
+    for _ in range(times):
+        if b[-1] != 0.0 or b.size == 1:
+            raise ValueError("integrating this filter leaves a pole at s = 0")
+        b = b[:-1]
+    return ContinuousFilter(b, f.a)
+
+
 @lru_cache(maxsize=256)
 def _bilinear_sos(b: tuple, a: tuple, fs: float) -> NDArray:
     """Tustin discretisation as sos; cached, since every run of the washout
@@ -116,6 +127,7 @@ def identity() -> ContinuousFilter:
     return ContinuousFilter((1.0,), (1.0,))
 
 
+@lru_cache(maxsize=512)
 def highpass1(cutoff_hz: float) -> ContinuousFilter:
     """First-order high-pass ``s / (s + w)``; ``cutoff_hz = 0`` gives 1."""
     if cutoff_hz == 0:
@@ -123,6 +135,7 @@ def highpass1(cutoff_hz: float) -> ContinuousFilter:
     return ContinuousFilter((1.0, 0.0), (1.0, _omega(cutoff_hz)))
 
 
+@lru_cache(maxsize=512)
 def highpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
     """Second-order high-pass ``s^2 / (s^2 + 2 z w s + w^2)``; 0 Hz gives 1."""
     if cutoff_hz == 0:
@@ -131,12 +144,14 @@ def highpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
     return ContinuousFilter((1.0, 0.0, 0.0), (1.0, 2.0 * damping * w, w * w))
 
 
+@lru_cache(maxsize=512)
 def lowpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
     """Second-order low-pass ``w^2 / (s^2 + 2 z w s + w^2)``, unit DC gain."""
     w = _omega(cutoff_hz)
     return ContinuousFilter((w * w,), (1.0, 2.0 * damping * w, w * w))
 
 
+@lru_cache(maxsize=512)
 def highpass3(cutoff_hz: float, damping: float, return_cutoff_hz: float) -> ContinuousFilter:
     """Translational high-pass: ``highpass2(cutoff, damping) * highpass1(return)``.
 
@@ -145,6 +160,14 @@ def highpass3(cutoff_hz: float, damping: float, return_cutoff_hz: float) -> Cont
     has zero DC gain, so a step in acceleration leaves no permanent offset.
     """
     return highpass2(cutoff_hz, damping).times(highpass1(return_cutoff_hz))
+
+
+@lru_cache(maxsize=512)
+def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
+    """``sosfilt_zi`` of a design given as its bytes (read-only, cached)."""
+    zi = signal.sosfilt_zi(np.frombuffer(sos_bytes, dtype=float).reshape(sections, 6))
+    zi.flags.writeable = False
+    return zi
 
 
 def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
@@ -167,6 +190,37 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
     x = np.asarray(x, dtype=float)
     if not steady or x.shape[0] == 0:
         return signal.sosfilt(sos, x, axis=0)
-    zi = signal.sosfilt_zi(sos)  # (m, 2), for a unit step
+    sos = np.asarray(sos, dtype=float)
+    zi = _unit_step_zi(sos.tobytes(), sos.shape[0])  # (m, 2), for a unit step
     zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[0]
     return signal.sosfilt(sos, x, axis=0, zi=zi)[0]
+
+
+def apply_per_column(sos_list, x: NDArray, *, steady: bool) -> NDArray:
+    """Filter column ``i`` of ``x`` by ``sos_list[i]``, as :func:`apply` does.
+
+    Columns with the same design are filtered in one call (the usual case:
+    the same cut-off on every axis), which gives the same numbers as one
+    call per column and costs a third of it on a short segment.
+
+    Parameters
+    ----------
+    sos_list : sequence of ndarray, shape (m, 6)
+        One design per column.
+    x : ndarray, shape (n, k)
+    steady : bool
+        As for :func:`apply`.
+
+    Returns
+    -------
+    y : ndarray, shape (n, k)
+    """
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    groups: dict = {}
+    for i, sos in enumerate(sos_list):
+        groups.setdefault((sos.shape, sos.tobytes()), []).append(i)
+    for cols in groups.values():
+        sos = sos_list[cols[0]]
+        out[:, cols] = apply(sos, x[:, cols], steady=steady)
+    return out

@@ -22,6 +22,7 @@ measure it.
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,6 +142,12 @@ def _loop(u, x, xd, start, r, amax, M, N, h):
     return out_x, out_xd, out_r, out_a
 
 
+@lru_cache(maxsize=64)
+def _rate_of(lp: filters.ContinuousFilter) -> filters.ContinuousFilter:
+    """``s * lp``: the rate output of the low-pass (cached, as the designs are)."""
+    return filters.ContinuousFilter(np.polymul(lp.b, [1.0, 0.0]), lp.a)
+
+
 def limited_lowpass2(
     u: NDArray,
     fs: float,
@@ -187,7 +194,7 @@ def limited_lowpass2(
     ue = np.concatenate([[0.0], u])
     lp = filters.lowpass2(cutoff_hz, damping)
     x = filters.apply(lp.sos(fs), ue, steady=False)
-    xd = filters.apply(filters.ContinuousFilter(np.polymul(lp.b, [1.0, 0.0]), lp.a).sos(fs), ue, steady=False)
+    xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False)
     ra = np.zeros(n + 1, dtype=bool)
     aa = np.zeros(n + 1, dtype=bool)
     x_lin, xd_lin = x.copy(), xd.copy()
