@@ -344,3 +344,25 @@ def test_a_flight_without_gaps_writes_no_gaps_key():
     r = check(Path(__file__).parents[1] / "samples" / "flight.tlog", suggest=False)
     assert r.gaps == () and "gaps" not in r.to_dict()
     assert "gaps" not in reports.to_text(r) and "gap" not in reports.to_junit(r)
+
+
+def test_attribution_differences_stay_inside_the_peak_segment():
+    """A peak on either edge of the gap is attributed as in its segment alone."""
+    from auditor.audit.attribution import attribute
+    from auditor.audit.result import Violation
+    from auditor.platform import load_platform
+
+    pf = load_platform()
+    fl = moving_flight()
+    params = cueing.load_cueing()
+    cue = cueing.washout(fl, params, home=pf.home, cg_platform=pf.payload.cg)
+    (a, b), (c, d) = fl.segments
+    blamed = 0
+    for lo, hi, k in ((a, b, b - 1), (a, b, b - 2), (c, d, c), (c, d, c + 1)):
+        v = Violation("speed", 2, fl.t_s[k], fl.t_s[k], fl.t_s[k], 1.0, 0.02)
+        alone = cueing.washout(segment_of(fl, lo, hi), params, home=pf.home, cg_platform=pf.payload.cg)
+        (got,) = attribute(pf, cue, "paper", [v])
+        (want,) = attribute(pf, alone, "paper", [v])
+        assert got.channel_shares == want.channel_shares and got.channel == want.channel
+        blamed += got.channel is not None
+    assert blamed >= 2  # the platform moves at the end of the first segment
