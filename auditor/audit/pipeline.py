@@ -48,9 +48,11 @@ def _timed(timings, stage: str):
 class _Evaluator:
     """Runs cue + model + limits at given cue scales.
 
-    The cue always runs over the whole flight (its filters have memory);
-    the model can run on a subset of samples, since it is evaluated sample
-    by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
+    The cue always runs over the whole flight, every segment of it (its
+    filters have memory; each segment restarts them from rest, see
+    :mod:`cueing.segments`), so every trial of the scale search cues every
+    segment; the model can run on a subset of samples, since it is
+    evaluated sample by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
     chunk keeps only what its caller needs: the full leg kinematics of a
     long flight would be about 1 kB per sample.
     """
@@ -323,6 +325,12 @@ def check(
     -------
     AuditResult
         ``result.to_dict()`` is the JSON report.
+
+    Notes
+    -----
+    A flight with gaps (several ``segments``) is audited segment by
+    segment: each is cued from rest, no violation interval spans a gap, and
+    ``result.gaps`` lists the gaps, time that is not audited.
     """
     check_model(model)
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
