@@ -48,9 +48,11 @@ def _timed(timings, stage: str):
 class _Evaluator:
     """Runs cue + model + limits at given cue scales.
 
-    The cue always runs over the whole flight (its filters have memory);
-    the model can run on a subset of samples, since it is evaluated sample
-    by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
+    The cue always runs over the whole flight, every segment of it (its
+    filters have memory; each segment restarts them from rest, see
+    :mod:`cueing.segments`), so every trial of the scale search cues every
+    segment; the model can run on a subset of samples, since it is
+    evaluated sample by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
     chunk keeps only what its caller needs: the full leg kinematics of a
     long flight would be about 1 kB per sample.
     """
@@ -323,6 +325,12 @@ def check(
     -------
     AuditResult
         ``result.to_dict()`` is the JSON report.
+
+    Notes
+    -----
+    A flight with gaps (several ``segments``) is audited segment by
+    segment: each is cued from rest, no violation interval spans a gap, and
+    ``result.gaps`` lists the gaps, time that is not audited.
     """
     check_model(model)
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
@@ -344,7 +352,7 @@ def check(
 
     say("limits and attribution")
     with _timed(timings, "violations and attribution"):
-        violations = lim.violation_intervals(t, values, limits)
+        violations = lim.violation_intervals(t, values, limits, segments=flight.segments)
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
         violations = attribute(pf, cue, model, violations, condition=True if exact else limits["singularity"])
@@ -409,6 +417,7 @@ def check(
         events=events,
         t_s=t,
         series=series,
+        gaps=flight.gaps,
     )
 
 
@@ -418,5 +427,9 @@ def _log_info(log, flight) -> dict:
         out["sha256"] = hashlib.sha256(Path(log).read_bytes()).hexdigest()
     t = np.asarray(flight.t_s)
     if t.size > 1:
-        out["sample_rate_hz"] = float((t.size - 1) / (t[-1] - t[0]))
+        # the rate within segments: the time across a gap holds no samples
+        steps = t.size - len(flight.segments)
+        span = t[-1] - t[0] - sum(b - a for a, b in flight.gaps)
+        if steps > 0 and span > 0:
+            out["sample_rate_hz"] = float(steps / span)
     return out
