@@ -41,8 +41,14 @@ class FlightSeries:
         ``warnings`` says which and why.
     clock : dict
         The original clock: ``"field"`` (e.g. ``"time_boot_ms"``) and
-        ``"t0_s"``, the vehicle-clock time (s) at ``t_s = 0``, plus counts of
-        ``"resets"``, ``"steps_back"``, ``"duplicates"`` and ``"gaps"``.
+        ``"t0_s"``, the vehicle-clock time (s) at ``t_s = 0``; counts of
+        ``"resets"`` (per vehicle), ``"steps_back"``, ``"duplicates"``,
+        ``"stale"`` and ``"outliers"`` (per clock) and ``"gaps"``; the gaps
+        between segments as ``"gap_list"`` (``(t_start_s, length_s)`` in
+        series time), every quantity's gaps as ``"quantity_gaps"``
+        (``(quantity, t_start_s, length_s, bridged)``), and the offset of
+        each boot as ``"boot_offsets_s"``. Readers fill what their format
+        has (see :func:`auditor.logs.streams.assemble_series`).
     segments : tuple of (int, int)
         Half-open sample ranges ``(start, stop)`` that cover ``0..n`` in
         order. Within a segment ``t_s`` is uniform; between two segments
