@@ -367,6 +367,24 @@ def event_text(e: dict) -> str:
     )
 
 
+def platform_joints_base(result, idx) -> np.ndarray:
+    """The platform joints in B at samples ``idx``, m, shape (m, 6, 3).
+
+    Computed from the platform pose of those samples only (``p_base``,
+    ``rpy_platform``) as the kinematics does, so a long flight does not hold
+    them for every sample; a result whose series has "platform_joints_base"
+    gives those.
+    """
+    s = result.series
+    if "platform_joints_base" in s:
+        return np.asarray(s["platform_joints_base"], dtype=float)[idx]
+    from auditor import frames
+
+    R = frames.matrices_from_rpy(frames.EulerTrig(np.asarray(s["rpy_platform"], dtype=float)[idx]))
+    r = np.asarray(result.info["platform"]["platform_joints"], dtype=float)  # (6, 3) in P
+    return np.einsum("mij,kj->mki", R, r) + np.asarray(s["p_base"], dtype=float)[idx][:, None, :]
+
+
 def _send_world(rec, result, idx):
     t = np.asarray(result.t_s, dtype=float)
     base = np.asarray(result.info["platform"]["base_joints"], dtype=np.float32)  # (6, 3) in B
@@ -378,7 +396,7 @@ def _send_world(rec, result, idx):
     if m == 0:
         return
     time = [rr.TimeColumn(bp.TIMELINE, duration=t[idx])]
-    top = np.asarray(result.series["platform_joints_base"], dtype=np.float32)[idx]  # (m, 6, 3) in B
+    top = platform_joints_base(result, idx).astype(np.float32)  # (m, 6, 3) in B
     plate = np.concatenate([top, top[:, :1]], axis=1)  # closed hexagon, (m, 7, 3)
     rec.log(f"{bp.WORLD}/plate", rr.LineStrips3D.from_fields(colors=[(40, 90, 200)], radii=[0.004]), static=True)
     rec.send_columns(

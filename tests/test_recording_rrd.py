@@ -167,7 +167,12 @@ def test_3d_view_at_display_rate_with_violation_peaks(store, result):
     assert len(t) < result.samples / 3
     legs = np.array(strips[0], dtype=float)  # 6 legs of 2 points, in B
     np.testing.assert_allclose(legs[:, 0], result.info["platform"]["base_joints"], atol=1e-6)
-    np.testing.assert_allclose(legs[:, 1], result.series["platform_joints_base"][idx[0]], atol=1e-6)
+    # the result holds no joints (144 B a sample): the recording recomputes them from the pose it shows, and
+    # the legs it draws have the model's lengths
+    for k in (0, len(idx) // 2, len(idx) - 1):
+        legs = np.array(strips[k], dtype=float)
+        np.testing.assert_allclose(np.linalg.norm(legs[:, 1] - legs[:, 0], axis=1),
+                                   result.series["leg_length"][idx[k]], atol=2e-6)  # fmt: skip
     assert np.all(legs[:, 1, 2] < 0)  # the platform is above the base: z down
     _, colours = _column(store, "/world/legs", "LineStrips3D:colors")
     over = recording.leg_utilisation(result)[idx] > 1.0

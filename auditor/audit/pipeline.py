@@ -103,19 +103,23 @@ class _Evaluator:
         with _timed(self.timings, "model (kinematics, dynamics, limits)"):
             return map_chunks(chunk, len(demand))
 
-    def series(self, demand):
-        """The reported run: checked values and the per-leg series, exact
-        condition numbers."""
+    def series(self, demand, legs: bool = True):
+        """The reported run: checked values, exact condition numbers, and
+        (``legs``) the per-leg series the reports plot: 152 B per sample for
+        the values alone, 296 B with the legs' length, speed and force.
+
+        The platform joints are not kept (144 B per sample): the recording
+        recomputes them from the pose of the samples it shows."""
 
         def keep(d, loads, values):
+            if not legs:
+                return {"values": values}
             kin = loads.kinematics
             return {
                 "values": values,
                 "leg_length": kin.length,
                 "leg_speed": kin.speed,
                 "leg_force": loads.force,
-                "condition": loads.condition,
-                "platform_joints_base": kin.rho_base + np.asarray(d.p_base)[:, None, :],
             }
 
         return self._model(demand, True, keep)
@@ -132,20 +136,22 @@ class _Evaluator:
 
         return self._model(demand, self.limits["singularity"], keep)
 
-    def margins_of(self, utilisations: dict) -> dict:
-        """:meth:`margins` from the utilisations of each limit (per sample and leg)."""
+    def margins_of(self, utilisations) -> dict:
+        """:meth:`margins` from the utilisations of each limit (per sample and
+        leg): a dict, or (name, array) pairs made one at a time."""
         util = excess = None
-        for name, v in utilisations.items():
+        pairs = utilisations.items() if isinstance(utilisations, dict) else utilisations
+        for name, v in pairs:
             u = v if v.ndim == 1 else v.max(axis=1)
             x = u - self._home_util[name]
             util = u if util is None else np.maximum(util, u)
             excess = x if excess is None else np.maximum(excess, x)
         return {"utilisation": util, "excess": excess}
 
-    def run(self, k_translation: float, k_rotation: float):
+    def run(self, k_translation: float, k_rotation: float, legs: bool = True):
         """The whole pipeline on every sample: the cue and :meth:`series`."""
         cue = self.cue(k_translation, k_rotation)
-        return cue, self.series(cue.demand)
+        return cue, self.series(cue.demand, legs)
 
     def worst(self, k_translation: float, k_rotation: float, samples=None):
         """Worst utilisation on ``samples`` (indices; None: all), the failing
@@ -244,12 +250,12 @@ def _largest_scale(ev: _Evaluator, pair, w_full: float, w_zero, candidates):
     raise AssertionError("unreachable: the last round searches every sample")
 
 
-def suggest_scale(evaluator: _Evaluator, base_scale: float, main_util: dict) -> SuggestedScale:
+def suggest_scale(evaluator: _Evaluator, base_scale: float, main_margins: dict | None) -> SuggestedScale:
     """Overall, translational-only and rotational-only scales (see module doc).
 
     Scales are absolute: a value to pass to ``--scale``, whatever
-    ``base_scale`` this run used (``main_util``, the utilisations of each
-    limit, are that run's).
+    ``base_scale`` this run used (``main_margins``, that run's
+    :meth:`_Evaluator.margins_of`, used when ``base_scale`` is 1).
     """
     ev = evaluator
     notes = []
@@ -264,7 +270,7 @@ def suggest_scale(evaluator: _Evaluator, base_scale: float, main_util: dict) -> 
         )
         return SuggestedScale(None, None, None, 0, tuple(notes))
     if base_scale == 1.0:
-        at_1 = ev.margins_of(main_util)
+        at_1 = main_margins
         w_full, excess_1 = float(at_1["utilisation"].max()), at_1["excess"]
     else:
         w_full, _, excess_1 = ev.worst(1.0, 1.0)
@@ -295,6 +301,7 @@ def check(
     component=None,
     progress=None,
     timings: dict | None = None,
+    series: bool = True,
 ) -> AuditResult:
     """Audit a flight log against a platform: the ``auditor check`` command.
 
@@ -320,6 +327,12 @@ def check(
         Filled with the wall time (s) spent per stage ("reading the log",
         "cueing", "model ...", "suggested scale", ...); cueing and model
         times sum over every pipeline run (``--profile``).
+    series : bool
+        Keep the per-sample series the HTML plots and the recording show
+        (``result.series``, about 500 B per sample). False keeps none: the
+        verdict, limits, violations and suggested scale are the same, bit for
+        bit, and a long flight needs far less memory (the JSON, Markdown,
+        JUnit and text reports read no series).
 
     Returns
     -------
@@ -346,8 +359,8 @@ def check(
     limits = lim.limit_values(pf)
     ev = _Evaluator(flight, pf, params, model, limits, progress, timings)
     say(f"cueing and model: {len(flight)} samples")
-    cue, run = ev.run(scale, scale)
-    values = run["values"]
+    cue, run = ev.run(scale, scale, legs=series)
+    values = run.pop("values")
     t = np.asarray(cue.demand.t_s)
 
     say("limits and attribution")
@@ -367,32 +380,36 @@ def check(
             f"the cue was clipped in {len(cue.events)} intervals ({what}): there the platform "
             "does not follow the scaled flight (see the cue events)"
         )
-    singular = int(np.isnan(run["leg_force"]).any(axis=1).sum())
+    singular = int(np.isinf(values["force"]).any(axis=1).sum())
     if singular:
         warnings.append(f"{singular} samples are at a singular pose: their forces are unbounded")
     summaries = lim.summaries(t, values, limits)
-    util = lim.utilisations(values, limits)
-    del values, run["values"]  # the utilisations hold the same numbers from here on
-    series = {
-        "leg_length": run["leg_length"],
-        "leg_speed": run["leg_speed"],
-        "leg_force": run["leg_force"],
-        "condition": run["condition"],
-        **{f"utilisation_{k}": v for k, v in util.items()},
-        "rpy": np.asarray(flight.rpy),
-        "omega_body": np.asarray(flight.omega_body),
-        "f_body": np.asarray(flight.f_body),
-        "p_base": np.asarray(cue.demand.p_base),
-        "rpy_platform": np.asarray(cue.demand.rpy),
-        "platform_joints_base": run["platform_joints_base"],
-    }
+    kept = {}
+    if series:
+        util = lim.utilisations(values, limits)
+        kept = {
+            **run,
+            "condition": values["singularity"],  # Eq 15's condition number, exact
+            **{f"utilisation_{k}": v for k, v in util.items()},
+            "rpy": np.asarray(flight.rpy),
+            "omega_body": np.asarray(flight.omega_body),
+            "f_body": np.asarray(flight.f_body),
+            "p_base": np.asarray(cue.demand.p_base),
+            "rpy_platform": np.asarray(cue.demand.rpy),
+        }
+    # the search needs only each sample's margins (16 B) from this run; each
+    # limit's utilisations are made and dropped in turn
+    main_margins = None
+    if suggest and scale == 1.0:
+        main_margins = ev.margins_of(util if series else ((k, v / limits[k]) for k, v in values.items()))
+    del values, run
     events = tuple(e.to_dict() for e in cue.events)
     # The search holds cue runs of its own: free this run's cue channels
     # first, so the peak memory is not the sum of both.
-    del cue, run
+    del cue
     if suggest:
         with _timed(timings, "suggested scale (total)"):
-            suggested = suggest_scale(ev, scale, util)
+            suggested = suggest_scale(ev, scale, main_margins)
     else:
         suggested = SuggestedScale(None, notes=("not searched (--no-suggest)",))
     warnings += list(suggested.notes) if suggested.overall is None and suggest else []
@@ -416,7 +433,7 @@ def check(
         info=info,
         events=events,
         t_s=t,
-        series=series,
+        series=kept,
         gaps=flight.gaps,
     )
 

@@ -76,6 +76,8 @@ def run(args) -> ExitStatus:
         component=args.component,
         progress=progress,
         timings=timings,
+        # only the HTML plots, the recording and the envelope read per-sample series
+        series=bool(args.html or args.rrd or args.view or args.envelope),
     )
     if progress:
         progress.close()
