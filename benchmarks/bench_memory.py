@@ -10,8 +10,8 @@ Inputs:
 - ``csv-N``: an export-format CSV of N rows at 50 Hz (written with
   ``write_csv``'s 12 significant digits, about 150 B a row; 330 000 rows is
   50 MB);
-- ``csv-dense-N``: the same motion with 4 significant digits (about 60 B a
-  row: the densest plausible 50 MB export is about 850 000 rows);
+- ``csv-dense-50MB``: the same motion with t to 0.01 s and 4 significant
+  digits (about 79 B a row: 635 000 rows, 3.5 h, in 50 MB);
 - ``hour``: the one-hour benchmark tlog (44 MB, :func:`_common.ensure_hour_log`), if present
   or ``--make-hour`` is given.
 
@@ -37,6 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import DEFAULT, ROOT, ensure_hour_log  # noqa: E402
 
 TMP = Path(tempfile.gettempdir()) / "auditor_bench_memory"
+#: the source tree whose `auditor` runs (--tree: compare with another checkout)
+TREE = ROOT
 
 #: name -> extra arguments of `auditor check` (the report paths are filled in per run)
 CONFIGS = {
@@ -71,17 +73,18 @@ def write_flight_csv(path: Path, rows: int, digits: int = 12) -> Path:
             fy = 9.80665 * np.sin(roll) * 0.05
             fz = -9.80665 * np.cos(roll) * np.cos(pitch) + 0.05 * np.sin(2 * np.pi * t / 13.1)
             table = np.column_stack((t, roll, pitch, yaw, p, q, r, fx, fy, fz))
-            np.savetxt(fh, table, delimiter=",", fmt=f"%.{digits}g")
+            np.savetxt(fh, table, delimiter=",", fmt=["%.12g" if digits >= 12 else "%.2f"] + [f"%.{digits}g"] * 9)
     tmp.rename(path)
     return path
 
 
 def run_check(log: Path, config: str) -> dict:
-    """``auditor check LOG`` with ``config``'s options in a fresh process: peak RSS (B), wall time (s), exit code."""
+    """``auditor check LOG`` with ``config``'s options in a fresh process: peak RSS (B), wall and CPU
+    (user + system) time (s), exit code. On a shared machine the CPU time is the steadier of the two."""
     out = TMP / f"out-{os.getpid()}"
     args = [a.format(out=out) for a in CONFIGS[config]]
     cmd = [sys.executable, "-m", "auditor", "check", str(log), "-q", *args]
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    env = dict(os.environ, PYTHONPATH=str(TREE))
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
@@ -99,7 +102,8 @@ def run_check(log: Path, config: str) -> dict:
         samples = json.loads(Path(f"{out}.json").read_text())["samples"]
     except (OSError, ValueError, KeyError):
         pass
-    return {"rss": usage.ru_maxrss * 1024, "time": dt, "rc": rc, "samples": samples}
+    cpu = usage.ru_utime + usage.ru_stime
+    return {"rss": usage.ru_maxrss * 1024, "time": dt, "cpu": cpu, "rc": rc, "samples": samples}
 
 
 def inputs(args) -> dict:
@@ -109,7 +113,7 @@ def inputs(args) -> dict:
         logs[f"csv-{n}"] = write_flight_csv(TMP / f"flight-{n}.csv", n)
     if args.mb50:
         logs["csv-50MB"] = write_flight_csv(TMP / "flight-50MB.csv", 330_000)
-        logs["csv-dense-50MB"] = write_flight_csv(TMP / "flight-dense-50MB.csv", 850_000, digits=4)
+        logs["csv-dense-50MB"] = write_flight_csv(TMP / "flight-dense-50MB.csv", 635_000, digits=4)
     hour = Path(args.hour)
     if args.make_hour:
         ensure_hour_log(hour)
@@ -121,7 +125,7 @@ def inputs(args) -> dict:
 
 def table(args) -> None:
     logs = inputs(args)
-    print(f"{'input':<18}{'config':<20}{'MB':>7}{'samples':>10}{'peak RSS MB':>13}{'B/sample':>10}{'time s':>8}")
+    print(f"{'input':<18}{'config':<20}{'MB':>7}{'samples':>10}{'peak RSS MB':>13}{'B/sample':>10}{'time s':>8}{'CPU s':>8}")
     for config in args.configs:
         base = {kind: run_check(logs[f"tiny-{kind}"], config) for kind in ("csv", "tlog") if f"tiny-{kind}" in logs}
         for name, log in logs.items():
@@ -133,7 +137,7 @@ def table(args) -> None:
             per = (r["rss"] - b["rss"]) / (n - b["samples"]) if n else float("nan")
             print(
                 f"{name:<18}{config:<20}{log.stat().st_size / 1e6:>7.1f}{n:>10}{r['rss'] / 2**20:>13.0f}"
-                f"{per:>10.0f}{r['time']:>8.1f}",
+                f"{per:>10.0f}{r['time']:>8.1f}{r['cpu']:>8.1f}",
                 flush=True,
             )
         print(f"{'(baseline)':<18}{config:<20}" + "".join(
@@ -141,22 +145,49 @@ def table(args) -> None:
 
 
 def profile(args) -> None:
-    """tracemalloc in process: the biggest holders at the peak of `check` (no reports written)."""
+    """tracemalloc in process: the peak of each stage of `check` and what is held after it (no reports)."""
     import tracemalloc
 
-    logs = inputs(args)
-    sys.path.insert(0, str(ROOT))
-    from auditor.audit import check
+    logs = {"file": Path(args.profile)} if Path(args.profile).is_file() else inputs(args)
+    key = "file" if "file" in logs else args.profile
+    sys.path.insert(0, str(TREE))
+    import cueing
+    from auditor.audit import pipeline
 
-    tracemalloc.start(8)
-    check(str(logs[args.profile]), suggest=not args.no_suggest)
-    current, peak = tracemalloc.get_traced_memory()
-    print(f"tracemalloc: peak {peak / 2**20:.0f} MiB, at the end {current / 2**20:.0f} MiB")
-    snap = tracemalloc.take_snapshot()
-    for stat in snap.statistics("traceback")[:15]:
-        print(f"{stat.size / 2**20:8.1f} MiB  {stat.count:>6} blocks")
-        for line in stat.traceback.format()[-6:]:
-            print("    " + line)
+    stages = []
+
+    def watch(owner, name, label):
+        fn = getattr(owner, name)
+
+        def wrapped(*a, **k):
+            before = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+            out = fn(*a, **k)
+            now, peak = tracemalloc.get_traced_memory()
+            stages.append((label, before, peak, now))
+            return out
+
+        setattr(owner, name, wrapped)
+
+    import auditor.logs
+
+    watch(auditor.logs, "read_flight", "read the log")
+    watch(cueing, "washout", "washout (one cue run)")
+    watch(pipeline._Evaluator, "series", "model, reported run")
+    watch(pipeline._Evaluator, "margins", "model, search trial")
+    watch(pipeline, "attribute", "attribution")
+    watch(pipeline, "suggest_scale", "suggested scale (all)")
+    tracemalloc.start()
+    result = pipeline.check(str(logs[key]), suggest=not args.no_suggest, series=args.series)
+    n = result.samples
+    print(f"{args.profile}: {n} samples; MiB (B/sample) before, at the peak, after each stage")
+    seen = set()
+    for label, before, peak, now in stages:
+        if label in seen and "trial" in label:
+            continue
+        seen.add(label)
+        print(f"  {label:<26}" + "".join(f"{x / 2**20:9.0f} ({x / n:5.0f})" for x in (before, peak, now)))
+    print(f"  result held: {tracemalloc.get_traced_memory()[0] / n:.0f} B/sample")
 
 
 def main(argv=None) -> None:
@@ -168,7 +199,11 @@ def main(argv=None) -> None:
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--profile", metavar="INPUT", help="tracemalloc snapshot of one input instead of the table")
     ap.add_argument("--no-suggest", action="store_true", help="with --profile: skip the scale search")
+    ap.add_argument("--series", action="store_true", help="with --profile: keep the series (as --html/--rrd do)")
+    ap.add_argument("--tree", default=str(ROOT), help="run the auditor of this source tree (default: this one)")
     args = ap.parse_args(argv)
+    global TREE
+    TREE = Path(args.tree)
     profile(args) if args.profile else table(args)
 
 

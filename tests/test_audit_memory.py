@@ -1,0 +1,47 @@
+"""What ``check`` keeps per sample: only the series the reports show, and the same findings without them."""
+
+import numpy as np
+import pytest
+
+from auditor.audit import check
+from auditor.platform import PlatformDemand, inverse_kinematics, load_platform
+from reports.recording import platform_joints_base
+
+SAMPLE = "samples/flight.tlog"
+
+
+@pytest.fixture(scope="module")
+def both():
+    return check(SAMPLE, series=True), check(SAMPLE, series=False)
+
+
+def test_no_series_same_report(both):
+    full, lean = both
+    assert full.verdict == "fail"  # the sample fails: violations, attribution and the search all run
+    assert lean.to_dict() == full.to_dict()
+    assert lean.series == {}
+    np.testing.assert_array_equal(lean.t_s, full.t_s)
+
+
+def test_series_hold_no_joints_and_one_condition(both):
+    full, _ = both
+    s = full.series
+    assert "platform_joints_base" not in s
+    assert "condition" in s and "leg_length" in s
+    n = full.samples
+    per_sample = sum(np.asarray(v).nbytes for v in s.values()) / n
+    assert per_sample <= 520  # legs 144, condition 8, utilisations 152, flight 72, pose 48 (+ joint angles if set)
+
+
+def test_recording_joints_are_the_kinematics(both):
+    full, _ = both
+    idx = np.array([0, 17, full.samples // 2, full.samples - 1])
+    s = full.series
+    pf = load_platform()
+    z = np.zeros((idx.size, 3))
+    d = PlatformDemand(full.t_s[idx], s["p_base"][idx], s["rpy_platform"][idx], z, z, z, z)
+    kin = inverse_kinematics(pf, d)
+    want = kin.rho_base + np.asarray(d.p_base)[:, None, :]
+    got = platform_joints_base(full, idx)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.linalg.norm(got - pf.base_joints, axis=2), s["leg_length"][idx], atol=1e-12)
