@@ -193,9 +193,11 @@ def classical_washout(
             tilt[:, i], tilt_r[:, i], tilt_a[:, i] = res.angle, res.rate, res.acc
             events.add("tilt_rate", f"tilt_{_RPY[i]}", t, res.rate_active, res.rate_demanded, tp.rate_limit)
             events.add("tilt_angle", f"tilt_{_RPY[i]}", t, cmd_act[:, i] | res.angle_active, cmd[:, i], tp.angle_limit)
+        del cmd, cmd_l, cmd_act, res, _
 
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
+    del w_s, w_l, w_act  # intermediates are freed as they go: on a long flight each (n, 3) is 24 B a sample
     e_acc = np.gradient(e_rate, 1.0 / fs, axis=0)
     hps = [rotational_filter(params, i) for i in range(3)]
     rot = filters.apply_per_column([hp.integrated(1).sos(fs) for hp in hps], e_rate, steady=True)
@@ -203,11 +205,14 @@ def classical_washout(
     # the rate was steady before t0, so its derivative was zero: start at rest
     rot_a = filters.apply_per_column([hp.sos(fs) for hp in hps], e_acc, steady=False)
     rot -= rot[0]  # first-order washout holds rate/w in a steady turn: start at home
+    del e_rate, e_acc
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
     a_in = map_chunks(lambda sl: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
+    del att, f_s
     tr, tr_v, tr_a = _translation(params, a_in, fs)
+    del a_in
 
     return _finish(
         flight,
