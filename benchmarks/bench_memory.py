@@ -172,7 +172,11 @@ def profile(args) -> None:
     import auditor.logs
 
     watch(auditor.logs, "read_flight", "read the log")
+    import cueing.classical
+
     watch(cueing, "washout", "washout (one cue run)")
+    watch(cueing.classical, "_translation", "  washout: translation")
+    watch(cueing.classical, "_finish", "  washout: demand")
     watch(pipeline._Evaluator, "series", "model, reported run")
     watch(pipeline._Evaluator, "margins", "model, search trial")
     watch(pipeline, "attribute", "attribution")
@@ -183,7 +187,7 @@ def profile(args) -> None:
     print(f"{args.profile}: {n} samples; MiB (B/sample) before, at the peak, after each stage")
     seen = set()
     for label, before, peak, now in stages:
-        if label in seen and "trial" in label:
+        if label in seen and ("trial" in label or "washout" in label):
             continue
         seen.add(label)
         print(f"  {label:<26}" + "".join(f"{x / 2**20:9.0f} ({x / n:5.0f})" for x in (before, peak, now)))

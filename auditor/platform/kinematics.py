@@ -205,12 +205,17 @@ def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDema
 
     c = np.asarray(c_platform, dtype=float)
     d = point_demand
-    # pointwise in time: in cache-sized chunks, on all cores, like the model
-    return map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
+    # pointwise in time: in cache-sized chunks, on all cores, like the model; the time and the
+    # attitude series are the point's own arrays, not copies (80 B a sample on a long flight)
+    moved = map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
+    return PlatformDemand.trusted(
+        t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **moved
+    )  # fmt: skip
 
 
-def _about_point(d: PlatformDemand, c) -> PlatformDemand:
-    """:func:`demand_about_point` on one chunk (unchecked: see PlatformDemand.rows)."""
+def _about_point(d: PlatformDemand, c) -> dict:
+    """:func:`demand_about_point`'s position, velocity and acceleration on one chunk (unchecked: see
+    PlatformDemand.rows)."""
     trig = frames.EulerTrig(d.rpy)
     omega, alpha, rc = frames.rotate(
         trig,
@@ -218,12 +223,8 @@ def _about_point(d: PlatformDemand, c) -> PlatformDemand:
         frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
         c,
     )
-    return PlatformDemand.trusted(
-        t_s=d.t_s,
-        p_base=d.p_base - rc,
-        rpy=d.rpy,
-        v_base=d.v_base - cross(omega, rc),
-        rpy_rate=d.rpy_rate,
-        a_base=d.a_base - cross(alpha, rc) - cross(omega, cross(omega, rc)),
-        rpy_acc=d.rpy_acc,
-    )
+    return {
+        "p_base": d.p_base - rc,
+        "v_base": d.v_base - cross(omega, rc),
+        "a_base": d.a_base - cross(alpha, rc) - cross(omega, cross(omega, rc)),
+    }
