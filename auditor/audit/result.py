@@ -170,8 +170,11 @@ class AuditResult:
         "leg_speed", "leg_force" (n, 6); "condition" (n,); per limit
         "utilisation_<name>" ((n, 6) or (n,)); the flight input "rpy",
         "omega_body", "f_body" (n, 3) and the platform output "p_base",
-        "rpy_platform" (n, 3); "platform_joints_base" (n, 6, 3), the platform
-        joints in B, m (the base joints are ``info["platform"]["base_joints"]``).
+        "rpy_platform" (n, 3). Empty when the audit was asked for none
+        (``check(..., series=False)``: reports without plots read none). The
+        platform joints are not held (144 B a sample):
+        :func:`reports.recording.platform_joints_base` computes them for the
+        samples it is given from the pose.
     gaps : tuple of (float, float)
         Gaps in the log between two segments (:attr:`FlightSeries.gaps`):
         the last sample time before each and the first after it, s. No
