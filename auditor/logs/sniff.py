@@ -1,5 +1,7 @@
 """Which reader a file needs: by content first, by extension second."""
 
+import os
+import stat
 from pathlib import Path
 
 from auditor.errors import LogFormatError
@@ -20,12 +22,14 @@ def detect_format(path) -> str:
     Raises
     ------
     LogFormatError
-        If the file is empty.
+        If the file is empty, or not a regular file (a device such as
+        /dev/zero, a pipe or a socket: an endless or one-pass stream).
     FileNotFoundError, IsADirectoryError
         From opening the file (the command line turns them into one line).
     """
     p = Path(path)
     with open(p, "rb") as fh:
+        require_regular(p, os.fstat(fh.fileno()))
         head = fh.read(65536)
     if not head:
         raise LogFormatError(f"{p.name}: empty file")
@@ -42,3 +46,29 @@ def detect_format(path) -> str:
     if DATAFLASH_FMT in head:
         return "dataflash"
     return "tlog"
+
+
+def require_regular(path, st: os.stat_result) -> None:
+    """Refuse anything but a regular file.
+
+    A log is read whole and more than once (its format is sniffed first), so
+    a character device (``/dev/zero``: endless), a pipe or a socket (one
+    pass) cannot be one; copy it to a file first.
+
+    Raises
+    ------
+    LogFormatError
+        Naming the path as given and what it is.
+    """
+    if stat.S_ISREG(st.st_mode):
+        return
+    if stat.S_ISDIR(st.st_mode):
+        raise IsADirectoryError(21, "Is a directory", str(path))
+    kind = (
+        "a character device" if stat.S_ISCHR(st.st_mode)
+        else "a block device" if stat.S_ISBLK(st.st_mode)
+        else "a pipe" if stat.S_ISFIFO(st.st_mode)
+        else "a socket" if stat.S_ISSOCK(st.st_mode)
+        else "not a file"
+    )  # fmt: skip
+    raise LogFormatError(f"{path}: not a regular file ({kind}); a log must be a file (copy the stream to one first)")

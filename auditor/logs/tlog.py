@@ -11,9 +11,15 @@ The walk is vectorised rather than byte-by-byte:
 
 1. every ``0xFE`` / ``0xFD`` byte is a candidate frame start; its length,
    id and version follow from the header bytes, read for all candidates
-   at once;
+   of a 1 MiB block at once (two blocks at a time, one per core);
 2. candidates whose id pymavlink knows and whose frame fits in the file are
-   CRC-checked with the id's CRC_EXTRA, all at once (:func:`auditor.logs.crc.frame_crcs`);
+   CRC-checked with the id's CRC_EXTRA, all at once (:func:`auditor.logs.crc.frame_crcs`).
+   A block is checked in full unless its candidates would cost more than
+   :data:`CRC_BUDGET` checked bytes per byte of the block (a real log costs
+   about 1.3; a run of ``0xFE`` bytes 262): then the candidates whose magic
+   byte stands alone are checked first, the others in file order while the
+   budget lasts, and the rest are counted as unchecked. Time and memory so
+   follow the file's size, whatever its bytes;
 3. frames that pass and do not overlap an earlier accepted record (its
    8-byte stamp included) are the records. Only when two passing
    candidates overlap (a chance CRC match inside another frame or inside
@@ -25,6 +31,8 @@ The walk is vectorised rather than byte-by-byte:
    pymavlink's definitions (:mod:`auditor.logs.mavlink_dialect`).
 
 Bytes outside accepted records are counted as skipped, never hidden.
+Records chained to their neighbours are counted too: a file whose valid
+frames are all isolated holds chance CRC matches, not a log.
 """
 
 import os
@@ -39,6 +47,7 @@ from numpy.typing import NDArray
 from auditor.errors import LogFormatError
 from auditor.logs.crc import frame_crcs
 from auditor.logs.mavlink_dialect import id_tables, ids_by_name, layouts
+from auditor.logs.sniff import require_regular
 
 STAMP_LEN = 8
 V1, V2 = 0xFE, 0xFD
@@ -75,6 +84,16 @@ class TlogFrames:
         Well-placed frames whose id pymavlink's dialect does not define
         (they cannot be CRC-checked or decoded; their bytes are not counted as
         skipped).
+    unknown_ids : dict
+        Id -> count of those frames.
+    chained : int
+        Records (accepted or unknown) that begin where the previous one ends
+        or end where the next one begins (the file's start and end count): a
+        telemetry log has nearly all its records chained, chance CRC matches
+        in garbage almost none.
+    unchecked_candidates : int
+        Chance frame starts not CRC-checked because their region is too dense
+        with 0xFD / 0xFE bytes to be a log (their bytes are counted as skipped).
     """
 
     name: str
@@ -94,6 +113,8 @@ class TlogFrames:
     bad_crc: int = 0
     unknown_frames: int = 0
     unknown_ids: dict = field(default_factory=dict)
+    chained: int = 0
+    unchecked_candidates: int = 0
 
     def __len__(self) -> int:
         return self.start.shape[0]
@@ -101,6 +122,94 @@ class TlogFrames:
 
 def _u8(a):
     return a.astype(np.int64)
+
+
+#: Bytes of the file whose candidate frame starts are found and checked together
+#: (memory per block is a few tens of bytes per candidate, whatever the file holds).
+BLOCK_BYTES = 1 << 20
+
+#: At most this many frame bytes are CRC-checked per byte of a block. A real log
+#: checks about 1.3 (its records plus chance 0xFE / 0xFD bytes inside payloads);
+#: a block of 0xFE bytes would check 262 for each.
+CRC_BUDGET = 4
+
+#: The shortest frame (a MAVLink 1 header, no payload, CRC), bytes.
+MIN_FRAME = 8
+
+
+@dataclass(frozen=True)
+class _Headers:
+    """Header fields of frames assumed to start at ``at`` (offsets of the magic byte)."""
+
+    at: NDArray[np.int64]
+    is2: NDArray[np.bool_]
+    plen: NDArray[np.int64]
+    hdr: NDArray[np.int64]
+    msgid: NDArray[np.int64]
+    signed: NDArray[np.bool_]
+    total: NDArray[np.int64]
+    pos: NDArray[np.int64]  # index of msgid in the dialect's id table
+    known: NDArray[np.bool_]  # the dialect defines the id
+    fits: NDArray[np.bool_]  # the frame ends inside the file, its incompat flags are valid
+
+
+def _headers(pad: NDArray[np.uint8], at: NDArray[np.int64], size: int) -> _Headers:
+    ids = id_tables()[0]
+    w = sliding_window_view(pad, 10)[at]  # the longest header, one gather (pad covers the end)
+    is2 = w[:, 0] == V2
+    plen = w[:, 1].astype(np.int64)
+    hdr = np.where(is2, 10, 6)
+    incompat = np.where(is2, w[:, 2], 0)
+    msgid = np.where(is2, w[:, 7] | (w[:, 8].astype(np.int64) << 8) | (w[:, 9].astype(np.int64) << 16), w[:, 5])
+    signed = (incompat & 1).astype(bool)
+    total = hdr + plen + 2 + SIGNATURE_LEN * signed
+    pos = np.minimum(np.searchsorted(ids, msgid), ids.shape[0] - 1)
+    known = ids[pos] == msgid
+    fits = (at + total <= size) & ((incompat & 0xFE) == 0)
+    return _Headers(at, is2, plen, hdr, msgid, signed, total, pos, known, fits)
+
+
+def _crc_ok(pad: NDArray[np.uint8], h: _Headers, k: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Whether the frames ``h.at[k]`` (known ids, fitting) pass their CRC."""
+    extras = id_tables()[1]
+    at, hdr, plen = h.at[k], h.hdr[k], h.plen[k]
+    crc_at = at + hdr + plen
+    sent = pad[crc_at].astype(np.uint16) | (pad[crc_at + 1].astype(np.uint16) << 8)
+    return frame_crcs(pad, at + 1, hdr - 1 + plen, extras[h.pos[k]]) == sent
+
+
+def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
+    """CRC-valid frames whose magic byte lies in ``[lo, hi)``.
+
+    Returns
+    -------
+    at, total, is2 : ndarray
+        Start, length and version of each valid frame.
+    unchecked : int
+        Candidates left unchecked because the block is too dense with
+        0xFD / 0xFE bytes to be a log (beyond :data:`CRC_BUDGET`).
+    """
+    lo = max(lo, STAMP_LEN)
+    seg = pad[lo - 1 : hi + 1]
+    mark = (seg == V1) | (seg == V2)
+    at = np.flatnonzero(mark[1:-1]) + lo
+    n_marks = at.shape[0]
+    budget = CRC_BUDGET * (hi - lo)
+    if n_marks * MIN_FRAME > budget:
+        # Too many candidates to check them all: first those whose magic byte has
+        # no marker byte beside it (as nearly every real record's has), then the
+        # others in file order, while the budget of checked bytes lasts.
+        lone = ~(mark[:-2] | mark[2:])[at - lo]
+        order = np.concatenate((at[lone], at[~lone]))[: budget // MIN_FRAME]
+        plen, flags = pad[order + 1].astype(np.int64), pad[order + 2]
+        span = np.where(pad[order] == V2, 12 + plen + SIGNATURE_LEN * (flags & 1), 8 + plen)
+        at = np.sort(order[np.cumsum(span) <= budget])
+    h = _headers(pad, at, size)
+    k = np.flatnonzero(h.known & h.fits)
+    unchecked = n_marks - at.shape[0]
+    ok = _crc_ok(pad, h, k)
+    k = k[ok]
+    return at[k], h.total[k], unchecked
 
 
 def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uint8] | None = None) -> TlogFrames:
@@ -121,6 +230,14 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     TlogFrames
         Accepted records (possibly none; the caller decides whether that is
         an error).
+
+    Notes
+    -----
+    Candidates are found and checked :data:`BLOCK_BYTES` at a time (two
+    blocks at once on two cores), so memory follows the accepted frames, not
+    the candidates; a block whose candidates would need more than
+    :data:`CRC_BUDGET` checked bytes per byte (runs of 0xFE, say) has the
+    excess left unchecked and counted in ``unchecked_candidates``.
     """
     data = np.ascontiguousarray(data, dtype=np.uint8)
     size = data.shape[0]
@@ -129,61 +246,42 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     else:
         pad = np.zeros(size + 16, dtype=np.uint8)  # header reads may run past the end
         pad[:size] = data
-    cand = np.flatnonzero(data >= V2).astype(np.int64)  # 0xFD, 0xFE (and 0xFF, dropped next)
-    cand = cand[data[cand] != 0xFF]
-    cand = cand[cand >= STAMP_LEN]
-    is2 = pad[cand] == V2
-    plen = _u8(pad[cand + 1])
-    hdr = np.where(is2, 10, 6)
-    incompat = np.where(is2, _u8(pad[cand + 2]), 0)
-    msgid = np.where(
-        is2, _u8(pad[cand + 7]) | (_u8(pad[cand + 8]) << 8) | (_u8(pad[cand + 9]) << 16), _u8(pad[cand + 5])
-    )
-    signed = (incompat & 1).astype(bool)
-    total = hdr + plen + 2 + np.where(signed, SIGNATURE_LEN, 0)
-    ids, extras, _ = id_tables()
-    pos = np.minimum(np.searchsorted(ids, msgid), ids.shape[0] - 1)
-    known = ids[pos] == msgid
-    fits = (cand + total <= size) & ((incompat & ~1) == 0)
-    check = known & fits
-
-    ok = np.zeros(cand.shape, dtype=bool)
-    if check.any():
-        k = np.flatnonzero(check)
-        crc_at = cand[k] + hdr[k] + plen[k]
-        sent = pad[crc_at].astype(np.uint16) | (pad[crc_at + 1].astype(np.uint16) << 8)
-        got = _crcs_on_all_cores(pad, cand[k] + 1, hdr[k] - 1 + plen[k], extras[pos[k]])
-        ok[k] = got == sent
-
-    vi = np.flatnonzero(ok)
-    vs, ve = cand[vi], cand[vi] + total[vi]
-    if vi.shape[0]:
-        prev_end = np.concatenate(([0], np.maximum.accumulate(ve)[:-1]))
-        clash = vs - STAMP_LEN < prev_end
-        if clash.any():
-            keep = _resolve_overlaps(vs, ve)
-            vi, vs, ve = vi[keep], vs[keep], ve[keep]
-
-    # well-placed frames of ids the dialect lacks: they exactly fill the space
-    # between two accepted records (or end the file after one).
-    unk = np.flatnonzero(~known & fits)
-    unknown_ids = {}
-    if unk.shape[0] and vi.shape[0]:
-        us, ue = cand[unk], cand[unk] + total[unk]
-        j = np.searchsorted(ve, us - STAMP_LEN)
-        after_prev = (j < ve.shape[0]) & (ve[np.minimum(j, ve.shape[0] - 1)] == us - STAMP_LEN)
-        nxt = np.searchsorted(vs, us)
-        before_next = np.where(nxt < vs.shape[0], vs[np.minimum(nxt, vs.shape[0] - 1)] == ue + STAMP_LEN, ue == size)
-        placed = after_prev & before_next
-        unk = unk[placed]
-        ids_u, counts = np.unique(msgid[unk], return_counts=True)
-        unknown_ids = {int(i): int(c) for i, c in zip(ids_u, counts)}
+    blocks = [(lo, min(lo + BLOCK_BYTES, size)) for lo in range(0, size, BLOCK_BYTES)]
+    if len(blocks) > 1 and (os.cpu_count() or 1) > 1:
+        with ThreadPoolExecutor(2) as pool:  # numpy releases the GIL inside each step
+            found = list(pool.map(lambda b: _scan_block(pad, size, *b), blocks))
     else:
-        unk = unk[:0]
+        found = [_scan_block(pad, size, *b) for b in blocks]
+    vs = np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64)
+    ve = vs + (np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.int64))
+    unchecked = sum(f[2] for f in found)
+    if vs.shape[0]:
+        prev_end = np.concatenate(([0], np.maximum.accumulate(ve)[:-1]))
+        if np.any(vs - STAMP_LEN < prev_end):
+            keep = _resolve_overlaps(vs, ve)
+            vs, ve = vs[keep], ve[keep]
+
+    # Where each accepted record ends, the next record's stamp should begin: a
+    # frame there whose id the dialect lacks, and that ends where the next
+    # accepted record's stamp begins (or at the end of the file), is a record we
+    # cannot decode; a frame there of a known id whose CRC fails is damage.
+    nxt = ve + STAMP_LEN
+    nxt = nxt[(nxt < size) & ((pad[np.minimum(nxt, size)] == V1) | (pad[np.minimum(nxt, size)] == V2))]
+    if vs.shape[0]:
+        nxt = nxt[vs[np.minimum(np.searchsorted(vs, nxt), vs.shape[0] - 1)] != nxt]
+    h = _headers(pad, nxt, size)
+    ue = nxt + h.total
+    j = np.minimum(np.searchsorted(vs, ue + STAMP_LEN), max(vs.shape[0] - 1, 0))
+    placed = ~h.known & h.fits & (((vs.shape[0] > 0) & (vs[j] == ue + STAMP_LEN)) | (ue == size))
+    unk = np.flatnonzero(placed)
+    ids_u, counts = np.unique(h.msgid[unk], return_counts=True)
+    unknown_ids = {int(i): int(c) for i, c in zip(ids_u, counts)}
+    k = np.flatnonzero(h.known & h.fits)
+    bad_crc = int(np.count_nonzero(~_crc_ok(pad, h, k)))
 
     # bytes covered by records (stamp + frame); the rest was skipped
-    rec_s = np.concatenate((vs, cand[unk])) - STAMP_LEN
-    rec_e = np.concatenate((ve, cand[unk] + total[unk]))
+    rec_s = np.concatenate((vs, nxt[unk])) - STAMP_LEN
+    rec_e = np.concatenate((ve, ue[unk]))
     o = np.argsort(rec_s, kind="stable")
     rec_s, rec_e = rec_s[o], rec_e[o]
     covered = int(np.sum(rec_e - rec_s))
@@ -196,14 +294,15 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     )
     regions = int(np.count_nonzero(holes))
 
-    # frames that sit where a record should start but fail their CRC
-    fail = np.flatnonzero(check & ~ok)
-    bad_crc = 0
-    if fail.shape[0] and ve.shape[0]:
-        fs = cand[fail] - STAMP_LEN
-        j = np.minimum(np.searchsorted(ve, fs), ve.shape[0] - 1)
-        bad_crc = int(np.count_nonzero(ve[j] == fs))
+    # records chained to a neighbour (or to the file's start or end): chance
+    # CRC matches in garbage almost never are
+    chained = 0
+    if rec_s.shape[0]:
+        after_prev = np.concatenate(([rec_s[0] == 0], rec_s[1:] == rec_e[:-1]))
+        before_next = np.concatenate((rec_e[:-1] == rec_s[1:], [rec_e[-1] == size]))
+        chained = int(np.count_nonzero(after_prev | before_next))
 
+    h = _headers(pad, vs, size)
     s = vs
     stamp = (
         sliding_window_view(pad, STAMP_LEN)[s - STAMP_LEN].copy().view(">u8")[:, 0].astype(np.uint64)
@@ -214,38 +313,23 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
         name=name,
         data=data,
         start=s,
-        msgid=msgid[vi],
-        plen=plen[vi],
-        hdr=hdr[vi],
-        version=np.where(is2[vi], 2, 1).astype(np.uint8),
-        signed=signed[vi],
-        seq=pad[np.where(is2[vi], s + 4, s + 2)],
-        sysid=pad[np.where(is2[vi], s + 5, s + 3)],
-        compid=pad[np.where(is2[vi], s + 6, s + 4)],
+        msgid=h.msgid,
+        plen=h.plen,
+        hdr=h.hdr,
+        version=np.where(h.is2, 2, 1).astype(np.uint8),
+        signed=h.signed,
+        seq=pad[np.where(h.is2, s + 4, s + 2)],
+        sysid=pad[np.where(h.is2, s + 5, s + 3)],
+        compid=pad[np.where(h.is2, s + 6, s + 4)],
         stamp_us=stamp,
         skipped_bytes=size - covered,
         skipped_regions=regions,
         bad_crc=bad_crc,
         unknown_frames=int(unk.shape[0]),
         unknown_ids=unknown_ids,
+        chained=chained,
+        unchecked_candidates=unchecked,
     )
-
-
-#: Frames below which the CRCs are computed on one thread (a second one
-#: costs more than it saves).
-PARALLEL_CRC_FRAMES = 50_000
-
-
-def _crcs_on_all_cores(data, first, span, extra):
-    """:func:`frame_crcs`, the frames split between two threads when there
-    are many (numpy releases the GIL inside each step)."""
-    n = first.shape[0]
-    if n < PARALLEL_CRC_FRAMES or (os.cpu_count() or 1) < 2:
-        return frame_crcs(data, first, span, extra)
-    parts = (slice(0, n // 2), slice(n // 2, n))
-    with ThreadPoolExecutor(2) as pool:
-        halves = list(pool.map(lambda sl: frame_crcs(data, first[sl], span[sl], extra[sl]), parts))
-    return np.concatenate(halves)
 
 
 def _resolve_overlaps(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -378,11 +462,13 @@ def read_tlog_frames(path) -> TlogFrames:
     Raises
     ------
     LogFormatError
-        If the file is empty.
+        If the file is empty or not a regular file (a device or a pipe).
     """
     p = Path(path)
     with open(p, "rb") as fh:
-        size = os.fstat(fh.fileno()).st_size
+        st = os.fstat(fh.fileno())
+        require_regular(p, st)
+        size = st.st_size
         buf = np.empty(size + 16, dtype=np.uint8)
         size = fh.readinto(memoryview(buf)[:size])
     if size == 0:

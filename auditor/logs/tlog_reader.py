@@ -18,6 +18,11 @@ def damage_warnings(frames: TlogFrames) -> list[str]:
             f"that hold no valid MAVLink record ({frames.bad_crc} frame(s) failed their CRC); "
             f"{len(frames)} valid frames were read"
         )
+    if frames.unchecked_candidates:
+        out.append(
+            f"{frames.unchecked_candidates} chance frame start(s) were not CRC-checked: their bytes are too dense "
+            "with 0xFD/0xFE markers to be telemetry (counted in the skipped bytes)"
+        )
     if frames.unknown_frames:
         ids = ", ".join(f"{k} (x{v})" for k, v in sorted(frames.unknown_ids.items()))
         out.append(
@@ -32,13 +37,27 @@ def open_tlog(path) -> TlogFrames:
     Raises
     ------
     LogFormatError
-        When the file is empty or holds no valid MAVLink frame.
+        When the file is empty, holds no valid MAVLink frame, or only
+        isolated ones: CRC-valid frames of which none is chained to another
+        record (or to the file's start or end) are chance matches, about one
+        per 65536 candidate bytes of random data, not a log.
     """
     frames = read_tlog_frames(path)
+    size = frames.data.shape[0]
+    dense = (
+        f"; {frames.unchecked_candidates} chance frame start(s) in runs of 0xFD/0xFE bytes were not checked"
+        if frames.unchecked_candidates
+        else ""
+    )
     if len(frames) == 0:
         raise LogFormatError(
-            f"{Path(path).name}: no valid MAVLink frame in {frames.data.shape[0]} bytes "
-            "(not a telemetry log, or damaged throughout)"
+            f"{Path(path).name}: no valid MAVLink frame in {size} bytes (not a telemetry log, or damaged throughout"
+            f"{dense})"
+        )
+    if frames.chained == 0:
+        raise LogFormatError(
+            f"{Path(path).name}: holds no MAVLink telemetry log: {len(frames)} CRC-valid frame(s) in {size} bytes, "
+            f"none of them chained to another record (chance matches in random or damaged data{dense})"
         )
     return frames
 
