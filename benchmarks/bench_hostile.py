@@ -133,7 +133,7 @@ def write_patterns(folder: Path, mb: float = 50.0, names=None) -> dict:
     return out
 
 
-def run(cmd, limit_bytes=None, timeout=None, env=None):
+def run(cmd, limit_bytes=None, timeout=None, env=None, cwd=None):
     """Exit code (negative: killed by that signal), peak RSS (MB), wall time (s), stderr of a child."""
 
     def pre():
@@ -142,7 +142,7 @@ def run(cmd, limit_bytes=None, timeout=None, env=None):
 
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, preexec_fn=pre, env=env)
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, preexec_fn=pre, env=env, cwd=cwd)
         rc = rusage = None
         deadline = None if timeout is None else t0 + timeout
         while rc is None:
@@ -180,7 +180,7 @@ def main(argv=None):
         for name, path in files.items():
             for c in args.commands:
                 cmd = [sys.executable, "-m", "auditor", c, str(path)] + (["--no-suggest"] if c == "check" else [])
-                rc, rss, dt, err = run(cmd, limit, args.timeout, env)
+                rc, rss, dt, err = run(cmd, limit, args.timeout, env, cwd=args.src)  # -m puts the cwd first
                 lines = err.strip().splitlines()
                 first = lines[0] if lines else ""
                 more = f" (+{len(lines) - 1} lines)" if len(lines) > 1 else ""

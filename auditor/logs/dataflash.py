@@ -28,6 +28,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from auditor.errors import LogFormatError
+from auditor.logs.sanity import as_float64, plausible_rows
 from auditor.logs.streams import Stream, assemble_series, pick
 
 HEAD = (0xA3, 0x95)
@@ -101,32 +102,125 @@ def _text(b: bytes) -> str:
     return b.split(b"\0", 1)[0].decode("ascii", "replace")
 
 
+#: Bytes each format character takes (0 for a character that is not one).
+_CHAR_SIZE = np.zeros(256, dtype=np.int64)
+for _ch, (_dt, _) in FORMAT_CHARS.items():
+    _CHAR_SIZE[ord(_ch)] = np.dtype(_dt).itemsize
+
+#: FMT candidates whose bytes are read at once (89 bytes each).
+FMT_CHUNK = 1 << 16
+
+#: FMT records of one type tried in Python after passing the vectorised checks
+#: (only duplicate column names can still fail there).
+FMT_TRIES_PER_TYPE = 8
+
+
+def _plausible_fmt(rows: NDArray[np.uint8]) -> NDArray[np.bool_]:
+    """Which FMT rows (``(n, 89)`` bytes) define a layout that can be built.
+
+    Vectorised form of the checks :class:`DataflashFormat` makes: every
+    format character (up to the first NUL of its 16 bytes) is one of
+    :data:`FORMAT_CHARS`, their sizes add up to the record length minus the
+    3 header bytes, and the column list (up to its first NUL, empty names
+    dropped) has one name per character.
+    """
+    length = rows[:, 4].astype(np.int64)
+    fmt, cols = rows[:, 9:25], rows[:, 25:89]
+    in_fmt = np.cumsum(fmt == 0, axis=1) == 0
+    chars_ok = np.all(~in_fmt | (_CHAR_SIZE[fmt] > 0), axis=1)
+    nchar = in_fmt.sum(axis=1)
+    size = np.sum(_CHAR_SIZE[fmt] * in_fmt, axis=1)
+    in_cols = np.cumsum(cols == 0, axis=1) == 0
+    comma = cols == ord(",")
+    prev_comma = np.concatenate((np.ones((cols.shape[0], 1), bool), comma[:, :-1]), axis=1)
+    names = np.sum(in_cols & ~comma & prev_comma, axis=1)
+    return chars_ok & (size == length - 3) & (names == nchar)
+
+
 def _formats(data: NDArray[np.uint8]) -> tuple[dict, list]:
-    """FMT definitions found anywhere in the file (first valid one per type)."""
+    """FMT definitions found anywhere in the file (first valid one per type).
+
+    Returns
+    -------
+    formats : dict
+        Type id -> DataflashFormat (FMT itself always defined).
+    bad : list of str
+        Names of some of the FMT records that do not parse (at most 64).
+    n_bad : int
+        How many do not parse.
+    """
     n = data.shape[0]
-    if n < FMT_LEN:
-        return {}, []
-    c = np.flatnonzero((data[:-2] == HEAD[0]) & (data[1:-1] == HEAD[1]) & (data[2:] == FMT_TYPE))
-    c = c[c + FMT_LEN <= n]
-    rows = sliding_window_view(data, FMT_LEN)[c]
-    formats, bad = {}, []
-    for r in rows:  # one per FMT record (tens to a few hundred), not per sample
-        typ, length = int(r[3]), int(r[4])
-        name, fmt, cols = _text(bytes(r[5:9])), _text(bytes(r[9:25])), _text(bytes(r[25:89]))
-        columns = tuple(x for x in cols.split(",") if x) if cols else ()
-        try:
-            f = DataflashFormat(typ, name, length, fmt, columns)
-            ok = len(columns) == len(fmt) and all(ch in FORMAT_CHARS for ch in fmt) and f.dtype.itemsize == length - 3
-        except (ValueError, TypeError):
-            ok = False
-        if not ok:
-            bad.append(name)
-            continue
-        formats.setdefault(typ, f)
+    formats, bad, n_bad = {}, [], 0
+    if n >= FMT_LEN:
+        c = _pair_starts(data, FMT_TYPE)
+        c = c[c + FMT_LEN <= n]
+        tries = np.zeros(256, dtype=np.int64)
+        windows = sliding_window_view(data, FMT_LEN)
+        for lo in range(0, c.shape[0], FMT_CHUNK):  # bounded memory, whatever the count
+            rows = windows[c[lo : lo + FMT_CHUNK]]
+            ok = _plausible_fmt(rows)
+            n_bad += int(np.count_nonzero(~ok))
+            for r in rows[~ok][: max(0, 64 - len(bad))]:  # names for the warning: a few are enough
+                bad.append(_text(bytes(r[5:9])))
+            rows = rows[ok]
+            new = ~np.isin(rows[:, 3], np.fromiter(formats, dtype=np.int64, count=len(formats)))
+            for r in rows[new]:  # at most FMT_TRIES_PER_TYPE per type id: a few hundred in all
+                typ, length = int(r[3]), int(r[4])
+                if typ in formats or tries[typ] >= FMT_TRIES_PER_TYPE:
+                    continue
+                tries[typ] += 1
+                name, fmt, cols = _text(bytes(r[5:9])), _text(bytes(r[9:25])), _text(bytes(r[25:89]))
+                columns = tuple(x for x in cols.split(",") if x) if cols else ()
+                try:
+                    f = DataflashFormat(typ, name, length, fmt, columns)
+                    if f.dtype.itemsize == length - 3:
+                        formats[typ] = f
+                        continue
+                except (ValueError, TypeError):
+                    pass
+                n_bad += 1
+                bad.append(name)
     formats.setdefault(
         FMT_TYPE, DataflashFormat(FMT_TYPE, "FMT", FMT_LEN, "BBnNZ", ("Type", "Length", "Name", "Format", "Columns"))
     )
-    return formats, bad
+    return formats, bad, n_bad
+
+
+def _pair_starts(data: NDArray[np.uint8], typ: int | None = None) -> NDArray:
+    """Offsets of every ``A3 95`` header (followed by ``typ`` if given), int32 when the file allows."""
+    n = data.shape[0]
+    if n < 3:
+        return np.zeros(0, np.int64)
+    m = (data[:-2] == HEAD[0]) & (data[1:-1] == HEAD[1])
+    if typ is not None:
+        m &= data[2:] == typ
+    return np.flatnonzero(m).astype(np.int32 if n < 2**31 - 512 else np.int64)
+
+
+def greedy_records(starts: NDArray, ends: NDArray) -> NDArray[np.bool_]:
+    """Keep, in file order, each record that starts at or after the end of the last kept one.
+
+    The records kept are the orbit of the first under ``nxt`` (the first
+    record starting at or after a record's end); it is found by doubling the
+    jump ``nxt`` about log2(n) times, so a file of overlapping chance
+    headers costs O(n log n) in numpy, not n Python steps.
+
+    Parameters
+    ----------
+    starts, ends : ndarray of int, shape (n,)
+        ``starts`` sorted ascending, ``ends > starts``.
+    """
+    n = starts.shape[0]
+    keep = np.zeros(n, dtype=bool)
+    if n == 0:
+        return keep
+    jump = np.append(np.searchsorted(starts, ends, side="left"), n)  # record -> next kept after it; n: none
+    orbit = np.zeros(1, dtype=np.int64)  # after k rounds: the first 2**k records of the orbit of 0
+    while jump[0] != n:  # jump[0] is the 2**k-th record of the orbit; n: the orbit is complete
+        orbit = np.concatenate((orbit, jump[orbit]))
+        jump = jump[jump]
+    keep[orbit[orbit < n]] = True
+    return keep
 
 
 def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
@@ -140,15 +234,14 @@ def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
     """
     data = np.ascontiguousarray(data, dtype=np.uint8)
     n = data.shape[0]
-    formats, bad = _formats(data)
-    lengths = np.zeros(256, dtype=np.int64)
+    formats, bad, n_bad = _formats(data)
+    lengths = np.zeros(256, dtype=np.int32)
     for t, f in formats.items():
         lengths[t] = f.length
-    cand = np.flatnonzero((data[:-2] == HEAD[0]) & (data[1:-1] == HEAD[1])) if n >= 3 else np.zeros(0, np.int64)
-    typ = data[cand + 2].astype(np.int64)
-    L = lengths[typ]
-    ok = (L > 0) & (cand + L <= n)
-    cand, typ, L = cand[ok], typ[ok], L[ok]
+    cand = _pair_starts(data)
+    L = lengths[data[cand + 2]]
+    ok = (L > 0) & (cand <= n - L)
+    cand, L = cand[ok], L[ok]
     end = cand + L
     is_start = np.zeros(n + 1, dtype=bool)
     is_start[cand] = True
@@ -156,24 +249,25 @@ def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
     is_end = np.zeros(n + 1, dtype=bool)
     is_end[end] = True
     chained = is_start[end] | is_end[cand] | (cand == 0)
-    cand, typ, end = cand[chained], typ[chained], end[chained]
+    del is_start, is_end
+    cand, end = cand[chained].astype(np.int64), end[chained].astype(np.int64)
     if cand.shape[0]:
         prev_end = np.concatenate(([0], np.maximum.accumulate(end)[:-1]))
         if np.any(cand < prev_end):
-            keep = np.zeros(cand.shape, bool)
-            last = 0
-            for i, (s, e) in enumerate(zip(cand.tolist(), end.tolist())):  # only on overlap
-                if s >= last:
-                    keep[i] = True
-                    last = e
-            cand, typ, end = cand[keep], typ[keep], end[keep]
+            keep = greedy_records(cand, end)
+            cand, end = cand[keep], end[keep]
+    typ = data[cand + 2].astype(np.int64)
     covered = int(np.sum(end - cand))
     holes = 0
     if cand.shape[0]:
         holes = int(cand[0] > 0) + int(np.count_nonzero(cand[1:] > end[:-1])) + int(end[-1] < n)
     elif n:
         holes = 1
-    warns = (f"FMT records that do not parse, ignored: {', '.join(sorted(set(bad)))}",) if bad else ()
+    warns = ()
+    if n_bad:
+        names = sorted({b for b in bad if b.isprintable() and b})
+        shown = ", ".join(names[:10]) + (", ..." if len(names) > 10 or n_bad > len(bad) else "")
+        warns = (f"{n_bad} FMT record(s) that do not parse were ignored" + (f" ({shown})" if shown else ""),)
     return DataflashLog(name, data, formats, cand, typ, n - covered, holes, warns)
 
 
@@ -200,7 +294,7 @@ def decode(log: DataflashLog, name: str) -> dict[str, NDArray]:
         v = np.ascontiguousarray(rec[col])
         mult = FORMAT_CHARS[ch][1]
         if mult is not None:
-            v = v.astype(np.float64) / (1 / mult)
+            v = as_float64(v) / (1 / mult)
         out[col] = v
     return out
 
@@ -240,14 +334,23 @@ def _instance0(cols: dict) -> dict:
     return cols
 
 
-def _stream(log, name, fields, scale, what):
+def _stream(log, name, fields, scale, what, kind, notes):
     cols = _instance0(decode(log, name))
     if not cols or any(f not in cols for f in fields):
         return None
     t, clock = _clock(cols, name)
     if t is None or t.shape[0] < 2:
         return None
-    v = np.column_stack([cols[f].astype(np.float64) for f in fields]) * scale
+    v = np.column_stack([as_float64(cols[f]) for f in fields]) * scale
+    good = plausible_rows(v, kind)
+    if not good.all():
+        notes.append(
+            f"dropped {int(np.count_nonzero(~good))} of {good.shape[0]} {name} record(s) whose "
+            f"{','.join(fields)} are not finite or beyond any sensor's range (damaged records)"
+        )
+        t, v = t[good], v[good]
+        if t.shape[0] < 2:
+            return None
     inst = " instance 0" if "I" in cols else ""
     return Stream(t, v, f"{name}{inst}.{','.join(fields)} ({what})", None, clock), t.shape[0]
 
@@ -263,20 +366,29 @@ def damage_warnings(log: DataflashLog) -> list[str]:
     return out
 
 
-def dataflash_streams(log: DataflashLog) -> dict:
+def dataflash_streams(log: DataflashLog, notes: list | None = None) -> dict:
     """The attitude, rate and specific-force streams of a DataFlash log.
+
+    Parameters
+    ----------
+    log : DataflashLog
+    notes : list, optional
+        Receives a warning for each source whose damaged records were dropped
+        (values not finite, or beyond :data:`auditor.logs.sanity.PLAUSIBLE`).
 
     Raises
     ------
     LogFormatError
         When a quantity has no source.
     """
+    notes = [] if notes is None else notes
     deg = np.pi / 180.0
-    att = [s for s in (_stream(log, "ATT", ("Roll", "Pitch", "Yaw"), deg, "deg"),
-                       _stream(log, "AHR2", ("Roll", "Pitch", "Yaw"), deg, "deg")) if s]  # fmt: skip
+    rpy = ("Roll", "Pitch", "Yaw")
+    att = [s for s in (_stream(log, m, rpy, deg, "deg", "angle", notes) for m in ("ATT", "AHR2")) if s]
     imus = ("IMU", "IMU2")
-    rates = [s for s in [_stream(log, m, ("GyrX", "GyrY", "GyrZ"), 1.0, "rad/s") for m in imus + ("GYR",)] if s]
-    force = [s for s in [_stream(log, m, ("AccX", "AccY", "AccZ"), 1.0, "m/s^2") for m in imus + ("ACC",)] if s]
+    gyr, acc = ("GyrX", "GyrY", "GyrZ"), ("AccX", "AccY", "AccZ")
+    rates = [s for s in (_stream(log, m, gyr, 1.0, "rad/s", "rate", notes) for m in imus + ("GYR",)) if s]
+    force = [s for s in (_stream(log, m, acc, 1.0, "m/s^2", "force", notes) for m in imus + ("ACC",)) if s]
     for q, c in (("attitude (ATT, AHR2)", att), ("body rates (IMU, GYR)", rates), ("specific force (IMU, ACC)", force)):
         if not c:
             raise LogFormatError(f"{log.name}: no {q} in the log")
@@ -286,4 +398,6 @@ def dataflash_streams(log: DataflashLog) -> dict:
 def read_dataflash_series(path, *, rate_hz=None):
     """The FlightSeries of a DataFlash log (see :func:`auditor.logs.read_flight`)."""
     log = read_dataflash(path)
-    return assemble_series(dataflash_streams(log), name=log.name, rate_hz=rate_hz, warnings=damage_warnings(log))
+    notes = damage_warnings(log)
+    streams = dataflash_streams(log, notes)
+    return assemble_series(streams, name=log.name, rate_hz=rate_hz, warnings=notes)

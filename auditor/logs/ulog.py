@@ -12,31 +12,123 @@ Sources (multi-instance 0 of each topic):
   Unix epoch in SITL lockstep: both are one clock for every topic).
 """
 
+import contextlib
+import io
+import os
+import re
 from pathlib import Path
 
 import numpy as np
 
 from auditor.errors import LogFormatError
+from auditor.logs.sanity import as_float64, plausible_rows
+from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, rpy_from_quaternions
 
 TOPICS = ["vehicle_attitude", "vehicle_angular_velocity", "vehicle_acceleration", "sensor_combined"]
+
+#: Distinct kinds of pyulog message turned into warnings (the rest are counted).
+MAX_PYULOG_NOTES = 5
+
+
+class _ReadTracker(io.RawIOBase):
+    """A file for pyulog that remembers its last two reads, to tell a cut file from a clean end.
+
+    pyulog reads each message as a 3-byte header then its payload and stops
+    silently at a short read; the last read says whether the file ended
+    between two messages or inside one.
+    """
+
+    def __init__(self, fh):
+        self._fh = fh
+        self.pos = 0
+        self.last = None  # (offset, wanted, got) of the last read
+        self.cut = None  # offset of the record the file ends inside, once seen
+
+    def read(self, n=-1):
+        b = self._fh.read(n)
+        at, got = self.pos, len(b)
+        if n is not None and 0 <= got < n and self.cut is None:
+            header_before = self.last is not None and self.last[1:] == (3, 3) and self.last[0] + 3 == at
+            if got or header_before:  # a header without its payload, or a part of either
+                self.cut = at - 3 if header_before else at
+        self.last = (at, n, got)
+        self.pos += got
+        return b
+
+    def seek(self, offset, whence=0):
+        self.pos = self._fh.seek(offset, whence)
+        return self.pos
+
+    def tell(self):
+        return self.pos
+
+    def readable(self):
+        return True
+
+    def seekable(self):
+        return True
+
+    def close(self):  # pyulog closes its handle; the caller owns this one
+        pass
+
+
+def _pyulog_notes(text: str) -> list[str]:
+    """pyulog's printed messages, grouped by kind (digits ignored), as warnings."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    kinds: dict = {}
+    for ln in lines:
+        kinds.setdefault(re.sub(r"\d+", "#", ln), []).append(ln)
+    out = []
+    for i, group in enumerate(kinds.values()):
+        if i == MAX_PYULOG_NOTES:
+            out.append(f"pyulog: {len(kinds) - i} other kind(s) of message")
+            break
+        times = f" ({len(group)} times)" if len(group) > 1 else ""
+        out.append(f"pyulog: {group[0]}{times}")
+    return out
 
 
 def open_ulog(path, topics=TOPICS):
     """Parse a ULog with pyulog (only ``topics``; None for all).
 
+    What pyulog prints on damage is captured (so ``inspect --json`` stays
+    JSON) and kept, with a note when the file ends inside a record, for
+    :func:`damage_warnings`.
+
     Raises
     ------
     LogFormatError
-        When pyulog cannot parse the file.
+        When pyulog cannot parse the file, or the file ends before any data.
     """
     from pyulog import ULog
 
     p = Path(path)
-    try:
-        return ULog(str(p), topics, disable_str_exceptions=True)
-    except Exception as e:  # pyulog raises bare Exception / struct.error / IndexError on damage
-        raise LogFormatError(f"{p.name}: not a readable ULog ({type(e).__name__}: {e})") from None
+    out = io.StringIO()
+    with open(p, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        require_regular(p, st)
+        tracker = _ReadTracker(fh)
+        try:
+            with contextlib.redirect_stdout(out):
+                ulog = ULog(tracker, topics, disable_str_exceptions=True)
+        except Exception as e:  # pyulog raises bare Exception / struct.error / IndexError on damage
+            if st.st_size < 16 or (tracker.cut is not None and "short" in str(e).lower()):
+                raise LogFormatError(f"{p.name}: truncated ULog: the file ends after {st.st_size} bytes") from None
+            raise LogFormatError(f"{p.name}: not a readable ULog ({type(e).__name__}: {e})") from None
+    notes = _pyulog_notes(out.getvalue())
+    cut = tracker.cut
+    if cut is not None:
+        if not ulog.data_list:
+            raise LogFormatError(
+                f"{p.name}: truncated ULog: the file ends after {st.st_size} bytes, inside a record before any data"
+            )
+        notes.append(
+            f"the file ends inside a record (truncated): the last {st.st_size - cut} of {st.st_size} bytes "
+            "were not read"
+        )
+    ulog._auditor_notes = notes
+    return ulog
 
 
 def _topic(ulog, name):
@@ -46,15 +138,25 @@ def _topic(ulog, name):
     return None
 
 
-def _stream(ulog, topic, fields, what, convert=None):
+def _stream(ulog, topic, fields, what, kind, convert=None):
     d = _topic(ulog, topic)
     if d is None or any(f not in d for f in fields) or d["timestamp"].shape[0] < 2:
         return None
-    v = np.column_stack([d[f].astype(np.float64) for f in fields])
+    v = np.column_stack([as_float64(d[f]) for f in fields])
+    t = d["timestamp"].astype(np.float64) * 1e-6
+    good = plausible_rows(v, kind)
+    if not good.all():
+        ulog._auditor_notes = getattr(ulog, "_auditor_notes", []) + [
+            f"dropped {int(np.count_nonzero(~good))} of {good.shape[0]} {topic} record(s) whose "
+            f"{','.join(fields)} are not finite or beyond any sensor's range (damaged records)"
+        ]
+        t, v = t[good], v[good]
+        if t.shape[0] < 2:
+            return None
     if convert is not None:
         v = convert(v)
     src = f"{topic}.{','.join(fields)} ({what})"
-    return Stream(d["timestamp"].astype(np.float64) * 1e-6, v, src, None, f"{topic}.timestamp"), v.shape[0]
+    return Stream(t, v, src, None, f"{topic}.timestamp"), v.shape[0]
 
 
 def ulog_streams(ulog, name: str) -> dict:
@@ -66,19 +168,22 @@ def ulog_streams(ulog, name: str) -> dict:
         When a quantity has no source.
     """
     q = ("q[0]", "q[1]", "q[2]", "q[3]")
-    att = [s for s in [_stream(ulog, "vehicle_attitude", q, "quaternion w,x,y,z", rpy_from_quaternions)] if s]
+    att = [
+        s for s in [_stream(ulog, "vehicle_attitude", q, "quaternion w,x,y,z", "quaternion", rpy_from_quaternions)] if s
+    ]
     rates = [
-        _stream(ulog, "vehicle_angular_velocity", ("xyz[0]", "xyz[1]", "xyz[2]"), "rad/s"),
-        _stream(ulog, "vehicle_attitude", ("rollspeed", "pitchspeed", "yawspeed"), "rad/s"),
-        _stream(ulog, "sensor_combined", ("gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"), "rad/s"),
+        _stream(ulog, "vehicle_angular_velocity", ("xyz[0]", "xyz[1]", "xyz[2]"), "rad/s", "rate"),
+        _stream(ulog, "vehicle_attitude", ("rollspeed", "pitchspeed", "yawspeed"), "rad/s", "rate"),
+        _stream(ulog, "sensor_combined", ("gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"), "rad/s", "rate"),
     ]
     force = [
-        _stream(ulog, "vehicle_acceleration", ("xyz[0]", "xyz[1]", "xyz[2]"), "m/s^2"),
+        _stream(ulog, "vehicle_acceleration", ("xyz[0]", "xyz[1]", "xyz[2]"), "m/s^2", "force"),
         _stream(
             ulog,
             "sensor_combined",
             ("accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"),
             "m/s^2",
+            "force",
         ),
     ]
     # the filtered topics are preferred whatever their rate: they are what the controller used
@@ -91,8 +196,8 @@ def ulog_streams(ulog, name: str) -> dict:
 
 
 def damage_warnings(ulog) -> list[str]:
-    """pyulog's own notes on damage."""
-    out = []
+    """pyulog's own notes on damage, what it printed, a cut end and dropped records."""
+    out = list(getattr(ulog, "_auditor_notes", []))
     if getattr(ulog, "file_corruption", False) or getattr(ulog, "_file_corrupt", False):
         out.append(
             "pyulog found corrupt data in the file; records up to and after the damage were kept where it could resync"
@@ -108,4 +213,5 @@ def read_ulog_series(path, *, rate_hz=None):
     """The FlightSeries of a ULog (see :func:`auditor.logs.read_flight`)."""
     p = Path(path)
     ulog = open_ulog(p)
-    return assemble_series(ulog_streams(ulog, p.name), name=p.name, rate_hz=rate_hz, warnings=damage_warnings(ulog))
+    streams = ulog_streams(ulog, p.name)
+    return assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=damage_warnings(ulog))
