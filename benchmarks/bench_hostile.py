@@ -5,7 +5,8 @@
 Writes each pattern into a temporary folder (nothing is committed), then runs
 ``auditor check FILE --no-suggest`` and ``auditor inspect FILE`` on it, each in
 its own process, and prints per run: exit code, peak resident memory (from
-``os.wait4``'s rusage of that child), wall time and the first stderr line.
+``os.wait4``'s rusage of that child), wall time, CPU time (user + system: less sensitive to a shared machine's
+load) and the first stderr line.
 The target (issue 13): any input up to 50 MB audited or refused within 1 GB
 peak RSS and 15 s on a 2-core VM.
 
@@ -134,7 +135,7 @@ def write_patterns(folder: Path, mb: float = 50.0, names=None) -> dict:
 
 
 def run(cmd, limit_bytes=None, timeout=None, env=None, cwd=None):
-    """Exit code (negative: killed by that signal), peak RSS (MB), wall time (s), stderr of a child."""
+    """Exit code (negative: killed by that signal), peak RSS (MB), wall and CPU time (s), stderr of a child."""
 
     def pre():
         if limit_bytes:
@@ -160,7 +161,7 @@ def run(cmd, limit_bytes=None, timeout=None, env=None, cwd=None):
         dt = time.perf_counter() - t0
         err.seek(0)
         stderr = err.read().decode("utf-8", "replace")
-    return rc, rusage.ru_maxrss / 1024, dt, stderr
+    return rc, rusage.ru_maxrss / 1024, dt, rusage.ru_utime + rusage.ru_stime, stderr
 
 
 def main(argv=None):
@@ -176,15 +177,15 @@ def main(argv=None):
     limit = int(args.limit_gb * (1 << 30)) if args.limit_gb else None
     with tempfile.TemporaryDirectory(prefix="auditor_hostile_") as tmp:
         files = write_patterns(Path(tmp), args.mb, args.only)
-        print(f"{'input':<14} {'command':<8} {'exit':>7} {'peak MB':>8} {'time s':>7}  first stderr line")
+        print(f"{'input':<14} {'command':<8} {'exit':>7} {'peak MB':>8} {'time s':>7} {'cpu s':>6}  first stderr line")
         for name, path in files.items():
             for c in args.commands:
                 cmd = [sys.executable, "-m", "auditor", c, str(path)] + (["--no-suggest"] if c == "check" else [])
-                rc, rss, dt, err = run(cmd, limit, args.timeout, env, cwd=args.src)  # -m puts the cwd first
+                rc, rss, dt, cpu, err = run(cmd, limit, args.timeout, env, cwd=args.src)  # -m puts the cwd first
                 lines = err.strip().splitlines()
                 first = lines[0] if lines else ""
                 more = f" (+{len(lines) - 1} lines)" if len(lines) > 1 else ""
-                print(f"{name:<14} {c:<8} {rc!s:>7} {rss:8.0f} {dt:7.1f}  {first[:150]}{more}", flush=True)
+                print(f"{name:<14} {c:<8} {rc!s:>7} {rss:8.0f} {dt:7.1f} {cpu:6.1f}  {first[:150]}{more}", flush=True)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from IMU (GyrX..Z, rad/s, instance 0) then IMU2, GYR; specific force from
 IMU (AccX..Z, m/s^2) then IMU2, ACC; time from TimeUS (us) or TimeMS (ms).
 """
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,6 +30,7 @@ from numpy.typing import NDArray
 
 from auditor.errors import LogFormatError
 from auditor.logs.sanity import as_float64, plausible_rows
+from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
 
 HEAD = (0xA3, 0x95)
@@ -126,15 +128,23 @@ def _plausible_fmt(rows: NDArray[np.uint8]) -> NDArray[np.bool_]:
     """
     length = rows[:, 4].astype(np.int64)
     fmt, cols = rows[:, 9:25], rows[:, 25:89]
-    in_fmt = np.cumsum(fmt == 0, axis=1) == 0
-    chars_ok = np.all(~in_fmt | (_CHAR_SIZE[fmt] > 0), axis=1)
-    nchar = in_fmt.sum(axis=1)
-    size = np.sum(_CHAR_SIZE[fmt] * in_fmt, axis=1)
-    in_cols = np.cumsum(cols == 0, axis=1) == 0
+    in_fmt = np.arange(16) < _first_nul(fmt)[:, None]
+    sizes = _CHAR_SIZE[fmt]
+    chars_ok = ~np.any(in_fmt & (sizes == 0), axis=1)
+    nchar = np.count_nonzero(in_fmt, axis=1)
+    size = np.sum(sizes * in_fmt, axis=1)
+    in_cols = np.arange(64) < _first_nul(cols)[:, None]
     comma = cols == ord(",")
-    prev_comma = np.concatenate((np.ones((cols.shape[0], 1), bool), comma[:, :-1]), axis=1)
-    names = np.sum(in_cols & ~comma & prev_comma, axis=1)
+    starts = ~comma
+    starts[:, 1:] &= comma[:, :-1]  # a name starts after a comma (or at the start)
+    names = np.count_nonzero(in_cols & starts, axis=1)
     return chars_ok & (size == length - 3) & (names == nchar)
+
+
+def _first_nul(b: NDArray[np.uint8]) -> NDArray[np.int64]:
+    """Index of the first NUL of each row, or the row's width when it has none."""
+    z = b == 0
+    return np.where(z.any(axis=1), z.argmax(axis=1), b.shape[1])
 
 
 def _formats(data: NDArray[np.uint8]) -> tuple[dict, list]:
@@ -153,7 +163,15 @@ def _formats(data: NDArray[np.uint8]) -> tuple[dict, list]:
     formats, bad, n_bad = {}, [], 0
     if n >= FMT_LEN:
         c = _pair_starts(data, FMT_TYPE)
-        c = c[c + FMT_LEN <= n]
+        c = c[c <= n - FMT_LEN]
+        # cheap necessary conditions first, on two bytes: a record length that
+        # holds the header, a first format character that is one (or none)
+        first = data[c + 9]
+        gate = (data[c + 4] >= 3) & ((_CHAR_SIZE[first] > 0) | (first == 0))
+        n_bad += int(np.count_nonzero(~gate))
+        for r in c[~gate][:64]:
+            bad.append(_text(bytes(data[r + 5 : r + 9])))
+        c = c[gate]
         tries = np.zeros(256, dtype=np.int64)
         windows = sliding_window_view(data, FMT_LEN)
         for lo in range(0, c.shape[0], FMT_CHUNK):  # bounded memory, whatever the count
@@ -265,7 +283,7 @@ def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
         holes = 1
     warns = ()
     if n_bad:
-        names = sorted({b for b in bad if b.isprintable() and b})
+        names = sorted({b for b in bad if b and b.isascii() and b.isprintable()})
         shown = ", ".join(names[:10]) + (", ..." if len(names) > 10 or n_bad > len(bad) else "")
         warns = (f"{n_bad} FMT record(s) that do not parse were ignored" + (f" ({shown})" if shown else ""),)
     return DataflashLog(name, data, formats, cand, typ, n - covered, holes, warns)
@@ -308,13 +326,17 @@ def read_dataflash(path) -> DataflashLog:
         When the file is empty or holds no DataFlash record.
     """
     p = Path(path)
-    data = np.fromfile(p, dtype=np.uint8)
+    with open(p, "rb") as fh:
+        require_regular(p, os.fstat(fh.fileno()))
+        data = np.fromfile(fh, dtype=np.uint8)
     if data.shape[0] == 0:
         raise LogFormatError(f"{p.name}: empty file")
     log = scan_dataflash(data, p.name)
     if len(log) == 0 or np.all(log.type == FMT_TYPE):
+        why = f"; {log.warnings[0]}" if log.warnings else ""
         raise LogFormatError(
-            f"{p.name}: no DataFlash data records in {data.shape[0]} bytes (not a .bin log, or damaged throughout)"
+            f"{p.name}: no DataFlash data records in {data.shape[0]} bytes (not a .bin log, or damaged throughout"
+            f"{why})"
         )
     return log
 

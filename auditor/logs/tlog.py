@@ -16,7 +16,7 @@ The walk is vectorised rather than byte-by-byte:
    CRC-checked with the id's CRC_EXTRA, all at once (:func:`auditor.logs.crc.frame_crcs`).
    A block is checked in full unless its candidates would cost more than
    :data:`CRC_BUDGET` checked bytes per byte of the block (a real log costs
-   about 1.3; a run of ``0xFE`` bytes 262): then the candidates whose magic
+   1.1 to 1.5; a run of ``0xFE`` bytes 262): then the candidates whose magic
    byte stands alone are checked first, the others in file order while the
    budget lasts, and the rest are counted as unchecked. Time and memory so
    follow the file's size, whatever its bytes;
@@ -129,9 +129,9 @@ def _u8(a):
 BLOCK_BYTES = 1 << 20
 
 #: At most this many frame bytes are CRC-checked per byte of a block. A real log
-#: checks about 1.3 (its records plus chance 0xFE / 0xFD bytes inside payloads);
+#: checks 1.1 to 1.5 (its records plus chance 0xFE / 0xFD bytes inside payloads);
 #: a block of 0xFE bytes would check 262 for each.
-CRC_BUDGET = 4
+CRC_BUDGET = 3
 
 #: The shortest frame (a MAVLink 1 header, no payload, CRC), bytes.
 MIN_FRAME = 8
@@ -190,17 +190,22 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
         0xFD / 0xFE bytes to be a log (beyond :data:`CRC_BUDGET`).
     """
     lo = max(lo, STAMP_LEN)
-    seg = pad[lo - 1 : hi + 1]
-    mark = (seg == V1) | (seg == V2)
-    at = np.flatnonzero(mark[1:-1]) + lo
+    at = np.flatnonzero((pad[lo:hi] == V1) | (pad[lo:hi] == V2)) + lo
     n_marks = at.shape[0]
     budget = CRC_BUDGET * (hi - lo)
     if n_marks * MIN_FRAME > budget:
-        # Too many candidates to check them all: first those whose magic byte has
-        # no marker byte beside it (as nearly every real record's has), then the
-        # others in file order, while the budget of checked bytes lasts.
-        lone = ~(mark[:-2] | mark[2:])[at - lo]
-        order = np.concatenate((at[lone], at[~lone]))[: budget // MIN_FRAME]
+        # Too many candidates to check them all. First those whose magic byte has
+        # no marker byte beside it (as nearly every real record's has), then those
+        # with one, then the ones inside a run of markers that covers their stamp
+        # and header (no real record's: a MAVLink 2 header cannot be all 0xFD /
+        # 0xFE), each in file order, while the budget of checked bytes lasts.
+        seg = pad[lo - STAMP_LEN : hi + 6]
+        mark = (seg == V1) | (seg == V2)
+        i = at - lo + STAMP_LEN
+        beside = mark[i - 1].astype(np.int8) + mark[i + 1]
+        run = np.concatenate(([0], np.cumsum(mark, dtype=np.int32)))
+        tier = np.where(run[i + 6] - run[i - STAMP_LEN] == STAMP_LEN + 6, 3, beside)
+        order = at[np.argsort(tier, kind="stable")][: budget // MIN_FRAME]
         plen, flags = pad[order + 1].astype(np.int64), pad[order + 2]
         span = np.where(pad[order] == V2, 12 + plen + SIGNATURE_LEN * (flags & 1), 8 + plen)
         at = np.sort(order[np.cumsum(span) <= budget])
