@@ -5,11 +5,13 @@ for some) in a subprocess under ``resource.setrlimit``:
 
 - ``RLIMIT_AS`` = 1 GiB of address space. A normal audit of the 0.7 MB sample
   passes under 0.75 GiB (numpy, scipy and pymavlink's dialect reserve most of
-  that), while the old readers needed several times the file's size in
-  candidate arrays: 8 MiB of 0xFE took over 1 GiB (its full-size 50 MB
-  version took 6.3 GB), 12 MiB of ``A3 95 80`` took 0.5 GB in Python rows;
+  that), while the old readers built arrays many times the file's size
+  (one int64 per candidate byte, and 89-byte rows per chance FMT header):
+  under this limit they died with a MemoryError traceback (exit 1) on the
+  8 MiB of 0xFE and the 12 MiB of ``A3 95 80`` used here (measured; their
+  full-size versions took 6.3 GB and 3.2 GB);
 - ``RLIMIT_CPU`` = 60 s, so a Python loop over chance records (the old FMT
-  parse of ``A3 95 80``: over a minute at 48 MB) is a kill, not a slow pass.
+  parse of ``A3 95 80`` took 35 s of CPU at 12 MiB) is a kill, not a slow pass.
 
 A MemoryError or a kill fails the test, as does a second stderr line. The
 full-size patterns are in ``benchmarks/bench_hostile.py``.

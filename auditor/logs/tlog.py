@@ -190,6 +190,8 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
         0xFD / 0xFE bytes to be a log (beyond :data:`CRC_BUDGET`).
     """
     lo = max(lo, STAMP_LEN)
+    if hi <= lo:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), 0
     at = np.flatnonzero((pad[lo:hi] == V1) | (pad[lo:hi] == V2)) + lo
     n_marks = at.shape[0]
     budget = CRC_BUDGET * (hi - lo)
@@ -200,12 +202,18 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
         # and header (no real record's: a MAVLink 2 header cannot be all 0xFD /
         # 0xFE), each in file order, while the budget of checked bytes lasts.
         seg = pad[lo - STAMP_LEN : hi + 6]
-        mark = (seg == V1) | (seg == V2)
-        i = at - lo + STAMP_LEN
-        beside = mark[i - 1].astype(np.int8) + mark[i + 1]
+        mark = (seg == V1) | (seg == V2)  # mark[j] is byte lo - 8 + j
+        n = hi - lo
+        beside = mark[STAMP_LEN - 1 : STAMP_LEN - 1 + n].astype(np.int8) + mark[STAMP_LEN + 1 : STAMP_LEN + 1 + n]
         run = np.concatenate(([0], np.cumsum(mark, dtype=np.int32)))
-        tier = np.where(run[i + 6] - run[i - STAMP_LEN] == STAMP_LEN + 6, 3, beside)
-        order = at[np.argsort(tier, kind="stable")][: budget // MIN_FRAME]
+        in_run = run[STAMP_LEN + 6 : STAMP_LEN + 6 + n] - run[:n] == STAMP_LEN + 6  # bytes lo-8+j .. lo+j+5
+        tier = np.where(in_run, 3, beside)
+        is_mark, room, order = mark[STAMP_LEN : STAMP_LEN + n], budget // MIN_FRAME, []
+        for t in range(4):
+            if room > 0:
+                order.append((np.flatnonzero(is_mark & (tier == t)) + lo)[:room])
+                room -= order[-1].shape[0]
+        order = np.concatenate(order) if order else at[:0]
         plen, flags = pad[order + 1].astype(np.int64), pad[order + 2]
         span = np.where(pad[order] == V2, 12 + plen + SIGNATURE_LEN * (flags & 1), 8 + plen)
         at = np.sort(order[np.cumsum(span) <= budget])
