@@ -183,15 +183,15 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
 
     Returns
     -------
-    at, total, is2 : ndarray
-        Start, length and version of each valid frame.
+    frames : _Headers
+        The header fields of each valid frame, in file order.
     unchecked : int
         Candidates left unchecked because the block is too dense with
         0xFD / 0xFE bytes to be a log (beyond :data:`CRC_BUDGET`).
     """
     lo = max(lo, STAMP_LEN)
     if hi <= lo:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), 0
+        return _headers(pad, np.zeros(0, np.int64), size), 0
     at = np.flatnonzero((pad[lo:hi] == V1) | (pad[lo:hi] == V2)) + lo
     n_marks = at.shape[0]
     budget = CRC_BUDGET * (hi - lo)
@@ -220,9 +220,8 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
     h = _headers(pad, at, size)
     k = np.flatnonzero(h.known & h.fits)
     unchecked = n_marks - at.shape[0]
-    ok = _crc_ok(pad, h, k)
-    k = k[ok]
-    return at[k], h.total[k], unchecked
+    k = k[_crc_ok(pad, h, k)]
+    return _Headers(*(getattr(h, f)[k] for f in h.__dataclass_fields__)), unchecked
 
 
 def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uint8] | None = None) -> TlogFrames:
@@ -265,14 +264,17 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
             found = list(pool.map(lambda b: _scan_block(pad, size, *b), blocks))
     else:
         found = [_scan_block(pad, size, *b) for b in blocks]
-    vs = np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64)
-    ve = vs + (np.concatenate([f[1] for f in found]) if found else np.zeros(0, np.int64))
-    unchecked = sum(f[2] for f in found)
+    if not found:
+        found = [(_headers(pad, np.zeros(0, np.int64), size), 0)]
+    v = _Headers(*(np.concatenate([getattr(f[0], n) for f in found]) for n in _Headers.__dataclass_fields__))
+    unchecked = sum(f[1] for f in found)
+    vs, ve = v.at, v.at + v.total
     if vs.shape[0]:
         prev_end = np.concatenate(([0], np.maximum.accumulate(ve)[:-1]))
         if np.any(vs - STAMP_LEN < prev_end):
             keep = _resolve_overlaps(vs, ve)
-            vs, ve = vs[keep], ve[keep]
+            v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
+            vs, ve = v.at, v.at + v.total
 
     # Where each accepted record ends, the next record's stamp should begin: a
     # frame there whose id the dialect lacks, and that ends where the next
@@ -290,13 +292,15 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     ids_u, counts = np.unique(h.msgid[unk], return_counts=True)
     unknown_ids = {int(i): int(c) for i, c in zip(ids_u, counts)}
     k = np.flatnonzero(h.known & h.fits)
-    bad_crc = int(np.count_nonzero(~_crc_ok(pad, h, k)))
+    bad_crc = int(np.count_nonzero(~_crc_ok(pad, h, k))) if k.shape[0] else 0
 
     # bytes covered by records (stamp + frame); the rest was skipped
-    rec_s = np.concatenate((vs, nxt[unk])) - STAMP_LEN
-    rec_e = np.concatenate((ve, ue[unk]))
-    o = np.argsort(rec_s, kind="stable")
-    rec_s, rec_e = rec_s[o], rec_e[o]
+    rec_s, rec_e = vs - STAMP_LEN, ve
+    if unk.shape[0]:
+        rec_s = np.concatenate((rec_s, nxt[unk] - STAMP_LEN))
+        rec_e = np.concatenate((rec_e, ue[unk]))
+        o = np.argsort(rec_s, kind="stable")
+        rec_s, rec_e = rec_s[o], rec_e[o]
     covered = int(np.sum(rec_e - rec_s))
     holes = np.concatenate(
         (
@@ -315,7 +319,7 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
         before_next = np.concatenate((rec_e[:-1] == rec_s[1:], [rec_e[-1] == size]))
         chained = int(np.count_nonzero(after_prev | before_next))
 
-    h = _headers(pad, vs, size)
+    h = v
     s = vs
     stamp = (
         sliding_window_view(pad, STAMP_LEN)[s - STAMP_LEN].copy().view(">u8")[:, 0].astype(np.uint64)
