@@ -56,17 +56,27 @@ def _enum_name(enum: str, value: int) -> str:
     return e.name.replace(enum + "_", "") if e is not None else str(int(value))
 
 
+def _per_key_last(keys: np.ndarray, of: np.ndarray) -> np.ndarray:
+    """Index into ``of`` of the last entry equal to each of ``keys`` (-1 where none)."""
+    if of.shape[0] == 0:
+        return np.full(keys.shape, -1)
+    u, first_rev = np.unique(of[::-1], return_index=True)
+    pos = np.minimum(np.searchsorted(u, keys), u.shape[0] - 1)
+    return np.where(u[pos] == keys, of.shape[0] - 1 - first_rev[pos], -1)
+
+
+def _keys(sysid, compid) -> np.ndarray:
+    return np.asarray(sysid).astype(np.int64) * 256 + np.asarray(compid)
+
+
 def vehicles(frames: TlogFrames) -> list[Vehicle]:
-    """Every (system, component) in the log, with its HEARTBEAT identity."""
-    key = frames.sysid.astype(np.int64) * 256 + frames.compid
-    u, counts = np.unique(key, return_counts=True)
+    """Every (system, component) in the log, with its HEARTBEAT identity (its last one)."""
+    u, counts = np.unique(_keys(frames.sysid, frames.compid), return_counts=True)
     hb = decode(frames, "HEARTBEAT")
-    hkey = hb["_sysid"].astype(np.int64) * 256 + hb["_compid"]
+    last = _per_key_last(u, _keys(hb["_sysid"], hb["_compid"]))
     out = []
-    for k, c in zip(u.tolist(), counts.tolist()):
-        m = hkey == k
-        if m.any():
-            i = np.flatnonzero(m)[-1]
+    for k, c, i in zip(u.tolist(), counts.tolist(), last.tolist()):
+        if i >= 0:
             t, a = _enum_name("MAV_TYPE", hb["type"][i]), _enum_name("MAV_AUTOPILOT", hb["autopilot"][i])
         else:
             t = a = None
@@ -97,23 +107,17 @@ def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int
         vs = [v for v in vs if v.component == component]
     if not vs:
         raise LogFormatError(f"{frames.name}: no frames from system {system} component {component}")
-    ap = []
-    for v in vs:
-        m = (hb["_sysid"] == v.system) & (hb["_compid"] == v.component)
-        if m.any():
-            i = np.flatnonzero(m)
-            if np.any((hb["autopilot"][i] != MAV_AUTOPILOT_INVALID) & ~np.isin(hb["type"][i], list(NOT_VEHICLES))):
-                ap.append(v)
+    real = (hb["autopilot"] != MAV_AUTOPILOT_INVALID) & ~np.isin(hb["type"], list(NOT_VEHICLES))
+    ap_keys = set(np.unique(_keys(hb["_sysid"], hb["_compid"])[real]).tolist())
+    ap = [v for v in vs if v.system * 256 + v.component in ap_keys]
     if ap:
         v = max(ap, key=lambda v: v.frames)
         why = f"HEARTBEAT autopilot {v.autopilot}, type {v.mav_type}"
     else:
         sel = np.isin(frames.msgid, att_ids)
-
-        def n_att(v):
-            return int(np.count_nonzero(sel & (frames.sysid == v.system) & (frames.compid == v.component)))
-
-        v = max(vs, key=lambda v: (n_att(v), v.frames))
+        ku, kc = np.unique(_keys(frames.sysid[sel], frames.compid[sel]), return_counts=True)
+        n_att = dict(zip(ku.tolist(), kc.tolist()))
+        v = max(vs, key=lambda v: (n_att.get(v.system * 256 + v.component, 0), v.frames))
         why = "no autopilot HEARTBEAT; the source with the most attitude frames"
     return v.system, v.component, why
 
