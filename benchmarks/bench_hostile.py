@@ -46,9 +46,7 @@ MB = 1 << 20
 
 def _fmt(typ: int, length: int, name: str, fmt: str, cols: str) -> bytes:
     """One DataFlash FMT record (89 bytes)."""
-    return bytes((0xA3, 0x95, 0x80, typ, length)) + struct.pack(
-        "4s16s64s", name.encode(), fmt.encode(), cols.encode()
-    )
+    return bytes((0xA3, 0x95, 0x80, typ, length)) + struct.pack("4s16s64s", name.encode(), fmt.encode(), cols.encode())
 
 
 def dataflash_log(seconds: float = 60.0, rate_hz: float = 50.0) -> bytes:

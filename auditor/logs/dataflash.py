@@ -335,8 +335,7 @@ def read_dataflash(path) -> DataflashLog:
     if len(log) == 0 or np.all(log.type == FMT_TYPE):
         why = f"; {log.warnings[0]}" if log.warnings else ""
         raise LogFormatError(
-            f"{p.name}: no DataFlash data records in {data.shape[0]} bytes (not a .bin log, or damaged throughout"
-            f"{why})"
+            f"{p.name}: no DataFlash data records in {data.shape[0]} bytes (not a .bin log, or damaged throughout{why})"
         )
     return log
 
