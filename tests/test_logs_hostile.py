@@ -131,8 +131,8 @@ def test_a_20_byte_ulog_is_truncated(tmp_path):
 
 def test_dataflash_parse_of_flipped_bytes_is_bounded(tmp_path):
     """The reader's share of the 1 % flipped DataFlash case: records and streams
-    come out bounded, with damaged records dropped and counted (the resampling
-    of a corrupt 1e8 s clock is the time base's job, not tested here)."""
+    come out bounded, with damaged records dropped and counted (the corrupt
+    stamps are the time base's to drop; the CLI case below covers both)."""
     p = tmp_path / "flipped.bin"
     p.write_bytes(bench.flip(bench.dataflash_log(seconds=120.0), 0.01, start=267))
     code = (
@@ -149,12 +149,12 @@ def test_dataflash_parse_of_flipped_bytes_is_bounded(tmp_path):
     assert any("skipped" in w for w in r.stdout.splitlines()[1:])
 
 
-@pytest.mark.xfail(strict=True, reason="needs the time base of issue 13 section 1 (absurd stamps in streams.py)")
 def test_flipped_dataflash_audits_within_the_limits(tmp_path):
     p = tmp_path / "flipped.bin"
     p.write_bytes(bench.flip(bench.dataflash_log(seconds=120.0), 0.01, start=267))
     rc, _, err = cli("check", p, "--no-suggest")
     assert rc in (0, 1) and not any("Traceback" in e for e in err), err[-5:]
+    assert any("dropped" in e and "ATT record(s)" in e for e in err), err
 
 
 @pytest.mark.skipif(not (SHARED / "quad_real_auavx21_px4.ulg").is_file(), reason="../shared/logs is absent")
@@ -169,23 +169,16 @@ def test_a_ulog_cut_at_a_third_warns_of_truncation(tmp_path):
 
 
 @pytest.mark.skipif(not (SHARED / "quad_real_auavx21_px4.ulg").is_file(), reason="../shared/logs is absent")
-def test_pyulog_prints_become_warnings(tmp_path):
-    """pyulog prints to stdout on damage; the reader captures it, so `inspect --json` stays JSON.
-    Calls the reader in-process: the series of this file needs the new time base."""
-    from auditor.logs.ulog import damage_warnings, open_ulog
-
+def test_pyulog_prints_become_warnings_and_inspect_json_stays_json(tmp_path):
+    """pyulog prints to stdout on damage; the reader captures it as warnings."""
     raw = (SHARED / "quad_real_auavx21_px4.ulg").read_bytes()
     p = tmp_path / "flipped.ulg"
     p.write_bytes(bench.flip(raw, 0.01, start=len(raw) // 4))
-    import contextlib
-    import io
-
-    out = io.StringIO()
-    with contextlib.redirect_stdout(out):
-        ulog = open_ulog(p, None)
-    assert out.getvalue() == ""
-    warns = damage_warnings(ulog)
-    assert any(w.startswith("pyulog: ") for w in warns) and len(warns) < 12, warns
+    rc, out, err = cli("inspect", p, "--json")
+    assert rc in (0, 2) and not err, err[-5:]
+    warns = json.loads(out)["warnings"]
+    assert any(w.startswith("pyulog: ") for w in warns) and len(warns) < 20, warns
+    assert any("dropped" in w and "record(s)" in w for w in warns), warns
 
 
 def test_vectorised_fmt_check_equals_building_the_layout():

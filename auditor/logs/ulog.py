@@ -124,8 +124,8 @@ def open_ulog(path, topics=TOPICS):
                 f"{p.name}: truncated ULog: the file ends after {st.st_size} bytes, inside a record before any data"
             )
         notes.append(
-            f"the file ends inside a record (truncated): the last {st.st_size - cut} of {st.st_size} bytes "
-            "were not read"
+            f"the file ends inside a record (truncated, or that record's size is damaged): the last "
+            f"{st.st_size - cut} of {st.st_size} bytes were not read"
         )
     ulog._auditor_notes = notes
     return ulog
