@@ -427,7 +427,7 @@ def _peak_vm_kb() -> int:
     return 0
 
 
-def _run_child(argv, as_limit, out_path, err_path):
+def _run_child(argv, as_limit, out_path, err_path, vm_path):
     """In a forked child: run ``auditor.cli.main(argv)`` as the console script would."""
     import os
     import resource
@@ -455,6 +455,7 @@ def _run_child(argv, as_limit, out_path, err_path):
     try:
         sys.stdout.flush()
         sys.stderr.flush()
+        Path(vm_path).write_text(str(_peak_vm_kb()))
     finally:
         os._exit(code)
 
@@ -463,7 +464,7 @@ def serve(stdin, stdout):
     """Run cases read as JSON lines ``{"argv": [...], "as_limit": bytes, "timeout": s}``; answer one JSON line each.
 
     The answer: ``code`` (exit status, or ``-signal``), ``stdout``, ``stderr``, ``maxrss_kb`` (the child's
-    peak RSS), ``wall_s``, ``timed_out``.
+    peak RSS), ``vmpeak_kb`` (its peak address space, when it exited by itself), ``wall_s``, ``timed_out``.
     """
     import json
     import os
@@ -480,11 +481,12 @@ def serve(stdin, stdout):
         if not line.strip():
             continue
         case = json.loads(line)
-        out_p, err_p = tmp / "out", tmp / "err"
+        out_p, err_p, vm_p = tmp / "out", tmp / "err", tmp / "vm"
+        vm_p.unlink(missing_ok=True)
         t0 = time.monotonic()
         pid = os.fork()
         if pid == 0:
-            _run_child(case["argv"], case.get("as_limit"), str(out_p), str(err_p))
+            _run_child(case["argv"], case.get("as_limit"), str(out_p), str(err_p), str(vm_p))
         deadline = t0 + case.get("timeout", 60)
         timed_out = False
         while True:
@@ -501,6 +503,7 @@ def serve(stdin, stdout):
         code = os.waitstatus_to_exitcode(status)
         res = {
             "code": code, "timed_out": timed_out, "wall_s": round(wall, 3), "maxrss_kb": ru.ru_maxrss,
+            "vmpeak_kb": int(vm_p.read_text()) if vm_p.exists() else None,
             "stdout": out_p.read_text(errors="replace")[:20000], "stderr": err_p.read_text(errors="replace")[:20000],
         }  # fmt: skip
         stdout.write(json.dumps(res) + "\n")

@@ -809,3 +809,121 @@ def test_seed_section4_failed_write_leaves_nothing(work):
     run = run_cli(["check", str(_clean(work, "tlog")), "--no-suggest", "-q", "--json", str(js), "--rrd", str(out)])
     assert_cli_contract(run, "check --json r.json --rrd <folder>", names=(out.name,))
     assert run.code == 2 and not js.exists(), f"exit {run.code}; r.json left: {js.exists()}"
+
+
+# --------------------------------------------------------------------------- seeds: section 2 (bounded resources)
+
+RSS_LIMIT_KB = 1_000_000  # 1 GB peak RSS for any input up to 50 MB (issue 13, section 2)
+WALL_LIMIT_S = 15.0
+
+
+class Server:
+    """One ``tests/_hostile.py serve`` process; ``run(argv)`` forks a child per case (see _hostile.serve)."""
+
+    def __init__(self):
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(H.ROOT), str(H.ROOT / "tests")]))
+        self.proc = subprocess.Popen([sys.executable, str(Path(H.__file__)), "serve"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, text=True, env=env, cwd=str(H.ROOT))  # fmt: skip
+        self.as_limit = None
+
+    def run(self, argv, as_limit=None, timeout=60.0) -> dict:
+        self.proc.stdin.write(json.dumps({"argv": argv, "as_limit": as_limit, "timeout": timeout}) + "\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def server(work):
+    s = Server()
+    normal = s.run(["check", str(H.SAMPLE), "--no-suggest", "-q"])
+    assert normal["code"] in (0, 1) and normal["vmpeak_kb"], normal
+    s.normal = normal
+    s.as_limit = max(2 * GIB, normal["vmpeak_kb"] * 1024 + GIB)
+    small = work / "small.csv"
+    small.write_bytes(H.csv_corpus().data())
+    s.baseline = s.run(["check", str(small), "--no-suggest", "-q"], as_limit=s.as_limit)
+    yield s
+    s.close()
+
+
+def test_normal_run_fits_the_limit(server):
+    """The limit the section-2 cases run under leaves a normal audit of the sample room to spare."""
+    n = server.normal
+    assert n["vmpeak_kb"] * 1024 < server.as_limit - GIB // 2
+    again = server.run(["check", str(H.SAMPLE), "--no-suggest", "-q"], as_limit=server.as_limit)
+    assert again["code"] == n["code"] and again["maxrss_kb"] < RSS_LIMIT_KB, again
+
+
+def _s2_gap_bin():
+    """4 s of flight, then 4 s more 1e6 s later: a gap that must cost nothing."""
+    c = H.bin_corpus()
+    n = len(c.records)
+    return c.with_records(
+        [r if i < n // 2 else r[:3] + (int.from_bytes(r[3:11], "little") + 10**12).to_bytes(8, "little") + r[11:]
+         for i, r in enumerate(c.records)])  # fmt: skip
+
+
+S2 = {
+    # id: (file name, builder, check options, samples the file holds or None)
+    "flipped-1pct-bin": ("flipped.bin", lambda: H.flipped(H.long_bin(600), 0.01), ["--no-suggest"], None),
+    "flipped-1pct-bin-suggest": ("flipped-s.bin", lambda: H.flipped(H.long_bin(300), 0.01, seed=2), [], None),
+    "0xfe-run-tlog": ("fe.tlog", lambda: H.ff_run(2_000_000), ["--no-suggest"], None),
+    "a3-95-80-run-bin": ("fmt.bin", lambda: H.fmt_run(1_500_000), ["--no-suggest"], None),
+    "random-bytes-tlog": ("random.tlog", lambda: H.random_bytes(2_000_000), ["--no-suggest"], None),
+    "long-csv-100k-rows": ("long.csv", lambda: H.long_csv_rows(100_000), ["--no-suggest"], 100_000),
+    "gap-1e6-s-bin": ("gap.bin", _s2_gap_bin, ["--no-suggest"], None),
+}
+
+
+@pytest.mark.parametrize("seed", sorted(S2))
+def test_seed_section2_bounded_resources(seed, server, work):
+    """Issue 13 section 2, scaled down: audited or refused cleanly under RLIMIT_AS, < 1 GB RSS, < 15 s, no kill."""
+    name, build, opts, samples = S2[seed]
+    path = work / name
+    if not path.exists():
+        path.write_bytes(build())
+    res = server.run(["check", str(path), "-q", *opts], as_limit=server.as_limit, timeout=3 * WALL_LIMIT_S)
+    first = (res["stderr"].splitlines() or [""])[0]
+    ctx = (f"{seed} ({path.stat().st_size} bytes): exit {res['code']}, {res['maxrss_kb'] / 1e3:.0f} MB RSS, "
+           f"{res['wall_s']:.1f} s, stderr: {first[:200]}")  # fmt: skip
+    assert not res["timed_out"], f"{ctx}: killed after {3 * WALL_LIMIT_S} s"
+    assert "Traceback" not in res["stderr"], f"{ctx}: traceback: {res['stderr'][-400:]}"
+    assert res["code"] in (0, 1, 2), ctx
+    err = res["stderr"].splitlines()
+    if res["code"] == 2:
+        assert len(err) == 1 and err[0].startswith("auditor: error:") and name in err[0], ctx
+    else:
+        assert all(ln.startswith("auditor: warning:") for ln in err), ctx
+    assert res["maxrss_kb"] < RSS_LIMIT_KB, ctx
+    assert res["wall_s"] < WALL_LIMIT_S, ctx
+    if seed.startswith("random"):
+        assert "system" not in first, f"{ctx}: random bytes blamed on a MAVLink system"
+    if seed.startswith("flipped") and res["code"] in (0, 1):
+        assert DAMAGE_WORDS.search(res["stderr"]), f"{ctx}: damaged, read, and no damage warning"
+    if samples:
+        per = (res["maxrss_kb"] - server.baseline["maxrss_kb"]) * 1024 / samples
+        assert per <= 300 + 16e6 / samples, f"{ctx}: {per:.0f} B per audited sample above a small audit"
+
+
+def test_seed_dev_zero(server):
+    """/dev/zero never ends: refused with one line naming it (not "empty file"), within the limits."""
+    res = server.run(["check", "/dev/zero", "--no-suggest", "-q"], as_limit=server.as_limit, timeout=3 * WALL_LIMIT_S)
+    first = (res["stderr"].splitlines() or [""])[0]
+    ctx = f"/dev/zero: exit {res['code']}, {res['maxrss_kb'] / 1e3:.0f} MB RSS, {res['wall_s']:.1f} s, {first[:200]}"
+    assert not res["timed_out"] and "Traceback" not in res["stderr"], ctx
+    assert res["code"] == 2 and first.startswith("auditor: error:") and "/dev/zero" in first, ctx
+    assert "empty file" not in first, ctx
+    assert res["maxrss_kb"] < RSS_LIMIT_KB and res["wall_s"] < WALL_LIMIT_S, ctx
+
+
+def test_seed_stderr_of_a_real_process(server, work):
+    """Through a real child's stderr (not the in-process capture): exit 2 on a header-only CSV is one line."""
+    path = work / "header-only-sub.csv"
+    path.write_bytes(H.csv_corpus().prefix)
+    res = server.run(["check", str(path), "--no-suggest", "-q"], as_limit=server.as_limit)
+    err = res["stderr"].splitlines()
+    assert res["code"] == 2 and len(err) == 1 and err[0].startswith("auditor: error:"), res["stderr"][:600]
