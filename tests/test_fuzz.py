@@ -306,7 +306,8 @@ def assert_reader_contract(case: Case, path: Path, r: Read, what: str):
 
 def assert_series_contract(case: Case, s, ctx: str):
     t = s.t_s
-    assert t.shape[0] >= 2 and np.all(np.diff(t) > 0), f"{ctx}: time not strictly increasing"
+    assert t.shape[0] >= 2, f"{ctx}: a series of {t.shape[0]} sample(s) was returned, not refused"
+    assert np.all(np.diff(t) > 0), f"{ctx}: time not strictly increasing"
     for name in ("rpy", "omega_body", "f_body"):
         assert np.all(np.isfinite(getattr(s, name))), f"{ctx}: non-finite {name}"
     if case.damaged:
