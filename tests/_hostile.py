@@ -472,9 +472,18 @@ def serve(stdin, stdout):
     import tempfile
     import time
 
-    import auditor.cli  # noqa: F401  (imported once, shared by every forked case)
+    # imported once, shared by every forked case: a case then costs its own work, not the start-up
+    import auditor.audit  # noqa: F401
+    import auditor.cli  # noqa: F401
     import auditor.commands.check  # noqa: F401
-    import auditor.logs  # noqa: F401
+    import auditor.commands.export  # noqa: F401
+    import auditor.commands.inspect  # noqa: F401
+    import auditor.logs.dataflash  # noqa: F401
+    import auditor.logs.tlog_reader  # noqa: F401
+    import auditor.logs.ulog  # noqa: F401
+    import cueing  # noqa: F401
+    import reports  # noqa: F401
+    import reports.recording  # noqa: F401
 
     tmp = Path(tempfile.mkdtemp(prefix="auditor-fuzz-"))
     for line in stdin:

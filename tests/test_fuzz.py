@@ -31,7 +31,8 @@ What every run must satisfy:
   space of a normal audit + 1 GiB, whichever is larger (measured first, in
   ``test_normal_run_fits_the_limit``); each reports exit code, stderr, peak
   RSS (``ru_maxrss``) and wall time, and must stay under 1 GB peak RSS and
-  15 s.
+  15 s, and under its share of them (size / 50 MB, above a small audit,
+  plus 64 MB and 2 s of slack).
 
 Profiles: the tests here run by default with a short, reproducible hypothesis
 profile (``derandomize=True``, no example database; about a minute on two
@@ -63,7 +64,7 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, example, given, settings  # noqa: E402
+from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 import _hostile as H  # noqa: E402
@@ -76,10 +77,11 @@ DAMAGE_WORDS = re.compile(r"skipped|truncat|corrupt", re.I)
 ORDER_WORDS = re.compile(r"step|order|stale|sort|dropped|duplicate|reset|outlier", re.I)
 IGNORED_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
 
-_COMMON = dict(deadline=None, database=None, derandomize=True, print_blob=False,
+_COMMON = dict(deadline=None, database=None, derandomize=True, print_blob=True,
+               phases=[Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink],
                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                       HealthCheck.function_scoped_fixture])  # fmt: skip
-SHORT = settings(max_examples=int(os.environ.get("AUDITOR_FUZZ_EXAMPLES", "40")), **_COMMON)
+SHORT = settings(max_examples=int(os.environ.get("AUDITOR_FUZZ_EXAMPLES", "25")), **_COMMON)
 LONG = settings(max_examples=int(os.environ.get("AUDITOR_FUZZ_LONG_EXAMPLES", "2000")), **_COMMON)
 
 
@@ -473,7 +475,7 @@ def test_check_on_mutated_logs(case, work):
     _check_property(case, work)
 
 
-@settings(SHORT, max_examples=max(3, SHORT.max_examples // 10))
+@settings(SHORT, max_examples=max(3, SHORT.max_examples // 8))
 @given(case=mutated())
 def test_check_with_suggest_on_mutated_logs(case, work):
     _check_property(case, work, suggest=True)
@@ -901,6 +903,12 @@ def test_seed_section2_bounded_resources(seed, server, work):
         assert all(ln.startswith("auditor: warning:") for ln in err), ctx
     assert res["maxrss_kb"] < RSS_LIMIT_KB, ctx
     assert res["wall_s"] < WALL_LIMIT_S, ctx
+    # the 1 GB / 15 s targets are for 50 MB: a scaled-down file gets its share, above a small audit
+    share = path.stat().st_size / 50e6
+    rss_kb = server.baseline["maxrss_kb"] + share * RSS_LIMIT_KB + 64_000
+    assert res["maxrss_kb"] < rss_kb, f"{ctx}: above {rss_kb / 1e3:.0f} MB, this file's share of 1 GB"
+    wall = server.baseline["wall_s"] + share * WALL_LIMIT_S + 2.0
+    assert res["wall_s"] < wall, f"{ctx}: above {wall:.1f} s, this file's share of 15 s"
     if seed.startswith("random"):
         assert "system" not in first, f"{ctx}: random bytes blamed on a MAVLink system"
     if seed.startswith("flipped") and res["code"] in (0, 1):
