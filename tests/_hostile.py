@@ -248,7 +248,8 @@ def bin_corpus(seconds: float = 8.0) -> Corpus:
     for k in range(len(s)):
         us = boot_us + int(round(s.t_s[k] * 1e6))
         w, f = s.omega_body[k], s.f_body[k]
-        recs.append(_df_record(36, "QBffffffIIfBBHH", us, 0, *map(float, w), *map(float, f), 0, 0, 35.0, 1, 1, 1000, 1000))
+        imu = (us, 0, *map(float, w), *map(float, f), 0, 0, 35.0, 1, 1, 1000, 1000)
+        recs.append(_df_record(36, "QBffffffIIfBBHH", *imu))
         info.append({"type": 36})
         if k % 5 == 0:
             r, p, y = deg[k]

@@ -68,7 +68,7 @@ from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E40
 from hypothesis import strategies as st  # noqa: E402
 
 import _hostile as H  # noqa: E402
-from auditor.errors import AuditorError, LogFormatError  # noqa: E402
+from auditor.errors import LogFormatError  # noqa: E402
 from auditor.logs import inspect_log, read_flight  # noqa: E402
 
 KINDS = ("tlog", "bin", "ulg", "csv")
@@ -637,7 +637,8 @@ def test_seed_section1_time_base(seed, work):
     s = r.series
     assert_series_contract(case, s, seed)
     if "words" in exp:
-        assert any(re.search(exp["words"], w, re.I) for w in s.warnings), f"{seed}: no warning ~{exp['words']}: {s.warnings}"
+        found = any(re.search(exp["words"], w, re.I) for w in s.warnings)
+        assert found, f"{seed}: no warning ~{exp['words']}: {s.warnings}"
     if "span" in exp:
         lo, hi = exp["span"]
         d = s.t_s[-1] - clean.t_s[-1]
