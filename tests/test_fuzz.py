@@ -619,6 +619,58 @@ S1 = {
 }
 
 
+REAL_BIN = H.SHARED_LOGS / "copter_real_motorfail_ac321.BIN"
+
+
+def _real_bin_absurd_att(raw: bytes) -> bytes:
+    """The real motor-failure log with one ATT record half way stamped 4e6 s ahead (TimeMS, uint32 ms)."""
+    from auditor.logs.dataflash import scan_dataflash
+
+    log = scan_dataflash(np.frombuffer(raw, dtype=np.uint8), REAL_BIN.name)
+    att = log.by_name("ATT")
+    starts = log.start[log.type == att.type]
+    k = int(starts[starts.shape[0] // 2])
+    ms = int.from_bytes(raw[k + 3 : k + 7], "little")
+    return raw[: k + 3] + (ms + 4_000_000_000).to_bytes(4, "little") + raw[k + 7 :]
+
+
+def test_seed_section1_absurd_stamp_real_dataflash(work):
+    """Issue 13 section 1: one absurd ATT stamp in the real motor-failure log; the 108 degree roll stays."""
+    if not REAL_BIN.exists():
+        pytest.skip("../shared/logs is absent")
+    raw = REAL_BIN.read_bytes()
+    path = work / "absurd-real.BIN"
+    path.write_bytes(_real_bin_absurd_att(raw))
+    clean = read_flight(REAL_BIN)
+    case = Case("bin", path.read_bytes(), "real motor-failure BIN, one ATT stamped +4e6 s",
+                time_bound_s=float(clean.t_s[-1]) + 0.2)  # fmt: skip
+    r = guarded(read_flight, path)
+    assert_reader_contract(case, path, r, "read_flight")
+    assert r.series is not None, f"{case.what}: refused: {r.error}"
+    assert_series_contract(case, r.series, case.what)
+    roll = float(np.degrees(np.abs(r.series.rpy[:, 0]).max()))
+    assert roll > 100, f"{case.what}: largest roll {roll:.1f} deg; the motor failure's 108 deg disappeared"
+    assert any(re.search(r"outlier|dropped|absurd|stale|step", w, re.I) for w in r.series.warnings), (
+        f"{case.what}: no warning about the dropped stamp: {r.series.warnings}")
+
+
+@pytest.mark.parametrize("fraction", [0.01, 0.001])
+@pytest.mark.parametrize("flip_seed", [1, 2, 3, 4])
+def test_seed_real_dataflash_flipped(flip_seed, fraction, work):
+    """Issue 13 sections 1-2: the real DataFlash log with 1 % / 0.1 % of its bytes flipped (corrupt TimeMS values)."""
+    if not REAL_BIN.exists():
+        pytest.skip("../shared/logs is absent")
+    clean = read_flight(REAL_BIN)
+    path = work / f"flipped-{flip_seed}-{fraction}.BIN"
+    path.write_bytes(H.flipped(REAL_BIN.read_bytes(), fraction, seed=flip_seed))
+    case = Case("bin", path.read_bytes(), f"real motor-failure BIN, {fraction:.1%} of bytes flipped (seed {flip_seed})",
+                damaged=True, time_bound_s=float(clean.t_s[-1]) * 1.1)  # fmt: skip
+    r = guarded(read_flight, path)
+    assert_reader_contract(case, path, r, "read_flight")
+    if r.series is not None:
+        assert_series_contract(case, r.series, case.what)
+
+
 @pytest.mark.parametrize("seed", sorted(S1))
 def test_seed_section1_time_base(seed, work):
     """Issue 13 section 1: the same vehicle stamp is the same t; stale, absurd and reordered samples invent no time."""
@@ -880,6 +932,8 @@ S2 = {
     "random-bytes-tlog": ("random.tlog", lambda: H.random_bytes(2_000_000), ["--no-suggest"], None),
     "long-csv-100k-rows": ("long.csv", lambda: H.long_csv_rows(100_000), ["--no-suggest"], 100_000),
     "gap-1e6-s-bin": ("gap.bin", _s2_gap_bin, ["--no-suggest"], None),
+    "flipped-1pct-real-bin": ("flipped-real.BIN", lambda: H.flipped(REAL_BIN.read_bytes(), 0.01, seed=2), ["--no-suggest"],
+                              None),
 }
 
 
@@ -887,6 +941,8 @@ S2 = {
 def test_seed_section2_bounded_resources(seed, server, work):
     """Issue 13 section 2, scaled down: audited or refused cleanly under RLIMIT_AS, < 1 GB RSS, < 15 s, no kill."""
     name, build, opts, samples = S2[seed]
+    if "real" in seed and not REAL_BIN.exists():
+        pytest.skip("../shared/logs is absent")
     path = work / name
     if not path.exists():
         path.write_bytes(build())
