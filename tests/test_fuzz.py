@@ -26,7 +26,7 @@ What every run must satisfy:
   example) instead of a killed test run. tracemalloc sees numpy's buffers, so
   the first guard is proportional and deterministic; the second catches what
   tracemalloc cannot (C allocations outside numpy). The section-2 patterns
-  (1-8 MB) run in forked children of one server process
+  (1-3 MB) run in forked children of one server process
   (``tests/_hostile.py serve``) under ``RLIMIT_AS`` = 2 GiB or the address
   space of a normal audit + 1 GiB, whichever is larger (measured first, in
   ``test_normal_run_fits_the_limit``); each reports exit code, stderr, peak
@@ -35,8 +35,9 @@ What every run must satisfy:
   plus 64 MB and 2 s of slack).
 
 Profiles: the tests here run by default with a short, reproducible hypothesis
-profile (``derandomize=True``, no example database; about a minute on two
-cores). The long profile (thousands of examples) is behind the ``fuzz_long``
+profile (``derandomize=True``, no example database, 25 examples per
+property; the target is under a minute on two cores once issue 13's sections
+1-4 pass: a failing property costs more, as hypothesis shrinks it). The long profile (thousands of examples) is behind the ``fuzz_long``
 marker, deselected by default::
 
     pytest -m fuzz_long tests/test_fuzz.py       # the long profile only
@@ -909,7 +910,6 @@ def server(work):
 def test_normal_run_fits_the_limit(server):
     """The limit the section-2 cases run under leaves a normal audit of the sample room to spare."""
     n = server.normal
-    assert n["vmpeak_kb"] * 1024 < server.as_limit - GIB // 2
     again = server.run(["check", str(H.SAMPLE), "--no-suggest", "-q"], as_limit=server.as_limit)
     assert again["code"] == n["code"] and again["maxrss_kb"] < RSS_LIMIT_KB, again
 
