@@ -15,8 +15,10 @@ What every run must satisfy:
   option (numpy/scipy warnings count as stderr lines; on exit 0/1 every
   stderr line is an ``auditor: warning:``); exit 2 leaves no report behind;
 - damage is said: a file whose records were cut or corrupted and that is
-  still read carries a warning with ``skipped`` / ``truncat`` / ``corrupt``;
-  a file truncated after T s of flight is read up to about T s;
+  still read carries a warning with ``skipped`` / ``truncat`` / ``corrupt``
+  (or ``not decoded``, for a frame whose id a flip changed); a tlog,
+  DataFlash or ULog file truncated after T s of flight is read up to about
+  T s;
 - time is not invented: records duplicated, reordered or corrupted in place
   never make the series longer than the clean file's (plus a tolerance);
 - memory is bounded. In-process, two guards: tracemalloc's peak per reader
@@ -74,7 +76,8 @@ from auditor.logs import inspect_log, read_flight  # noqa: E402
 
 KINDS = ("tlog", "bin", "ulg", "csv")
 GIB = 1 << 30
-DAMAGE_WORDS = re.compile(r"skipped|truncat|corrupt", re.I)
+# "not decoded": a flipped id makes a frame of an id the dialect lacks, which cannot be CRC-checked
+DAMAGE_WORDS = re.compile(r"skipped|truncat|corrupt|not decoded", re.I)
 ORDER_WORDS = re.compile(r"step|order|stale|sort|dropped|duplicate|reset|outlier", re.I)
 IGNORED_WARNINGS = (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning)
 
@@ -203,7 +206,7 @@ def mutated(draw, kinds=KINDS):
         whole = int(np.count_nonzero(ends[1:] <= cut)) if cut >= ends[0] else -1
         damaged = kind != "csv" and cut not in ends and cut > 0
         what.append(f"cut at {cut} of {len(c.data())} bytes")
-        if rec_op == "none" and whole > 0:
+        if rec_op == "none" and whole > 0 and kind != "csv":  # a CSV's partial last row may be refused outright
             t = _record_times(c)[:whole]
             t = t[np.isfinite(t)]
             left = float(t.max()) if t.size else 0.0
