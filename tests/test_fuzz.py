@@ -599,6 +599,13 @@ def s1_receive_clock_half_speed_tlog():
     return b"".join(_with_receive(r, t0 + 0.5 * (H.receive_s(r) - t0)) for r in c.records)
 
 
+def s1_slow_receive_clock_imu_half_tlog():
+    """Receive stamps at 0.2 s/s and an IMU that starts half way: the streams' receive-minus-vehicle medians differ."""
+    recs = H.split_tlog(s1_imu_half_tlog())
+    t0 = H.receive_s(recs[0])
+    return b"".join(_with_receive(r, t0 + 0.2 * (H.receive_s(r) - t0)) for r in recs)
+
+
 def s1_shuffled_csv():
     c = H.csv_corpus()
     perm = np.random.default_rng(5).permutation(len(c.records))
@@ -618,6 +625,8 @@ S1 = {
     "imu-half-tlog": ("tlog", s1_imu_half_tlog, dict(span_half=True)),
     "receive-clock-half-speed-tlog": ("tlog", s1_receive_clock_half_speed_tlog, dict(span=(-0.02, 0.02),
                                                                                      equal_clean=1e-9)),
+    "slow-receive-clock-imu-half-tlog": ("tlog", s1_slow_receive_clock_imu_half_tlog,
+                                         dict(span_half=True, equal_to=s1_imu_half_tlog)),
     "shuffled-csv": ("csv", s1_shuffled_csv, dict(words=r"sort|order", span=(-0.02, 0.02), equal_clean=1e-9,
                                                   may_refuse=True)),
 }
@@ -709,6 +718,15 @@ def test_seed_section1_time_base(seed, work):
         assert err <= exp["equal_clean"], f"{seed}: attitude differs from the clean file's by {err:.3g} rad"
         ferr = float(np.max(np.abs(s.f_body - clean.f_body)))
         assert ferr <= 50 * exp["equal_clean"] + 1e-9, f"{seed}: specific force differs by {ferr:.3g} m/s^2"
+    if "equal_to" in exp:  # the same vehicle clock as another seed: the same series
+        ref_path = work / f"{seed}-ref.{kind}"
+        ref_path.write_bytes(exp["equal_to"]())
+        ref = read_flight(ref_path)
+        assert len(s) == len(ref), f"{seed}: {len(s)} samples, with a normal receive clock {len(ref)}"
+        ferr = float(np.max(np.abs(s.f_body - ref.f_body)))
+        assert ferr <= 1e-9, f"{seed}: specific force differs from the normal-receive-clock read by {ferr:.3g} m/s^2"
+        aerr = float(np.max(np.abs(s.rpy - ref.rpy)))
+        assert aerr <= 1e-9, f"{seed}: attitude differs from the normal-receive-clock read by {aerr:.3g} rad"
     if "resets" in exp:
         ins = guarded(inspect_log, path).series
         assert ins is not None and ins.clock.get("resets") == exp["resets"], (
