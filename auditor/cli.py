@@ -16,6 +16,8 @@ T_START = time.perf_counter()  # the first auditor code to run: start-up is coun
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import sys  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from auditor.errors import AuditorError  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
@@ -48,42 +50,133 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="auditor",
         description="Audit a flight log against a Stewart motion platform's limits.",
+        epilog="Exit status: 0 pass, 1 a limit is exceeded, 2 unusable input or option, 3 internal error (a bug).",
     )
     from auditor import __version__
 
     parser.add_argument("--version", action="version", version=f"auditor {__version__}")
+    parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:
         importlib.import_module(name).add_parser(sub)
+    for p in _subparsers(parser):
+        # also after the sub-command; SUPPRESS keeps a value given before it
+        p.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS, help=TRACEBACK_HELP)
     return parser
 
 
+TRACEBACK_HELP = "on an error, print the Python traceback too (for a bug report)"
+
+
+def _subparsers(parser):
+    """Every sub-command parser below ``parser``, nested ones included."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for p in dict.fromkeys(action.choices.values()):  # aliases map to the same parser
+                yield p
+                yield from _subparsers(p)
+
+
 def main(argv=None) -> int:
-    """Run the command line; return the exit status instead of raising."""
+    """Run the command line; return the exit status instead of raising.
+
+    0 and 1 are the command's verdict; 2 an input or option it cannot use,
+    with one line on stderr naming the file or option; 3 an internal error
+    (a bug), one line unless ``--traceback``. Python warnings raised while
+    the command runs are held back: after a failure (2 or 3) they are
+    dropped, as the one line says what went wrong; after a run that
+    finishes they are printed once each, one line apiece, as
+    ``auditor: warning: ...``.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage error (2)
         return int(e.code or 0)
+    show_tb = bool(getattr(args, "traceback", False))
+    from auditor import commands
+
+    commands.set_stage(None)
+    with warnings.catch_warnings(record=True) as caught:  # the filters in force stay; only the output is held
+        status, line = _run(args, show_tb)
+    if line:
+        print(line, file=sys.stderr)
+    elif caught:
+        for text in dict.fromkeys(_warning_line(w) for w in caught):
+            print(text, file=sys.stderr)
+    return status
+
+
+def _run(args, show_tb: bool) -> tuple[int, str | None]:
+    """Run the command: (exit status, the one error line or None)."""
     try:
-        return int(args.run(args))
-    except AuditorError as e:
-        print(f"auditor: error: {e}", file=sys.stderr)
-    except UnicodeDecodeError as e:  # a binary file where text was expected
-        print(f"auditor: error: an input is not UTF-8 text ({e.reason} at byte {e.start})", file=sys.stderr)
-    except FileNotFoundError as e:
-        print(f"auditor: error: {e.filename}: no such file", file=sys.stderr)
-    except IsADirectoryError as e:
-        print(f"auditor: error: {e.filename}: is a directory, not a file", file=sys.stderr)
-    except PermissionError as e:
-        print(f"auditor: error: {e.filename}: permission denied", file=sys.stderr)
-    except OSError as e:
-        print(f"auditor: error: {getattr(e, 'filename', '') or ''}: {e.strerror or e}", file=sys.stderr)
+        return int(args.run(args)), None
     except KeyboardInterrupt:
-        print("auditor: interrupted", file=sys.stderr)
-        return 130
-    return int(ExitStatus.ERROR)
+        return 130, "auditor: interrupted"
+    except MemoryError as e:
+        _traceback(show_tb)
+        return int(ExitStatus.ERROR), f"auditor: error: {_out_of_memory(args, e)}"
+    except Exception as e:
+        _traceback(show_tb)
+        line = _error_line(e)
+        if line is not None:
+            return int(ExitStatus.ERROR), line
+        return int(ExitStatus.INTERNAL), _internal_line(e, show_tb)
+
+
+def _error_line(e: Exception) -> str | None:
+    """The one line for an input or option error; None for a bug."""
+    if isinstance(e, AuditorError):
+        return f"auditor: error: {_first_line(e)}"
+    if isinstance(e, UnicodeDecodeError):  # a binary file where text was expected
+        return f"auditor: error: an input is not UTF-8 text ({e.reason} at byte {e.start})"
+    if isinstance(e, OSError):
+        name = e.filename if e.filename not in (None, "") else None
+        where = f"{name}: " if name is not None else ""
+        if isinstance(e, FileNotFoundError):
+            return f"auditor: error: {where}no such file"
+        if isinstance(e, IsADirectoryError):
+            return f"auditor: error: {where}is a directory, not a file"
+        if isinstance(e, PermissionError):
+            return f"auditor: error: {where}permission denied"
+        return f"auditor: error: {where}{e.strerror or e}"
+    return None
+
+
+def _internal_line(e: BaseException, show_tb: bool) -> str:
+    msg = _first_line(e)
+    what = f"{type(e).__name__}: {msg}" if msg else type(e).__name__
+    hint = "" if show_tb else " (--traceback for details)"
+    return f"auditor: internal error: {what}{hint}"
+
+
+def _first_line(e: BaseException) -> str:
+    lines = str(e).strip().splitlines()
+    return lines[0].strip() if lines else ""
+
+
+def _out_of_memory(args, e: MemoryError) -> str:
+    """``LOG: out of memory while STAGE (numpy's message)``."""
+    from auditor.commands import current_stage
+
+    name = next((getattr(args, k) for k in ("log", "input", "traj") if getattr(args, k, None)), None)
+    stage = current_stage() or f"running `{args.command}`"
+    msg = _first_line(e)
+    return (f"{name}: " if name else "") + f"out of memory while {stage}" + (f" ({msg})" if msg else "")
+
+
+def _traceback(show: bool) -> None:
+    if show:
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+
+
+def _warning_line(w: warnings.WarningMessage) -> str:
+    where = f"{Path(w.filename).name}:{w.lineno}" if w.filename else ""
+    msg = str(w.message).strip().splitlines()[0] if str(w.message).strip() else ""
+    return f"auditor: warning: {w.category.__name__}: {msg}" + (f" ({where})" if where else "")
 
 
 if __name__ == "__main__":

@@ -21,3 +21,15 @@ class ConfigError(AuditorError, ValueError):
 
 class ShapeError(AuditorError, ValueError):
     """An array has the wrong shape or holds non-finite values."""
+
+
+class OutputError(AuditorError):
+    """An output file cannot be written: no folder, a folder in its place, a full disk.
+
+    The message names the option (``--json``) and the file the user asked for,
+    never the temporary name the file is written under.
+    """
+
+
+class FilterDesignError(ConfigError):
+    """A washout filter cannot be discretised at the series' sample rate."""

@@ -22,12 +22,20 @@ The transfer functions (``w = 2 pi f``, ``z`` damping):
   high-pass and the first-order "return-to-zero" stage ``s / (s + w_b)``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
+
+from auditor.errors import FilterDesignError
+
+#: Smallest distance of a discrete pole from z = 1. A pole closer than this
+#: (a cut-off below about 1.6e-7 of the sample rate: 0.16 Hz at 1 GHz)
+#: cannot be represented in second-order sections in double precision, and
+#: the steady-state start (``sosfilt_zi``) is a singular solve.
+MIN_POLE_GAP = 1e-6
 
 
 @dataclass(frozen=True)
@@ -39,10 +47,13 @@ class ContinuousFilter:
     b, a : tuple of float
         Numerator and denominator coefficients, highest power of ``s``
         first (scipy's ``freqs`` convention), ``deg b <= deg a``.
+    name : str
+        What it is, for messages ("second-order high-pass 0.16 Hz").
     """
 
     b: tuple
     a: tuple
+    name: str = field(default="", compare=False)
 
     def __post_init__(self):
         b = np.trim_zeros(np.atleast_1d(np.asarray(self.b, dtype=float)), "f")
@@ -56,7 +67,8 @@ class ContinuousFilter:
 
     def times(self, other: "ContinuousFilter") -> "ContinuousFilter":
         """Series connection ``self(s) * other(s)``."""
-        return ContinuousFilter(np.polymul(self.b, other.b), np.polymul(self.a, other.a))
+        name = " x ".join(n for n in (self.name, other.name) if n)
+        return ContinuousFilter(np.polymul(self.b, other.b), np.polymul(self.a, other.a), name)
 
     def integrated(self, times: int = 1) -> "ContinuousFilter":
         """``self(s) / s**times``, with common factors of ``s`` cancelled.
@@ -72,7 +84,8 @@ class ContinuousFilter:
             if b[-1] != 0.0 or b.size == 1:
                 raise ValueError("integrating this filter leaves a pole at s = 0")
             b = b[:-1]
-        return ContinuousFilter(b, self.a)
+        name = f"{self.name} / s^{times}" if self.name else ""
+        return ContinuousFilter(b, self.a, name)
 
     def freqs(self, f_hz: NDArray) -> NDArray:
         """Complex frequency response at ``f_hz`` (Hz), via scipy.signal.freqs."""
@@ -93,8 +106,25 @@ class ContinuousFilter:
         Returns
         -------
         sos : ndarray, shape (m, 6)
+
+        Raises
+        ------
+        FilterDesignError
+            The rate is not a positive finite number, or the filter cannot
+            be discretised at it (a cut-off too small a fraction of the
+            rate); the message names the filter and the rate.
         """
-        return _bilinear_sos(self.b, self.a, float(fs)).copy()  # scipy's sosfilt wants it writable
+        fs = float(fs)
+        what = self.name or "washout filter"
+        if not (np.isfinite(fs) and fs > 0):
+            raise FilterDesignError(f"cannot design the {what} at a sample rate of {fs:g} Hz")
+        try:
+            return _bilinear_sos(self.b, self.a, fs).copy()  # scipy's sosfilt wants it writable
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+            raise FilterDesignError(
+                f"cannot design the {what} at a sample rate of {fs:.6g} Hz ({e}): "
+                "resample the series to a lower rate, or raise the cut-off"
+            ) from None
 
 
 @lru_cache(maxsize=256)
@@ -102,9 +132,21 @@ def _bilinear_sos(b: tuple, a: tuple, fs: float) -> NDArray:
     """Tustin discretisation as sos; cached, since every run of the washout
     (several in one audit's scale search) designs the same filters, and the
     design costs more than filtering a short flight."""
-    z, p, k = signal.tf2zpk(b, a)
-    zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
-    return signal.zpk2sos(zd, pd, kd)
+    with np.errstate(over="raise", invalid="raise", divide="raise"):
+        z, p, k = signal.tf2zpk(b, a)
+        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
+    if pd.size:
+        gap = float(np.min(np.abs(1.0 - pd)))
+        if not gap >= MIN_POLE_GAP:
+            slowest = float(np.min(np.abs(p))) / (2 * np.pi)
+            raise ValueError(
+                f"its slowest pole, {slowest:.3g} Hz, is {slowest / fs:.2g} of the rate, "
+                f"below the {MIN_POLE_GAP / (2 * np.pi):.2g} that double precision can hold"
+            )
+    sos = signal.zpk2sos(zd, pd, kd)
+    if not np.all(np.isfinite(sos)):
+        raise ValueError("the design is not finite")
+    return sos
 
 
 def _omega(cutoff_hz: float) -> float:
@@ -120,7 +162,7 @@ def highpass1(cutoff_hz: float) -> ContinuousFilter:
     """First-order high-pass ``s / (s + w)``; ``cutoff_hz = 0`` gives 1."""
     if cutoff_hz == 0:
         return identity()
-    return ContinuousFilter((1.0, 0.0), (1.0, _omega(cutoff_hz)))
+    return ContinuousFilter((1.0, 0.0), (1.0, _omega(cutoff_hz)), f"first-order high-pass {cutoff_hz:g} Hz")
 
 
 def highpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
@@ -128,13 +170,15 @@ def highpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
     if cutoff_hz == 0:
         return identity()
     w = _omega(cutoff_hz)
-    return ContinuousFilter((1.0, 0.0, 0.0), (1.0, 2.0 * damping * w, w * w))
+    name = f"second-order high-pass {cutoff_hz:g} Hz (damping {damping:g})"
+    return ContinuousFilter((1.0, 0.0, 0.0), (1.0, 2.0 * damping * w, w * w), name)
 
 
 def lowpass2(cutoff_hz: float, damping: float) -> ContinuousFilter:
     """Second-order low-pass ``w^2 / (s^2 + 2 z w s + w^2)``, unit DC gain."""
     w = _omega(cutoff_hz)
-    return ContinuousFilter((w * w,), (1.0, 2.0 * damping * w, w * w))
+    name = f"second-order low-pass {cutoff_hz:g} Hz (damping {damping:g})"
+    return ContinuousFilter((w * w,), (1.0, 2.0 * damping * w, w * w), name)
 
 
 def highpass3(cutoff_hz: float, damping: float, return_cutoff_hz: float) -> ContinuousFilter:
@@ -167,6 +211,12 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
     x = np.asarray(x, dtype=float)
     if not steady or x.shape[0] == 0:
         return signal.sosfilt(sos, x, axis=0)
-    zi = signal.sosfilt_zi(sos)  # (m, 2), for a unit step
+    try:
+        zi = signal.sosfilt_zi(sos)  # (m, 2), for a unit step
+    except np.linalg.LinAlgError:  # sos() refuses such designs; this is the safety net
+        raise FilterDesignError(
+            "a washout filter cannot start in its steady state at this sample rate (a pole at z = 1): "
+            "resample the series to a lower rate, or raise the cut-off"
+        ) from None
     zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[0]
     return signal.sosfilt(sos, x, axis=0, zi=zi)[0]

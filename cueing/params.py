@@ -28,6 +28,13 @@ from auditor.errors import ConfigError
 
 MODES = ("classical", "attitude_replay")
 
+#: No cueing value is larger than this in any unit the file uses (Hz, deg,
+#: deg/s, m/s^2, m, gains): beyond it arithmetic only overflows.
+ABSURD = 1e6
+
+#: Largest ``--scale``: the limiters saturate long before; beyond, only overflow.
+MAX_SCALE = 1000.0
+
 
 def _axes(value, key: str, *, minimum=None, strict=False, maximum=None) -> tuple:
     """A 3-tuple of floats from a number or a list of three numbers."""
@@ -43,9 +50,12 @@ def _axes(value, key: str, *, minimum=None, strict=False, maximum=None) -> tuple
 def _number(value, key: str, *, minimum=None, strict=False, maximum=None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"expected a number, got {value!r}, for `{key}`")
-    v = float(value)
-    if math.isnan(v):
-        raise ConfigError(f"expected a number, got NaN, for `{key}`")
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond any float
+        v = math.inf
+    if not math.isfinite(v) or abs(v) > ABSURD:
+        raise ConfigError(f"expected a finite number of sane size (|x| <= {ABSURD:g}), got {value!r}, for `{key}`")
     if minimum is not None and (v < minimum or (strict and v == minimum)):
         rel = ">" if strict else ">="
         raise ConfigError(f"expected a value {rel} {minimum:g}, got {v:g}, for `{key}`")
@@ -246,7 +256,7 @@ class CueingParams:
 
     def scaled(self, k: float) -> "CueingParams":
         """The same tuning with every cue gain multiplied by ``k`` (> 0)."""
-        k = _number(k, "--scale", minimum=0.0, strict=True)
+        k = _number(k, "--scale", minimum=0.0, strict=True, maximum=MAX_SCALE)
         s = self.scale
         return dataclasses.replace(
             self,

@@ -80,26 +80,42 @@ def load_schema() -> dict:
 
 
 def write_reports(result, *, json=None, markdown=None, html=None, junit=None) -> list[Path]:
-    """Write each report whose path is given.
+    """Write each report whose path is given, all or nothing.
 
     Parameters
     ----------
     result : AuditResult
         The audit. Markdown, JSON and JUnit also accept its report dict;
         HTML needs the result for its plots (a dict gives tables only).
-    json, markdown, html, junit : str or path-like, optional
-        Where to write that format; None skips it. Parent folders must
-        exist. Files are UTF-8.
+    json, markdown, html, junit : str, path-like or auditor.outputs.Output, optional
+        Where to write that format; None skips it. A path's folder must
+        exist. Files are UTF-8. Paths are checked before anything is
+        rendered, every report is rendered before any is written, and
+        each is written to a temporary name in its folder and renamed
+        only when all are written: a failure (a renderer that raises, a
+        full disk) leaves none of this call's files behind. An ``Output``
+        of the caller's :class:`~auditor.outputs.OutputSet` is written to
+        its temporary name and left for the caller's commit, so that the
+        reports and the caller's other files land together.
 
     Returns
     -------
     written : list of Path
-        The paths written, in the order json, markdown, html, junit.
+        The target paths, in the order json, markdown, html, junit.
+
+    Raises
+    ------
+    auditor.errors.OutputError
+        A path that cannot be written, naming the option and the file.
     """
-    jobs = ((json, to_json), (markdown, to_markdown), (html, to_html), (junit, to_junit))
-    # Render everything before writing anything: a renderer that fails
-    # leaves no half set of reports behind.
-    texts = [(Path(path), render(result)) for path, render in jobs if path is not None]
-    for path, text in texts:
-        path.write_text(text, encoding="utf-8")
-    return [path for path, _ in texts]
+    from auditor.outputs import Output, OutputSet
+
+    jobs = (("--json", json, to_json), ("--markdown", markdown, to_markdown), ("--html", html, to_html),
+            ("--junit", junit, to_junit))  # fmt: skip
+    with OutputSet() as own:
+        outs = [(o if isinstance(o, Output) else own.add(o, opt), render) for opt, o, render in jobs if o is not None]
+        texts = [(o, render(result)) for o, render in outs]
+        for o, text in texts:
+            o.write_text(text)
+        own.commit()
+    return [o.target for o, _ in texts]

@@ -32,8 +32,12 @@ The verdict, the platform and the log's name are recording properties
 
 from pathlib import Path
 
-import numpy as np
-import rerun as rr
+import os
+
+os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "one line on stderr"
+
+import numpy as np  # noqa: E402
+import rerun as rr  # noqa: E402
 
 from reports import blueprint as bp
 
@@ -138,6 +142,8 @@ def write_recording(result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, r
         and ``info``); nothing is recomputed.
     path : str or path-like
         The ``.rrd`` file to write (overwritten). Its folder must exist.
+        Rerun writes it under a temporary name in that folder, renamed when
+        it is complete: a failure (a full disk) leaves no partial file.
     display_rate_hz : float, optional
         Rate of the 3D view, Hz (:data:`DISPLAY_RATE_HZ`).
     recording_id : str, optional
@@ -152,17 +158,34 @@ def write_recording(result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, r
     One ``send_columns`` call per signal on the ``flight_time`` timeline;
     static styling (series names, colours, limits' look) is logged once.
     """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(2, "no such folder", str(path.parent))
+    from auditor.outputs import OutputSet
+
+    with OutputSet() as out:  # a temporary name, renamed when rerun has written all
+        o = out.add(path, None)
+        _save(result, o.tmp, display_rate_hz, recording_id)
+        out.commit()
+    return o.target
+
+
+def _save(result, path: Path, display_rate_hz, recording_id) -> None:
+    """Encode the recording with rerun and write its bytes to ``path``.
+
+    Rerun encodes into memory (a binary stream) and this function writes
+    the file, so a full disk or an unwritable place is an ``OSError``
+    naming ``path``: rerun's own file writer, on a full disk, logs the
+    error on stderr and can block the process on exit.
+    """
     rec = rr.RecordingStream("auditor", recording_id=recording_id, send_properties=True)
-    rec.save(path, default_blueprint=bp.build_blueprint(result))
+    stream = rec.binary_stream()
     try:
-        _send_all(rec, result, display_rate_hz)
-        rec.flush()
+        rec.send_blueprint(bp.build_blueprint(result), make_active=False, make_default=True)
+        with open(path, "wb") as f:
+            _send_all(rec, result, display_rate_hz)
+            data = stream.read(flush=True)
+            if data:
+                f.write(data)
     finally:
         rec.disconnect()
-    return path
 
 
 def _send_all(rec, result, display_rate_hz):

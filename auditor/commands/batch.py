@@ -3,6 +3,7 @@
 import sys
 from pathlib import Path
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -55,7 +56,7 @@ def add_parser(sub):
         help="run on this Dask distributed scheduler (tcp://host:8786, or a scheduler .json file)",
     )
     p.add_argument("--force", action="store_true", help="audit every combination again")
-    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="multiply every cue gain by K (default 1)")
+    p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search (several times faster)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")

@@ -2,6 +2,7 @@
 
 import sys
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -18,7 +19,7 @@ def add_parser(sub):
     p.add_argument("log", metavar="LOG", help="flight log: .tlog, .bin, .ulg, or export-format .csv")
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--cueing", metavar="C.toml", help="cueing file or preset name (default: built-in tuning)")
-    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="multiply every cue gain by K (default 1)")
+    p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
     p.add_argument("--json", metavar="F", help="write the JSON report (schema auditor.report/1)")
     p.add_argument("--markdown", metavar="F", help="write a Markdown report (fits a CI job summary)")
@@ -45,65 +46,86 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
+    import time
     from pathlib import Path
+
+    from auditor.commands import set_stage
+    from auditor.errors import FilterDesignError
+    from auditor.outputs import OutputSet
 
     if args.envelope:
         from auditor.commands.envelope import check_envelope_path
 
         check_envelope_path(args.envelope)
-    import reports
-
-    rrd = Path(args.rrd) if args.rrd else None
-    if rrd is not None and not rrd.parent.is_dir():  # fail before a long audit, not after
-        from auditor.errors import ConfigError
-
-        raise ConfigError(f"--rrd {rrd}: folder {rrd.parent} does not exist; nothing was audited")
-    import time
-
-    from auditor.audit import check
-
-    t0 = time.perf_counter()
-    timings = {} if args.profile else None
-    progress = _Progress() if sys.stderr.isatty() else None
-    result = check(
-        args.log,
-        args.platform,
-        args.cueing,
-        scale=args.scale,
-        model=args.model,
-        suggest=not args.no_suggest,
-        system=args.system,
-        component=args.component,
-        progress=progress,
-        timings=timings,
-    )
-    if progress:
-        progress.close()
-    t_reports = time.perf_counter()
-    reports.write_reports(result, json=args.json, markdown=args.markdown, html=args.html, junit=args.junit)
-    if timings is not None:
-        timings["reports"] = time.perf_counter() - t_reports
+    rrd = args.rrd
     if args.view and rrd is None:
         import tempfile
 
         rrd = Path(tempfile.gettempdir()) / f"{Path(args.log).stem}.auditor.rrd"
-    if rrd is not None:
-        from reports.recording import write_recording
+    with OutputSet() as out:
+        # every output is checked before the audit, not found unwritable after it
+        files = {key: out.add(path, opt) for key, opt, path in _outputs(args, rrd) if path is not None}
+        _not_the_log(files, args.log)
+        import reports
+        from auditor.audit import check
 
-        t_rrd = time.perf_counter()
-        write_recording(result, rrd)
+        t0 = time.perf_counter()
+        timings = {} if args.profile else None
+        progress = _Progress() if sys.stderr.isatty() else None
+
+        def stage(text):
+            set_stage(text)
+            if progress:
+                progress(text)
+
+        try:
+            result = check(
+                args.log,
+                args.platform,
+                args.cueing,
+                scale=args.scale,
+                model=args.model,
+                suggest=not args.no_suggest,
+                system=args.system,
+                component=args.component,
+                progress=stage,
+                timings=timings,
+            )
+        except FilterDesignError as e:  # the log's sample rate is what the filters cannot take
+            raise FilterDesignError(f"{args.log}: {e}") from None
+        finally:
+            if progress:
+                progress.close()
+        set_stage("writing the reports")
+        t_reports = time.perf_counter()
+        reports.write_reports(
+            result, **{k: files.get(k) for k in ("json", "markdown", "html", "junit")}
+        )
         if timings is not None:
-            timings["recording"] = time.perf_counter() - t_rrd
+            timings["reports"] = time.perf_counter() - t_reports
+        if "rrd" in files:
+            from reports.recording import write_recording
+
+            set_stage("writing the recording")
+            t_rrd = time.perf_counter()
+            with files["rrd"].writing() as tmp:
+                write_recording(result, tmp)
+            if timings is not None:
+                timings["recording"] = time.perf_counter() - t_rrd
+        envelope_line = None
+        if "envelope" in files:
+            from auditor.commands.envelope import write_flight_envelope
+
+            set_stage("holding the demand against the envelope")
+            envelope_line = write_flight_envelope(result, args.platform, args.model, files["envelope"])
+        out.commit()  # all written: now rename them all into place
+    set_stage(None)
     text = reports.to_text(result)
     if args.quiet:
         text = text.splitlines()[0]
     print(text)
-    if args.envelope:
-        from auditor.commands.envelope import write_flight_envelope
-
-        line = write_flight_envelope(result, args.platform, args.model, args.envelope)
-        if not args.quiet:
-            print(line)
+    if envelope_line and not args.quiet:
+        print(envelope_line)
     for w in result.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
     if timings is not None:
@@ -111,8 +133,34 @@ def run(args) -> ExitStatus:
     if args.view:  # the exit status stays the verdict's, display or not
         from auditor.commands.view import show
 
-        show(rrd)
+        show(Path(rrd))
     return ExitStatus.PASS if result.passed else ExitStatus.FAIL
+
+
+def _outputs(args, rrd):
+    """(key, option, path) of every file ``check`` may write."""
+    return (
+        ("json", "--json", args.json),
+        ("markdown", "--markdown", args.markdown),
+        ("html", "--html", args.html),
+        ("junit", "--junit", args.junit),
+        ("rrd", "--rrd" if args.rrd else "--view", rrd),
+        ("envelope", "--envelope", args.envelope),
+    )
+
+
+def _not_the_log(files: dict, log) -> None:
+    """Refuse an output path that is the log itself (it would be replaced)."""
+    import os
+
+    from auditor.errors import OutputError
+
+    for o in files.values():
+        try:
+            if os.path.samefile(o.target, log):
+                raise OutputError(f"{o.label}: is the log being audited; refusing to overwrite it")
+        except OSError:
+            pass
 
 
 def _print_profile(timings: dict, total: float, result) -> None:

@@ -5,6 +5,7 @@ motion cueing of :mod:`cueing` and writes DESIGN.md's TRAJ format with all
 derivative columns, ready for ``auditor demand``.
 """
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -25,7 +26,7 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--cueing", metavar="C.toml", help="cueing parameters: a TOML file or a preset name (default: built-in)"
     )
-    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="multiply every cue gain by K (default 1)")
+    p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument(
         "--platform",
         metavar="P.toml",

@@ -1,5 +1,6 @@
 """``auditor cueing show [C.toml] [--json]``: the resolved cueing parameters."""
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -19,7 +20,7 @@ def add_parser(subparsers) -> None:
         "file", nargs="?", metavar="C.toml", help="cueing file or preset name (default: built-in defaults)"
     )
     show.add_argument("--json", action="store_true", help="print JSON instead of TOML")
-    show.add_argument("--scale", type=float, default=1.0, metavar="K", help="show the gains multiplied by K")
+    show.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help="show the gains multiplied by K")
     show.set_defaults(run=run)
 
 

@@ -1,5 +1,6 @@
 """``auditor export LOG --out FLIGHT.csv``: the flight series the pipeline uses."""
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -17,7 +18,7 @@ def add_parser(subparsers):
         "--system", type=int, default=None, metavar="N", help="MAVLink system id (tlog; default: the autopilot)"
     )
     p.add_argument("--component", type=int, default=None, metavar="N", help="MAVLink component id (tlog)")
-    p.add_argument("--rate", type=float, default=None, metavar="HZ", help="output rate, Hz (default 50)")
+    p.add_argument("--rate", type=options.rate_hz, default=None, metavar="HZ", help=options.RATE_HELP)
     p.set_defaults(run=run)
 
 

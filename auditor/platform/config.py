@@ -242,7 +242,7 @@ def platform_from_dict(data: dict, source: str = "") -> Platform:
     for table in ("joints", "home", "payload", "actuator"):
         if not isinstance(data.get(table), dict):
             raise ConfigError(f"missing table [{table}]")
-    gravity = _number(data, "gravity", "", default=9.80665, minimum=0.0)
+    gravity = _number(data, "gravity", "", default=9.80665, minimum=0.0, bound=GRAVITY_M_S2)
     base, plat = _joints(data["joints"])
     home = _home(data["home"])
     payload = _payload(data["payload"])
@@ -263,32 +263,65 @@ def _no_unknown(table: dict, allowed: set, prefix: str):
         raise ConfigError(f"unknown key `{unknown[0]}`{where}; expected one of: {', '.join(sorted(allowed))}")
 
 
-def _number(table, key, prefix, default=None, minimum=None, strict=False) -> float:
+#: Largest magnitude of a value, by quantity. Far above any real platform
+#: (a full-flight simulator's base is a few metres across and carries about
+#: 15 t), and far below where the arithmetic overflows: a value beyond is a
+#: typo or hostile, and is refused naming its key.
+LENGTH_M = 100.0
+ANGLE_DEG = 360.0
+MASS_KG = 1e6
+INERTIA_KG_M2 = 1e9
+SPEED_M_S = 1e3
+FORCE_N = 1e9
+GRAVITY_M_S2 = 1e3
+ABSURD = 1e12
+
+
+def _number(table, key, prefix, default=None, minimum=None, strict=False, bound=ABSURD) -> float:
+    """A finite number with ``|v| <= bound`` (and ``>= minimum``, or ``>`` if strict)."""
     full = f"{prefix}.{key}" if prefix else key
     if key not in table:
         if default is None:
             raise ConfigError(f"missing key `{full}`")
         return float(default)
     v = table[key]
-    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+    if isinstance(v, bool) or not isinstance(v, int | float):
         raise ConfigError(f"`{full}` must be a finite number, got {v!r}")
-    if minimum is not None and (v <= minimum if strict else v < minimum):
+    try:
+        f = float(v)
+    except OverflowError:  # an integer beyond any float
+        f = float("inf")
+    if not np.isfinite(f):
+        raise ConfigError(f"`{full}` must be a finite number, got {v!r}")
+    if abs(f) > bound:
+        raise ConfigError(f"`{full}` = {f:g} is beyond any real platform (|value| <= {bound:g})")
+    if minimum is not None and (f <= minimum if strict else f < minimum):
         op = ">" if strict else ">="
         raise ConfigError(f"`{full}` must be {op} {minimum}, got {v}")
-    return float(v)
+    return f
 
 
-def _vector(table, key, prefix, shape) -> NDArray:
+def _vector(table, key, prefix, shape, bound=ABSURD) -> NDArray:
     full = f"{prefix}.{key}"
-    try:
-        a = np.array(table[key], dtype=float)
-    except KeyError:
-        raise ConfigError(f"missing key `{full}`") from None
-    except (TypeError, ValueError):
-        raise ConfigError(f"`{full}` must be numbers of shape {shape}") from None
+    if key not in table:
+        raise ConfigError(f"missing key `{full}`")
+    a = _array(table[key], full, f"numbers of shape {shape}")
     if a.shape != shape or not np.all(np.isfinite(a)):
         raise ConfigError(f"`{full}` must be finite numbers of shape {shape}, got shape {a.shape}")
+    if np.abs(a).max(initial=0.0) > bound:
+        raise ConfigError(f"`{full}` holds {np.abs(a).max():g}, beyond any real platform (|value| <= {bound:g})")
     return a
+
+
+def _array(value, full, what) -> NDArray:
+    """``np.array(value, float)`` refusing booleans, strings and integers beyond any float."""
+    try:
+        with np.errstate(over="ignore"):
+            return np.array(value, dtype=float)
+    except OverflowError:
+        raise ConfigError(f"`{full}` holds an integer beyond any float; expected {what}") from None
+    except (TypeError, ValueError):
+        raise ConfigError(f"`{full}` must be {what}") from None
 
 
 def _joints(t: dict) -> tuple[NDArray, NDArray]:
@@ -297,17 +330,17 @@ def _joints(t: dict) -> tuple[NDArray, NDArray]:
         raise ConfigError("[joints] mixes the explicit form (base, platform) with the symmetric form")
     if keys & _EXPLICIT_KEYS:
         _no_unknown(t, _EXPLICIT_KEYS, "joints")
-        base = _vector(t, "base", "joints", (6, 3))
-        plat = _vector(t, "platform", "joints", (6, 3))
+        base = _vector(t, "base", "joints", (6, 3), LENGTH_M)
+        plat = _vector(t, "platform", "joints", (6, 3), LENGTH_M)
     else:
         _no_unknown(t, _SYMMETRIC_KEYS, "joints")
         base, plat = symmetric_joints(
-            _number(t, "base_radius", "joints", minimum=0.0, strict=True),
-            _vector(t, "base_pair_azimuths_deg", "joints", (3,)),
-            _number(t, "base_pair_angle_deg", "joints", minimum=0.0),
-            _number(t, "platform_radius", "joints", minimum=0.0, strict=True),
-            _vector(t, "platform_pair_azimuths_deg", "joints", (3,)),
-            _number(t, "platform_pair_angle_deg", "joints", minimum=0.0),
+            _number(t, "base_radius", "joints", minimum=0.0, strict=True, bound=LENGTH_M),
+            _vector(t, "base_pair_azimuths_deg", "joints", (3,), ANGLE_DEG),
+            _number(t, "base_pair_angle_deg", "joints", minimum=0.0, bound=ANGLE_DEG),
+            _number(t, "platform_radius", "joints", minimum=0.0, strict=True, bound=LENGTH_M),
+            _vector(t, "platform_pair_azimuths_deg", "joints", (3,), ANGLE_DEG),
+            _number(t, "platform_pair_angle_deg", "joints", minimum=0.0, bound=ANGLE_DEG),
         )
     _check_distinct(base, "base")
     _check_distinct(plat, "platform")
@@ -367,14 +400,17 @@ def _home(t: dict) -> NDArray:
     if "z" in t and "height" in t:
         raise ConfigError("[home] give either `z` or `height` (= -z), not both")
     if "height" in t:
-        z = -_number(t, "height", "home", minimum=0.0, strict=True)
+        z = -_number(t, "height", "home", minimum=0.0, strict=True, bound=LENGTH_M)
     else:
-        z = _number(t, "z", "home")
+        z = _number(t, "z", "home", bound=LENGTH_M)
     pose = [
-        _number(t, "x", "home", default=0.0),
-        _number(t, "y", "home", default=0.0),
+        _number(t, "x", "home", default=0.0, bound=LENGTH_M),
+        _number(t, "y", "home", default=0.0, bound=LENGTH_M),
         z,
-        *(np.deg2rad(_number(t, k, "home", default=0.0)) for k in ("roll_deg", "pitch_deg", "yaw_deg")),
+        *(
+            np.deg2rad(_number(t, k, "home", default=0.0, bound=ANGLE_DEG))
+            for k in ("roll_deg", "pitch_deg", "yaw_deg")
+        ),
     ]
     if z >= 0:
         raise ConfigError(f"`home.z` must be negative (the platform sits above the base, z is down), got {z}")
@@ -383,10 +419,10 @@ def _home(t: dict) -> NDArray:
 
 def _payload(t: dict) -> Payload:
     _no_unknown(t, _PAYLOAD_KEYS, "payload")
-    mass = _number(t, "mass", "payload", minimum=0.0, strict=True)
-    raw = np.array(t.get("inertia", np.nan), dtype=float) if "inertia" in t else None
-    if raw is None:
+    mass = _number(t, "mass", "payload", minimum=0.0, strict=True, bound=MASS_KG)
+    if "inertia" not in t:
         raise ConfigError("missing key `payload.inertia`")
+    raw = _array(t["inertia"], "payload.inertia", "3 principal values or a 3x3 matrix")
     if raw.shape == (3,):
         inertia = np.diag(raw)
     elif raw.shape == (3, 3):
@@ -395,6 +431,11 @@ def _payload(t: dict) -> Payload:
         raise ConfigError(f"`payload.inertia` must be 3 principal values or a 3x3 matrix, got shape {raw.shape}")
     if not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12):
         raise ConfigError("`payload.inertia` must be finite and symmetric")
+    if np.abs(inertia).max() > INERTIA_KG_M2:
+        raise ConfigError(
+            f"`payload.inertia` holds {np.abs(inertia).max():g} kg m^2, beyond any real platform "
+            f"(|value| <= {INERTIA_KG_M2:g})"
+        )
     ev = np.linalg.eigvalsh(inertia)
     tol = 1e-12 * max(ev.max(), 1e-300)
     if ev.min() <= 0 or ev[0] + ev[1] < ev[2] - tol:
@@ -402,17 +443,19 @@ def _payload(t: dict) -> Payload:
             f"`payload.inertia` is not a rigid body's inertia: principal moments {ev.tolist()} "
             "must be positive and each no larger than the sum of the other two"
         )
-    cg = _vector(t, "cg", "payload", (3,))
+    cg = _vector(t, "cg", "payload", (3,), LENGTH_M)
     return Payload(mass, inertia, cg)
 
 
 def _actuator(t: dict) -> Actuator:
     _no_unknown(t, _ACTUATOR_KEYS, "actuator")
     v = {}
+    bounds = {"max_speed": SPEED_M_S, "max_force": FORCE_N, "m1": MASS_KG, "m2": MASS_KG}
+    bounds |= {"I1c": INERTIA_KG_M2, "I2c": INERTIA_KG_M2}
     for k in ("min_length", "max_length", "max_speed", "max_force"):
-        v[k] = _number(t, k, "actuator", minimum=0.0, strict=True)
+        v[k] = _number(t, k, "actuator", minimum=0.0, strict=True, bound=bounds.get(k, LENGTH_M))
     for k in ("m1", "m2", "d1", "l2", "I1c", "I2c"):
-        v[k] = _number(t, k, "actuator", minimum=0.0)
+        v[k] = _number(t, k, "actuator", minimum=0.0, bound=bounds.get(k, LENGTH_M))
     if v["min_length"] >= v["max_length"]:
         raise ConfigError(
             f"`actuator.min_length` ({v['min_length']}) must be below `actuator.max_length` ({v['max_length']})"
@@ -424,12 +467,13 @@ def _limits(t, actuator: Actuator) -> AuditLimits:
     if not isinstance(t, dict):
         raise ConfigError("`limits` must be a table")
     _no_unknown(t, _LIMIT_KEYS, "limits")
-    margin = _number(t, "stroke_margin", "limits", default=0.0, minimum=0.0)
+    margin = _number(t, "stroke_margin", "limits", default=0.0, minimum=0.0, bound=LENGTH_M)
     if 2 * margin >= actuator.max_length - actuator.min_length:
         raise ConfigError(f"`limits.stroke_margin` ({margin} m) leaves no usable stroke")
     opt = {}
-    for k, lo in (("max_condition", 1.0), ("base_joint_max_deg", 0.0), ("platform_joint_max_deg", 0.0)):
-        opt[k] = _number(t, k, "limits", minimum=lo, strict=True) if k in t else None
+    bounds = (("max_condition", 1.0, ABSURD), ("base_joint_max_deg", 0.0, 180.0), ("platform_joint_max_deg", 0.0, 180.0))
+    for k, lo, hi in bounds:
+        opt[k] = _number(t, k, "limits", minimum=lo, strict=True, bound=hi) if k in t else None
     return AuditLimits(margin, **opt)
 
 

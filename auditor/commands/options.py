@@ -1,0 +1,51 @@
+"""Option types shared by several commands, checked when the line is parsed.
+
+A bad value is refused by argparse in one line (``auditor check: error:
+argument --scale: ...``) with exit 2, before any file is read.
+"""
+
+import argparse
+import math
+
+#: ``--scale`` range: a cue gain above this many times the tuning's is no
+#: audit anyone means (the limiters saturate long before), and larger values
+#: only overflow.
+MAX_SCALE = 1000.0
+
+#: ``export --rate`` range, Hz: below 1 Hz no flight dynamics survive; above
+#: 10 kHz the series is larger than any IMU's and the memory asked for grows
+#: without bound (1e9 Hz asks for hundreds of GiB).
+MIN_RATE_HZ = 1.0
+MAX_RATE_HZ = 10_000.0
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid float value: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def scale(text: str) -> float:
+    """``--scale K``: a finite number in (0, MAX_SCALE]."""
+    v = _finite(text)
+    if not 0.0 < v <= MAX_SCALE:
+        raise argparse.ArgumentTypeError(f"expected a cue scale K with 0 < K <= {MAX_SCALE:g}, got {text}")
+    return v
+
+
+def rate_hz(text: str) -> float:
+    """``--rate HZ``: a finite rate in [MIN_RATE_HZ, MAX_RATE_HZ]."""
+    v = _finite(text)
+    if not MIN_RATE_HZ <= v <= MAX_RATE_HZ:
+        raise argparse.ArgumentTypeError(
+            f"expected a rate from {MIN_RATE_HZ:g} Hz to {MAX_RATE_HZ:g} Hz, got {text}"
+        )
+    return v
+
+
+SCALE_HELP = f"multiply every cue gain by K, 0 < K <= {MAX_SCALE:g} (default 1)"
+RATE_HELP = f"output rate, {MIN_RATE_HZ:g} to {MAX_RATE_HZ:g} Hz (default 50)"

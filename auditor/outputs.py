@@ -1,0 +1,239 @@
+"""Output files written all or nothing.
+
+Every file a command writes (``--json``, ``--rrd``, ``export --out``, ...)
+goes through an :class:`OutputSet`:
+
+1. :meth:`OutputSet.add` checks each path before any work starts: its
+   folder exists and is a folder, the path is not a folder, and a file can
+   be created there (a probe file is created and removed at once);
+2. the writers write to :attr:`Output.tmp`, a hidden name in the same
+   folder that keeps the file's extension (``.report.json.1234-ab12.tmp.json``),
+   inside :meth:`Output.writing`, which turns an OS error into an
+   :class:`~auditor.errors.OutputError` naming the option and the file the
+   user asked for;
+3. :meth:`OutputSet.commit` renames them all into place (same folder, so
+   each rename is atomic). Leaving the ``with`` block without a commit, on
+   any error, removes every temporary file: a run that fails leaves no
+   partial or zero-byte file behind.
+
+A target that exists and is not a regular file (``/dev/stdout``, a named
+pipe, ``/dev/full``) cannot be replaced by a rename; it is written directly.
+"""
+
+import errno
+import os
+import secrets
+import stat
+from contextlib import contextmanager
+from pathlib import Path
+
+from auditor.errors import OutputError
+
+
+def _what(option: str | None, target: Path) -> str:
+    return f"{option} {target}" if option else str(target)
+
+
+def _reason(e: OSError) -> str:
+    if e.errno == errno.ENOSPC:
+        return "no space left on the device"
+    if e.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return "not writable (permission denied or read-only file system)"
+    return e.strerror.lower() if e.strerror else str(e)
+
+
+class Output:
+    """One output file of an :class:`OutputSet`.
+
+    Attributes
+    ----------
+    target : Path
+        The file the user asked for.
+    option : str or None
+        The option that named it (``"--json"``), for messages.
+    tmp : Path
+        Where the writer writes: a temporary name beside ``target``, or
+        ``target`` itself when it is a special file (a device, a pipe).
+    direct : bool
+        True when ``tmp`` is ``target`` (no rename).
+    """
+
+    def __init__(self, target: Path, option: str | None, direct: bool):
+        self.target = target
+        self.option = option
+        self.direct = direct
+        if direct:
+            self.tmp = target
+        else:
+            token = f"{os.getpid()}-{secrets.token_hex(3)}"
+            self.tmp = target.with_name(f".{target.name}.{token}.tmp{target.suffix}")
+
+    @property
+    def label(self) -> str:
+        """``--json out/report.json``: how messages name this file."""
+        return _what(self.option, self.target)
+
+    @contextmanager
+    def writing(self):
+        """Turn an OS error of the writer into an OutputError naming the target."""
+        try:
+            yield self.tmp
+        except OutputError:
+            raise
+        except OSError as e:
+            raise OutputError(f"{self.label}: cannot write: {_reason(e)}") from None
+
+    def write_text(self, text: str, encoding: str = "utf-8") -> None:
+        """Write ``text`` to :attr:`tmp`."""
+        with self.writing(), open(self.tmp, "w", encoding=encoding, newline="") as f:
+            f.write(text)
+
+    def write_bytes(self, data: bytes) -> None:
+        """Write ``data`` to :attr:`tmp`."""
+        with self.writing(), open(self.tmp, "wb") as f:
+            f.write(data)
+
+
+def check_output_path(path, option: str | None = None) -> tuple[Path, bool]:
+    """Check that ``path`` can be written, before any work is done.
+
+    Parameters
+    ----------
+    path : str or path-like
+    option : str, optional
+        The option that named it, for the message.
+
+    Returns
+    -------
+    path : Path
+    direct : bool
+        True when the target is an existing special file (device, pipe),
+        written in place rather than through a temporary file.
+
+    Raises
+    ------
+    OutputError
+        Empty path, a folder as target, a missing folder or a path through
+        a file, or a folder where no file can be created.
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError(f"{option or 'output'}: empty file name")
+    p = Path(text)
+    what = _what(option, p)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        st = None
+    except NotADirectoryError:
+        raise OutputError(f"{what}: a part of the path is a file, not a folder") from None
+    except OSError as e:
+        raise OutputError(f"{what}: cannot write: {_reason(e)}") from None
+    if st is not None:
+        if stat.S_ISDIR(st.st_mode):
+            raise OutputError(f"{what}: is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            return p, True
+    parent = p.parent
+    if not parent.exists():
+        raise OutputError(f"{what}: folder {parent} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"{what}: {parent} is not a folder")
+    probe = parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(3)}.probe"
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except OSError as e:
+        raise OutputError(f"{what}: cannot create a file in {parent}: {_reason(e)}") from None
+    os.close(fd)
+    os.unlink(probe)
+    return p, False
+
+
+class OutputSet:
+    """Files written together: checked first, renamed into place together.
+
+    >>> with OutputSet() as out:                                   # doctest: +SKIP
+    ...     js = out.add("report.json", "--json")
+    ...     audit = run_the_audit()
+    ...     js.write_text(render(audit))
+    ...     out.commit()
+
+    Raises :class:`~auditor.errors.OutputError` from :meth:`add` for a path
+    that cannot be written, and from :meth:`commit` when a rename fails
+    (the files not yet renamed are removed then).
+    """
+
+    def __init__(self):
+        self._outputs: list[Output] = []
+        self.committed = False
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if not self.committed:
+            self.discard()
+        return False
+
+    def __iter__(self):
+        return iter(self._outputs)
+
+    def add(self, path, option: str | None = None) -> Output:
+        """Check ``path`` and register it; returns its :class:`Output`.
+
+        The same file named twice (by two options) is refused: one would
+        silently overwrite the other.
+        """
+        target, direct = check_output_path(path, option)
+        for o in self._outputs:
+            if not direct and _same(o.target, target):
+                raise OutputError(f"{_what(option, target)}: the same file as {o.label}")
+        out = Output(target, option, direct)
+        self._outputs.append(out)
+        return out
+
+    def discard(self) -> None:
+        """Remove every temporary file (never a target)."""
+        for o in self._outputs:
+            if not o.direct:
+                try:
+                    os.unlink(o.tmp)
+                except FileNotFoundError:
+                    pass
+                except OSError:  # best effort: the error being raised matters more
+                    pass
+
+    def commit(self) -> list[Path]:
+        """Rename every written file into place; returns the targets.
+
+        An output whose temporary file was never written is an error (a
+        writer that skipped its file would otherwise look like success).
+        """
+        for o in self._outputs:
+            if not o.direct and not o.tmp.exists():
+                raise OutputError(f"{o.label}: was not written")
+        for o in self._outputs:
+            if o.direct:
+                continue
+            try:
+                os.replace(o.tmp, o.target)
+            except OSError as e:
+                raise OutputError(f"{o.label}: cannot write: {_reason(e)}") from None
+        self.committed = True
+        return [o.target for o in self._outputs]
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return os.path.abspath(a) == os.path.abspath(b) or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def write_text_atomic(path, text: str, option: str | None = None) -> Path:
+    """Write one text file all or nothing (checked, temporary name, rename)."""
+    with OutputSet() as out:
+        o = out.add(path, option)
+        o.write_text(text)
+        out.commit()
+    return o.target
