@@ -102,7 +102,7 @@ def main(argv=None) -> int:
         status, line = _run(args, show_tb)
     if line:
         print(line, file=sys.stderr)
-    elif caught:
+    elif caught and status in (ExitStatus.PASS, ExitStatus.FAIL):  # a command's own exit 2 printed its line
         for text in dict.fromkeys(_warning_line(w) for w in caught):
             print(text, file=sys.stderr)
     return status

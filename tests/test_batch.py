@@ -297,7 +297,7 @@ def test_cli_exit_2_when_no_row_could_be_audited(library, tmp_path, capsys):
         (["--out", "r.txt"], "must be .parquet or .csv"),
         (["--platform", "nope.toml"], "--platform nope.toml: No such file"),
         (["--cueing", "no-such-preset"], "no cueing file or preset"),
-        (["--scale", "0"], "--scale must be a number > 0"),
+        (["--scale", "0"], "--scale: expected a cue scale K with 0 < K <= 1000"),
         (["--workers", "0"], "--workers must be at least 1"),
         (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--workers sets the local pool"),
     ],

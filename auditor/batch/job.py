@@ -16,6 +16,12 @@ from auditor.audit.result import LIMIT_NAMES
 #: ``error_type`` of a row whose worker died.
 WORKER_ERROR = "WorkerError"
 
+#: ``error_type`` of a row whose audit raised an unexpected exception: a bug
+#: in auditor, not a property of the flight. A batch with such a row exits 3,
+#: never 1 (:func:`~auditor.batch.runner.batch_status`); the message names the
+#: exception's class.
+INTERNAL_ERROR = "InternalError"
+
 #: ``error_type`` of rows a re-run audits again, as their cause may be
 #: passing: a lost worker, or an OS error reading the log (permissions, a
 #: network file system). Any other error is a property of the log's bytes
@@ -132,7 +138,8 @@ def run_job(job) -> dict:
         and ``config_hash`` of the job. A log that cannot be audited
         (:class:`~auditor.errors.AuditorError`, an OS error) gives
         ``error_type`` and ``error``; so does an unexpected exception, which
-        is a bug in auditor and is marked as such in the message. A log
+        is a bug in auditor: its ``error_type`` is :data:`INTERNAL_ERROR`
+        and its message names the exception. A log
         whose bytes changed since the batch was planned is an error too,
         since the row's key would not describe what was audited.
     """
@@ -154,7 +161,12 @@ def run_job(job) -> dict:
         row = error_row(type(e).__name__, str(e))
     except OSError as e:
         row = error_row(type(e).__name__, f"{e.filename or job.log}: {e.strerror or e}")
+    except MemoryError as e:  # the log asks for more than this worker has: the log's row, as check's exit 2
+        detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        row = error_row("MemoryError", f"{job.log}: out of memory" + (f" ({detail})" if detail else ""))
     except Exception as e:  # a bug: keep the batch going, say so in the row
-        row = error_row(type(e).__name__, f"internal error auditing {job.log} (please report): {e}")
+        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        what = f"{type(e).__name__}: {msg}" if msg else type(e).__name__
+        row = error_row(INTERNAL_ERROR, f"internal error auditing {job.log} (please report): {what}")
     row["audit_s"] = time.perf_counter() - t0
     return {**key, **row}

@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass, field
 
 from auditor.batch.execute import execute
-from auditor.batch.job import RETRIED, error_row, scenario_columns
+from auditor.batch.job import INTERNAL_ERROR, RETRIED, error_row, scenario_columns
 from auditor.batch.plan import Job, find_logs, hash_log, load_configs
 from auditor.batch.table import COLUMNS, frame, read_table, table_format, write_table
 from auditor.status import ExitStatus
@@ -68,18 +68,23 @@ class BatchRun:
 
     @property
     def status(self) -> ExitStatus:
-        """0 every row passes; 2 no row could be audited; else 1."""
+        """0 every row passes; 3 a row hit a bug; 2 no row could be audited; else 1."""
         return batch_status(self.table)
 
 
 def batch_status(table) -> ExitStatus:
     """The exit status of a results table.
 
-    PASS when every row passes; ERROR when every row is an error (nothing
-    could be audited, as ``auditor check`` exits 2 on a bad log); FAIL
-    otherwise: some row fails, or some log could not be audited, so the
-    library is not fully vetted.
+    INTERNAL when some row hit a bug in auditor (``error_type``
+    :data:`~auditor.batch.job.INTERNAL_ERROR`), whatever the other rows say:
+    a crash must not read as a failed flight, nor hide among failed ones.
+    Else PASS when every row passes; ERROR when every row is an error
+    (nothing could be audited, as ``auditor check`` exits 2 on a bad log);
+    FAIL otherwise: some row fails, or some log could not be audited, so
+    the library is not fully vetted.
     """
+    if len(table) and (table["error_type"] == INTERNAL_ERROR).any():
+        return ExitStatus.INTERNAL
     v = table["verdict"]
     if len(v) and (v == "pass").all():
         return ExitStatus.PASS

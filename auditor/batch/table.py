@@ -12,7 +12,6 @@ Writes are atomic (a temporary file in the same folder, then
 sees half a table.
 """
 
-import os
 from pathlib import Path
 
 from auditor.audit.result import LIMIT_NAMES
@@ -163,17 +162,23 @@ def read_table(path):
         raise ConfigError(f"{path}: results table with unexpected values ({e})") from None
 
 
-def write_table(df, path) -> None:
-    """Write the table atomically, as Parquet or CSV by the file's extension."""
-    path = Path(path)
+def write_table(df, path, option: str = "--out") -> None:
+    """Write the table atomically, as Parquet or CSV by the file's extension.
+
+    Raises
+    ------
+    OutputError
+        The file cannot be written (a full disk, a folder in its place);
+        the message names ``option`` and ``path``. No partial file is left.
+    """
+    from auditor.outputs import OutputSet
+
     fmt = table_format(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        if fmt == "parquet":
-            df.to_parquet(tmp, index=False)
-        else:
-            df.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    with OutputSet() as out:
+        o = out.add(path, option)
+        with o.writing() as tmp:
+            if fmt == "parquet":
+                df.to_parquet(tmp, index=False)
+            else:
+                df.to_csv(tmp, index=False)
+        out.commit()

@@ -18,7 +18,8 @@ def add_parser(sub):
             "a row with its error. A re-run skips the combinations already in the table (same "
             "log content, same configuration) unless --force. Exit status: 0 every combination "
             "passes, 1 some combination fails or could not be audited, 2 the batch could not "
-            "run (bad option, platform or cueing file, no logs) or no log could be audited."
+            "run (bad option, platform or cueing file, no logs) or no log could be audited, "
+            "3 some audit hit an internal error (a bug in auditor; its rows say which)."
         ),
     )
     p.add_argument(
@@ -74,7 +75,6 @@ def summary_paths(out, md=None, html=None) -> tuple[Path, Path]:
 
 
 def run(args) -> ExitStatus:
-    from auditor.batch import run_batch
     from auditor.errors import ConfigError
 
     if args.scheduler and args.workers is not None:
@@ -82,7 +82,29 @@ def run(args) -> ExitStatus:
             "--workers sets the local pool; with --scheduler the cluster's "
             "workers are used (size the cluster where it is started)"
         )
+    from auditor.outputs import OutputSet, check_output_path
+
     md, html = summary_paths(args.out, args.summary_md, args.summary_html)
+    check_output_path(args.out, "--out")  # before any audit; the table itself is checkpointed as audits finish
+    with OutputSet() as out:
+        summaries = (out.add(md, "--summary-md"), out.add(html, "--summary-html"))
+        for s in summaries:
+            if s.target.resolve() == Path(args.out).resolve():
+                raise ConfigError(f"{s.label}: the same file as --out {args.out}")
+        run_ = _run(args, md, html)
+        from reports.batch import summary_html, summary_markdown
+
+        summaries[0].write_text(summary_markdown(run_.table))
+        summaries[1].write_text(summary_html(run_.table))
+        out.commit()
+    _report(args, run_, md, html)
+    return run_.status
+
+
+def _run(args, md, html):
+    """run_batch with this command's options and progress bar."""
+    from auditor.batch import run_batch
+
     progress = Progress() if sys.stderr.isatty() else None
     try:
         run_ = run_batch(
@@ -102,13 +124,14 @@ def run(args) -> ExitStatus:
     finally:
         if progress:
             progress.close()
+    return run_
 
-    from reports.batch import batch_summary, summary_html, summary_markdown
 
-    table = run_.table
-    md.write_text(summary_markdown(table), encoding="utf-8")
-    html.write_text(summary_html(table), encoding="utf-8")
-    s = batch_summary(table, max_errors=5)
+def _report(args, run_, md, html) -> None:
+    """The summary line, counts and error rows."""
+    from reports.batch import batch_summary
+
+    s = batch_summary(run_.table, max_errors=5)
     rate = "-" if s["pass_rate"] is None else f"{100 * s['pass_rate']:.1f}%"
     print(
         f"{run_.status.name}: {_n(s['rows'], 'combination')} ({_n(run_.n_logs, 'log')} x "
@@ -127,7 +150,6 @@ def run(args) -> ExitStatus:
         print(f"auditor: error row: {r['log']} [{r['platform']}, {r['cueing']}]: {r['error']}", file=sys.stderr)
     if s["errors_not_listed"]:
         print(f"auditor: ... and {s['errors_not_listed']} more error rows (see {md})", file=sys.stderr)
-    return run_.status
 
 
 def _n(n: int, what: str) -> str:

@@ -42,13 +42,27 @@ def run(args) -> ExitStatus:
     from auditor.platform import load_platform
     from auditor.platform.trajio import write_demand_csv
 
-    params = cueing.load_cueing(args.cueing)
-    if args.scale != 1.0:
-        params = params.scaled(args.scale)
-    platform = load_platform(args.platform)
-    flight = read_flight(args.input)
-    result = cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
-    write_demand_csv(args.out, result.demand)
+    from auditor.commands import set_stage
+    from auditor.errors import FilterDesignError
+    from auditor.outputs import OutputSet
+
+    with OutputSet() as out:
+        traj = out.add(args.out, "--out")
+        params = cueing.load_cueing(args.cueing)
+        if args.scale != 1.0:
+            params = params.scaled(args.scale)
+        platform = load_platform(args.platform)
+        set_stage("reading the flight")
+        flight = read_flight(args.input)
+        set_stage("cueing")
+        try:
+            result = cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
+        except FilterDesignError as e:  # the input's sample rate is what the filters cannot take
+            raise FilterDesignError(f"{args.input}: {e}") from None
+        set_stage("writing the demand")
+        with traj.writing() as tmp:
+            write_demand_csv(tmp, result.demand)
+        out.commit()
     kinds = {}
     for e in result.events:
         kinds[e.kind] = kinds.get(e.kind, 0) + 1

@@ -24,12 +24,22 @@ def run(args) -> ExitStatus:
     from auditor.platform import inverse_dynamics, load_platform
     from auditor.platform.trajio import read_demand_csv, write_legs_csv
 
-    pf = load_platform(args.platform)
-    demand, warnings = read_demand_csv(args.traj)
+    from auditor.commands import set_stage
+    from auditor.outputs import OutputSet
+
+    with OutputSet() as out:
+        legs = out.add(args.out, "--out")
+        pf = load_platform(args.platform)
+        set_stage("reading the trajectory")
+        demand, warnings = read_demand_csv(args.traj)
+        set_stage("evaluating the model")
+        loads = inverse_dynamics(pf, demand, args.model)
+        set_stage("writing the legs")
+        with legs.writing() as tmp:
+            write_legs_csv(tmp, demand.t_s, loads)
+        out.commit()
     for w in warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
-    loads = inverse_dynamics(pf, demand, args.model)
-    write_legs_csv(args.out, demand.t_s, loads)
     kin = loads.kinematics
     singular = int(np.isnan(loads.force).any(axis=1).sum())
     print(

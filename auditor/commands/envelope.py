@@ -4,6 +4,7 @@ Also :func:`write_flight_envelope`, which ``auditor check --envelope F``
 calls to hold the audited flight against the envelope.
 """
 
+from auditor.commands import options
 from auditor.errors import ConfigError
 from auditor.status import ExitStatus
 
@@ -29,9 +30,22 @@ def add_parser(sub):
         metavar="DOF[,DOF...]",
         help="surge, sway, heave, roll, pitch, yaw, comma-separated, or all (default)",
     )
-    p.add_argument("--freq-min", type=float, default=0.01, metavar="HZ", help="lowest frequency (default 0.01 Hz)")
-    p.add_argument("--freq-max", type=float, default=10.0, metavar="HZ", help="highest frequency (default 10 Hz)")
-    p.add_argument("--points", type=int, default=50, metavar="N", help="log-spaced frequencies (default 50)")
+    freq = options.bounded(0.0, options.MAX_FREQ_HZ, "a frequency, Hz,", open_low=True)
+    p.add_argument("--freq-min", type=freq, default=0.01, metavar="HZ", help="lowest frequency (default 0.01 Hz)")
+    p.add_argument(
+        "--freq-max",
+        type=freq,
+        default=10.0,
+        metavar="HZ",
+        help=f"highest frequency, <= {options.MAX_FREQ_HZ:g} Hz (default 10 Hz)",
+    )
+    p.add_argument(
+        "--points",
+        type=options.bounded(1, options.MAX_POINTS, "a number of points", integer=True),
+        default=50,
+        metavar="N",
+        help=f"log-spaced frequencies, 1 to {options.MAX_POINTS} (default 50)",
+    )
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
     p.add_argument("--about", metavar="X,Y,Z", help="rotation point in P, m (default: payload CG)")
     p.add_argument("--payload", metavar="DOF", help="instead: heaviest payload against frequency for this DOF")
@@ -62,22 +76,28 @@ def _check_plot_path(path):
 
 
 def run(args) -> ExitStatus:
+    from auditor.outputs import OutputSet
+    from auditor.platform.envelope import frequency_grid
+
+    _check_plot_path(args.plot)
+    f_hz = frequency_grid(args.freq_min, args.freq_max, args.points)
+    with OutputSet() as out:  # checked before the computation, renamed together after it
+        files = {k: out.add(getattr(args, k), f"--{k}") for k in ("csv", "json", "plot") if getattr(args, k)}
+        status = _run(args, f_hz, files)
+        out.commit()
+    return status
+
+
+def _run(args, f_hz, files) -> ExitStatus:
+    """The envelope or payload curve, printed and written to ``files``' temporary names."""
     import json
 
     import numpy as np
 
     from auditor.commands.sine import parse_quantity
     from auditor.platform import load_platform
-    from auditor.platform.envelope import (
-        check_dofs,
-        envelope,
-        frequency_grid,
-        payload_curve,
-        unit_of,
-    )
+    from auditor.platform.envelope import check_dofs, envelope, payload_curve, unit_of
 
-    _check_plot_path(args.plot)
-    f_hz = frequency_grid(args.freq_min, args.freq_max, args.points)
     about = parse_about(args.about)
     pf = load_platform(args.platform)
     if args.payload:
@@ -94,16 +114,16 @@ def run(args) -> ExitStatus:
         result = envelope(pf, check_dofs(args.dof), f_hz, model=args.model, about=about)
         if not args.quiet:
             _print_envelope(result, np)
-    if args.csv:
-        result.write_csv(args.csv)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result.to_dict(), f, indent=1)
-            f.write("\n")
-    if args.plot:
+    if "csv" in files:
+        with files["csv"].writing() as tmp:
+            result.write_csv(tmp)
+    if "json" in files:
+        files["json"].write_text(json.dumps(result.to_dict(), indent=1) + "\n")
+    if "plot" in files:
         from auditor.platform import envelope_plot
 
-        (envelope_plot.plot_payload if args.payload else envelope_plot.plot_envelope)(result, args.plot)
+        with files["plot"].writing() as tmp:
+            (envelope_plot.plot_payload if args.payload else envelope_plot.plot_envelope)(result, tmp)
     return ExitStatus.PASS
 
 
@@ -164,9 +184,11 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
     platform : str, Path, Platform or None
         The platform the audit used (``--platform``).
     model : {"paper", "exact"}
-    path : str or Path
+    path : str, Path or auditor.outputs.Output
         ``.json`` for the numbers (schema ``auditor.flight-envelope/1``),
-        ``.png``, ``.svg`` or ``.pdf`` for the plot.
+        ``.png``, ``.svg`` or ``.pdf`` for the plot. A path is written
+        atomically; an ``Output`` is written to its temporary name and left
+        for its set's commit.
 
     Returns
     -------
@@ -175,23 +197,28 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
     """
     import json
 
+    from auditor.outputs import Output, OutputSet
     from auditor.platform import Platform, load_platform
     from auditor.platform.envelope import flight_spectrum
 
-    is_json = str(path).lower().endswith(".json")
-    if not is_json:
-        _check_plot_path(path)
-    pf = platform if isinstance(platform, Platform) else load_platform(platform)
-    spec = flight_spectrum(pf, result.t_s, result.series["p_base"], result.series["rpy_platform"], model=model)
-    if is_json:
-        with open(path, "w") as f:
-            json.dump(spec.to_dict(), f, indent=1)
-            f.write("\n")
-    else:
-        from auditor.platform.envelope_plot import plot_flight_spectrum
+    with OutputSet() as own:
+        o = path if isinstance(path, Output) else own.add(path, "--envelope")
+        is_json = str(o.target).lower().endswith(".json")
+        if not is_json:
+            _check_plot_path(o.target)
+        pf = platform if isinstance(platform, Platform) else load_platform(platform)
+        spec = flight_spectrum(pf, result.t_s, result.series["p_base"], result.series["rpy_platform"], model=model)
+        with o.writing() as tmp:
+            if is_json:
+                with open(tmp, "w") as f:
+                    json.dump(spec.to_dict(), f, indent=1)
+                    f.write("\n")
+            else:
+                from auditor.platform.envelope_plot import plot_flight_spectrum
 
-        plot_flight_spectrum(spec, path)
-    return f"envelope: {spec.summary()} ({path})"
+                plot_flight_spectrum(spec, tmp)
+        own.commit()
+    return f"envelope: {spec.summary()} ({o.target})"
 
 
 def check_envelope_path(path) -> None:

@@ -26,13 +26,18 @@ def run(args) -> ExitStatus:
     """Write the CSV; warnings go to stderr, one per line."""
     import sys
 
-    from auditor.errors import ConfigError
+    from auditor.commands import set_stage
     from auditor.logs import read_flight, write_csv
+    from auditor.outputs import OutputSet
 
-    if args.rate is not None and not args.rate > 0:
-        raise ConfigError(f"--rate: expected a positive rate in Hz, got {args.rate}")
-    series = read_flight(args.log, system=args.system, component=args.component, rate_hz=args.rate)
-    write_csv(series, args.out)
+    with OutputSet() as out:
+        csv = out.add(args.out, "--out")
+        set_stage("reading the log")
+        series = read_flight(args.log, system=args.system, component=args.component, rate_hz=args.rate)
+        set_stage("writing the CSV")
+        with csv.writing() as tmp:
+            write_csv(series, tmp)
+        out.commit()
     for w in series.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
     print(f"{args.out}: {len(series)} samples, {series.t_s[-1]:.2f} s at {1 / (series.t_s[1] - series.t_s[0]):.4g} Hz")

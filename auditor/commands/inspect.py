@@ -10,7 +10,8 @@ def add_parser(subparsers):
         help="duration, vehicles, message counts and rates, chosen sources, gaps and warnings of a log",
         description="Summarise a .tlog, .bin, .ulg or flight .csv: what it holds, which sources the "
         "flight series would use, clock resets and gaps, damage skipped. Exit 2 when no flight series "
-        "can be built from it.",
+        "can be built from it: then its last line says that `check` would refuse the file, and why "
+        "(in --json, `check_refuses` holds the reason, else null).",
     )
     p.add_argument("log", metavar="LOG", help="flight log (.tlog, .bin, .ulg, .csv)")
     p.add_argument(
@@ -29,11 +30,16 @@ def run(args) -> ExitStatus:
     from auditor.logs import inspect_log
 
     result = inspect_log(args.log, system=args.system, component=args.component)
+    # the same reading as check's: an error here is a file check refuses with exit 2
+    refuses = result.error
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2))
+        print(json.dumps({**result.to_dict(), "check_refuses": refuses}, indent=2))
     else:
-        print(result.format_text())
-    if result.error:
-        print(f"auditor: error: {result.error}", file=sys.stderr)
+        text = result.format_text()
+        if refuses:
+            text += f"\ncheck would refuse this file: {refuses}"
+        print(text)
+    if refuses:
+        print(f"auditor: error: {refuses}", file=sys.stderr)
         return ExitStatus.ERROR
     return ExitStatus.PASS

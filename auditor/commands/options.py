@@ -47,5 +47,31 @@ def rate_hz(text: str) -> float:
     return v
 
 
+def bounded(low: float, high: float, what: str, *, integer: bool = False, open_low: bool = False):
+    """An option type for a finite number in [low, high] (or (low, high] when ``open_low``)."""
+
+    def parse(text: str):
+        if integer:
+            try:
+                v = int(text)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"invalid int value: {text!r}") from None
+        else:
+            v = _finite(text)
+        if not ((low < v) if open_low else (low <= v)) or not v <= high:
+            lo = "(" if open_low else "["
+            raise argparse.ArgumentTypeError(f"expected {what} in {lo}{low:g}, {high:g}], got {text}")
+        return v
+
+    return parse
+
+
+#: Largest ``sine --omega``, rad/s, and ``envelope --freq-*``, Hz: far above
+#: any motion platform's bandwidth.
+MAX_OMEGA_RAD_S = 1e4
+MAX_FREQ_HZ = 1e3
+#: Most ``envelope --points``: each costs a bisection per DOF.
+MAX_POINTS = 10_000
+
 SCALE_HELP = f"multiply every cue gain by K, 0 < K <= {MAX_SCALE:g} (default 1)"
 RATE_HELP = f"output rate, {MIN_RATE_HZ:g} to {MAX_RATE_HZ:g} Hz (default 50)"

@@ -2,6 +2,7 @@
 
 import re
 
+from auditor.commands import options
 from auditor.errors import ConfigError
 from auditor.status import ExitStatus
 
@@ -33,7 +34,13 @@ def add_parser(sub):
     p.add_argument("--dof", required=True, choices=DOFS)
     p.add_argument("--amplitude", required=True, metavar="A1", help="e.g. 0.15, 15cm, 45deg")
     p.add_argument("--offset", default="0", metavar="A0", help="offset from home (default 0)")
-    p.add_argument("--omega", required=True, type=float, metavar="W", help="rad/s")
+    p.add_argument(
+        "--omega",
+        required=True,
+        type=options.bounded(0.0, options.MAX_OMEGA_RAD_S, "an angular frequency, rad/s,", open_low=True),
+        metavar="W",
+        help=f"rad/s, 0 < W <= {options.MAX_OMEGA_RAD_S:g}",
+    )
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--model", choices=("paper", "exact"), default="paper")
     p.add_argument("--about", metavar="X,Y,Z", help="rotation point in P, m (default: payload CG)")
@@ -58,8 +65,16 @@ def run(args) -> ExitStatus:
             about = []
         if len(about) != 3:
             raise ConfigError(f"--about must be three numbers X,Y,Z in m, got {args.about!r}")
-    pf = load_platform(args.platform)
-    r = sine_analysis(pf, args.dof, amp, args.omega, off, about, args.model)
+    from auditor.outputs import OutputSet
+
+    with OutputSet() as out:
+        plot = out.add(args.plot, "--plot") if args.plot else None
+        pf = load_platform(args.platform)
+        r = sine_analysis(pf, args.dof, amp, args.omega, off, about, args.model)
+        if plot is not None:
+            with plot.writing() as tmp:
+                plot_sine(r, pf, tmp)
+        out.commit()
     a = pf.actuator
     unit = "deg" if rotation else "m"
     show = np.rad2deg if rotation else (lambda v: v)
@@ -91,6 +106,5 @@ def run(args) -> ExitStatus:
             when = f"omega = {w:.4g} rad/s (leg {leg + 1})"
         print(f"{key:<7} {value:<13} {when}")
     if args.plot:
-        plot_sine(r, pf, args.plot)
         print(f"plot: {args.plot}")
     return ExitStatus.PASS
