@@ -317,3 +317,15 @@ def test_subprocess_exit_codes(log, tmp_path):
 def test_subprocess_full_device(log):
     r = _cli("check", log, "--no-suggest", "--rrd", "/dev/full")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--rrd /dev/full" in r.stderr, r.stderr
+
+
+def test_inspect_json_of_an_unreadable_file_is_still_a_document(tmp_path, capsys):
+    import json
+
+    p = tmp_path / "z.bin"
+    p.write_bytes(bytes(1000))
+    assert main(["inspect", "--json", str(p)]) == 2
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert doc["check_refuses"] == doc["error"] and p.name in doc["error"]
+    assert cap.err.count("\n") == 1

@@ -10,6 +10,7 @@ import hashlib
 import json
 import math
 import time
+import warnings
 
 from auditor.audit.result import LIMIT_NAMES
 
@@ -155,8 +156,14 @@ def run_job(job) -> dict:
             changed = f"{job.log}: the file changed during the batch"
             return {**key, **error_row("LogChanged", changed)}
         c = job.config
-        result = check(job.log, c.platform, c.cueing, scale=c.scale, model=c.model, suggest=c.suggest)
-        row = outcome_columns(result.to_dict())
+        # Python warnings (numpy's RuntimeWarning) join the row's warnings, as
+        # `check` prints them; a worker process never writes them to stderr.
+        with warnings.catch_warnings(record=True) as caught:
+            result = check(job.log, c.platform, c.cueing, scale=c.scale, model=c.model, suggest=c.suggest)
+        report = result.to_dict()
+        extra = [f"{w.category.__name__}: {str(w.message).strip()}" for w in caught]
+        report["warnings"] = list(report["warnings"]) + [w for w in dict.fromkeys(extra) if w]
+        row = outcome_columns(report)
     except AuditorError as e:
         row = error_row(type(e).__name__, str(e))
     except OSError as e:

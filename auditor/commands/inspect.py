@@ -29,7 +29,15 @@ def run(args) -> ExitStatus:
 
     from auditor.logs import inspect_log
 
-    result = inspect_log(args.log, system=args.system, component=args.component)
+    from auditor.errors import LogFormatError
+
+    try:
+        result = inspect_log(args.log, system=args.system, component=args.component)
+    except LogFormatError as e:  # nothing readable at all: --json still gets a document
+        if args.json:
+            doc = {"schema": "auditor.inspect/1", "path": str(args.log), "error": str(e), "check_refuses": str(e)}
+            print(json.dumps(doc, indent=2))
+        raise
     # the same reading as check's: an error here is a file check refuses with exit 2
     refuses = result.error
     if args.json:
