@@ -329,3 +329,11 @@ def test_inspect_json_of_an_unreadable_file_is_still_a_document(tmp_path, capsys
     doc = json.loads(cap.out)
     assert doc["check_refuses"] == doc["error"] and p.name in doc["error"]
     assert cap.err.count("\n") == 1
+
+
+def test_inspect_says_check_would_refuse_a_rate_the_washout_cannot_take(tmp_path, capsys):
+    p = flight_csv(tmp_path / "ns.csv", dt=1e-9, seconds=2e-6)
+    code = main(["inspect", str(p)])
+    cap = capsys.readouterr()
+    assert code == 2 and cap.err.count("\n") == 1 and p.name in cap.err
+    assert "check would refuse this file: " in cap.out.splitlines()[-1]

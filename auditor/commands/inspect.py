@@ -9,9 +9,10 @@ def add_parser(subparsers):
         "inspect",
         help="duration, vehicles, message counts and rates, chosen sources, gaps and warnings of a log",
         description="Summarise a .tlog, .bin, .ulg or flight .csv: what it holds, which sources the "
-        "flight series would use, clock resets and gaps, damage skipped. Exit 2 when no flight series "
-        "can be built from it: then its last line says that `check` would refuse the file, and why "
-        "(in --json, `check_refuses` holds the reason, else null).",
+        "flight series would use, clock resets and gaps, damage skipped. Exit 2 when `check` would "
+        "refuse the file (no flight series can be built from it, or a CSV's rate is one the default "
+        "cueing cannot filter): then its last line says so, and why (in --json, `check_refuses` "
+        "holds the reason, else null).",
     )
     p.add_argument("log", metavar="LOG", help="flight log (.tlog, .bin, .ulg, .csv)")
     p.add_argument(
@@ -39,7 +40,7 @@ def run(args) -> ExitStatus:
             print(json.dumps(doc, indent=2))
         raise
     # the same reading as check's: an error here is a file check refuses with exit 2
-    refuses = result.error
+    refuses = result.error or _cueing_refuses(result)
     if args.json:
         print(json.dumps({**result.to_dict(), "check_refuses": refuses}, indent=2))
     else:
@@ -51,3 +52,33 @@ def run(args) -> ExitStatus:
         print(f"auditor: error: {refuses}", file=sys.stderr)
         return ExitStatus.ERROR
     return ExitStatus.PASS
+
+
+def _cueing_refuses(result) -> str | None:
+    """Why check's cueing would refuse this series' sample rate, or None.
+
+    Logs are resampled to 50 Hz, where the default cueing always works; a
+    flight CSV on a uniform time base is cued at its own rate, which the
+    washout's filters may not take (a 1 ns step). A short series at that
+    rate goes through the real washout: the same refusal, at no cost.
+    """
+    if result.format != "csv":
+        return None
+    fs = result.native_rate_hz.get("attitude")
+    if not fs:
+        return None
+    import numpy as np
+
+    import cueing
+    from auditor.errors import AuditorError
+    from auditor.logs.series import FlightSeries
+
+    n = 64
+    t = np.arange(n) / float(fs)
+    zeros = np.zeros((n, 3))
+    f = np.tile([0.0, 0.0, -9.80665], (n, 1))
+    try:
+        cueing.washout(FlightSeries(t, zeros, zeros, f), cueing.CueingParams())
+    except AuditorError as e:
+        return f"{result.path}: {e}"
+    return None
