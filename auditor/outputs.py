@@ -66,7 +66,8 @@ class Output:
             self.tmp = target
         else:
             token = f"{os.getpid()}-{secrets.token_hex(3)}"
-            self.tmp = target.with_name(f".{target.name}.{token}.tmp{target.suffix}")
+            stem = target.name[:150]  # the temporary name must fit where the target's does (255 bytes)
+            self.tmp = target.with_name(f".{stem}.{token}.tmp{target.suffix[:20]}")
 
     @property
     def label(self) -> str:
@@ -139,7 +140,7 @@ def check_output_path(path, option: str | None = None) -> tuple[Path, bool]:
         raise OutputError(f"{what}: folder {parent} does not exist")
     if not parent.is_dir():
         raise OutputError(f"{what}: {parent} is not a folder")
-    probe = parent / f".{p.name}.{os.getpid()}-{secrets.token_hex(3)}.probe"
+    probe = parent / f".{p.name[:150]}.{os.getpid()}-{secrets.token_hex(3)}.probe"
     try:
         fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     except OSError as e:

@@ -140,7 +140,7 @@ def write_recording(result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, r
     result : AuditResult
         The audit (its ``series``, ``limits``, ``violations``, ``events``
         and ``info``); nothing is recomputed.
-    path : str or path-like
+    path : str, path-like or auditor.outputs.Output
         The ``.rrd`` file to write (overwritten). Its folder must exist.
         Rerun writes it under a temporary name in that folder, renamed when
         it is complete: a failure (a full disk) leaves no partial file.
@@ -158,11 +158,16 @@ def write_recording(result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, r
     One ``send_columns`` call per signal on the ``flight_time`` timeline;
     static styling (series names, colours, limits' look) is logged once.
     """
-    from auditor.outputs import OutputSet
+    from auditor.outputs import Output, OutputSet
 
+    if isinstance(path, Output):  # part of the caller's set: its temporary name, its commit
+        with path.writing() as tmp:
+            _save(result, tmp, display_rate_hz, recording_id)
+        return path.target
     with OutputSet() as out:  # a temporary name, renamed when rerun has written all
         o = out.add(path, None)
-        _save(result, o.tmp, display_rate_hz, recording_id)
+        with o.writing() as tmp:
+            _save(result, tmp, display_rate_hz, recording_id)
         out.commit()
     return o.target
 

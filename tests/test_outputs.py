@@ -180,3 +180,11 @@ def test_a_successful_check_writes_every_file_and_no_temporary(log, tmp_path, ca
     assert main(argv) in (0, 1)
     assert listing(tmp_path) == sorted(names.values())
     assert all((tmp_path / v).stat().st_size > 0 for v in names.values())
+
+
+def test_a_long_file_name_still_gets_a_temporary_name(tmp_path):
+    name = "r" * 240 + ".json"
+    with OutputSet() as out:
+        out.add(tmp_path / name, "--json").write_text("{}")
+        out.commit()
+    assert listing(tmp_path) == [name]

@@ -108,8 +108,7 @@ def run(args) -> ExitStatus:
 
             set_stage("writing the recording")
             t_rrd = time.perf_counter()
-            with files["rrd"].writing() as tmp:
-                write_recording(result, tmp)
+            write_recording(result, files["rrd"])
             if timings is not None:
                 timings["recording"] = time.perf_counter() - t_rrd
         envelope_line = None
