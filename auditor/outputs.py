@@ -16,8 +16,11 @@ goes through an :class:`OutputSet`:
    any error, removes every temporary file: a run that fails leaves no
    partial or zero-byte file behind.
 
-A target that exists and is not a regular file (``/dev/stdout``, a named
-pipe, ``/dev/full``) cannot be replaced by a rename; it is written directly.
+A target that exists and is not a regular file (a named pipe,
+``/dev/full``), or that is a link to a descriptor of the process
+(``/dev/stdout``, even when it is redirected to a file), cannot be replaced
+by a rename; it is written directly. A symbolic link to a file is followed:
+the file is replaced, the link kept.
 """
 
 import errno
@@ -86,8 +89,33 @@ class Output:
 
     def write_text(self, text: str, encoding: str = "utf-8") -> None:
         """Write ``text`` to :attr:`tmp`."""
+        stream = self._std_stream()
+        if stream is not None:  # /dev/stdout: through sys.stdout, so the text printed after it stays in order
+            with self.writing():
+                stream.write(text)
+                stream.flush()
+            return
         with self.writing(), open(self.tmp, "w", encoding=encoding, newline="") as f:
             f.write(text)
+
+    def _std_stream(self):
+        """sys.stdout or sys.stderr when this direct target is the same file, else None."""
+        import sys
+
+        if not self.direct:
+            return None
+        try:
+            st = os.stat(self.tmp)
+        except OSError:
+            return None
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                fs = os.fstat(stream.fileno())
+            except (OSError, AttributeError, ValueError):  # pytest's capture has no descriptor
+                continue
+            if (fs.st_dev, fs.st_ino) == (st.st_dev, st.st_ino):
+                return stream
+        return None
 
     def write_bytes(self, data: bytes) -> None:
         """Write ``data`` to :attr:`tmp`."""
@@ -121,6 +149,11 @@ def check_output_path(path, option: str | None = None) -> tuple[Path, bool]:
     if not str(text).strip():
         raise OutputError(f"{option or 'output'}: empty file name")
     p = Path(text)
+    if p.is_symlink():
+        hop = os.path.join(os.path.dirname(os.path.abspath(p)), os.readlink(p))
+        if any(os.path.abspath(x).startswith(("/proc/", "/dev/")) for x in (p, hop)) and p.exists():
+            return p, True  # /dev/stdout, /dev/fd/N: the process's own descriptors, written in place
+        p = Path(os.path.realpath(p))  # the file it points to; a rename would replace the link itself
     what = _what(option, p)
     try:
         st = p.stat()

@@ -188,3 +188,32 @@ def test_a_long_file_name_still_gets_a_temporary_name(tmp_path):
         out.add(tmp_path / name, "--json").write_text("{}")
         out.commit()
     assert listing(tmp_path) == [name]
+
+
+def test_a_symlink_target_keeps_the_link(tmp_path):
+    real = tmp_path / "real.json"
+    real.write_text("old")
+    (tmp_path / "link.json").symlink_to(real)
+    with OutputSet() as out:
+        out.add(tmp_path / "link.json", "--json").write_text("new")
+        out.commit()
+    assert (tmp_path / "link.json").is_symlink() and real.read_text() == "new"
+
+
+def test_json_to_stdout_redirected_to_a_file(log, tmp_path):
+    """``--json /dev/stdout > out.txt``: written in place, appended, never renamed over out.txt."""
+    import subprocess
+    import sys
+
+    if not os.path.exists("/dev/stdout"):
+        pytest.skip("no /dev/stdout")
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "out.txt"
+    with open(out, "w") as f:
+        r = subprocess.run(
+            [sys.executable, "-m", "auditor", "check", str(log), "--no-suggest", "-q", "--json", "/dev/stdout"],
+            stdout=f, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(root)}, timeout=120,
+        )  # fmt: skip
+    assert r.returncode in (0, 1), r.stderr
+    text = out.read_text()
+    assert '"schema": "auditor.report/1"' in text and "auditor check: " in text
