@@ -13,7 +13,10 @@ def add_parser(sub):
         description=(
             "Cue the flight onto the platform, evaluate every actuator's stroke, speed and force "
             "sample by sample, and report violations and the largest safe cue scale. "
-            "Exit status: 0 feasible, 1 a limit is exceeded, 2 the input could not be audited."
+            "Exit status: 0 feasible, 1 a limit is exceeded, 2 the input could not be audited (or an output "
+            "file cannot be written; every output path is checked before the audit), 3 internal error (a bug). "
+            "Output files are written under temporary names and renamed together at the end: a failed run "
+            "leaves none of them."
         ),
     )
     p.add_argument("log", metavar="LOG", help="flight log: .tlog, .bin, .ulg, or export-format .csv")
