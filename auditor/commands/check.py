@@ -71,6 +71,12 @@ def run(args) -> ExitStatus:
         _not_the_log(files, args.log)
         import reports
         from auditor.audit import check
+        from auditor.platform import load_platform
+        from cueing import load_cueing
+
+        # the configuration before the log: a bad platform or cueing file costs no read of a long log
+        set_stage("reading the platform and cueing files")
+        platform, params = load_platform(args.platform), load_cueing(args.cueing)
 
         t0 = time.perf_counter()
         timings = {} if args.profile else None
@@ -84,8 +90,8 @@ def run(args) -> ExitStatus:
         try:
             result = check(
                 args.log,
-                args.platform,
-                args.cueing,
+                platform,
+                params,
                 scale=args.scale,
                 model=args.model,
                 suggest=not args.no_suggest,
@@ -119,7 +125,7 @@ def run(args) -> ExitStatus:
             from auditor.commands.envelope import write_flight_envelope
 
             set_stage("holding the demand against the envelope")
-            envelope_line = write_flight_envelope(result, args.platform, args.model, files["envelope"])
+            envelope_line = write_flight_envelope(result, platform, args.model, files["envelope"])
         out.commit()  # all written: now rename them all into place
     set_stage(None)
     text = reports.to_text(result)
