@@ -356,6 +356,10 @@ def run_cli(argv) -> Run:
     return Run(code, out.getvalue(), lines, exc, wall)
 
 
+#: One error line: ``auditor: error: ...``, or argparse's ``auditor COMMAND: error: ...`` for an option.
+ERROR_LINE = re.compile(r"auditor( [a-z]+)*: error: ")
+
+
 def assert_cli_contract(run: Run, ctx: str, names=()):
     """Exit 0/1/2, no traceback, exit 2 = one ``auditor: error:`` line naming one of ``names``."""
     err = "\n".join(run.stderr)
@@ -364,7 +368,7 @@ def assert_cli_contract(run: Run, ctx: str, names=()):
     assert run.code in (0, 1, 2), f"{ctx}: exit {run.code}; stderr: {err[:500]}"
     if run.code == 2:
         assert len(run.stderr) == 1, f"{ctx}: exit 2 with {len(run.stderr)} stderr lines: {run.stderr[:6]}"
-        assert run.stderr[0].startswith("auditor: error:"), f"{ctx}: {run.stderr[0]}"
+        assert ERROR_LINE.match(run.stderr[0]), f"{ctx}: {run.stderr[0]}"
         if names:
             assert any(n in run.stderr[0] for n in names), f"{ctx}: error names none of {names}: {run.stderr[0]}"
     else:

@@ -167,6 +167,25 @@ def _streams(t, roll=None, t_imu=None):
     }
 
 
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_a_block_of_records_logged_twice_is_stale_not_a_reboot(where):
+    """Two seconds of records repeated bit for bit (no receive clock, as in DataFlash) step the clock back
+    by more than the stale rule looks ahead; the copy, before or after the originals, is dropped as stale
+    and the flight keeps its length. The same step back with other values stays a reboot."""
+    t = np.arange(0, 10, 0.02)
+    block = (t >= 1.0) & (t < 3.0)
+    i = 0 if where == "before" else int(np.flatnonzero(t >= 3.0)[0])
+    order = np.concatenate((np.arange(i), np.flatnonzero(block), np.arange(i, t.size)))
+    s = assemble_series(_streams(t[order], np.sin(t)[order]), name="x", rate_hz=RATE)
+    assert s.clock["resets"] == 0 and s.clock["stale"] == int(block.sum())
+    assert s.t_s[-1] == pytest.approx(9.98, abs=0.021) and len(s.segments) == 1
+    np.testing.assert_allclose(s.rpy[:, 0], np.sin(s.t_s), atol=1e-3)
+    roll = np.sin(t)[order]
+    roll[i : i + block.sum()] += 0.1  # not a copy: a new boot whose clock restarts at 1 s
+    s = assemble_series(_streams(t[order], roll), name="x", rate_hz=RATE)
+    assert s.clock["resets"] == 1
+
+
 def test_short_gaps_are_bridged_long_ones_split_the_series():
     t = np.concatenate((np.arange(0, 10, 0.02), np.arange(10.5, 20, 0.02), np.arange(28.0, 40, 0.02)))
     s = assemble_series(_streams(t), name="x", rate_hz=RATE)

@@ -62,7 +62,10 @@ def read_flight(path, *, system=None, component=None, rate_hz=None) -> FlightSer
     p = Path(path)
     fmt = detect_format(p)
     if fmt == "csv":
-        return read_csv(p, rate_hz=rate_hz)
+        try:
+            return read_csv(p, rate_hz=rate_hz)
+        except UnicodeDecodeError as e:
+            raise LogFormatError(f"{p.name}: taken for a flight CSV, but it is not UTF-8 text ({e.reason})") from None
     if fmt == "tlog":
         from auditor.logs.tlog_reader import read_tlog_series
 

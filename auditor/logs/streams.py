@@ -182,6 +182,7 @@ def _clock_counts(cleaned: dict) -> dict:
         seen.append(t)
         for k in out:
             out[k] += getattr(c, k)
+        out["stale"] += cleaned[q]["repeated"]
     return out
 
 
@@ -199,20 +200,51 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
         r = None if s.receive_s is None else np.asarray(s.receive_s, dtype=np.float64)[finite]
         try:
             c = clean_clock(t)
+            n_rep = 0
+            if c.resets:
+                # A block of records logged twice steps back into the time it covered, and one longer
+                # than the stale rule looks at reads as a reboot; a reboot does not repeat the old
+                # boot's values bit for bit. Such records (with the same receive stamp, where the log
+                # has one: a copy received again later is the receive clock's to place) are stale.
+                # Either copy may be the one out of place: drop the one whose removal leaves the
+                # fewest resets, then the fewest samples dropped.
+                key = np.column_stack((t, v if r is None else np.column_stack((v, r))))
+                later = _repeated_rows(key)
+                if later.any():
+                    best = (c.resets, c.stale, None, c)
+                    for rep in (later, _repeated_rows(key[::-1])[::-1]):
+                        c2 = clean_clock(t[~rep])
+                        best = min(best, (c2.resets, c2.stale, rep, c2), key=lambda b: b[:2])
+                    if best[2] is not None:
+                        rep, c = best[2], best[3]
+                        t, v, n_rep = t[~rep], v[~rep], int(np.count_nonzero(rep))
+                        r = None if r is None else r[~rep]
         except LogFormatError as e:
             raise LogFormatError(f"{name}: {q} ({s.source}): {e}") from None
         if np.count_nonzero(c.keep) < 2:
             n_ok = int(np.count_nonzero(c.keep))
             raise LogFormatError(f"{name}: too few usable {q} samples ({n_ok}) from {s.source}")
         same = [p for p in cleaned if cleaned[p]["t_raw"].shape == t.shape and np.array_equal(cleaned[p]["t_raw"], t)]
-        if (c.stale or c.outliers or c.steps_back or c.duplicates) and not same:  # once per clock
+        if (c.stale or n_rep or c.outliers or c.steps_back or c.duplicates) and not same:  # once per clock
             warns.append(
                 f"{s.clock_field or q} ({q}): dropped {c.outliers} isolated outlier stamp(s) (far ahead of their "
-                f"neighbours), {c.stale} stale sample(s) (a step back into the time already covered: late or "
+                f"neighbours), {c.stale + n_rep} stale sample(s) (a step back into the time already covered: late or "
                 f"repeated data), {c.steps_back} small step(s) back and {c.duplicates} duplicate time(s)"
             )
-        cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c}
+        cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c, "repeated": n_rep}
     return cleaned
+
+
+def _repeated_rows(rows: NDArray) -> NDArray[np.bool_]:
+    """True for each row of ``rows`` (n, k) that equals an earlier row, bit for bit."""
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    if rows.shape[0] < 2:
+        return np.zeros(rows.shape[0], dtype=bool)
+    keys = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    _, first = np.unique(keys, return_index=True)
+    rep = np.ones(rows.shape[0], dtype=bool)
+    rep[first] = False
+    return rep
 
 
 def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tuple]:
