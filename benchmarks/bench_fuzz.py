@@ -39,9 +39,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 def census(name, prop, strategy, examples, seed, work):
     """Run ``prop(case, work)`` on ``examples`` cases; return (failures by class, count, seconds, max peak)."""
-    from hypothesis import HealthCheck, Phase, given, settings
-
     import test_fuzz as F
+    from hypothesis import HealthCheck, Phase, given, settings
 
     fails = collections.defaultdict(list)
     peaks = [0]
@@ -142,8 +141,10 @@ def main(argv=None):
             fails, n, dt, peak = census(name, prop, strategy, args.examples, args.seed, work)
             total = sum(len(v) for v in fails.values())
             bad |= total > 0
-            print(f"\n{name}: {n} examples in {dt:.1f} s ({1e3 * dt / max(n, 1):.0f} ms each), "
-                  f"largest reader tracemalloc peak {peak / 1e6:.1f} MB, {total} failing in {len(fails)} class(es)")
+            print(
+                f"\n{name}: {n} examples in {dt:.1f} s ({1e3 * dt / max(n, 1):.0f} ms each), "
+                f"largest reader tracemalloc peak {peak / 1e6:.1f} MB, {total} failing in {len(fails)} class(es)"
+            )
             for key, cases in sorted(fails.items(), key=lambda kv: -len(kv[1])):
                 print(f"  {len(cases):5d}  {key}")
                 for c in cases[: args.show]:

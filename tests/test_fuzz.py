@@ -38,9 +38,9 @@ What every run must satisfy:
 
 Profiles: the tests here run by default with a short, reproducible hypothesis
 profile (``derandomize=True``, no example database, 25 examples per
-property; the target is under a minute on two cores once issue 13's sections
-1-4 pass: a failing property costs more, as hypothesis shrinks it). The long profile (thousands of examples) is behind the ``fuzz_long``
-marker, deselected by default::
+property; under a minute on two cores while everything passes: a failing
+property costs more, as hypothesis shrinks it). The long profile (thousands
+of examples) is behind the ``fuzz_long`` marker, deselected by default::
 
     pytest -m fuzz_long tests/test_fuzz.py       # the long profile only
     python benchmarks/bench_fuzz.py --examples 5000
@@ -67,10 +67,10 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
+import _hostile as H  # noqa: E402
 from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-import _hostile as H  # noqa: E402
 from auditor.errors import LogFormatError  # noqa: E402
 from auditor.logs import inspect_log, read_flight  # noqa: E402
 
@@ -163,7 +163,7 @@ def mutated(draw, kinds=KINDS):
     c = H.corpus(kind)
     recs = list(c.records)
     n = len(recs)
-    what, reorder = [kind], False
+    what = [kind]
     rec_op = draw(st.sampled_from(["none", "none", "duplicate", "move", "swap", "shuffle"]))
     if rec_op == "duplicate":
         i = draw(st.integers(0, n - 1))
@@ -171,7 +171,6 @@ def mutated(draw, kinds=KINDS):
         j = draw(st.integers(0, n))
         recs[j:j] = recs[i : i + k]
         what.append(f"records {i}..{i + k} duplicated at {j}")
-        reorder = True
     elif rec_op == "move":
         i = draw(st.integers(0, n - 1))
         k = draw(st.integers(1, min(80, n - i)))
@@ -180,19 +179,16 @@ def mutated(draw, kinds=KINDS):
         j = draw(st.integers(0, len(recs)))
         recs[j:j] = block
         what.append(f"records {i}..{i + k} moved to {j}")
-        reorder = j != i
     elif rec_op == "swap":
         i, j = draw(st.integers(0, n - 1)), draw(st.integers(0, n - 1))
         recs[i], recs[j] = recs[j], recs[i]
         what.append(f"records {i} and {j} swapped")
-        reorder = i != j
     elif rec_op == "shuffle":
         i = draw(st.integers(0, n - 2))
         k = draw(st.integers(2, min(400, n - i)))
         perm = draw(st.permutations(range(k)))
         recs[i : i + k] = [recs[i + p] for p in perm]
         what.append(f"records {i}..{i + k} shuffled")
-        reorder = list(perm) != sorted(perm)
     data = c.with_records(recs)
     ends = np.cumsum([len(c.prefix)] + [len(r) for r in recs])
     damaged, min_dur = False, None
@@ -592,8 +588,11 @@ def s1_imu_half_tlog():
     """RAW_IMU and SCALED_IMU2 only in the second half (an IMU stream that starts half way)."""
     c = H.tlog_corpus()
     t0 = H.receive_s(c.records[0])
-    return b"".join(r for r in c.records
-                    if H.tlog_msgid(r) not in (H.RAW_IMU, H.SCALED_IMU2) or H.receive_s(r) - t0 > c.duration_s / 2)
+    return b"".join(
+        r
+        for r in c.records
+        if H.tlog_msgid(r) not in (H.RAW_IMU, H.SCALED_IMU2) or H.receive_s(r) - t0 > c.duration_s / 2
+    )
 
 
 def s1_receive_clock_half_speed_tlog():
@@ -619,20 +618,38 @@ def s1_shuffled_csv():
 S1 = {
     # id: (kind, builder, expectations)
     "reboot-tlog": ("tlog", s1_reboot_tlog, dict(words=r"reset|reboot", resets=1, span=(-1.0, 1.0))),
-    "stale-burst-tlog": ("tlog", s1_stale_burst_tlog, dict(words=r"stale|dropped|step", span=(-0.02, 0.02),
-                                                           no_gap=True, equal_clean=1e-9)),
-    "absurd-stamp-tlog": ("tlog", s1_absurd_stamp_tlog, dict(words=r"outlier|dropped|absurd|stale|step",
-                                                             span=(-0.021, 0.021), equal_clean=0.05)),
-    "absurd-stamp-bin": ("bin", s1_absurd_stamp_bin, dict(words=r"outlier|dropped|absurd|stale|step",
-                                                          span=(-0.1, 0.1), equal_clean=0.05)),
+    "stale-burst-tlog": (
+        "tlog",
+        s1_stale_burst_tlog,
+        dict(words=r"stale|dropped|step", span=(-0.02, 0.02), no_gap=True, equal_clean=1e-9),
+    ),
+    "absurd-stamp-tlog": (
+        "tlog",
+        s1_absurd_stamp_tlog,
+        dict(words=r"outlier|dropped|absurd|stale|step", span=(-0.021, 0.021), equal_clean=0.05),
+    ),
+    "absurd-stamp-bin": (
+        "bin",
+        s1_absurd_stamp_bin,
+        dict(words=r"outlier|dropped|absurd|stale|step", span=(-0.1, 0.1), equal_clean=0.05),
+    ),
     "reboot-bin": ("bin", s1_reboot_bin, dict(words=r"reset|reboot", resets=1, span=(-1.0, 1.0))),
     "imu-half-tlog": ("tlog", s1_imu_half_tlog, dict(span_half=True)),
-    "receive-clock-half-speed-tlog": ("tlog", s1_receive_clock_half_speed_tlog, dict(span=(-0.02, 0.02),
-                                                                                     equal_clean=1e-9)),
-    "slow-receive-clock-imu-half-tlog": ("tlog", s1_slow_receive_clock_imu_half_tlog,
-                                         dict(span_half=True, equal_to=s1_imu_half_tlog)),
-    "shuffled-csv": ("csv", s1_shuffled_csv, dict(words=r"sort|order", span=(-0.02, 0.02), equal_clean=1e-9,
-                                                  may_refuse=True)),
+    "receive-clock-half-speed-tlog": (
+        "tlog",
+        s1_receive_clock_half_speed_tlog,
+        dict(span=(-0.02, 0.02), equal_clean=1e-9),
+    ),
+    "slow-receive-clock-imu-half-tlog": (
+        "tlog",
+        s1_slow_receive_clock_imu_half_tlog,
+        dict(span_half=True, equal_to=s1_imu_half_tlog),
+    ),
+    "shuffled-csv": (
+        "csv",
+        s1_shuffled_csv,
+        dict(words=r"sort|order", span=(-0.02, 0.02), equal_clean=1e-9, may_refuse=True),
+    ),
 }
 
 
@@ -668,7 +685,8 @@ def test_seed_section1_absurd_stamp_real_dataflash(work):
     roll = float(np.degrees(np.abs(r.series.rpy[:, 0]).max()))
     assert roll > 100, f"{case.what}: largest roll {roll:.1f} deg; the motor failure's 108 deg disappeared"
     assert any(re.search(r"outlier|dropped|absurd|stale|step", w, re.I) for w in r.series.warnings), (
-        f"{case.what}: no warning about the dropped stamp: {r.series.warnings}")
+        f"{case.what}: no warning about the dropped stamp: {r.series.warnings}"
+    )
 
 
 @pytest.mark.parametrize("fraction", [0.01, 0.001])
@@ -734,7 +752,8 @@ def test_seed_section1_time_base(seed, work):
     if "resets" in exp:
         ins = guarded(inspect_log, path).series
         assert ins is not None and ins.clock.get("resets") == exp["resets"], (
-            f"{seed}: inspect counts {ins.clock.get('resets') if ins else None} reset(s), expected {exp['resets']}")
+            f"{seed}: inspect counts {ins.clock.get('resets') if ins else None} reset(s), expected {exp['resets']}"
+        )
 
 
 def _clean(work: Path, kind: str) -> Path:
@@ -842,11 +861,28 @@ def _platform(work, name, **over):
 
 S3_OPTIONS = {
     # id: (argv builder(work, log), names the error line must contain one of)
-    "platform-mass-1e20": (lambda w, log: ["check", log, "--no-suggest", "-q", "--platform",
-                                           str(_platform(w, "mass.toml", **{"payload.mass": 10**20}))], ("mass.toml",)),
-    "platform-base-radius-1e308": (lambda w, log: ["check", log, "--no-suggest", "-q", "--platform",
-                                                   str(_platform(w, "radius.toml", **{"joints.base_radius": "1e308"}))],
-                                   ("radius.toml",)),
+    "platform-mass-1e20": (
+        lambda w, log: [
+            "check",
+            log,
+            "--no-suggest",
+            "-q",
+            "--platform",
+            str(_platform(w, "mass.toml", **{"payload.mass": 10**20})),
+        ],
+        ("mass.toml",),
+    ),
+    "platform-base-radius-1e308": (
+        lambda w, log: [
+            "check",
+            log,
+            "--no-suggest",
+            "-q",
+            "--platform",
+            str(_platform(w, "radius.toml", **{"joints.base_radius": "1e308"})),
+        ],
+        ("radius.toml",),
+    ),
     "scale-1e308": (lambda w, log: ["check", log, "--no-suggest", "-q", "--scale", "1e308"], ("--scale",)),
     "export-rate-1e9": (lambda w, log: ["export", log, "--out", str(w / "e.csv"), "--rate", "1e9"], ("--rate",)),
     "export-rate-1e-6": (lambda w, log: ["export", log, "--out", str(w / "e.csv"), "--rate", "1e-6"], ("--rate",)),
@@ -958,8 +994,12 @@ S2 = {
     "random-bytes-tlog": ("random.tlog", lambda: H.random_bytes(2_000_000), ["--no-suggest"], None),
     "long-csv-100k-rows": ("long.csv", lambda: H.long_csv_rows(100_000), ["--no-suggest"], 100_000),
     "gap-1e6-s-bin": ("gap.bin", _s2_gap_bin, ["--no-suggest"], None),
-    "flipped-1pct-real-bin": ("flipped-real.BIN", lambda: H.flipped(REAL_BIN.read_bytes(), 0.01, seed=2), ["--no-suggest"],
-                              None),
+    "flipped-1pct-real-bin": (
+        "flipped-real.BIN",
+        lambda: H.flipped(REAL_BIN.read_bytes(), 0.01, seed=2),
+        ["--no-suggest"],
+        None,
+    ),
 }
 
 

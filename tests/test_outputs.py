@@ -4,12 +4,12 @@ import os
 from pathlib import Path
 
 import pytest
+from test_cli_errors import flight_csv
 
 import auditor.audit
 from auditor.cli import main
 from auditor.errors import OutputError
 from auditor.outputs import OutputSet, check_output_path
-from test_cli_errors import flight_csv
 
 
 @pytest.fixture(scope="module")

@@ -107,9 +107,7 @@ def run(args) -> ExitStatus:
                 progress.close()
         set_stage("writing the reports")
         t_reports = time.perf_counter()
-        reports.write_reports(
-            result, **{k: files.get(k) for k in ("json", "markdown", "html", "junit")}
-        )
+        reports.write_reports(result, **{k: files.get(k) for k in ("json", "markdown", "html", "junit")})
         if timings is not None:
             timings["reports"] = time.perf_counter() - t_reports
         if "rrd" in files:

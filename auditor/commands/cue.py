@@ -38,13 +38,12 @@ def add_parser(subparsers) -> None:
 def run(args) -> ExitStatus:
     """Cue ``args.input`` and write ``args.out``; events summarised on stdout."""
     import cueing
-    from auditor.logs import read_flight
-    from auditor.platform import load_platform
-    from auditor.platform.trajio import write_demand_csv
-
     from auditor.commands import set_stage
     from auditor.errors import FilterDesignError
+    from auditor.logs import read_flight
     from auditor.outputs import OutputSet
+    from auditor.platform import load_platform
+    from auditor.platform.trajio import write_demand_csv
 
     with OutputSet() as out:
         traj = out.add(args.out, "--out")

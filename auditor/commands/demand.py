@@ -21,11 +21,10 @@ def add_parser(sub):
 def run(args) -> ExitStatus:
     import numpy as np
 
-    from auditor.platform import inverse_dynamics, load_platform
-    from auditor.platform.trajio import read_demand_csv, write_legs_csv
-
     from auditor.commands import set_stage
     from auditor.outputs import OutputSet
+    from auditor.platform import inverse_dynamics, load_platform
+    from auditor.platform.trajio import read_demand_csv, write_legs_csv
 
     with OutputSet() as out:
         legs = out.add(args.out, "--out")

@@ -28,9 +28,8 @@ def run(args) -> ExitStatus:
     import json
     import sys
 
-    from auditor.logs import inspect_log
-
     from auditor.errors import LogFormatError
+    from auditor.logs import inspect_log
 
     try:
         result = inspect_log(args.log, system=args.system, component=args.component)

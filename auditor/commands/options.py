@@ -41,9 +41,7 @@ def rate_hz(text: str) -> float:
     """``--rate HZ``: a finite rate in [MIN_RATE_HZ, MAX_RATE_HZ]."""
     v = _finite(text)
     if not MIN_RATE_HZ <= v <= MAX_RATE_HZ:
-        raise argparse.ArgumentTypeError(
-            f"expected a rate from {MIN_RATE_HZ:g} Hz to {MAX_RATE_HZ:g} Hz, got {text}"
-        )
+        raise argparse.ArgumentTypeError(f"expected a rate from {MIN_RATE_HZ:g} Hz to {MAX_RATE_HZ:g} Hz, got {text}")
     return v
 
 

@@ -305,7 +305,7 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
     for q in QUANTITIES:  # a boot placed by a broken receive clock could still overlap: keep time increasing
         T, v, r = out[q]
         prev = np.concatenate(([-np.inf], np.maximum.accumulate(T)[:-1]))
-        ok = T > prev
+        ok = prev < T
         if not ok.all():
             warns.append(f"{q}: {int(np.count_nonzero(~ok))} sample(s) fell before earlier ones after the boots "
                          "were placed, and were dropped")  # fmt: skip
