@@ -40,7 +40,8 @@ from auditor.platform.kinematics import POINTWISE_CHUNK, demand_about_point
 from cueing import filters
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
-from cueing.segments import per_segment
+from cueing.layout import Layout, gradient, unwrap
+from cueing.segments import MIN_SEGMENT_SAMPLES, per_segment
 from cueing.result import (
     G_BASE,
     CueResult,
@@ -86,15 +87,31 @@ def replay_filter(params: CueingParams, axis: int) -> filters.ContinuousFilter:
     return filters.highpass2(rp.hp_cutoff_hz[axis], rp.hp_damping[axis])
 
 
-def _translation(params, a_in, fs):
+def _translation(params, a_in, fs, layout):
     """Run the three translational filters per axis; returns p, v, a (n, 3)."""
     designs = [translational_filters(params, i) for i in range(3)]
-    return tuple(filters.apply_per_column([d[k].sos(fs) for d in designs], a_in, steady=True) for k in range(3))
+    return tuple(
+        filters.apply_per_column([d[k].sos(fs) for d in designs], a_in, steady=True, layout=layout) for k in range(3)
+    )
 
 
-def _scaled_specific_force(flight, params, fs, events):
+def _layout(flight: FlightSeries):
+    """The flight's segments as a :class:`Layout`, None for one segment, or
+    "short" when some segment is too short to cue (:func:`per_segment` holds it)."""
+    if len(flight.segments) == 1:
+        return None
+    layout = Layout(flight.segments, len(flight))
+    return "short" if np.any(layout.lengths < MIN_SEGMENT_SAMPLES) else layout
+
+
+def _first(x, layout):
+    """Each sample's segment's first row of ``x`` (the first row, for one segment)."""
+    return x[0] if layout is None else layout.first(x)
+
+
+def _scaled_specific_force(flight, params, fs, events, layout):
     """Steps 1-2 for the specific force: f_s (n, 3), body frame."""
-    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs)
+    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)
     f_1g = np.array([0.0, 0.0, -G])
     dev = np.asarray(params.scale.specific_force) * (f_ref - f_1g)
     lim = np.asarray(params.limits.specific_force_m_s2)
@@ -104,7 +121,9 @@ def _scaled_specific_force(flight, params, fs, events):
     return f_1g + dev_l
 
 
-def _finish(flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, rot_r, rot_a, events, loop_steps, mode):
+def _finish(
+    flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, rot_r, rot_a, events, loop_steps, mode, layout
+):
     R_home = matrices_from_rpy(home[None, 3:])[0]
     c_home = home[:3] + R_home @ c
     rpy = home[3:] + tilt + rot
@@ -120,6 +139,7 @@ def _finish(flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, 
         mode=mode,
         loop_steps=loop_steps,
         warnings=(),
+        segments=() if layout is None else flight.segments,
     )
 
 
@@ -150,10 +170,12 @@ def classical_washout(
     Notes
     -----
     A flight with gaps (several ``segments``) is cued segment by segment,
-    each restarted from rest as a flight's start is (:mod:`cueing.segments`).
+    each restarted from rest as a flight's start is (:mod:`cueing.segments`),
+    all segments in one pass.
     """
     home, c = check_pose_inputs(home, cg_platform)
-    if len(flight.segments) > 1:
+    layout = _layout(flight)
+    if layout == "short":
         return per_segment(
             classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events
         )
@@ -169,8 +191,8 @@ def classical_washout(
     )
     n = len(flight)
     t = flight.t_s
-    events = EventLog(record_events)
-    f_s = _scaled_specific_force(flight, params, fs, events)
+    events = EventLog(record_events, None if layout is None else layout.breaks)
+    f_s = _scaled_specific_force(flight, params, fs, events, layout)
 
     w_s = np.asarray(params.scale.body_rate) * flight.omega_body
     w_lim = np.radians(params.limits.body_rate_deg_s)
@@ -188,7 +210,9 @@ def classical_washout(
         )
         cmd_l, _, _, cmd_act = soft_limit(cmd, tp.angle_limit, params.limits.linear_fraction)
         for i in range(2):
-            res = limited_lowpass2(cmd_l[:, i], fs, tp.lp_cutoff_hz, tp.lp_damping, tp.rate_limit, tp.angle_limit)
+            res = limited_lowpass2(
+                cmd_l[:, i], fs, tp.lp_cutoff_hz, tp.lp_damping, tp.rate_limit, tp.angle_limit, layout=layout
+            )
             loop_steps += res.loop_steps
             tilt[:, i], tilt_r[:, i], tilt_a[:, i] = res.angle, res.rate, res.acc
             events.add("tilt_rate", f"tilt_{_RPY[i]}", t, res.rate_active, res.rate_demanded, tp.rate_limit)
@@ -196,18 +220,18 @@ def classical_washout(
 
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
-    e_acc = np.gradient(e_rate, 1.0 / fs, axis=0)
+    e_acc = gradient(e_rate, 1.0 / fs, layout)
     hps = [rotational_filter(params, i) for i in range(3)]
-    rot = filters.apply_per_column([hp.integrated(1).sos(fs) for hp in hps], e_rate, steady=True)
-    rot_r = filters.apply_per_column([hp.sos(fs) for hp in hps], e_rate, steady=True)
+    rot = filters.apply_per_column([hp.integrated(1).sos(fs) for hp in hps], e_rate, steady=True, layout=layout)
+    rot_r = filters.apply_per_column([hp.sos(fs) for hp in hps], e_rate, steady=True, layout=layout)
     # the rate was steady before t0, so its derivative was zero: start at rest
-    rot_a = filters.apply_per_column([hp.sos(fs) for hp in hps], e_acc, steady=False)
-    rot -= rot[0]  # first-order washout holds rate/w in a steady turn: start at home
+    rot_a = filters.apply_per_column([hp.sos(fs) for hp in hps], e_acc, steady=False, layout=layout)
+    rot -= _first(rot, layout)  # first-order washout holds rate/w in a steady turn: start at home
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
     a_in = map_chunks(lambda sl: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
-    tr, tr_v, tr_a = _translation(params, a_in, fs)
+    tr, tr_v, tr_a = _translation(params, a_in, fs, layout)
 
     return _finish(
         flight,
@@ -226,6 +250,7 @@ def classical_washout(
         events,
         loop_steps,
         "classical",
+        layout,
     )
 
 
@@ -250,7 +275,8 @@ def attitude_replay(
     is replayed segment by segment in the same way.
     """
     home, c = check_pose_inputs(home, cg_platform)
-    if len(flight.segments) > 1:
+    layout = _layout(flight)
+    if layout == "short":
         return per_segment(
             attitude_replay, "attitude_replay", flight, params, home=home, cg_platform=c, record_events=record_events
         )
@@ -267,13 +293,13 @@ def attitude_replay(
     n = len(flight)
     t = flight.t_s
     h = 1.0 / fs
-    events = EventLog(record_events)
+    events = EventLog(record_events, None if layout is None else layout.breaks)
 
-    att = np.unwrap(flight.rpy, axis=0)
-    att[:, 2] -= att[0, 2]
+    att = unwrap(flight.rpy, layout)
+    att[:, 2] -= _first(att[:, 2], layout)
     att *= np.asarray(params.scale.attitude)
-    att_r = np.gradient(att, h, axis=0, edge_order=2)
-    att_a = np.gradient(att_r, h, axis=0, edge_order=2)
+    att_r = gradient(att, h, layout, edge_order=2)
+    att_a = gradient(att_r, h, layout, edge_order=2)
     x, xr, xa = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     for i in range(3):
         if rp.hp_cutoff_hz[i] == 0:
@@ -282,18 +308,18 @@ def attitude_replay(
         # as the rotational channel: high-pass the rate, integrate it, start
         # at zero; the rate was steady before t0, so its derivative starts at rest
         hp = replay_filter(params, i)
-        x[:, i] = filters.apply(hp.integrated(1).sos(fs), att_r[:, i], steady=True)
-        x[:, i] -= x[0, i]
+        x[:, i] = filters.apply(hp.integrated(1).sos(fs), att_r[:, i], steady=True, layout=layout)
+        x[:, i] -= _first(x[:, i], layout)
         sos = hp.sos(fs)
-        xr[:, i] = filters.apply(sos, att_r[:, i], steady=True)
-        xa[:, i] = filters.apply(sos, att_a[:, i], steady=False)
+        xr[:, i] = filters.apply(sos, att_r[:, i], steady=True, layout=layout)
+        xa[:, i] = filters.apply(sos, att_a[:, i], steady=False, layout=layout)
     lim = np.radians(rp.angle_limit_deg)
     y, dy, d2y, act = soft_limit(x, lim, params.limits.linear_fraction)
     rot, rot_r, rot_a = y, dy * xr, d2y * xr * xr + dy * xa
     for i in range(3):
         events.add("limiter", f"attitude_{_RPY[i]}", t, act[:, i], x[:, i], lim[i])
 
-    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs)
+    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)
     level = flight.rpy.copy()
     level[:, 2] = 0.0
     a_h = map_chunks(lambda sl: rotate(level[sl], f_ref[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
@@ -302,6 +328,8 @@ def attitude_replay(
     a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)
     for i in range(3):
         events.add("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
-    tr, tr_v, tr_a = _translation(params, a_l, fs)
+    tr, tr_v, tr_a = _translation(params, a_l, fs, layout)
     z = np.zeros((n, 3))
-    return _finish(flight, params, home, c, tr, tr_v, tr_a, z, z, z, rot, rot_r, rot_a, events, 0, "attitude_replay")
+    return _finish(
+        flight, params, home, c, tr, tr_v, tr_a, z, z, z, rot, rot_r, rot_a, events, 0, "attitude_replay", layout
+    )

@@ -92,10 +92,10 @@ class ContinuousFilter:
         return _bilinear_sos(self.b, self.a, float(fs)).copy()  # scipy's sosfilt wants it writable
 
 
-# The designs below are cached: a flight with gaps runs the washout once per
-# segment (cueing.segments), and building the same transfer functions and
-# initial states again for every short segment would cost more than
-# filtering it. Every cached value is immutable or copied before use.
+# The designs below are cached: every run of the washout (several in one
+# audit's scale search) builds the same transfer functions and initial
+# states, which costs more than filtering a short flight. Every cached
+# value is immutable or copied before use.
 
 
 @lru_cache(maxsize=512)
@@ -170,7 +170,7 @@ def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
     return zi
 
 
-def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
+def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
     """Filter time-first data along axis 0.
 
     Parameters
@@ -182,12 +182,20 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
         True: start in the steady state for a constant input equal to
         ``x[0]`` (``sosfilt_zi``, no start-up transient). False: start at
         rest, as if the input were zero before the first sample.
+    layout : cueing.layout.Layout, optional
+        The flight's segments: each is filtered as a flight of its own,
+        restarted (steady or at rest) at its first sample. All segments go
+        through a few ``sosfilt`` calls, as columns of a 2-D array
+        (:attr:`~cueing.layout.Layout.buckets`); each column is the same
+        arithmetic as filtering that segment alone.
 
     Returns
     -------
     y : ndarray, same shape as ``x``
     """
     x = np.asarray(x, dtype=float)
+    if layout is not None and not layout.single:
+        return _apply_segments(sos, x, steady, layout)
     if not steady or x.shape[0] == 0:
         return signal.sosfilt(sos, x, axis=0)
     sos = np.asarray(sos, dtype=float)
@@ -196,7 +204,20 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool) -> NDArray:
     return signal.sosfilt(sos, x, axis=0, zi=zi)[0]
 
 
-def apply_per_column(sos_list, x: NDArray, *, steady: bool) -> NDArray:
+def _apply_segments(sos, x, steady, layout):
+    n = x.shape[0]
+    flat = x.reshape(n, -1)
+    out = np.empty_like(flat)
+    k = flat.shape[1]
+    for gather, src, dst in layout.buckets:
+        length, cols = gather.shape
+        stack = flat[gather].reshape(length, cols * k)  # column j * k + i: segment j, input column i
+        y = apply(sos, stack, steady=steady)
+        out[dst] = y.reshape(length * cols, k)[src]
+    return out.reshape(x.shape)
+
+
+def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None) -> NDArray:
     """Filter column ``i`` of ``x`` by ``sos_list[i]``, as :func:`apply` does.
 
     Columns with the same design are filtered in one call (the usual case:
@@ -208,7 +229,7 @@ def apply_per_column(sos_list, x: NDArray, *, steady: bool) -> NDArray:
     sos_list : sequence of ndarray, shape (m, 6)
         One design per column.
     x : ndarray, shape (n, k)
-    steady : bool
+    steady, layout
         As for :func:`apply`.
 
     Returns
@@ -222,5 +243,5 @@ def apply_per_column(sos_list, x: NDArray, *, steady: bool) -> NDArray:
         groups.setdefault((sos.shape, sos.tobytes()), []).append(i)
     for cols in groups.values():
         sos = sos_list[cols[0]]
-        out[:, cols] = apply(sos, x[:, cols], steady=steady)
+        out[:, cols] = apply(sos, x[:, cols], steady=steady, layout=layout)
     return out

@@ -92,8 +92,8 @@ class CueEvent:
         }
 
 
-def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:
-    """One :class:`CueEvent` per run of True in ``mask``.
+def events_from_mask(kind, channel, t_s, mask, value, limit, breaks=None) -> list[CueEvent]:
+    """One :class:`CueEvent` per run of True in ``mask`` (none spans a break).
 
     Parameters
     ----------
@@ -103,8 +103,11 @@ def events_from_mask(kind, channel, t_s, mask, value, limit) -> list[CueEvent]:
     value : ndarray, shape (n,)
         The unlimited quantity whose peak magnitude is reported.
     limit : float
+    breaks : array_like of int, optional
+        First samples of segments after gaps: a run ends before each
+        (:func:`auditor.runs.intervals`).
     """
-    runs = intervals(mask)
+    runs = intervals(mask, breaks)
     if runs.shape[0] == 0:
         return []
     a = np.abs(np.asarray(value, dtype=float))
@@ -122,14 +125,16 @@ class EventLog:
 
     ``EventLog(enabled=False)`` collects nothing, for runs that only need
     the demand (the suggested-scale search): building one object per
-    clipped interval costs more than the limiting itself.
+    clipped interval costs more than the limiting itself. ``breaks``: the
+    first sample of each segment after a gap, where every event ends.
     """
 
-    def __init__(self, enabled: bool = True):
+    def __init__(self, enabled: bool = True, breaks=None):
         self.enabled = enabled
+        self.breaks = breaks
         self.events: list[CueEvent] = []
 
     def add(self, kind, channel, t_s, mask, value, limit) -> None:
         """Add one event per run of True in ``mask`` (see :func:`events_from_mask`)."""
         if self.enabled:
-            self.events += events_from_mask(kind, channel, t_s, mask, value, limit)
+            self.events += events_from_mask(kind, channel, t_s, mask, value, limit, self.breaks)

@@ -9,6 +9,7 @@ from auditor.errors import ConfigError, ShapeError
 from auditor.logs.series import FlightSeries
 from auditor.platform.demand import PlatformDemand
 from auditor.validate import check_array, frozen
+from cueing.layout import gradient
 
 G = 9.80665  #: standard gravity, m/s^2 (DESIGN.md)
 G_BASE = np.array([0.0, 0.0, G])  #: gravity in the base frame B (z down)
@@ -120,11 +121,12 @@ def check_cutoffs(fs: float, cutoffs: dict) -> None:
             )
 
 
-def moved_specific_force(flight: FlightSeries, offset_body: NDArray, fs: float) -> NDArray:
+def moved_specific_force(flight: FlightSeries, offset_body: NDArray, fs: float, layout=None) -> NDArray:
     """Specific force at a point ``offset_body`` from the IMU, body frame.
 
     ``f_ref = f + alpha x r + omega x (omega x r)`` (rigid body), with
-    ``alpha`` the time derivative of the body rates (central differences).
+    ``alpha`` the time derivative of the body rates (central differences,
+    within each segment of ``layout``, a :class:`cueing.layout.Layout`).
 
     Returns
     -------
@@ -136,5 +138,5 @@ def moved_specific_force(flight: FlightSeries, offset_body: NDArray, fs: float) 
     if not np.any(r):
         return np.array(f)
     w = flight.omega_body
-    alpha = np.gradient(w, 1.0 / fs, axis=0)
+    alpha = gradient(w, 1.0 / fs, layout)
     return f + np.cross(alpha, r) + np.cross(w, np.cross(w, r))

@@ -6,8 +6,16 @@ vehicle's motion across it, so the cueing invents none: each segment is
 cued on its own, exactly as a flight that starts at its first sample (the
 filters start in their steady state, the tilt level, the rotational angle
 at home), and the demands are joined. No filter, derivative or cue event
-crosses a gap, and each segment's part of the joined result equals the
-washout of that segment alone, bit for bit.
+crosses a gap.
+
+All segments are cued in one pass, not one washout per segment: the
+filters run over every segment at once (:mod:`cueing.layout`), so a log
+with thousands of dropouts costs about what the same samples cost in one
+piece. Each segment's part of the result equals the washout of that
+segment alone to round-off: the joined run uses the flight's one sample
+rate (:func:`cueing.result.sample_rate`), where a segment alone measures
+its own from its own steps, which can differ in the last bit; with the
+same rate the arithmetic is the same, bit for bit.
 
 What this leaves out: a real replay would have to bring the platform from
 where the first segment leaves it back to home across the gap (a park or a
@@ -19,6 +27,7 @@ import numpy as np
 
 from auditor.logs.series import FlightSeries
 from auditor.platform.demand import PlatformDemand
+from cueing.layout import Layout
 from cueing.result import CueResult, sample_rate
 
 #: A segment with fewer samples cannot be differentiated (second-order
@@ -48,23 +57,24 @@ def segment_of(flight: FlightSeries, start: int, stop: int) -> FlightSeries:
 
 
 def per_segment(
-    cue_one, mode: str, flight: FlightSeries, params, *, home, cg_platform, record_events: bool
+    cue_all, mode: str, flight: FlightSeries, params, *, home, cg_platform, record_events: bool
 ) -> CueResult:
-    """Run ``cue_one`` (a cueing mode) on each segment of ``flight`` and join.
+    """Hold the segments too short to cue at home; cue the others with ``cue_all``.
 
     Parameters
     ----------
-    cue_one : callable
+    cue_all : callable
         :func:`cueing.classical.classical_washout` or
-        :func:`cueing.classical.attitude_replay`; called with a one-segment
-        flight and the keyword arguments here.
+        :func:`cueing.classical.attitude_replay`; called once, with a flight
+        made of every segment of :data:`MIN_SEGMENT_SAMPLES` or more samples
+        (all of them cued in that one call) and the keyword arguments here.
     mode : str
         Its :attr:`CueResult.mode`, for segments held at home.
     flight : FlightSeries
         With two or more segments, all at the same rate
         (:func:`cueing.result.sample_rate` checks it).
     params, home, cg_platform, record_events
-        As ``cue_one`` takes them.
+        As ``cue_all`` takes them.
 
     Returns
     -------
@@ -76,59 +86,52 @@ def per_segment(
     """
     sample_rate(flight)  # the same rate in every segment, or a clear error
     home = np.asarray(home, dtype=float)
-    parts, short = [], []
-    for a, b in flight.segments:
-        if b - a < MIN_SEGMENT_SAMPLES:
-            short.append(float(flight.t_s[a]))
-            parts.append(_at_home(flight.t_s[a:b], home, mode))
-            continue
-        parts.append(
-            cue_one(segment_of(flight, a, b), params, home=home, cg_platform=cg_platform, record_events=record_events)
-        )
+    layout = Layout(flight.segments, len(flight))
+    short = layout.lengths < MIN_SEGMENT_SAMPLES
+    if not short.any():
+        return cue_all(flight, params, home=home, cg_platform=cg_platform, record_events=record_events)
+    keep = np.flatnonzero(~short[layout.seg_id])
+    t = flight.t_s
+    n = t.shape[0]
     warnings = []
-    for w in (w for p in parts for w in p.warnings):
-        if w not in warnings:
-            warnings.append(w)
-    if short:
-        at = ", ".join(f"{t:.3f}" for t in short[:5]) + (", ..." if len(short) > 5 else "")
-        warnings.append(
-            f"{len(short)} segment(s) between gaps have fewer than {MIN_SEGMENT_SAMPLES} samples "
-            f"(at t = {at} s): too short to cue, held at home"
-        )
-    return join(parts, flight.t_s, warnings, flight.segments)
-
-
-def _at_home(t_s, home, mode: str) -> CueResult:
-    """A segment held at the home pose: no motion, no contributions."""
-    n = t_s.shape[0]
-    z = np.zeros((n, 3))
-    demand = PlatformDemand.static(t_s, home[:3], home[3:])
-    return CueResult(demand=demand, events=(), translation=z, tilt=z, rotation=z, mode=mode)
-
-
-def join(parts, t_s, warnings=(), segments=()) -> CueResult:
-    """Consecutive per-segment cue results as one, over ``t_s``.
-
-    Parameters
-    ----------
-    parts : sequence of CueResult
-        In time order, together covering ``t_s``.
-    t_s : ndarray, shape (n,)
-        The flight's times.
-    warnings : sequence of str
-    segments : tuple of (int, int)
-        Where each part lies in ``t_s``.
-    """
+    # everything starts at home, at rest; the cued segments are written over it
+    static = PlatformDemand.static(t, home[:3], home[3:])
     fields = ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc")
-    demand = PlatformDemand(t_s, *(np.concatenate([getattr(p.demand, k) for p in parts]) for k in fields))
+    demand = {k: np.array(getattr(static, k)) for k in fields}
+    parts = {k: np.zeros((n, 3)) for k in ("translation", "tilt", "rotation")}
+    events, loop_steps = (), 0
+    if keep.size:
+        long_len = layout.lengths[~short]
+        bounds = np.concatenate([[0], np.cumsum(long_len)])
+        sub = FlightSeries(
+            t[keep],
+            flight.rpy[keep],
+            flight.omega_body[keep],
+            flight.f_body[keep],
+            sources=flight.sources,
+            name=flight.name,
+            native_rate_hz=flight.native_rate_hz,
+            faithful=flight.faithful,
+            clock=flight.clock,
+            segments=tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist())),
+        )
+        res = cue_all(sub, params, home=home, cg_platform=cg_platform, record_events=record_events)
+        for k in fields:
+            demand[k][keep] = getattr(res.demand, k)
+        for k in parts:
+            parts[k][keep] = getattr(res, k)
+        events, loop_steps, warnings = res.events, res.loop_steps, list(res.warnings)
+    at = ", ".join(f"{x:.3f}" for x in t[layout.starts[short][:5]].tolist()) + (", ..." if short.sum() > 5 else "")
+    warnings.append(
+        f"{int(short.sum())} segment(s) between gaps have fewer than {MIN_SEGMENT_SAMPLES} samples "
+        f"(at t = {at} s): too short to cue, held at home"
+    )
     return CueResult(
-        demand=demand,
-        events=tuple(e for p in parts for e in p.events),
-        translation=np.concatenate([p.translation for p in parts]),
-        tilt=np.concatenate([p.tilt for p in parts]),
-        rotation=np.concatenate([p.rotation for p in parts]),
-        mode=parts[0].mode,
-        loop_steps=sum(p.loop_steps for p in parts),
+        demand=PlatformDemand(t, *(demand[k] for k in fields)),
+        events=events,
+        mode=mode,
+        loop_steps=loop_steps,
         warnings=tuple(warnings),
-        segments=tuple(segments),
+        segments=flight.segments,
+        **parts,
     )

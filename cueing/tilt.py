@@ -99,19 +99,18 @@ def _free_response(M: NDArray, e0: NDArray, length: int) -> NDArray:
     return out
 
 
-def _loop(u, x, xd, start, r, amax, M, N, h):
+def _loop(u, x, xd, start, r, amax, M, N, h, last):
     """The sequential, limited trapezoid steps (the only per-sample loop).
 
     Steps from the state at ``start`` until ``_QUIET_STEPS`` consecutive
-    steps needed no clamp, or the data end. Returns python lists of the new
-    samples (angle, rate, rate_clamped, angle_clamped) for indices
-    ``start+1 .. start+len``.
+    steps needed no clamp, or index ``last`` (the end of the segment) is
+    reached. Returns python lists of the new samples (angle, rate,
+    rate_clamped, angle_clamped) for indices ``start+1 .. start+len``.
     """
     m00, m01, m10, m11 = float(M[0, 0]), float(M[0, 1]), float(M[1, 0]), float(M[1, 1])
     n0, n1 = float(N[0]), float(N[1])
     hh = 0.5 * h
     xk, xdk = float(x[start]), float(xd[start])
-    last = len(u) - 1
     k = start
     uk = u[k]
     out_x, out_xd, out_r, out_a = [], [], [], []
@@ -155,6 +154,7 @@ def limited_lowpass2(
     damping: float,
     rate_limit: float,
     angle_limit: float,
+    layout=None,
 ) -> LimitedLowpass:
     """Second-order low-pass with clamped rate and angle, from rest.
 
@@ -173,6 +173,10 @@ def limited_lowpass2(
     angle_limit : float
         Hard tilt-angle clamp, rad (``inf`` for none); a backstop behind the
         smooth command limiter, active only if the filter overshoots.
+    layout : cueing.layout.Layout, optional
+        The flight's segments: the filter restarts from rest at the first
+        sample of each, as if it were a flight of its own (one pass over
+        every sample; the linear parts of all segments are filtered at once).
 
     Returns
     -------
@@ -186,17 +190,32 @@ def limited_lowpass2(
     acceleration is zero; while the angle clamp acts, rate and acceleration
     are zero.
     """
+    from cueing.layout import Layout
+
     u = np.asarray(u, dtype=float)
     n = u.shape[0]
     w = 2.0 * np.pi * cutoff_hz
     h = 1.0 / fs
-    # index 0 is the rest state before the first sample (u = 0 there)
-    ue = np.concatenate([[0.0], u])
+    # Each segment gets an extra sample in front of it: its rest state
+    # before its first sample (u = 0 there). ``rows`` are the real samples.
+    if layout is None or layout.single:
+        rows = slice(1, None)
+        ue = np.concatenate([[0.0], u])
+        ext = None
+        seg_start, seg_stop = np.zeros(1, dtype=np.int64), np.array([n + 1])
+    else:
+        shift = np.arange(layout.count)
+        rows = np.arange(n) + layout.seg_id + 1
+        ue = np.zeros(n + layout.count)
+        ue[rows] = u
+        seg_start, seg_stop = layout.starts + shift, layout.stops + shift + 1
+        ext = Layout(np.stack([seg_start, seg_stop], axis=1), n + layout.count)
     lp = filters.lowpass2(cutoff_hz, damping)
-    x = filters.apply(lp.sos(fs), ue, steady=False)
-    xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False)
-    ra = np.zeros(n + 1, dtype=bool)
-    aa = np.zeros(n + 1, dtype=bool)
+    x = filters.apply(lp.sos(fs), ue, steady=False, layout=ext)
+    xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False, layout=ext)
+    ne = ue.shape[0]
+    ra = np.zeros(ne, dtype=bool)
+    aa = np.zeros(ne, dtype=bool)
     x_lin, xd_lin = x.copy(), xd.copy()
     viol = (np.abs(xd) > rate_limit) | (np.abs(x) > angle_limit)
     viol_idx = np.flatnonzero(viol)
@@ -204,14 +223,16 @@ def limited_lowpass2(
     if viol_idx.size:
         M, N = trapezoid_matrices(fs, w, damping)
         rho = float(np.max(np.abs(np.linalg.eigvals(M))))
-        window = int(np.ceil(2.0 * np.log(1e-18) / np.log(rho))) + 8 if rho < 1.0 else n + 1
-        window = min(window, n + 1)
+        longest = int(np.max(seg_stop - seg_start))
+        window = int(np.ceil(2.0 * np.log(1e-18) / np.log(rho))) + 8 if rho < 1.0 else longest
+        window = min(window, longest)
         # powers[m] = M^m, from the free responses of the two unit states
         powers = np.stack([_free_response(M, np.eye(2)[j], window) for j in range(2)], axis=2)
         ul = ue.tolist()
-        pos = int(viol_idx[0]) - 1  # last state the loop may start from
+        pos = int(viol_idx[0]) - 1  # last state the loop may start from (a segment's rest state at the earliest)
         while True:
-            nx, nxd, nr, na = _loop(ul, x, xd, pos, rate_limit, angle_limit, M, N, h)
+            stop = int(seg_stop[np.searchsorted(seg_start, pos, "right") - 1])  # end of pos's segment
+            nx, nxd, nr, na = _loop(ul, x, xd, pos, rate_limit, angle_limit, M, N, h, stop - 1)
             m = len(nx)
             loop_steps += m
             x[pos + 1 : pos + 1 + m] = nx
@@ -219,28 +240,29 @@ def limited_lowpass2(
             ra[pos + 1 : pos + 1 + m] = nr
             aa[pos + 1 : pos + 1 + m] = na
             pos += m
-            if pos >= n:
-                break
-            # linear continuation from the loop's state: x_lin + M^m e0,
-            # checked over a short stretch first (re-entry is usually soon)
-            e0 = np.array([x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]])
-            full = min(window, n + 1 - pos)
-            for length in (min(64, full), full):
-                free = powers[:length] @ e0
-                cx = x_lin[pos : pos + length] + free[:, 0]
-                cxd = xd_lin[pos : pos + length] + free[:, 1]
-                bad = np.flatnonzero((np.abs(cxd[1:]) > rate_limit) | (np.abs(cx[1:]) > angle_limit))
+            if pos >= stop - 1:
+                end = stop  # the segment is done; the next one restarts from rest
+            else:
+                # linear continuation from the loop's state: x_lin + M^m e0,
+                # checked over a short stretch first (re-entry is usually soon)
+                e0 = np.array([x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]])
+                full = min(window, stop - pos)
+                for length in (min(64, full), full):
+                    free = powers[:length] @ e0
+                    cx = x_lin[pos : pos + length] + free[:, 0]
+                    cxd = xd_lin[pos : pos + length] + free[:, 1]
+                    bad = np.flatnonzero((np.abs(cxd[1:]) > rate_limit) | (np.abs(cx[1:]) > angle_limit))
+                    if bad.size:
+                        break
                 if bad.size:
-                    break
-            if bad.size:
-                stop = int(bad[0]) + 1  # samples pos..pos+stop-1 are linear
-                x[pos : pos + stop] = cx[:stop]
-                xd[pos : pos + stop] = cxd[:stop]
-                pos = pos + stop - 1
-                continue
-            x[pos : pos + length] = cx
-            xd[pos : pos + length] = cxd
-            end = pos + length  # from here on the error has decayed: x is x_lin
+                    k = int(bad[0]) + 1  # samples pos..pos+k-1 are linear
+                    x[pos : pos + k] = cx[:k]
+                    xd[pos : pos + k] = cxd[:k]
+                    pos = pos + k - 1
+                    continue
+                x[pos : pos + length] = cx
+                xd[pos : pos + length] = cxd
+                end = pos + length  # from here on the error has decayed: x is x_lin
             i = int(np.searchsorted(viol_idx, end))
             if i == viol_idx.size:
                 break
@@ -248,11 +270,11 @@ def limited_lowpass2(
     acc = w * w * (ue - x) - 2.0 * damping * w * xd
     acc[ra | aa] = 0.0
     return LimitedLowpass(
-        angle=x[1:],
-        rate=xd[1:],
-        acc=acc[1:],
-        rate_demanded=xd_lin[1:],
-        rate_active=ra[1:],
-        angle_active=aa[1:],
+        angle=x[rows],
+        rate=xd[rows],
+        acc=acc[rows],
+        rate_demanded=xd_lin[rows],
+        rate_active=ra[rows],
+        angle_active=aa[rows],
         loop_steps=loop_steps,
     )

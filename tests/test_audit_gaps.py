@@ -6,6 +6,7 @@ at 50 Hz within a segment, a 30 s jump in ``t_s`` between them.
 
 import json
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -63,6 +64,54 @@ def _demand_arrays(d):
     return [d.p_base, d.rpy, d.v_base, d.rpy_rate, d.a_base, d.rpy_acc]
 
 
+@contextmanager
+def rate_of(flight):
+    """Within the block, every washout takes ``flight``'s sample rate as its own.
+
+    A flight with gaps is cued at its one rate (:func:`cueing.result.sample_rate`
+    over every segment); a segment cued alone measures its own rate from its
+    own steps, which can differ from it in the last bit (50.0 against
+    49.99999999999999 here). At the same rate the arithmetic is the same, so
+    the per-segment results must be equal bit for bit.
+    """
+    from cueing import classical
+    from cueing.result import sample_rate
+
+    fs = sample_rate(flight)
+    saved = classical.sample_rate
+    classical.sample_rate = lambda fl: fs
+    try:
+        yield fs
+    finally:
+        classical.sample_rate = saved
+
+
+def alone_at_rate(fl, a, b, params, **kw):
+    """Segment ``a:b`` of ``fl`` cued on its own, at ``fl``'s sample rate."""
+    with rate_of(fl):
+        return cueing.washout(segment_of(fl, a, b), params, **kw)
+
+
+#: A segment cued alone, at its own measured rate, against its part of the
+#: joined result: the rates differ by up to an ulp (see :func:`rate_of`),
+#: which the filters carry to ~5e-13 of each array's largest value.
+REL_OWN_RATE = 1e-12
+
+
+def assert_segment_equals_alone(joined, fl, params, a, b, own_rate_rel=REL_OWN_RATE, **kw):
+    """Bit for bit at the flight's rate; within ``own_rate_rel`` of the largest value at the segment's own
+    (None: not compared at its own rate)."""
+    alone = alone_at_rate(fl, a, b, params, **kw)
+    own = cueing.washout(segment_of(fl, a, b), params, **kw)
+    for x, y, z in zip(_demand_arrays(joined.demand), _demand_arrays(alone.demand), _demand_arrays(own.demand)):
+        assert np.array_equal(x[a:b], y)
+        if own_rate_rel is not None:
+            np.testing.assert_allclose(x[a:b], z, rtol=0, atol=own_rate_rel * max(np.max(np.abs(z)), 1e-300))
+    for name in ("translation", "tilt", "rotation"):
+        assert np.array_equal(getattr(joined, name)[a:b], getattr(alone, name))
+    return alone
+
+
 @pytest.mark.parametrize("preset", [None, "attitude-replay"])
 def test_each_segment_equals_its_washout_alone_bit_for_bit(preset):
     fl = moving_flight()
@@ -72,11 +121,7 @@ def test_each_segment_equals_its_washout_alone_bit_for_bit(preset):
     assert np.array_equal(joined.demand.t_s, fl.t_s)
     n_events = 0
     for a, b in fl.segments:
-        alone = cueing.washout(segment_of(fl, a, b), params, home=HOME, cg_platform=CG)
-        for x, y in zip(_demand_arrays(joined.demand), _demand_arrays(alone.demand)):
-            assert np.array_equal(x[a:b], y)
-        for name in ("translation", "tilt", "rotation"):
-            assert np.array_equal(getattr(joined, name)[a:b], getattr(alone, name))
+        alone = assert_segment_equals_alone(joined, fl, params, a, b, home=HOME, cg_platform=CG)
         mine = [e for e in joined.events if fl.t_s[a] <= e.t_start <= fl.t_s[b - 1]]
         assert sorted(mine, key=repr) == sorted(alone.events, key=repr)
         n_events += len(alone.events)
@@ -190,7 +235,7 @@ def test_a_step_in_body_rate_across_the_gap_gives_no_angular_acceleration():
     params = cueing.params_from_dict({"reference": {"offset_body_m": [0.3, 0.0, 0.0]}})
     joined = cueing.washout(fl, params, home=HOME, cg_platform=CG)
     for a, b in segs:
-        alone = cueing.washout(segment_of(fl, a, b), params, home=HOME, cg_platform=CG)
+        alone = alone_at_rate(fl, a, b, params, home=HOME, cg_platform=CG)
         assert np.array_equal(joined.demand.a_base[a:b], alone.demand.a_base)
     # a constant rate after the gap: no onset at its first sample (differenced
     # across the gap, alpha = 0.5 / (2 / 50) rad/s^2 would push the moved
@@ -366,3 +411,102 @@ def test_attribution_differences_stay_inside_the_peak_segment():
         assert got.channel_shares == want.channel_shares and got.channel == want.channel
         blamed += got.channel is not None
     assert blamed >= 2  # the platform moves at the end of the first segment
+
+
+# --- many segments, all cued in one pass --------------------------------------------------------------------
+
+#: Segment lengths across the stacking buckets of cueing.layout (powers of two and either side of them),
+#: with segments too short to cue (1 and 2 samples) between them.
+MANY_LENGTHS = (3, 1000, 4, 2, 5, 7, 8, 9, 1, 16, 17, 31, 33, 64, 65, 127, 200, 2, 256, 300, 511, 3, 700, 1025, 40)
+
+
+def many_segments(lengths=MANY_LENGTHS, seed=5):
+    """Strong random motion (tilt rate limited, cues clipped), yaw wrapping through +-pi, 1.5 s gaps."""
+    from scipy import signal
+
+    rng = np.random.default_rng(seed)
+    n = int(np.sum(lengths))
+    bounds = np.concatenate([[0], np.cumsum(lengths)])
+    seg_id = np.repeat(np.arange(len(lengths)), lengths)
+    t = np.arange(n) / FS + 1.5 * seg_id
+    lp = signal.butter(2, 1.0, fs=FS, output="sos")
+    rpy = signal.sosfilt(lp, rng.normal(0, 1.0, (n, 3)), axis=0)
+    rpy[:, 2] = np.angle(np.exp(1j * (1.3 * np.arange(n) / FS + rpy[:, 2])))  # wraps every ~5 s
+    w = signal.sosfilt(lp, rng.normal(0, 3.0, (n, 3)), axis=0)
+    f = np.array([0.0, 0.0, -G]) + signal.sosfilt(lp, rng.normal(0, 30.0, (n, 3)), axis=0)
+    segs = tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
+    return FlightSeries(t, rpy, w, f, name="many", segments=segs)
+
+
+@pytest.mark.parametrize(
+    "preset, cfg",
+    [(None, {}), ("attitude-replay", None), (None, {"reference": {"offset_body_m": [0.3, -0.1, 0.2]}})],
+)
+def test_many_segments_each_equal_their_washout_alone(preset, cfg):
+    """Every segment of a flight with 24 gaps, cued in one pass, is that segment cued alone."""
+    fl = many_segments()
+    params = cueing.params_from_dict(cfg) if cfg else cueing.load_cueing(preset)
+    joined = cueing.washout(fl, params, home=HOME, cg_platform=CG)
+    assert joined.segments == fl.segments
+    events = 0
+    loop_steps = 0
+    for a, b in fl.segments:
+        if b - a < 3:
+            assert np.array_equal(joined.demand.p_base[a:b], np.tile(HOME[:3], (b - a, 1)))
+            assert not np.any(joined.tilt[a:b]) and not np.any(joined.rotation[a:b])
+            continue
+        # A segment of a few samples at t ~ 100 s measures its own rate only to ~1e-12 (the rounding of
+        # its few steps), amplified in its accelerations; the flight's rate is the mean of all steps.
+        # Compared at its own rate, a long segment agrees to 1e-10; a short one is compared at the flight's.
+        own = 1e-10 if b - a >= 100 else None
+        alone = assert_segment_equals_alone(joined, fl, params, a, b, own, home=HOME, cg_platform=CG)
+        mine = [e for e in joined.events if fl.t_s[a] <= e.t_start <= fl.t_s[b - 1]]
+        assert sorted(mine, key=repr) == sorted(alone.events, key=repr)
+        assert all(e.t_end <= fl.t_s[b - 1] for e in mine)
+        events += len(alone.events)
+        loop_steps += alone.loop_steps
+    assert len(joined.events) == events > 0
+    assert joined.loop_steps == loop_steps
+    if params.mode == "classical":
+        assert loop_steps > 0  # the tilt-rate limiter acted, in several segments
+    assert any("held at home" in w for w in joined.warnings)
+
+
+def test_stacked_filtering_equals_one_call_per_segment():
+    """cueing.filters.apply over a Layout: each segment as if filtered alone, steady or at rest, bit for bit."""
+    from cueing import filters
+    from cueing.layout import Layout
+
+    lengths = (1, 2, 3, 500, 4, 63, 64, 65, 1000)
+    n = sum(lengths)
+    b = np.concatenate([[0], np.cumsum(lengths)])
+    layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n)
+    x = np.random.default_rng(1).normal(0, 1, (n, 3))
+    sos = filters.highpass3(0.3, 0.8, 0.1).integrated(1).sos(FS)
+    for steady in (True, False):
+        y = filters.apply(sos, x, steady=steady, layout=layout)
+        for a, c in zip(b[:-1], b[1:]):
+            assert np.array_equal(y[a:c], filters.apply(sos, x[a:c], steady=steady))
+        y1 = filters.apply(sos, x[:, 1], steady=steady, layout=layout)
+        assert np.array_equal(y1, y[:, 1])
+    # the layout matters: without it the filter runs on across the gaps (the test can fail)
+    assert not np.array_equal(filters.apply(sos, x, steady=True), y)
+
+
+def test_segmented_gradient_and_unwrap_are_numpys_per_segment():
+    from cueing.layout import Layout, gradient, unwrap
+
+    lengths = (3, 4, 50, 3, 200)
+    n = sum(lengths)
+    b = np.concatenate([[0], np.cumsum(lengths)])
+    layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n)
+    rng = np.random.default_rng(2)
+    x = np.cumsum(rng.normal(0, 1.0, (n, 3)), axis=0)
+    for order in (1, 2):
+        g = gradient(x, 0.02, layout, edge_order=order)
+        for a, c in zip(b[:-1], b[1:]):
+            assert np.array_equal(g[a:c], np.gradient(x[a:c], 0.02, axis=0, edge_order=order))
+    u = unwrap(np.angle(np.exp(1j * x)), layout)
+    for a, c in zip(b[:-1], b[1:]):
+        assert np.array_equal(u[a:c], np.unwrap(np.angle(np.exp(1j * x[a:c])), axis=0))
+    assert not np.array_equal(u, np.unwrap(np.angle(np.exp(1j * x)), axis=0))
