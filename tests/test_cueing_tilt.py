@@ -73,3 +73,30 @@ def test_step_settles_at_command_with_rate_at_limit():
     np.testing.assert_allclose(got.acc[got.rate_active], 0.0)
     # ramp at the limit: ~0.1 / r = 1.9 s of clamping
     assert got.rate_active.sum() / FS == pytest.approx(0.1 / r, rel=0.25)
+
+
+@pytest.mark.parametrize("angle_deg", [12.0, 4.0])
+def test_segments_restart_from_rest_in_one_pass(angle_deg):
+    """With a layout, each segment is the limited low-pass of that segment alone, bit for bit,
+    whether the loop is busy at its end or has handed back to numpy."""
+    from cueing.layout import Layout
+
+    rng = np.random.default_rng(7)
+    lengths = (3, 700, 4, 17, 64, 65, 1500, 5, 300)
+    n = sum(lengths)
+    b = np.concatenate([[0], np.cumsum(lengths)])
+    layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n)
+    lp = signal.butter(2, 0.7, fs=FS, output="sos")
+    u = signal.sosfilt(lp, rng.normal(0, 0.5, n)) + 0.1  # an offset: every segment tilts into it at the rate limit
+    r, amax = np.radians(3.0), np.radians(angle_deg)
+    got = limited_lowpass2(u, FS, 0.8, 0.9, r, amax, layout=layout)
+    steps = 0
+    for a, c in zip(b[:-1], b[1:]):
+        alone = limited_lowpass2(u[a:c], FS, 0.8, 0.9, r, amax)
+        for name in ("angle", "rate", "acc", "rate_demanded", "rate_active", "angle_active"):
+            assert np.array_equal(getattr(got, name)[a:c], getattr(alone, name)), (name, a, c)
+        steps += alone.loop_steps
+        assert got.angle[a] == alone.angle[0] and abs(got.rate[a]) <= r
+    assert got.loop_steps == steps > 0
+    # without the layout the filter runs on across the segment edges (the test can fail)
+    assert not np.array_equal(limited_lowpass2(u, FS, 0.8, 0.9, r, amax).angle, got.angle)
