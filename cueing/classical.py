@@ -175,7 +175,7 @@ def classical_washout(
     """
     home, c = check_pose_inputs(home, cg_platform)
     layout = _layout(flight)
-    if layout == "short":
+    if isinstance(layout, str):  # "short": some segment too short to cue
         return per_segment(
             classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events
         )
@@ -276,7 +276,7 @@ def attitude_replay(
     """
     home, c = check_pose_inputs(home, cg_platform)
     layout = _layout(flight)
-    if layout == "short":
+    if isinstance(layout, str):  # "short": some segment too short to cue
         return per_segment(
             attitude_replay, "attitude_replay", flight, params, home=home, cg_platform=c, record_events=record_events
         )
