@@ -5,6 +5,7 @@ motion cueing of :mod:`cueing` and writes DESIGN.md's TRAJ format with all
 derivative columns, ready for ``auditor demand``.
 """
 
+from auditor.commands import options
 from auditor.status import ExitStatus
 
 
@@ -25,7 +26,7 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--cueing", metavar="C.toml", help="cueing parameters: a TOML file or a preset name (default: built-in)"
     )
-    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="multiply every cue gain by K (default 1)")
+    p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument(
         "--platform",
         metavar="P.toml",
@@ -37,17 +38,30 @@ def add_parser(subparsers) -> None:
 def run(args) -> ExitStatus:
     """Cue ``args.input`` and write ``args.out``; events summarised on stdout."""
     import cueing
+    from auditor.commands import set_stage
+    from auditor.errors import FilterDesignError
     from auditor.logs import read_flight
+    from auditor.outputs import OutputSet
     from auditor.platform import load_platform
     from auditor.platform.trajio import write_demand_csv
 
-    params = cueing.load_cueing(args.cueing)
-    if args.scale != 1.0:
-        params = params.scaled(args.scale)
-    platform = load_platform(args.platform)
-    flight = read_flight(args.input)
-    result = cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
-    write_demand_csv(args.out, result.demand)
+    with OutputSet() as out:
+        traj = out.add(args.out, "--out")
+        params = cueing.load_cueing(args.cueing)
+        if args.scale != 1.0:
+            params = params.scaled(args.scale)
+        platform = load_platform(args.platform)
+        set_stage("reading the flight")
+        flight = read_flight(args.input)
+        set_stage("cueing")
+        try:
+            result = cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
+        except FilterDesignError as e:  # the input's sample rate is what the filters cannot take
+            raise FilterDesignError(f"{args.input}: {e}") from None
+        set_stage("writing the demand")
+        with traj.writing() as tmp:
+            write_demand_csv(tmp, result.demand)
+        out.commit()
     kinds = {}
     for e in result.events:
         kinds[e.kind] = kinds.get(e.kind, 0) + 1
