@@ -86,7 +86,8 @@ def run_check(log: Path, config: str) -> dict:
     cmd = [sys.executable, "-m", "auditor", "check", str(log), "-q", *args]
     env = dict(os.environ, PYTHONPATH=str(TREE))
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # run from the tree: `python -m` puts the working folder ahead of PYTHONPATH
+    proc = subprocess.Popen(cmd, env=env, cwd=TREE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(proc.pid, 0)
     dt = time.perf_counter() - t0
     err = proc.stderr.read().decode(errors="replace")
@@ -95,13 +96,12 @@ def run_check(log: Path, config: str) -> dict:
     rc = os.waitstatus_to_exitcode(status)
     if rc not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)} exited {rc}: {err.strip()[-400:]}")
-    samples = None
-    try:
-        import json
+    import json
 
+    try:
         samples = json.loads(Path(f"{out}.json").read_text())["samples"]
-    except (OSError, ValueError, KeyError):
-        pass
+    except (OSError, ValueError, KeyError) as e:
+        raise SystemExit(f"{' '.join(cmd)}: no JSON report ({e}); stderr: {err.strip()[-400:]}") from None
     cpu = usage.ru_utime + usage.ru_stime
     return {"rss": usage.ru_maxrss * 1024, "time": dt, "cpu": cpu, "rc": rc, "samples": samples}
 
