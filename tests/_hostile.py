@@ -465,7 +465,8 @@ def serve(stdin, stdout):
     """Run cases read as JSON lines ``{"argv": [...], "as_limit": bytes, "timeout": s}``; answer one JSON line each.
 
     The answer: ``code`` (exit status, or ``-signal``), ``stdout``, ``stderr``, ``maxrss_kb`` (the child's
-    peak RSS), ``vmpeak_kb`` (its peak address space, when it exited by itself), ``wall_s``, ``timed_out``.
+    peak RSS), ``vmpeak_kb`` (its peak address space, when it exited by itself), ``wall_s``, ``cpu_s`` (user +
+    system CPU time of the child), ``timed_out``.
     """
     import json
     import os
@@ -513,6 +514,7 @@ def serve(stdin, stdout):
         code = os.waitstatus_to_exitcode(status)
         res = {
             "code": code, "timed_out": timed_out, "wall_s": round(wall, 3), "maxrss_kb": ru.ru_maxrss,
+            "cpu_s": round(ru.ru_utime + ru.ru_stime, 3),
             "vmpeak_kb": int(vm_p.read_text()) if vm_p.exists() else None,
             "stdout": out_p.read_text(errors="replace")[:20000], "stderr": err_p.read_text(errors="replace")[:20000],
         }  # fmt: skip
