@@ -125,7 +125,8 @@ def inputs(args) -> dict:
 
 def table(args) -> None:
     logs = inputs(args)
-    print(f"{'input':<18}{'config':<20}{'MB':>7}{'samples':>10}{'peak RSS MB':>13}{'B/sample':>10}{'time s':>8}{'CPU s':>8}")
+    cols = f"{'input':<18}{'config':<20}{'MB':>7}{'samples':>10}{'peak RSS MB':>13}{'B/sample':>10}"
+    print(f"{cols}{'time s':>8}{'CPU s':>8}")
     for config in args.configs:
         base = {kind: run_check(logs[f"tiny-{kind}"], config) for kind in ("csv", "tlog") if f"tiny-{kind}" in logs}
         for name, log in logs.items():
@@ -140,8 +141,10 @@ def table(args) -> None:
                 f"{per:>10.0f}{r['time']:>8.1f}{r['cpu']:>8.1f}",
                 flush=True,
             )
-        print(f"{'(baseline)':<18}{config:<20}" + "".join(
-            f"  {k}: {v['rss'] / 2**20:.0f} MB, {v['samples']} samples" for k, v in base.items()))
+        print(
+            f"{'(baseline)':<18}{config:<20}"
+            + "".join(f"  {k}: {v['rss'] / 2**20:.0f} MB, {v['samples']} samples" for k, v in base.items())
+        )
 
 
 def profile(args) -> None:

@@ -37,9 +37,9 @@ GAP_S = 1.5
 def segmented_flight(n_segments: int, seconds: float = 3600.0):
     """The one-hour flight of ``bench_cueing.flight`` as ``n_segments`` equal segments, 1.5 s gaps between."""
     import numpy as np
+    from bench_cueing import flight
 
     from auditor.logs.series import FlightSeries
-    from bench_cueing import flight
 
     fl = flight(seconds)
     n = len(fl)

@@ -38,10 +38,9 @@ from auditor.platform.chunks import map_chunks
 from auditor.platform.demand import PlatformDemand
 from auditor.platform.kinematics import POINTWISE_CHUNK, demand_about_point
 from cueing import filters
+from cueing.layout import Layout, gradient, unwrap
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
-from cueing.layout import Layout, gradient, unwrap
-from cueing.segments import MIN_SEGMENT_SAMPLES, per_segment
 from cueing.result import (
     G_BASE,
     CueResult,
@@ -51,6 +50,7 @@ from cueing.result import (
     moved_specific_force,
     sample_rate,
 )
+from cueing.segments import MIN_SEGMENT_SAMPLES, per_segment
 from cueing.tilt import limited_lowpass2
 
 _XYZ = "xyz"
@@ -233,7 +233,7 @@ def classical_washout(
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
-    a_in = map_chunks(lambda sl: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
+    a_in = map_chunks(lambda sl, att=att, f_s=f_s: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
     del att, f_s
     tr, tr_v, tr_a = _translation(params, a_in, fs, layout)
     del a_in

@@ -11,9 +11,7 @@ from reports import _format as f
 _ICON = {"pass": "\u2705", "fail": "\u274c"}
 
 
-def to_markdown(
-    result, *, max_violations: int = 20, max_events: int = f.MAX_EVENTS, max_gaps: int = f.MAX_GAPS
-) -> str:
+def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVENTS, max_gaps: int = f.MAX_GAPS) -> str:
     """The Markdown report of an audit.
 
     Parameters

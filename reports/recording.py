@@ -34,9 +34,8 @@ across one, and the ``/flight/gaps`` entry at its start says it is not
 audited.
 """
 
-from pathlib import Path
-
 import os
+from pathlib import Path
 
 os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "one line on stderr"
 
