@@ -1,6 +1,6 @@
 """auditor: can this flight be replayed on this Stewart motion platform?
 
-The pipeline (DESIGN.md): flight log -> :mod:`auditor.logs` ->
+The pipeline (README, "What it does"): flight log -> :mod:`auditor.logs` ->
 :mod:`cueing` -> :mod:`auditor.platform` (inverse kinematics and dynamics
 of Yomchinda's paper) -> limits and verdict -> :mod:`reports`.
 Each stage is a plain function of plain data; any can be used alone.

@@ -1,6 +1,6 @@
 """Rotations and Euler-angle kinematics, vectorised over samples.
 
-Conventions (DESIGN.md), stated once here:
+Conventions (docs/model.md), stated once here:
 
 - Frames are aerospace style, z down. Attitude is ZYX Euler angles
   ``rpy = (roll, pitch, yaw)`` in rad, of a body w.r.t. a reference frame:

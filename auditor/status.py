@@ -1,4 +1,4 @@
-"""Exit codes of the ``auditor`` command (DESIGN.md's contract)."""
+"""Exit codes of the ``auditor`` command (a contract CI jobs rely on; README, "Exit codes")."""
 
 from enum import IntEnum
 

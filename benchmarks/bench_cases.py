@@ -5,7 +5,7 @@ number of stderr lines, whether a traceback appeared, and the first error
 (or warning) line, as a Markdown table. The files are made in a temporary
 folder from the project's sample (scaled-down patterns: 5 MB and 10^6 CSV
 rows; ``--big`` for 50 MB and 10^7 rows); real logs of other projects are
-used where they lie beside the clone (``../shared/logs``).
+used where a folder of them lies beside the clone.
 
     python benchmarks/bench_cases.py [--tree TREE] [--out OUT.md] [--big]
 

@@ -16,13 +16,13 @@ Patterns (``--mb`` scales the generated ones):
 - ``a39580.bin``: ``A3 95 80`` repeated (each one a candidate FMT record);
 - ``random.tlog``, ``random.bin``: seeded random bytes;
 - ``flipped.bin``: a DataFlash log with 1 % of its bytes set to random values
-  (the real ArduCopter 3.2 log of ``../shared/logs`` when present, its corrupt
+  (the real ArduCopter 3.2 log of another project when present, its corrupt
   ``TimeMS`` gives a 1e8 s span; else a synthetic one from
   :func:`dataflash_log`);
 - ``zero``: ``/dev/zero`` (an endless stream, not a file);
 - ``cut-third.ulg``, ``tiny.ulg``, ``flipped.ulg``: a ULog cut at a third of
-  its length, its first 20 bytes, and 1 % of its data bytes flipped (only with
-  ``../shared/logs``).
+  its length, its first 20 bytes, and 1 % of its data bytes flipped (only where
+  the real logs of other projects lie beside the clone).
 
 ``--limit-gb`` puts an address-space limit (RLIMIT_AS) on each child, so that
 measuring the old code cannot take the machine down (a run that exceeds it

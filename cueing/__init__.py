@@ -1,7 +1,7 @@
 """Motion cueing: a flight series into a platform demand.
 
 The stage between :mod:`auditor.logs` and :mod:`auditor.platform`
-(DESIGN.md): scale and limit the vehicle's specific force and body rates,
+(docs/cueing.md): scale and limit the vehicle's specific force and body rates,
 wash them out into a pose trajectory the platform can hold, with
 velocities and accelerations taken from the filters themselves.
 
@@ -12,7 +12,7 @@ load_cueing(path=None) -> CueingParams
 presets() -> list of preset names
 CueingParams, CueResult, CueEvent
 
-Everything is in aerospace frames, z down (DESIGN.md): body x forward,
+Everything is in aerospace frames, z down (docs/model.md): body x forward,
 y right, z down; the base frame B has gravity (0, 0, +9.80665) m/s^2.
 """
 

@@ -11,7 +11,7 @@ from auditor.platform.demand import PlatformDemand
 from auditor.validate import check_array, frozen
 from cueing.layout import gradient
 
-G = 9.80665  #: standard gravity, m/s^2 (DESIGN.md)
+G = 9.80665  #: standard gravity, m/s^2
 G_BASE = np.array([0.0, 0.0, G])  #: gravity in the base frame B (z down)
 
 

@@ -159,7 +159,7 @@ def test_binary_config_files_exit_2_with_one_line(tmp_path, capsys):
 
 
 def test_cue_then_demand_is_the_front_half_of_check(tmp_path, sample_result):
-    """DESIGN.md: `auditor cue` piped into `auditor demand` gives the legs
+    """The contract: `auditor cue` piped into `auditor demand` gives the legs
     `check` audits (to the 9 significant digits of the CSV files)."""
     import pandas as pd
 

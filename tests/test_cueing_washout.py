@@ -1,6 +1,6 @@
 """Washout behaviour: steady states, limits, consistency, linearity.
 
-Frames (DESIGN.md): body and base z down; at rest level the specific force
+Frames (docs/model.md): body and base z down; at rest level the specific force
 is (0, 0, -g); a body pitched nose-up by theta at rest reads f_x = g sin(theta).
 """
 

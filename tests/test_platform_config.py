@@ -19,7 +19,7 @@ def _table1():
 
 
 def test_default_is_table1():
-    """DESIGN.md's reading of Table 1: joints, home, payload and actuator."""
+    """auditor's reading of Table 1 (docs/model.md): joints, home, payload and actuator."""
     pf = load_platform()
     assert pf.to_dict() | {"source": ""} == load_platform(TABLE1).to_dict() | {"source": ""}
     az_b = np.rad2deg(np.arctan2(pf.base_joints[:, 1], pf.base_joints[:, 0])) % 360

@@ -1,7 +1,7 @@
 """Which cue channel drives a violation.
 
 The classical washout builds the platform pose from three channels
-(DESIGN.md, :class:`cueing.CueResult`): the translational channel moves the
+(docs/cueing.md, :class:`cueing.CueResult`): the translational channel moves the
 cueing point, tilt coordination and the rotational channel add Euler
 angles. For each violation we take its peak sample and ask, channel by
 channel, how much smaller the checked quantity (the leg's excursion, speed,

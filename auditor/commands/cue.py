@@ -1,7 +1,7 @@
 """``auditor cue INPUT --out TRAJ.csv``: a flight into a platform demand.
 
 Reads a flight log or flight CSV (``auditor.logs.read_flight``), runs the
-motion cueing of :mod:`cueing` and writes DESIGN.md's TRAJ format with all
+motion cueing of :mod:`cueing` and writes the TRAJ format of ``auditor demand`` with all
 derivative columns, ready for ``auditor demand``.
 """
 

@@ -9,7 +9,7 @@ def add_parser(sub):
     psub.required = True
     show = psub.add_parser("show", help="print the resolved platform (SI units)")
     show.add_argument("file", nargs="?", metavar="P.toml", help="platform file (default: embedded Table 1)")
-    show.add_argument("--json", action="store_true", help="print JSON (DESIGN.md's keys)")
+    show.add_argument("--json", action="store_true", help="print JSON (the keys the README documents)")
     show.set_defaults(run=run)
 
 

@@ -1,4 +1,4 @@
-"""The flight-series CSV of ``auditor export`` (DESIGN.md's contract).
+"""The flight-series CSV of ``auditor export`` (a contract other tools rely on; docs/logs.md).
 
 Columns ``t,roll,pitch,yaw,p,q,r,fx,fy,fz``: time in s from the start,
 attitude in rad (ZYX, body w.r.t. NED), body rates in rad/s, specific force

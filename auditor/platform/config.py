@@ -159,7 +159,7 @@ class Platform:
     def to_dict(self) -> dict:
         """The resolved platform as plain JSON-ready data (SI units).
 
-        The keys are DESIGN.md's ``platform show --json`` contract.
+        The keys are the ``platform show --json`` contract (README).
         """
         a = self.actuator
         h = self.home

@@ -13,7 +13,7 @@ class PlatformDemand:
     """Pose, velocity and acceleration of the platform frame P, per sample.
 
     The pose is the position of P's origin in the base frame B plus the ZYX
-    Euler angles of P w.r.t. B (DESIGN.md); the home pose is
+    Euler angles of P w.r.t. B (docs/model.md); the home pose is
     ``(0, 0, -h0, 0, 0, 0)``. Derivatives are consistent with the pose (they
     come from the same model, not from differencing).
 

@@ -3,7 +3,7 @@
 Gravity has its physical sign throughout: ``g = (0, 0, +gravity)`` in B (z
 down) and a body of mass m feels the force ``m g``.
 
-Leg i (two rigid parts, zero axial inertia; DESIGN.md) with axis s, length
+Leg i (two rigid parts, zero axial inertia; docs/model.md) with axis s, length
 L, angular velocity w and acceleration alpha_leg. ``F_i`` is the force the
 leg exerts on the platform at its platform joint and ``F_a,i`` the actuator
 force (positive pushes the platform away from the base). With

@@ -1,6 +1,6 @@
 """The TRAJ (platform demand) and LEGS (leg results) CSV formats.
 
-TRAJ, as DESIGN.md gives it: ``t,x,y,z,roll,pitch,yaw`` (pose of P in B:
+TRAJ, the input of ``auditor demand`` (README): ``t,x,y,z,roll,pitch,yaw`` (pose of P in B:
 s, m, rad) and optionally ``vx,vy,vz,ax,ay,az`` (m/s, m/s^2) and
 ``roll_rate,pitch_rate,yaw_rate,roll_acc,pitch_acc,yaw_acc`` (Euler-angle
 rates, rad/s and rad/s^2). A missing group of derivative columns is
