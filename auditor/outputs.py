@@ -209,9 +209,6 @@ class OutputSet:
             self.discard()
         return False
 
-    def __iter__(self):
-        return iter(self._outputs)
-
     def add(self, path, option: str | None = None) -> Output:
         """Check ``path`` and register it; returns its :class:`Output`.
 
@@ -262,12 +259,3 @@ def _same(a: Path, b: Path) -> bool:
         return os.path.abspath(a) == os.path.abspath(b) or (a.exists() and b.exists() and os.path.samefile(a, b))
     except OSError:
         return False
-
-
-def write_text_atomic(path, text: str, option: str | None = None) -> Path:
-    """Write one text file all or nothing (checked, temporary name, rename)."""
-    with OutputSet() as out:
-        o = out.add(path, option)
-        o.write_text(text)
-        out.commit()
-    return o.target

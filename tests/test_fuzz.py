@@ -853,36 +853,21 @@ def test_seed_real_ulog_cut_at_a_third(work):
         assert_series_contract(case, r.series, case.what)
 
 
-def _platform(work, name, **over):
-    p = work / name
-    p.write_text(H.platform_toml(**over))
-    return p
+def _with_platform(name, **over):
+    """An argv builder: ``check`` on the log with a platform file that sets ``over``."""
+
+    def build(work, log):
+        p = work / name
+        p.write_text(H.platform_toml(**over))
+        return ["check", log, "--no-suggest", "-q", "--platform", str(p)]
+
+    return build
 
 
 S3_OPTIONS = {
     # id: (argv builder(work, log), names the error line must contain one of)
-    "platform-mass-1e20": (
-        lambda w, log: [
-            "check",
-            log,
-            "--no-suggest",
-            "-q",
-            "--platform",
-            str(_platform(w, "mass.toml", **{"payload.mass": 10**20})),
-        ],
-        ("mass.toml",),
-    ),
-    "platform-base-radius-1e308": (
-        lambda w, log: [
-            "check",
-            log,
-            "--no-suggest",
-            "-q",
-            "--platform",
-            str(_platform(w, "radius.toml", **{"joints.base_radius": "1e308"})),
-        ],
-        ("radius.toml",),
-    ),
+    "platform-mass-1e20": (_with_platform("mass.toml", **{"payload.mass": 10**20}), ("mass.toml",)),
+    "platform-base-radius-1e308": (_with_platform("radius.toml", **{"joints.base_radius": "1e308"}), ("radius.toml",)),
     "scale-1e308": (lambda w, log: ["check", log, "--no-suggest", "-q", "--scale", "1e308"], ("--scale",)),
     "export-rate-1e9": (lambda w, log: ["export", log, "--out", str(w / "e.csv"), "--rate", "1e9"], ("--rate",)),
     "export-rate-1e-6": (lambda w, log: ["export", log, "--out", str(w / "e.csv"), "--rate", "1e-6"], ("--rate",)),
