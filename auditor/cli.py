@@ -19,7 +19,7 @@ import sys  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from auditor.errors import AuditorError  # noqa: E402
+from auditor.core.errors import AuditorError  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.

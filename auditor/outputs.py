@@ -9,7 +9,7 @@ goes through an :class:`OutputSet`:
 2. the writers write to :attr:`Output.tmp`, a hidden name in the same
    folder that keeps the file's extension (``.report.json.1234-ab12.tmp.json``),
    inside :meth:`Output.writing`, which turns an OS error into an
-   :class:`~auditor.errors.OutputError` naming the option and the file the
+   :class:`~auditor.core.errors.OutputError` naming the option and the file the
    user asked for;
 3. :meth:`OutputSet.commit` renames them all into place (same folder, so
    each rename is atomic). Leaving the ``with`` block without a commit, on
@@ -30,7 +30,7 @@ import stat
 from contextlib import contextmanager
 from pathlib import Path
 
-from auditor.errors import OutputError
+from auditor.core.errors import OutputError
 
 
 def _what(option: str | None, target: Path) -> str:
@@ -192,7 +192,7 @@ class OutputSet:
     ...     js.write_text(render(audit))
     ...     out.commit()
 
-    Raises :class:`~auditor.errors.OutputError` from :meth:`add` for a path
+    Raises :class:`~auditor.core.errors.OutputError` from :meth:`add` for a path
     that cannot be written, and from :meth:`commit` when a rename fails
     (the files not yet renamed are removed then).
     """

@@ -22,8 +22,8 @@ from scipy import signal
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import cueing  # noqa: E402
-from auditor.frames import body_rates_from_euler_rates  # noqa: E402
-from auditor.logs.series import FlightSeries  # noqa: E402
+from auditor.core.frames import body_rates_from_euler_rates  # noqa: E402
+from auditor.core.series import FlightSeries  # noqa: E402
 from cueing.tilt import limited_lowpass2  # noqa: E402
 
 FS = 50.0

@@ -39,7 +39,7 @@ def segmented_flight(n_segments: int, seconds: float = 3600.0):
     import numpy as np
     from bench_cueing import flight
 
-    from auditor.logs.series import FlightSeries
+    from auditor.core.series import FlightSeries
 
     fl = flight(seconds)
     n = len(fl)

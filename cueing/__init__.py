@@ -51,7 +51,7 @@ def washout(
 
     Parameters
     ----------
-    flight : auditor.logs.series.FlightSeries
+    flight : auditor.core.series.FlightSeries
         Uniform time base within each of its ``segments``; attitude (rad),
         body rates (rad/s), specific force (m/s^2, body frame, at the IMU).
         Each segment is cued on its own, restarted from rest as a flight's
@@ -87,7 +87,7 @@ def washout(
     Examples
     --------
     >>> import numpy as np
-    >>> from auditor.logs.series import FlightSeries
+    >>> from auditor.core.series import FlightSeries
     >>> t = np.arange(0, 10, 0.02)
     >>> f = np.tile([0.0, 0.0, -9.80665], (t.size, 1))
     >>> z = np.zeros((t.size, 3))

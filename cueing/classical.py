@@ -22,7 +22,7 @@ Classical washout, per sample (vectorised over samples):
    axis and two integrations, all as one filter each for position,
    velocity and acceleration.
 6. The motion of the reference point c and the attitude become the demand
-   of P's origin (:func:`auditor.platform.kinematics.demand_about_point`).
+   of P's origin (:func:`auditor.core.demand.demand_about_point`).
 
 High-pass channels start in their steady state (no start-up transient);
 the tilt starts level. The rotational angle is referred to its first
@@ -32,11 +32,10 @@ this at the first sample after each gap (:mod:`cueing.segments`).
 
 import numpy as np
 
-from auditor.frames import euler_rates_from_body_rates, matrices_from_rpy, rotate
-from auditor.logs.series import FlightSeries
-from auditor.platform.chunks import map_chunks
-from auditor.platform.demand import PlatformDemand
-from auditor.platform.kinematics import POINTWISE_CHUNK, demand_about_point
+from auditor.core._chunks import map_chunks
+from auditor.core.demand import POINTWISE_CHUNK, PlatformDemand, demand_about_point
+from auditor.core.frames import euler_rates_from_body_rates, matrices_from_rpy, rotate
+from auditor.core.series import FlightSeries
 from cueing import filters
 from cueing.layout import Layout, gradient, unwrap
 from cueing.limiters import EventLog, soft_limit

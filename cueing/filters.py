@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
-from auditor.errors import FilterDesignError
+from auditor.core.errors import FilterDesignError
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this
 #: (a cut-off below about 1.6e-7 of the sample rate: 0.16 Hz at 1 GHz)

@@ -1,6 +1,6 @@
 """Where a flight's segments lie, and the per-segment operations done at once.
 
-A flight with gaps (:attr:`auditor.logs.series.FlightSeries.segments`) is
+A flight with gaps (:attr:`auditor.core.series.FlightSeries.segments`) is
 cued as if each segment were a flight of its own (:mod:`cueing.segments`).
 Running the washout once per segment costs a few milliseconds of Python per
 segment, which thousands of telemetry dropouts turn into minutes. This

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.runs import intervals, run_maxima
+from auditor.core.runs import intervals, run_maxima
 
 
 def soft_limit(x: NDArray, limit, linear_fraction: float):
@@ -105,7 +105,7 @@ def events_from_mask(kind, channel, t_s, mask, value, limit, breaks=None) -> lis
     limit : float
     breaks : array_like of int, optional
         First samples of segments after gaps: a run ends before each
-        (:func:`auditor.runs.intervals`).
+        (:func:`auditor.core.runs.intervals`).
     """
     runs = intervals(mask, breaks)
     if runs.shape[0] == 0:

@@ -2,7 +2,7 @@
 
 Defaults live as dataclass field defaults (no global dict). A TOML file
 overrides any subset; unknown keys, wrong types and impossible values raise
-:class:`~auditor.errors.ConfigError` naming the dotted key. Units are in the
+:class:`~auditor.core.errors.ConfigError` naming the dotted key. Units are in the
 key names (``_hz``, ``_deg``, ``_deg_s``, ``_m_s2``, ``_m``); inside the code
 everything is SI (use the properties, e.g. ``TiltParams.rate_limit``).
 
@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 
 MODES = ("classical", "attitude_replay")
 

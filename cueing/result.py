@@ -5,10 +5,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ConfigError, ShapeError
-from auditor.logs.series import FlightSeries
-from auditor.platform.demand import PlatformDemand
-from auditor.validate import check_array, frozen
+from auditor.core.demand import PlatformDemand
+from auditor.core.errors import ConfigError, ShapeError
+from auditor.core.series import FlightSeries
+from auditor.core.validate import check_array, frozen
 from cueing.layout import gradient
 
 G = 9.80665  #: standard gravity, m/s^2

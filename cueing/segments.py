@@ -1,6 +1,6 @@
 """A flight with gaps: the washout runs per segment, restarted from rest.
 
-A gap in the log (:attr:`auditor.logs.series.FlightSeries.segments`) is
+A gap in the log (:attr:`auditor.core.series.FlightSeries.segments`) is
 time with no samples, too long to bridge. Nothing is known about the
 vehicle's motion across it, so the cueing invents none: each segment is
 cued on its own, exactly as a flight that starts at its first sample (the
@@ -25,8 +25,8 @@ part of the cue or of the audit.
 
 import numpy as np
 
-from auditor.logs.series import FlightSeries
-from auditor.platform.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand
+from auditor.core.series import FlightSeries
 from cueing.layout import Layout
 from cueing.result import CueResult, sample_rate
 

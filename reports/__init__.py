@@ -105,7 +105,7 @@ def write_reports(result, *, json=None, markdown=None, html=None, junit=None) ->
 
     Raises
     ------
-    auditor.errors.OutputError
+    auditor.core.errors.OutputError
         A path that cannot be written, naming the option and the file.
     """
     from auditor.outputs import Output, OutputSet

@@ -405,7 +405,7 @@ def platform_joints_base(result, idx) -> np.ndarray:
     s = result.series
     if "platform_joints_base" in s:
         return np.asarray(s["platform_joints_base"], dtype=float)[idx]
-    from auditor import frames
+    from auditor.core import frames
 
     R = frames.matrices_from_rpy(frames.EulerTrig(np.asarray(s["rpy_platform"], dtype=float)[idx]))
     r = np.asarray(result.info["platform"]["platform_joints"], dtype=float)  # (6, 3) in P

@@ -9,7 +9,7 @@ so every signal is physically consistent:
 - the attitude is the one a multirotor must hold to produce that force:
   the thrust axis (body -z) points along ``f_ned`` minus a small rotor-drag
   term, with the yaw of the profile;
-- body rates follow from the attitude by Eq 8 (``auditor.frames``).
+- body rates follow from the attitude by Eq 8 (``auditor.core.frames``).
 
 Manoeuvres over 120 s (two minutes, so the committed file stays near
 600 kB at 50 Hz): ground idle, takeoff to about 12 m, forward flight at
@@ -43,7 +43,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from auditor.frames import body_rates_from_euler_rates  # noqa: E402
+from auditor.core.frames import body_rates_from_euler_rates  # noqa: E402
 
 G = 9.80665
 FLIGHT_S = 120.0

@@ -15,9 +15,9 @@ import cueing
 import reports
 from auditor.audit import check
 from auditor.audit import limits as lim
-from auditor.errors import ShapeError
-from auditor.logs.series import FlightSeries
-from auditor.runs import intervals
+from auditor.core.errors import ShapeError
+from auditor.core.runs import intervals
+from auditor.core.series import FlightSeries
 from cueing.segments import segment_of
 
 G = 9.80665
@@ -37,7 +37,7 @@ def moving_flight(seed=3):
     """Smooth random motion in both segments, strong enough to clip cues and break limits."""
     from scipy import signal
 
-    from auditor.frames import body_rates_from_euler_rates
+    from auditor.core.frames import body_rates_from_euler_rates
 
     t, segs = two_segments()
     rng = np.random.default_rng(seed)

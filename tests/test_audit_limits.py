@@ -94,7 +94,7 @@ def test_attribution_blames_the_channel_that_moves(platform):
     cue.translation = np.zeros_like(rot)
     cue.tilt = np.zeros_like(rot)
     cue.rotation = rot
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
     from auditor.platform import demand_about_point
 
     c = platform.payload.cg

@@ -315,7 +315,7 @@ def test_cli_exit_2_before_auditing(tmp_path, capsys, monkeypatch, args, message
 
 
 def test_an_unreachable_scheduler_fails_before_the_table_is_touched(tmp_path):
-    from auditor.errors import ConfigError
+    from auditor.core.errors import ConfigError
 
     out = tmp_path / "r.csv"
     with pytest.raises(ConfigError, match="--scheduler tcp://127.0.0.1:1: cannot connect"):

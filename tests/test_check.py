@@ -8,7 +8,7 @@ import pytest
 
 from auditor.audit import check
 from auditor.cli import main
-from auditor.logs.series import FlightSeries
+from auditor.core.series import FlightSeries
 
 ROOT = Path(__file__).parents[1]
 SAMPLE = ROOT / "samples" / "flight.tlog"

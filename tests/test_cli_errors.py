@@ -15,7 +15,7 @@ import pytest
 
 import auditor.audit
 from auditor.cli import main
-from auditor.errors import ConfigError, FilterDesignError
+from auditor.core.errors import ConfigError, FilterDesignError
 from auditor.status import ExitStatus
 from cueing import filters
 

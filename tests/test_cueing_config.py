@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 
 from auditor import cli
-from auditor.errors import ConfigError
-from auditor.logs.series import FlightSeries
+from auditor.core.errors import ConfigError
+from auditor.core.series import FlightSeries
 from cueing import CueingParams, load_cueing, params_from_dict, presets
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from auditor.logs.series import FlightSeries
+from auditor.core.series import FlightSeries
 from cueing import filters, load_cueing, params_from_dict, washout
 from cueing.classical import rotational_filter, translational_filters
 

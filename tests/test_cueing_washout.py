@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from auditor.frames import matrices_from_rpy
-from auditor.logs.series import FlightSeries
+from auditor.core.frames import matrices_from_rpy
+from auditor.core.series import FlightSeries
 from cueing import CueingParams, attitude_replay, filters, load_cueing, params_from_dict, washout
 from cueing.classical import translational_filters
 
@@ -28,7 +28,7 @@ def level_flight(t, f_dev=None, omega=None, rpy=None):
 
 def smooth_flight(seed, duration=60.0, fs=FS, f_std=1.0, w_std=0.3, att_std=0.1):
     """A random, smooth, self-consistent flight: rates from the attitude (Eq 8)."""
-    from auditor.frames import body_rates_from_euler_rates
+    from auditor.core.frames import body_rates_from_euler_rates
 
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration, 1.0 / fs)
@@ -293,7 +293,7 @@ def test_attitude_replay_derivatives_consistent():
 
 
 def test_nyquist_and_time_base_are_checked():
-    from auditor.errors import ConfigError, ShapeError
+    from auditor.core.errors import ConfigError, ShapeError
 
     t = np.arange(0.0, 10.0, 0.5)  # 2 Hz: Nyquist 1 Hz
     p = params_from_dict({"tilt": {"lp_cutoff_hz": 1.5}})

@@ -174,7 +174,7 @@ def test_table_outputs(env):
 
 
 def test_bad_arguments(platform):
-    from auditor.errors import ConfigError
+    from auditor.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="DOFs"):
         envelope(platform, ["twist"], [1.0])

@@ -150,7 +150,7 @@ def test_a_sinusoid_twice_the_envelope_is_flagged_at_its_frequency(platform):
     one = sine_demand(platform, "pitch", a, w, samples=3)  # for the home pose only
     rpy = np.zeros((t.size, 3))
     rpy[:, 1] = a * np.cos(w * t)
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
 
     c = platform.payload.cg
     c_home = one.p_base[0] + matrices_from_rpy(one.rpy[:1])[0] @ c

@@ -71,7 +71,7 @@ import _hostile as H  # noqa: E402
 from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from auditor.errors import LogFormatError  # noqa: E402
+from auditor.core.errors import LogFormatError  # noqa: E402
 from auditor.logs import inspect_log, read_flight  # noqa: E402
 
 KINDS = ("tlog", "bin", "ulg", "csv")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import auditor.cli as cli
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs import read_csv, read_flight, write_csv
 from auditor.logs.csvio import COLUMNS
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs import inspect_log, read_flight
 from auditor.logs.tlog import STAMP_LEN, read_tlog_frames, scan_tlog
 

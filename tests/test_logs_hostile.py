@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "logs"

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs import read_flight
 from auditor.logs.mavlink_dialect import UNIT_TO_SI, layouts, si_factor
 from auditor.logs.tlog import decode, read_tlog_frames

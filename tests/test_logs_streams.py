@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from auditor.frames import matrices_from_rpy
+from auditor.core.frames import matrices_from_rpy
 from auditor.logs.streams import (
     Stream,
     assemble_series,

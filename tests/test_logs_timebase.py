@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs import inspect_log, read_flight, write_csv
 from auditor.logs.streams import MAX_BRIDGE_S, MIN_SEGMENT_S, Stream, assemble_series
 from auditor.logs.timebase import clean_clock

@@ -8,7 +8,7 @@ from test_cli_errors import flight_csv
 
 import auditor.audit
 from auditor.cli import main
-from auditor.errors import OutputError
+from auditor.core.errors import OutputError
 from auditor.outputs import OutputSet, check_output_path
 
 

@@ -6,7 +6,7 @@ import pytest
 from _motion import derivative, pose_at, random_motion
 from scipy.spatial.transform import Rotation
 
-from auditor import frames
+from auditor.core import frames
 from auditor.platform import PlatformDemand, demand_about_point, inverse_kinematics, load_platform
 
 

@@ -59,7 +59,7 @@ def test_heave_moves_all_legs_alike_and_reaches_stroke(platform):
 
 def test_rotation_about_cg_keeps_cg_still(platform):
     d = sine_demand(platform, "roll", 0.3, 1.0)
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
 
     cg = d.p_base + matrices_from_rpy(d.rpy) @ platform.payload.cg
     np.testing.assert_allclose(cg, np.broadcast_to(platform.home[:3] + platform.payload.cg, cg.shape), atol=1e-15)

@@ -21,7 +21,7 @@ is attributed to none.
 import numpy as np
 
 from auditor.audit.limits import checked_values
-from auditor.frames import matrices_from_rpy
+from auditor.core.frames import matrices_from_rpy
 from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics
 
 CHANNELS = ("translation", "tilt", "rotation")

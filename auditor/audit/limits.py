@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit.result import LimitSummary, Violation
-from auditor.runs import intervals, run_maxima
+from auditor.core.runs import intervals, run_maxima
 
 #: Runs of violating samples this close or closer (from the last sample of
 #: one to the first of the next) are reported as one interval, so a signal

@@ -13,13 +13,13 @@ from auditor.audit import limits as lim
 from auditor.audit.attribution import attribute
 from auditor.audit.result import AuditResult, SuggestedScale
 from auditor.audit.scale import search_scale
+from auditor.core._chunks import map_chunks
 from auditor.platform import PlatformDemand, inverse_dynamics
-from auditor.platform.chunks import map_chunks
 from auditor.platform.dynamics import check_model
 
 
 def _load_inputs(log, platform, cueing, system, component):
-    from auditor.logs.series import FlightSeries
+    from auditor.core.series import FlightSeries
     from auditor.platform import Platform, load_platform
     from cueing import CueingParams, load_cueing
 
@@ -347,7 +347,7 @@ def check(
     """
     check_model(model)
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
-        from auditor.errors import ConfigError
+        from auditor.core.errors import ConfigError
 
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
     say = progress or (lambda stage: None)

@@ -11,7 +11,7 @@ import os
 from collections.abc import Iterator
 
 from auditor.batch.job import WORKER_ERROR, error_row, run_job
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 
 
 def default_workers() -> int:

@@ -137,7 +137,7 @@ def run_job(job) -> dict:
         The outcome columns of :data:`auditor.batch.table.COLUMNS`
         (``verdict`` "pass", "fail" or "error") plus ``log``, ``log_sha256``
         and ``config_hash`` of the job. A log that cannot be audited
-        (:class:`~auditor.errors.AuditorError`, an OS error) gives
+        (:class:`~auditor.core.errors.AuditorError`, an OS error) gives
         ``error_type`` and ``error``; so does an unexpected exception, which
         is a bug in auditor: its ``error_type`` is :data:`INTERNAL_ERROR`
         and its message names the exception. A log
@@ -145,7 +145,7 @@ def run_job(job) -> dict:
         since the row's key would not describe what was audited.
     """
     from auditor.audit import check
-    from auditor.errors import AuditorError
+    from auditor.core.errors import AuditorError
 
     t0 = time.perf_counter()
     key = {"log": job.log, "log_sha256": job.log_sha256, "config_hash": job.config.hash}

@@ -14,7 +14,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 
 #: Extensions of the logs a directory is searched for (case-insensitive).
 LOG_EXTENSIONS = (".tlog", ".bin", ".ulg", ".csv")

@@ -15,7 +15,7 @@ sees half a table.
 from pathlib import Path
 
 from auditor.audit.result import LIMIT_NAMES
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 
 #: Per limit: worst utilisation, its leg (1..6; <NA> for singularity) and time (s).
 LIMIT_COLUMNS = tuple(

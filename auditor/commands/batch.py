@@ -75,7 +75,7 @@ def summary_paths(out, md=None, html=None) -> tuple[Path, Path]:
 
 
 def run(args) -> ExitStatus:
-    from auditor.errors import ConfigError
+    from auditor.core.errors import ConfigError
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(

@@ -53,7 +53,7 @@ def run(args) -> ExitStatus:
     from pathlib import Path
 
     from auditor.commands import set_stage
-    from auditor.errors import FilterDesignError
+    from auditor.core.errors import FilterDesignError
     from auditor.outputs import OutputSet
 
     if args.envelope:
@@ -161,7 +161,7 @@ def _not_the_log(files: dict, log) -> None:
     """Refuse an output path that is the log itself (it would be replaced)."""
     import os
 
-    from auditor.errors import OutputError
+    from auditor.core.errors import OutputError
 
     for o in files.values():
         try:

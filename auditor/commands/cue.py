@@ -39,7 +39,7 @@ def run(args) -> ExitStatus:
     """Cue ``args.input`` and write ``args.out``; events summarised on stdout."""
     import cueing
     from auditor.commands import set_stage
-    from auditor.errors import FilterDesignError
+    from auditor.core.errors import FilterDesignError
     from auditor.logs import read_flight
     from auditor.outputs import OutputSet
     from auditor.platform import load_platform

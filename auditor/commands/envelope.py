@@ -5,7 +5,7 @@ calls to hold the audited flight against the envelope.
 """
 
 from auditor.commands import options
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 from auditor.status import ExitStatus
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")

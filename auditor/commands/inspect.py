@@ -28,7 +28,7 @@ def run(args) -> ExitStatus:
     import json
     import sys
 
-    from auditor.errors import LogFormatError
+    from auditor.core.errors import LogFormatError
     from auditor.logs import inspect_log
 
     try:
@@ -69,8 +69,8 @@ def _cueing_refuses(result) -> str | None:
     import numpy as np
 
     import cueing
-    from auditor.errors import AuditorError
-    from auditor.logs.series import FlightSeries
+    from auditor.core.errors import AuditorError
+    from auditor.core.series import FlightSeries
 
     n = 64
     t = np.arange(n) / float(fs)

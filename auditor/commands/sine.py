@@ -3,7 +3,7 @@
 import re
 
 from auditor.commands import options
-from auditor.errors import ConfigError
+from auditor.core.errors import ConfigError
 from auditor.status import ExitStatus
 
 _UNITS = {"": 1.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "rad": 1.0, "deg": 3.141592653589793 / 180}

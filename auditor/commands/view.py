@@ -40,7 +40,7 @@ def show(path, t_s=None, *, check_file=False) -> ExitStatus:
         try:
             recording.read_properties(path)
         except Exception as e:  # not an rrd at all
-            from auditor.errors import AuditorError
+            from auditor.core.errors import AuditorError
 
             raise AuditorError(f"{path}: not a Rerun recording ({e})") from None
     if not recording.has_display():

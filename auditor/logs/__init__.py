@@ -10,10 +10,10 @@ a log holds without building the series. See ``docs/logs.md``.
 
 from pathlib import Path
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.logs.csvio import read_csv, write_csv
 from auditor.logs.inspection import LogInspection, inspect_log
-from auditor.logs.series import FlightSeries
 from auditor.logs.sniff import detect_format
 from auditor.logs.streams import DEFAULT_RATE_HZ, MIN_FAITHFUL_RATE_HZ
 

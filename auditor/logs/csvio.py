@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from auditor.errors import LogFormatError
-from auditor.logs.series import FlightSeries
+from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 
 COLUMNS = ("t", "roll", "pitch", "yaw", "p", "q", "r", "fx", "fy", "fz")
 

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs.sanity import as_float64, plausible_rows
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick

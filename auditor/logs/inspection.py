@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs.sniff import detect_format
 from auditor.logs.streams import clean_clock, median_rate_hz
 

@@ -18,7 +18,7 @@ from functools import cache
 
 import numpy as np
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 
 _STRUCT_TO_NUMPY = {
     "d": "<f8", "f": "<f4", "Q": "<u8", "q": "<i8", "I": "<u4", "i": "<i4",

@@ -4,7 +4,7 @@ import os
 import stat
 from pathlib import Path
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 DATAFLASH_FMT = b"\xa3\x95\x80"

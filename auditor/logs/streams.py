@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import LogFormatError
-from auditor.logs.series import FlightSeries
+from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.logs.timebase import (
     RESET_S,
     CleanClock,

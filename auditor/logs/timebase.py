@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 
 RESET_S = 1.0
 """A step back in vehicle time larger than this is a reset or stale data; smaller ones are dropped."""

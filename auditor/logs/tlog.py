@@ -44,7 +44,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs.crc import frame_crcs
 from auditor.logs.mavlink_dialect import id_tables, ids_by_name, layouts
 from auditor.logs.sniff import require_regular

@@ -2,8 +2,8 @@
 
 from pathlib import Path
 
-from auditor.errors import LogFormatError
-from auditor.logs.series import FlightSeries
+from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.logs.streams import assemble_series
 from auditor.logs.tlog import TlogFrames, read_tlog_frames
 from auditor.logs.tlog_series import choose_vehicle, tlog_streams

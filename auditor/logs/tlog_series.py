@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
 from auditor.logs.streams import Stream, pick
 from auditor.logs.tlog import TlogFrames, decode

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from auditor.errors import LogFormatError
+from auditor.core.errors import LogFormatError
 from auditor.logs.sanity import as_float64, plausible_rows
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, rpy_from_quaternions

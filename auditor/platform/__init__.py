@@ -2,22 +2,22 @@
 
 - :mod:`~auditor.platform.config`: the platform description (TOML) and the
   embedded Table 1 default;
-- :mod:`~auditor.platform.demand`: a pose trajectory of P in B;
+- :mod:`~auditor.core.demand`: a pose trajectory of P in B;
 - :mod:`~auditor.platform.kinematics`: inverse kinematics, Eqs 1-10;
 - :mod:`~auditor.platform.dynamics`: inverse dynamics, Eqs 11-17;
 - :mod:`~auditor.platform.sine`: the paper's sinusoid analysis, Eq 18;
 - :mod:`~auditor.platform.trajio`: the TRAJ and LEGS CSV formats.
 """
 
+from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.platform.config import Actuator, Payload, Platform, load_platform
-from auditor.platform.demand import PlatformDemand
 from auditor.platform.dynamics import (
     ActuatorLoads,
     eq17_payload,
     inverse_dynamics,
     payload_capacity,
 )
-from auditor.platform.kinematics import LegKinematics, demand_about_point, inverse_kinematics
+from auditor.platform.kinematics import LegKinematics, inverse_kinematics
 
 __all__ = [
     "Actuator",

@@ -4,7 +4,7 @@ A platform file has the tables ``[joints]``, ``[home]``, ``[payload]`` and
 ``[actuator]`` and the top-level keys ``name`` and ``gravity``; the embedded
 default (``table1.toml`` beside this module, the paper's Table 1) documents
 every key. Values are SI unless the key ends in a unit (``_deg``). Unknown
-keys and impossible values raise :class:`~auditor.errors.ConfigError`
+keys and impossible values raise :class:`~auditor.core.errors.ConfigError`
 naming the key.
 """
 
@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ConfigError
-from auditor.validate import frozen
+from auditor.core.errors import ConfigError
+from auditor.core.validate import frozen
 
 DEFAULT_NAME = "table1.toml"
 
@@ -481,7 +481,7 @@ def _limits(t, actuator: Actuator) -> AuditLimits:
 def _check_home(platform: Platform):
     """The home pose must be inside the stroke and away from a singularity."""
     # Local import: kinematics imports this module.
-    from auditor.platform.demand import PlatformDemand
+    from auditor.core.demand import PlatformDemand
     from auditor.platform.kinematics import inverse_kinematics, structure_matrices
 
     demand = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])

@@ -38,10 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ConfigError
+from auditor.core._chunks import map_chunks
+from auditor.core.demand import PlatformDemand
+from auditor.core.errors import ConfigError
 from auditor.platform import vec
-from auditor.platform.chunks import map_chunks
-from auditor.platform.demand import PlatformDemand
 from auditor.platform.kinematics import (
     LegKinematics,
     _kinematics,

@@ -41,19 +41,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ConfigError
-from auditor.platform.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand, demand_about_point
+from auditor.core.errors import ConfigError
 from auditor.platform.dynamics import (
     _solve,
     check_model,
     inverse_dynamics,
     platform_wrench,
 )
-from auditor.platform.kinematics import (
-    demand_about_point,
-    inverse_kinematics,
-    structure_matrices,
-)
+from auditor.platform.kinematics import inverse_kinematics, structure_matrices
 from auditor.platform.sine import DOFS
 
 SCHEMA = "auditor.envelope/1"
@@ -143,7 +139,7 @@ def sine_demands(
         ``phase[j]``). ``t_s`` is only a sample counter: the model does not
         use time, and cycles of different omega share one array.
     """
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
 
     k = np.asarray(dof_index, dtype=int)
     A = np.asarray(amplitude, dtype=float)[:, None]
@@ -720,7 +716,7 @@ def pose_deviations(platform, p_base, rpy, about=None) -> NDArray:
     ndarray, shape (n, 6)
         surge, sway, heave (m, in B, heave positive down), roll, pitch, yaw (rad).
     """
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
 
     c = platform.payload.cg if about is None else np.asarray(about, dtype=float)
     p = np.asarray(p_base, dtype=float)

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor import frames
+from auditor.core import frames
+from auditor.core.demand import PlatformDemand
 from auditor.platform import vec
-from auditor.platform.demand import PlatformDemand
 
 
 def cross(a: NDArray, b: NDArray) -> NDArray:
@@ -91,7 +91,7 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     >>> kin.length.shape
     (1, 6)
     """
-    from auditor.platform.chunks import map_chunks
+    from auditor.core._chunks import map_chunks
 
     return map_chunks(lambda sl: _kinematics(platform, demand.rows(sl)), len(demand))
 
@@ -172,59 +172,3 @@ def structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
     u = tuple(rho[k] - c_base[k] for k in range(3))
     A = np.stack([*s, *vec.cross(u, s)], axis=1)  # rows: force x, y, z, moment x, y, z
     return A, vec.stacked(u)
-
-
-#: Samples per chunk for light pointwise work (fewer, larger chunks than the model's).
-POINTWISE_CHUNK = 16384
-
-
-def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDemand:
-    """Convert a demand given for a point c of the platform to P's origin.
-
-    The paper rotates the platform about the payload CG (its Fig 6). A demand
-    "for point c" gives the position, velocity and acceleration of c in B
-    together with the platform's attitude and its derivatives; P's origin
-    then follows from ``p = c_B - R c`` and its derivatives::
-
-        v = v_c - omega x (R c)
-        a = a_c - alpha x (R c) - omega x (omega x (R c))
-
-    Parameters
-    ----------
-    point_demand : PlatformDemand
-        ``p_base``, ``v_base``, ``a_base`` are those of point c, in B.
-    c_platform : array_like, shape (3,)
-        The point in P coordinates, m.
-
-    Returns
-    -------
-    PlatformDemand
-        The same motion, described by P's origin.
-    """
-    from auditor.platform.chunks import map_chunks
-
-    c = np.asarray(c_platform, dtype=float)
-    d = point_demand
-    # pointwise in time: in cache-sized chunks, on all cores, like the model; the time and the
-    # attitude series are the point's own arrays, not copies (80 B a sample on a long flight)
-    moved = map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
-    return PlatformDemand.trusted(
-        t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **moved
-    )  # fmt: skip
-
-
-def _about_point(d: PlatformDemand, c) -> dict:
-    """:func:`demand_about_point`'s position, velocity and acceleration on one chunk (unchecked: see
-    PlatformDemand.rows)."""
-    trig = frames.EulerTrig(d.rpy)
-    omega, alpha, rc = frames.rotate(
-        trig,
-        frames.body_rates_from_euler_rates(trig, d.rpy_rate),
-        frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
-        c,
-    )
-    return {
-        "p_base": d.p_base - rc,
-        "v_base": d.v_base - cross(omega, rc),
-        "a_base": d.a_base - cross(alpha, rc) - cross(omega, cross(omega, rc)),
-    }

@@ -17,10 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ConfigError
-from auditor.platform.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand, demand_about_point
+from auditor.core.errors import ConfigError
 from auditor.platform.dynamics import inverse_dynamics
-from auditor.platform.kinematics import demand_about_point
 
 DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
@@ -69,7 +68,7 @@ def sine_demand(
     if k < 3:
         return PlatformDemand(t, x[:, :3], x[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
     c = platform.payload.cg if about is None else np.asarray(about, dtype=float)
-    from auditor.frames import matrices_from_rpy
+    from auditor.core.frames import matrices_from_rpy
 
     c_home = platform.home[:3] + matrices_from_rpy(platform.home[None, 3:])[0] @ c
     point = PlatformDemand(t, np.tile(c_home, (samples, 1)), x[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])

@@ -13,8 +13,8 @@ platform away from the base) and ``cond`` (Eq 15's condition number).
 import numpy as np
 import pandas as pd
 
-from auditor.errors import LogFormatError
-from auditor.platform.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand
+from auditor.core.errors import LogFormatError
 
 POSE = ["x", "y", "z", "roll", "pitch", "yaw"]
 VEL = ["vx", "vy", "vz", "roll_rate", "pitch_rate", "yaw_rate"]

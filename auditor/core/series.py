@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ShapeError
-from auditor.validate import check_array, check_times, frozen
+from auditor.core.errors import ShapeError
+from auditor.core.validate import check_array, check_times, frozen
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.validate import check_array, check_times, frozen
+from auditor.core import frames
+from auditor.core._chunks import map_chunks
+from auditor.core.validate import check_array, check_times, frozen
 
 
 @dataclass(frozen=True)
@@ -75,3 +77,64 @@ class PlatformDemand:
         r = np.broadcast_to(np.asarray(rpy, dtype=float), (t.shape[0], 3))
         z = np.zeros((t.shape[0], 3))
         return cls(t, p, r, z, z, z, z)
+
+
+#: Samples per chunk for light pointwise work (fewer, larger chunks than the model's).
+POINTWISE_CHUNK = 16384
+
+
+def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDemand:
+    """Convert a demand given for a point c of the platform to P's origin.
+
+    The paper rotates the platform about the payload CG (its Fig 6). A demand
+    "for point c" gives the position, velocity and acceleration of c in B
+    together with the platform's attitude and its derivatives; P's origin
+    then follows from ``p = c_B - R c`` and its derivatives::
+
+        v = v_c - omega x (R c)
+        a = a_c - alpha x (R c) - omega x (omega x (R c))
+
+    Parameters
+    ----------
+    point_demand : PlatformDemand
+        ``p_base``, ``v_base``, ``a_base`` are those of point c, in B.
+    c_platform : array_like, shape (3,)
+        The point in P coordinates, m.
+
+    Returns
+    -------
+    PlatformDemand
+        The same motion, described by P's origin.
+    """
+    c = np.asarray(c_platform, dtype=float)
+    d = point_demand
+    # pointwise in time: in cache-sized chunks, on all cores, like the model; the time and the
+    # attitude series are the point's own arrays, not copies (80 B a sample on a long flight)
+    moved = map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
+    return PlatformDemand.trusted(
+        t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **moved
+    )  # fmt: skip
+
+
+def _about_point(d: PlatformDemand, c) -> dict:
+    """:func:`demand_about_point`'s position, velocity and acceleration on one chunk (unchecked: see
+    PlatformDemand.rows)."""
+    trig = frames.EulerTrig(d.rpy)
+    omega, alpha, rc = frames.rotate(
+        trig,
+        frames.body_rates_from_euler_rates(trig, d.rpy_rate),
+        frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
+        c,
+    )
+    return {
+        "p_base": d.p_base - rc,
+        "v_base": d.v_base - _cross(omega, rc),
+        "a_base": d.a_base - _cross(alpha, rc) - _cross(omega, _cross(omega, rc)),
+    }
+
+
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    """Row-wise cross product of (n, 3) arrays (np.cross, without its checks)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)

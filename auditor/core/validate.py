@@ -7,7 +7,7 @@ variable was wrong without a traceback.
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.errors import ShapeError
+from auditor.core.errors import ShapeError
 
 
 def check_array(x, name: str, shape: tuple) -> NDArray[np.float64]:
