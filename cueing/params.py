@@ -25,6 +25,7 @@ from importlib import resources
 from pathlib import Path
 
 from auditor.core.errors import ConfigError
+from auditor.core.validate import check_number
 
 MODES = ("classical", "attitude_replay")
 
@@ -48,20 +49,8 @@ def _axes(value, key: str, *, minimum=None, strict=False, maximum=None) -> tuple
 
 
 def _number(value, key: str, *, minimum=None, strict=False, maximum=None) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"expected a number, got {value!r}, for `{key}`")
-    try:
-        v = float(value)
-    except OverflowError:  # an integer beyond any float
-        v = math.inf
-    if not math.isfinite(v) or abs(v) > ABSURD:
-        raise ConfigError(f"expected a finite number of sane size (|x| <= {ABSURD:g}), got {value!r}, for `{key}`")
-    if minimum is not None and (v < minimum or (strict and v == minimum)):
-        rel = ">" if strict else ">="
-        raise ConfigError(f"expected a value {rel} {minimum:g}, got {v:g}, for `{key}`")
-    if maximum is not None and v > maximum:
-        raise ConfigError(f"expected a value <= {maximum:g}, got {v:g}, for `{key}`")
-    return v
+    """A finite number of sane size (``|x| <= ABSURD``) within the given limits."""
+    return check_number(value, key, minimum=minimum, strict=strict, maximum=maximum, bound=ABSURD)
 
 
 @dataclass(frozen=True)
@@ -275,9 +264,10 @@ class CueingParams:
 # --- reading ---------------------------------------------------------------
 
 # Per field: (kind, options) where kind is "axes", "number", "int", "bool".
-_POSITIVE = {"minimum": 0.0, "strict": True}
-_NONNEG = {"minimum": 0.0}
-_SCHEMA = {
+_POSITIVE: dict[str, object] = {"minimum": 0.0, "strict": True}
+_NONNEG: dict[str, object] = {"minimum": 0.0}
+#: Each section: its dataclass, and each key's kind (see :data:`_CONVERTERS`) and options.
+_SCHEMA: dict[str, tuple[type, dict[str, tuple[str, dict[str, object]]]]] = {
     "reference": (ReferenceParams, {"offset_body_m": ("axes", {})}),
     "scale": (ScaleParams, {k: ("axes", _NONNEG) for k in ("specific_force", "body_rate", "attitude")}),
     "limits": (
@@ -327,35 +317,53 @@ _SCHEMA = {
 _TOP = ("mode", "name", "source", "notes")
 
 
+def _fraction(value, key: str) -> float:
+    v = _number(value, key, minimum=0.0, strict=True)
+    if v >= 1.0:
+        raise ConfigError(f"expected a value in (0, 1), got {v:g}, for `{key}`")
+    return v
+
+
+def _angle(value, key: str) -> float:
+    v = _number(value, key, minimum=0.0, strict=True)
+    if v >= 90.0:
+        raise ConfigError(f"expected an angle in (0, 90) deg, got {v:g}, for `{key}`")
+    return v
+
+
+def _angles(value, key: str) -> tuple:
+    vs = _axes(value, key, minimum=0.0, strict=True)
+    if max(vs) >= 90.0:
+        raise ConfigError(f"expected angles in (0, 90) deg, got {list(vs)}, for `{key}`")
+    return vs
+
+
+def _bool(value, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"expected true or false, got {value!r}, for `{key}`")
+    return value
+
+
+def _order(value, key: str) -> int:
+    if isinstance(value, bool) or value not in (1, 2):
+        raise ConfigError(f"expected 1 or 2, got {value!r}, for `{key}`")
+    return int(value)
+
+
+#: The converter of each kind of value in :data:`_SCHEMA`: ``(value, key, **opts) -> value``.
+_CONVERTERS = {
+    "axes": _axes,
+    "number": _number,
+    "fraction": _fraction,
+    "angle": _angle,
+    "angles": _angles,
+    "bool": _bool,
+    "order": _order,
+}
+
+
 def _convert(kind: str, opts: dict, value, key: str):
-    if kind == "axes":
-        return _axes(value, key, **opts)
-    if kind == "number":
-        return _number(value, key, **opts)
-    if kind == "fraction":
-        v = _number(value, key, minimum=0.0, strict=True)
-        if v >= 1.0:
-            raise ConfigError(f"expected a value in (0, 1), got {v:g}, for `{key}`")
-        return v
-    if kind == "angle":
-        v = _number(value, key, minimum=0.0, strict=True)
-        if v >= 90.0:
-            raise ConfigError(f"expected an angle in (0, 90) deg, got {v:g}, for `{key}`")
-        return v
-    if kind == "angles":
-        vs = _axes(value, key, minimum=0.0, strict=True)
-        if max(vs) >= 90.0:
-            raise ConfigError(f"expected angles in (0, 90) deg, got {list(vs)}, for `{key}`")
-        return vs
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"expected true or false, got {value!r}, for `{key}`")
-        return value
-    if kind == "order":
-        if isinstance(value, bool) or value not in (1, 2):
-            raise ConfigError(f"expected 1 or 2, got {value!r}, for `{key}`")
-        return int(value)
-    raise AssertionError(kind)
+    return _CONVERTERS[kind](value, key, **opts)
 
 
 def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:

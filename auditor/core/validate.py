@@ -4,10 +4,12 @@ Messages read "expected X, got Y, for `name`", so the caller learns which
 variable was wrong without a traceback.
 """
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.core.errors import ShapeError
+from auditor.core.errors import ConfigError, ShapeError
 
 
 def check_array(x, name: str, shape: tuple) -> NDArray[np.float64]:
@@ -50,3 +52,56 @@ def check_times(t, name: str = "t_s") -> NDArray[np.float64]:
     if t.shape[0] and np.any(np.diff(t) <= 0):
         raise ShapeError(f"expected strictly increasing times, got a step back or a repeat, for `{name}`")
     return t
+
+
+def check_number(
+    value: object,
+    name: str,
+    *,
+    minimum: float | None = None,
+    strict: bool = False,
+    maximum: float | None = None,
+    bound: float = 1e12,
+    beyond: str = "any sane value",
+) -> float:
+    """Return ``value`` as a finite float within the given limits.
+
+    The one validator of a configured number (platform and cueing files,
+    options): booleans, strings and integers beyond any float are refused.
+
+    Parameters
+    ----------
+    value : object
+        The value read (e.g. from TOML).
+    name : str
+        The key or option, named in the message (e.g. ``payload.mass``).
+    minimum : float, optional
+        Smallest allowed value (excluded when ``strict``).
+    maximum : float, optional
+        Largest allowed value.
+    bound : float
+        Largest allowed magnitude: a value beyond is a typo or hostile.
+    beyond : str
+        What a value above ``bound`` is beyond, for the message.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``name``: "`name` must be a finite number, got ...",
+        "`name` = v is beyond ...", "`name` must be > m, got v".
+    """
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"`{name}` must be a finite number, got {value!r}")
+    try:
+        f = float(value)
+    except OverflowError:  # an integer beyond any float
+        f = math.inf
+    if not math.isfinite(f):
+        raise ConfigError(f"`{name}` must be a finite number, got {value!r}")
+    if abs(f) > bound:
+        raise ConfigError(f"`{name}` = {f:g} is beyond {beyond} (|value| <= {bound:g})")
+    if minimum is not None and (f <= minimum if strict else f < minimum):
+        raise ConfigError(f"`{name}` must be {'>' if strict else '>='} {minimum:g}, got {f:g}")
+    if maximum is not None and f > maximum:
+        raise ConfigError(f"`{name}` must be <= {maximum:g}, got {f:g}")
+    return f

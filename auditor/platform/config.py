@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.errors import ConfigError
-from auditor.core.validate import frozen
+from auditor.core.validate import check_number, frozen
 
 DEFAULT_NAME = "table1.toml"
 
@@ -278,27 +278,14 @@ ABSURD = 1e12
 
 
 def _number(table, key, prefix, default=None, minimum=None, strict=False, bound=ABSURD) -> float:
-    """A finite number with ``|v| <= bound`` (and ``>= minimum``, or ``>`` if strict)."""
+    """``table[key]`` (or ``default``) as a finite number with ``|v| <= bound``
+    (and ``>= minimum``, or ``>`` if strict); errors name ``prefix.key``."""
     full = f"{prefix}.{key}" if prefix else key
     if key not in table:
         if default is None:
             raise ConfigError(f"missing key `{full}`")
         return float(default)
-    v = table[key]
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        raise ConfigError(f"`{full}` must be a finite number, got {v!r}")
-    try:
-        f = float(v)
-    except OverflowError:  # an integer beyond any float
-        f = float("inf")
-    if not np.isfinite(f):
-        raise ConfigError(f"`{full}` must be a finite number, got {v!r}")
-    if abs(f) > bound:
-        raise ConfigError(f"`{full}` = {f:g} is beyond any real platform (|value| <= {bound:g})")
-    if minimum is not None and (f <= minimum if strict else f < minimum):
-        op = ">" if strict else ">="
-        raise ConfigError(f"`{full}` must be {op} {minimum}, got {v}")
-    return f
+    return check_number(table[key], full, minimum=minimum, strict=strict, bound=bound, beyond="any real platform")
 
 
 def _vector(table, key, prefix, shape, bound=ABSURD) -> NDArray:
