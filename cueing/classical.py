@@ -30,13 +30,15 @@ sample, so the platform starts at home. A flight with gaps restarts all of
 this at the first sample after each gap (:mod:`cueing.segments`).
 """
 
-import numpy as np
+from dataclasses import dataclass
 
-from auditor.core._chunks import map_chunks
-from auditor.core.demand import POINTWISE_CHUNK, PlatformDemand, demand_about_point
-from auditor.core.frames import euler_rates_from_body_rates, matrices_from_rpy, rotate
+import numpy as np
+from numpy.typing import NDArray
+
+from auditor.core.demand import PlatformDemand, demand_about_point
+from auditor.core.frames import euler_rates_from_body_rates, point_in_base
 from auditor.core.series import FlightSeries
-from cueing import filters
+from cueing import _fast, filters
 from cueing.layout import Layout, gradient, unwrap
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
@@ -120,21 +122,47 @@ def _scaled_specific_force(flight, params, fs, events, layout):
     return f_1g + dev_l
 
 
+@dataclass(frozen=True)
+class _Channel:
+    """One channel's motion, (n, 3) each: angle or position, its rate and acceleration."""
+
+    x: NDArray
+    rate: NDArray
+    acc: NDArray
+
+
 def _finish(
-    flight, params, home, c, tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, rot_r, rot_a, events, loop_steps, mode, layout
-):
-    R_home = matrices_from_rpy(home[None, 3:])[0]
-    c_home = home[:3] + R_home @ c
-    rpy = home[3:] + tilt + rot
+    flight: FlightSeries,
+    home: NDArray,
+    c: NDArray,
+    *,
+    translation: _Channel,
+    tilt: _Channel,
+    rotation: _Channel,
+    events: EventLog,
+    loop_steps: int,
+    mode: str,
+    layout: Layout | None,
+) -> CueResult:
+    """The demand of P's origin from the three channels, and the result."""
+    tr = translation
+    rpy = home[3:] + tilt.x + rotation.x
     # the cue is for the reference point c; the platform model wants P's origin
-    point = PlatformDemand(flight.t_s, c_home + tr, rpy, tr_v, tilt_r + rot_r, tr_a, tilt_a + rot_a)
-    demand = demand_about_point(point, c)
+    point = PlatformDemand(
+        flight.t_s,
+        point_in_base(home, c) + tr.x,
+        rpy,
+        tr.rate,
+        tilt.rate + rotation.rate,
+        tr.acc,
+        tilt.acc + rotation.acc,
+    )
     return CueResult(
-        demand=demand,
+        demand=demand_about_point(point, c),
         events=tuple(events.events),
-        translation=tr,
-        tilt=tilt,
-        rotation=rot,
+        translation=tr.x,
+        tilt=tilt.x,
+        rotation=rotation.x,
         mode=mode,
         loop_steps=loop_steps,
         warnings=(),
@@ -232,29 +260,22 @@ def classical_washout(
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
-    a_in = map_chunks(lambda sl, att=att, f_s=f_s: rotate(att[sl], f_s[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
+    a_in = _fast.rotated(att, f_s) + G_BASE
     del att, f_s
     tr, tr_v, tr_a = _translation(params, a_in, fs, layout)
     del a_in
 
     return _finish(
         flight,
-        params,
         home,
         c,
-        tr,
-        tr_v,
-        tr_a,
-        tilt,
-        tilt_r,
-        tilt_a,
-        rot,
-        rot_r,
-        rot_a,
-        events,
-        loop_steps,
-        "classical",
-        layout,
+        translation=_Channel(tr, tr_v, tr_a),
+        tilt=_Channel(tilt, tilt_r, tilt_a),
+        rotation=_Channel(rot, rot_r, rot_a),
+        events=events,
+        loop_steps=loop_steps,
+        mode="classical",
+        layout=layout,
     )
 
 
@@ -326,7 +347,7 @@ def attitude_replay(
     f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)
     level = flight.rpy.copy()
     level[:, 2] = 0.0
-    a_h = map_chunks(lambda sl: rotate(level[sl], f_ref[sl])[0], n, chunk=POINTWISE_CHUNK) + G_BASE
+    a_h = _fast.rotated(level, f_ref) + G_BASE
     a_s = np.asarray(params.scale.specific_force) * a_h
     a_lim = np.asarray(params.limits.specific_force_m_s2)
     a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)
@@ -335,5 +356,14 @@ def attitude_replay(
     tr, tr_v, tr_a = _translation(params, a_l, fs, layout)
     z = np.zeros((n, 3))
     return _finish(
-        flight, params, home, c, tr, tr_v, tr_a, z, z, z, rot, rot_r, rot_a, events, 0, "attitude_replay", layout
+        flight,
+        home,
+        c,
+        translation=_Channel(tr, tr_v, tr_a),
+        tilt=_Channel(z, z, z),
+        rotation=_Channel(rot, rot_r, rot_a),
+        events=events,
+        loop_steps=0,
+        mode="attitude_replay",
+        layout=layout,
     )

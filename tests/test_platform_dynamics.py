@@ -289,7 +289,7 @@ def test_condition_bounds_hold_and_certification_keeps_pass_fail(platform):
     assert np.all(bound >= exact.condition * (1 - 1e-12))
     assert 0.0 < np.isfinite(bound).mean() < 1.0  # near home the bound is finite; far out, not
     thr = float(np.median(exact.condition))  # both sides of the threshold occur
-    fast = inverse_dynamics(platform, demand, condition=thr)
+    fast = inverse_dynamics(platform, demand, certify_below=thr)
     assert np.all(fast.condition >= exact.condition * (1 - 1e-12))
     np.testing.assert_array_equal(fast.condition > thr, exact.condition > thr)
     np.testing.assert_array_equal(fast.force, exact.force)

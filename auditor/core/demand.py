@@ -3,10 +3,10 @@
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from auditor.core import frames
-from auditor.core._chunks import map_chunks
+from auditor.core import _chunks, frames
+from auditor.core.errors import ShapeError
 from auditor.core.validate import check_array, check_times, frozen
 
 
@@ -41,7 +41,7 @@ class PlatformDemand:
     a_base: NDArray[np.float64]
     rpy_acc: NDArray[np.float64]
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         t = check_times(self.t_s)
         n = t.shape[0]
         object.__setattr__(self, "t_s", frozen(t))
@@ -51,22 +51,37 @@ class PlatformDemand:
     def __len__(self) -> int:
         return self.t_s.shape[0]
 
-    def rows(self, idx) -> "PlatformDemand":
-        """The samples ``idx``, increasing (a slice gives views, indices copies).
+    def rows(self, idx: slice | NDArray) -> "PlatformDemand":
+        """The samples ``idx``: a slice (views) or increasing indices (copies).
 
-        Not validated again: rows of a valid demand are one (this runs once
-        per chunk of every model run, where validation would cost more than
-        some chunks' arithmetic).
+        Rows of a valid demand are one, so they are not checked again (this
+        runs once per chunk of every model run): only the indices are, for
+        increasing order. The arrays are read-only like the demand's.
+
+        Raises
+        ------
+        ShapeError
+            If ``idx`` is a slice with a negative step, or indices that do not
+            increase.
         """
-        return PlatformDemand.trusted(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
+        if isinstance(idx, slice):
+            if idx.step is not None and idx.step <= 0:
+                raise ShapeError("expected a slice with a positive step, for `idx`")
+        else:
+            idx = np.asarray(idx)
+            if idx.dtype == bool:
+                idx = np.flatnonzero(idx)
+            if idx.ndim != 1 or np.any(np.diff(idx) <= 0):
+                raise ShapeError("expected increasing sample indices, for `idx`")
+        return self._valid(**{f: getattr(self, f)[idx] for f in self.__dataclass_fields__})
 
     @classmethod
-    def trusted(cls, **fields) -> "PlatformDemand":
-        """A demand from arrays known to be valid (computed from a valid
-        one), without the checks of the constructor."""
+    def _valid(cls, **fields: NDArray) -> "PlatformDemand":
+        """A demand from arrays already checked (read-only views of a valid
+        demand's, or validated by the caller): frozen, not checked again."""
         out = object.__new__(cls)
         for name in cls.__dataclass_fields__:
-            object.__setattr__(out, name, fields[name])
+            object.__setattr__(out, name, frozen(fields[name]))
         return out
 
     @classmethod
@@ -79,11 +94,7 @@ class PlatformDemand:
         return cls(t, p, r, z, z, z, z)
 
 
-#: Samples per chunk for light pointwise work (fewer, larger chunks than the model's).
-POINTWISE_CHUNK = 16384
-
-
-def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDemand:
+def demand_about_point(point_demand: PlatformDemand, c_platform: ArrayLike) -> PlatformDemand:
     """Convert a demand given for a point c of the platform to P's origin.
 
     The paper rotates the platform about the payload CG (its Fig 6). A demand
@@ -104,37 +115,33 @@ def demand_about_point(point_demand: PlatformDemand, c_platform) -> PlatformDema
     Returns
     -------
     PlatformDemand
-        The same motion, described by P's origin.
+        The same motion, described by P's origin. Its time and attitude
+        series are the point demand's own (read-only) arrays; the three new
+        ones are checked (finite) once, here, where they are made.
     """
-    c = np.asarray(c_platform, dtype=float)
+    c = check_array(c_platform, "c_platform", (3,))
     d = point_demand
-    # pointwise in time: in cache-sized chunks, on all cores, like the model; the time and the
-    # attitude series are the point's own arrays, not copies (80 B a sample on a long flight)
-    moved = map_chunks(lambda sl: _about_point(d.rows(sl), c), len(d), chunk=POINTWISE_CHUNK)
-    return PlatformDemand.trusted(
-        t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **moved
-    )  # fmt: skip
+    # pointwise in time: in cache-sized chunks, on all cores, like the model
+    p, v, a = _chunks.about_point(d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base, c)
+    n = len(d)
+    new = {k: check_array(x, k, (n, 3)) for k, x in (("p_base", p), ("v_base", v), ("a_base", a))}
+    return PlatformDemand._valid(t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **new)
 
 
-def _about_point(d: PlatformDemand, c) -> dict:
-    """:func:`demand_about_point`'s position, velocity and acceleration on one chunk (unchecked: see
-    PlatformDemand.rows)."""
-    trig = frames.EulerTrig(d.rpy)
-    omega, alpha, rc = frames.rotate(
-        trig,
-        frames.body_rates_from_euler_rates(trig, d.rpy_rate),
-        frames.body_accelerations_from_euler(trig, d.rpy_rate, d.rpy_acc),
-        c,
-    )
-    return {
-        "p_base": d.p_base - rc,
-        "v_base": d.v_base - _cross(omega, rc),
-        "a_base": d.a_base - _cross(alpha, rc) - _cross(omega, _cross(omega, rc)),
-    }
+def _about_point_reference(d: PlatformDemand, c: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """:func:`demand_about_point`'s p, v, a written plainly: the oracle of its
+    chunked kernel (``auditor.core._chunks.about_point``) in the tests.
 
+    With ``rc = R c`` (Eq 2), ``omega = R omega_P`` and ``alpha = R alpha_P``
+    in B (Eqs 8 and its derivative)::
 
-def _cross(a: NDArray, b: NDArray) -> NDArray:
-    """Row-wise cross product of (n, 3) arrays (np.cross, without its checks)."""
-    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
-    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+        p = c_B - rc,  v = v_c - omega x rc,  a = a_c - alpha x rc - omega x (omega x rc)
+    """
+    R = frames.matrices_from_rpy(d.rpy)
+    omega = np.einsum("nij,nj->ni", R, frames.body_rates_from_euler_rates(d.rpy, d.rpy_rate))
+    alpha = np.einsum("nij,nj->ni", R, frames.body_accelerations_from_euler(d.rpy, d.rpy_rate, d.rpy_acc))
+    rc = R @ c
+    p = d.p_base - rc
+    v = d.v_base - np.cross(omega, rc)
+    a = d.a_base - np.cross(alpha, rc) - np.cross(omega, np.cross(omega, rc))
+    return p, v, a

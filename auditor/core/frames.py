@@ -20,7 +20,7 @@ several calls.
 from functools import cached_property
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 
 class EulerTrig:
@@ -41,7 +41,7 @@ class EulerTrig:
         ``(cos, sin)`` of each angle, shape ``rpy.shape[:-1]``.
     """
 
-    def __init__(self, rpy: NDArray):
+    def __init__(self, rpy: ArrayLike):
         self.rpy = np.asarray(rpy, dtype=float)
         self.shape = self.rpy.shape
 
@@ -58,17 +58,22 @@ class EulerTrig:
         return np.cos(self.rpy[..., 2]), np.sin(self.rpy[..., 2])
 
 
-def euler_trig(rpy) -> EulerTrig:
+#: Attitudes as the functions here take them: ZYX Euler angles ``rpy``, shape
+#: (n, 3) in rad, or an :class:`EulerTrig` of them (sines and cosines computed once).
+Attitude = NDArray | EulerTrig
+
+
+def euler_trig(rpy: "Attitude | ArrayLike") -> EulerTrig:
     """``rpy`` as an :class:`EulerTrig` (returned as is if it is one)."""
     return rpy if isinstance(rpy, EulerTrig) else EulerTrig(rpy)
 
 
-def matrices_from_rpy(rpy: NDArray) -> NDArray:
+def matrices_from_rpy(rpy: Attitude) -> NDArray:
     """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)`` (paper Eq 2).
 
     Parameters
     ----------
-    rpy : ndarray, shape (n, 3)
+    rpy : ndarray, shape (n, 3), or EulerTrig
         Roll, pitch, yaw in rad.
 
     Returns
@@ -76,9 +81,9 @@ def matrices_from_rpy(rpy: NDArray) -> NDArray:
     R : ndarray, shape (n, 3, 3)
         Maps body (P) coordinates to reference (B) coordinates.
     """
-    rpy = euler_trig(rpy)
-    R = np.empty(rpy.shape[:-1] + (3, 3))
-    for i, row in enumerate(_rotation_rows(rpy)):
+    trig = euler_trig(rpy)
+    R = np.empty(trig.shape[:-1] + (3, 3))
+    for i, row in enumerate(_rotation_rows(trig)):
         for j, entry in enumerate(row):
             R[..., i, j] = entry
     return R
@@ -97,7 +102,7 @@ def _rotation_rows(trig: EulerTrig) -> tuple:
     )
 
 
-def rotate(rpy: NDArray, *vectors: NDArray) -> tuple[NDArray, ...]:
+def rotate(rpy: Attitude, *vectors: NDArray) -> tuple[NDArray, ...]:
     """``R(rpy) v`` for each of ``vectors``, without forming the matrices.
 
     The same rotation as :func:`matrices_from_rpy` (body/P coordinates to
@@ -117,35 +122,35 @@ def rotate(rpy: NDArray, *vectors: NDArray) -> tuple[NDArray, ...]:
     tuple of ndarray, shape (n, 3)
         Each vector in reference (B) coordinates, in the order given.
     """
-    rpy = euler_trig(rpy)
-    rows = _rotation_rows(rpy)
+    trig = euler_trig(rpy)
+    rows = _rotation_rows(trig)
     out = []
     for v in vectors:
         v = np.asarray(v, dtype=float)
         x, y, z = (v[..., 0], v[..., 1], v[..., 2])
-        r = np.empty(rpy.shape)
+        r = np.empty(trig.shape)
         for i, (a, b, c) in enumerate(rows):
             r[:, i] = a * x + b * y + c * z
         out.append(r)
     return tuple(out)
 
 
-def rate_matrices_from_rpy(rpy: NDArray) -> NDArray:
+def rate_matrices_from_rpy(rpy: Attitude) -> NDArray:
     """The matrices E of Eq 8, ``omega_body = E(rpy) rpy_rate``.
 
     Parameters
     ----------
-    rpy : ndarray, shape (n, 3)
+    rpy : ndarray, shape (n, 3), or EulerTrig
         Roll, pitch, yaw in rad.
 
     Returns
     -------
     E : ndarray, shape (n, 3, 3)
     """
-    rpy = euler_trig(rpy)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
-    E = np.zeros(rpy.shape[:-1] + (3, 3))
+    trig = euler_trig(rpy)
+    cf, sf = trig.roll
+    ct, st = trig.pitch
+    E = np.zeros(trig.shape[:-1] + (3, 3))
     E[..., 0, 0] = 1.0
     E[..., 0, 2] = -st
     E[..., 1, 1] = cf
@@ -155,12 +160,12 @@ def rate_matrices_from_rpy(rpy: NDArray) -> NDArray:
     return E
 
 
-def body_rates_from_euler_rates(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
+def body_rates_from_euler_rates(rpy: Attitude, rpy_rate: NDArray) -> NDArray:
     """Body angular rates from Euler-angle rates (Eq 8).
 
     Parameters
     ----------
-    rpy : ndarray, shape (n, 3)
+    rpy : ndarray, shape (n, 3), or EulerTrig
         Roll, pitch, yaw in rad.
     rpy_rate : ndarray, shape (n, 3)
         Their time derivatives in rad/s.
@@ -170,10 +175,10 @@ def body_rates_from_euler_rates(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     omega_body : ndarray, shape (n, 3)
         (p, q, r) in rad/s, body frame.
     """
-    rpy = euler_trig(rpy)
+    trig = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
+    cf, sf = trig.roll
+    ct, st = trig.pitch
     return np.stack(
         [
             d[..., 0] - st * d[..., 2],
@@ -184,7 +189,7 @@ def body_rates_from_euler_rates(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     )
 
 
-def euler_rates_from_body_rates(rpy: NDArray, omega_body: NDArray) -> NDArray:
+def euler_rates_from_body_rates(rpy: Attitude, omega_body: NDArray) -> NDArray:
     """Euler-angle rates from body angular rates (Eq 9).
 
     Singular at pitch = +-90 deg, where yaw and roll rates are not defined;
@@ -192,7 +197,7 @@ def euler_rates_from_body_rates(rpy: NDArray, omega_body: NDArray) -> NDArray:
 
     Parameters
     ----------
-    rpy : ndarray, shape (n, 3)
+    rpy : ndarray, shape (n, 3), or EulerTrig
         Roll, pitch, yaw in rad.
     omega_body : ndarray, shape (n, 3)
         (p, q, r) in rad/s, body frame.
@@ -202,10 +207,10 @@ def euler_rates_from_body_rates(rpy: NDArray, omega_body: NDArray) -> NDArray:
     rpy_rate : ndarray, shape (n, 3)
         In rad/s.
     """
-    rpy = euler_trig(rpy)
+    trig = euler_trig(rpy)
     w = np.asarray(omega_body, dtype=float)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
+    cf, sf = trig.roll
+    ct, st = trig.pitch
     tt = st / ct
     q_r = sf * w[..., 1] + cf * w[..., 2]
     return np.stack(
@@ -214,7 +219,7 @@ def euler_rates_from_body_rates(rpy: NDArray, omega_body: NDArray) -> NDArray:
     )
 
 
-def rate_matrix_derivatives(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
+def rate_matrix_derivatives(rpy: Attitude, rpy_rate: NDArray) -> NDArray:
     """Time derivative of Eq 8's matrix E along a trajectory.
 
     Parameters
@@ -227,12 +232,12 @@ def rate_matrix_derivatives(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     E_dot : ndarray, shape (n, 3, 3)
         In 1/s.
     """
-    rpy = euler_trig(rpy)
+    trig = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
+    cf, sf = trig.roll
+    ct, st = trig.pitch
     fd, td = d[..., 0], d[..., 1]
-    Ed = np.zeros(rpy.shape[:-1] + (3, 3))
+    Ed = np.zeros(trig.shape[:-1] + (3, 3))
     Ed[..., 0, 2] = -ct * td
     Ed[..., 1, 1] = -sf * fd
     Ed[..., 1, 2] = cf * ct * fd - sf * st * td
@@ -241,7 +246,7 @@ def rate_matrix_derivatives(rpy: NDArray, rpy_rate: NDArray) -> NDArray:
     return Ed
 
 
-def body_accelerations_from_euler(rpy: NDArray, rpy_rate: NDArray, rpy_acc: NDArray) -> NDArray:
+def body_accelerations_from_euler(rpy: Attitude, rpy_rate: NDArray, rpy_acc: NDArray) -> NDArray:
     """Body angular acceleration ``d(omega_body)/dt`` from Euler derivatives.
 
     ``alpha_body = E rpy_acc + E_dot rpy_rate`` (the derivative of Eq 8).
@@ -253,11 +258,11 @@ def body_accelerations_from_euler(rpy: NDArray, rpy_rate: NDArray, rpy_acc: NDAr
     alpha_body : ndarray, shape (n, 3)
         In rad/s^2, body frame.
     """
-    rpy = euler_trig(rpy)
+    trig = euler_trig(rpy)
     d = np.asarray(rpy_rate, dtype=float)
     dd = np.asarray(rpy_acc, dtype=float)
-    cf, sf = rpy.roll
-    ct, st = rpy.pitch
+    cf, sf = trig.roll
+    ct, st = trig.pitch
     fd, td, pd = d[..., 0], d[..., 1], d[..., 2]
     # E rpy_acc + E_dot rpy_rate, written out (E and E_dot as in the functions above)
     yaw_term = sf * ct * dd[..., 2] + (cf * ct * fd - sf * st * td) * pd
@@ -271,7 +276,7 @@ def body_accelerations_from_euler(rpy: NDArray, rpy_rate: NDArray, rpy_acc: NDAr
     )
 
 
-def euler_accelerations_from_body(rpy: NDArray, rpy_rate: NDArray, alpha_body: NDArray) -> NDArray:
+def euler_accelerations_from_body(rpy: Attitude, rpy_rate: NDArray, alpha_body: NDArray) -> NDArray:
     """Euler-angle accelerations from the body angular acceleration.
 
     Inverts :func:`body_accelerations_from_euler`:
@@ -285,3 +290,25 @@ def euler_accelerations_from_body(rpy: NDArray, rpy_rate: NDArray, alpha_body: N
     Ed = rate_matrix_derivatives(rpy, rpy_rate)
     rhs = np.asarray(alpha_body, dtype=float) - np.einsum("nij,nj->ni", Ed, rpy_rate)
     return euler_rates_from_body_rates(rpy, rhs)
+
+
+def point_in_base(pose: ArrayLike, c_body: ArrayLike) -> NDArray:
+    """Where a point of the body is, in the reference frame, at one pose.
+
+    ``p + R(rpy) c`` for ``pose = (x, y, z, roll, pitch, yaw)`` (m, rad):
+    e.g. the payload CG at the platform's home pose.
+
+    Parameters
+    ----------
+    pose : array_like, shape (6,)
+        Position (m) and ZYX Euler angles (rad) of the body in the reference frame.
+    c_body : array_like, shape (3,)
+        The point in body coordinates, m.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The point in reference coordinates, m.
+    """
+    pose = np.asarray(pose, dtype=float)
+    return pose[:3] + matrices_from_rpy(pose[None, 3:])[0] @ np.asarray(c_body, dtype=float)

@@ -10,14 +10,18 @@ naming the key.
 
 import tomllib
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
+from auditor.core.frames import point_in_base
 from auditor.core.validate import check_number, frozen
+from auditor.platform.kinematics import LegKinematics, inverse_kinematics, structure_matrices
 
 DEFAULT_NAME = "table1.toml"
 
@@ -150,6 +154,37 @@ class Platform:
     def __post_init__(self):
         for k in ("base_joints", "platform_joints", "home"):
             object.__setattr__(self, k, frozen(np.array(getattr(self, k), dtype=float)))
+
+    @cached_property
+    def home_demand(self) -> PlatformDemand:
+        """The platform at rest at its home pose: one sample at t = 0 s."""
+        return PlatformDemand.static([0.0], self.home[:3], self.home[3:])
+
+    @cached_property
+    def home_kinematics(self) -> LegKinematics:
+        """:func:`~auditor.platform.kinematics.inverse_kinematics` of :attr:`home_demand`."""
+        return inverse_kinematics(self, self.home_demand)
+
+    @cached_property
+    def home_structure(self) -> NDArray[np.float64]:
+        """Eq 15's matrix at home, shape (6, 6) (moment arms about the CG, m)."""
+        return frozen(structure_matrices(self, self.home_kinematics)[0][0])
+
+    @cached_property
+    def home_singular_values(self) -> tuple[float, float]:
+        """Largest and smallest singular values of :attr:`home_structure`."""
+        sv = np.linalg.svd(self.home_structure, compute_uv=False)
+        return float(sv[0]), float(sv[-1])
+
+    @property
+    def home_condition(self) -> float:
+        """Eq 15's 2-norm condition number at home (``inf`` if singular)."""
+        s_max, s_min = self.home_singular_values
+        return s_max / s_min if s_min > 0 else float("inf")
+
+    def point_at_home(self, c_platform) -> NDArray[np.float64]:
+        """Where a point of P (e.g. the payload CG, m) is in B at the home pose, m."""
+        return point_in_base(self.home, c_platform)
 
     @property
     def g_base(self) -> NDArray[np.float64]:
@@ -467,13 +502,7 @@ def _limits(t, actuator: Actuator) -> AuditLimits:
 
 def _check_home(platform: Platform):
     """The home pose must be inside the stroke and away from a singularity."""
-    # Local import: kinematics imports this module.
-    from auditor.core.demand import PlatformDemand
-    from auditor.platform.kinematics import inverse_kinematics, structure_matrices
-
-    demand = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
-    kin = inverse_kinematics(platform, demand)
-    L = kin.length[0]
+    L = platform.home_kinematics.length[0]
     a = platform.actuator
     m = platform.limits.stroke_margin
     bad = np.flatnonzero((a.min_length + m > L) | (a.max_length - m < L))
@@ -484,7 +513,7 @@ def _check_home(platform: Platform):
             f"[{a.min_length + m:g}, {a.max_length - m:g}] m (`actuator.min_length`/`max_length`"
             + (", `limits.stroke_margin`)" if m else ")")
         )
-    cond = float(np.linalg.cond(structure_matrices(platform, kin)[0])[0])
+    cond = platform.home_condition
     if not np.isfinite(cond) or cond > 1e8:
         raise ConfigError(
             f"[joints] the home pose is singular (condition number {cond:.3g} of Eq 15's matrix): "

@@ -33,21 +33,17 @@ power balance holds to round-off) and dropped by ``model="paper"``, which is
 Eqs 11-12 as the paper writes them and the default.
 """
 
-from dataclasses import dataclass
+import dataclasses
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.core._chunks import map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
-from auditor.platform import vec
-from auditor.platform.kinematics import (
-    LegKinematics,
-    _kinematics,
-    inverse_kinematics,
-    structure_matrices,
-)
+from auditor.platform import _fast
+from auditor.platform import kinematics as _kin
+from auditor.platform.kinematics import LegKinematics, inverse_kinematics, structure_matrices
 
 MODELS = ("paper", "exact")
 
@@ -68,7 +64,8 @@ class ActuatorLoads:
         base. NaN where Eq 15's matrix is singular (exactly, or with a
         condition number above :data:`SINGULAR_CONDITION` when computed).
     joint_force : ndarray, shape (n, 6, 3)
-        Force each leg exerts on the platform at its joint, in B, N.
+        Force each leg exerts on the platform at its joint, in B, N; stored
+        component-major like :class:`LegKinematics`' vectors.
     condition : ndarray, shape (n,) or None
         2-norm condition number of Eq 15's matrix (moment arms about the CG,
         in m), ``inf`` where singular; None if not asked for.
@@ -78,7 +75,7 @@ class ActuatorLoads:
     """
 
     force: NDArray
-    joint_force: NDArray
+    joint_force: NDArray = field(metadata=_fast.COMPONENT_MAJOR)
     condition: NDArray | None
     model: str
     kinematics: LegKinematics
@@ -106,31 +103,7 @@ def leg_reactions(platform, kin: LegKinematics, model: str = "paper") -> tuple[N
         own weight moment.
     """
     check_model(model)
-    act = platform.actuator
-    g = platform.gravity  # gravity in B is (0, 0, g)
-    L = kin.length
-    s, w, al = vec.components(kin.axis), vec.components(kin.omega_leg), vec.components(kin.alpha_leg)
-    l1 = L - act.d1
-    J = act.I1c + act.I2c + act.m1 * l1**2 + act.m2 * act.l2**2
-    weight = (act.m1 * l1 + act.m2 * act.l2) * g  # s x (0, 0, g) = g (s_y, -s_x, 0)
-    M = [weight * s[1] - J * al[0], -weight * s[0] - J * al[1], -J * al[2]]
-    axial = act.m1 * kin.acceleration
-    if model == "exact":
-        dJ = 2.0 * act.m1 * l1 * kin.speed
-        M = [M[k] - dJ * w[k] for k in range(3)]
-        axial = axial - act.m1 * l1 * vec.dot(w, w)
-    inv_L = 1.0 / L
-    F_T = vec.stacked([c * inv_L for c in vec.cross(M, s)])
-    k = act.m1 * g * s[2] - axial
-    return k, F_T
-
-
-def _leg_sums(kin: LegKinematics, k: NDArray, F_T: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:
-    """Sum over legs of ``k s + F_T`` and of its moment ``u x (k s + F_T)``, (n, 3) each."""
-    s, ft = vec.components(kin.axis), vec.components(F_T)
-    other = tuple(k * s[j] + ft[j] for j in range(3))
-    moment = vec.cross(vec.components(u), other)
-    return (np.stack([c.sum(axis=1) for c in other], axis=1), np.stack([c.sum(axis=1) for c in moment], axis=1))
+    return _fast.leg_reactions(platform, kin, model == "exact")
 
 
 def platform_wrench(platform, kin: LegKinematics, mass: float | None = None) -> tuple[NDArray, NDArray]:
@@ -143,20 +116,7 @@ def platform_wrench(platform, kin: LegKinematics, mass: float | None = None) -> 
     moment : ndarray, shape (n, 3)
         ``R (I_p alpha_P + omega_P x I_p omega_P)`` about the CG, in B, N m.
     """
-    pay = platform.payload
-    m = pay.mass if mass is None else mass
-    # Both terms in P axes, then one rotation to B:
-    # a_cg = a + R (alpha x c + omega x (omega x c)), moment = R (I alpha + omega x I omega).
-    w, al = vec.components(kin.omega_platform), vec.components(kin.alpha_platform)
-    c = tuple(float(x) for x in pay.cg)
-    w_c = vec.cross(w, c)
-    acc_p = [x + y for x, y in zip(vec.cross(al, c), vec.cross(w, w_c))]
-    J = pay.inertia
-    J_w = [J[i, 0] * w[0] + J[i, 1] * w[1] + J[i, 2] * w[2] for i in range(3)]
-    mom_p = [J[i, 0] * al[0] + J[i, 1] * al[1] + J[i, 2] * al[2] + x for i, x in enumerate(vec.cross(w, J_w))]
-    both = np.matmul(kin.R_platform2base, np.stack([*acc_p, *mom_p], axis=-1).reshape(-1, 2, 3).transpose(0, 2, 1))
-    a_cg = kin.a_base + both[:, :, 0]
-    return m * (a_cg - platform.g_base), both[:, :, 1]
+    return _fast.platform_wrench(platform, kin, platform.payload.mass if mass is None else mass)
 
 
 def _solve(A: NDArray, b: NDArray) -> NDArray:
@@ -173,7 +133,12 @@ def _solve(A: NDArray, b: NDArray) -> NDArray:
 
 
 def inverse_dynamics(
-    platform, demand: PlatformDemand | LegKinematics, model: str = "paper", condition: bool | float = True
+    platform,
+    demand: PlatformDemand | LegKinematics,
+    model: str = "paper",
+    *,
+    condition: bool = True,
+    certify_below: float | None = None,
 ) -> ActuatorLoads:
     """Actuator forces for a demand (Eq 15), per sample.
 
@@ -184,16 +149,18 @@ def inverse_dynamics(
         The motion, n samples; kinematics are computed if not given.
     model : {"paper", "exact"}
         See the module docstring.
-    condition : bool or float
-        True: also compute Eq 15's condition number per sample (an SVD per
-        sample, the costliest step) and report forces at numerically
-        singular poses as NaN. A number: certify the condition number
-        against that threshold instead; it is exact only where
-        :func:`condition_bounds` cannot prove it below the threshold, and an
-        upper bound elsewhere (pass/fail against the threshold is the same
-        as with True, at a fraction of the cost). False: none, and only an
-        exactly singular matrix gives NaN: use it only for poses known to be
-        far from singular.
+    condition : bool
+        True: also compute Eq 15's condition number per sample and report
+        forces at numerically singular poses as NaN. False: none, and only
+        an exactly singular matrix gives NaN: use it only for poses known to
+        be far from singular.
+    certify_below : float, optional
+        With ``condition``: instead of an SVD per sample (the costliest
+        step), certify the condition number against this threshold. It is
+        exact only where :func:`condition_bounds` cannot prove it below the
+        threshold, and an upper bound elsewhere: pass/fail against the
+        threshold is the same as with exact numbers, at a fraction of the
+        cost.
 
     Returns
     -------
@@ -201,59 +168,108 @@ def inverse_dynamics(
 
     Examples
     --------
-    >>> from auditor.platform import load_platform, PlatformDemand
+    >>> from auditor.platform import load_platform
     >>> pf = load_platform()
-    >>> rest = PlatformDemand.static([0.0], pf.home[:3], pf.home[3:])
-    >>> inverse_dynamics(pf, rest).force.round(3)  # N, each leg at rest
+    >>> inverse_dynamics(pf, pf.home_demand).force.round(3)  # N, each leg at rest
     array([[9.336, 9.336, 9.336, 9.336, 9.336, 9.336]])
     """
     check_model(model)
-    if condition is not True and condition is not False:
-        condition = (float(condition), _home_singular_values(platform))
+    if certify_below is not None and not condition:
+        raise ValueError("certify_below needs condition=True")
+    home = None if certify_below is None else (platform.home_structure, *platform.home_singular_values)
+    cond = _Condition(condition, certify_below, home)
     if isinstance(demand, LegKinematics):
-        n = demand.length.shape[0]
-        return map_chunks(lambda sl: _dynamics(platform, _slice(demand, sl), model, condition), n)
-    return map_chunks(
-        lambda sl: _dynamics(platform, _kinematics(platform, demand.rows(sl)), model, condition),
-        len(demand),
-    )
+        kin = demand
+        return _fast.map_chunks(lambda sl: _dynamics(platform, _slice(kin, sl), model, cond), kin.length.shape[0])
+    d = demand
+    return _fast.map_chunks(lambda sl: _dynamics(platform, _kin._chunk(platform, d.rows(sl)), model, cond), len(d))
 
 
-def _home_singular_values(platform):
-    """Eq 15's matrix at home and its largest and smallest singular values."""
-    home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
-    A0 = structure_matrices(platform, inverse_kinematics(platform, home))[0][0]
-    sv = np.linalg.svd(A0, compute_uv=False)
-    return A0, float(sv[0]), float(sv[-1])
+@dataclass(frozen=True)
+class _Condition:
+    """What :func:`inverse_dynamics` computes of Eq 15's condition number."""
+
+    wanted: bool
+    threshold: float | None
+    home: tuple[NDArray, float, float] | None  # with a threshold: Eq 15's matrix at home, its sigma max and min
+
+    def numbers(self, A: NDArray) -> NDArray | None:
+        """Condition numbers of ``A`` (n, 6, 6): exact, certified, or None."""
+        if not self.wanted:
+            return None
+        if self.threshold is None:
+            return _exact_condition(A)
+        assert self.home is not None  # set with the threshold
+        cond = _weyl_bound(A, *self.home)
+        need = np.flatnonzero(~(cond <= min(self.threshold, SINGULAR_CONDITION)))
+        if need.shape[0]:
+            cond[need] = _exact_condition(A[need])
+        return cond
 
 
-def _slice(data, sl):
-    """The samples ``sl`` of a PlatformDemand or LegKinematics (views)."""
-    fields = {f: getattr(data, f)[sl] for f in data.__dataclass_fields__}
-    return type(data)(**fields)
+def _slice(kin: LegKinematics, sl: slice) -> LegKinematics:
+    """The samples ``sl`` of leg kinematics (views)."""
+    return LegKinematics(**{f.name: getattr(kin, f.name)[sl] for f in dataclasses.fields(kin)})
 
 
-def _dynamics(platform, kin: LegKinematics, model: str, condition: bool) -> ActuatorLoads:
+def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition) -> ActuatorLoads:
     """:func:`inverse_dynamics` on one chunk."""
     k, F_T = leg_reactions(platform, kin, model)
     A, u = structure_matrices(platform, kin)
     force_need, moment_need = platform_wrench(platform, kin)
-    legs_force, legs_moment = _leg_sums(kin, k, F_T, u)
+    legs_force, legs_moment = _fast.leg_sums(kin, k, F_T, u)
     b = np.concatenate([force_need - legs_force, moment_need - legs_moment], axis=-1)
     F_a = _solve(A, b)
-    cond = None
-    if condition is True:
-        cond = _exact_condition(A)
-    elif condition is not False:
-        threshold, (A0, s_max, s_min) = condition
-        cond = _weyl_bound(A, A0, s_max, s_min)
-        need = np.flatnonzero(~(cond <= min(threshold, SINGULAR_CONDITION)))
-        if need.shape[0]:
-            cond[need] = _exact_condition(A[need])
+    cond = condition.numbers(A)
     if cond is not None:
         F_a[cond > SINGULAR_CONDITION] = np.nan
     joint_force = (F_a + k)[..., None] * kin.axis + F_T
     return ActuatorLoads(F_a, joint_force, cond, model, kin)
+
+
+def reference_forces(platform, kin: LegKinematics, model: str = "paper") -> NDArray:
+    """Actuator forces of Eq 15 written plainly, to be read against the paper.
+
+    The oracle of the fast kernels in the tests (no singularity handling).
+    Per leg (Eqs 11-12, module docstring), with ``l1 = L - d1``::
+
+        M   = (m1 l1 + m2 l2) s x g - J alpha_leg [- 2 m1 l1 L_dot w]
+        F_T = (M x s) / L
+        k   = m1 g.s - m1 (L_ddot [- l1 |w|^2])
+
+    and for the payload about its CG (Eqs 13-14), ``u_i = R (r_i - c)``::
+
+        sum (F_a,i + k_i) s_i + F_T,i            = m_p (a_cg - g)
+        sum u_i x ((F_a,i + k_i) s_i + F_T,i)    = R (I_p alpha_P + omega_P x I_p omega_P)
+
+    Returns
+    -------
+    force : ndarray, shape (n, 6)
+        F_a, N.
+    """
+    check_model(model)
+    act, pay = platform.actuator, platform.payload
+    g = platform.g_base
+    s, w, L = kin.axis, kin.omega_leg, kin.length[..., None]
+    l1 = L - act.d1
+    J = act.I1c + act.I2c + act.m1 * l1**2 + act.m2 * act.l2**2
+    M = (act.m1 * l1 + act.m2 * act.l2) * np.cross(s, g) - J * kin.alpha_leg
+    axial = kin.acceleration
+    if model == "exact":
+        M = M - 2.0 * act.m1 * l1 * kin.speed[..., None] * w
+        axial = axial - l1[..., 0] * np.einsum("nki,nki->nk", w, w)
+    F_T = np.cross(M, s) / L
+    k = act.m1 * (s @ g) - act.m1 * axial
+    R = kin.R_platform2base
+    c = pay.cg
+    w_p, al_p = kin.omega_platform, kin.alpha_platform
+    a_cg = kin.a_base + np.einsum("nij,nj->ni", R, np.cross(al_p, c) + np.cross(w_p, np.cross(w_p, c)))
+    moment = np.einsum("nij,nj->ni", R, al_p @ pay.inertia.T + np.cross(w_p, w_p @ pay.inertia.T))
+    u = kin.rho_base - (R @ c)[:, None, :]
+    other = k[..., None] * s + F_T  # each leg's force on the platform besides F_a s
+    A = np.concatenate([s, np.cross(u, s)], axis=-1).transpose(0, 2, 1)
+    b = np.concatenate([pay.mass * (a_cg - g) - other.sum(axis=1), moment - np.cross(u, other).sum(axis=1)], axis=-1)
+    return np.linalg.solve(A, b[..., None])[..., 0]
 
 
 def condition_bounds(platform, kin: LegKinematics) -> NDArray:
@@ -271,8 +287,7 @@ def condition_bounds(platform, kin: LegKinematics) -> NDArray:
     -------
     bound : ndarray, shape (n,)
     """
-    A0, s_max, s_min = _home_singular_values(platform)
-    return _weyl_bound(structure_matrices(platform, kin)[0], A0, s_max, s_min)
+    return _weyl_bound(structure_matrices(platform, kin)[0], platform.home_structure, *platform.home_singular_values)
 
 
 def _weyl_bound(A, A0, s_max, s_min):
@@ -319,7 +334,7 @@ def eq17_payload(platform, demand, leg: int, force: float, model: str = "paper")
     k, F_T = leg_reactions(platform, kin, model)
     A, u = structure_matrices(platform, kin)
     unit_force, moment_need = platform_wrench(platform, kin, mass=1.0)
-    legs_force, legs_moment = _leg_sums(kin, k, F_T, u)
+    legs_force, legs_moment = _fast.leg_sums(kin, k, F_T, u)
     rhs = np.concatenate([-legs_force, moment_need - legs_moment], axis=-1)
     rhs -= np.asarray(force, dtype=float)[..., None] * A[:, :, leg]
     M = A.copy()
@@ -376,8 +391,6 @@ def payload_capacity(platform, demand, model: str = "paper", max_force: float | 
     -------
     PayloadCapacity
     """
-    import dataclasses
-
     fmax = platform.actuator.max_force if max_force is None else max_force
     kin = demand if isinstance(demand, LegKinematics) else inverse_kinematics(platform, demand)
     empty = dataclasses.replace(platform, payload=dataclasses.replace(platform.payload, mass=0.0))

@@ -35,14 +35,17 @@ from zero. Where the grid finds a larger amplitude that passes again,
 """
 
 import csv
+import dataclasses
 import io
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.errors import ConfigError
+from auditor.core.frames import matrices_from_rpy
 from auditor.platform.dynamics import (
     _solve,
     check_model,
@@ -139,15 +142,13 @@ def sine_demands(
         ``phase[j]``). ``t_s`` is only a sample counter: the model does not
         use time, and cycles of different omega share one array.
     """
-    from auditor.core.frames import matrices_from_rpy
-
     k = np.asarray(dof_index, dtype=int)
     A = np.asarray(amplitude, dtype=float)[:, None]
     w = np.asarray(omega, dtype=float)[:, None]
     m, p = A.shape[0], phase.shape[0]
     c = platform.payload.cg if about is None else np.asarray(about, dtype=float)
     home = np.asarray(platform.home, dtype=float)
-    c_home = home[:3] + matrices_from_rpy(home[None, 3:])[0] @ c
+    c_home = platform.point_at_home(c)
     cos, sin = np.cos(phase)[None, :], np.sin(phase)[None, :]
     onehot = np.eye(6)[k][:, None, :]  # (m, 1, 6)
     x = np.concatenate([c_home, home[3:]])[None, None, :] + onehot * (A * cos)[..., None]
@@ -642,8 +643,6 @@ def payload_curve(
     -------
     PayloadCurve
     """
-    import dataclasses
-
     check_model(model)
     (dof,) = check_dofs([dof])
     if not (np.isfinite(amplitude) and amplitude > 0):
@@ -716,14 +715,12 @@ def pose_deviations(platform, p_base, rpy, about=None) -> NDArray:
     ndarray, shape (n, 6)
         surge, sway, heave (m, in B, heave positive down), roll, pitch, yaw (rad).
     """
-    from auditor.core.frames import matrices_from_rpy
-
     c = platform.payload.cg if about is None else np.asarray(about, dtype=float)
     p = np.asarray(p_base, dtype=float)
     r = np.asarray(rpy, dtype=float)
     home = np.asarray(platform.home, dtype=float)
     c_b = p + np.einsum("nij,j->ni", matrices_from_rpy(r), c)
-    c_home = home[:3] + matrices_from_rpy(home[None, 3:])[0] @ c
+    c_home = platform.point_at_home(c)
     return np.concatenate([c_b - c_home, r - home[3:]], axis=1)
 
 
@@ -758,8 +755,6 @@ def sinusoid_amplitudes(t_s, x, frequency_hz, cycles: int = 4) -> tuple[NDArray,
         Periods actually in one span (fewer than ``cycles`` at frequencies
         whose span is longer than the record).
     """
-    from numpy.lib.stride_tricks import sliding_window_view
-
     t = np.asarray(t_s, dtype=float)
     x = np.asarray(x, dtype=float)
     if x.ndim != 2 or x.shape[0] != t.shape[0] or t.shape[0] < 8:

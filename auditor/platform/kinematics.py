@@ -17,19 +17,14 @@ For leg i, with ``rho_i = R r_i`` the platform joint relative to P's origin::
 perpendicular to its axis (spin about the axis carries no inertia).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core import frames
 from auditor.core.demand import PlatformDemand
-from auditor.platform import vec
-
-
-def cross(a: NDArray, b: NDArray) -> NDArray:
-    """Cross product over the last axis of (..., 3) arrays (broadcasting)."""
-    return vec.stacked(vec.cross(vec.components(a), vec.components(b)))
+from auditor.platform import _fast
 
 
 @dataclass(frozen=True)
@@ -41,7 +36,10 @@ class LegKinematics:
     length, speed, acceleration : ndarray, shape (n, 6)
         L (m), dL/dt (m/s) and d2L/dt2 (m/s^2) of each leg.
     axis : ndarray, shape (n, 6, 3)
-        Unit vector s from base joint to platform joint, in B.
+        Unit vector s from base joint to platform joint, in B. This and the
+        other (n, 6, 3) arrays are stored component-major (``axis[..., k]``
+        is contiguous), the layout the model's arithmetic works in, at every
+        length; the others are C-contiguous.
     omega_leg, alpha_leg : ndarray, shape (n, 6, 3)
         Leg angular velocity (rad/s) and acceleration (rad/s^2), in B,
         perpendicular to the axis.
@@ -58,10 +56,10 @@ class LegKinematics:
     length: NDArray
     speed: NDArray
     acceleration: NDArray
-    axis: NDArray
-    omega_leg: NDArray
-    alpha_leg: NDArray
-    rho_base: NDArray
+    axis: NDArray = field(metadata=_fast.COMPONENT_MAJOR)
+    omega_leg: NDArray = field(metadata=_fast.COMPONENT_MAJOR)
+    alpha_leg: NDArray = field(metadata=_fast.COMPONENT_MAJOR)
+    rho_base: NDArray = field(metadata=_fast.COMPONENT_MAJOR)
     R_platform2base: NDArray
     omega_platform: NDArray
     alpha_platform: NDArray
@@ -91,58 +89,45 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     >>> kin.length.shape
     (1, 6)
     """
-    from auditor.core._chunks import map_chunks
-
-    return map_chunks(lambda sl: _kinematics(platform, demand.rows(sl)), len(demand))
+    return _fast.map_chunks(lambda sl: _chunk(platform, demand.rows(sl)), len(demand))
 
 
-def _kinematics(platform, demand: PlatformDemand) -> LegKinematics:
-    """:func:`inverse_kinematics` on one chunk (component arithmetic, see :mod:`vec`)."""
-    trig = frames.EulerTrig(demand.rpy)
-    R = frames.matrices_from_rpy(trig)
-    omega_p = frames.body_rates_from_euler_rates(trig, demand.rpy_rate)
-    alpha_p = frames.body_accelerations_from_euler(trig, demand.rpy_rate, demand.rpy_acc)
-    om, al = (vec.columns(x) for x in frames.rotate(trig, omega_p, alpha_p))
-    p, v, a = (vec.columns(np.asarray(x)) for x in (demand.p_base, demand.v_base, demand.a_base))
+def _chunk(platform, d: PlatformDemand) -> LegKinematics:
+    """:func:`inverse_kinematics` on one chunk (the kernel is :func:`auditor.platform._fast.kinematics`)."""
+    return LegKinematics(**_fast.kinematics(platform, d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base))
 
-    r, b = platform.platform_joints, platform.base_joints
-    n = R.shape[0]
-    # Outputs are written straight into component-major (3, n, 6) buffers.
-    rho_buf, s_buf, w_buf, al_buf = (np.empty((3, n, 6)) for _ in range(4))
-    for i in range(3):
-        np.multiply(R[:, i, 0, None], r[:, 0], out=rho_buf[i])
-        rho_buf[i] += R[:, i, 1, None] * r[:, 1]
-        rho_buf[i] += R[:, i, 2, None] * r[:, 2]
-    rho = tuple(rho_buf)
-    leg = tuple(rho[k] + (p[k] - b[:, k]) for k in range(3))
-    L = np.sqrt(vec.dot(leg, leg))
-    inv_L = 1.0 / L
-    for k in range(3):
-        np.multiply(leg[k], inv_L, out=s_buf[k])
-    s = tuple(s_buf)
 
-    om_rho = vec.cross(om, rho)
-    dq = tuple(v[k] + om_rho[k] for k in range(3))
-    L_dot = vec.dot(s, dq)
-    for k, c in enumerate(vec.cross(s, dq)):
-        np.multiply(c, inv_L, out=w_buf[k])
-    w = tuple(w_buf)
+def reference_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
+    """:func:`inverse_kinematics` written plainly, to be read against the paper.
 
-    al_rho, om_om_rho = vec.cross(al, rho), vec.cross(om, om_rho)
-    ddq = tuple(a[k] + al_rho[k] + om_om_rho[k] for k in range(3))
-    L_ddot = vec.dot(s, ddq) + L * vec.dot(w, w)
-    s_ddq = vec.cross(s, ddq)
-    for k in range(3):
-        np.multiply(s_ddq[k] - 2.0 * L_dot * w[k], inv_L, out=al_buf[k])
-
+    The oracle of the fast kernel in the tests; the equations are those of
+    the module docstring, on (n, 6, 3) arrays with ``np.cross`` and
+    ``einsum``. Same arguments and result (C-contiguous arrays).
+    """
+    R = frames.matrices_from_rpy(demand.rpy)  # Eq 2
+    omega_p = frames.body_rates_from_euler_rates(demand.rpy, demand.rpy_rate)  # Eq 8
+    alpha_p = frames.body_accelerations_from_euler(demand.rpy, demand.rpy_rate, demand.rpy_acc)
+    omega = np.einsum("nij,nj->ni", R, omega_p)[:, None, :]  # in B, broadcast over legs
+    alpha = np.einsum("nij,nj->ni", R, alpha_p)[:, None, :]
+    p, v, a = (x[:, None, :] for x in (demand.p_base, demand.v_base, demand.a_base))
+    rho = np.einsum("nij,kj->nki", R, platform.platform_joints)  # R r_i
+    leg = p + rho - platform.base_joints  # L s = q - b (Eq 1)
+    L = np.linalg.norm(leg, axis=-1)
+    s = leg / L[..., None]
+    dq = v + np.cross(omega, rho)  # Eq 6
+    L_dot = np.einsum("nki,nki->nk", s, dq)
+    w = np.cross(s, dq) / L[..., None]
+    ddq = a + np.cross(alpha, rho) + np.cross(omega, np.cross(omega, rho))  # Eq 10
+    L_ddot = np.einsum("nki,nki->nk", s, ddq) + L * np.einsum("nki,nki->nk", w, w)
+    alpha_leg = (np.cross(s, ddq) - 2.0 * L_dot[..., None] * w) / L[..., None]
     return LegKinematics(
         length=L,
         speed=L_dot,
         acceleration=L_ddot,
-        axis=np.moveaxis(s_buf, 0, -1),
-        omega_leg=np.moveaxis(w_buf, 0, -1),
-        alpha_leg=np.moveaxis(al_buf, 0, -1),
-        rho_base=np.moveaxis(rho_buf, 0, -1),
+        axis=s,
+        omega_leg=w,
+        alpha_leg=alpha_leg,
+        rho_base=rho,
         R_platform2base=R,
         omega_platform=omega_p,
         alpha_platform=alpha_p,
@@ -167,8 +152,11 @@ def structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
     u : ndarray, shape (n, 6, 3)
         The moment arms ``u_i``, m.
     """
-    c_base = vec.columns(kin.R_platform2base @ platform.payload.cg)
-    rho, s = vec.components(kin.rho_base), vec.components(kin.axis)
-    u = tuple(rho[k] - c_base[k] for k in range(3))
-    A = np.stack([*s, *vec.cross(u, s)], axis=1)  # rows: force x, y, z, moment x, y, z
-    return A, vec.stacked(u)
+    return _fast.structure_matrices(platform.payload.cg, kin)
+
+
+def reference_structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
+    """:func:`structure_matrices` written plainly (the kernel's oracle)."""
+    u = kin.rho_base - (kin.R_platform2base @ platform.payload.cg)[:, None, :]
+    A = np.concatenate([kin.axis, np.cross(u, kin.axis)], axis=-1).transpose(0, 2, 1)
+    return A, u

@@ -68,9 +68,7 @@ def sine_demand(
     if k < 3:
         return PlatformDemand(t, x[:, :3], x[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
     c = platform.payload.cg if about is None else np.asarray(about, dtype=float)
-    from auditor.core.frames import matrices_from_rpy
-
-    c_home = platform.home[:3] + matrices_from_rpy(platform.home[None, 3:])[0] @ c
+    c_home = platform.point_at_home(c)
     point = PlatformDemand(t, np.tile(c_home, (samples, 1)), x[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
     return demand_about_point(point, c)
 
@@ -139,7 +137,8 @@ def sine_analysis(
     F0 = inverse_dynamics(platform, static, model).force
     F2 = (loads.force - F0) / omega**2
 
-    limit, leg = {}, {}
+    limit: dict[str, float | None] = {}
+    leg: dict[str, int | None] = {}
     L = kin.length
     out = (act.min_length > L) | (act.max_length < L)
     limit["stroke"], leg["stroke"] = (0.0, int(np.argmax(out.any(0)))) if out.any() else (None, None)
@@ -187,7 +186,7 @@ def plot_sine(result: SineAnalysis, platform, path) -> None:
 
     The style of the paper's Figs 7-16: one curve per actuator over a cycle.
     """
-    import matplotlib
+    import matplotlib  # here, not at the top: about 0.3 s of start-up, only for a plot
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
