@@ -21,7 +21,6 @@ is attributed to none.
 import numpy as np
 
 from auditor.audit.limits import checked_values
-from auditor.core.frames import matrices_from_rpy
 from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics
 
 CHANNELS = ("translation", "tilt", "rotation")
@@ -74,7 +73,8 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     if fits.size:
         for removed in (None, *CHANNELS):
             d = _demand_without(platform, cue, idx, removed, centre)
-            values = checked_values(platform, inverse_dynamics(platform, d, model, condition=condition))
+            certify = None if condition is True else condition
+            values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify))
             q[removed] = values
     out = []
     for j, v in zip(row.tolist(), violations):
@@ -102,7 +102,7 @@ def _demand_without(platform, cue, idx, removed, centre) -> PlatformDemand:
     t_w = np.asarray(cue.demand.t_s)[idx]  # (m, w)
     c = np.asarray(platform.payload.cg)
     home = np.asarray(platform.home)
-    c_home = home[:3] + matrices_from_rpy(home[None, 3:])[0] @ c
+    c_home = platform.point_at_home(c)
     parts = {
         "translation": np.asarray(cue.translation)[idx],
         "tilt": np.asarray(cue.tilt)[idx],

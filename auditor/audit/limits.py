@@ -28,10 +28,7 @@ _NO_BREAKS = np.zeros(0, dtype=np.int64)
 
 def home_condition(platform) -> float:
     """Eq 15's condition number at the home pose."""
-    from auditor.platform import PlatformDemand, inverse_dynamics
-
-    home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
-    return float(inverse_dynamics(platform, home).condition[0])
+    return platform.home_condition
 
 
 def limit_values(platform) -> dict:

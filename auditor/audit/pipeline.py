@@ -14,7 +14,7 @@ from auditor.audit.attribution import attribute
 from auditor.audit.result import AuditResult, SuggestedScale
 from auditor.audit.scale import search_scale
 from auditor.core._chunks import map_chunks
-from auditor.platform import PlatformDemand, inverse_dynamics
+from auditor.platform import inverse_dynamics
 from auditor.platform.dynamics import check_model
 
 
@@ -64,9 +64,8 @@ class _Evaluator:
         self.timings = timings
         self.runs = 0
         self._passing = None  # (scales, demand) of the last passing trial on a subset
-        home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
         #: the checked values at home, with no motion (n = 1)
-        self.home_values = lim.checked_values(platform, inverse_dynamics(platform, home, model))
+        self.home_values = lim.checked_values(platform, inverse_dynamics(platform, platform.home_demand, model))
         self._home_util = {k: float(np.max(v)) / limit_values[k] for k, v in self.home_values.items()}
 
     def cue(self, k_translation: float, k_rotation: float, record_events: bool = True):
@@ -97,7 +96,7 @@ class _Evaluator:
 
         def chunk(sl):
             d = demand.rows(sl)
-            loads = inverse_dynamics(pf, d, model, condition=condition)
+            loads = inverse_dynamics(pf, d, model, certify_below=None if condition is True else condition)
             return keep(d, loads, lim.checked_values(pf, loads))
 
         with _timed(self.timings, "model (kinematics, dynamics, limits)"):
