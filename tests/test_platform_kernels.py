@@ -1,0 +1,170 @@
+"""The fast kernels against their plain references, and the results' promises.
+
+``auditor.platform._fast``, ``auditor.core._chunks.about_point`` and
+``cueing._fast`` hold the speed machinery; beside each stays a plain numpy
+reference of the same equations (written to be read against the paper).
+The kernels must equal them to 1e-12 relative, on random and edge inputs,
+one chunk or many.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _motion import random_motion
+
+import cueing
+from auditor.core import _chunks, frames
+from auditor.core.demand import PlatformDemand, _about_point_reference, demand_about_point
+from auditor.core.errors import ShapeError
+from auditor.platform import inverse_dynamics, inverse_kinematics, load_platform
+from auditor.platform.dynamics import reference_forces
+from auditor.platform.kinematics import reference_kinematics, reference_structure_matrices, structure_matrices
+from cueing import _fast as cueing_fast
+
+KIN_FIELDS = (
+    "length",
+    "speed",
+    "acceleration",
+    "axis",
+    "omega_leg",
+    "alpha_leg",
+    "rho_base",
+    "R_platform2base",
+    "omega_platform",
+    "alpha_platform",
+    "a_base",
+)
+
+
+@pytest.fixture(scope="module")
+def platform():
+    return load_platform()
+
+
+def close(kernel, reference):
+    """Equal to 1e-12 relative to the reference's largest magnitude."""
+    kernel, reference = np.asarray(kernel), np.asarray(reference)
+    assert kernel.shape == reference.shape
+    scale = np.abs(reference).max(initial=0.0)
+    np.testing.assert_allclose(kernel, reference, rtol=1e-12, atol=1e-12 * scale)
+
+
+def _demands(platform):
+    """Random motions (small, and large angles), rest at home, one sample, and
+    a motion longer than one chunk (edges at the chunk boundaries)."""
+    rng = np.random.default_rng(7)
+    small, _ = random_motion(rng, np.linspace(0, 10, 300), platform.home, 0.05, 0.3, 5)
+    large, _ = random_motion(rng, np.linspace(0, 10, 300), platform.home, 0.1, 1.2, 20)
+    long, _ = random_motion(rng, np.linspace(0, 100, _chunks.CHUNK + 123), platform.home, 0.05, 0.3, 5)
+    return {
+        "small": small,
+        "large angles": large,
+        "home at rest": platform.home_demand,
+        "one sample": small.rows(slice(5, 6)),
+        "several chunks": long,
+    }
+
+
+@pytest.mark.parametrize("case", ["small", "large angles", "home at rest", "one sample", "several chunks"])
+def test_kinematics_kernel_equals_reference(platform, case):
+    demand = _demands(platform)[case]
+    kin, ref = inverse_kinematics(platform, demand), reference_kinematics(platform, demand)
+    for name in KIN_FIELDS:
+        close(getattr(kin, name), getattr(ref, name))
+    A, u = structure_matrices(platform, kin)
+    A_ref, u_ref = reference_structure_matrices(platform, ref)
+    close(A, A_ref)
+    close(u, u_ref)
+
+
+@pytest.mark.parametrize("model", ["paper", "exact"])
+@pytest.mark.parametrize("case", ["small", "large angles", "home at rest", "one sample", "several chunks"])
+def test_force_kernels_equal_reference(platform, case, model):
+    demand = _demands(platform)[case]
+    forces = inverse_dynamics(platform, demand, model, condition=False).force
+    close(forces, reference_forces(platform, reference_kinematics(platform, demand), model))
+
+
+@pytest.mark.parametrize("case", ["small", "large angles", "one sample", "several chunks"])
+def test_about_point_kernel_equals_reference(platform, case):
+    d = _demands(platform)[case]
+    c = np.array([0.05, -0.02, -0.3])
+    moved = demand_about_point(d, c)
+    for got, want in zip((moved.p_base, moved.v_base, moved.a_base), _about_point_reference(d, c)):
+        close(got, want)
+
+
+@pytest.mark.parametrize("n", [0, 1, 1000, cueing_fast.CHUNK * 2 + 17])
+def test_cueing_rotation_kernel_equals_rotate(n):
+    rng = np.random.default_rng(n)
+    rpy, v = rng.uniform(-3, 3, (n, 3)), rng.normal(0, 10, (n, 3))
+    got = cueing_fast.rotated(rpy, v)
+    assert got.flags.c_contiguous
+    np.testing.assert_array_equal(got, frames.rotate(rpy, v)[0])
+
+
+@pytest.mark.parametrize("n", [1, 1000, 20000])
+def test_moved_demand_is_read_only_and_checked_at_every_length(platform, n):
+    d, _ = random_motion(np.random.default_rng(n), np.linspace(0, n / 100, n), platform.home)
+    moved = demand_about_point(d, platform.payload.cg)
+    for name in PlatformDemand.__dataclass_fields__:
+        assert not getattr(moved, name).flags.writeable, name
+    with pytest.raises(ShapeError, match="finite"), np.errstate(all="ignore"):
+        demand_about_point(
+            PlatformDemand(d.t_s, d.p_base, d.rpy, d.v_base, d.rpy_rate * 1e300, d.a_base, d.rpy_acc), [0, 0, 1e10]
+        )
+
+
+def test_rows_are_read_only_and_refuse_disorder(platform):
+    d, _ = random_motion(np.random.default_rng(1), np.linspace(0, 1, 50), platform.home)
+    for idx in (slice(3, 9), np.array([1, 4, 7]), np.arange(50) % 2 == 0):
+        part = d.rows(idx)
+        assert not part.p_base.flags.writeable
+    np.testing.assert_array_equal(d.rows(np.array([1, 4, 7])).t_s, d.t_s[[1, 4, 7]])
+    with pytest.raises(ShapeError, match="increasing"):
+        d.rows(np.array([4, 1]))
+    with pytest.raises(ShapeError, match="positive step"):
+        d.rows(slice(None, None, -1))
+
+
+@pytest.mark.parametrize("n", [1, 3000, _chunks.CHUNK * 2 + 5])
+def test_result_layout_is_the_documented_one_at_every_length(platform, n):
+    d, _ = random_motion(np.random.default_rng(n), np.linspace(0, n / 100, n), platform.home)
+    loads = inverse_dynamics(platform, d)
+    kin = loads.kinematics
+    for name in ("axis", "omega_leg", "alpha_leg", "rho_base"):  # component-major, documented
+        assert np.moveaxis(getattr(kin, name), -1, 0).flags.c_contiguous, name
+    assert np.moveaxis(loads.joint_force, -1, 0).flags.c_contiguous
+    for name in ("length", "speed", "acceleration", "R_platform2base", "omega_platform", "alpha_platform"):
+        assert getattr(kin, name).flags.c_contiguous, name
+    assert loads.force.flags.c_contiguous and loads.condition.flags.c_contiguous
+
+
+def test_certify_below_needs_condition(platform):
+    with pytest.raises(ValueError, match="certify_below"):
+        inverse_dynamics(platform, platform.home_demand, condition=False, certify_below=100.0)
+
+
+def test_home_is_computed_once_and_agrees(platform):
+    assert platform.home_demand is platform.home_demand
+    assert not platform.home_structure.flags.writeable
+    assert platform.home_condition == pytest.approx(float(np.linalg.cond(platform.home_structure)), rel=1e-15)
+    assert platform.home_condition == pytest.approx(inverse_dynamics(platform, platform.home_demand).condition[0])
+    c = platform.payload.cg
+    R = frames.matrices_from_rpy(platform.home[None, 3:])[0]
+    np.testing.assert_array_equal(platform.point_at_home(c), platform.home[:3] + R @ c)
+
+
+def test_cueing_does_not_load_the_model_or_use_its_chunking():
+    code = (
+        "import sys, cueing; bad = [m for m in sys.modules if m.startswith(('auditor.platform', 'auditor.logs'))];"
+        " print(bad); sys.exit(1 if bad else 0)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    # its pointwise chunks are its own (cueing._fast), not the model's map_chunks
+    for path in Path(cueing.__file__).parent.glob("*.py"):
+        assert "_chunks" not in path.read_text(), path.name
