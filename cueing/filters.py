@@ -68,7 +68,7 @@ class ContinuousFilter:
     def times(self, other: "ContinuousFilter") -> "ContinuousFilter":
         """Series connection ``self(s) * other(s)``."""
         name = " x ".join(n for n in (self.name, other.name) if n)
-        return ContinuousFilter(np.polymul(self.b, other.b), np.polymul(self.a, other.a), name)
+        return ContinuousFilter(tuple(np.polymul(self.b, other.b)), tuple(np.polymul(self.a, other.a)), name)
 
     def integrated(self, times: int = 1) -> "ContinuousFilter":
         """``self(s) / s**times``, with common factors of ``s`` cancelled.
@@ -134,7 +134,7 @@ def _integrated(f: ContinuousFilter, times: int) -> ContinuousFilter:
         if b[-1] != 0.0 or b.size == 1:
             raise ValueError("integrating this filter leaves a pole at s = 0")
         b = b[:-1]
-    return ContinuousFilter(b, f.a, f"{f.name} / s^{times}" if f.name else "")
+    return ContinuousFilter(tuple(b), f.a, f"{f.name} / s^{times}" if f.name else "")
 
 
 @lru_cache(maxsize=256)

@@ -18,6 +18,8 @@ module does the segment-aware pieces for every segment at once:
 Nothing here imports the rest of :mod:`cueing`.
 """
 
+from typing import Literal
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -50,8 +52,8 @@ class Layout:
         self.lengths = self.stops - self.starts
         self.count = int(seg.shape[0])
         self.breaks = self.starts[1:]
-        self._seg_id = None
-        self._buckets = None
+        self._seg_id: NDArray | None = None
+        self._buckets: list[tuple[NDArray, NDArray, NDArray]] | None = None
 
     @property
     def single(self) -> bool:
@@ -99,7 +101,7 @@ class Layout:
         return self._buckets
 
 
-def gradient(x: NDArray, h: float, layout: Layout | None = None, edge_order: int = 1) -> NDArray:
+def gradient(x: NDArray, h: float, layout: Layout | None = None, edge_order: Literal[1, 2] = 1) -> NDArray:
     """``np.gradient(x, h, axis=0, edge_order=...)`` within each segment.
 
     Central differences inside a segment, one-sided ones at its two edges

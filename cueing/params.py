@@ -20,6 +20,7 @@ presets in ``cueing/presets`` are.
 import dataclasses
 import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -351,7 +352,7 @@ def _order(value, key: str) -> int:
 
 
 #: The converter of each kind of value in :data:`_SCHEMA`: ``(value, key, **opts) -> value``.
-_CONVERTERS = {
+_CONVERTERS: dict[str, Callable[..., object]] = {
     "axes": _axes,
     "number": _number,
     "fraction": _fraction,

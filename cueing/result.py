@@ -3,7 +3,7 @@
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError, ShapeError
@@ -121,7 +121,7 @@ def check_cutoffs(fs: float, cutoffs: dict) -> None:
             )
 
 
-def moved_specific_force(flight: FlightSeries, offset_body: NDArray, fs: float, layout=None) -> NDArray:
+def moved_specific_force(flight: FlightSeries, offset_body: ArrayLike, fs: float, layout=None) -> NDArray:
     """Specific force at a point ``offset_body`` from the IMU, body frame.
 
     ``f_ref = f + alpha x r + omega x (omega x r)`` (rigid body), with

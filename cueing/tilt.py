@@ -144,7 +144,7 @@ def _loop(u, x, xd, start, r, amax, M, N, h, last):
 @lru_cache(maxsize=64)
 def _rate_of(lp: filters.ContinuousFilter) -> filters.ContinuousFilter:
     """``s * lp``: the rate output of the low-pass (cached, as the designs are)."""
-    return filters.ContinuousFilter(np.polymul(lp.b, [1.0, 0.0]), lp.a)
+    return filters.ContinuousFilter(tuple(np.polymul(lp.b, [1.0, 0.0])), lp.a)
 
 
 def limited_lowpass2(

@@ -106,6 +106,7 @@ def test_cueing_rotation_kernel_equals_rotate(n):
     np.testing.assert_array_equal(got, frames.rotate(rpy, v)[0])
 
 
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning", "ignore:invalid value:RuntimeWarning")  # the threads'
 @pytest.mark.parametrize("n", [1, 1000, 20000])
 def test_moved_demand_is_read_only_and_checked_at_every_length(platform, n):
     d, _ = random_motion(np.random.default_rng(n), np.linspace(0, n / 100, n), platform.home)

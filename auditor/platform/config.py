@@ -493,7 +493,7 @@ def _limits(t, actuator: Actuator) -> AuditLimits:
     if 2 * margin >= actuator.max_length - actuator.min_length:
         raise ConfigError(f"`limits.stroke_margin` ({margin} m) leaves no usable stroke")
     opt = {}
-    bounds = (("max_condition", 1.0, ABSURD), ("base_joint_max_deg", 0.0, 180.0))
+    bounds: tuple[tuple[str, float, float], ...] = (("max_condition", 1.0, ABSURD), ("base_joint_max_deg", 0.0, 180.0))
     bounds += (("platform_joint_max_deg", 0.0, 180.0),)
     for k, lo, hi in bounds:
         opt[k] = _number(t, k, "limits", minimum=lo, strict=True, bound=hi) if k in t else None

@@ -148,7 +148,7 @@ def plot_flight_spectrum(spec: FlightSpectrum, path, dpi: int = 100) -> None:
 
 def _shared_legend(fig, axes) -> None:
     """One legend below the panels, each label once."""
-    handles = {}
+    handles: dict[str, object] = {}
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(lab, h)

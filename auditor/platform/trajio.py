@@ -57,7 +57,7 @@ def read_demand_csv(path) -> tuple[PlatformDemand, list[str]]:
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         raise LogFormatError(f"{path}: time `t` does not increase at row {bad[0] + 3} ({t[bad[0]]} -> {t[bad[0] + 1]})")
-    warnings = []
+    warnings: list[str] = []
     pose = df[POSE].to_numpy()
     for part in (VEL[:3], VEL[3:], ACC[:3], ACC[3:]):
         present = [c for c in part if c in df.columns]
