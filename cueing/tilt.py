@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from cueing import filters
+from cueing.layout import Layout
 
 #: Consecutive unlimited steps after which the loop hands back to numpy.
 _QUIET_STEPS = 16
@@ -190,8 +191,6 @@ def limited_lowpass2(
     acceleration is zero; while the angle clamp acts, rate and acceleration
     are zero.
     """
-    from cueing.layout import Layout
-
     u = np.asarray(u, dtype=float)
     n = u.shape[0]
     w = 2.0 * np.pi * cutoff_hz

@@ -19,7 +19,7 @@ STYLE = {
 
 
 def _pyplot():
-    import matplotlib  # here, not at the top: about 0.3 s of start-up, only for a plot
+    import matplotlib  # here, not at the top: 1-3 s of start-up (measured), only for a plot
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

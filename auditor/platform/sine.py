@@ -186,7 +186,7 @@ def plot_sine(result: SineAnalysis, platform, path) -> None:
 
     The style of the paper's Figs 7-16: one curve per actuator over a cycle.
     """
-    import matplotlib  # here, not at the top: about 0.3 s of start-up, only for a plot
+    import matplotlib  # here, not at the top: 1-3 s of start-up (measured), only for a plot
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
