@@ -7,6 +7,7 @@ The kernels must equal them to 1e-12 relative, on random and edge inputs,
 one chunk or many.
 """
 
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -129,6 +130,9 @@ def test_rows_are_read_only_and_refuse_disorder(platform):
         d.rows(np.array([4, 1]))
     with pytest.raises(ShapeError, match="positive step"):
         d.rows(slice(None, None, -1))
+    copy = pickle.loads(pickle.dumps(d))  # as a batch worker receives it
+    np.testing.assert_array_equal(copy.a_base, d.a_base)
+    assert not any(getattr(copy, f).flags.writeable for f in PlatformDemand.__dataclass_fields__)
 
 
 @pytest.mark.parametrize("n", [1, 3000, _chunks.CHUNK * 2 + 5])

@@ -16,6 +16,7 @@ import dataclasses
 import os
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -55,12 +56,21 @@ def map_chunks(fn: Callable[[slice], Any], n: int, chunk: int = CHUNK) -> Any:
     return out()
 
 
-def _component_major(field: dataclasses.Field) -> bool:
-    return field.metadata.get("layout") == COMPONENT_MAJOR["layout"]
+@cache
+def _layouts(cls: type) -> tuple[tuple[str, bool], ...]:
+    """Each field of a dataclass and whether it is declared component-major."""
+    return tuple((f.name, f.metadata.get("layout") == COMPONENT_MAJOR["layout"]) for f in dataclasses.fields(cls))
 
 
 def _has_layout(a: NDArray, component_major: bool) -> bool:
-    return bool(np.moveaxis(a, -1, 0).flags.c_contiguous if component_major else a.flags.c_contiguous)
+    if not component_major or a.ndim < 2:
+        return bool(a.flags.c_contiguous)
+    # component-major: the last axis outermost, the others C-ordered inside it
+    step, want = a.itemsize, []
+    for d in reversed(a.shape[:-1]):
+        want.append(step)
+        step *= d
+    return a.strides == tuple(reversed(want)) + (step,) or a.size == 0
 
 
 def _empty(shape: tuple, dtype, component_major: bool) -> NDArray:
@@ -69,18 +79,28 @@ def _empty(shape: tuple, dtype, component_major: bool) -> NDArray:
     return np.empty(shape, dtype=dtype)
 
 
+def _conforms(part: Any, component_major: bool) -> bool:
+    """Every array in ``part`` already has its declared layout."""
+    if isinstance(part, np.ndarray):
+        return part.ndim == 0 or _has_layout(part, component_major)
+    if isinstance(part, dict):
+        return all(_conforms(v, False) for v in part.values())
+    if dataclasses.is_dataclass(part) and not isinstance(part, type):
+        return all(_conforms(getattr(part, name), cm) for name, cm in _layouts(type(part)))
+    return True
+
+
 def _in_layout(part: Any, component_major: bool) -> Any:
     """``part`` with every array in its declared layout (copied only where it is not)."""
+    if _conforms(part, component_major):
+        return part
     if dataclasses.is_dataclass(part) and not isinstance(part, type):
-        fields = {f.name: _in_layout(getattr(part, f.name), _component_major(f)) for f in dataclasses.fields(part)}
-        return type(part)(**fields)
+        return type(part)(**{name: _in_layout(getattr(part, name), cm) for name, cm in _layouts(type(part))})
     if isinstance(part, dict):
         return {k: _in_layout(v, False) for k, v in part.items()}
-    if isinstance(part, np.ndarray) and part.ndim >= 1 and not _has_layout(part, component_major):
-        out = _empty(part.shape, part.dtype, component_major)
-        out[...] = part
-        return out
-    return part
+    out = _empty(part.shape, part.dtype, component_major)
+    out[...] = part
+    return out
 
 
 def _allocate(template: Any, n: int, component_major: bool) -> tuple[Callable[[], Any], Callable[[Any, slice], None]]:
@@ -90,9 +110,7 @@ def _allocate(template: Any, n: int, component_major: bool) -> tuple[Callable[[]
     into rows ``sl``; ``build()`` makes the joined result.
     """
     if dataclasses.is_dataclass(template) and not isinstance(template, type):
-        subs = {
-            f.name: _allocate(getattr(template, f.name), n, _component_major(f)) for f in dataclasses.fields(template)
-        }
+        subs = {name: _allocate(getattr(template, name), n, cm) for name, cm in _layouts(type(template))}
 
         def fill_fields(part, sl):
             for name, (_, f) in subs.items():

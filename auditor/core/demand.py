@@ -51,6 +51,11 @@ class PlatformDemand:
     def __len__(self) -> int:
         return self.t_s.shape[0]
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickled (e.g. in a batch worker), the arrays are read-only again."""
+        for name, value in state.items():
+            object.__setattr__(self, name, frozen(value))
+
     def rows(self, idx: slice | NDArray) -> "PlatformDemand":
         """The samples ``idx``: a slice (views) or increasing indices (copies).
 
