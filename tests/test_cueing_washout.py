@@ -4,6 +4,8 @@ Frames (docs/model.md): body and base z down; at rest level the specific force
 is (0, 0, -g); a body pitched nose-up by theta at rest reads f_x = g sin(theta).
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -312,3 +314,15 @@ def test_reference_point_is_home_point_plus_translation():
     c_b = d.p_base + np.einsum("nij,j->ni", matrices_from_rpy(d.rpy), CG)
     np.testing.assert_allclose(c_b, HOME[:3] + CG + res.translation, atol=1e-12)
     np.testing.assert_allclose(d.rpy, res.tilt + res.rotation, atol=1e-15)
+
+
+@pytest.mark.parametrize("seconds", [20.0, 400.0])  # 1,000 and 20,000 samples: one chunk and several
+@pytest.mark.parametrize("mode", ["classical", "attitude_replay"])
+def test_demand_is_read_only_and_finite_at_every_length(seconds, mode):
+    fl = smooth_flight(3, duration=seconds)
+    params = dataclasses.replace(load_cueing(), mode=mode)
+    d = washout(fl, params, home=HOME, cg_platform=CG).demand
+    for name in d.__dataclass_fields__:
+        x = getattr(d, name)
+        assert not x.flags.writeable, name
+        assert np.all(np.isfinite(x)), name

@@ -83,9 +83,9 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
 
     Examples
     --------
-    >>> from auditor.platform import load_platform, PlatformDemand
+    >>> from auditor.platform import load_platform
     >>> pf = load_platform()
-    >>> kin = inverse_kinematics(pf, PlatformDemand.static([0.0], pf.home[:3], pf.home[3:]))
+    >>> kin = inverse_kinematics(pf, pf.home_demand)
     >>> kin.length.shape
     (1, 6)
     """
