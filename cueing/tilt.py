@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from cueing import filters
+from cueing.layout import Layout
 
 #: Consecutive unlimited steps after which the loop hands back to numpy.
 _QUIET_STEPS = 16
@@ -144,7 +145,7 @@ def _loop(u, x, xd, start, r, amax, M, N, h, last):
 @lru_cache(maxsize=64)
 def _rate_of(lp: filters.ContinuousFilter) -> filters.ContinuousFilter:
     """``s * lp``: the rate output of the low-pass (cached, as the designs are)."""
-    return filters.ContinuousFilter(np.polymul(lp.b, [1.0, 0.0]), lp.a)
+    return filters.ContinuousFilter(tuple(np.polymul(lp.b, [1.0, 0.0])), lp.a)
 
 
 def limited_lowpass2(
@@ -190,8 +191,6 @@ def limited_lowpass2(
     acceleration is zero; while the angle clamp acts, rate and acceleration
     are zero.
     """
-    from cueing.layout import Layout
-
     u = np.asarray(u, dtype=float)
     n = u.shape[0]
     w = 2.0 * np.pi * cutoff_hz
