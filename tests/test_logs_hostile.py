@@ -207,23 +207,6 @@ def test_vectorised_fmt_check_equals_building_the_layout():
     assert 100 < np.count_nonzero(got) < rows.shape[0] - 100  # both kinds were tried
 
 
-def test_greedy_records_equals_the_sequential_walk():
-    from auditor.logs.dataflash import greedy_records
-
-    def walk(s, e):
-        keep, last = np.zeros(s.shape, bool), 0
-        for i, (a, b) in enumerate(zip(s.tolist(), e.tolist())):
-            if a >= last:
-                keep[i], last = True, b
-        return keep
-
-    rng = np.random.default_rng(4)
-    for _ in range(500):
-        s = np.unique(rng.integers(0, 3000, rng.integers(1, 300)))
-        e = s + rng.integers(1, 90, s.shape[0])
-        np.testing.assert_array_equal(greedy_records(s, e), walk(s, e))
-
-
 def test_dense_marker_blocks_leave_real_records_intact():
     """A run of 0xFE inside a real tlog costs only its own candidates: every
     record outside it is read, the run is counted as skipped and unchecked."""

@@ -10,9 +10,9 @@ The walk has no checksum to lean on, so a candidate record (the two
 header bytes and a defined type) is accepted when it chains: the next
 record starts where it ends, or the previous one ends where it starts.
 Overlaps between candidates (a chance header in a payload) are settled by
-a sequential walk in file order, run only when they occur. Each type's
-records are then viewed through one structured dtype built from its FMT
-format string; scaled formats (``c``, ``C``, ``e``, ``E``, ``L``) are
+a walk in file order (:func:`auditor.logs.records.greedy_records`), run
+only when they occur. Each type's records are then viewed through one
+structured dtype built from its FMT format string; scaled formats (``c``, ``C``, ``e``, ``E``, ``L``) are
 divided as pymavlink's DFReader divides them, so values match it exactly.
 
 Sources: attitude from ATT (Roll, Pitch, Yaw, deg) then AHR2; body rates
@@ -29,6 +29,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
+from auditor.logs.records import coverage, greedy_records, overlaps_earlier
 from auditor.logs.sanity import as_float64, plausible_rows
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
@@ -215,32 +216,6 @@ def _pair_starts(data: NDArray[np.uint8], typ: int | None = None) -> NDArray:
     return np.flatnonzero(m).astype(np.int32 if n < 2**31 - 512 else np.int64)
 
 
-def greedy_records(starts: NDArray, ends: NDArray) -> NDArray[np.bool_]:
-    """Keep, in file order, each record that starts at or after the end of the last kept one.
-
-    The records kept are the orbit of the first under ``nxt`` (the first
-    record starting at or after a record's end); it is found by doubling the
-    jump ``nxt`` about log2(n) times, so a file of overlapping chance
-    headers costs O(n log n) in numpy, not n Python steps.
-
-    Parameters
-    ----------
-    starts, ends : ndarray of int, shape (n,)
-        ``starts`` sorted ascending, ``ends > starts``.
-    """
-    n = starts.shape[0]
-    keep = np.zeros(n, dtype=bool)
-    if n == 0:
-        return keep
-    jump = np.append(np.searchsorted(starts, ends, side="left"), n)  # record -> next kept after it; n: none
-    orbit = np.zeros(1, dtype=np.int64)  # after k rounds: the first 2**k records of the orbit of 0
-    while jump[0] != n:  # jump[0] is the 2**k-th record of the orbit; n: the orbit is complete
-        orbit = np.concatenate((orbit, jump[orbit]))
-        jump = jump[jump]
-    keep[orbit[orbit < n]] = True
-    return keep
-
-
 def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
     """Find every record of a DataFlash log's bytes.
 
@@ -269,18 +244,11 @@ def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
     chained = is_start[end] | is_end[cand] | (cand == 0)
     del is_start, is_end
     cand, end = cand[chained].astype(np.int64), end[chained].astype(np.int64)
-    if cand.shape[0]:
-        prev_end = np.concatenate(([0], np.maximum.accumulate(end)[:-1]))
-        if np.any(cand < prev_end):
-            keep = greedy_records(cand, end)
-            cand, end = cand[keep], end[keep]
+    if np.any(overlaps_earlier(cand, end)):
+        keep = greedy_records(cand, end)
+        cand, end = cand[keep], end[keep]
     typ = data[cand + 2].astype(np.int64)
-    covered = int(np.sum(end - cand))
-    holes = 0
-    if cand.shape[0]:
-        holes = int(cand[0] > 0) + int(np.count_nonzero(cand[1:] > end[:-1])) + int(end[-1] < n)
-    elif n:
-        holes = 1
+    covered, holes = coverage(cand, end, n)
     warns = ()
     if n_bad:
         names = sorted({b for b in bad if b and b.isascii() and b.isprintable()})

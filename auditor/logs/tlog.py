@@ -23,8 +23,8 @@ The walk is vectorised rather than byte-by-byte:
 3. frames that pass and do not overlap an earlier accepted record (its
    8-byte stamp included) are the records. Only when two passing
    candidates overlap (a chance CRC match inside another frame or inside
-   damage, about one in 65536 candidates) does a sequential walk decide,
-   in file order;
+   damage, about one in 65536 candidates) does a walk in file order
+   decide (:func:`auditor.logs.records.greedy_records`, shared with DataFlash);
 4. each message type's payloads are gathered into one ``(n, size)`` byte
    matrix (MAVLink 2 zero-truncated payloads padded back to full size, as
    pymavlink does) and viewed through a structured dtype built from
@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 from auditor.core.errors import LogFormatError
 from auditor.logs.crc import frame_crcs
 from auditor.logs.mavlink_dialect import id_tables, ids_by_name, layouts
+from auditor.logs.records import coverage, greedy_records, overlaps_earlier
 from auditor.logs.sniff import require_regular
 
 STAMP_LEN = 8
@@ -269,12 +270,10 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     v = _Headers(*(np.concatenate([getattr(f[0], n) for f in found]) for n in _Headers.__dataclass_fields__))
     unchecked = sum(f[1] for f in found)
     vs, ve = v.at, v.at + v.total
-    if vs.shape[0]:
-        prev_end = np.concatenate(([0], np.maximum.accumulate(ve)[:-1]))
-        if np.any(vs - STAMP_LEN < prev_end):
-            keep = _resolve_overlaps(vs, ve)
-            v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
-            vs, ve = v.at, v.at + v.total
+    if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
+        keep = _resolve_overlaps(vs, ve)
+        v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
+        vs, ve = v.at, v.at + v.total
 
     # Where each accepted record ends, the next record's stamp should begin: a
     # frame there whose id the dialect lacks, and that ends where the next
@@ -301,15 +300,7 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
         rec_e = np.concatenate((rec_e, ue[unk]))
         o = np.argsort(rec_s, kind="stable")
         rec_s, rec_e = rec_s[o], rec_e[o]
-    covered = int(np.sum(rec_e - rec_s))
-    holes = np.concatenate(
-        (
-            [rec_s[0] > 0] if rec_s.shape[0] else [size > 0],
-            rec_s[1:] > rec_e[:-1],
-            [rec_e[-1] < size] if rec_e.shape[0] else [],
-        )
-    )
-    regions = int(np.count_nonzero(holes))
+    covered, regions = coverage(rec_s, rec_e, size)
 
     # records chained to a neighbour (or to the file's start or end): chance
     # CRC matches in garbage almost never are
@@ -357,8 +348,7 @@ def _resolve_overlaps(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDA
     decided by :func:`_resolve_cluster` on it and its two neighbours either
     side (its chained records), not on the whole file.
     """
-    prev_end = np.concatenate(([0], np.maximum.accumulate(ends)[:-1]))
-    clash = starts - STAMP_LEN < prev_end  # overlaps an earlier frame
+    clash = overlaps_earlier(starts - STAMP_LEN, ends)  # overlaps an earlier frame
     member = clash | np.concatenate((clash[1:], [False]))  # ... or a later one
     keep = np.ones(starts.shape, dtype=bool)
     idx = np.flatnonzero(member)
@@ -376,7 +366,7 @@ def _resolve_cluster(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDAr
     where its stamp begins, or the next one's stamp begins where it ends); a
     chance CRC match almost never is. Unchained frames that overlap a
     chained one are dropped; whatever still overlaps (damage) goes to the
-    sequential walk.
+    walk in file order.
     """
     se = np.sort(ends)
     j = np.minimum(np.searchsorted(se, starts - STAMP_LEN), se.shape[0] - 1)
@@ -396,25 +386,9 @@ def _resolve_cluster(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDAr
         keep[ws] = prev_ok & next_ok
     idx = np.flatnonzero(keep)
     s, e = starts[idx], ends[idx]
-    prev_end = np.concatenate(([0], np.maximum.accumulate(e)[:-1]))
-    if np.any(s - STAMP_LEN < prev_end):
+    if np.any(overlaps_earlier(s - STAMP_LEN, e)):  # damage: the walk in file order decides
         keep[:] = False
-        keep[idx[_greedy_walk(s, e)]] = True
-    return keep
-
-
-def _greedy_walk(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
-    """Keep, in file order, each frame that starts after the last kept record.
-
-    The sequential part of the walk, run only when CRC-valid frames still
-    overlap after :func:`_resolve_overlaps` (damage); ``starts`` is sorted.
-    """
-    keep = np.zeros(starts.shape, dtype=bool)
-    last = 0
-    for i, (s, e) in enumerate(zip(starts.tolist(), ends.tolist())):
-        if s - STAMP_LEN >= last:
-            keep[i] = True
-            last = e
+        keep[idx[greedy_records(s - STAMP_LEN, e)]] = True
     return keep
 
 
