@@ -12,6 +12,7 @@ import numpy as np
 
 from auditor.core.errors import LogFormatError
 from auditor.core.series import FlightSeries
+from auditor.logs.streams import Stream, assemble_series
 
 COLUMNS = ("t", "roll", "pitch", "yaw", "p", "q", "r", "fx", "fy", "fz")
 
@@ -63,8 +64,6 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
         fewer than :data:`MIN_ROWS` rows remain, or the time step is outside
         :data:`MIN_RATE_HZ` .. :data:`MAX_RATE_HZ` (t not in s).
     """
-    from auditor.logs.streams import Stream, assemble_series
-
     p = Path(path)
     with open(p, encoding="utf-8-sig") as fh:
         header_line = ""

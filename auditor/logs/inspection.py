@@ -7,8 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from auditor.core.errors import LogFormatError
+from auditor.logs import dataflash, tlog_reader, ulog
+from auditor.logs.flight import read_flight
+from auditor.logs.mavlink_dialect import layouts
 from auditor.logs.sniff import detect_format
 from auditor.logs.streams import clean_clock, median_rate_hz
+from auditor.logs.tlog import decode as decode_tlog
+from auditor.logs.tlog_series import CLOCK_FIELDS, choose_vehicle, vehicles
 
 
 @dataclass(frozen=True)
@@ -71,26 +76,45 @@ class LogInspection:
 
     def format_text(self) -> str:
         """The human-readable report ``auditor inspect`` prints."""
-        lines = [
-            f"{Path(self.path).name}: {self.format}, {self.size_bytes} bytes, {self.duration_s:.1f} s",
-        ]
+        lines = [f"{Path(self.path).name}: {self.format}, {self.size_bytes} bytes, {self.duration_s:.1f} s"]
         if self.skipped_bytes:
             lines.append(f"skipped: {self.skipped_bytes} bytes in {self.skipped_regions} place(s)")
-        if self.vehicles:
-            lines.append("vehicles:")
-            for v in self.vehicles:
-                mark = "*" if v.get("chosen") else " "
-                ident = f"{v['type']} / {v['autopilot']}" if v["type"] else "no HEARTBEAT"
-                lines.append(f" {mark} {v['system']:>3}/{v['component']:<3} {v['frames']:>8} frames  {ident}")
-        lines.append("messages:")
+        lines += self._vehicle_lines() + self._message_lines() + self._source_lines() + self._clock_lines()
+        if self.faithful is not None:
+            lines.append(f"faithful audit: {'yes' if self.faithful else 'no'}")
+        lines += [f"warning: {w}" for w in self.warnings]
+        if self.error:
+            lines.append(f"error: {self.error}")
+        return "\n".join(lines)
+
+    def _vehicle_lines(self) -> list[str]:
+        if not self.vehicles:
+            return []
+        lines = ["vehicles:"]
+        for v in self.vehicles:
+            mark = "*" if v.get("chosen") else " "
+            ident = f"{v['type']} / {v['autopilot']}" if v["type"] else "no HEARTBEAT"
+            lines.append(f" {mark} {v['system']:>3}/{v['component']:<3} {v['frames']:>8} frames  {ident}")
+        return lines
+
+    def _message_lines(self) -> list[str]:
+        lines = ["messages:"]
         for m in self.messages:
             who = f"{m['system']:>3}/{m['component']:<3} " if "system" in m else ""
             lines.append(f"   {who}{m['name']:<28} {m['count']:>8}  {m['rate_hz']:8.2f} Hz")
-        if self.sources:
-            lines.append("sources:")
-            for k, v in self.sources.items():
-                rate = self.native_rate_hz.get(k)
-                lines.append(f"   {k:<15} {v}" + (f"  [{rate:g} Hz]" if rate is not None else ""))
+        return lines
+
+    def _source_lines(self) -> list[str]:
+        if not self.sources:
+            return []
+        lines = ["sources:"]
+        for k, v in self.sources.items():
+            rate = self.native_rate_hz.get(k)
+            lines.append(f"   {k:<15} {v}" + (f"  [{rate:g} Hz]" if rate is not None else ""))
+        return lines
+
+    def _clock_lines(self) -> list[str]:
+        lines = []
         if self.clock:
             c = self.clock
             lines.append(
@@ -103,13 +127,7 @@ class LogInspection:
             lines.append(f"   gap in {g['quantity']}: {g['length_s']:.3f} s at t = {g['t_s']:.3f} s ({how})")
         if len(self.gaps) > 20:
             lines.append(f"   ... and {len(self.gaps) - 20} more")
-        if self.faithful is not None:
-            lines.append(f"faithful audit: {'yes' if self.faithful else 'no'}")
-        for w in self.warnings:
-            lines.append(f"warning: {w}")
-        if self.error:
-            lines.append(f"error: {self.error}")
-        return "\n".join(lines)
+        return lines
 
 
 def _rate(t: np.ndarray) -> float:
@@ -123,11 +141,7 @@ def _rate(t: np.ndarray) -> float:
 
 
 def _tlog_inventory(path, system, component):
-    from auditor.logs.mavlink_dialect import layouts
-    from auditor.logs.tlog_reader import damage_warnings, open_tlog
-    from auditor.logs.tlog_series import CLOCK_FIELDS, choose_vehicle, vehicles
-
-    frames = open_tlog(path)
+    frames = tlog_reader.open_tlog(path)
     chosen = None
     with contextlib.suppress(LogFormatError):  # no autopilot to choose: list the vehicles anyway
         chosen = choose_vehicle(frames, system, component)[:2]
@@ -146,28 +160,24 @@ def _tlog_inventory(path, system, component):
         m = lay[msgid]
         clock = next((f for f in CLOCK_FIELDS if f in m.fieldnames), None)
         if clock:
-            from auditor.logs.tlog import decode
-
-            cols = decode(frames, m.name, sel)
+            cols = decode_tlog(frames, m.name, sel)
             t = cols[clock].astype(np.float64) * (1e-3 if clock == "time_boot_ms" else 1e-6)
         else:
             t = frames.stamp_us[sel].astype(np.float64) * 1e-6
         msgs.append({"system": sysid, "component": compid, "name": m.name, "count": c, "rate_hz": _rate(t)})
     span = float(frames.stamp_us.max() - frames.stamp_us.min()) * 1e-6 if len(frames) else 0.0
-    return dict(vehicles=vs, messages=msgs, skipped_bytes=frames.skipped_bytes,
-                skipped_regions=frames.skipped_regions, warnings=damage_warnings(frames), span=span)  # fmt: skip
+    return dict(vehicles=vs, messages=msgs, skipped_bytes=frames.skipped_bytes, skipped_regions=frames.skipped_regions,
+                warnings=tlog_reader.damage_warnings(frames), span=span)  # fmt: skip
 
 
 def _dataflash_inventory(path):
-    from auditor.logs.dataflash import damage_warnings, decode, read_dataflash
-
-    log = read_dataflash(path)
+    log = dataflash.read_dataflash(path)
     msgs = []
     u, counts = np.unique(log.type, return_counts=True)
     span = 0.0
     for typ, c in zip(u.tolist(), counts.tolist()):
         f = log.formats[typ]
-        cols = decode(log, f.name)
+        cols = dataflash.decode(log, f.name)
         t = None
         if "TimeUS" in cols:
             t = cols["TimeUS"].astype(np.float64) * 1e-6
@@ -182,20 +192,18 @@ def _dataflash_inventory(path):
         if t is not None and t.shape[0] > 1:
             span = max(span, float(np.ptp(t)))
     return dict(vehicles=[], messages=msgs, skipped_bytes=log.skipped_bytes,
-                skipped_regions=log.skipped_regions, warnings=damage_warnings(log), span=span)  # fmt: skip
+                skipped_regions=log.skipped_regions, warnings=dataflash.damage_warnings(log), span=span)  # fmt: skip
 
 
 def _ulog_inventory(path):
-    from auditor.logs.ulog import damage_warnings, open_ulog
-
-    ulog = open_ulog(path, None)
+    log = ulog.open_ulog(path, None)
     msgs = []
-    for d in sorted(ulog.data_list, key=lambda d: (d.name, d.multi_id)):
+    for d in sorted(log.data_list, key=lambda d: (d.name, d.multi_id)):
         t = d.data["timestamp"].astype(np.float64) * 1e-6
         msgs.append({"name": f"{d.name}[{d.multi_id}]", "count": int(t.shape[0]), "rate_hz": _rate(t)})
-    span = float(ulog.last_timestamp - ulog.start_timestamp) * 1e-6
+    span = float(log.last_timestamp - log.start_timestamp) * 1e-6
     return dict(vehicles=[], messages=msgs, skipped_bytes=0, skipped_regions=0,
-                warnings=damage_warnings(ulog), span=span)  # fmt: skip
+                warnings=ulog.damage_warnings(log), span=span)  # fmt: skip
 
 
 def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspection:
@@ -219,8 +227,6 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
     LogFormatError
         Only when the file holds nothing readable at all (empty, not a log).
     """
-    from auditor.logs import read_flight
-
     p = Path(path)
     fmt = detect_format(p)
     if fmt == "tlog":
@@ -236,21 +242,24 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
         series = read_flight(p, system=system, component=component, rate_hz=rate_hz)
     except LogFormatError as e:
         error = str(e)
-    gaps, extra = [], {}
-    if series is not None:
-        if fmt == "csv":
-            inv["messages"] = [{"name": "rows", "count": len(series), "rate_hz": series.native_rate_hz["attitude"]}]
-        extra = dict(sources=dict(series.sources), native_rate_hz=dict(series.native_rate_hz),
-                     faithful=series.faithful, clock=dict(series.clock))  # fmt: skip
-        gaps = [{"quantity": q, "t_s": t, "length_s": length, "bridged": bridged}
-                for q, t, length, bridged in series.clock.get("quantity_gaps", [])]  # fmt: skip
     warns = list(inv["warnings"])
-    if series is not None:
-        warns += [w for w in series.warnings if w not in warns]
-    duration = float(series.t_s[-1]) if series is not None and len(series) else inv["span"]
+    if series is None:
+        return LogInspection(
+            path=str(p), format=fmt, size_bytes=p.stat().st_size, duration_s=inv["span"],
+            vehicles=inv["vehicles"], messages=inv["messages"],
+            skipped_bytes=inv["skipped_bytes"], skipped_regions=inv["skipped_regions"],
+            warnings=warns, error=error,
+        )  # fmt: skip
+    if fmt == "csv":
+        inv["messages"] = [{"name": "rows", "count": len(series), "rate_hz": series.native_rate_hz["attitude"]}]
+    gaps = [{"quantity": q, "t_s": t, "length_s": length, "bridged": bridged}
+            for q, t, length, bridged in series.clock.get("quantity_gaps", [])]  # fmt: skip
+    warns += [w for w in series.warnings if w not in warns]
     return LogInspection(
-        path=str(p), format=fmt, size_bytes=p.stat().st_size, duration_s=duration,
+        path=str(p), format=fmt, size_bytes=p.stat().st_size,
+        duration_s=float(series.t_s[-1]) if len(series) else inv["span"],
         vehicles=inv["vehicles"], messages=inv["messages"], gaps=gaps,
         skipped_bytes=inv["skipped_bytes"], skipped_regions=inv["skipped_regions"],
-        warnings=warns, error=error, **extra,
+        warnings=warns, error=error, sources=dict(series.sources), native_rate_hz=dict(series.native_rate_hz),
+        faithful=series.faithful, clock=dict(series.clock),
     )  # fmt: skip

@@ -20,7 +20,7 @@ import numpy as np
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
-from auditor.logs.streams import Stream, pick
+from auditor.logs.streams import Stream, pick, rpy_from_quaternions
 from auditor.logs.tlog import TlogFrames, decode
 
 ATTITUDE_MSGS = ("ATTITUDE", "ATTITUDE_QUATERNION")
@@ -161,8 +161,6 @@ def tlog_streams(frames: TlogFrames, system: int, component: int) -> dict:
     LogFormatError
         When the vehicle sent no attitude, or neither rates nor an IMU.
     """
-    from auditor.logs.streams import rpy_from_quaternions
-
     sel = (frames.sysid == system) & (frames.compid == component)
     cols = {n: decode(frames, n, sel) for n in ATTITUDE_MSGS + IMU_MSGS}
     att, rates, force = [], [], []

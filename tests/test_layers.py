@@ -1,0 +1,72 @@
+"""The import graph keeps one direction (docs/design.md, "Layers").
+
+Bottom to top: ``auditor.core``; then ``cueing``, ``auditor.platform`` (the
+model) and ``auditor.logs`` (the readers), each on core alone; then
+``auditor.audit`` on core, cueing and platform. Each case imports one
+package in a fresh interpreter and lists, from its ``sys.modules``, the
+project modules it loaded that its layer may not depend on.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The project's top-level packages: a loaded module belongs to the project when its root is one of these.
+PROJECT = ("auditor", "cueing", "reports")
+
+_PROBE = """
+import json, sys
+import {target}
+print(json.dumps(sorted(m for m in sys.modules if m.split(".")[0] in {project!r})))
+"""
+
+
+def _loaded(target: str) -> list[str]:
+    """The project modules that ``import target`` loads, in a fresh interpreter."""
+    code = _PROBE.format(target=target, project=PROJECT)
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, f"import {target} failed:\n{r.stderr}"
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def _within(module: str, allowed: tuple[str, ...]) -> bool:
+    """Whether ``module`` is one of ``allowed`` or inside one; ``auditor`` itself (its __init__) always is."""
+    return module == "auditor" or any(module == a or module.startswith(a + ".") for a in allowed)
+
+
+def _offenders(target: str, allowed: tuple[str, ...]) -> list[str]:
+    return [m for m in _loaded(target) if not _within(m, allowed)]
+
+
+# target -> the project packages it may load (itself included).
+CASES = {
+    "cueing": ("cueing", "auditor.core"),
+    "auditor.platform": ("auditor.platform", "auditor.core"),
+    "auditor.logs": ("auditor.logs", "auditor.core"),
+    "auditor.core": ("auditor.core",),
+}
+
+
+@pytest.mark.parametrize("target", sorted(CASES))
+def test_layer_loads_only_what_it_depends_on(target):
+    bad = _offenders(target, CASES[target])
+    assert not bad, f"import {target} loads modules outside its layer: {', '.join(bad)}"
+
+
+@pytest.mark.xfail(strict=False, reason="audit still imports logs until the audit refactor lands")
+def test_audit_does_not_load_the_log_readers():
+    allowed = ("auditor.audit", "auditor.core", "auditor.platform", "cueing")
+    bad = _offenders("auditor.audit", allowed)
+    assert not bad, f"import auditor.audit loads modules outside its layer: {', '.join(bad)}"
+
+
+def test_the_probe_sees_what_an_import_loads():
+    """The check can fail: the readers do load core (their errors), and the probe sees it."""
+    loaded = _loaded("auditor.logs")
+    assert "auditor.core.errors" in loaded and "auditor.logs.tlog" in loaded
+    assert _offenders("auditor.logs", ("auditor.logs",))  # core is outside the logs layer itself
