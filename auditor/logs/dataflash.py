@@ -148,7 +148,7 @@ def _first_nul(b: NDArray[np.uint8]) -> NDArray[np.int64]:
     return np.where(z.any(axis=1), z.argmax(axis=1), b.shape[1])
 
 
-def _formats(data: NDArray[np.uint8]) -> tuple[dict, list]:
+def _formats(data: NDArray[np.uint8]) -> tuple[dict[int, DataflashFormat], list[str], int]:
     """FMT definitions found anywhere in the file (first valid one per type).
 
     Returns
@@ -161,7 +161,9 @@ def _formats(data: NDArray[np.uint8]) -> tuple[dict, list]:
         How many do not parse.
     """
     n = data.shape[0]
-    formats, bad, n_bad = {}, [], 0
+    formats: dict[int, DataflashFormat] = {}
+    bad: list[str] = []
+    n_bad = 0
     if n >= FMT_LEN:
         c = _pair_starts(data, FMT_TYPE)
         c = c[c <= n - FMT_LEN]
@@ -249,7 +251,7 @@ def scan_dataflash(data: NDArray[np.uint8], name: str = "") -> DataflashLog:
         cand, end = cand[keep], end[keep]
     typ = data[cand + 2].astype(np.int64)
     covered, holes = coverage(cand, end, n)
-    warns = ()
+    warns: tuple[str, ...] = ()
     if n_bad:
         names = sorted({b for b in bad if b and b.isascii() and b.isprintable()})
         shown = ", ".join(names[:10]) + (", ..." if len(names) > 10 or n_bad > len(bad) else "")

@@ -96,7 +96,7 @@ def _dtype_from_struct(fmt: str, names: list[str]) -> np.dtype:
     tokens = re.findall(r"(\d*)([a-zA-Z])", fmt.lstrip("<"))
     if len(tokens) != len(names):
         raise LogFormatError(f"pymavlink format {fmt!r} does not match fields {names}")
-    fields = []
+    fields: list[tuple[str, str] | tuple[str, str, tuple[int]]] = []
     for (count, ch), name in zip(tokens, names):
         n = int(count) if count else 1
         if ch == "s":

@@ -38,6 +38,7 @@ from auditor.core.series import FlightSeries
 from auditor.logs.timebase import (
     RESET_S,
     CleanClock,
+    CommonTime,
     align_by_receive,
     clean_clock,
     common_time,
@@ -174,7 +175,7 @@ def _intersect(a: list, b: list) -> list:
 def _clock_counts(cleaned: dict) -> dict:
     """Steps back, duplicates, stale samples and outliers, counted once per clock (not per quantity)."""
     out = {"steps_back": 0, "duplicates": 0, "stale": 0, "outliers": 0}
-    seen = []
+    seen: list[NDArray] = []
     for q in QUANTITIES:
         t, c = cleaned[q]["t_raw"], cleaned[q]["clean"]
         if any(t.shape == u.shape and np.array_equal(t, u) for u in seen):
@@ -188,7 +189,7 @@ def _clock_counts(cleaned: dict) -> dict:
 
 def _clean_all(streams: dict, name: str, warns: list) -> dict:
     """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`)."""
-    cleaned = {}
+    cleaned: dict[str, dict] = {}
     for q in QUANTITIES:
         s = streams[q]
         t_all = np.asarray(s.t_s, dtype=np.float64)
@@ -211,7 +212,7 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
                 key = np.column_stack((t, v if r is None else np.column_stack((v, r))))
                 later = _repeated_rows(key)
                 if later.any():
-                    best = (c.resets, c.stale, None, c)
+                    best: tuple[int, int, NDArray[np.bool_] | None, CleanClock] = (c.resets, c.stale, None, c)
                     for rep in (later, _repeated_rows(key[::-1])[::-1]):
                         c2 = clean_clock(t[~rep])
                         best = min(best, (c2.resets, c2.stale, rep, c2), key=lambda b: b[:2])
@@ -247,10 +248,11 @@ def _repeated_rows(rows: NDArray) -> NDArray[np.bool_]:
     return rep
 
 
-def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tuple]:
+def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple[NDArray, NDArray]], int, tuple, list]:
     """Each quantity's kept samples on the attitude stream's time base, one offset per boot.
 
-    Returns ``({q: (T, values)}, boots, boot_offsets_s)``.
+    Returns ``({q: (T, values)}, boots, boot_offsets_s, boot_starts)``, ``boot_starts`` the
+    common time (s) at which each boot after the first starts.
     """
     ref = cleaned["attitude"]
     t_ref_kept = ref["t_raw"][ref["clean"].keep]
@@ -259,51 +261,18 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
     ct = common_time({q: (cleaned[q]["t_raw"], cleaned[q]["r"], cleaned[q]["clean"].keep, cleaned[q]["clean"].boot)
                       for q in same})  # fmt: skip
     warns.extend(ct.warnings)
-    out = {}
+    out: dict[str, tuple[NDArray, NDArray]] = {}
     for q in same:
         c = cleaned[q]["clean"]
         k = c.keep
-        out[q] = (cleaned[q]["t_raw"][k] + ct.offsets[q][c.boot[k]], cleaned[q]["v"][k], cleaned[q]["r"])
-    starts = []  # common time at which each boot after the first starts: nothing is bridged across a reboot
-    for g in range(1, ct.boots):
-        firsts = [cleaned[q]["t_raw"][cleaned[q]["clean"].keep & (cleaned[q]["clean"].boot == b)][0] + ct.offsets[q][b]
-                  for q in same for b in range(ct.offsets[q].shape[0])
-                  if ct.offsets[q][b] == ct.boot_offsets_s[g] and np.any(cleaned[q]["clean"].boot == b)]  # fmt: skip
-        if firsts:
-            starts.append(min(firsts))
-    T_ref = out["attitude"][0]
-    r_ref = None if ref["r"] is None else ref["r"][ref["clean"].keep]
+        out[q] = (cleaned[q]["t_raw"][k] + ct.offsets[q][c.boot[k]], cleaned[q]["v"][k])
+    starts = _boot_starts(cleaned, same, ct)
     for q in QUANTITIES:
-        if q in same:
-            continue
-        c, t, r = cleaned[q]["clean"], cleaned[q]["t_raw"], cleaned[q]["r"]
-        what = f"{name}: {q} and attitude are on different clock bases (median {np.median(t[c.keep]):.6g} s and " \
-               f"{np.median(t_ref_kept):.6g} s)"  # fmt: skip
-        if r is None or r_ref is None:
-            raise LogFormatError(f"{what} and the log has no receive clock to align them")
-        # one offset per piece: per boot of this stream, and per boot of the attitude's (by receive time)
-        g_ref = np.searchsorted(np.asarray(starts), T_ref, side="right")
-        r_starts = np.array([r_ref[g_ref == g].min() for g in range(1, len(starts) + 1) if np.any(g_ref == g)])
-        g_s = np.searchsorted(r_starts, r, side="right")
-        T, vals = [], []
-        for b in range(int(c.boot[c.keep].max()) + 1):
-            for g in range(len(r_starts) + 1):
-                sel = c.keep & (c.boot == b) & (g_s == g)
-                if not np.any(sel):
-                    continue
-                ins = g_ref == g
-                off = align_by_receive(T_ref[ins], r_ref[ins], t[sel], r[sel]) if np.any(ins) else None
-                if off is None:
-                    off = align_by_receive(T_ref, r_ref, t[sel], r[sel])
-                if off is None:
-                    raise LogFormatError(f"{what} and they do not overlap in receive time")
-                T.append(t[sel] + off)
-                vals.append(cleaned[q]["v"][sel])
-        T = np.concatenate(T)
-        warns.append(f"{q}: its clock is on another base than attitude's; aligned through the receive clock")
-        out[q] = (T, np.concatenate(vals), r)
+        if q not in same:
+            out[q] = _align_other_base(cleaned, q, out["attitude"][0], starts, name)
+            warns.append(f"{q}: its clock is on another base than attitude's; aligned through the receive clock")
     for q in QUANTITIES:  # a boot placed by a broken receive clock could still overlap: keep time increasing
-        T, v, r = out[q]
+        T, v = out[q]
         prev = np.concatenate(([-np.inf], np.maximum.accumulate(T)[:-1]))
         ok = prev < T
         if not ok.all():
@@ -311,6 +280,51 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict, int, tupl
                          "were placed, and were dropped")  # fmt: skip
         out[q] = (T[ok], v[ok])
     return out, ct.boots, ct.boot_offsets_s, starts
+
+
+def _boot_starts(cleaned: dict, same: list, ct: CommonTime) -> list[float]:
+    """Common time (s) at which each boot after the first starts: nothing is bridged across a reboot."""
+    starts = []
+    for g in range(1, ct.boots):
+        firsts = [cleaned[q]["t_raw"][cleaned[q]["clean"].keep & (cleaned[q]["clean"].boot == b)][0] + ct.offsets[q][b]
+                  for q in same for b in range(ct.offsets[q].shape[0])
+                  if ct.offsets[q][b] == ct.boot_offsets_s[g] and np.any(cleaned[q]["clean"].boot == b)]  # fmt: skip
+        if firsts:
+            starts.append(min(firsts))
+    return starts
+
+
+def _align_other_base(cleaned: dict, q: str, T_ref: NDArray, starts: list, name: str) -> tuple[NDArray, NDArray]:
+    """Quantity ``q``, whose clock has another base than attitude's, put on attitude's through the receive clock.
+
+    One offset per piece: per boot of this stream, and per boot of the
+    attitude's (by receive time). ``T_ref`` is attitude's common time (s).
+    """
+    ref = cleaned["attitude"]
+    c, t, r = cleaned[q]["clean"], cleaned[q]["t_raw"], cleaned[q]["r"]
+    what = f"{name}: {q} and attitude are on different clock bases (median {np.median(t[c.keep]):.6g} s and " \
+           f"{np.median(ref['t_raw'][ref['clean'].keep]):.6g} s)"  # fmt: skip
+    if r is None or ref["r"] is None:
+        raise LogFormatError(f"{what} and the log has no receive clock to align them")
+    r_ref = ref["r"][ref["clean"].keep]
+    g_ref = np.searchsorted(np.asarray(starts), T_ref, side="right")
+    r_starts = np.array([r_ref[g_ref == g].min() for g in range(1, len(starts) + 1) if np.any(g_ref == g)])
+    g_s = np.searchsorted(r_starts, r, side="right")
+    T, vals = [], []
+    for b in range(int(c.boot[c.keep].max()) + 1):
+        for g in range(len(r_starts) + 1):
+            sel = c.keep & (c.boot == b) & (g_s == g)
+            if not np.any(sel):
+                continue
+            ins = g_ref == g
+            off = align_by_receive(T_ref[ins], r_ref[ins], t[sel], r[sel]) if np.any(ins) else None
+            if off is None:
+                off = align_by_receive(T_ref, r_ref, t[sel], r[sel])
+            if off is None:
+                raise LogFormatError(f"{what} and they do not overlap in receive time")
+            T.append(t[sel] + off)
+            vals.append(cleaned[q]["v"][sel])
+    return np.concatenate(T), np.concatenate(vals)
 
 
 def _coverage(T: NDArray, split_s: float, cuts=()) -> list:
@@ -322,6 +336,71 @@ def _coverage(T: NDArray, split_s: float, cuts=()) -> list:
     starts = np.concatenate(([0], cut + 1))
     stops = np.concatenate((cut, [T.shape[0] - 1]))
     return list(zip(T[starts].tolist(), T[stops].tolist()))
+
+
+def _stretches(placed: dict, split: dict, boot_starts: list, rate: float, name: str, warns: list):
+    """The stretches every quantity covers without a gap, each long enough to audit.
+
+    Returns ``(cover, lengths)``: ``(start_s, stop_s)`` of each stretch, on
+    the common time base, and the samples it holds at ``rate`` Hz.
+    """
+    cover: list | None = None
+    for q in QUANTITIES:
+        cq = _coverage(placed[q][0], split[q], boot_starts)
+        cover = cq if cover is None else _intersect(cover, cq)
+    if not cover:
+        raise LogFormatError(f"{name}: attitude, rates and specific force do not overlap in time")
+    lengths = [int(np.floor((b - a) * rate + 1e-9)) + 1 for a, b in cover]
+    ok = [(b - a) >= MIN_SEGMENT_S and m >= MIN_SEGMENT_SAMPLES for (a, b), m in zip(cover, lengths)]
+    if not any(ok):
+        raise LogFormatError(
+            f"{name}: no stretch of at least {MIN_SEGMENT_S:g} s where attitude, rates and specific force are all "
+            "present without a gap"
+        )
+    if not all(ok):
+        short = [b - a for (a, b), k in zip(cover, ok) if not k]
+        warns.append(f"{len(short)} stretch(es) shorter than {MIN_SEGMENT_S:g} s between gaps "
+                     f"({sum(short):.3g} s in all) are too short to audit and were dropped")  # fmt: skip
+    cover = [c for c, k in zip(cover, ok) if k]
+    lengths = [m for m, k in zip(lengths, ok) if k]
+    if sum(lengths) > MAX_SERIES_SAMPLES:
+        raise LogFormatError(
+            f"{name}: the series would hold {sum(lengths)} samples at {rate:g} Hz, over the limit of "
+            f"{MAX_SERIES_SAMPLES}; use a lower rate"
+        )
+    return cover, lengths
+
+
+def _rate_warnings(q: str, native_hz: float, rate: float, warns: list) -> bool:
+    """Warn when quantity ``q``'s native rate (Hz) is too low for the output ``rate`` (Hz) or for an audit.
+
+    Returns False when the rate is too slow for a faithful audit.
+    """
+    if native_hz < rate / 1.5:
+        warns.append(
+            f"{q}: the log holds it at {native_hz:g} Hz; interpolated linearly to {rate:g} Hz, "
+            f"so nothing above {native_hz / 2:g} Hz is in the series"
+        )
+    if native_hz < MIN_FAITHFUL_RATE_HZ:
+        warns.append(
+            f"{q} at {native_hz:g} Hz is below {MIN_FAITHFUL_RATE_HZ:g} Hz: too slow for a faithful audit "
+            f"(motion above {native_hz / 2:g} Hz, which drives actuator speed and force, is missing)"
+        )
+        return False
+    return True
+
+
+def _gap_warnings(q: str, tq: NDArray, split_s: float, warns: list) -> list:
+    """Quantity ``q``'s gaps as ``(q, t_start_s, length_s, bridged)``; a warning for those bridged."""
+    gaps = find_gaps(tq)
+    bridged = [g for g in gaps if g[1] <= split_s]
+    if bridged:
+        worst = max(bridged, key=lambda g: g[1])
+        warns.append(
+            f"{q}: {len(bridged)} gap(s) in the data up to {split_s:.3g} s, longest {worst[1]:.3g} s at "
+            f"t = {worst[0]:.3f} s; bridged by linear interpolation"
+        )
+    return [(q, round(g[0], 6), round(g[1], 6), g[1] <= split_s) for g in gaps]
 
 
 def assemble_series(
@@ -374,31 +453,8 @@ def assemble_series(
                else "quantity, one interval after the previous boot")
         )  # fmt: skip
     split = {q: max(MAX_BRIDGE_S, GAP_FACTOR * float(np.median(np.diff(placed[q][0])))) for q in QUANTITIES}
-    cover = None
-    for q in QUANTITIES:
-        cq = _coverage(placed[q][0], split[q], boot_starts)
-        cover = cq if cover is None else _intersect(cover, cq)
-    if not cover:
-        raise LogFormatError(f"{name}: attitude, rates and specific force do not overlap in time")
-    lengths = [int(np.floor((b - a) * rate + 1e-9)) + 1 for a, b in cover]
-    ok = [(b - a) >= MIN_SEGMENT_S and m >= MIN_SEGMENT_SAMPLES for (a, b), m in zip(cover, lengths)]
-    if not any(ok):
-        raise LogFormatError(
-            f"{name}: no stretch of at least {MIN_SEGMENT_S:g} s where attitude, rates and specific force are all "
-            "present without a gap"
-        )
-    if not all(ok):
-        short = [b - a for (a, b), k in zip(cover, ok) if not k]
-        warns.append(f"{len(short)} stretch(es) shorter than {MIN_SEGMENT_S:g} s between gaps "
-                     f"({sum(short):.3g} s in all) are too short to audit and were dropped")  # fmt: skip
-    cover = [c for c, k in zip(cover, ok) if k]
-    lengths = [m for m, k in zip(lengths, ok) if k]
+    cover, lengths = _stretches(placed, split, boot_starts, rate, name, warns)
     n_out = sum(lengths)
-    if n_out > MAX_SERIES_SAMPLES:
-        raise LogFormatError(
-            f"{name}: the series would hold {n_out} samples at {rate:g} Hz, over the limit of {MAX_SERIES_SAMPLES}; "
-            "use a lower rate"
-        )
     t0 = cover[0][0]
     # Work in time from t0: clocks near the Unix epoch (PX4 SITL) hold ~1.7e9 s,
     # where a float64 resolves only ~0.2 us, and t0 + k/rate - t0 would not be uniform.
@@ -406,8 +462,9 @@ def assemble_series(
     t_out = np.concatenate(seg_t)
     bounds = np.cumsum([0] + lengths)
     segments = tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
-    first_t, last_t = t0, cover[-1][1]
-    rates, faithful, out, qgaps = {}, True, {}, []
+    rates: dict[str, float] = {}
+    out: dict[str, NDArray] = {}
+    faithful, qgaps = True, []
     for q in QUANTITIES:
         T, vq = placed[q]
         tq = T - t0
@@ -420,30 +477,12 @@ def assemble_series(
             hi = int(np.searchsorted(T, b, side="right")) + 1
             col[i0:i1] = resample(tq[lo:hi], vq[lo:hi], grid, rate, src_rate_hz=rates[q])
         out[q] = col
-        lost = (first_t - T[0]) + (T[-1] - last_t)
+        lost = (t0 - T[0]) + (T[-1] - cover[-1][1])
         if lost > split[q]:
             warns.append(f"{q}: {lost:.3g} s of it lie before or after the stretch every quantity covers "
                          "and are not in the series")  # fmt: skip
-        if rates[q] < rate / 1.5:
-            warns.append(
-                f"{q}: the log holds it at {rates[q]:g} Hz; interpolated linearly to {rate:g} Hz, "
-                f"so nothing above {rates[q] / 2:g} Hz is in the series"
-            )
-        if rates[q] < MIN_FAITHFUL_RATE_HZ:
-            faithful = False
-            warns.append(
-                f"{q} at {rates[q]:g} Hz is below {MIN_FAITHFUL_RATE_HZ:g} Hz: too slow for a faithful audit "
-                f"(motion above {rates[q] / 2:g} Hz, which drives actuator speed and force, is missing)"
-            )
-        gaps = find_gaps(tq)
-        bridged = [g for g in gaps if g[1] <= split[q]]
-        qgaps += [(q, round(g[0], 6), round(g[1], 6), g[1] <= split[q]) for g in gaps]
-        if bridged:
-            worst = max(bridged, key=lambda g: g[1])
-            warns.append(
-                f"{q}: {len(bridged)} gap(s) in the data up to {split[q]:.3g} s, longest {worst[1]:.3g} s at "
-                f"t = {worst[0]:.3f} s; bridged by linear interpolation"
-            )
+        faithful &= _rate_warnings(q, rates[q], rate, warns)
+        qgaps += _gap_warnings(q, tq, split[q], warns)
     gap_list = [(float(t_out[a - 1]), float(t_out[a] - t_out[a - 1])) for a, _ in segments[1:]]
     if gap_list:
         faithful = False

@@ -209,12 +209,13 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
         run = np.concatenate(([0], np.cumsum(mark, dtype=np.int32)))
         in_run = run[STAMP_LEN + 6 : STAMP_LEN + 6 + n] - run[:n] == STAMP_LEN + 6  # bytes lo-8+j .. lo+j+5
         tier = np.where(in_run, 3, beside)
-        is_mark, room, order = mark[STAMP_LEN : STAMP_LEN + n], budget // MIN_FRAME, []
+        is_mark, room = mark[STAMP_LEN : STAMP_LEN + n], budget // MIN_FRAME
+        tiers: list[NDArray[np.int64]] = []
         for t in range(4):
             if room > 0:
-                order.append((np.flatnonzero(is_mark & (tier == t)) + lo)[:room])
-                room -= order[-1].shape[0]
-        order = np.concatenate(order) if order else at[:0]
+                tiers.append((np.flatnonzero(is_mark & (tier == t)) + lo)[:room])
+                room -= tiers[-1].shape[0]
+        order = np.concatenate(tiers) if tiers else at[:0]
         plen, flags = pad[order + 1].astype(np.int64), pad[order + 2]
         span = np.where(pad[order] == V2, 12 + plen + SIGNATURE_LEN * (flags & 1), 8 + plen)
         at = np.sort(order[np.cumsum(span) <= budget])
@@ -461,7 +462,7 @@ def read_tlog_frames(path) -> TlogFrames:
         require_regular(p, st)
         size = st.st_size
         buf = np.empty(size + 16, dtype=np.uint8)
-        size = fh.readinto(memoryview(buf)[:size])
+        size = fh.readinto(buf[:size].data)
     if size == 0:
         raise LogFormatError(f"{p.name}: empty file")
     buf[size:] = 0

@@ -76,10 +76,10 @@ def vehicles(frames: TlogFrames) -> list[Vehicle]:
     last = _per_key_last(u, _keys(hb["_sysid"], hb["_compid"]))
     out = []
     for k, c, i in zip(u.tolist(), counts.tolist(), last.tolist()):
+        t: str | None = None
+        a: str | None = None
         if i >= 0:
             t, a = _enum_name("MAV_TYPE", hb["type"][i]), _enum_name("MAV_AUTOPILOT", hb["autopilot"][i])
-        else:
-            t = a = None
         out.append(Vehicle(k // 256, k % 256, c, t, a))
     return out
 
