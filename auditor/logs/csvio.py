@@ -9,6 +9,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
 from auditor.core.series import FlightSeries
@@ -47,30 +48,13 @@ def write_csv(series: FlightSeries, path) -> Path:
     return p
 
 
-def read_csv(path, *, rate_hz=None) -> FlightSeries:
-    """Read a CSV in the export format into a FlightSeries.
+def _read_table(p: Path) -> tuple[list[str], NDArray[np.float64]]:
+    """The header (column names) and the rows of a flight CSV, checked for shape.
 
-    Columns are found by name (order free, extra columns ignored; a name
-    given twice is refused). A CSV is a table, not a vehicle clock: rows out
-    of time order are sorted by ``t`` with a warning, and rows with a
-    repeated time are dropped with a warning. A CSV on a uniform time base is
-    kept as it is unless ``rate_hz`` is given; otherwise it is resampled
-    (default 50 Hz), and gaps split it into segments as for any log.
-
-    Raises
-    ------
-    LogFormatError
-        When a column is missing or duplicated, a value is not a number,
-        fewer than :data:`MIN_ROWS` rows remain, or the time step is outside
-        :data:`MIN_RATE_HZ` .. :data:`MAX_RATE_HZ` (t not in s).
+    Comment lines (``#``) and blank lines before the header are skipped.
     """
-    p = Path(path)
     with open(p, encoding="utf-8-sig") as fh:
-        header_line = ""
-        for ln in fh:
-            if ln.strip() and not ln.lstrip().startswith("#"):
-                header_line = ln
-                break
+        header_line = next((ln for ln in fh if ln.strip() and not ln.lstrip().startswith("#")), "")
         if not header_line:
             raise LogFormatError(f"{p.name}: empty CSV")
         header = [h.strip() for h in header_line.split(",")]
@@ -92,6 +76,28 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
         raise LogFormatError(f"{p.name}: expected rows of {len(header)} values, got {table.shape[1]}")
     if table.shape[0] < MIN_ROWS:
         raise LogFormatError(f"{p.name}: CSV holds {table.shape[0]} row(s); at least {MIN_ROWS} are needed")
+    return header, table
+
+
+def read_csv(path, *, rate_hz=None) -> FlightSeries:
+    """Read a CSV in the export format into a FlightSeries.
+
+    Columns are found by name (order free, extra columns ignored; a name
+    given twice is refused). A CSV is a table, not a vehicle clock: rows out
+    of time order are sorted by ``t`` with a warning, and rows with a
+    repeated time are dropped with a warning. A CSV on a uniform time base is
+    kept as it is unless ``rate_hz`` is given; otherwise it is resampled
+    (default 50 Hz), and gaps split it into segments as for any log.
+
+    Raises
+    ------
+    LogFormatError
+        When a column is missing or duplicated, a value is not a number,
+        fewer than :data:`MIN_ROWS` rows remain, or the time step is outside
+        :data:`MIN_RATE_HZ` .. :data:`MAX_RATE_HZ` (t not in s).
+    """
+    p = Path(path)
+    header, table = _read_table(p)
     col = {h: table[:, i] for i, h in enumerate(header)}
     t = col["t"]
     warns = []

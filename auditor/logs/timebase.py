@@ -279,67 +279,107 @@ def common_time(streams: dict) -> CommonTime:
     CommonTime
         Add ``offsets[key][boot]`` to a kept sample's vehicle time.
     """
-    parts = []  # (key, stream boot, t, r)
+    parts = _boot_parts(streams)
+    warns: list[str] = []
+    with_receive = bool(parts) and all(p.r is not None for p in parts)
+    if with_receive and not all(_receive_plausible(p.t, p.r) for p in parts if p.r is not None):
+        with_receive = False
+        warns.append("the receive clock does not follow the vehicle clock (it stands still, runs back or at another "
+                     "speed): boots placed without it")  # fmt: skip
+    groups = _group_by_receive(parts) if with_receive else _group_by_order(parts, warns)
+    boot_off = _boot_offsets(parts, groups, with_receive, warns)
+    offsets = {key: np.zeros(max([p.boot + 1 for p in parts if p.key == key], default=1)) for key in streams}
+    for g, members in enumerate(groups):
+        for i in members:
+            offsets[parts[i].key][parts[i].boot] = boot_off[g]
+    return CommonTime(offsets, max(len(groups), 1), tuple(boot_off), tuple(warns))
+
+
+@dataclass(frozen=True)
+class _Part:
+    """The kept samples of one boot of one stream: vehicle time ``t`` and receive time ``r`` (s, or None)."""
+
+    key: str
+    boot: int
+    t: NDArray[np.float64]
+    r: NDArray[np.float64] | None
+
+
+def _boot_parts(streams: dict) -> list[_Part]:
+    """Every (stream, boot) that kept samples, in stream then boot order."""
+    parts = []
     for key, (t, r, keep, boot) in streams.items():
         nb = int(boot[keep].max()) + 1 if np.any(keep) else 0
         for b in range(nb):
             sel = keep & (boot == b)
             if np.any(sel):
-                parts.append((key, b, t[sel], None if r is None else r[sel]))
-    warns = []
-    with_receive = bool(parts) and all(p[3] is not None for p in parts)
-    if with_receive and not all(_receive_plausible(p[2], p[3]) for p in parts):
-        with_receive = False
-        warns.append("the receive clock does not follow the vehicle clock (it stands still, runs back or at another "
-                     "speed): boots placed without it")  # fmt: skip
-    groups = []  # each: list of part indices, in boot order
-    if with_receive:
-        order = sorted(range(len(parts)), key=lambda i: parts[i][3][0])
-        pooled = []  # per group: (r sorted, e = r - t)
-        for i in order:
-            _, _, t, r = parts[i]
-            e_start = _edges(t, r)[0]
-            hit = None
-            for g in range(len(groups) - 1, -1, -1):
-                rg, eg = pooled[g]
-                j = int(np.searchsorted(rg, r[0]))
-                near = eg[max(0, j - _EDGE) : j + _EDGE] if j < rg.shape[0] else eg[-_EDGE:]
-                if abs(e_start - float(np.median(near))) < BOOT_MATCH_S:
-                    hit = g
-                    break
-            if hit is None:
-                groups.append([i])
-                pooled.append((r, r - t))
-            else:
-                groups[hit].append(i)
-                rg = np.concatenate([parts[j][3] for j in groups[hit]])
-                eg = np.concatenate([parts[j][3] - parts[j][2] for j in groups[hit]])
-                o = np.argsort(rg, kind="stable")
-                pooled[hit] = (rg[o], eg[o])
-    else:
-        counts = {}
-        for i, p in enumerate(parts):
-            counts.setdefault(p[0], []).append(i)
-        nb = max((len(v) for v in counts.values()), default=0)
-        if len({len(v) for v in counts.values()}) > 1:
-            warns.append(
-                "the streams restart a different number of times and the log has no receive clock: "
-                "their boots were matched from the last one back"
-            )
-        groups = [[] for _ in range(nb)]
-        for v in counts.values():
-            for k, i in enumerate(v):
-                groups[nb - len(v) + k].append(i)
-    dt = float(np.median([np.median(np.diff(p[2])) for p in parts if p[2].shape[0] > 1] or [0.02]))
+                parts.append(_Part(key, b, t[sel], None if r is None else r[sel]))
+    return parts
+
+
+def _group_by_receive(parts: list[_Part]) -> list[list[int]]:
+    """Parts grouped into boots of the vehicle by the receive clock, groups in boot order.
+
+    A part joins the latest group whose receive-minus-vehicle time, near the
+    part's first receive stamp, matches its own within :data:`BOOT_MATCH_S`.
+    """
+    groups: list[list[int]] = []  # each: list of part indices, in boot order
+    pooled: list[tuple[NDArray, NDArray]] = []  # per group: (r sorted, e = r - t)
+    recv = [p.r for p in parts if p.r is not None]
+    assert len(recv) == len(parts), "grouping by receive time needs every part's receive clock"
+    for i in sorted(range(len(parts)), key=lambda i: recv[i][0]):
+        t, r = parts[i].t, recv[i]
+        e_start = _edges(t, r)[0]
+        hit = None
+        for g in range(len(groups) - 1, -1, -1):
+            rg, eg = pooled[g]
+            j = int(np.searchsorted(rg, r[0]))
+            near = eg[max(0, j - _EDGE) : j + _EDGE] if j < rg.shape[0] else eg[-_EDGE:]
+            if abs(e_start - float(np.median(near))) < BOOT_MATCH_S:
+                hit = g
+                break
+        if hit is None:
+            groups.append([i])
+            pooled.append((r, r - t))
+        else:
+            groups[hit].append(i)
+            rg = np.concatenate([recv[j] for j in groups[hit]])
+            eg = np.concatenate([recv[j] - parts[j].t for j in groups[hit]])
+            o = np.argsort(rg, kind="stable")
+            pooled[hit] = (rg[o], eg[o])
+    return groups
+
+
+def _group_by_order(parts: list[_Part], warns: list[str]) -> list[list[int]]:
+    """Parts grouped into boots without a receive clock: each stream's boots matched from the last one back."""
+    counts: dict[str, list[int]] = {}
+    for i, p in enumerate(parts):
+        counts.setdefault(p.key, []).append(i)
+    nb = max((len(v) for v in counts.values()), default=0)
+    if len({len(v) for v in counts.values()}) > 1:
+        warns.append(
+            "the streams restart a different number of times and the log has no receive clock: "
+            "their boots were matched from the last one back"
+        )
+    groups: list[list[int]] = [[] for _ in range(nb)]
+    for v in counts.values():
+        for k, i in enumerate(v):
+            groups[nb - len(v) + k].append(i)
+    return groups
+
+
+def _boot_offsets(parts: list[_Part], groups: list[list[int]], with_receive: bool, warns: list[str]) -> list[float]:
+    """The offset (s) of each boot: by the receive clock when it has one, else one sample interval after the last."""
+    dt = float(np.median([float(np.median(np.diff(p.t))) for p in parts if p.t.shape[0] > 1] or [0.02]))
     boot_off = [0.0]
     for g in range(1, len(groups)):
         prev = groups[g - 1]
-        t_end = max(float(parts[i][2][-1]) for i in prev) + boot_off[-1]
-        t_start = min(float(parts[i][2][0]) for i in groups[g])
+        t_end = max(float(parts[i].t[-1]) for i in prev) + boot_off[-1]
+        t_start = min(float(parts[i].t[0]) for i in groups[g])
         off = t_end + dt - t_start
         if with_receive:
-            e_end = float(np.median(np.concatenate([(parts[i][3] - parts[i][2])[-_EDGE:] for i in prev])))
-            e_start = float(np.median(np.concatenate([(parts[i][3] - parts[i][2])[:_EDGE] for i in groups[g]])))
+            e_end = float(np.median(np.concatenate([_lag(parts[i])[-_EDGE:] for i in prev])))
+            e_start = float(np.median(np.concatenate([_lag(parts[i])[:_EDGE] for i in groups[g]])))
             by_receive = boot_off[-1] + e_start - e_end
             if by_receive + t_start > t_end:
                 off = by_receive
@@ -348,12 +388,13 @@ def common_time(streams: dict) -> CommonTime:
                     f"boot {g + 1} would start before boot {g} ends by the receive clock: placed one interval after it"
                 )
         boot_off.append(off)
-    offsets = {key: np.zeros(max([p[1] + 1 for p in parts if p[0] == key], default=1)) for key in streams}
-    for g, members in enumerate(groups):
-        for i in members:
-            key, b = parts[i][0], parts[i][1]
-            offsets[key][b] = boot_off[g]
-    return CommonTime(offsets, max(len(groups), 1), tuple(boot_off), tuple(warns))
+    return boot_off
+
+
+def _lag(p: _Part) -> NDArray[np.float64]:
+    """Receive minus vehicle time of a part that has a receive clock, s."""
+    assert p.r is not None
+    return p.r - p.t
 
 
 def different_base(t_a: NDArray, t_b: NDArray) -> bool:
