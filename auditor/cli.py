@@ -5,8 +5,9 @@
   :class:`~auditor.status.ExitStatus`;
 - the work is each module's ``run(args) -> ExitStatus``, which raises.
 
-Command modules keep heavy imports (numpy, pymavlink, rerun) inside ``run``
-so that ``auditor --help`` starts fast.
+Command modules keep heavy imports (the readers, scipy, pandas, rerun)
+inside ``run`` so that ``auditor --help`` starts fast (see
+:mod:`auditor.commands`).
 """
 
 import time
@@ -14,28 +15,30 @@ import time
 T_START = time.perf_counter()  # the first auditor code to run: start-up is counted from here
 
 import argparse  # noqa: E402
-import importlib  # noqa: E402
 import sys  # noqa: E402
+import traceback  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from auditor import __version__, commands  # noqa: E402
+from auditor.commands import (  # noqa: E402
+    batch,
+    check,
+    cue,
+    cueing,
+    demand,
+    envelope,
+    export,
+    inspect,
+    platform,
+    sine,
+    view,
+)
 from auditor.core.errors import AuditorError  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.
-COMMANDS = (
-    "auditor.commands.check",
-    "auditor.commands.batch",
-    "auditor.commands.view",
-    "auditor.commands.inspect",
-    "auditor.commands.export",
-    "auditor.commands.cue",
-    "auditor.commands.cueing",
-    "auditor.commands.platform",
-    "auditor.commands.demand",
-    "auditor.commands.sine",
-    "auditor.commands.envelope",
-)
+COMMANDS = (check, batch, view, inspect, export, cue, cueing, platform, demand, sine, envelope)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,14 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Audit a flight log against a Stewart motion platform's limits.",
         epilog="Exit status: 0 pass, 1 a limit is exceeded, 2 unusable input or option, 3 internal error (a bug).",
     )
-    from auditor import __version__
-
     parser.add_argument("--version", action="version", version=f"auditor {__version__}")
     parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for name in COMMANDS:
-        importlib.import_module(name).add_parser(sub)
+    for module in COMMANDS:
+        module.add_parser(sub)
     for p in _subparsers(parser):
         # also after the sub-command; SUPPRESS keeps a value given before it
         p.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS, help=TRACEBACK_HELP)
@@ -95,8 +96,6 @@ def main(argv=None) -> int:
     except SystemExit as e:  # --help (0) or a usage error (2)
         return int(e.code or 0)
     show_tb = bool(getattr(args, "traceback", False))
-    from auditor import commands
-
     commands.set_stage(None)
     with warnings.catch_warnings(record=True) as caught:  # the filters in force stay; only the output is held
         status, line = _run(args, show_tb)
@@ -158,18 +157,14 @@ def _first_line(e: BaseException) -> str:
 
 def _out_of_memory(args, e: MemoryError) -> str:
     """``LOG: out of memory while STAGE (numpy's message)``."""
-    from auditor.commands import current_stage
-
     name = next((getattr(args, k) for k in ("log", "input", "traj") if getattr(args, k, None)), None)
-    stage = current_stage() or f"running `{args.command}`"
+    stage = commands.current_stage() or f"running `{args.command}`"
     msg = _first_line(e)
     return (f"{name}: " if name else "") + f"out of memory while {stage}" + (f" ({msg})" if msg else "")
 
 
 def _traceback(show: bool) -> None:
     if show:
-        import traceback
-
         traceback.print_exc(file=sys.stderr)
 
 

@@ -2,6 +2,15 @@
 
 Also the stage a command is at (:func:`set_stage`), so that an
 out-of-memory line can say what was being done.
+
+Every command module is imported to build the parser, so whatever one
+imports at its top every command pays, ``auditor --help`` included (about
+0.8 s; numpy and the platform model, which ``sine --dof`` lists, are part
+of it). Imports stay inside ``run`` only for what adds measurably to that,
+each marked "lazy" (``python -X importtime``, on top of the model, on a
+shared 2-core VM): the log readers (``auditor.logs``, +0.2 s), pandas
+(``auditor.platform.trajio``, +1.1 s), scipy.signal (``cueing``, +4 s) and
+rerun (``reports.recording``, +2.8 s).
 """
 
 _stage: list = [None]

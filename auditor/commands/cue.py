@@ -5,7 +5,12 @@ motion cueing of :mod:`cueing` and writes the TRAJ format of ``auditor demand`` 
 derivative columns, ready for ``auditor demand``.
 """
 
-from auditor.commands import options
+from collections import Counter
+
+from auditor.commands import options, set_stage
+from auditor.core.errors import FilterDesignError
+from auditor.outputs import OutputSet
+from auditor.platform import load_platform
 from auditor.status import ExitStatus
 
 
@@ -37,12 +42,9 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> ExitStatus:
     """Cue ``args.input`` and write ``args.out``; events summarised on stdout."""
+    # lazy (scipy.signal, the readers, pandas): see auditor.commands
     import cueing
-    from auditor.commands import set_stage
-    from auditor.core.errors import FilterDesignError
     from auditor.logs import read_flight
-    from auditor.outputs import OutputSet
-    from auditor.platform import load_platform
     from auditor.platform.trajio import write_demand_csv
 
     with OutputSet() as out:
@@ -62,9 +64,7 @@ def run(args) -> ExitStatus:
         with traj.writing() as tmp:
             write_demand_csv(tmp, result.demand)
         out.commit()
-    kinds = {}
-    for e in result.events:
-        kinds[e.kind] = kinds.get(e.kind, 0) + 1
+    kinds = Counter(e.kind for e in result.events)
     summary = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "none"
     print(
         f"{args.out}: {len(result.demand)} samples, {params.mode} cueing "

@@ -1,5 +1,7 @@
 """``auditor cueing show [C.toml] [--json]``: the resolved cueing parameters."""
 
+import json
+
 from auditor.commands import options
 from auditor.status import ExitStatus
 
@@ -25,8 +27,6 @@ def add_parser(subparsers) -> None:
 
 
 def _toml_value(v) -> str:
-    import json
-
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, tuple | list):
@@ -52,9 +52,7 @@ def to_toml(data: dict) -> str:
 
 def run(args) -> ExitStatus:
     """Print the parameters; errors in the file become ConfigError."""
-    import json
-
-    import cueing
+    import cueing  # lazy: scipy.signal, see auditor.commands
 
     params = cueing.load_cueing(args.file)
     if args.scale != 1.0:

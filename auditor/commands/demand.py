@@ -2,6 +2,11 @@
 
 import sys
 
+import numpy as np
+
+from auditor.commands import set_stage
+from auditor.outputs import OutputSet
+from auditor.platform import inverse_dynamics, load_platform
 from auditor.status import ExitStatus
 
 
@@ -19,12 +24,7 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    import numpy as np
-
-    from auditor.commands import set_stage
-    from auditor.outputs import OutputSet
-    from auditor.platform import inverse_dynamics, load_platform
-    from auditor.platform.trajio import read_demand_csv, write_legs_csv
+    from auditor.platform.trajio import read_demand_csv, write_legs_csv  # lazy: pandas, see auditor.commands
 
     with OutputSet() as out:
         legs = out.add(args.out, "--out")

@@ -4,8 +4,25 @@ Also :func:`write_flight_envelope`, which ``auditor check --envelope F``
 calls to hold the audited flight against the envelope.
 """
 
+import json
+
+import numpy as np
+
 from auditor.commands import options
+from auditor.commands.sine import parse_quantity
 from auditor.core.errors import ConfigError
+from auditor.outputs import Output, OutputSet
+from auditor.platform import Platform, envelope_plot, load_platform
+from auditor.platform.envelope import (
+    Envelope,
+    PayloadCurve,
+    check_dofs,
+    envelope,
+    flight_spectrum,
+    frequency_grid,
+    payload_curve,
+    unit_of,
+)
 from auditor.status import ExitStatus
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
@@ -57,28 +74,12 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
-def parse_about(text):
-    """``X,Y,Z`` in m -> list of 3 floats (None for None)."""
-    if not text:
-        return None
-    try:
-        about = [float(v) for v in text.split(",")]
-    except ValueError:
-        about = []
-    if len(about) != 3:
-        raise ConfigError(f"--about must be three numbers X,Y,Z in m, got {text!r}")
-    return about
-
-
 def _check_plot_path(path):
     if path and not str(path).lower().endswith(PLOT_SUFFIXES):
         raise ConfigError(f"--plot {path}: expected a .png, .svg or .pdf file")
 
 
 def run(args) -> ExitStatus:
-    from auditor.outputs import OutputSet
-    from auditor.platform.envelope import frequency_grid
-
     _check_plot_path(args.plot)
     f_hz = frequency_grid(args.freq_min, args.freq_max, args.points)
     with OutputSet() as out:  # checked before the computation, renamed together after it
@@ -90,16 +91,9 @@ def run(args) -> ExitStatus:
 
 def _run(args, f_hz, files) -> ExitStatus:
     """The envelope or payload curve, printed and written to ``files``' temporary names."""
-    import json
-
-    import numpy as np
-
-    from auditor.commands.sine import parse_quantity
-    from auditor.platform import load_platform
-    from auditor.platform.envelope import check_dofs, envelope, payload_curve, unit_of
-
-    about = parse_about(args.about)
+    about = options.parse_about(args.about)
     pf = load_platform(args.platform)
+    result: Envelope | PayloadCurve
     if args.payload:
         (dof,) = check_dofs([args.payload])
         if not args.amplitude:
@@ -113,23 +107,22 @@ def _run(args, f_hz, files) -> ExitStatus:
             raise ConfigError("--amplitude is for --payload; the envelope finds the amplitude")
         result = envelope(pf, check_dofs(args.dof), f_hz, model=args.model, about=about)
         if not args.quiet:
-            _print_envelope(result, np)
+            _print_envelope(result)
     if "csv" in files:
         with files["csv"].writing() as tmp:
             result.write_csv(tmp)
     if "json" in files:
         files["json"].write_text(json.dumps(result.to_dict(), indent=1) + "\n")
     if "plot" in files:
-        from auditor.platform import envelope_plot
-
         with files["plot"].writing() as tmp:
-            (envelope_plot.plot_payload if args.payload else envelope_plot.plot_envelope)(result, tmp)
+            if isinstance(result, PayloadCurve):
+                envelope_plot.plot_payload(result, tmp)
+            else:
+                envelope_plot.plot_envelope(result, tmp)
     return ExitStatus.PASS
 
 
-def _print_envelope(env, np):
-    from auditor.platform.envelope import unit_of
-
+def _print_envelope(env):
     print(
         f"envelope of {env.platform} ({env.model} model), largest A1 of A1 cos(omega t) about home; "
         "m for translations, deg for rotations; binding limit and leg"
@@ -153,10 +146,6 @@ def _print_envelope(env, np):
 
 
 def _print_payload(curve, pf):
-    import numpy as np
-
-    from auditor.platform.envelope import unit_of
-
     a = np.rad2deg(curve.amplitude) if unit_of(curve.dof) == "rad" else curve.amplitude
     unit = "deg" if unit_of(curve.dof) == "rad" else "m"
     print(
@@ -195,12 +184,6 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
     str
         One line for the terminal.
     """
-    import json
-
-    from auditor.outputs import Output, OutputSet
-    from auditor.platform import Platform, load_platform
-    from auditor.platform.envelope import flight_spectrum
-
     with OutputSet() as own:
         o = path if isinstance(path, Output) else own.add(path, "--envelope")
         is_json = str(o.target).lower().endswith(".json")
@@ -214,9 +197,7 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
                     json.dump(spec.to_dict(), f, indent=1)
                     f.write("\n")
             else:
-                from auditor.platform.envelope_plot import plot_flight_spectrum
-
-                plot_flight_spectrum(spec, tmp)
+                envelope_plot.plot_flight_spectrum(spec, tmp)
         own.commit()
     return f"envelope: {spec.summary()} ({o.target})"
 

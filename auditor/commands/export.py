@@ -1,6 +1,9 @@
 """``auditor export LOG --out FLIGHT.csv``: the flight series the pipeline uses."""
 
-from auditor.commands import options
+import sys
+
+from auditor.commands import options, set_stage
+from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
 
 
@@ -24,11 +27,7 @@ def add_parser(subparsers):
 
 def run(args) -> ExitStatus:
     """Write the CSV; warnings go to stderr, one per line."""
-    import sys
-
-    from auditor.commands import set_stage
-    from auditor.logs import read_flight, write_csv
-    from auditor.outputs import OutputSet
+    from auditor.logs import read_flight, write_csv  # lazy: the readers, see auditor.commands
 
     with OutputSet() as out:
         csv = out.add(args.out, "--out")

@@ -1,5 +1,12 @@
 """``auditor inspect LOG``: what a flight log holds and what would be used."""
 
+import json
+import sys
+
+import numpy as np
+
+from auditor.core.errors import AuditorError, LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.status import ExitStatus
 
 
@@ -25,11 +32,7 @@ def add_parser(subparsers):
 
 def run(args) -> ExitStatus:
     """Print the inspection; exit 2 (with the reason on stderr) when the log is unusable."""
-    import json
-    import sys
-
-    from auditor.core.errors import LogFormatError
-    from auditor.logs import inspect_log
+    from auditor.logs import inspect_log  # lazy: the readers, see auditor.commands
 
     try:
         result = inspect_log(args.log, system=args.system, component=args.component)
@@ -66,11 +69,7 @@ def _cueing_refuses(result) -> str | None:
     fs = result.native_rate_hz.get("attitude")
     if not fs:
         return None
-    import numpy as np
-
-    import cueing
-    from auditor.core.errors import AuditorError
-    from auditor.core.series import FlightSeries
+    import cueing  # lazy: scipy.signal, see auditor.commands
 
     n = 64
     t = np.arange(n) / float(fs)

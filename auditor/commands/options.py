@@ -6,6 +6,9 @@ argument --scale: ...``) with exit 2, before any file is read.
 
 import argparse
 import math
+from collections.abc import Callable
+
+from auditor.core.errors import ConfigError
 
 #: ``--scale`` range: a cue gain above this many times the tuning's is no
 #: audit anyone means (the limiters saturate long before), and larger values
@@ -45,10 +48,13 @@ def rate_hz(text: str) -> float:
     return v
 
 
-def bounded(low: float, high: float, what: str, *, integer: bool = False, open_low: bool = False):
+def bounded(
+    low: float, high: float, what: str, *, integer: bool = False, open_low: bool = False
+) -> Callable[[str], float]:
     """An option type for a finite number in [low, high] (or (low, high] when ``open_low``)."""
 
-    def parse(text: str):
+    def parse(text: str) -> float:
+        v: float
         if integer:
             try:
                 v = int(text)
@@ -73,3 +79,16 @@ MAX_POINTS = 10_000
 
 SCALE_HELP = f"multiply every cue gain by K, 0 < K <= {MAX_SCALE:g} (default 1)"
 RATE_HELP = f"output rate, {MIN_RATE_HZ:g} to {MAX_RATE_HZ:g} Hz (default 50)"
+
+
+def parse_about(text: str | None) -> list[float] | None:
+    """``--about X,Y,Z`` in m -> three floats; None when not given."""
+    if not text:
+        return None
+    try:
+        about = [float(v) for v in text.split(",")]
+    except ValueError:
+        about = []
+    if len(about) != 3:
+        raise ConfigError(f"--about must be three numbers X,Y,Z in m, got {text!r}")
+    return about

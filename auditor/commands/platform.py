@@ -1,5 +1,10 @@
 """``auditor platform show [P.toml] [--json]``: the resolved platform."""
 
+import json
+
+import numpy as np
+
+from auditor.platform import load_platform
 from auditor.status import ExitStatus
 
 
@@ -14,12 +19,6 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    import json
-
-    import numpy as np
-
-    from auditor.platform import load_platform
-
     pf = load_platform(args.file)
     if args.json:
         print(json.dumps(pf.to_dict(), indent=2))

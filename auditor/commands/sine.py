@@ -2,8 +2,13 @@
 
 import re
 
+import numpy as np
+
 from auditor.commands import options
 from auditor.core.errors import ConfigError
+from auditor.outputs import OutputSet
+from auditor.platform import load_platform
+from auditor.platform.sine import DOFS, plot_sine, sine_analysis
 from auditor.status import ExitStatus
 
 _UNITS = {"": 1.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "rad": 1.0, "deg": 3.141592653589793 / 180}
@@ -21,8 +26,6 @@ def parse_quantity(text: str, rotation: bool) -> float:
 
 
 def add_parser(sub):
-    from auditor.platform.sine import DOFS
-
     p = sub.add_parser(
         "sine",
         help="per-leg peaks of one sinusoidal DOF (paper Eq 18) and where each limit binds",
@@ -49,24 +52,10 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    import numpy as np
-
-    from auditor.platform import load_platform
-    from auditor.platform.sine import DOFS, plot_sine, sine_analysis
-
     rotation = DOFS.index(args.dof) >= 3
     amp = parse_quantity(args.amplitude, rotation)
     off = parse_quantity(args.offset, rotation)
-    about = None
-    if args.about:
-        try:
-            about = [float(v) for v in args.about.split(",")]
-        except ValueError:
-            about = []
-        if len(about) != 3:
-            raise ConfigError(f"--about must be three numbers X,Y,Z in m, got {args.about!r}")
-    from auditor.outputs import OutputSet
-
+    about = options.parse_about(args.about)
     with OutputSet() as out:
         plot = out.add(args.plot, "--plot") if args.plot else None
         pf = load_platform(args.platform)

@@ -1,5 +1,8 @@
 """``auditor view OUT.rrd``: open an audit recording in the Rerun viewer."""
 
+from pathlib import Path
+
+from auditor.core.errors import AuditorError
 from auditor.status import ExitStatus
 
 
@@ -24,8 +27,6 @@ def add_parser(sub):
 
 def run(args) -> ExitStatus:
     """Open the viewer, or say how to open the file without a display; exit 0."""
-    from pathlib import Path
-
     path = Path(args.rrd)
     if not path.is_file():
         raise FileNotFoundError(2, "no such file", str(path))
@@ -34,14 +35,12 @@ def run(args) -> ExitStatus:
 
 def show(path, t_s=None, *, check_file=False) -> ExitStatus:
     """Open ``path`` in the viewer or print how to; shared with ``check --view``."""
-    from reports import recording
+    from reports import recording  # lazy: rerun, see auditor.commands
 
     if check_file:
         try:
             recording.read_properties(path)
         except Exception as e:  # not an rrd at all
-            from auditor.core.errors import AuditorError
-
             raise AuditorError(f"{path}: not a Rerun recording ({e})") from None
     if not recording.has_display():
         print(recording.no_display_message(path))
