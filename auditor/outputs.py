@@ -27,6 +27,7 @@ import errno
 import os
 import secrets
 import stat
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -100,8 +101,6 @@ class Output:
 
     def _std_stream(self):
         """sys.stdout or sys.stderr when this direct target is the same file, else None."""
-        import sys
-
         if not self.direct:
             return None
         try:
@@ -155,19 +154,30 @@ def check_output_path(path, option: str | None = None) -> tuple[Path, bool]:
             return p, True  # /dev/stdout, /dev/fd/N: the process's own descriptors, written in place
         p = Path(os.path.realpath(p))  # the file it points to; a rename would replace the link itself
     what = _what(option, p)
-    try:
-        st = p.stat()
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise OutputError(f"{what}: a part of the path is a file, not a folder") from None
-    except OSError as e:
-        raise OutputError(f"{what}: cannot write: {_reason(e)}") from None
+    st = _stat_target(p, what)
     if st is not None:
         if stat.S_ISDIR(st.st_mode):
             raise OutputError(f"{what}: is a folder, not a file")
         if not stat.S_ISREG(st.st_mode):
             return p, True
+    _probe_folder(p, what)
+    return p, False
+
+
+def _stat_target(p: Path, what: str) -> os.stat_result | None:
+    """The target's status, or None when it does not exist yet (its folder may)."""
+    try:
+        return p.stat()
+    except FileNotFoundError:
+        return None
+    except NotADirectoryError:
+        raise OutputError(f"{what}: a part of the path is a file, not a folder") from None
+    except OSError as e:
+        raise OutputError(f"{what}: cannot write: {_reason(e)}") from None
+
+
+def _probe_folder(p: Path, what: str) -> None:
+    """Fail unless a new file can be created beside ``p`` (a probe file, created and removed)."""
     parent = p.parent
     if not parent.exists():
         raise OutputError(f"{what}: folder {parent} does not exist")
@@ -180,7 +190,6 @@ def check_output_path(path, option: str | None = None) -> tuple[Path, bool]:
         raise OutputError(f"{what}: cannot create a file in {parent}: {_reason(e)}") from None
     os.close(fd)
     os.unlink(probe)
-    return p, False
 
 
 class OutputSet:
@@ -197,7 +206,7 @@ class OutputSet:
     (the files not yet renamed are removed then).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._outputs: list[Output] = []
         self.committed = False
 
