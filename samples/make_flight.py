@@ -40,6 +40,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -146,99 +147,133 @@ def _at(t_model, x, t):
     return np.column_stack([np.interp(t, t_model, x[:, k]) for k in range(x.shape[1])])
 
 
-def build_records(duration_s=FLIGHT_S, hour=False, seed=3):
-    """All records of the log as (receive stamp in us, frame bytes), in stamp order."""
-    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+def _boot_ms(ts):
+    """Vehicle boot time in ms of receive-side times ``ts`` (s), as sent."""
+    return np.round((ts + BOOT_S) * 1000).astype(np.int64)
 
-    rng = np.random.default_rng(seed)
-    t, rpy, omega, f_body, p, v = flight_states(duration_s)
-    yaw_u = np.unwrap(rpy[:, 2])
-    ap = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
-    gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-    out = []
 
-    def emit(link, t_s, msg, v1=False):
-        latency = 0.012 + 0.008 * rng.random()
+class _Records:
+    """The records being built: the two senders, the latency noise and the list, in emission order.
+
+    One generator ``rng`` draws every random number (latencies and sensor
+    noise) in the order the streams are emitted, so the file is reproducible
+    byte for byte.
+    """
+
+    def __init__(self, mavlink, rng, t_end):
+        self.mavlink, self.rng, self.t_end = mavlink, rng, t_end
+        self.ap = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.gcs = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.out = []
+
+    def emit(self, link, t_s, msg, v1=False):
+        latency = 0.012 + 0.008 * self.rng.random()
         stamp = EPOCH_US + int(round((t_s + latency) * 1e6))
-        out.append((stamp, bytes(msg.pack(link, force_mavlink1=v1))))
+        self.out.append((stamp, bytes(msg.pack(link, force_mavlink1=v1))))
 
-    def times(rate, phase=0.0):
-        return np.arange(phase, t[-1], 1.0 / rate)
+    def times(self, rate, phase=0.0):
+        return np.arange(phase, self.t_end, 1.0 / rate)
 
-    def boot_ms(ts):
-        return np.round((ts + BOOT_S) * 1000).astype(np.int64)
-
-    # ATTITUDE, 50 Hz: the EKF's smooth estimate
-    ta = times(50)
-    att = _at(t, np.column_stack((rpy[:, :2], yaw_u, omega)), ta)
-    att[:, 2] = (att[:, 2] + np.pi) % (2 * np.pi) - np.pi
-    for ts, ms, a in zip(ta, boot_ms(ta), att):
-        emit(ap, ts, mavlink.MAVLink_attitude_message(int(ms), *map(float, a)))
-
-    # IMU streams: the sensors, with noise and vibration, quantised as sent
-    def imu(rate, phase, noise_a=0.25, noise_g=0.01):
-        ts = times(rate, phase)
-        f = _at(t, f_body, ts) + rng.normal(0, noise_a, (ts.shape[0], 3))
+    def imu(self, t, f_body, omega, rate, phase, noise_a=0.25, noise_g=0.01):
+        """A sensor stream: noise and vibration added, quantised as sent (mg, mrad/s)."""
+        ts = self.times(rate, phase)
+        f = _at(t, f_body, ts) + self.rng.normal(0, noise_a, (ts.shape[0], 3))
         f[:, 2] += 0.3 * np.sin(2 * np.pi * 37.0 * ts)  # rotor vibration, aliased
-        w = _at(t, omega, ts) + rng.normal(0, noise_g, (ts.shape[0], 3))
+        w = _at(t, omega, ts) + self.rng.normal(0, noise_g, (ts.shape[0], 3))
         acc_mg = np.clip(np.round(f / G * 1000), -32768, 32767).astype(int)
         gyr_mrad = np.clip(np.round(w * 1000), -32768, 32767).astype(int)
         return ts, acc_mg, gyr_mrad
 
-    ts, acc, gyr = imu(50, 0.004)
+
+def _attitude(rec, t, rpy, omega):
+    """ATTITUDE, 50 Hz: the EKF's smooth estimate."""
+    ta = rec.times(50)
+    att = _at(t, np.column_stack((rpy[:, :2], np.unwrap(rpy[:, 2]), omega)), ta)
+    att[:, 2] = (att[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    for ts, ms, a in zip(ta, _boot_ms(ta), att):
+        rec.emit(rec.ap, ts, rec.mavlink.MAVLink_attitude_message(int(ms), *map(float, a)))
+
+
+def _imus(rec, t, f_body, omega, hour):
+    """RAW_IMU at 50 Hz, SCALED_IMU2 (10 Hz, 50 with ``hour``), SCALED_IMU3 (50 Hz, ``hour`` only)."""
+    mavlink = rec.mavlink
+    ts, acc, gyr = rec.imu(t, f_body, omega, 50, 0.004)
     for tt, a, g in zip(ts, acc, gyr):
         us = int(round((tt + BOOT_S) * 1e6))
-        emit(ap, tt, mavlink.MAVLink_raw_imu_message(us, *map(int, a), *map(int, g), 210, -35, 402, 0, 4512))
-    imu2_rate = 50 if hour else 10
-    ts, acc, gyr = imu(imu2_rate, 0.006)
-    for tt, ms, a, g in zip(ts, boot_ms(ts), acc, gyr):
-        emit(ap, tt, mavlink.MAVLink_scaled_imu2_message(int(ms), *map(int, a), *map(int, g), 205, -31, 398, 4490))
+        rec.emit(rec.ap, tt, mavlink.MAVLink_raw_imu_message(us, *map(int, a), *map(int, g), 210, -35, 402, 0, 4512))
+    ts, acc, gyr = rec.imu(t, f_body, omega, 50 if hour else 10, 0.006)
+    for tt, ms, a, g in zip(ts, _boot_ms(ts), acc, gyr):
+        msg = mavlink.MAVLink_scaled_imu2_message(int(ms), *map(int, a), *map(int, g), 205, -31, 398, 4490)
+        rec.emit(rec.ap, tt, msg)
     if hour:
-        ts, acc, gyr = imu(50, 0.008)
-        for tt, ms, a, g in zip(ts, boot_ms(ts), acc, gyr):
-            emit(ap, tt, mavlink.MAVLink_scaled_imu3_message(int(ms), *map(int, a), *map(int, g), 0, 0, 0, 4470))
+        ts, acc, gyr = rec.imu(t, f_body, omega, 50, 0.008)
+        for tt, ms, a, g in zip(ts, _boot_ms(ts), acc, gyr):
+            msg = mavlink.MAVLink_scaled_imu3_message(int(ms), *map(int, a), *map(int, g), 0, 0, 0, 4470)
+            rec.emit(rec.ap, tt, msg)
 
-    # position and HUD
+
+def _position(rec, t, rpy, p, v, hour):
+    """GLOBAL_POSITION_INT at 10 Hz; with ``hour`` also the fuller 10 Hz set of an analysis log."""
+    mavlink = rec.mavlink
     lat0, lon0, m_per_deg = 47.3977419, 8.5455938, 111_319.5
-    tg = times(10, 0.01)
+    tg = rec.times(10, 0.01)
     pg, vg = _at(t, p, tg), _at(t, v, tg)
     yg = _at(t, rpy[:, 2:3], tg)[:, 0]
     rg = _at(t, rpy, tg)
-    for tt, ms, pp, vv, yy, rr in zip(tg, boot_ms(tg), pg, vg, yg, rg):
+    for tt, ms, pp, vv, yy, rr in zip(tg, _boot_ms(tg), pg, vg, yg, rg):
         lat = int(round((lat0 + pp[0] / m_per_deg) * 1e7))
         lon = int(round((lon0 + pp[1] / (m_per_deg * np.cos(np.radians(lat0)))) * 1e7))
         hdg = int(round(np.degrees(yy) % 360 * 100)) % 36000
-        emit(ap, tt, mavlink.MAVLink_global_position_int_message(
+        rec.emit(rec.ap, tt, mavlink.MAVLink_global_position_int_message(
             int(ms), lat, lon, int(round((488.0 - pp[2]) * 1000)), int(round(-pp[2] * 1000)),
             *[int(round(x * 100)) for x in vv], hdg))  # fmt: skip
         if hour:
-            emit(ap, tt, mavlink.MAVLink_local_position_ned_message(int(ms), *map(float, pp), *map(float, vv)))
-            emit(ap, tt, mavlink.MAVLink_ahrs2_message(*map(float, rr), float(-pp[2]), lat, lon))
-            emit(ap, tt, mavlink.MAVLink_servo_output_raw_message(
+            rec.emit(rec.ap, tt, mavlink.MAVLink_local_position_ned_message(int(ms), *map(float, pp), *map(float, vv)))
+            rec.emit(rec.ap, tt, mavlink.MAVLink_ahrs2_message(*map(float, rr), float(-pp[2]), lat, lon))
+            rec.emit(rec.ap, tt, mavlink.MAVLink_servo_output_raw_message(
                 int(ms) * 1000, 0, *[1500 + int(50 * np.sin(tt + k)) for k in range(8)]))  # fmt: skip
-            emit(ap, tt, mavlink.MAVLink_rc_channels_message(
+            rec.emit(rec.ap, tt, mavlink.MAVLink_rc_channels_message(
                 int(ms), 16, *[1500 + int(30 * np.sin(0.3 * tt + k)) for k in range(18)], 255))  # fmt: skip
-            emit(ap, tt, mavlink.MAVLink_scaled_pressure_message(int(ms), 955.2 + pp[2] * 0.12, 0.0, 3120))
-    th = times(4, 0.03)
+            rec.emit(rec.ap, tt, mavlink.MAVLink_scaled_pressure_message(int(ms), 955.2 + pp[2] * 0.12, 0.0, 3120))
+
+
+def _hud(rec, t, rpy, p, v, hour):
+    """VFR_HUD at 4 Hz; with ``hour`` also VIBRATION."""
+    mavlink = rec.mavlink
+    th = rec.times(4, 0.03)
     for tt, vv, yy, pp in zip(th, _at(t, v, th), _at(t, rpy[:, 2:3], th)[:, 0], _at(t, p, th)):
         gs = float(np.hypot(vv[0], vv[1]))
         hd = int(np.degrees(yy) % 360)
-        emit(ap, tt, mavlink.MAVLink_vfr_hud_message(gs, gs, hd, 48, float(-pp[2]), float(-vv[2])))
+        rec.emit(rec.ap, tt, mavlink.MAVLink_vfr_hud_message(gs, gs, hd, 48, float(-pp[2]), float(-vv[2])))
         if hour:
-            emit(ap, tt, mavlink.MAVLink_vibration_message(int((tt + BOOT_S) * 1e6), 2.1, 2.4, 3.0, 0, 0, 0))
+            rec.emit(rec.ap, tt, mavlink.MAVLink_vibration_message(int((tt + BOOT_S) * 1e6), 2.1, 2.4, 3.0, 0, 0, 0))
 
-    # 1 Hz housekeeping, vehicle and ground station
-    for k, tt in enumerate(times(1, 0.05)):
+
+def _housekeeping(rec):
+    """1 Hz: HEARTBEAT, SYS_STATUS, SYSTEM_TIME from the vehicle, a MAVLink 1 HEARTBEAT from the ground station."""
+    mavlink = rec.mavlink
+    for k, tt in enumerate(rec.times(1, 0.05)):
         armed = 6 < tt % FLIGHT_S < 119
         base_mode = 0x59 | (0x80 if armed else 0)  # custom mode enabled, stabilise, armed flag
-        emit(ap, tt, mavlink.MAVLink_heartbeat_message(2, 3, base_mode, 5, 4 if armed else 3, 3))  # quad, ArduPilot
-        emit(ap, tt + 0.002, mavlink.MAVLink_sys_status_message(
+        rec.emit(rec.ap, tt, mavlink.MAVLink_heartbeat_message(2, 3, base_mode, 5, 4 if armed else 3, 3))  # quad, AP
+        rec.emit(rec.ap, tt + 0.002, mavlink.MAVLink_sys_status_message(
             0x3FFFFF, 0x3FFFFF, 0x3FFFFF, 310, 16100 - k % 600, 1200, 88 - k // 40 % 80, 0, 0, 0, 0, 0, 0))  # fmt: skip
-        emit(ap, tt + 0.004, mavlink.MAVLink_system_time_message(
+        rec.emit(rec.ap, tt + 0.004, mavlink.MAVLink_system_time_message(
             (EPOCH_US // 1000 + int(tt * 1000)) * 1000, int((tt + BOOT_S) * 1000)))  # fmt: skip
-        emit(gcs, tt + 0.3, mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3), v1=True)  # GCS, MAVLink 1
-    out.sort(key=lambda r: r[0])
-    return out
+        rec.emit(rec.gcs, tt + 0.3, mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3), v1=True)  # GCS, MAVLink 1
+
+
+def build_records(duration_s=FLIGHT_S, hour=False, seed=3):
+    """All records of the log as (receive stamp in us, frame bytes), in stamp order."""
+    t, rpy, omega, f_body, p, v = flight_states(duration_s)
+    rec = _Records(mavlink, np.random.default_rng(seed), t[-1])
+    _attitude(rec, t, rpy, omega)
+    _imus(rec, t, f_body, omega, hour)
+    _position(rec, t, rpy, p, v, hour)
+    _hud(rec, t, rpy, p, v, hour)
+    _housekeeping(rec)
+    rec.out.sort(key=lambda r: r[0])
+    return rec.out
 
 
 def write_tlog(path, records):

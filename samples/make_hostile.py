@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -114,8 +115,6 @@ def _states(sc: Scenario, w):
 
 def tlog_records(sc: Scenario) -> list:
     """(receive stamp in us, frame bytes) of every frame, in receive order."""
-    from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
     ap = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     out = []
 
