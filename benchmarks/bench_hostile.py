@@ -39,6 +39,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "logs"
 MB = 1 << 20
@@ -55,8 +57,6 @@ def dataflash_log(seconds: float = 60.0, rate_hz: float = 50.0) -> bytes:
     ATT (TimeUS, Roll, Pitch, Yaw in deg) and IMU (TimeUS, I, GyrX..Z in
     rad/s, AccX..Z in m/s^2), a gentle roll/pitch sine; 106 bytes a sample.
     """
-    import numpy as np
-
     n = int(seconds * rate_hz)
     t = np.arange(n) / rate_hz
     head = _fmt(0x80, 89, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns")
@@ -80,8 +80,6 @@ def dataflash_log(seconds: float = 60.0, rate_hz: float = 50.0) -> bytes:
 
 def flip(data: bytes, fraction: float, seed: int = 13, start: int = 0) -> bytes:
     """``data`` with ``fraction`` of its bytes after ``start`` set to random values."""
-    import numpy as np
-
     rng = np.random.default_rng(seed)
     a = np.frombuffer(data, np.uint8).copy()
     k = rng.choice(np.arange(start, a.shape[0]), size=int(fraction * (a.shape[0] - start)), replace=False)
@@ -91,45 +89,53 @@ def flip(data: bytes, fraction: float, seed: int = 13, start: int = 0) -> bytes:
 
 def write_patterns(folder: Path, mb: float = 50.0, names=None) -> dict:
     """Write the hostile patterns into ``folder``; name -> path (see the module docstring)."""
-    import numpy as np
-
     folder = Path(folder)
-    size = int(mb * MB)
-    rng = np.random.default_rng(13)
     out = {}
-
-    def want(n):
-        return names is None or n in names
-
-    def put(name, data):
+    for name, data in _patterns(int(mb * MB), mb, lambda n: names is None or n in names):
+        if isinstance(data, Path):  # a device, read where it is
+            out[name] = data
+            continue
         p = folder / name
         p.write_bytes(data)
         out[name] = p
+    return out
 
+
+def _patterns(size: int, mb: float, want):
+    """``(name, bytes)`` of each wanted pattern, in a fixed order (the random ones share one generator).
+
+    A device is given as its path instead of bytes (``zero``: ``/dev/zero``).
+    """
+    rng = np.random.default_rng(13)
     if want("fe.tlog"):
-        put("fe.tlog", b"\xfe" * size)
+        yield "fe.tlog", b"\xfe" * size
     if want("a39580.bin"):
-        put("a39580.bin", b"\xa3\x95\x80" * int(size * 0.96 / 3))
+        yield "a39580.bin", b"\xa3\x95\x80" * int(size * 0.96 / 3)
     if want("random.tlog"):
-        put("random.tlog", rng.integers(0, 256, size, dtype=np.uint8).tobytes())
+        yield "random.tlog", rng.integers(0, 256, size, dtype=np.uint8).tobytes()
     if want("random.bin"):
-        put("random.bin", rng.integers(0, 256, size, dtype=np.uint8).tobytes())
+        yield "random.bin", rng.integers(0, 256, size, dtype=np.uint8).tobytes()
     if want("flipped.bin"):
         real = SHARED / "copter_real_motorfail_ac321.BIN"
         clean = real.read_bytes() if real.is_file() else dataflash_log(seconds=max(10.0, mb * 6.0))
-        put("flipped.bin", flip(clean, 0.01))
+        yield "flipped.bin", flip(clean, 0.01)
     if want("zero"):
-        out["zero"] = Path("/dev/zero")
+        yield "zero", Path("/dev/zero")
+    yield from _ulog_patterns(want)
+
+
+def _ulog_patterns(want):
+    """Cuts and flips of the real PX4 log of another project, when it is present."""
     ulg = SHARED / "quad_real_auavx21_px4.ulg"
-    if ulg.is_file():
-        raw = ulg.read_bytes()
-        if want("cut-third.ulg"):
-            put("cut-third.ulg", raw[: len(raw) // 3])
-        if want("tiny.ulg"):
-            put("tiny.ulg", raw[:20])
-        if want("flipped.ulg"):
-            put("flipped.ulg", flip(raw, 0.01, start=len(raw) // 4))
-    return out
+    if not ulg.is_file():
+        return
+    raw = ulg.read_bytes()
+    if want("cut-third.ulg"):
+        yield "cut-third.ulg", raw[: len(raw) // 3]
+    if want("tiny.ulg"):
+        yield "tiny.ulg", raw[:20]
+    if want("flipped.ulg"):
+        yield "flipped.ulg", flip(raw, 0.01, start=len(raw) // 4)
 
 
 def run(cmd, limit_bytes=None, timeout=None, env=None, cwd=None):
