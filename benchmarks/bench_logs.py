@@ -33,10 +33,12 @@ from _common import TYPES, ensure_hour_log, read_with_pymavlink  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from auditor.logs import read_flight  # noqa: E402
+from auditor.logs.mavlink_dialect import layouts  # noqa: E402
+from auditor.logs.tlog import decode, read_tlog_frames  # noqa: E402
+
 
 def ours(path):
-    from auditor.logs.tlog import decode, read_tlog_frames
-
     frames = read_tlog_frames(path)
     return frames, {t: decode(frames, t) for t in TYPES}
 
@@ -47,9 +49,6 @@ def main(argv=None):
     args = ap.parse_args(argv)
     ensure_hour_log(args.log)
     size = args.log.stat().st_size
-
-    from auditor.logs import read_flight
-    from auditor.logs.mavlink_dialect import layouts
 
     layouts()  # pymavlink's dialect import, once, outside both timings (both pay it)
     t_ours = float("inf")

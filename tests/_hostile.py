@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from auditor.logs import read_flight, write_csv
+
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "samples" / "flight.tlog"
 SHARED_LOGS = ROOT / ".." / "shared" / "logs"
@@ -174,8 +176,6 @@ def sample_records() -> tuple:
 
 
 def _series_span(path) -> tuple[float, int]:
-    from auditor.logs import read_flight
-
     s = read_flight(path)
     return float(s.t_s[-1]), len(s)
 
@@ -184,8 +184,6 @@ def _series_span(path) -> tuple[float, int]:
 def _sample_series_head(seconds: float):
     """The flight series of the sample's first ``seconds`` (from the tlog reader)."""
     import tempfile
-
-    from auditor.logs import read_flight
 
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "head.tlog"
@@ -317,8 +315,6 @@ def shared_ulogs() -> list[Path]:
 def csv_corpus(seconds: float = 8.0) -> Corpus:
     """``write_csv`` of the sample's first seconds: one header line, one row per 50 Hz sample."""
     import tempfile
-
-    from auditor.logs import write_csv
 
     s = _sample_series_head(seconds)
     with tempfile.TemporaryDirectory() as d:

@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 
 import auditor.audit
+import auditor.logs
+from auditor.batch import batch_status, frame
 from auditor.cli import main
 from auditor.core.errors import ConfigError, FilterDesignError
 from auditor.status import ExitStatus
-from cueing import filters
+from cueing import CueingParams, filters
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE1 = ROOT / "samples" / "platforms" / "table1.toml"
@@ -101,8 +103,6 @@ def test_memory_error_is_exit_2_naming_the_file_and_the_stage(log, capsys, monke
 
 
 def test_memory_error_in_another_command(log, capsys, monkeypatch):
-    import auditor.logs
-
     def oom(*args, **kwargs):
         raise MemoryError()
 
@@ -170,8 +170,6 @@ def test_large_scale_within_range_runs_clean(log, capsys):
 
 
 def test_scale_bound_in_the_python_api():
-    from cueing import CueingParams
-
     with pytest.raises(ConfigError, match="--scale"):
         CueingParams().scaled(1e308)
 
@@ -275,8 +273,6 @@ def test_batch_internal_error_row_exits_3(log, tmp_path, capsys, monkeypatch):
 
 
 def test_batch_status_internal_wins():
-    from auditor.batch import batch_status, frame
-
     rows = [
         {"log": "a", "platform": "p", "cueing": "c", "verdict": "pass", "error_type": ""},
         {"log": "b", "platform": "p", "cueing": "c", "verdict": "fail", "error_type": ""},

@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 from _motion import random_motion
 
+from auditor import __version__
 from auditor.cli import main
 from auditor.platform import inverse_dynamics, load_platform
 from auditor.platform.trajio import POSE, write_demand_csv
@@ -108,8 +109,6 @@ def test_sine_prints_peaks_and_limits(tmp_path, capsys):
 
 
 def test_version_and_help(capsys):
-    from auditor import __version__
-
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"auditor {__version__}"
     assert main(["--help"]) == 0

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from auditor.cli import main
+from auditor.core.frames import matrices_from_rpy
 from auditor.platform import load_platform
 from auditor.platform.envelope import (
     envelope,
@@ -150,7 +151,6 @@ def test_a_sinusoid_twice_the_envelope_is_flagged_at_its_frequency(platform):
     one = sine_demand(platform, "pitch", a, w, samples=3)  # for the home pose only
     rpy = np.zeros((t.size, 3))
     rpy[:, 1] = a * np.cos(w * t)
-    from auditor.core.frames import matrices_from_rpy
 
     c = platform.payload.cg
     c_home = one.p_base[0] + matrices_from_rpy(one.rpy[:1])[0] @ c

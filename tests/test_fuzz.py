@@ -71,8 +71,10 @@ import _hostile as H  # noqa: E402
 from hypothesis import HealthCheck, Phase, example, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+from auditor.cli import main  # noqa: E402
 from auditor.core.errors import LogFormatError  # noqa: E402
 from auditor.logs import inspect_log, read_flight  # noqa: E402
+from auditor.logs.dataflash import scan_dataflash  # noqa: E402
 
 KINDS = ("tlog", "bin", "ulg", "csv")
 GIB = 1 << 30
@@ -331,8 +333,6 @@ class Run:
 
 def run_cli(argv) -> Run:
     """``auditor.cli.main(argv)`` in-process, as a user sees it: exit code, stdout, stderr lines."""
-    from auditor.cli import main
-
     out, err = io.StringIO(), io.StringIO()
     exc = None
     t0 = time.process_time()
@@ -658,8 +658,6 @@ REAL_BIN = H.SHARED_LOGS / "copter_real_motorfail_ac321.BIN"
 
 def _real_bin_absurd_att(raw: bytes) -> bytes:
     """The real motor-failure log with one ATT record half way stamped 4e6 s ahead (TimeMS, uint32 ms)."""
-    from auditor.logs.dataflash import scan_dataflash
-
     log = scan_dataflash(np.frombuffer(raw, dtype=np.uint8), REAL_BIN.name)
     att = log.by_name("ATT")
     starts = log.start[log.type == att.type]

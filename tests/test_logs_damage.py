@@ -7,7 +7,7 @@ import pytest
 
 from auditor.core.errors import LogFormatError
 from auditor.logs import inspect_log, read_flight
-from auditor.logs.tlog import STAMP_LEN, read_tlog_frames, scan_tlog
+from auditor.logs.tlog import STAMP_LEN, _resolve_cluster, _resolve_overlaps, read_tlog_frames, scan_tlog
 
 SAMPLE = Path(__file__).parents[1] / "samples" / "flight.tlog"
 
@@ -149,9 +149,6 @@ def test_overlaps_resolved_per_cluster_equal_the_whole_file_resolution():
     with two neighbours either side); on random chains of records with chance
     frames inside them and dropped records, that equals running the
     resolution over every frame at once."""
-    import numpy as np
-
-    from auditor.logs.tlog import STAMP_LEN, _resolve_cluster, _resolve_overlaps
 
     rng = np.random.default_rng(1)
     clustered = 0

@@ -7,6 +7,7 @@ import pytest
 
 from auditor.logs import read_flight
 from auditor.logs.dataflash import decode, read_dataflash
+from auditor.logs.ulog import open_ulog, ulog_streams
 
 SHARED = Path(__file__).parents[1] / ".." / "shared" / "logs"
 BINS = sorted(p for p in SHARED.glob("*") if p.suffix.lower() == ".bin") if SHARED.is_dir() else []
@@ -43,8 +44,6 @@ def test_dataflash_decodes_like_dfreader(path):
 @pytest.mark.parametrize("path", ULOGS, ids=[p.name for p in ULOGS])
 def test_ulog_streams_equal_pyulog(path):
     from pyulog import ULog
-
-    from auditor.logs.ulog import open_ulog, ulog_streams
 
     u = ULog(str(path))
     ref = {d.name: d.data for d in u.data_list if d.multi_id == 0}

@@ -29,6 +29,9 @@ import numpy as np
 import pytest
 
 from auditor.core.errors import LogFormatError
+from auditor.logs.dataflash import FORMAT_CHARS, DataflashFormat, _plausible_fmt, _text
+from auditor.logs.tlog import BLOCK_BYTES, STAMP_LEN, read_tlog_frames, scan_tlog
+from auditor.logs.tlog_reader import open_tlog
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "logs"
@@ -96,7 +99,6 @@ def test_random_bytes_are_not_a_vehicle(hostile, tmp_path):
     candidates); isolated valid frames, chained to no other record, are not a
     vehicle's log. Three real ATTITUDE records planted in random bytes stand
     for them here."""
-    from auditor.logs.tlog import STAMP_LEN, read_tlog_frames
 
     fr = read_tlog_frames(ROOT / "samples" / "flight.tlog")
     att = np.flatnonzero(fr.msgid == 30)[:3]
@@ -111,7 +113,6 @@ def test_random_bytes_are_not_a_vehicle(hostile, tmp_path):
     np.concatenate(parts).tofile(p)
     line = assert_refused(["check", p, "--no-suggest"], "planted.tlog", "holds no MAVLink telemetry log")
     assert "3 CRC-valid frame(s)" in line and "system" not in line
-    from auditor.logs.tlog_reader import open_tlog
 
     with pytest.raises(LogFormatError, match="MAVLink") as e:  # in-process: the CLI path is the one above
         open_tlog(hostile["random.tlog"])
@@ -185,7 +186,6 @@ def test_vectorised_fmt_check_equals_building_the_layout():
     """The vectorised FMT checks accept exactly the rows whose layout builds,
     on rows mutated from valid ones (duplicate column names aside, which only
     the Python build can see)."""
-    from auditor.logs.dataflash import FORMAT_CHARS, DataflashFormat, _plausible_fmt, _text
 
     rng = np.random.default_rng(3)
     base = np.frombuffer(bench.dataflash_log(seconds=0.02)[: 3 * 89], np.uint8).reshape(3, 89)
@@ -210,7 +210,6 @@ def test_vectorised_fmt_check_equals_building_the_layout():
 def test_dense_marker_blocks_leave_real_records_intact():
     """A run of 0xFE inside a real tlog costs only its own candidates: every
     record outside it is read, the run is counted as skipped and unchecked."""
-    from auditor.logs.tlog import BLOCK_BYTES, STAMP_LEN, scan_tlog
 
     data = np.fromfile(ROOT / "samples" / "flight.tlog", np.uint8)
     clean = scan_tlog(data, "flight.tlog")

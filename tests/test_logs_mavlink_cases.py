@@ -5,6 +5,7 @@ import pytest
 
 from auditor.core.errors import LogFormatError
 from auditor.logs import read_flight
+from auditor.logs.crc import crc_bytes, frame_crcs
 from auditor.logs.mavlink_dialect import UNIT_TO_SI, layouts, si_factor
 from auditor.logs.tlog import decode, read_tlog_frames
 from auditor.logs.tlog_series import choose_vehicle
@@ -191,8 +192,6 @@ def test_crcs_of_frames_of_every_length_at_once_equal_pymavlink():
     for random spans (odd and even), offsets (both parities) and CRC_EXTRA
     bytes it must equal pymavlink's x25crc frame by frame."""
     from pymavlink.generator.mavcrc import x25crc
-
-    from auditor.logs.crc import crc_bytes, frame_crcs
 
     rng = np.random.default_rng(8)
     data = rng.integers(0, 256, 20000, dtype=np.uint8)

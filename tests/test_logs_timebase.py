@@ -14,6 +14,7 @@ import pytest
 
 from auditor.core.errors import LogFormatError
 from auditor.logs import inspect_log, read_flight, write_csv
+from auditor.logs.dataflash import decode, read_dataflash
 from auditor.logs.streams import MAX_BRIDGE_S, MIN_SEGMENT_S, Stream, assemble_series
 from auditor.logs.timebase import clean_clock
 from samples.make_hostile import BOOT1_S, Scenario, bin_bytes, tlog_records, truth, write_tlog
@@ -102,7 +103,6 @@ def test_dataflash_file_reads_in_dfreader(tmp_path):
     while (m := df.recv_msg()) is not None:
         if m.get_type() in n:
             n[m.get_type()] += 1
-    from auditor.logs.dataflash import decode, read_dataflash
 
     log = read_dataflash(p)
     assert n == {k: decode(log, k)["TimeUS"].shape[0] for k in n}

@@ -7,6 +7,7 @@ import pytest
 from test_cli_errors import flight_csv
 
 import auditor.audit
+from auditor.batch import frame, write_table
 from auditor.cli import main
 from auditor.core.errors import OutputError
 from auditor.outputs import OutputSet, check_output_path
@@ -99,8 +100,6 @@ def test_write_reports_renderer_that_raises_leaves_nothing(tmp_path, failing, mo
 
 
 def test_write_table_names_the_file(tmp_path):
-    from auditor.batch import frame, write_table
-
     (tmp_path / "r.csv").mkdir()
     with pytest.raises(OutputError, match="--out .*r.csv: is a folder"):
         write_table(frame([{"log": "a", "verdict": "pass"}]), tmp_path / "r.csv")
