@@ -158,7 +158,7 @@ def test_a_full_disk_while_writing_the_recording(log, tmp_path, capsys, monkeypa
     """Rerun's bytes half written when the disk fills: exit 2 naming --rrd, nothing left."""
     import errno
 
-    from reports import recording
+    from reports import recording  # lazy: rerun takes seconds to load, and only this test needs it
 
     def half(result, path, *args):
         Path(path).write_bytes(b"RRF2" + bytes(1000))
