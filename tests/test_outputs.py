@@ -7,6 +7,7 @@ import pytest
 from test_cli_errors import flight_csv
 
 import auditor.audit
+from auditor.batch import frame, write_table
 from auditor.cli import main
 from auditor.core.errors import OutputError
 from auditor.outputs import OutputSet, check_output_path
@@ -99,8 +100,6 @@ def test_write_reports_renderer_that_raises_leaves_nothing(tmp_path, failing, mo
 
 
 def test_write_table_names_the_file(tmp_path):
-    from auditor.batch import frame, write_table
-
     (tmp_path / "r.csv").mkdir()
     with pytest.raises(OutputError, match="--out .*r.csv: is a folder"):
         write_table(frame([{"log": "a", "verdict": "pass"}]), tmp_path / "r.csv")
@@ -159,7 +158,7 @@ def test_a_full_disk_while_writing_the_recording(log, tmp_path, capsys, monkeypa
     """Rerun's bytes half written when the disk fills: exit 2 naming --rrd, nothing left."""
     import errno
 
-    from reports import recording
+    from reports import recording  # lazy: rerun takes seconds to load, and only this test needs it
 
     def half(result, path, *args):
         Path(path).write_bytes(b"RRF2" + bytes(1000))

@@ -20,7 +20,7 @@ import numpy as np
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
-from auditor.logs.streams import Stream, pick
+from auditor.logs.streams import Stream, pick, rpy_from_quaternions
 from auditor.logs.tlog import TlogFrames, decode
 
 ATTITUDE_MSGS = ("ATTITUDE", "ATTITUDE_QUATERNION")
@@ -76,10 +76,10 @@ def vehicles(frames: TlogFrames) -> list[Vehicle]:
     last = _per_key_last(u, _keys(hb["_sysid"], hb["_compid"]))
     out = []
     for k, c, i in zip(u.tolist(), counts.tolist(), last.tolist()):
+        t: str | None = None
+        a: str | None = None
         if i >= 0:
             t, a = _enum_name("MAV_TYPE", hb["type"][i]), _enum_name("MAV_AUTOPILOT", hb["autopilot"][i])
-        else:
-            t = a = None
         out.append(Vehicle(k // 256, k % 256, c, t, a))
     return out
 
@@ -161,8 +161,6 @@ def tlog_streams(frames: TlogFrames, system: int, component: int) -> dict:
     LogFormatError
         When the vehicle sent no attitude, or neither rates nor an IMU.
     """
-    from auditor.logs.streams import rpy_from_quaternions
-
     sel = (frames.sysid == system) & (frames.compid == component)
     cols = {n: decode(frames, n, sel) for n in ATTITUDE_MSGS + IMU_MSGS}
     att, rates, force = [], [], []
