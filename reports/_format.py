@@ -8,6 +8,7 @@ a new quantity: it orders, counts and formats what the result holds.
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from decimal import ROUND_FLOOR, Decimal
 
 from auditor.audit.result import LIMIT_NAMES, LIMIT_UNITS
@@ -186,6 +187,46 @@ def scale(k) -> str:
     e = d.adjusted() - 2  # exponent of the third significant figure
     cut = d.scaleb(-e).to_integral_value(rounding=ROUND_FLOOR).scaleb(e)
     return format(cut.normalize(), "f")
+
+
+@dataclass(frozen=True)
+class ScaleSentence:
+    """What every report says about the suggested scale, before markup.
+
+    Attributes
+    ----------
+    value : str
+        "none" (no scale passes), "1" (full scale passes) or the scale to
+        pass (:func:`scale`).
+    meaning : str
+        What the value means: "no cue scale in (0, 1] passes", "the cue
+        passes at full scale", or, for a scale to pass, "for a run that passes".
+    option : str or None
+        The option to pass, ``--scale 0.417``; None for "none" and "1".
+    channels : list of (str, str)
+        ``("translational", "0.6")``, ``("rotational", ...)``: each channel
+        scaled alone, where the search found one.
+    """
+
+    value: str
+    meaning: str
+    option: str | None
+    channels: list[tuple[str, str]]
+
+
+def scale_sentence(suggested: Mapping) -> ScaleSentence:
+    """The suggested-scale sentence of a report's ``suggested_scale`` record."""
+    k = suggested.get("overall")
+    if k is None:
+        value, meaning, option = "none", "no cue scale in (0, 1] passes", None
+    elif float(k) >= 1.0:
+        value, meaning, option = "1", "the cue passes at full scale", None
+    else:
+        value = scale(k)
+        meaning, option = "for a run that passes", f"--scale {value}"
+    names = ("translational", "rotational")
+    channels = [(name, scale(suggested[name])) for name in names if suggested.get(name) is not None]
+    return ScaleSentence(value, meaning, option, channels)
 
 
 def status(name: str, summary: Mapping, counts: Mapping) -> str:

@@ -168,16 +168,12 @@ def _gaps(gaps) -> str:
 
 
 def _scale(s) -> str:
-    k = s.get("overall")
-    if k is None:
-        text = "<p><strong>None</strong>: no cue scale in (0, 1] passes.</p>"
-    elif float(k) >= 1.0:
-        text = "<p><strong>1</strong>: the cue passes at full scale.</p>"
+    sentence = f.scale_sentence(s)
+    value = _e(sentence.value.capitalize())  # "None" starts the paragraph
+    if sentence.option is None:
+        text = f"<p><strong>{value}</strong>: {_e(sentence.meaning)}.</p>"
     else:
-        text = (
-            f"<p><strong>{_e(f.scale(k))}</strong>: pass <code>--scale "
-            f"{_e(f.scale(k))}</code> for a run that passes.</p>"
-        )
+        text = f"<p><strong>{value}</strong>: pass <code>{_e(sentence.option)}</code> {_e(sentence.meaning)}.</p>"
     pairs = [(name, f.scale(s.get(name))) for name in ("translational", "rotational") if name in s]
     if "evaluations" in s:
         pairs.append(("evaluations", s["evaluations"]))

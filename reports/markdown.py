@@ -125,14 +125,12 @@ def _gaps(gaps: list, cap: int) -> list[str]:
 
 
 def _scale(s: dict) -> list[str]:
-    k = s.get("overall")
-    if k is None:
-        lines = ["**none**: no cue scale in (0, 1] passes."]
-    elif float(k) >= 1.0:
-        lines = ["**1**: the cue passes at full scale."]
+    sentence = f.scale_sentence(s)
+    if sentence.option is None:
+        lines = [f"**{sentence.value}**: {sentence.meaning}."]
     else:
-        lines = [f"**{f.scale(k)}**: pass `--scale {f.scale(k)}` for a run that passes."]
-    parts = [f"{name} {f.scale(s[name])}" for name in ("translational", "rotational") if s.get(name) is not None]
+        lines = [f"**{sentence.value}**: pass `{sentence.option}` {sentence.meaning}."]
+    parts = [f"{name} {k}" for name, k in sentence.channels]
     if parts:
         lines.append(f"One channel alone: {', '.join(parts)}.")
     lines += [f"- {esc(str(n))}" for n in s.get("notes", [])]

@@ -98,16 +98,12 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
 
 def _scale_lines(s: dict) -> list[str]:
     """The suggested-scale paragraph."""
-    k = s.get("overall")
-    if k is None:
-        line = "Suggested scale: none - no cue scale in (0, 1] passes"
-    elif float(k) >= 1.0:
-        line = "Suggested scale: 1 - the cue passes at full scale"
+    sentence = f.scale_sentence(s)
+    if sentence.option is None:
+        line = f"Suggested scale: {sentence.value} - {sentence.meaning}"
     else:
-        line = f"Suggested scale: {f.scale(k)} (pass --scale {f.scale(k)})"
-    parts = [
-        f"{name} {f.scale(s[name])}" for name in ("translational", "rotational") if name in s and s[name] is not None
-    ]
+        line = f"Suggested scale: {sentence.value} (pass {sentence.option})"
+    parts = [f"{name} {k}" for name, k in sentence.channels]
     out = [line]
     if parts:
         out.append("  one channel alone: " + ", ".join(parts))
