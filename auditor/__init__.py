@@ -2,19 +2,65 @@
 
 The pipeline (README, "What it does"): flight log -> :mod:`auditor.logs` ->
 :mod:`cueing` -> :mod:`auditor.platform` (inverse kinematics and dynamics
-of Yomchinda's paper) -> limits and verdict -> :mod:`reports`.
-Each stage is a plain function of plain data; any can be used alone.
+of Yomchinda's paper) -> limits and verdict (:func:`auditor.audit.audit`)
+-> :mod:`reports`. Each stage is a plain function of plain data; any can be
+used alone.
 """
 
 __version__ = "0.1.0"
 
 
-def check(log, platform=None, cueing=None, **options):
-    """Audit a flight log; see :func:`auditor.audit.pipeline.check`.
+def check(
+    log,
+    platform=None,
+    cueing=None,
+    *,
+    system: int | None = None,
+    component: int | None = None,
+    recorder=None,
+    **options,
+):
+    """Read a flight log and audit it: :func:`auditor.audit.audit` on a path.
 
-    Returns the :class:`~auditor.audit.result.AuditResult` whose
-    ``to_dict()`` is the JSON report of ``auditor check``.
+    Parameters
+    ----------
+    log : str, Path or FlightSeries
+        A .tlog, .bin, .ulg or export-format .csv file, or a flight series.
+    platform : str, Path or Platform, optional
+        Platform file or object; default the embedded Table 1 platform.
+    cueing : str, Path or CueingParams, optional
+        Cueing file, preset name or parameters; default the built-in tuning.
+    system, component : int, optional
+        MAVLink source to read from a tlog with several.
+    recorder : auditor.audit.Recorder, optional
+        Told each stage ("reading the log" first) and keeps their times.
+    **options
+        ``scale``, ``model``, ``suggest``, ``series``: see
+        :func:`~auditor.audit.audit`.
+
+    Returns
+    -------
+    AuditResult
+        ``result.to_dict()`` is the JSON report of ``auditor check``.
     """
-    from auditor.audit.pipeline import check as _check
+    # Imported here, not at the top: every `import auditor.<module>` runs this file first,
+    # and `import cueing` or `import auditor.core` must not load the log readers and the model.
+    import hashlib
+    from pathlib import Path
 
-    return _check(log, platform, cueing, **options)
+    from auditor.audit import Recorder, audit
+    from auditor.core.series import FlightSeries
+    from auditor.logs import read_flight
+    from auditor.platform import Platform, load_platform
+    from cueing import CueingParams, load_cueing
+
+    rec = recorder if recorder is not None else Recorder()
+    pf = platform if isinstance(platform, Platform) else load_platform(platform)
+    params = cueing if isinstance(cueing, CueingParams) else load_cueing(cueing)
+    if isinstance(log, FlightSeries):
+        return audit(log, pf, params, recorder=rec, **options)
+    with rec.stage("reading the log", announce="reading the log"):
+        flight = read_flight(log, system=system, component=component)
+    path = Path(log)
+    sha256 = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+    return audit(flight, pf, params, recorder=rec, log_name=str(log), log_sha256=sha256, **options)

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from auditor.audit import check  # noqa: E402
+from auditor import check  # noqa: E402
 from reports.recording import DISPLAY_RATE_HZ, write_recording  # noqa: E402
 
 HOUR_LOG = Path("/tmp/auditor_hour.tlog")

@@ -62,7 +62,7 @@ def best(fn, repeat):
 def one_case(n_segments: int, repeat: int, with_check: bool) -> dict:
     """Run in a child process: times (s) and peak RSS (MB) of one split."""
     import cueing
-    from auditor.audit import check
+    from auditor import check
 
     fl = segmented_flight(n_segments)
     params = cueing.load_cueing()

@@ -254,16 +254,31 @@ class CueingParams:
     rotation: RotationParams = field(default_factory=RotationParams)
     replay: ReplayParams = field(default_factory=ReplayParams)
 
-    def scaled(self, k: float) -> "CueingParams":
-        """The same tuning with every cue gain multiplied by ``k`` (> 0)."""
-        k = _number(k, "--scale", minimum=0.0, strict=True, maximum=MAX_SCALE)
+    def scaled(self, k_translation: float, k_rotation: float | None = None) -> "CueingParams":
+        """The same tuning with its cue gains multiplied: the one way to scale a cue.
+
+        Parameters
+        ----------
+        k_translation : float
+            Multiplies the specific-force (translational and tilt) gains; with
+            no ``k_rotation``, every gain (``--scale``, > 0).
+        k_rotation : float, optional
+            Multiplies the body-rate and attitude (rotational) gains. Given,
+            each factor may be 0 (that channel off), as the audit's
+            per-channel scale search needs.
+        """
+        if k_rotation is None:
+            k_translation = k_rotation = _number(k_translation, "--scale", minimum=0.0, strict=True, maximum=MAX_SCALE)
+        else:
+            k_translation = _number(k_translation, "k_translation", minimum=0.0, maximum=MAX_SCALE)
+            k_rotation = _number(k_rotation, "k_rotation", minimum=0.0, maximum=MAX_SCALE)
         s = self.scale
         return dataclasses.replace(
             self,
             scale=ScaleParams(
-                specific_force=tuple(k * g for g in s.specific_force),
-                body_rate=tuple(k * g for g in s.body_rate),
-                attitude=tuple(k * g for g in s.attitude),
+                specific_force=tuple(k_translation * g for g in s.specific_force),
+                body_rate=tuple(k_rotation * g for g in s.body_rate),
+                attitude=tuple(k_rotation * g for g in s.attitude),
             ),
         )
 

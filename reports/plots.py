@@ -134,7 +134,11 @@ class _Context:
 
     def __init__(self, result, max_points):
         self.t = np.asarray(result.t_s, dtype=float)
-        self.series = {k: np.asarray(v, dtype=float) for k, v in result.series.items() if _usable(v, self.t.shape[0])}
+        n = self.t.shape[0]
+        series = result.series
+        self.series = {k: np.asarray(v, dtype=float) for k, v in series.arrays().items() if _usable(v, n)}
+        #: limit name -> utilisation over time, in report order
+        self.utilisation = {k: np.asarray(v, dtype=float) for k, v in series.utilisation.items() if _usable(v, n)}
         self.report = result.to_dict()
         platform = (result.info or {}).get("platform") or {}
         act = platform.get("actuator") if isinstance(platform, Mapping) else None
@@ -333,16 +337,14 @@ def _condition(ctx):
 
 
 def _utilisation(ctx):
-    keys = [k for k in ctx.series if k.startswith("utilisation_")]
-    if not keys:
+    if not ctx.utilisation:
         return None
-    order = list(ctx.limits) + [k[len("utilisation_") :] for k in keys]
-    names = [n for n in dict.fromkeys(order) if f"utilisation_{n}" in ctx.series]
+    names = [n for n in dict.fromkeys([*ctx.limits, *ctx.utilisation]) if n in ctx.utilisation]
     fig, axes = _figure()
     ax = axes[0, 0]
     colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
     for i, name in enumerate(names):
-        u = ctx.series[f"utilisation_{name}"]
+        u = ctx.utilisation[name]
         if u.ndim == 2:  # the envelope over legs: the leg nearest its limit
             with np.errstate(invalid="ignore"):
                 finite = np.where(np.isnan(u), -np.inf, u)

@@ -35,6 +35,11 @@ audited.
 """
 
 import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "one line on stderr"
@@ -42,7 +47,10 @@ os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "o
 import numpy as np  # noqa: E402
 import rerun as rr  # noqa: E402
 
-from reports import blueprint as bp
+from auditor.audit.result import LIMIT_UNITS, AuditResult, Verdict  # noqa: E402
+from auditor.core import frames  # noqa: E402
+from auditor.outputs import Output, OutputSet  # noqa: E402
+from reports import blueprint as bp  # noqa: E402
 
 #: Rate of the 3D view, Hz. The scalar series keep the full rate (50 Hz).
 #: One 3D frame costs about as much as one sample of all scalar series, so
@@ -69,7 +77,20 @@ OVER_LIMIT_RADIUS = 0.010  # m
 #: Limit lines in the plots: light grey, readable on the dark theme.
 LIMIT_RGB = (220, 220, 220)
 
-_QUANTITY = {"stroke": "leg_length", "speed": "leg_speed", "force": "leg_force"}
+
+def _leg_series(result: AuditResult, limit: str) -> np.ndarray:
+    """The per-leg quantity a limit of the leg plots holds: leg length, speed or force, (n, 6)."""
+    s = result.series
+    arr = {"stroke": s.leg_length, "speed": s.leg_speed, "force": s.leg_force}[limit]
+    if arr is None:
+        raise ValueError(f"the result holds no series for the {limit} plot (audited with series=False)")
+    return np.asarray(arr, dtype=float)
+
+
+def _kept(a: np.ndarray | None, name: str) -> np.ndarray:
+    if a is None:
+        raise ValueError(f"the result holds no {name} series (audited with series=False)")
+    return np.asarray(a)
 
 
 def severity(utilisation: float) -> str:
@@ -128,10 +149,10 @@ def leg_colours(utilisation) -> np.ndarray:
 def leg_utilisation(result) -> np.ndarray:
     """Largest utilisation of every per-leg limit, shape (n, 6).
 
-    The per-leg ``utilisation_<limit>`` series of the result (stroke, speed,
-    force, the joint angles when checked), their maximum per sample and leg.
+    The per-leg utilisation series of the result (stroke, speed, force, the
+    joint angles when checked), their maximum per sample and leg.
     """
-    per_leg = [v for k, v in result.series.items() if k.startswith("utilisation_") and v.ndim == 2]
+    per_leg = [v for v in result.series.utilisation.values() if v.ndim == 2]
     return np.max(np.stack(per_leg), axis=0)
 
 
@@ -161,8 +182,6 @@ def write_recording(result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, r
     One ``send_columns`` call per signal on the ``flight_time`` timeline;
     static styling (series names, colours, limits' look) is logged once.
     """
-    from auditor.outputs import Output, OutputSet
-
     if isinstance(path, Output):  # part of the caller's set: its temporary name, its commit
         with path.writing() as tmp:
             _save(result, tmp, display_rate_hz, recording_id)
@@ -205,17 +224,16 @@ def _send_all(rec, result, display_rate_hz):
     const = np.ones(ends.size)
     s = result.series
     info = result.info
-    actuator = info["platform"]["actuator"]
-    margin = float(info["platform"].get("limits", {}).get("stroke_margin", 0.0) or 0.0)
     log_name = str(info.get("log", {}).get("name", ""))
     t_focus, _, _ = bp.focus(result)
     shown = display_indices(t, display_rate_hz, keep=[v.t_peak for v in result.violations])
 
-    rec.send_recording_name(f"{log_name}: {result.verdict.upper()}" if log_name else result.verdict.upper())
+    verdict = Verdict(result.verdict).value
+    rec.send_recording_name(f"{log_name}: {verdict.upper()}" if log_name else verdict.upper())
     rec.send_property(
         "audit",
         rr.AnyValues(
-            verdict=result.verdict,
+            verdict=verdict,
             platform=str(info["platform"].get("name", "")),
             log=log_name,
             model=result.model,
@@ -239,24 +257,19 @@ def _send_all(rec, result, display_rate_hz):
         rec.send_columns(entity, indexes=time, columns=rr.Scalars.columns(scalars=np.asarray(values) * scale))
 
     deg = 180.0 / np.pi
-    vector(bp.FLIGHT[0], s["rpy"], ["roll", "pitch", "yaw"], deg)
-    vector(bp.FLIGHT[1], s["omega_body"], ["p", "q", "r"], deg)
-    vector(bp.FLIGHT[2], s["f_body"], ["f_x", "f_y", "f_z"])
-    vector(bp.CUE[0], s["rpy_platform"], ["roll", "pitch", "yaw"], deg)
-    vector(bp.CUE[1], s["p_base"], ["x", "y", "z"])
+    vector(bp.FLIGHT[0], _kept(s.rpy, "rpy"), ["roll", "pitch", "yaw"], deg)
+    vector(bp.FLIGHT[1], _kept(s.omega_body, "omega_body"), ["p", "q", "r"], deg)
+    vector(bp.FLIGHT[2], _kept(s.f_body, "f_body"), ["f_x", "f_y", "f_z"])
+    vector(bp.CUE[0], _kept(s.rpy_platform, "rpy_platform"), ["roll", "pitch", "yaw"], deg)
+    vector(bp.CUE[1], _kept(s.p_base, "p_base"), ["x", "y", "z"])
 
-    # Per leg: the quantity, its limits as two-point lines, violation markers.
-    bounds = {
-        "stroke": (actuator["min_length"] + margin, actuator["max_length"] - margin),
-        "speed": (-actuator["max_speed"], actuator["max_speed"]),
-        "force": (-actuator["max_force"], actuator["max_force"]),
-    }
+    # Per leg: the quantity, its limits (Limit.bounds) as two-point lines, violation markers.
     legs = [f"leg {i + 1}" for i in range(6)]
     for limit, (entity, _) in bp.LEG_PLOTS.items():
-        values = np.asarray(s[_QUANTITY[limit]], dtype=float)
+        values = _leg_series(result, limit)
         rec.log(entity, rr.SeriesLines(names=legs, colors=LEG_COLOURS), static=True)
         rec.send_columns(entity, indexes=time, columns=rr.Scalars.columns(scalars=values))
-        lo, hi = bounds[limit]
+        lo, hi = result.limits[limit].spec.bounds
         rec.log(
             f"{entity}/limits",
             rr.SeriesLines(names=["limit min", "limit max"], colors=[LIMIT_RGB] * 2, widths=[2.0, 2.0]),
@@ -286,8 +299,8 @@ def _send_all(rec, result, display_rate_hz):
     # Utilisation of every limit, of its worst leg per sample, as one signal
     # (the 3D view colours each leg by its own). The condition number is
     # there as its utilisation: condition / limits.max_condition.
-    names = [k.removeprefix("utilisation_") for k in s if k.startswith("utilisation_")]
-    worst = np.stack([_worst_leg(s[f"utilisation_{k}"]) for k in names], axis=1)
+    names = list(s.utilisation)
+    worst = np.stack([_worst_leg(u) for u in s.utilisation.values()], axis=1)
     rec.log(bp.UTILISATION, rr.SeriesLines(names=names), static=True)
     rec.send_columns(
         bp.UTILISATION, indexes=time, columns=rr.Scalars.columns(scalars=np.where(np.isfinite(worst), worst, np.nan))
@@ -329,7 +342,7 @@ def violation_markers(result, limit: str, shown) -> dict:
         Leg (1..6) -> sorted sample indices, only legs with violations.
     """
     t = np.asarray(result.t_s, dtype=float)
-    over = np.asarray(result.series[f"utilisation_{limit}"]) > 1.0
+    over = np.asarray(result.series.utilisation[limit]) > 1.0
     out = {}
     for leg in np.flatnonzero(over.any(axis=0)):
         vs = [v for v in result.violations if v.limit == limit and v.leg == leg + 1]
@@ -367,8 +380,6 @@ def _send_text_logs(rec, result):
 
 def violation_text(v) -> str:
     """One line per violation interval, as the text log shows it."""
-    from auditor.audit.result import LIMIT_UNITS
-
     unit = LIMIT_UNITS.get(v.limit, "")
     who = f"leg {v.leg}" if v.leg is not None else "platform"
     why = f"; driven by {v.channel}" if v.channel else ""
@@ -399,17 +410,16 @@ def platform_joints_base(result, idx) -> np.ndarray:
 
     Computed from the platform pose of those samples only (``p_base``,
     ``rpy_platform``) as the kinematics does, so a long flight does not hold
-    them for every sample; a result whose series has "platform_joints_base"
+    them for every sample; a result whose series holds ``platform_joints_base``
     gives those.
     """
     s = result.series
-    if "platform_joints_base" in s:
-        return np.asarray(s["platform_joints_base"], dtype=float)[idx]
-    from auditor.core import frames
-
-    R = frames.matrices_from_rpy(frames.EulerTrig(np.asarray(s["rpy_platform"], dtype=float)[idx]))
+    if s.platform_joints_base is not None:
+        return np.asarray(s.platform_joints_base, dtype=float)[idx]
+    rpy = np.asarray(_kept(s.rpy_platform, "rpy_platform"), dtype=float)[idx]
+    R = frames.matrices_from_rpy(frames.EulerTrig(rpy))
     r = np.asarray(result.info["platform"]["platform_joints"], dtype=float)  # (6, 3) in P
-    return np.einsum("mij,kj->mki", R, r) + np.asarray(s["p_base"], dtype=float)[idx][:, None, :]
+    return np.einsum("mij,kj->mki", R, r) + np.asarray(_kept(s.p_base, "p_base"), dtype=float)[idx][:, None, :]
 
 
 def _send_world(rec, result, idx):
@@ -489,9 +499,6 @@ def has_display(environ=None, platform: str | None = None) -> bool:
     On Linux and the BSDs: ``DISPLAY`` or ``WAYLAND_DISPLAY`` is set. macOS
     and Windows always have one.
     """
-    import os
-    import sys
-
     env = os.environ if environ is None else environ
     platform = sys.platform if platform is None else platform
     if platform.startswith(("darwin", "win")):
@@ -510,16 +517,13 @@ def no_display_message(path) -> str:
 
 def viewer_executable() -> str:
     """Path of the ``rerun`` viewer shipped with rerun-sdk."""
-    import shutil
-    import sys
-
     beside = Path(sys.executable).with_name("rerun")
     if beside.is_file():
         return str(beside)
     found = shutil.which("rerun")
     if found:
         return found
-    import rerun_cli
+    import rerun_cli  # type: ignore[import-untyped]  # the last fallback only; the package has no types
 
     return str(Path(rerun_cli.__file__).with_name("rerun"))
 
@@ -548,9 +552,6 @@ def open_viewer(path, *, t_s: float | None = None) -> str:
     cursor then starts at the beginning). The viewer is detached: it stays
     open after ``auditor`` exits.
     """
-    import socket
-    import subprocess
-
     path = Path(path).resolve()
     if not path.is_file():
         raise FileNotFoundError(2, "no such file", str(path))
@@ -558,7 +559,7 @@ def open_viewer(path, *, t_s: float | None = None) -> str:
         t_s = read_properties(path).get("focus_t_s")
     exe = viewer_executable()
     try:
-        from rerun.experimental import ViewerClient
+        from rerun.experimental import ViewerClient  # experimental: a failure falls back below
 
         with socket.socket() as s:  # a free port: never join a viewer the user already has
             s.bind(("127.0.0.1", 0))
@@ -601,9 +602,8 @@ def screenshot(path, png, *, t_s: float | None = None, max_size: int | None = 16
     renderer (Debian: ``apt-get install mesa-vulkan-drivers``); without one
     the viewer stops with "No graphics adapter was found".
     """
-    import socket
-    import time
-
+    # rerun's experimental API: imported where it is used, so that a rerun-sdk without it
+    # still writes recordings
     from rerun.experimental import ViewerClient
 
     path, png = Path(path).resolve(), Path(png)

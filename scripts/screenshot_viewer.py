@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     p.add_argument("--colours", type=int, default=128, help="palette size of the PNG (0: keep RGB)")
     args = p.parse_args(argv)
 
-    from auditor.audit import check
+    from auditor import check
     from reports.recording import screenshot, write_recording
 
     result = check(args.log, suggest=False)

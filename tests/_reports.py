@@ -7,7 +7,8 @@ way the audit defines them, so plots, tables and shading agree.
 
 import numpy as np
 
-from auditor.audit.result import AuditResult, LimitSummary, SuggestedScale, Violation
+from auditor.audit.result import AuditResult, AuditSeries, LimitSummary, SuggestedScale, Violation
+from auditor.core.limits import Limit
 
 ACTUATOR = {
     "min_length": 0.3,
@@ -62,18 +63,26 @@ def make_result(*, failing=True, n=3000, seed=5, warnings=WARNINGS) -> AuditResu
 
     lim = {"stroke": half - MARGIN, "speed": ACTUATOR["max_speed"], "force": ACTUATOR["max_force"], "singularity": 1e6}
     vals = {"stroke": np.abs(length - mid), "speed": np.abs(speed), "force": np.abs(force), "singularity": cond}
+    bounds = {
+        "stroke": (mid - half + MARGIN, mid + half - MARGIN),
+        "speed": (-lim["speed"], lim["speed"]),
+        "force": (-lim["force"], lim["force"]),
+        "singularity": (0.0, lim["singularity"]),
+    }
     series = {"leg_length": length, "leg_speed": speed, "leg_force": force, "condition": cond}
+    utilisation = {}
     limits, violations = {}, []
     for name, v in vals.items():
-        u = v / lim[name]
-        series[f"utilisation_{name}"] = u
+        spec = Limit(name, lim[name], bounds[name])
+        u = spec.utilisation(v)
+        utilisation[name] = u
         if v.ndim == 1:
             i = int(np.argmax(v))
-            limits[name] = LimitSummary(name, float(v[i]), lim[name], float(u[i]), None, float(t[i]))
+            limits[name] = LimitSummary(spec, float(v[i]), None, float(t[i]))
             cols = [(None, v)]
         else:
             i, j = np.unravel_index(int(np.argmax(v)), v.shape)
-            limits[name] = LimitSummary(name, float(v[i, j]), lim[name], float(u[i, j]), int(j) + 1, float(t[i]))
+            limits[name] = LimitSummary(spec, float(v[i, j]), int(j) + 1, float(t[i]))
             cols = [(j + 1, v[:, j]) for j in range(6)]
         for legno, col in cols:
             for a, b in _runs(col > lim[name]):
@@ -146,5 +155,5 @@ def make_result(*, failing=True, n=3000, seed=5, warnings=WARNINGS) -> AuditResu
         info=info,
         events=events,
         t_s=t,
-        series=series,
+        series=AuditSeries(**series, utilisation=utilisation),
     )

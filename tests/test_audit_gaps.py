@@ -13,9 +13,10 @@ import pytest
 
 import cueing
 import reports
-from auditor.audit import check
+from auditor import check
 from auditor.audit import limits as lim
 from auditor.core.errors import ShapeError
+from auditor.core.limits import Limit
 from auditor.core.runs import intervals
 from auditor.core.series import FlightSeries
 from cueing.segments import segment_of
@@ -163,11 +164,12 @@ def test_violation_runs_break_at_a_gap_and_never_merge_across_it():
     over = np.zeros(20, bool)
     over[6:14] = True
     values = {"speed": np.where(over, 2.0, 0.5)[:, None] * np.ones((1, 6))}
-    found = lim.violation_intervals(t, values, {"speed": 1.0}, segments=segs)
+    speed = {"speed": Limit("speed", 1.0, (-1.0, 1.0))}
+    found = lim.violation_intervals(t, values, speed, segments=segs)
     leg1 = [(v.t_start, v.t_end) for v in found if v.leg == 1]
     assert leg1 == [(t[6], t[9]), (t[10], t[13])]
     # without the segments the same mask is one interval (the test can fail)
-    assert len([v for v in lim.violation_intervals(t, values, {"speed": 1.0}) if v.leg == 1]) == 1
+    assert len([v for v in lim.violation_intervals(t, values, speed) if v.leg == 1]) == 1
     assert intervals(over, [10]).tolist() == [[6, 10], [10, 14]]
     assert intervals(over, [3, 10, 16]).tolist() == [[6, 10], [10, 14]]
     assert intervals(over).tolist() == [[6, 14]]
@@ -222,7 +224,7 @@ def test_a_step_in_attitude_across_the_gap_gives_no_velocity_spike():
     assert np.max(np.abs(d.rpy_rate)) < 1e-9 and np.max(np.abs(d.rpy_acc)) < 1e-9
     assert d.rpy[0, 0] == 0.0 and d.rpy[-1, 0] > 0.1  # the second segment is rolled
     audit = check(fl, cueing="attitude-replay", suggest=False)
-    assert np.max(np.abs(audit.series["leg_speed"])) < 1e-9
+    assert np.max(np.abs(audit.series.leg_speed)) < 1e-9
 
 
 def test_a_step_in_body_rate_across_the_gap_gives_no_angular_acceleration():

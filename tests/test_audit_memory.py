@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from auditor.audit import check
+from auditor import check
 from auditor.platform import PlatformDemand, inverse_kinematics, load_platform
 from reports.recording import platform_joints_base
 
@@ -19,17 +19,18 @@ def test_no_series_same_report(both):
     full, lean = both
     assert full.verdict == "fail"  # the sample fails: violations, attribution and the search all run
     assert lean.to_dict() == full.to_dict()
-    assert lean.series == {}
+    assert not lean.series and lean.series.arrays() == {} and lean.series.utilisation == {}
     np.testing.assert_array_equal(lean.t_s, full.t_s)
 
 
 def test_series_hold_no_joints_and_one_condition(both):
     full, _ = both
     s = full.series
-    assert "platform_joints_base" not in s
-    assert "condition" in s and "leg_length" in s
+    assert s.platform_joints_base is None
+    assert s.condition is not None and s.leg_length is not None
     n = full.samples
-    per_sample = sum(np.asarray(v).nbytes for v in s.values()) / n
+    held = [*s.arrays().values(), *s.utilisation.values()]
+    per_sample = sum(np.asarray(v).nbytes for v in held) / n
     assert per_sample <= 520  # legs 144, condition 8, utilisations 152, flight 72, pose 48 (+ joint angles if set)
 
 
@@ -39,9 +40,9 @@ def test_recording_joints_are_the_kinematics(both):
     s = full.series
     pf = load_platform()
     z = np.zeros((idx.size, 3))
-    d = PlatformDemand(full.t_s[idx], s["p_base"][idx], s["rpy_platform"][idx], z, z, z, z)
+    d = PlatformDemand(full.t_s[idx], s.p_base[idx], s.rpy_platform[idx], z, z, z, z)
     kin = inverse_kinematics(pf, d)
     want = kin.rho_base + np.asarray(d.p_base)[:, None, :]
     got = platform_joints_base(full, idx)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(np.linalg.norm(got - pf.base_joints, axis=2), s["leg_length"][idx], atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(got - pf.base_joints, axis=2), s.leg_length[idx], atol=1e-12)

@@ -51,13 +51,19 @@ def test_a_wrong_guess_of_the_binding_samples_costs_runs_not_correctness():
     import numpy as np
 
     from auditor.audit import limits as lim
-    from auditor.audit.pipeline import _Evaluator, _largest_scale, _load_inputs
+    from auditor.audit.evaluator import Evaluator
+    from auditor.audit.scale import _largest_scale
+    from auditor.core.recorder import Recorder
+    from auditor.logs import read_flight
+    from auditor.platform import load_platform
+    from cueing import load_cueing
 
     sample = Path(__file__).parents[1] / "samples" / "flight.tlog"
-    flight, platform, params = _load_inputs(sample, None, None, None, None)
-    ev = _Evaluator(flight, platform, params, "paper", lim.limit_values(platform))
+    flight, platform, params = read_flight(sample), load_platform(), load_cueing()
+    ev = Evaluator(flight, platform, params, "paper", lim.limit_values(platform), Recorder())
     w_home = lim.worst_utilisation(ev.home_values, ev.limits)
-    w_full, _, excess = ev.worst(1.0, 1.0)
+    at_1 = ev.worst(1.0, 1.0)
+    w_full, excess = at_1.worst, at_1.excess
     assert w_full > 1.0 >= w_home
 
     def both(k):
@@ -68,7 +74,7 @@ def test_a_wrong_guess_of_the_binding_samples_costs_runs_not_correctness():
         runs0 = ev.runs
         k = _largest_scale(ev, both, w_full, w_home, start)
         answers[guess] = (k, ev.runs - runs0)
-        assert ev.worst(k, k)[0] <= 1.0
-        assert ev.worst(1.01 * k, 1.01 * k)[0] > 1.0
+        assert ev.worst(k, k).worst <= 1.0
+        assert ev.worst(1.01 * k, 1.01 * k).worst > 1.0
     assert answers["worst guess"][1] > answers["every sample"][1]
     assert answers["worst guess"][0] == pytest.approx(answers["every sample"][0], rel=0.011)

@@ -16,6 +16,7 @@ import pytest
 from auditor.batch import COLUMNS, read_table, run_batch, run_job
 from auditor.batch.plan import Job, find_logs, load_configs
 from auditor.cli import main
+from auditor.core.recorder import Recorder
 
 ROOT = Path(__file__).parents[1]
 SAMPLE = ROOT / "samples" / "flight.tlog"
@@ -80,7 +81,7 @@ def test_one_row_per_combination_with_fixed_columns(local_table):
 
 def test_rows_hold_the_check_result(local_table):
     """Every good row equals `auditor check` of that log and platform."""
-    from auditor.audit import check
+    from auditor import check
 
     t = local_table[0].table
     for platform in PLATFORMS:
@@ -138,7 +139,7 @@ def test_resumption_skips_finished_rows_and_force_audits_again(library, tmp_path
         out=out,
         suggest=False,
         workers=1,
-        progress=lambda *a: calls.append(a),
+        recorder=Recorder(lambda u: calls.append((u.done, u.total, dict(u.counts)))),
     )
     assert again.audited == 0 and again.reused == 3
     assert calls == [(0, 0, {"pass": 0, "fail": 0, "error": 0})]
@@ -218,7 +219,7 @@ def test_run_job_never_raises(tmp_path):
 
 
 def test_suggest_gives_the_suggested_scale(tmp_path):
-    from auditor.audit import check
+    from auditor import check
 
     run = run_batch([SAMPLE], [REXROTH], out=tmp_path / "s.csv", workers=1)
     row = run.table.iloc[0]
@@ -337,12 +338,13 @@ def test_cli_no_logs_and_a_foreign_table_exit_2(tmp_path, capsys):
 def test_progress_line_counts():
     import io
 
-    from auditor.commands.batch import Progress
+    from auditor.core.recorder import ProgressLine
 
     buf = io.StringIO()
-    p = Progress(buf)
-    p(0, 4, {"pass": 0, "fail": 0, "error": 0})
-    p(4, 4, {"pass": 2, "fail": 1, "error": 1})
-    p.close()
+    rec = Recorder(ProgressLine(buf))
+    rec.step(0, 4, {"pass": 0, "fail": 0, "error": 0})
+    rec.step(4, 4, {"pass": 2, "fail": 1, "error": 1})
+    rec.listener.close()
     last = buf.getvalue().split("\r\x1b[K")[-1]
-    assert last.startswith("[" + "#" * Progress.WIDTH + "] 4/4  pass 2  fail 1  error 1")
+    assert last.startswith("[" + "#" * ProgressLine.WIDTH + "] 4/4  pass 2  fail 1  error 1")
+    assert last.endswith("\n")  # the bar stays on the terminal

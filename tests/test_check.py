@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auditor.audit import check
+from auditor import check
 from auditor.cli import main
 from auditor.core.series import FlightSeries
 
@@ -168,6 +168,6 @@ def test_cue_then_demand_is_the_front_half_of_check(tmp_path, sample_result):
     assert main(["demand", str(traj), "--out", str(legs)]) == 0
     out = pd.read_csv(legs)
     s = sample_result.series
-    np.testing.assert_allclose(out[[f"L{i}" for i in range(1, 7)]], s["leg_length"], rtol=1e-8)
-    np.testing.assert_allclose(out[[f"Ldot{i}" for i in range(1, 7)]], s["leg_speed"], rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(out[[f"F{i}" for i in range(1, 7)]], s["leg_force"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(out[[f"L{i}" for i in range(1, 7)]], s.leg_length, rtol=1e-8)
+    np.testing.assert_allclose(out[[f"Ldot{i}" for i in range(1, 7)]], s.leg_speed, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(out[[f"F{i}" for i in range(1, 7)]], s.leg_force, rtol=1e-6, atol=1e-6)

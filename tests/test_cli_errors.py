@@ -69,7 +69,7 @@ def _boom(*args, **kwargs):
 
 
 def test_internal_error_exits_3_with_one_line(log, capsys, monkeypatch):
-    monkeypatch.setattr(auditor.audit, "check", _boom)
+    monkeypatch.setattr(auditor, "check", _boom)
     err = one_line(capsys, 3, ["check", log])
     assert err == "auditor: internal error: TypeError: unsupported operand (--traceback for details)\n"
     assert ExitStatus.INTERNAL == 3
@@ -77,7 +77,7 @@ def test_internal_error_exits_3_with_one_line(log, capsys, monkeypatch):
 
 @pytest.mark.parametrize("where", ["before", "after"])
 def test_traceback_flag_before_and_after_the_command(log, capsys, monkeypatch, where):
-    monkeypatch.setattr(auditor.audit, "check", _boom)
+    monkeypatch.setattr(auditor, "check", _boom)
     argv = ["--traceback", "check", str(log)] if where == "before" else ["check", str(log), "--traceback"]
     assert main(argv) == 3
     err = capsys.readouterr().err
@@ -91,11 +91,11 @@ def test_traceback_flag_after_a_nested_command(capsys):
 
 
 def test_memory_error_is_exit_2_naming_the_file_and_the_stage(log, capsys, monkeypatch):
-    def oom(*args, progress=None, **kwargs):
-        progress("reading the log")
+    def oom(*args, recorder=None, **kwargs):
+        recorder.say("reading the log")
         raise MemoryError("Unable to allocate 894. GiB for an array with shape (120000000000,)")
 
-    monkeypatch.setattr(auditor.audit, "check", oom)
+    monkeypatch.setattr(auditor, "check", oom)
     err = one_line(capsys, 2, ["check", log], log, "out of memory while reading the log", "894. GiB")
     assert err.startswith(f"auditor: error: {log}: out of memory")
 
@@ -210,20 +210,20 @@ def test_warnings_are_dropped_when_the_command_fails(log, capsys, monkeypatch):
         warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
         raise ConfigError("x.toml: `a` is bad")
 
-    monkeypatch.setattr(auditor.audit, "check", warn_then_fail)
+    monkeypatch.setattr(auditor, "check", warn_then_fail)
     err = one_line(capsys, 2, ["check", log], "x.toml")
     assert err == "auditor: error: x.toml: `a` is bad\n"
 
 
 def test_warnings_of_a_finished_run_are_one_line_each(log, capsys, monkeypatch):
-    real = auditor.audit.check
+    real = auditor.check
 
     def warn_then_check(*args, **kwargs):
         for _ in range(3):
             warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(auditor.audit, "check", warn_then_check)
+    monkeypatch.setattr(auditor, "check", warn_then_check)
     assert main(["check", str(log), "--no-suggest", "-q"]) in (0, 1)
     err = capsys.readouterr().err
     lines = [x for x in err.splitlines() if "RuntimeWarning" in x]
@@ -266,7 +266,9 @@ def test_inspect_of_a_good_file_has_no_refusal(log, capsys):
 def test_batch_internal_error_row_exits_3(log, tmp_path, capsys, monkeypatch):
     import pandas as pd
 
-    monkeypatch.setattr(auditor.audit, "check", _boom)
+    import auditor.batch.job
+
+    monkeypatch.setattr(auditor.batch.job, "audit", _boom)
     out = tmp_path / "r.csv"
     assert main(["batch", str(log), "--out", str(out), "--workers", "1", "--no-suggest", "-q"]) == 3
     t = pd.read_csv(out, keep_default_na=False)
@@ -302,7 +304,7 @@ def test_subprocess_exit_codes(log, tmp_path):
     r = _cli("check", log, "--platform", p)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "payload.mass" in r.stderr
     code = (
-        "import sys, auditor.audit as a\n"
+        "import sys, auditor as a\n"
         "def boom(*x, **k): raise KeyError('k')\n"
         "a.check = boom\n"
         "from auditor.cli import main\n"

@@ -32,7 +32,7 @@ FULL_RATE = (
 
 @pytest.fixture(scope="module")
 def result():
-    from auditor.audit import check
+    from auditor import check
 
     return check(SAMPLE, suggest=False)
 
@@ -101,15 +101,15 @@ def test_full_rate_series_have_one_row_per_sample(store, result):
 
 def test_series_are_the_results_numbers(store, result):
     _, length = _scalars(store, "/platform/leg_length")
-    np.testing.assert_array_equal(length, result.series["leg_length"])
+    np.testing.assert_array_equal(length, result.series.leg_length)
     _, force = _scalars(store, "/platform/leg_force")
-    np.testing.assert_array_equal(force, result.series["leg_force"])
+    np.testing.assert_array_equal(force, result.series.leg_force)
     _, rpy = _scalars(store, "/flight/rpy_deg")
-    np.testing.assert_allclose(rpy, np.rad2deg(result.series["rpy"]), rtol=1e-12)
+    np.testing.assert_allclose(rpy, np.rad2deg(result.series.rpy), rtol=1e-12)
     _, util = _scalars(store, "/verdict/utilisation")
     names = _static(store, "/verdict/utilisation", "SeriesLines:names")
     k = names.index("speed")
-    np.testing.assert_allclose(util[:, k], result.series["utilisation_speed"].max(axis=1), rtol=1e-12)
+    np.testing.assert_allclose(util[:, k], result.series.utilisation["speed"].max(axis=1), rtol=1e-12)
 
 
 def test_limit_lines_are_the_platforms_limits(store, result):
@@ -148,7 +148,7 @@ def test_cue_events_are_logged(store, result):
 
 
 def test_violation_markers_sit_on_violating_samples(store, result):
-    u = result.series["utilisation_speed"]
+    u = result.series.utilisation["speed"]
     _, quantity = _scalars(store, "/platform/leg_speed")
     legs = {v.leg for v in result.violations if v.limit == "speed"}
     for leg in legs:
@@ -172,7 +172,7 @@ def test_3d_view_at_display_rate_with_violation_peaks(store, result):
     for k in (0, len(idx) // 2, len(idx) - 1):
         legs = np.array(strips[k], dtype=float)
         np.testing.assert_allclose(np.linalg.norm(legs[:, 1] - legs[:, 0], axis=1),
-                                   result.series["leg_length"][idx[k]], atol=2e-6)  # fmt: skip
+                                   result.series.leg_length[idx[k]], atol=2e-6)  # fmt: skip
     assert np.all(legs[:, 1, 2] < 0)  # the platform is above the base: z down
     _, colours = _column(store, "/world/legs", "LineStrips3D:colors")
     over = recording.leg_utilisation(result)[idx] > 1.0

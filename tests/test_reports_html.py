@@ -1,6 +1,7 @@
 """HTML report: parses, holds the tables, the warnings and one image per figure."""
 
 import base64
+import dataclasses
 import json
 from html.parser import HTMLParser
 
@@ -9,6 +10,8 @@ import pytest
 from _reports import WARNINGS, make_result
 
 import reports
+from auditor.audit.result import AuditSeries
+from auditor.core.errors import ShapeError
 from reports import plots, to_html, to_json
 
 
@@ -123,18 +126,25 @@ def test_html_self_contained(failing):
 
 def test_html_missing_series_leave_figures_out():
     r = make_result(failing=False)
-    for k in ("leg_force", "condition", "rpy", "rpy_platform", "f_body"):
-        del r.series[k]
-    r.series["bogus"] = np.zeros(5)  # wrong length: ignored
+    gone = dict.fromkeys(("leg_force", "condition", "rpy", "rpy_platform", "f_body"))
+    r = dataclasses.replace(r, series=dataclasses.replace(r.series, **gone))
     doc = _parse(to_html(r))
     assert doc.figures == ["fig-leg_length", "fig-leg_speed", "fig-utilisation", "fig-translational_cue"]
     assert "None." not in "".join(doc.text)  # it has warnings
 
 
+def test_series_of_the_wrong_length_are_refused():
+    r = make_result(failing=False)
+    with pytest.raises(ShapeError, match="series.condition"):
+        dataclasses.replace(r, series=dataclasses.replace(r.series, condition=np.zeros(5)))
+    with pytest.raises(ShapeError, match="utilisation"):
+        dataclasses.replace(r.series, utilisation={"bogus": np.zeros(5)})
+
+
 def test_html_without_platform_or_series():
     r = make_result(failing=False, warnings=())
-    r.info.pop("platform")
-    r.series.clear()
+    info = {k: v for k, v in r.info.items() if k != "platform"}
+    r = dataclasses.replace(r, info=info, series=AuditSeries())
     doc = _parse(to_html(r))
     assert doc.images == []
     assert "No plots: the result holds no series." in "".join(doc.text)

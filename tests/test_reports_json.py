@@ -149,7 +149,7 @@ def test_pipeline_report_validates_and_renders(validator):
     """The audit's own result (sample flight) fits the schema and every renderer."""
     from pathlib import Path
 
-    from auditor.audit import check
+    from auditor import check
 
     log = Path(__file__).resolve().parents[1] / "samples" / "flight.tlog"
     if not log.is_file():

@@ -1,13 +1,33 @@
 """The audit: actuator loads against limits, verdict and suggested scale.
 
-- :mod:`~auditor.audit.limits`: utilisation per limit, violation intervals;
+- :mod:`~auditor.audit.pipeline`: :func:`audit`, the whole job, a pure
+  function of a flight, a platform and a cueing (no log reading:
+  :func:`auditor.check` reads a path, then calls it);
+- :mod:`~auditor.audit.limits`: utilisation per limit, violation intervals
+  (the limits themselves: :class:`~auditor.core.limits.Limit`);
 - :mod:`~auditor.audit.attribution`: which cue channel drives a violation;
+- :mod:`~auditor.audit.evaluator`: cue + model + limits at given cue scales;
 - :mod:`~auditor.audit.scale`: the largest passing cue scale;
-- :mod:`~auditor.audit.pipeline`: :func:`check`, the whole job;
 - :mod:`~auditor.audit.result`: the result types (the JSON report).
+
+A run's stage timings and progress go through :class:`~auditor.core.recorder.Recorder`.
 """
 
-from auditor.audit.pipeline import check
-from auditor.audit.result import AuditResult, LimitSummary, SuggestedScale, Violation
+from auditor.audit.pipeline import audit
+from auditor.audit.result import AuditResult, AuditSeries, LimitSummary, SuggestedScale, Verdict, Violation
+from auditor.core.limits import Limit
+from auditor.core.recorder import ProgressLine, Recorder, Update
 
-__all__ = ["AuditResult", "LimitSummary", "SuggestedScale", "Violation", "check"]
+__all__ = [
+    "AuditResult",
+    "AuditSeries",
+    "Limit",
+    "LimitSummary",
+    "ProgressLine",
+    "Recorder",
+    "SuggestedScale",
+    "Update",
+    "Verdict",
+    "Violation",
+    "audit",
+]

@@ -12,11 +12,27 @@ allowed to be, so 1.0 is at the limit and above 1 is a violation.
   and the base normal (up, -z of B) or the platform normal (down, +z of P).
 """
 
+from collections.abc import Mapping
+
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit.result import LimitSummary, Violation
+from auditor.core.demand import PlatformDemand
+from auditor.core.limits import Limit, platform_limits, utilisations
 from auditor.core.runs import intervals, run_maxima
+from auditor.platform import inverse_dynamics
+
+__all__ = [
+    "MERGE_GAP_S",
+    "checked_values",
+    "home_condition",
+    "limit_values",
+    "summaries",
+    "utilisations",
+    "violation_intervals",
+    "worst_utilisation",
+]
 
 #: Runs of violating samples this close or closer (from the last sample of
 #: one to the first of the next) are reported as one interval, so a signal
@@ -28,26 +44,18 @@ _NO_BREAKS = np.zeros(0, dtype=np.int64)
 
 def home_condition(platform) -> float:
     """Eq 15's condition number at the home pose."""
-    from auditor.platform import PlatformDemand, inverse_dynamics
-
     home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
     return float(inverse_dynamics(platform, home).condition[0])
 
 
-def limit_values(platform) -> dict:
-    """What each checked quantity is held against, SI (angles in deg)."""
-    a, lim = platform.actuator, platform.limits
-    out = {
-        "stroke": a.half_stroke - lim.stroke_margin,
-        "speed": a.max_speed,
-        "force": a.max_force,
-        "singularity": lim.max_condition if lim.max_condition else 10.0 * home_condition(platform),
-    }
-    if lim.base_joint_max_deg is not None:
-        out["base_joint_angle"] = lim.base_joint_max_deg
-    if lim.platform_joint_max_deg is not None:
-        out["platform_joint_angle"] = lim.platform_joint_max_deg
-    return out
+def limit_values(platform) -> dict[str, Limit]:
+    """What each checked quantity is held against (:class:`~auditor.core.limits.Limit`).
+
+    The singularity limit is the platform file's ``max_condition``, else 10
+    times Eq 15's condition number at home.
+    """
+    lim = platform.limits
+    return platform_limits(platform, lim.max_condition if lim.max_condition else 10.0 * home_condition(platform))
 
 
 def checked_values(platform, loads) -> dict:
@@ -82,25 +90,23 @@ def checked_values(platform, loads) -> dict:
     return out
 
 
-def utilisations(values: dict, limits: dict) -> dict:
-    """Each checked quantity divided by its limit (same shapes)."""
-    return {k: values[k] / limits[k] for k in values}
-
-
-def summaries(t_s: NDArray, values: dict, limits: dict) -> dict:
+def summaries(t_s: NDArray, values: Mapping[str, NDArray], limits: Mapping[str, Limit]) -> dict[str, LimitSummary]:
     """The worst case of each limit (:class:`LimitSummary`)."""
     out = {}
     for name, v in values.items():
         j = np.unravel_index(np.argmax(v), v.shape)
-        worst = float(v[j])
         leg = int(j[1]) + 1 if v.ndim == 2 else None
-        out[name] = LimitSummary(name, worst, float(limits[name]), worst / limits[name], leg, float(t_s[j[0]]))
+        out[name] = LimitSummary(limits[name], float(v[j]), leg, float(t_s[j[0]]))
     return out
 
 
 def violation_intervals(
-    t_s: NDArray, values: dict, limits: dict, merge_gap_s: float = MERGE_GAP_S, segments=None
-) -> list:
+    t_s: NDArray,
+    values: Mapping[str, NDArray],
+    limits: Mapping[str, Limit],
+    merge_gap_s: float = MERGE_GAP_S,
+    segments=None,
+) -> list[Violation]:
     """Merged intervals where each limit is exceeded, per leg.
 
     Parameters
@@ -124,7 +130,7 @@ def violation_intervals(
     t = np.asarray(t_s, dtype=float)
     breaks = np.array([a for a, _ in segments[1:]], dtype=np.int64) if segments else _NO_BREAKS
     for name, v in values.items():
-        over = v > limits[name]
+        over = v > limits[name].value
         cols = over if over.ndim == 2 else over[:, None]
         vals = v if v.ndim == 2 else v[:, None]
         for leg in np.flatnonzero(cols.any(axis=0)):
@@ -138,7 +144,7 @@ def violation_intervals(
                     t_end=t1,
                     t_peak=tp,
                     peak=x,
-                    limit_value=float(limits[name]),
+                    limit_value=limits[name].value,
                 )
                 for t0, t1, tp, x in zip(
                     t[first].tolist(), t[last].tolist(), t[peak].tolist(), vals[peak, leg].tolist()
@@ -175,6 +181,6 @@ def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float, breaks: NDArray = _NO
     return starts, ends
 
 
-def worst_utilisation(values: dict, limits: dict) -> float:
+def worst_utilisation(values: Mapping[str, NDArray], limits: Mapping[str, Limit]) -> float:
     """The largest utilisation of any limit anywhere (the pass/fail number)."""
-    return max(float(np.max(v)) / limits[k] for k, v in values.items())
+    return max(limits[k].utilisation(float(np.max(v))) for k, v in values.items())

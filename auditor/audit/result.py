@@ -5,26 +5,37 @@ everything the reports show, and :meth:`AuditResult.to_dict` is exactly the
 JSON report (schema ``auditor.report/1``).
 """
 
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core.errors import ShapeError
+from auditor.core.limits import LIMIT_NAMES, LIMIT_UNITS, Limit
+from auditor.core.validate import check_times, frozen
+
+__all__ = [
+    "LIMIT_NAMES",
+    "LIMIT_UNITS",
+    "SCHEMA",
+    "AuditResult",
+    "AuditSeries",
+    "LimitSummary",
+    "SuggestedScale",
+    "Verdict",
+    "Violation",
+]
+
 SCHEMA = "auditor.report/1"
 
-#: The limits checked, in report order. "stroke", "speed" and "force" are
-#: always present; the joint angles only when the platform file sets them.
-LIMIT_NAMES = ("stroke", "speed", "force", "singularity", "base_joint_angle", "platform_joint_angle")
 
-#: Units of each limit's values, for reports.
-LIMIT_UNITS = {
-    "stroke": "m",
-    "speed": "m/s",
-    "force": "N",
-    "singularity": "",
-    "base_joint_angle": "deg",
-    "platform_joint_angle": "deg",
-}
+class Verdict(StrEnum):
+    """The outcome of an audit; its value is the JSON report's ``verdict``."""
+
+    PASS = "pass"
+    FAIL = "fail"
 
 
 @dataclass(frozen=True)
@@ -33,28 +44,39 @@ class LimitSummary:
 
     Attributes
     ----------
-    name : str
-        One of :data:`LIMIT_NAMES`.
+    spec : Limit
+        The limit (:class:`~auditor.core.limits.Limit`): its name, unit,
+        value and bounds.
     worst : float
-        The largest value: stroke, the excursion |L - mid-stroke| (m);
-        speed |dL/dt| (m/s); force |F_a| (N); singularity, Eq 15's condition
-        number; joint angles in deg. ``inf`` for a force at a singular pose.
-    limit : float
-        The value it is held against (stroke: half the stroke less the margin).
-    utilisation : float
-        worst / limit; above 1 the limit is exceeded.
+        The largest checked value: stroke, the excursion |L - mid-stroke|
+        (m); speed |dL/dt| (m/s); force |F_a| (N); singularity, Eq 15's
+        condition number; joint angles in deg. ``inf`` for a force at a
+        singular pose.
     leg : int or None
         1-based leg of the worst case (None for singularity).
     t : float
         Time of the worst case, s.
     """
 
-    name: str
+    spec: Limit
     worst: float
-    limit: float
-    utilisation: float
     leg: int | None
     t: float
+
+    @property
+    def name(self) -> str:
+        """One of :data:`LIMIT_NAMES`."""
+        return self.spec.name
+
+    @property
+    def limit(self) -> float:
+        """The value it is held against (stroke: half the stroke less the margin)."""
+        return self.spec.value
+
+    @property
+    def utilisation(self) -> float:
+        """worst / limit; above 1 the limit is exceeded."""
+        return self.spec.utilisation(self.worst)
 
     def to_dict(self) -> dict:
         return {
@@ -63,7 +85,7 @@ class LimitSummary:
             "utilisation": _num(self.utilisation),
             "leg": self.leg,
             "t": self.t,
-            "unit": LIMIT_UNITS[self.name],
+            "unit": self.spec.unit,
         }
 
 
@@ -144,14 +166,112 @@ class SuggestedScale:
         }
 
 
+#: Per-leg series of :class:`AuditSeries`, (n, 6); the others are (n,) or (n, 3).
+_LEG_SERIES = ("leg_length", "leg_speed", "leg_force")
+_VECTOR_SERIES = ("rpy", "omega_body", "f_body", "p_base", "rpy_platform")
+
+
+@dataclass(frozen=True, eq=False)
+class AuditSeries:
+    """The per-sample series behind an audit's plots and recording.
+
+    Every field is None when the audit did not keep it (``series=False``
+    keeps none); arrays are read-only, one row per sample of
+    :attr:`AuditResult.t_s`.
+
+    Attributes
+    ----------
+    leg_length, leg_speed, leg_force : ndarray, shape (n, 6), optional
+        m, m/s, N per leg.
+    condition : ndarray, shape (n,), optional
+        Eq 15's condition number, exact.
+    utilisation : Mapping of str to ndarray
+        Limit name -> checked value over its limit, (n, 6) per leg or (n,)
+        (singularity), in report order; empty when not kept.
+    rpy, omega_body, f_body : ndarray, shape (n, 3), optional
+        The flight input: attitude (rad), body rates (rad/s), specific force
+        (m/s^2, body frame).
+    p_base, rpy_platform : ndarray, shape (n, 3), optional
+        The platform output: position of P in B (m) and attitude (rad).
+    platform_joints_base : ndarray, shape (n, 6, 3), optional
+        The platform joints in B, m. The audit does not keep them (144 B a
+        sample): :func:`reports.recording.platform_joints_base` computes them
+        from the pose for the samples it shows.
+    """
+
+    leg_length: NDArray | None = None
+    leg_speed: NDArray | None = None
+    leg_force: NDArray | None = None
+    condition: NDArray | None = None
+    utilisation: Mapping[str, NDArray] = field(default_factory=dict)
+    rpy: NDArray | None = None
+    omega_body: NDArray | None = None
+    f_body: NDArray | None = None
+    p_base: NDArray | None = None
+    rpy_platform: NDArray | None = None
+    platform_joints_base: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "utilisation":
+                bad = [k for k in v if k not in LIMIT_UNITS]
+                if bad:
+                    raise ShapeError(f"expected utilisation series of limits among {', '.join(LIMIT_NAMES)}, got {bad}")
+                order = [k for k in LIMIT_NAMES if k in v]
+                object.__setattr__(self, "utilisation", {k: _read_only(v[k], f"utilisation[{k}]") for k in order})
+            elif v is not None:
+                object.__setattr__(self, f.name, _read_only(v, f.name))
+
+    def arrays(self) -> dict[str, NDArray]:
+        """Name -> array of every kept series but the utilisations."""
+        return {
+            f.name: getattr(self, f.name)
+            for f in fields(self)
+            if f.name != "utilisation" and getattr(self, f.name) is not None
+        }
+
+    def __bool__(self) -> bool:
+        """Whether any series is kept."""
+        return bool(self.utilisation) or bool(self.arrays())
+
+    def check_length(self, n: int) -> None:
+        """Raise :class:`ShapeError` unless every series has ``n`` rows of its documented shape."""
+        shapes = {**dict.fromkeys(_LEG_SERIES, (6,)), **dict.fromkeys(_VECTOR_SERIES, (3,))}
+        shapes |= {"condition": (), "platform_joints_base": (6, 3)}
+        got = [(name, v, shapes[name]) for name, v in self.arrays().items()]
+        got += [
+            (f"utilisation[{k}]", v, v.shape[1:] if v.shape[1:] in ((), (6,)) else (6,))
+            for k, v in self.utilisation.items()
+        ]
+        for name, v, tail in got:
+            if v.shape != (n, *tail):
+                want = ", ".join(["n", *map(str, tail)])
+                raise ShapeError(
+                    f"expected an array of shape ({want}) with n = {n}, got shape {v.shape}, for `series.{name}`"
+                )
+
+
+def _read_only(a, name: str) -> NDArray:
+    arr = np.asarray(a)
+    if arr.dtype.kind not in "fiub":
+        raise ShapeError(f"expected a numeric array, got dtype {arr.dtype}, for `series.{name}`")
+    return arr if not arr.flags.writeable else frozen(arr)
+
+
 @dataclass(frozen=True, eq=False)
 class AuditResult:
     """Everything an audit found, plus the series behind it (for plots).
 
+    Validated when made: the verdict is a :class:`Verdict` that agrees with
+    the violations (FAIL exactly when there are some), the limits are
+    :class:`LimitSummary`, the times strictly increase and every series has
+    one row per sample; arrays are read-only and sequences tuples.
+
     Attributes
     ----------
-    verdict : str
-        "pass" or "fail".
+    verdict : Verdict
+        PASS or FAIL (``"pass"``/``"fail"`` are accepted and converted).
     model : str
     scale : float
         The cue scale this run used.
@@ -165,16 +285,10 @@ class AuditResult:
     events : tuple of dict
         Cueing events (limiter active, tilt-rate or tilt-angle limit).
     t_s : ndarray, shape (n,)
-    series : dict
-        Name -> array over time, for reports and recordings: "leg_length",
-        "leg_speed", "leg_force" (n, 6); "condition" (n,); per limit
-        "utilisation_<name>" ((n, 6) or (n,)); the flight input "rpy",
-        "omega_body", "f_body" (n, 3) and the platform output "p_base",
-        "rpy_platform" (n, 3). Empty when the audit was asked for none
-        (``check(..., series=False)``: reports without plots read none). The
-        platform joints are not held (144 B a sample):
-        :func:`reports.recording.platform_joints_base` computes them for the
-        samples it is given from the pose.
+    series : AuditSeries
+        The per-sample series for reports and recordings (its fields None
+        when the audit was asked for none: ``series=False``; reports
+        without plots read none).
     gaps : tuple of (float, float)
         Gaps in the log between two segments (:attr:`FlightSeries.gaps`):
         the last sample time before each and the first after it, s. No
@@ -182,22 +296,46 @@ class AuditResult:
         from rest after each (:mod:`cueing.segments`).
     """
 
-    verdict: str
+    verdict: Verdict
     model: str
     scale: float
-    limits: dict
+    limits: Mapping[str, LimitSummary]
     violations: tuple
     suggested_scale: SuggestedScale
     warnings: tuple
-    info: dict
+    info: Mapping
     events: tuple
     t_s: NDArray[np.float64]
-    series: dict
+    series: AuditSeries = field(default_factory=AuditSeries)
     gaps: tuple = ()
+
+    def __post_init__(self) -> None:
+        try:
+            verdict = Verdict(self.verdict)
+        except ValueError:
+            raise ShapeError(f"expected a verdict 'pass' or 'fail', got {self.verdict!r}") from None
+        violations = tuple(self.violations)
+        if (verdict is Verdict.FAIL) != bool(violations):
+            raise ShapeError(f"the verdict {verdict.value!r} contradicts {len(violations)} violations")
+        bad = [k for k, v in self.limits.items() if not isinstance(v, LimitSummary) or v.name != k]
+        if bad:
+            raise ShapeError(f"expected a LimitSummary of the same name for each limit, got {bad}")
+        if not isinstance(self.series, AuditSeries):
+            raise ShapeError(f"expected an AuditSeries, got {type(self.series).__name__}, for `series`")
+        t = check_times(self.t_s, "t_s")
+        self.series.check_length(t.shape[0])
+        set_ = object.__setattr__
+        set_(self, "verdict", verdict)
+        set_(self, "scale", float(self.scale))
+        set_(self, "limits", dict(self.limits))
+        set_(self, "info", dict(self.info))
+        set_(self, "t_s", t if not t.flags.writeable else frozen(t))
+        for name in ("violations", "warnings", "events", "gaps"):
+            set_(self, name, tuple(getattr(self, name)))
 
     @property
     def passed(self) -> bool:
-        return self.verdict == "pass"
+        return self.verdict is Verdict.PASS
 
     @property
     def samples(self) -> int:
@@ -216,7 +354,7 @@ class AuditResult:
         the log has some."""
         return {
             "schema": SCHEMA,
-            "verdict": self.verdict,
+            "verdict": self.verdict.value,
             "model": self.model,
             "scale": self.scale,
             "samples": self.samples,

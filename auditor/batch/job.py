@@ -12,7 +12,11 @@ import math
 import time
 import warnings
 
+from auditor import __version__
+from auditor.audit import audit
 from auditor.audit.result import LIMIT_NAMES
+from auditor.core.errors import AuditorError
+from auditor.logs import read_flight
 
 #: ``error_type`` of a row whose worker died.
 WORKER_ERROR = "WorkerError"
@@ -58,8 +62,6 @@ def scenario_columns(log, config) -> dict:
 
 def error_row(error_type: str, message: str, audit_s: float = math.nan) -> dict:
     """The outcome columns of a scenario that could not be audited."""
-    from auditor import __version__
-
     return {
         "verdict": "error",
         "error_type": error_type,
@@ -144,9 +146,6 @@ def run_job(job) -> dict:
         whose bytes changed since the batch was planned is an error too,
         since the row's key would not describe what was audited.
     """
-    from auditor.audit import check
-    from auditor.core.errors import AuditorError
-
     t0 = time.perf_counter()
     key = {"log": job.log, "log_sha256": job.log_sha256, "config_hash": job.config.hash}
     try:
@@ -159,7 +158,18 @@ def run_job(job) -> dict:
         # Python warnings (numpy's RuntimeWarning) join the row's warnings, as
         # `check` prints them; a worker process never writes them to stderr.
         with warnings.catch_warnings(record=True) as caught:
-            result = check(job.log, c.platform, c.cueing, scale=c.scale, model=c.model, suggest=c.suggest)
+            flight = read_flight(job.log)
+            result = audit(
+                flight,
+                c.platform,
+                c.cueing,
+                scale=c.scale,
+                model=c.model,
+                suggest=c.suggest,
+                series=False,  # a row reads no per-sample series
+                log_name=str(job.log),
+                log_sha256=sha,
+            )
         report = result.to_dict()
         extra = [f"{w.category.__name__}: {str(w.message).strip()}" for w in caught]
         report["warnings"] = list(report["warnings"]) + [w for w in dict.fromkeys(extra) if w]

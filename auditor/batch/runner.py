@@ -21,6 +21,7 @@ from auditor.batch.execute import execute
 from auditor.batch.job import INTERNAL_ERROR, RETRIED, error_row, scenario_columns
 from auditor.batch.plan import Job, find_logs, hash_log, load_configs
 from auditor.batch.table import COLUMNS, frame, read_table, table_format, write_table
+from auditor.core.recorder import Recorder
 from auditor.status import ExitStatus
 
 #: The columns that name a scenario; the others are the audit's outcome.
@@ -105,7 +106,7 @@ def run_batch(
     workers: int | None = None,
     scheduler: str | None = None,
     force: bool = False,
-    progress=None,
+    recorder: Recorder | None = None,
     exclude=(),
     checkpoint_s: float = 5.0,
     connect_timeout: float = 10.0,
@@ -125,16 +126,17 @@ def run_batch(
         The results table (.parquet or .csv). Read first for resumption,
         then rewritten; None keeps the table in memory only.
     model, scale, suggest
-        As for :func:`auditor.audit.check`, for every audit.
+        As for :func:`auditor.audit.audit`, for every audit.
     workers : int, optional
         Local worker processes (default: one per core; 1: in this process).
     scheduler : str, optional
         Dask distributed scheduler address or scheduler file.
     force : bool
         Audit everything again, ignoring the earlier table.
-    progress : callable, optional
-        ``progress(done, total, counts)`` after each audit, ``counts``
-        being the pass/fail/error tally of this batch's audits.
+    recorder : Recorder, optional
+        Told :meth:`~auditor.core.recorder.Recorder.step` ``(done, total,
+        counts)`` before the first audit and after each, ``counts`` being
+        the pass/fail/error tally of this batch's audits.
     exclude : sequence of paths
         Files never taken as logs (``out`` always is).
     checkpoint_s : float
@@ -158,46 +160,17 @@ def run_batch(
     configs = load_configs(platforms, cueings, model=model, scale=scale, suggest=suggest)
     paths = find_logs(logs, exclude=[p for p in (out, *exclude) if p is not None])
     old = None if out is None else read_table(out)
-
-    known, done = {}, {}
-    if old is not None:
-        ok = old["log_sha256"] != ""
-        for r in old[ok & old["log_bytes"].notna()].itertuples(index=False):
-            known[(r.log, int(r.log_bytes), int(r.log_mtime_ns))] = r.log_sha256
-        if not force:
-            keep = old[ok & ~old["error_type"].isin(RETRIED)]
-            for r in keep[["log_sha256", "config_hash", *OUTCOME_COLUMNS]].to_dict("records"):
-                done.setdefault((r.pop("log_sha256"), r.pop("config_hash")), r)
+    known, done = _earlier(old, force)
     files = [hash_log(p, None if force else known) for p in paths]
+    plan = _plan(files, configs, done)
+    reused = sum(key in done for key, _ in plan.scenarios)
+    dropped = 0 if old is None else _dropped(old, plan)
 
-    fixed, scenarios, jobs = [], [], {}
-    for f in files:
-        for c in configs:
-            base = scenario_columns(f, c)
-            if f.error:
-                fixed.append({**base, **error_row(f.error_type, f.error)})
-                continue
-            key = (f.sha256, c.hash)
-            scenarios.append((key, base))
-            if key not in done and key not in jobs:
-                jobs[key] = Job(f.path, f.sha256, c)
-    reused = sum(key in done for key, _ in scenarios)
-    dropped = 0
-    if old is not None:
-        mine = {(b["log"], b["platform"], b["cueing"]) for _, b in scenarios}
-        mine |= {(r["log"], r["platform"], r["cueing"]) for r in fixed}
-        theirs = zip(old["log"], old["platform"], old["cueing"], strict=True)
-        dropped = sum(s not in mine for s in theirs)
-
-    def table():
-        rows = fixed + [{**base, **done[key]} for key, base in scenarios if key in done]
-        return frame(rows)
-
+    rec = recorder if recorder is not None else Recorder()
     counts = {"pass": 0, "fail": 0, "error": 0}
-    total, n = len(jobs), 0
-    if progress:
-        progress(0, total, dict(counts))
-    rows = execute(list(jobs.values()), workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
+    total, n = len(plan.jobs), 0
+    rec.step(0, total, counts)
+    rows = execute(list(plan.jobs.values()), workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
     last = time.monotonic()
     try:
         for row in rows:
@@ -206,15 +179,73 @@ def run_batch(
             done[key] = {k: row.get(k) for k in OUTCOME_COLUMNS}
             n += 1
             counts[row["verdict"]] += 1
-            if progress:
-                progress(n, total, dict(counts))
+            rec.step(n, total, counts)
             if out is not None and time.monotonic() - last > checkpoint_s:
-                write_table(table(), out)
+                write_table(plan.table(done), out)
                 last = time.monotonic()
     finally:
-        result = table()
+        result = plan.table(done)
         if out is not None:
             write_table(result, out)
     return BatchRun(
         result, audited=n, reused=reused, dropped=dropped, n_logs=len(files), n_configs=len(configs), counts=counts
     )
+
+
+#: A scenario's key: (log_sha256, config_hash).
+Key = tuple[str, str]
+
+
+def _earlier(old, force: bool) -> tuple[dict[tuple[str, int, int], str], dict[Key, dict]]:
+    """From an earlier table: the hash of each (log, bytes, mtime) seen, and the
+    outcomes to reuse by key (none with ``force``; never a retried error)."""
+    known: dict[tuple[str, int, int], str] = {}
+    done: dict[Key, dict] = {}
+    if old is None:
+        return known, done
+    ok = old["log_sha256"] != ""
+    for r in old[ok & old["log_bytes"].notna()].itertuples(index=False):
+        known[(r.log, int(r.log_bytes), int(r.log_mtime_ns))] = r.log_sha256
+    if not force:
+        keep = old[ok & ~old["error_type"].isin(RETRIED)]
+        for rec in keep[["log_sha256", "config_hash", *OUTCOME_COLUMNS]].to_dict("records"):
+            done.setdefault((rec.pop("log_sha256"), rec.pop("config_hash")), rec)
+    return known, done
+
+
+@dataclass
+class _Plan:
+    """This batch's rows: those fixed before any audit (unreadable logs), the
+    scenarios by key, and the jobs to run (one per key not done)."""
+
+    fixed: list[dict] = field(default_factory=list)
+    scenarios: list[tuple[Key, dict]] = field(default_factory=list)
+    jobs: dict[Key, Job] = field(default_factory=dict)
+
+    def table(self, done: dict[Key, dict]):
+        """The results table of every row with an outcome so far."""
+        rows = self.fixed + [{**base, **done[key]} for key, base in self.scenarios if key in done]
+        return frame(rows)
+
+
+def _plan(files, configs, done: dict[Key, dict]) -> _Plan:
+    plan = _Plan()
+    for f in files:
+        for c in configs:
+            base = scenario_columns(f, c)
+            if f.error:
+                plan.fixed.append({**base, **error_row(f.error_type, f.error)})
+                continue
+            key = (f.sha256, c.hash)
+            plan.scenarios.append((key, base))
+            if key not in done and key not in plan.jobs:
+                plan.jobs[key] = Job(f.path, f.sha256, c)
+    return plan
+
+
+def _dropped(old, plan: _Plan) -> int:
+    """Rows of the earlier table for scenarios not in this batch."""
+    mine = {(b["log"], b["platform"], b["cueing"]) for _, b in plan.scenarios}
+    mine |= {(r["log"], r["platform"], r["cueing"]) for r in plan.fixed}
+    theirs = zip(old["log"], old["platform"], old["cueing"], strict=True)
+    return sum(s not in mine for s in theirs)

@@ -4,6 +4,9 @@ import sys
 from pathlib import Path
 
 from auditor.commands import options
+from auditor.core.errors import ConfigError
+from auditor.core.recorder import ProgressLine, Recorder
+from auditor.outputs import OutputSet, check_output_path
 from auditor.status import ExitStatus
 
 
@@ -75,15 +78,15 @@ def summary_paths(out, md=None, html=None) -> tuple[Path, Path]:
 
 
 def run(args) -> ExitStatus:
-    from auditor.core.errors import ConfigError
+    # Imported here, not at the top: the CLI imports every command's module to build its
+    # parser, and the summaries load the audit (numpy, scipy.signal, the model: about 0.5 s).
+    from reports.batch import summary_html, summary_markdown
 
     if args.scheduler and args.workers is not None:
         raise ConfigError(
             "--workers sets the local pool; with --scheduler the cluster's "
             "workers are used (size the cluster where it is started)"
         )
-    from auditor.outputs import OutputSet, check_output_path
-
     md, html = summary_paths(args.out, args.summary_md, args.summary_html)
     check_output_path(args.out, "--out")  # before any audit; the table itself is checkpointed as audits finish
     with OutputSet() as out:
@@ -92,8 +95,6 @@ def run(args) -> ExitStatus:
             if s.target.resolve() == Path(args.out).resolve():
                 raise ConfigError(f"{s.label}: the same file as --out {args.out}")
         run_ = _run(args, md, html)
-        from reports.batch import summary_html, summary_markdown
-
         summaries[0].write_text(summary_markdown(run_.table))
         summaries[1].write_text(summary_html(run_.table))
         out.commit()
@@ -102,10 +103,10 @@ def run(args) -> ExitStatus:
 
 
 def _run(args, md, html):
-    """run_batch with this command's options and progress bar."""
-    from auditor.batch import run_batch
+    """run_batch with this command's options and, on a terminal, its progress bar."""
+    from auditor.batch import run_batch  # see run
 
-    progress = Progress() if sys.stderr.isatty() else None
+    progress = ProgressLine(sys.stderr) if sys.stderr.isatty() else None
     try:
         run_ = run_batch(
             args.logs,
@@ -118,7 +119,7 @@ def _run(args, md, html):
             workers=args.workers,
             scheduler=args.scheduler,
             force=args.force,
-            progress=progress,
+            recorder=Recorder(progress),
             exclude=(md, html),
         )
     finally:
@@ -129,7 +130,7 @@ def _run(args, md, html):
 
 def _report(args, run_, md, html) -> None:
     """The summary line, counts and error rows."""
-    from reports.batch import batch_summary
+    from reports.batch import batch_summary  # see run
 
     s = batch_summary(run_.table, max_errors=5)
     rate = "-" if s["pass_rate"] is None else f"{100 * s['pass_rate']:.1f}%"
@@ -154,49 +155,3 @@ def _report(args, run_, md, html) -> None:
 
 def _n(n: int, what: str) -> str:
     return f"{n} {what}{'s' * (n != 1)}"
-
-
-class Progress:
-    """A progress bar on stderr with running pass, fail and error counts.
-
-    ``progress(done, total, counts)``; redrawn at most ten times a second
-    (and always for the last audit). The command uses it only on a terminal.
-    """
-
-    WIDTH = 24
-
-    def __init__(self, stream=None):
-        import time
-
-        self.clock = time.monotonic
-        self.stream = stream or sys.stderr
-        self.t0 = self.clock()
-        self.last = -1.0
-        self.shown = False
-
-    def line(self, done: int, total: int, counts: dict) -> str:
-        """The bar: ``[#####-----] 40/100  pass 30  fail 8  error 2  3.1/s  ETA 19 s``."""
-        frac = done / total if total else 1.0
-        fill = int(round(self.WIDTH * frac))
-        elapsed = self.clock() - self.t0
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = f"  ETA {(total - done) / rate:.0f} s" if rate > 0 and done < total else ""
-        return (
-            f"[{'#' * fill}{'-' * (self.WIDTH - fill)}] {done}/{total}  "
-            f"pass {counts.get('pass', 0)}  fail {counts.get('fail', 0)}  "
-            f"error {counts.get('error', 0)}  {rate:.1f}/s{eta}"
-        )
-
-    def __call__(self, done: int, total: int, counts: dict):
-        now = self.clock()
-        if done < total and now - self.last < 0.1:
-            return
-        self.last = now
-        self.stream.write("\r\x1b[K" + self.line(done, total, counts))
-        self.stream.flush()
-        self.shown = True
-
-    def close(self):
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()

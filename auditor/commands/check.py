@@ -1,9 +1,21 @@
 """``auditor check LOG``: is this flight feasible on this platform?"""
 
+import os
 import sys
+import tempfile
+import time
+from pathlib import Path
 
-from auditor.commands import options
+import auditor
+from auditor.cli import T_START
+from auditor.commands import envelope, options, set_stage, view
+from auditor.core.errors import FilterDesignError, OutputError
+from auditor.core.recorder import ProgressLine, Recorder, Update
+from auditor.outputs import Output, OutputSet
 from auditor.status import ExitStatus
+
+#: Keys of the reports :func:`reports.write_reports` writes.
+REPORTS = ("json", "markdown", "html", "junit")
 
 
 def add_parser(sub):
@@ -49,100 +61,99 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    import time
-    from pathlib import Path
+    # Imported here, not at the top: the CLI imports every command's module to build its
+    # parser, and these load numpy, scipy.signal and the model (about 0.5 s of start-up).
+    import reports
+    from auditor.platform import load_platform
+    from cueing import load_cueing
 
-    from auditor.commands import set_stage
-    from auditor.core.errors import FilterDesignError
-    from auditor.outputs import OutputSet
-
-    if args.envelope:
-        from auditor.commands.envelope import check_envelope_path
-
-        check_envelope_path(args.envelope)
+    envelope.check_envelope_path(args.envelope)
     rrd = args.rrd
     if args.view and rrd is None:
-        import tempfile
-
         rrd = Path(tempfile.gettempdir()) / f"{Path(args.log).stem}.auditor.rrd"
     with OutputSet() as out:
         # every output is checked before the audit, not found unwritable after it
         files = {key: out.add(path, opt) for key, opt, path in _outputs(args, rrd) if path is not None}
         _not_the_log(files, args.log)
-        import reports
-        from auditor.audit import check
-        from auditor.platform import load_platform
-        from cueing import load_cueing
-
         # the configuration before the log: a bad platform or cueing file costs no read of a long log
         set_stage("reading the platform and cueing files")
         platform, params = load_platform(args.platform), load_cueing(args.cueing)
-
         t0 = time.perf_counter()
-        timings = {} if args.profile else None
-        progress = _Progress() if sys.stderr.isatty() else None
-
-        def stage(text):
-            set_stage(text)
-            if progress:
-                progress(text)
-
-        try:
-            result = check(
-                args.log,
-                platform,
-                params,
-                scale=args.scale,
-                model=args.model,
-                suggest=not args.no_suggest,
-                system=args.system,
-                component=args.component,
-                progress=stage,
-                timings=timings,
-                # only the HTML plots, the recording and the envelope read per-sample series
-                series=bool(args.html or args.rrd or args.view or args.envelope),
-            )
-        except FilterDesignError as e:  # the log's sample rate is what the filters cannot take
-            raise FilterDesignError(f"{args.log}: {e}") from None
-        finally:
-            if progress:
-                progress.close()
-        set_stage("writing the reports")
-        t_reports = time.perf_counter()
-        reports.write_reports(result, **{k: files.get(k) for k in ("json", "markdown", "html", "junit")})
-        if timings is not None:
-            timings["reports"] = time.perf_counter() - t_reports
-        if "rrd" in files:
-            from reports.recording import write_recording
-
-            set_stage("writing the recording")
-            t_rrd = time.perf_counter()
-            write_recording(result, files["rrd"])
-            if timings is not None:
-                timings["recording"] = time.perf_counter() - t_rrd
-        envelope_line = None
-        if "envelope" in files:
-            from auditor.commands.envelope import write_flight_envelope
-
-            set_stage("holding the demand against the envelope")
-            envelope_line = write_flight_envelope(result, platform, args.model, files["envelope"])
+        stages = _Stages()
+        recorder = Recorder(stages)
+        result = _audit(args, platform, params, recorder, stages)
+        envelope_line = _write(result, files, platform, args.model, recorder)
         out.commit()  # all written: now rename them all into place
     set_stage(None)
     text = reports.to_text(result)
-    if args.quiet:
-        text = text.splitlines()[0]
-    print(text)
+    print(text.splitlines()[0] if args.quiet else text)
     if envelope_line and not args.quiet:
         print(envelope_line)
     for w in result.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
-    if timings is not None:
-        _print_profile(timings, time.perf_counter() - t0, result)
+    if args.profile:
+        _print_profile(recorder.timings, time.perf_counter() - t0, result)
     if args.view:  # the exit status stays the verdict's, display or not
-        from auditor.commands.view import show
-
-        show(Path(rrd))
+        view.show(Path(rrd))
     return ExitStatus.PASS if result.passed else ExitStatus.FAIL
+
+
+class _Stages:
+    """The recorder's listener here: the stage an out-of-memory line names, and, on a
+    terminal, a status line (silent for the first second) while the audit runs."""
+
+    def __init__(self):
+        self.line = ProgressLine(sys.stderr, quiet_s=1.0) if sys.stderr.isatty() else None
+
+    def __call__(self, update: Update) -> None:
+        set_stage(update.stage)
+        if self.line is not None:
+            self.line(update)
+
+    def close(self) -> None:
+        """Clear the status line and draw no more (the reports follow on the terminal)."""
+        if self.line is not None:
+            self.line.close()
+            self.line = None
+
+
+def _audit(args, platform, params, recorder: Recorder, stages: _Stages):
+    """:func:`auditor.check` with this command's options; the status line cleared after it."""
+    try:
+        return auditor.check(
+            args.log,
+            platform,
+            params,
+            scale=args.scale,
+            model=args.model,
+            suggest=not args.no_suggest,
+            system=args.system,
+            component=args.component,
+            recorder=recorder,
+            # only the HTML plots, the recording and the envelope read per-sample series
+            series=bool(args.html or args.rrd or args.view or args.envelope),
+        )
+    except FilterDesignError as e:  # the log's sample rate is what the filters cannot take
+        raise FilterDesignError(f"{args.log}: {e}") from None
+    finally:
+        stages.close()
+
+
+def _write(result, files: dict[str, Output], platform, model: str, recorder: Recorder) -> str | None:
+    """Write every requested report to its temporary name; the envelope's line, if asked."""
+    import reports  # see run
+
+    with recorder.stage("reports", announce="writing the reports"):
+        reports.write_reports(result, **{k: files.get(k) for k in REPORTS})
+    if "rrd" in files:
+        from reports.recording import write_recording  # rerun: about 0.3 s, only for --rrd
+
+        with recorder.stage("recording", announce="writing the recording"):
+            write_recording(result, files["rrd"])
+    if "envelope" not in files:
+        return None
+    recorder.say("holding the demand against the envelope")
+    return envelope.write_flight_envelope(result, platform, model, files["envelope"])
 
 
 def _outputs(args, rrd):
@@ -159,10 +170,6 @@ def _outputs(args, rrd):
 
 def _not_the_log(files: dict, log) -> None:
     """Refuse an output path that is the log itself (it would be replaced)."""
-    import os
-
-    from auditor.core.errors import OutputError
-
     for o in files.values():
         try:
             if os.path.samefile(o.target, log):
@@ -173,10 +180,6 @@ def _not_the_log(files: dict, log) -> None:
 
 def _print_profile(timings: dict, total: float, result) -> None:
     """Stage times on stderr; cueing and model sum over all pipeline runs."""
-    import time
-
-    from auditor.cli import T_START
-
     startup = time.perf_counter() - T_START - total
     runs = result.suggested_scale.evaluations + 1
     lines = [f"auditor: profile ({result.samples} samples, {runs} pipeline runs)"]
@@ -185,30 +188,3 @@ def _print_profile(timings: dict, total: float, result) -> None:
         lines.append(f"  {stage:<40}{dt:>8.3f} s")
     lines.append(f"  {'total':<40}{total + startup:>8.3f} s")
     print("\n".join(lines), file=sys.stderr)
-
-
-class _Progress:
-    """One self-overwriting status line on stderr (only used on a terminal).
-
-    It stays silent for the first second, so short audits print nothing.
-    """
-
-    def __init__(self):
-        import time
-
-        self.clock = time.monotonic
-        self.t0 = self.clock()
-        self.shown = False
-
-    def __call__(self, stage: str):
-        elapsed = self.clock() - self.t0
-        if elapsed < 1.0:
-            return
-        sys.stderr.write(f"\r\x1b[Kauditor: {stage} ({elapsed:.0f} s)")
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self):
-        if self.shown:
-            sys.stderr.write("\r\x1b[K")
-            sys.stderr.flush()

@@ -180,7 +180,7 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
     Parameters
     ----------
     result : AuditResult
-        Uses ``t_s``, ``series["p_base"]`` and ``series["rpy_platform"]``.
+        Uses ``t_s``, ``series.p_base`` and ``series.rpy_platform``.
     platform : str, Path, Platform or None
         The platform the audit used (``--platform``).
     model : {"paper", "exact"}
@@ -207,7 +207,7 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
         if not is_json:
             _check_plot_path(o.target)
         pf = platform if isinstance(platform, Platform) else load_platform(platform)
-        spec = flight_spectrum(pf, result.t_s, result.series["p_base"], result.series["rpy_platform"], model=model)
+        spec = flight_spectrum(pf, result.t_s, result.series.p_base, result.series.rpy_platform, model=model)
         with o.writing() as tmp:
             if is_json:
                 with open(tmp, "w") as f:

@@ -874,9 +874,9 @@ def flight_spectrum(
     t_s : ndarray, shape (n,)
         Time, s.
     p_base : ndarray, shape (n, 3)
-        Position of P's origin in B, m (``AuditResult.series["p_base"]``).
+        Position of P's origin in B, m (``AuditResult.series.p_base``).
     rpy : ndarray, shape (n, 3)
-        Platform attitude, rad (``AuditResult.series["rpy_platform"]``).
+        Platform attitude, rad (``AuditResult.series.rpy_platform``).
     env : Envelope, optional
         Default: :func:`envelope` of all six DOFs on :func:`frequency_grid`
         up to a quarter of the sample rate, with ``envelope_options``.
