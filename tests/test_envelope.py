@@ -43,7 +43,7 @@ def full_cycle_passes(platform, dof, amplitude, omega, model="paper"):
     loads = inverse_dynamics(platform, demand, model, condition=False)
     values = lim.checked_values(platform, loads)
     limits = lim.limit_values(platform)
-    return all(np.max(values[k]) <= limits[k] for k in ("stroke", "speed", "force"))
+    return all(np.max(values[k]) <= limits[k].value for k in ("stroke", "speed", "force"))
 
 
 def test_amplitude_is_the_largest_feasible(platform, env):

@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.errors import ConfigError
+from auditor.core.limits import ACTUATOR_LIMITS, actuator_limits
 from auditor.platform.dynamics import (
     _solve,
     check_model,
@@ -55,9 +56,9 @@ from auditor.platform.sine import DOFS
 SCHEMA = "auditor.envelope/1"
 PAYLOAD_SCHEMA = "auditor.payload/1"
 
-#: The limits the envelope holds a motion against, in the order of
-#: :attr:`Envelope.utilisation`'s last axis.
-LIMITS = ("stroke", "speed", "force")
+#: The limits the envelope holds a motion against (:func:`~auditor.core.limits.actuator_limits`),
+#: in the order of :attr:`Envelope.utilisation`'s last axis.
+LIMITS = ACTUATOR_LIMITS
 
 #: Largest rotation amplitude searched, rad: Eq 18's Euler angles meet
 #: gimbal lock at a pitch of 90 deg. A cell that reaches it is labelled
@@ -159,9 +160,10 @@ def sine_demands(
 
 
 def _limits(platform) -> NDArray:
-    """What stroke excursion, speed and force are held against (as ``auditor check``)."""
-    a = platform.actuator
-    return np.array([a.half_stroke - platform.limits.stroke_margin, a.max_speed, a.max_force])
+    """What stroke excursion, speed and force are held against, shape (3,): the
+    :class:`~auditor.core.limits.Limit` values ``auditor check`` uses, in :data:`LIMITS` order."""
+    limits = actuator_limits(platform)
+    return np.array([limits[name].value for name in LIMITS])
 
 
 def _parts(platform, dof_index, amplitude, phase, about, model):
