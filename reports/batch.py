@@ -54,7 +54,7 @@ def batch_summary(table, *, max_worst: int = MAX_WORST, max_errors: int = MAX_ER
     audited = counts["pass"] + counts["fail"]
     ok = table[v != "error"]
     binding = _ranked(ok["binding_limit"][ok["binding_limit"] != ""])
-    violated = {}
+    violated: dict[str, int] = {}
     for text in ok["violated_limits"]:
         for k in filter(None, str(text).split(",")):
             violated[k] = violated.get(k, 0) + 1

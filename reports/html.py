@@ -64,7 +64,8 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     r = f.report_dict(result)
     verdict = str(r.get("verdict", "?"))
     counts = f.count_by_limit(r.get("violations", []))
-    log = r.get("log") if isinstance(r.get("log"), Mapping) else {}
+    log_record = r.get("log")
+    log = log_record if isinstance(log_record, Mapping) else {}
     title = f"auditor check: {verdict.upper()}"
     if log.get("name"):
         title += f" \u2013 {log['name']}"

@@ -203,7 +203,7 @@ def _save(result, path: Path, display_rate_hz, recording_id) -> None:
     error on stderr and can block the process on exit.
     """
     rec = rr.RecordingStream("auditor", recording_id=recording_id, send_properties=True)
-    stream = rec.binary_stream()
+    stream = rr.binary_stream(rec)
     try:
         rec.send_blueprint(bp.build_blueprint(result), make_active=False, make_default=True)
         with open(path, "wb") as f:
@@ -417,7 +417,7 @@ def platform_joints_base(result, idx) -> np.ndarray:
     if s.platform_joints_base is not None:
         return np.asarray(s.platform_joints_base, dtype=float)[idx]
     rpy = np.asarray(_kept(s.rpy_platform, "rpy_platform"), dtype=float)[idx]
-    R = frames.matrices_from_rpy(frames.EulerTrig(rpy))
+    R = frames.matrices_from_rpy(rpy)
     r = np.asarray(result.info["platform"]["platform_joints"], dtype=float)  # (6, 3) in P
     return np.einsum("mij,kj->mki", R, r) + np.asarray(_kept(s.p_base, "p_base"), dtype=float)[idx][:, None, :]
 

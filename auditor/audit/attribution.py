@@ -88,7 +88,7 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
             out.append(dataclasses.replace(v, channel=None, channel_shares={}))
             continue
         shares = {c: round(red[c] / total, 4) for c in CHANNELS}
-        out.append(dataclasses.replace(v, channel=max(red, key=red.get), channel_shares=shares))
+        out.append(dataclasses.replace(v, channel=max(red, key=lambda c: red[c]), channel_shares=shares))
     return out
 
 

@@ -45,7 +45,10 @@ _NO_BREAKS = np.zeros(0, dtype=np.int64)
 def home_condition(platform) -> float:
     """Eq 15's condition number at the home pose."""
     home = PlatformDemand.static([0.0], platform.home[:3], platform.home[3:])
-    return float(inverse_dynamics(platform, home).condition[0])
+    condition = inverse_dynamics(platform, home).condition
+    if condition is None:  # asked for (condition=True by default): never None
+        raise AssertionError("inverse_dynamics returned no condition number")
+    return float(condition[0])
 
 
 def limit_values(platform) -> dict[str, Limit]:

@@ -237,7 +237,7 @@ class AuditSeries:
 
     def check_length(self, n: int) -> None:
         """Raise :class:`ShapeError` unless every series has ``n`` rows of its documented shape."""
-        shapes = {**dict.fromkeys(_LEG_SERIES, (6,)), **dict.fromkeys(_VECTOR_SERIES, (3,))}
+        shapes: dict[str, tuple[int, ...]] = {**dict.fromkeys(_LEG_SERIES, (6,)), **dict.fromkeys(_VECTOR_SERIES, (3,))}
         shapes |= {"condition": (), "platform_joints_base": (6, 3)}
         got = [(name, v, shapes[name]) for name, v in self.arrays().items()]
         got += [
