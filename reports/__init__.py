@@ -19,6 +19,8 @@ import json as _json
 from importlib import resources
 from pathlib import Path
 
+from auditor.outputs import Output, OutputSet
+from reports.html import to_html
 from reports.jsonout import to_json
 from reports.junit import to_junit
 from reports.markdown import to_markdown
@@ -43,22 +45,12 @@ __all__ = [
 ]
 
 
-def to_html(result, **kwargs) -> str:
-    """The HTML report; see :func:`reports.html.to_html`.
-
-    Imported on first use, so the other formats never load matplotlib.
-    """
-    from reports.html import to_html as _to_html
-
-    return _to_html(result, **kwargs)
-
-
 def write_recording(result, path, **kwargs):
     """The Rerun recording; see :func:`reports.recording.write_recording`.
 
     Imported on first use, so the other formats never load rerun.
     """
-    from reports.recording import write_recording as _write
+    from reports.recording import write_recording as _write  # rerun: about 0.3 s, only for a recording
 
     return _write(result, path, **kwargs)
 
@@ -108,8 +100,6 @@ def write_reports(result, *, json=None, markdown=None, html=None, junit=None) ->
     auditor.core.errors.OutputError
         A path that cannot be written, naming the option and the file.
     """
-    from auditor.outputs import Output, OutputSet
-
     jobs = (("--json", json, to_json), ("--markdown", markdown, to_markdown), ("--html", html, to_html),
             ("--junit", junit, to_junit))  # fmt: skip
     with OutputSet() as own:

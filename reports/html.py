@@ -223,7 +223,7 @@ def _figures(result, plots, max_points) -> str:
             "Plots",
             "<p>No plots: this report was rendered from a report dict, which holds no time series.</p>",
         )
-    from reports import plots as p
+    from reports import plots as p  # matplotlib: about 0.4 s, only for a report with plots
 
     kw = {} if max_points is None else {"max_points": max_points}
     items = []

@@ -111,7 +111,7 @@ def test_write_table_names_the_file(tmp_path):
 
 def test_outputs_are_checked_before_the_audit(log, tmp_path, capsys, monkeypatch):
     called = []
-    monkeypatch.setattr(auditor.audit, "check", lambda *a, **k: called.append(1))
+    monkeypatch.setattr(auditor, "check", lambda *a, **k: called.append(1))
     for option, path in [
         ("--html", tmp_path / "missing" / "r.html"),
         ("--json", tmp_path),

@@ -18,6 +18,8 @@ that no channel makes worse (say, a force limit already exceeded at home)
 is attributed to none.
 """
 
+import dataclasses
+
 import numpy as np
 
 from auditor.audit.limits import checked_values
@@ -50,8 +52,6 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     """
     if not violations:
         return []
-    import dataclasses
-
     t = np.asarray(cue.demand.t_s)
     n = t.shape[0]
     if n < 2 * window + 1:

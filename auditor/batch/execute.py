@@ -7,8 +7,10 @@ and a worker that dies (a crash, out of memory, a lost Dask worker)
 becomes an error row with ``error_type`` :data:`~auditor.batch.job.WORKER_ERROR`.
 """
 
+import multiprocessing as mp
 import os
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from auditor.batch.job import WORKER_ERROR, error_row, run_job
 from auditor.core.errors import ConfigError
@@ -87,8 +89,6 @@ def _context():
     where every worker imports it again (about 1 s against 3 s for two
     workers, measured on two cores).
     """
-    import multiprocessing as mp
-
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(PRELOAD)
@@ -97,8 +97,6 @@ def _context():
 
 
 def _processes(jobs, n: int) -> Iterator[dict]:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     pool = ProcessPoolExecutor(max_workers=n, mp_context=_context())
     try:
         futures = {pool.submit(run_job, job): job for job in jobs}
@@ -112,7 +110,7 @@ def _processes(jobs, n: int) -> Iterator[dict]:
 
 
 def _client(scheduler: str, timeout: float):
-    try:
+    try:  # optional (the batch extra), and about 1 s to import: only for --scheduler
         from distributed import Client
     except ImportError:
         raise ConfigError("--scheduler needs dask.distributed: pip install 'auditor[batch]'") from None
@@ -125,12 +123,12 @@ def _client(scheduler: str, timeout: float):
 
 
 def _dask(jobs, client) -> Iterator[dict]:
-    from distributed import as_completed
+    from distributed import as_completed as completed  # see _client
 
     try:
         futures = client.map(run_job, jobs, pure=False)
         owner = {f.key: job for f, job in zip(futures, jobs, strict=True)}
-        for fut in as_completed(futures):
+        for fut in completed(futures):
             try:
                 yield fut.result()
             except Exception as e:  # KilledWorker, a lost connection

@@ -10,11 +10,18 @@ that resolve to the same platform) share one audit; each keeps its own row.
 
 import hashlib
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from auditor import __version__
 from auditor.core.errors import ConfigError
+from auditor.platform import load_platform
+from auditor.platform.dynamics import check_model
+from cueing import load_cueing
 
 #: Extensions of the logs a directory is searched for (case-insensitive).
 LOG_EXTENSIONS = (".tlog", ".bin", ".ulg", ".csv")
@@ -191,8 +198,6 @@ def config_hash(platform, cueing, model: str, scale: float, suggest: bool) -> st
         64 hex digits. The auditor version is hashed too, so rows from
         another version are audited again.
     """
-    from auditor import __version__
-
     pf = platform.to_dict()
     pf.pop("source", None)
     payload = {
@@ -208,8 +213,6 @@ def config_hash(platform, cueing, model: str, scale: float, suggest: bool) -> st
 
 
 def _jsonable(x):
-    import numpy as np
-
     if isinstance(x, np.ndarray):
         return x.tolist()
     if isinstance(x, np.generic):
@@ -227,7 +230,7 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True) 
     cueings : sequence of str, Path or None
         Cueing files or preset names; None is the built-in tuning.
     model, scale, suggest
-        As for :func:`auditor.audit.check`.
+        As for :func:`auditor.audit.audit`.
 
     Returns
     -------
@@ -241,12 +244,6 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True) 
         A file that cannot be read or holds an impossible value, a bad
         model or scale: it would spoil every row, so nothing is audited.
     """
-    import math
-
-    from auditor.platform import load_platform
-    from auditor.platform.dynamics import check_model
-    from cueing import load_cueing
-
     check_model(model)
     if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from auditor.audit.result import LIMIT_NAMES
 from auditor.core.errors import ConfigError
+from auditor.outputs import OutputSet
 
 #: Per limit: worst utilisation, its leg (1..6; <NA> for singularity) and time (s).
 LIMIT_COLUMNS = tuple(
@@ -79,7 +80,7 @@ def frame(rows):
     -------
     pandas.DataFrame
     """
-    import pandas as pd
+    import pandas as pd  # about 1 s: a worker process, which never needs it, does not load it
 
     df = pd.DataFrame(list(rows), columns=list(COLUMNS))
     return normalise(df)
@@ -87,7 +88,7 @@ def frame(rows):
 
 def normalise(df):
     """Cast to :data:`COLUMNS` dtypes, fill missing strings, sort, reindex."""
-    import pandas as pd
+    import pandas as pd  # about 1 s: a worker process, which never needs it, does not load it
 
     df = df.reindex(columns=list(COLUMNS)).copy()
     for k in _STR:
@@ -112,7 +113,7 @@ def table_format(path) -> str:
         return "csv"
     if ext in (".parquet", ".pq"):
         try:
-            import pyarrow  # noqa: F401
+            import pyarrow  # noqa: F401  # optional (the batch extra): only asked for by a Parquet table
         except ImportError:
             raise ConfigError(f"{path}: Parquet needs pyarrow (pip install 'auditor[batch]'), or write .csv") from None
         return "parquet"
@@ -133,7 +134,7 @@ def read_table(path):
     ConfigError
         The file is not a results table (unreadable, or missing key columns).
     """
-    import pandas as pd
+    import pandas as pd  # about 1 s: a worker process, which never needs it, does not load it
 
     path = Path(path)
     if not path.exists():
@@ -171,8 +172,6 @@ def write_table(df, path, option: str = "--out") -> None:
         The file cannot be written (a full disk, a folder in its place);
         the message names ``option`` and ``path``. No partial file is left.
     """
-    from auditor.outputs import OutputSet
-
     fmt = table_format(path)
     with OutputSet() as out:
         o = out.add(path, option)
