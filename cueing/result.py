@@ -1,5 +1,6 @@
 """The cueing result and the helpers the cueing modes share."""
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +63,10 @@ class CueResult:
             object.__setattr__(self, name, frozen(check_array(getattr(self, name), name, (n, 3))))
         object.__setattr__(self, "events", tuple(sorted(self.events, key=lambda e: e.t_start)))
         object.__setattr__(self, "warnings", tuple(self.warnings))
+
+    def event_counts(self) -> dict[str, int]:
+        """How many events of each kind ("limiter", "tilt_rate", ...), by kind name."""
+        return dict(sorted(Counter(e.kind for e in self.events).items()))
 
 
 def sample_rate(flight: FlightSeries) -> float:

@@ -137,10 +137,7 @@ def _cue_warnings(cue: CueResult, values: Mapping[str, NDArray]) -> list[str]:
     """What the report warns about the cue: clipped intervals, singular samples."""
     out = []
     if cue.events:
-        kinds: dict[str, int] = {}
-        for e in cue.events:
-            kinds[e.kind] = kinds.get(e.kind, 0) + 1
-        what = ", ".join(f"{k} {n}" for k, n in sorted(kinds.items()))
+        what = ", ".join(f"{k} {n}" for k, n in cue.event_counts().items())
         out.append(
             f"the cue was clipped in {len(cue.events)} intervals ({what}): there the platform "
             "does not follow the scaled flight (see the cue events)"

@@ -62,10 +62,7 @@ def run(args) -> ExitStatus:
         with traj.writing() as tmp:
             write_demand_csv(tmp, result.demand)
         out.commit()
-    kinds = {}
-    for e in result.events:
-        kinds[e.kind] = kinds.get(e.kind, 0) + 1
-    summary = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "none"
+    summary = ", ".join(f"{k} {v}" for k, v in result.event_counts().items()) or "none"
     print(
         f"{args.out}: {len(result.demand)} samples, {params.mode} cueing "
         f"({params.name}), scale {args.scale:g}; cue clipped: {summary}"
