@@ -154,8 +154,8 @@ def profile(args) -> None:
     logs = {"file": Path(args.profile)} if Path(args.profile).is_file() else inputs(args)
     key = "file" if "file" in logs else args.profile
     sys.path.insert(0, str(TREE))
-    import cueing
-    from auditor.audit import pipeline
+    import auditor
+    from auditor.audit import evaluator, pipeline
 
     stages = []
 
@@ -177,15 +177,15 @@ def profile(args) -> None:
     watch(auditor.logs, "read_flight", "read the log")
     import cueing.classical
 
-    watch(cueing, "washout", "washout (one cue run)")
+    watch(evaluator, "washout", "washout (one cue run)")
     watch(cueing.classical, "_translation", "  washout: translation")
     watch(cueing.classical, "_finish", "  washout: demand")
-    watch(pipeline._Evaluator, "series", "model, reported run")
-    watch(pipeline._Evaluator, "margins", "model, search trial")
+    watch(evaluator.Evaluator, "series", "model, reported run")
+    watch(evaluator.Evaluator, "margins", "model, search trial")
     watch(pipeline, "attribute", "attribution")
     watch(pipeline, "suggest_scale", "suggested scale (all)")
     tracemalloc.start()
-    result = pipeline.check(str(logs[key]), suggest=not args.no_suggest, series=args.series)
+    result = auditor.check(str(logs[key]), suggest=not args.no_suggest, series=args.series)
     n = result.samples
     print(f"{args.profile}: {n} samples; MiB (B/sample) before, at the peak, after each stage")
     seen = set()

@@ -64,7 +64,7 @@ def main(argv):
         size = out.stat().st_size
         raw = Path(tmp) / "raw.npy"
         keys = ("rpy", "omega_body", "f_body", "p_base", "rpy_platform", "leg_length", "leg_speed", "leg_force")
-        np.save(raw, np.hstack([result.t_s[:, None]] + [result.series[k] for k in keys]))
+        np.save(raw, np.hstack([result.t_s[:, None]] + [getattr(result.series, k) for k in keys]))
         print(f"write (best of 3): {t_write:.2f} s = {t_write / t_audit:.2f} x the audit")
         print(
             f"file: {size / 2**20:.1f} MiB = {size / raw.stat().st_size:.2f} x the raw float64 series "
