@@ -145,6 +145,8 @@ class _Context:
         self.actuator = act if isinstance(act, Mapping) else {}
         self.max_points = max_points
         self.limits = self.report.get("limits", {})
+        #: limit name -> the Limit the audit used (its bounds are the plotted limit lines)
+        self.specs = {k: s.spec for k, s in getattr(result, "limits", {}).items() if hasattr(s, "spec")}
         self.violations = self.report.get("violations", [])
         self.events = self.report.get("events", [])
         #: first sample time after each gap in the log (lines break there)
@@ -261,10 +263,9 @@ def _leg_length(ctx):
     if "min_length" in a and "max_length" in a:
         lo, hi = float(a["min_length"]), float(a["max_length"])
         lines += [(lo, "-", "end stops"), (hi, "-", "end stops")]
-        half = ctx.limit("stroke")
-        if half is not None and np.isfinite(half):
-            mid = 0.5 * (lo + hi)
-            lines += [(mid - half, "--", "stroke limit"), (mid + half, "--", "stroke limit")]
+        spec = ctx.specs.get("stroke")
+        if spec is not None:
+            lines += [(spec.bounds[0], "--", "stroke limit"), (spec.bounds[1], "--", "stroke limit")]
         stroke = hi - lo
         window = (lo - CLIP_FACTOR / 2 * stroke, hi + CLIP_FACTOR / 2 * stroke)
         caption += (
