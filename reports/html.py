@@ -64,7 +64,8 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     r = f.report_dict(result)
     verdict = str(r.get("verdict", "?"))
     counts = f.count_by_limit(r.get("violations", []))
-    log = r.get("log") if isinstance(r.get("log"), Mapping) else {}
+    log_record = r.get("log")
+    log = log_record if isinstance(log_record, Mapping) else {}
     title = f"auditor check: {verdict.upper()}"
     if log.get("name"):
         title += f" \u2013 {log['name']}"
@@ -168,16 +169,12 @@ def _gaps(gaps) -> str:
 
 
 def _scale(s) -> str:
-    k = s.get("overall")
-    if k is None:
-        text = "<p><strong>None</strong>: no cue scale in (0, 1] passes.</p>"
-    elif float(k) >= 1.0:
-        text = "<p><strong>1</strong>: the cue passes at full scale.</p>"
+    sentence = f.scale_sentence(s)
+    value = _e(sentence.value.capitalize())  # "None" starts the paragraph
+    if sentence.option is None:
+        text = f"<p><strong>{value}</strong>: {_e(sentence.meaning)}.</p>"
     else:
-        text = (
-            f"<p><strong>{_e(f.scale(k))}</strong>: pass <code>--scale "
-            f"{_e(f.scale(k))}</code> for a run that passes.</p>"
-        )
+        text = f"<p><strong>{value}</strong>: pass <code>{_e(sentence.option)}</code> {_e(sentence.meaning)}.</p>"
     pairs = [(name, f.scale(s.get(name))) for name in ("translational", "rotational") if name in s]
     if "evaluations" in s:
         pairs.append(("evaluations", s["evaluations"]))
@@ -226,7 +223,7 @@ def _figures(result, plots, max_points) -> str:
             "Plots",
             "<p>No plots: this report was rendered from a report dict, which holds no time series.</p>",
         )
-    from reports import plots as p
+    from reports import plots as p  # matplotlib: about 0.4 s, only for a report with plots
 
     kw = {} if max_points is None else {"max_points": max_points}
     items = []

@@ -134,13 +134,19 @@ class _Context:
 
     def __init__(self, result, max_points):
         self.t = np.asarray(result.t_s, dtype=float)
-        self.series = {k: np.asarray(v, dtype=float) for k, v in result.series.items() if _usable(v, self.t.shape[0])}
+        n = self.t.shape[0]
+        series = result.series
+        self.series = {k: np.asarray(v, dtype=float) for k, v in series.arrays().items() if _usable(v, n)}
+        #: limit name -> utilisation over time, in report order
+        self.utilisation = {k: np.asarray(v, dtype=float) for k, v in series.utilisation.items() if _usable(v, n)}
         self.report = result.to_dict()
         platform = (result.info or {}).get("platform") or {}
         act = platform.get("actuator") if isinstance(platform, Mapping) else None
         self.actuator = act if isinstance(act, Mapping) else {}
         self.max_points = max_points
         self.limits = self.report.get("limits", {})
+        #: limit name -> the Limit the audit used (its bounds are the plotted limit lines)
+        self.specs = {k: s.spec for k, s in getattr(result, "limits", {}).items() if hasattr(s, "spec")}
         self.violations = self.report.get("violations", [])
         self.events = self.report.get("events", [])
         #: first sample time after each gap in the log (lines break there)
@@ -257,10 +263,9 @@ def _leg_length(ctx):
     if "min_length" in a and "max_length" in a:
         lo, hi = float(a["min_length"]), float(a["max_length"])
         lines += [(lo, "-", "end stops"), (hi, "-", "end stops")]
-        half = ctx.limit("stroke")
-        if half is not None and np.isfinite(half):
-            mid = 0.5 * (lo + hi)
-            lines += [(mid - half, "--", "stroke limit"), (mid + half, "--", "stroke limit")]
+        spec = ctx.specs.get("stroke")
+        if spec is not None:
+            lines += [(spec.bounds[0], "--", "stroke limit"), (spec.bounds[1], "--", "stroke limit")]
         stroke = hi - lo
         window = (lo - CLIP_FACTOR / 2 * stroke, hi + CLIP_FACTOR / 2 * stroke)
         caption += (
@@ -333,16 +338,14 @@ def _condition(ctx):
 
 
 def _utilisation(ctx):
-    keys = [k for k in ctx.series if k.startswith("utilisation_")]
-    if not keys:
+    if not ctx.utilisation:
         return None
-    order = list(ctx.limits) + [k[len("utilisation_") :] for k in keys]
-    names = [n for n in dict.fromkeys(order) if f"utilisation_{n}" in ctx.series]
+    names = [n for n in dict.fromkeys([*ctx.limits, *ctx.utilisation]) if n in ctx.utilisation]
     fig, axes = _figure()
     ax = axes[0, 0]
     colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
     for i, name in enumerate(names):
-        u = ctx.series[f"utilisation_{name}"]
+        u = ctx.utilisation[name]
         if u.ndim == 2:  # the envelope over legs: the leg nearest its limit
             with np.errstate(invalid="ignore"):
                 finite = np.where(np.isnan(u), -np.inf, u)

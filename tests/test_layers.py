@@ -2,7 +2,8 @@
 
 Bottom to top: ``auditor.core``; then ``cueing``, ``auditor.platform`` (the
 model) and ``auditor.logs`` (the readers), each on core alone; then
-``auditor.audit`` on core, cueing and platform. Each case imports one
+``auditor.audit`` on core, cueing and platform; the reports on the audit's
+result (and core, and the atomic file writes of ``auditor.outputs``). Each case imports one
 package in a fresh interpreter and lists, from its ``sys.modules``, the
 project modules it loaded that its layer may not depend on.
 """
@@ -35,8 +36,11 @@ def _loaded(target: str) -> list[str]:
 
 
 def _within(module: str, allowed: tuple[str, ...]) -> bool:
-    """Whether ``module`` is one of ``allowed`` or inside one; ``auditor`` itself (its __init__) always is."""
-    return module == "auditor" or any(module == a or module.startswith(a + ".") for a in allowed)
+    """Whether ``module`` is one of ``allowed``, inside one, or a package holding one (its __init__
+    runs on the way); ``auditor`` itself always is."""
+    return module == "auditor" or any(
+        module == a or module.startswith(a + ".") or a.startswith(module + ".") for a in allowed
+    )
 
 
 def _offenders(target: str, allowed: tuple[str, ...]) -> list[str]:
@@ -49,6 +53,12 @@ CASES = {
     "auditor.platform": ("auditor.platform", "auditor.core"),
     "auditor.logs": ("auditor.logs", "auditor.core"),
     "auditor.core": ("auditor.core",),
+    "auditor.audit": ("auditor.audit", "auditor.core", "auditor.platform", "cueing"),
+    # the renderers see the audit's result only; they write through the atomic outputs (on core)
+    "reports": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),
+    "reports.recording": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),
+    "reports.plots": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),
+    "auditor.outputs": ("auditor.outputs", "auditor.core"),
 }
 
 
@@ -56,13 +66,6 @@ CASES = {
 def test_layer_loads_only_what_it_depends_on(target):
     bad = _offenders(target, CASES[target])
     assert not bad, f"import {target} loads modules outside its layer: {', '.join(bad)}"
-
-
-@pytest.mark.xfail(strict=False, reason="audit still imports logs until the audit refactor lands")
-def test_audit_does_not_load_the_log_readers():
-    allowed = ("auditor.audit", "auditor.core", "auditor.platform", "cueing")
-    bad = _offenders("auditor.audit", allowed)
-    assert not bad, f"import auditor.audit loads modules outside its layer: {', '.join(bad)}"
 
 
 def test_the_probe_sees_what_an_import_loads():

@@ -18,6 +18,8 @@ that no channel makes worse (say, a force limit already exceeded at home)
 is attributed to none.
 """
 
+import dataclasses
+
 import numpy as np
 
 from auditor.audit.limits import checked_values
@@ -26,7 +28,7 @@ from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamic
 CHANNELS = ("translation", "tilt", "rotation")
 
 
-def attribute(platform, cue, model, violations, window: int = 2, condition: bool | float = True) -> list:
+def attribute(platform, cue, model, violations, window: int = 2, certify_below: float | None = None) -> list:
     """Return the violations with ``channel`` and ``channel_shares`` filled in.
 
     Parameters
@@ -41,16 +43,13 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     violations : list of Violation
     window : int
         Samples either side of the peak used for the differences.
-    condition : bool or float
-        How the model computes condition numbers (see
-        :func:`~auditor.platform.inverse_dynamics`): exact (True), or
-        certified against the singularity limit, enough when no violation is
-        a singularity one.
+    certify_below : float, optional
+        Condition numbers certified against this singularity limit rather
+        than computed exactly (see :func:`~auditor.platform.inverse_dynamics`),
+        enough when no violation is a singularity one; None computes them.
     """
     if not violations:
         return []
-    import dataclasses
-
     t = np.asarray(cue.demand.t_s)
     n = t.shape[0]
     if n < 2 * window + 1:
@@ -73,8 +72,7 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
     if fits.size:
         for removed in (None, *CHANNELS):
             d = _demand_without(platform, cue, idx, removed, centre)
-            certify = None if condition is True else condition
-            values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify))
+            values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify_below))
             q[removed] = values
     out = []
     for j, v in zip(row.tolist(), violations):
@@ -88,7 +86,7 @@ def attribute(platform, cue, model, violations, window: int = 2, condition: bool
             out.append(dataclasses.replace(v, channel=None, channel_shares={}))
             continue
         shares = {c: round(red[c] / total, 4) for c in CHANNELS}
-        out.append(dataclasses.replace(v, channel=max(red, key=red.get), channel_shares=shares))
+        out.append(dataclasses.replace(v, channel=max(red, key=lambda c: red[c]), channel_shares=shares))
     return out
 
 

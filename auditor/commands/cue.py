@@ -5,8 +5,6 @@ motion cueing of :mod:`cueing` and writes the TRAJ format of ``auditor demand`` 
 derivative columns, ready for ``auditor demand``.
 """
 
-from collections import Counter
-
 from auditor.commands import options, set_stage
 from auditor.core.errors import FilterDesignError
 from auditor.outputs import OutputSet
@@ -64,8 +62,7 @@ def run(args) -> ExitStatus:
         with traj.writing() as tmp:
             write_demand_csv(tmp, result.demand)
         out.commit()
-    kinds = Counter(e.kind for e in result.events)
-    summary = ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())) or "none"
+    summary = ", ".join(f"{k} {v}" for k, v in result.event_counts().items()) or "none"
     print(
         f"{args.out}: {len(result.demand)} samples, {params.mode} cueing "
         f"({params.name}), scale {args.scale:g}; cue clipped: {summary}"
