@@ -111,7 +111,7 @@ def _dtype_from_struct(fmt: str, names: list[str]) -> np.dtype:
 @cache
 def dialect():
     """pymavlink's MAVLink 2 ardupilotmega dialect module (imported once)."""
-    from pymavlink.dialects.v20 import ardupilotmega
+    from pymavlink.dialects.v20 import ardupilotmega  # here: 0.2 s of start-up (measured), only for a MAVLink log
 
     return ardupilotmega
 

@@ -101,7 +101,7 @@ def open_ulog(path, topics=TOPICS):
     LogFormatError
         When pyulog cannot parse the file, or the file ends before any data.
     """
-    from pyulog import ULog
+    from pyulog import ULog  # here, not at the top: 0.4 s of start-up (measured), only for a .ulg
 
     p = Path(path)
     out = io.StringIO()
