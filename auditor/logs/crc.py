@@ -26,6 +26,11 @@ def _byte_table() -> NDArray[np.uint16]:
 _T8 = _byte_table()
 
 
+def crc_table() -> NDArray[np.uint16]:
+    """The byte table: state s, byte b -> ``(s >> 8) ^ table[(s ^ b) & 0xff]``."""
+    return _T8
+
+
 def _word_table() -> NDArray[np.uint16]:
     # state s, input word w: after bytes (w & 0xff), (w >> 8) from state s the new
     # state depends only on x = s ^ w; start from state x with input bytes 0, 0.

@@ -38,14 +38,16 @@ frames are all isolated holds chance CRC matches, not a log.
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
-from auditor.logs.crc import frame_crcs
+from auditor.logs.crc import crc_table, frame_crcs
 from auditor.logs.mavlink_dialect import id_tables, ids_by_name, layouts
 from auditor.logs.records import coverage, greedy_records, overlaps_earlier
 from auditor.logs.sniff import require_regular
@@ -137,6 +139,11 @@ CRC_BUDGET = 3
 #: The shortest frame (a MAVLink 1 header, no payload, CRC), bytes.
 MIN_FRAME = 8
 
+#: From this file size on, frames are found and checked by the compiled kernels
+#: (:mod:`auditor.logs._fast`), 0.7 s of numba import plus, on a fresh install,
+#: a one-off compilation; below it the vectorised path is as fast as that import.
+COMPILED_FROM_BYTES = 8 << 20
+
 
 @dataclass(frozen=True)
 class _Headers:
@@ -179,23 +186,31 @@ def _crc_ok(pad: NDArray[np.uint8], h: _Headers, k: NDArray[np.int64]) -> NDArra
     return frame_crcs(pad, at + 1, hdr - 1 + plen, extras[h.pos[k]]) == sent
 
 
-def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
+def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int, fast: ModuleType | None = None):
     """CRC-valid frames whose magic byte lies in ``[lo, hi)``.
+
+    ``fast``, the compiled kernels' module (:mod:`auditor.logs._fast`),
+    checks a block within its budget byte by byte; a denser block, and
+    every block without it, takes the vectorised path below (the reference).
 
     Returns
     -------
-    frames : _Headers
-        The header fields of each valid frame, in file order.
+    at : ndarray of int64
+        Offsets of the magic bytes of the valid frames, ascending.
     unchecked : int
         Candidates left unchecked because the block is too dense with
         0xFD / 0xFE bytes to be a log (beyond :data:`CRC_BUDGET`).
     """
     lo = max(lo, STAMP_LEN)
     if hi <= lo:
-        return _headers(pad, np.zeros(0, np.int64), size), 0
+        return np.zeros(0, np.int64), 0
+    budget = CRC_BUDGET * (hi - lo)
+    if fast is not None:
+        found = fast.block_candidates(pad, size, lo, hi, budget, *_kernel_tables())
+        if found is not None:  # every candidate checked: the valid ones are known and fit
+            return found, 0
     at = np.flatnonzero((pad[lo:hi] == V1) | (pad[lo:hi] == V2)) + lo
     n_marks = at.shape[0]
-    budget = CRC_BUDGET * (hi - lo)
     if n_marks * MIN_FRAME > budget:
         # Too many candidates to check them all. First those whose magic byte has
         # no marker byte beside it (as nearly every real record's has), then those
@@ -223,10 +238,36 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int):
     k = np.flatnonzero(h.known & h.fits)
     unchecked = n_marks - at.shape[0]
     k = k[_crc_ok(pad, h, k)]
-    return _Headers(*(getattr(h, f)[k] for f in h.__dataclass_fields__)), unchecked
+    return at[k], unchecked
 
 
-def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uint8] | None = None) -> TlogFrames:
+@cache
+def _kernel_tables() -> tuple[NDArray[np.int32], NDArray[np.uint8], NDArray[np.int64]]:
+    """For the compiled walk: id -> index of its CRC_EXTRA (-1: unknown), the extras, the CRC tables."""
+    from auditor.logs._fast import slice_tables  # numba: see _fast_module
+
+    ids, extras, _ = id_tables()
+    pos = np.full(int(ids[-1]) + 1, -1, dtype=np.int32)
+    pos[ids] = np.arange(ids.shape[0], dtype=np.int32)
+    return pos, extras, slice_tables(crc_table())
+
+
+def _fast_module(size: int, compiled: bool | None) -> ModuleType | None:
+    """The compiled kernels when asked for, or by default for files of :data:`COMPILED_FROM_BYTES` or more."""
+    if compiled is False or (compiled is None and size < COMPILED_FROM_BYTES):
+        return None
+    from auditor.logs import _fast  # here: numba's import (0.7 s) and the cached kernels, only for a large log
+
+    return _fast
+
+
+def scan_tlog(
+    data: NDArray[np.uint8],
+    name: str = "",
+    *,
+    padded: NDArray[np.uint8] | None = None,
+    compiled: bool | None = None,
+) -> TlogFrames:
     """Find and CRC-check every MAVLink frame of a tlog's bytes.
 
     Parameters
@@ -238,6 +279,10 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     padded : ndarray of uint8, optional
         An array that starts with ``data`` and has at least 16 zero bytes
         after it (saves a copy of the file; see :func:`read_tlog_frames`).
+    compiled : bool, optional
+        Check candidates with the compiled kernels (True) or the vectorised
+        numpy reference (False); by default compiled from
+        :data:`COMPILED_FROM_BYTES` on. Both give the same frames.
 
     Returns
     -------
@@ -260,15 +305,14 @@ def scan_tlog(data: NDArray[np.uint8], name: str = "", *, padded: NDArray[np.uin
     else:
         pad = np.zeros(size + 16, dtype=np.uint8)  # header reads may run past the end
         pad[:size] = data
+    fast = _fast_module(size, compiled)
     blocks = [(lo, min(lo + BLOCK_BYTES, size)) for lo in range(0, size, BLOCK_BYTES)]
     if len(blocks) > 1 and (os.cpu_count() or 1) > 1:
-        with ThreadPoolExecutor(2) as pool:  # numpy releases the GIL inside each step
-            found = list(pool.map(lambda b: _scan_block(pad, size, *b), blocks))
+        with ThreadPoolExecutor(2) as pool:  # numpy and the kernels (nogil) release the GIL
+            found = list(pool.map(lambda b: _scan_block(pad, size, b[0], b[1], fast), blocks))
     else:
-        found = [_scan_block(pad, size, *b) for b in blocks]
-    if not found:
-        found = [(_headers(pad, np.zeros(0, np.int64), size), 0)]
-    v = _Headers(*(np.concatenate([getattr(f[0], n) for f in found]) for n in _Headers.__dataclass_fields__))
+        found = [_scan_block(pad, size, b[0], b[1], fast) for b in blocks]
+    v = _headers(pad, np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64), size)
     unchecked = sum(f[1] for f in found)
     vs, ve = v.at, v.at + v.total
     if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
@@ -448,8 +492,10 @@ def message_names(frames: TlogFrames) -> NDArray:
     return names[inv]
 
 
-def read_tlog_frames(path) -> TlogFrames:
+def read_tlog_frames(path, *, compiled: bool | None = None) -> TlogFrames:
     """Read a .tlog file and return its accepted frames.
+
+    ``compiled`` is passed to :func:`scan_tlog`.
 
     Raises
     ------
@@ -466,4 +512,4 @@ def read_tlog_frames(path) -> TlogFrames:
     if size == 0:
         raise LogFormatError(f"{p.name}: empty file")
     buf[size:] = 0
-    return scan_tlog(buf[:size], p.name, padded=buf)
+    return scan_tlog(buf[:size], p.name, padded=buf, compiled=compiled)
