@@ -9,13 +9,14 @@ blocks so small that frames straddle their boundaries; the CRC and the
 payload gather kernels against theirs.
 """
 
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from auditor.logs import _fast, crc, tlog
-from auditor.logs.mavlink_dialect import id_tables, layouts
+from auditor.logs.mavlink_dialect import id_tables
 from auditor.logs.tlog import decode, scan_tlog
 from auditor.logs.tlog_reader import damage_warnings
 from tests._hostile import ff_run, flipped, random_bytes
@@ -129,17 +130,17 @@ def test_kernel_tables_map_every_known_id():
     assert np.count_nonzero(pos >= 0) == ids.shape[0]
 
 
-def test_payload_gather_matches_decode(sample):
-    frames = scan_tlog(np.frombuffer(sample, np.uint8), compiled=False)
-    for name in ("ATTITUDE", "HEARTBEAT", "RAW_IMU"):
-        lay = layouts()[next(k for k, v in layouts().items() if v.name == name)]
-        idx = np.flatnonzero(frames.msgid == lay.msgid)
-        width = lay.dtype.itemsize
-        buf = _fast.gather_payloads(frames.data, frames.start[idx] + frames.hdr[idx], frames.plen[idx], width)
-        rec = buf.view(lay.dtype)[:, 0]
-        ref = decode(frames, name)
-        for f in lay.fieldnames:
-            assert np.array_equal(rec[f], ref[f]), (name, f)
+def test_decode_through_the_gather_kernel_matches_the_reference(sample, monkeypatch):
+    """decode gathers payloads with the kernel once _fast is loaded, with numpy otherwise: same columns."""
+    frames = scan_tlog(np.frombuffer(flipped(sample, 1e-4, seed=3), np.uint8), compiled=False)
+    names = ("ATTITUDE", "HEARTBEAT", "RAW_IMU", "SYS_STATUS", "PARAM_VALUE", "STATUSTEXT")
+    fast = {n: decode(frames, n) for n in names}
+    monkeypatch.delitem(sys.modules, "auditor.logs._fast")
+    for n in names:
+        ref = decode(frames, n)
+        assert fast[n].keys() == ref.keys()
+        for f in ref:
+            assert fast[n][f].dtype == ref[f].dtype and np.array_equal(fast[n][f], ref[f]), (n, f)
     assert _fast.gather_payloads(frames.data, np.zeros(0, np.int64), np.zeros(0, np.int64), 28).shape == (0, 28)
 
 

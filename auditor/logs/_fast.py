@@ -1,6 +1,7 @@
 """Compiled kernels of the tlog reader (numba), beside their numpy references.
 
-Importing this module imports numba (about 0.7 s), so only the tlog
+Importing this module imports numba (about 0.6 s of CPU, and the first
+call of a kernel, even a cached one, about as much again), so only the tlog
 reader imports it, and only for a file large enough that the compiled
 walk repays that (:data:`auditor.logs.tlog.COMPILED_FROM_BYTES`).
 

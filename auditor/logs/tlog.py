@@ -36,6 +36,7 @@ frames are all isolated holds chance CRC matches, not a log.
 """
 
 import os
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
@@ -140,9 +141,16 @@ CRC_BUDGET = 3
 MIN_FRAME = 8
 
 #: From this file size on, frames are found and checked by the compiled kernels
-#: (:mod:`auditor.logs._fast`), 0.7 s of numba import plus, on a fresh install,
-#: a one-off compilation; below it the vectorised path is as fast as that import.
-COMPILED_FROM_BYTES = 8 << 20
+#: (:mod:`auditor.logs._fast`). They check 44 MB in 0.2 s of CPU where the
+#: vectorised path takes 1.5 s, but numba's start-up in a fresh process (its
+#: import and its first call, even of a cached kernel) costs about 1.4 s of CPU
+#: on the 2-core VM of the benchmarks: the compiled walk pays from about an
+#: hour and a half of telemetry on (benchmarks/bench_logs.py measures both).
+COMPILED_FROM_BYTES = 64 << 20
+
+#: Once numba is loaded in the process (a batch worker, another stage's
+#: kernels), its start-up is paid: the compiled walk pays from this size on.
+COMPILED_WARM_FROM_BYTES = 2 << 20
 
 
 @dataclass(frozen=True)
@@ -253,8 +261,10 @@ def _kernel_tables() -> tuple[NDArray[np.int32], NDArray[np.uint8], NDArray[np.i
 
 
 def _fast_module(size: int, compiled: bool | None) -> ModuleType | None:
-    """The compiled kernels when asked for, or by default for files of :data:`COMPILED_FROM_BYTES` or more."""
-    if compiled is False or (compiled is None and size < COMPILED_FROM_BYTES):
+    """The compiled kernels when asked for, or by default where they pay (:data:`COMPILED_FROM_BYTES`)."""
+    if compiled is None:
+        compiled = size >= (COMPILED_WARM_FROM_BYTES if "numba" in sys.modules else COMPILED_FROM_BYTES)
+    if not compiled:
         return None
     from auditor.logs import _fast  # here: numba's import (0.7 s) and the cached kernels, only for a large log
 
@@ -282,7 +292,8 @@ def scan_tlog(
     compiled : bool, optional
         Check candidates with the compiled kernels (True) or the vectorised
         numpy reference (False); by default compiled from
-        :data:`COMPILED_FROM_BYTES` on. Both give the same frames.
+        :data:`COMPILED_FROM_BYTES` on (:data:`COMPILED_WARM_FROM_BYTES`
+        once numba is loaded). Both give the same frames.
 
     Returns
     -------
@@ -466,15 +477,17 @@ def decode(frames: TlogFrames, name: str, select: NDArray[np.bool_] | None = Non
         m &= select
     idx = np.flatnonzero(m)
     size = lay.dtype.itemsize
-    buf = np.zeros((idx.shape[0], size), dtype=np.uint8)
-    if idx.shape[0]:
-        pstart = frames.start[idx] + frames.hdr[idx]
+    fast = sys.modules.get("auditor.logs._fast")  # loaded by the scan when the file is large enough
+    pstart = frames.start[idx] + frames.hdr[idx]
+    if fast is not None:
+        buf = fast.gather_payloads(frames.data, pstart, frames.plen[idx], size)
+    else:
+        buf = np.zeros((idx.shape[0], size), dtype=np.uint8)
         plen = np.minimum(frames.plen[idx], size)
         for L in np.unique(plen).tolist():
             sel = plen == L
-            if L == 0:
-                continue
-            buf[sel, :L] = sliding_window_view(frames.data, L)[pstart[sel]]
+            if L > 0:
+                buf[sel, :L] = sliding_window_view(frames.data, L)[pstart[sel]]
     rec = buf.view(lay.dtype)[:, 0] if idx.shape[0] else np.zeros(0, lay.dtype)
     out = {f: np.ascontiguousarray(rec[f]) for f in lay.fieldnames}
     out["_index"] = idx
