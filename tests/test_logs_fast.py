@@ -154,3 +154,20 @@ def test_block_kernel_checks_every_candidate_of_a_log(sample):
     assert got is not None and got.dtype == np.int64
     assert np.array_equal(got, scan_tlog(a, compiled=False).start)  # a clean log: no chance match here
     assert _fast.block_candidates(pad, size, 8, 4096, 8, *tlog._kernel_tables()) is None  # over budget
+
+
+def test_header_kernel_matches_reference(sample):
+    """Header fields at any offset (real frames, garbage, the file's end) equal the vectorised ones."""
+    rng = np.random.default_rng(11)
+    junk = rng.integers(0, 256, 4000, dtype=np.uint8)
+    junk[rng.integers(0, 4000, 800)] = rng.choice(np.array([0xFD, 0xFE], np.uint8), 800)
+    for data in (np.frombuffer(sample[:100_000], np.uint8), junk):
+        size = data.shape[0]
+        pad = np.zeros(size + 16, np.uint8)
+        pad[:size] = data
+        at = np.concatenate((np.flatnonzero((data == 0xFD) | (data == 0xFE)), rng.integers(0, size, 500), [size - 1]))
+        for offsets in (at, at[:1], at[:0]):
+            ref, got = tlog._headers(pad, offsets, size), tlog._headers(pad, offsets, size, _fast)
+            for f in ref.__dataclass_fields__:
+                x, y = getattr(got, f), getattr(ref, f)
+                assert x.dtype == y.dtype and np.array_equal(x, y), f

@@ -208,3 +208,39 @@ def gather_payloads(
     buf = np.zeros((pstart.shape[0], width), dtype=np.uint8)
     _gather(data, pstart, plen, buf)
     return buf
+
+
+@numba.njit(cache=True, nogil=True)
+def _headers(pad, at, size, ids, is2, plen, hdr, msgid, signed, total, pos, known, fits):  # pragma: no cover
+    top = ids.shape[0] - 1
+    for j in range(at.shape[0]):
+        a = at[j]
+        v2 = pad[a] == V2
+        n = np.int64(pad[a + 1])
+        flags = np.int64(pad[a + 2]) if v2 else 0
+        if v2:
+            mid = np.int64(pad[a + 7]) | (np.int64(pad[a + 8]) << 8) | (np.int64(pad[a + 9]) << 16)
+        else:
+            mid = np.int64(pad[a + 5])
+        h = 10 if v2 else 6
+        sig = (flags & 1) == 1
+        tot = h + n + 2 + SIGNATURE_LEN * sig
+        p = min(np.searchsorted(ids, mid), top)
+        is2[j], plen[j], hdr[j], msgid[j], signed[j], total[j] = v2, n, h, mid, sig, tot
+        pos[j], known[j], fits[j] = p, ids[p] == mid, (a + tot <= size) and (flags & 0xFE) == 0
+
+
+def headers(pad: NDArray[np.uint8], at: NDArray[np.int64], size: int, ids: NDArray[np.int64]) -> tuple:
+    """The fields of ``auditor.logs.tlog._Headers`` for frames at ``at``, in one pass (reference: ``_headers``).
+
+    Returns
+    -------
+    tuple
+        ``is2, plen, hdr, msgid, signed, total, pos, known, fits`` (see ``_Headers``).
+    """
+    n = at.shape[0]
+    i64 = [np.empty(n, np.int64) for _ in range(5)]
+    is2, signed, known, fits = (np.empty(n, np.bool_) for _ in range(4))
+    plen, hdr, msgid, total, pos = i64
+    _headers(pad, at, size, ids, is2, plen, hdr, msgid, signed, total, pos, known, fits)
+    return is2, plen, hdr, msgid, signed, total, pos, known, fits

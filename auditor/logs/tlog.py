@@ -169,8 +169,10 @@ class _Headers:
     fits: NDArray[np.bool_]  # the frame ends inside the file, its incompat flags are valid
 
 
-def _headers(pad: NDArray[np.uint8], at: NDArray[np.int64], size: int) -> _Headers:
+def _headers(pad: NDArray[np.uint8], at: NDArray[np.int64], size: int, fast: ModuleType | None = None) -> _Headers:
     ids = id_tables()[0]
+    if fast is not None:  # the same fields in one compiled pass
+        return _Headers(at, *fast.headers(pad, at, size, ids))
     w = sliding_window_view(pad, 10)[at]  # the longest header, one gather (pad covers the end)
     is2 = w[:, 0] == V2
     plen = w[:, 1].astype(np.int64)
@@ -323,7 +325,7 @@ def scan_tlog(
             found = list(pool.map(lambda b: _scan_block(pad, size, b[0], b[1], fast), blocks))
     else:
         found = [_scan_block(pad, size, b[0], b[1], fast) for b in blocks]
-    v = _headers(pad, np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64), size)
+    v = _headers(pad, np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64), size, fast)
     unchecked = sum(f[1] for f in found)
     vs, ve = v.at, v.at + v.total
     if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
@@ -339,7 +341,7 @@ def scan_tlog(
     nxt = nxt[(nxt < size) & ((pad[np.minimum(nxt, size)] == V1) | (pad[np.minimum(nxt, size)] == V2))]
     if vs.shape[0]:
         nxt = nxt[vs[np.minimum(np.searchsorted(vs, nxt), vs.shape[0] - 1)] != nxt]
-    h = _headers(pad, nxt, size)
+    h = _headers(pad, nxt, size, fast)
     ue = nxt + h.total
     j = np.minimum(np.searchsorted(vs, ue + STAMP_LEN), max(vs.shape[0] - 1, 0))
     placed = ~h.known & h.fits & (((vs.shape[0] > 0) & (vs[j] == ue + STAMP_LEN)) | (ue == size))
