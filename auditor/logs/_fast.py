@@ -14,6 +14,8 @@ at a time instead of one numpy step over all candidates:
   incompat flags and passes its CRC-16/MCRF4XX (with the id's
   CRC_EXTRA); the reference is :func:`auditor.logs.tlog._scan_block`
   for a block within its checking budget;
+- :func:`headers` - the header fields of frames at given offsets; the
+  reference is :func:`auditor.logs.tlog._headers`;
 - :func:`frame_crcs` - the same CRC for given frames; the reference is
   :func:`auditor.logs.crc.frame_crcs`;
 - :func:`gather_payloads` - payload bytes of given frames into the

@@ -30,6 +30,10 @@ The walk is vectorised rather than byte-by-byte:
    pymavlink does) and viewed through a structured dtype built from
    pymavlink's definitions (:mod:`auditor.logs.mavlink_dialect`).
 
+Steps 1 and 2 run compiled (numba, :mod:`auditor.logs._fast`) for files of
+:data:`COMPILED_FROM_BYTES` or more, with the same result; the vectorised
+code stays the reference the tests compare them with.
+
 Bytes outside accepted records are counted as skipped, never hidden.
 Records chained to their neighbours are counted too: a file whose valid
 frames are all isolated holds chance CRC matches, not a log.
