@@ -11,6 +11,7 @@ which the tests hold it to; compiled kernels can replace this module.
 import os
 from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -48,4 +49,164 @@ def rotated(rpy: NDArray, v: NDArray, chunk: int = CHUNK) -> NDArray:
         return out
     with ThreadPoolExecutor(min(len(slices), os.cpu_count() or 1)) as pool:
         list(pool.map(fill, slices))
+    return out
+
+
+# -- compiled kernels (numba): the two sequential recursions of the washout --
+#
+# Their plain references: scipy.signal.sosfilt (the tests compare bit for
+# bit) and the per-sample loop of the tilt clamp written out in Python in
+# tests/test_cueing_tilt.py. numba costs about 0.7 s to import, so it is
+# imported here only, by the washout that uses both kernels.
+
+
+@numba.njit(cache=True, nogil=True)
+def _sosfilt_rows(sos, x, zi):  # pragma: no cover - compiled; tested against scipy
+    n, k = x.shape
+    m = sos.shape[0]
+    for i in range(n):
+        for j in range(k):
+            xc = x[i, j]
+            for s in range(m):
+                y = sos[s, 0] * xc + zi[s, 0, j]
+                zi[s, 0, j] = sos[s, 1] * xc - sos[s, 4] * y + zi[s, 1, j]
+                zi[s, 1, j] = sos[s, 2] * xc - sos[s, 5] * y
+                xc = y
+            x[i, j] = xc
+
+
+def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None) -> NDArray:
+    """Second-order sections along axis 0, direct form II transposed.
+
+    The same recursion, in the same order of operations, as
+    ``scipy.signal.sosfilt(sos, x, axis=0, zi=zi)[0]`` (equal bit for bit),
+    on time-first data without scipy's transposed copy.
+
+    Parameters
+    ----------
+    sos : ndarray, shape (m, 6)
+        Sections ``b0 b1 b2 1 a1 a2`` (``a0`` must be 1).
+    x : ndarray, shape (n,) or (n, k)
+        Input samples.
+    zi : ndarray, shape (m, 2) or (m, 2, k), optional
+        Initial section states (zeros: at rest).
+
+    Returns
+    -------
+    ndarray, same shape as ``x``
+    """
+    sos = np.ascontiguousarray(sos, dtype=np.float64)
+    if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(sos[:, 3] == 1.0):
+        raise ValueError("sos must have shape (m, 6) with a0 = 1")
+    x = np.asarray(x, dtype=np.float64)
+    shape = x.shape
+    y = np.array(x.reshape(shape[0], -1), order="C")  # a copy, filtered in place
+    z = np.zeros((sos.shape[0], 2, y.shape[1])) if zi is None else np.array(zi, dtype=np.float64, order="C")
+    z = z.reshape(sos.shape[0], 2, y.shape[1])
+    _sosfilt_rows(sos, y, z)
+    return y.reshape(shape)
+
+
+@numba.njit(cache=True, nogil=True)
+def _tilt_stretch(u, x, xd, ra, aa, start, last, mn, hh, r, amax, quiet):  # pragma: no cover - compiled
+    m00, m01, m10, m11, n0, n1 = mn[0], mn[1], mn[2], mn[3], mn[4], mn[5]
+    xk, xdk = x[start], xd[start]
+    k = start
+    uk = u[k]
+    calm = 0
+    while k < last and calm < quiet:
+        k += 1
+        u1 = u[k]
+        s = uk + u1
+        xn = m00 * xk + m01 * xdk + n0 * s
+        xdn = m10 * xk + m11 * xdk + n1 * s
+        rate_hit = False
+        if xdn > r:
+            xdn = r
+            rate_hit = True
+        elif xdn < -r:
+            xdn = -r
+            rate_hit = True
+        if rate_hit:
+            xn = xk + hh * (xdk + xdn)  # trapezoid of the clamped rate
+        angle_hit = False
+        if xn > amax:
+            xn = amax
+            xdn = 0.0
+            angle_hit = True
+        elif xn < -amax:
+            xn = -amax
+            xdn = 0.0
+            angle_hit = True
+        x[k] = xn
+        xd[k] = xdn
+        ra[k] = rate_hit
+        aa[k] = angle_hit
+        calm = 0 if (rate_hit or angle_hit) else calm + 1
+        xk, xdk, uk = xn, xdn, u1
+    return k - start
+
+
+def tilt_stretch(u, x, xd, ra, aa, start: int, last: int, M, N, h: float, r: float, amax: float, quiet: int) -> int:
+    """The clamped trapezoid steps of the tilt low-pass, in place.
+
+    From the state ``(x[start], xd[start])`` steps
+    ``(x, xd)[k] = M (x, xd)[k-1] + N (u[k-1] + u[k])``, clamps the rate to
+    ``r`` (re-integrating the angle by the trapezoid of the clamped rate)
+    and the angle to ``amax`` (rate zero there), writing samples
+    ``start+1 ..`` of ``x``, ``xd`` and the clamp flags ``ra``, ``aa``, until
+    ``quiet`` consecutive steps needed no clamp or index ``last`` is written.
+
+    Parameters
+    ----------
+    u : ndarray, shape (n,)
+        Tilt-angle command, rad.
+    x, xd : ndarray, shape (n,)
+        Angle (rad) and rate (rad/s); written in place.
+    ra, aa : ndarray of bool, shape (n,)
+        Rate and angle clamp flags; written in place.
+    start, last : int
+        The state to start from, and the last index the stretch may write.
+    M, N : ndarray, shape (2, 2) and (2,)
+        The step (:func:`cueing.tilt.trapezoid_matrices`).
+    h : float
+        Sample interval, s.
+    r, amax : float
+        Rate (rad/s) and angle (rad) limits, ``inf`` for none.
+    quiet : int
+        Calm steps after which the stretch ends.
+
+    Returns
+    -------
+    int
+        Samples written.
+    """
+    mn = np.array([M[0, 0], M[0, 1], M[1, 0], M[1, 1], N[0], N[1]], dtype=np.float64)
+    return int(_tilt_stretch(u, x, xd, ra, aa, start, last, mn, 0.5 * h, float(r), float(amax), quiet))
+
+
+@numba.njit(cache=True, nogil=True)
+def _recurrence2(y0, y1, a1, a2, out):  # pragma: no cover - compiled
+    z0 = -(a1 * y1 + a2 * y0)
+    z1 = -(a2 * y1)
+    for i in range(out.shape[0]):
+        y = z0
+        z0 = z1 - y * a1
+        z1 = -(y * a2)
+        out[i] = y
+
+
+def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDArray:
+    """``y[m] = -a1 y[m-1] - a2 y[m-2]`` for ``m = 2 .. length + 1``, from ``y0, y1``.
+
+    The arithmetic of ``scipy.signal.lfilter([1], [1, a1, a2], zeros(length),
+    zi=lfiltic([1], [1, a1, a2], y=[y1, y0]))[0]`` (equal bit for bit).
+
+    Returns
+    -------
+    ndarray, shape (length,)
+        ``y[2], ..., y[length + 1]``.
+    """
+    out = np.empty(max(int(length), 0))
+    _recurrence2(float(y0), float(y1), float(a1), float(a2), out)
     return out

@@ -17,8 +17,11 @@ vectorised linear response plus the free response of the state error left
 by the last limited stretch (linear superposition), which decays to round-off
 within a few time constants; the loop is re-entered only where that
 continuation would break a limit. :func:`limited_lowpass2` reports how many
-samples went through the Python loop (``loop_steps``) so the benchmark can
-measure it.
+samples went through the loop (``loop_steps``) so the benchmark can
+measure it. The loop and the free response's recurrence run compiled
+(:mod:`cueing._fast`); their plain references, the same steps in Python and
+``scipy.signal.lfilter``, are in tests/test_cueing_tilt.py, which holds the
+kernels to them bit for bit.
 """
 
 from dataclasses import dataclass
@@ -26,9 +29,8 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
-from cueing import filters
+from cueing import _fast, filters
 from cueing.layout import Layout
 
 #: Consecutive unlimited steps after which the loop hands back to numpy.
@@ -84,7 +86,8 @@ def _free_response(M: NDArray, e0: NDArray, length: int) -> NDArray:
 
     Each state component of ``e[m+1] = M e[m]`` obeys the scalar recurrence
     of M's characteristic polynomial (Cayley-Hamilton), which ``lfilter``
-    runs from the two first values (``lfiltic``).
+    runs from the two first values (:func:`cueing._fast.recurrence2`, the
+    arithmetic of ``lfilter`` started by ``lfiltic``).
     """
     out = np.empty((length, 2))
     out[0] = e0
@@ -92,54 +95,10 @@ def _free_response(M: NDArray, e0: NDArray, length: int) -> NDArray:
         return out
     out[1] = M @ e0
     if length > 2:
-        a = np.array([1.0, -np.trace(M), np.linalg.det(M)])
-        zeros = np.zeros(length - 2)
+        a1, a2 = -np.trace(M), np.linalg.det(M)
         for c in range(2):
-            zi = signal.lfiltic([1.0], a, y=[out[1, c], out[0, c]])
-            out[2:, c] = signal.lfilter([1.0], a, zeros, zi=zi)[0]
+            out[2:, c] = _fast.recurrence2(out[0, c], out[1, c], a1, a2, length - 2)
     return out
-
-
-def _loop(u, x, xd, start, r, amax, M, N, h, last):
-    """The sequential, limited trapezoid steps (the only per-sample loop).
-
-    Steps from the state at ``start`` until ``_QUIET_STEPS`` consecutive
-    steps needed no clamp, or index ``last`` (the end of the segment) is
-    reached. Returns python lists of the new samples (angle, rate,
-    rate_clamped, angle_clamped) for indices ``start+1 .. start+len``.
-    """
-    m00, m01, m10, m11 = float(M[0, 0]), float(M[0, 1]), float(M[1, 0]), float(M[1, 1])
-    n0, n1 = float(N[0]), float(N[1])
-    hh = 0.5 * h
-    xk, xdk = float(x[start]), float(xd[start])
-    k = start
-    uk = u[k]
-    out_x, out_xd, out_r, out_a = [], [], [], []
-    calm = 0
-    while k < last and calm < _QUIET_STEPS:
-        k += 1
-        u1 = u[k]
-        s = uk + u1
-        xn = m00 * xk + m01 * xdk + n0 * s
-        xdn = m10 * xk + m11 * xdk + n1 * s
-        rate_hit = angle_hit = False
-        if xdn > r:
-            xdn, rate_hit = r, True
-        elif xdn < -r:
-            xdn, rate_hit = -r, True
-        if rate_hit:
-            xn = xk + hh * (xdk + xdn)  # trapezoid of the clamped rate
-        if xn > amax:
-            xn, xdn, angle_hit = amax, 0.0, True
-        elif xn < -amax:
-            xn, xdn, angle_hit = -amax, 0.0, True
-        out_x.append(xn)
-        out_xd.append(xdn)
-        out_r.append(rate_hit)
-        out_a.append(angle_hit)
-        calm = 0 if (rate_hit or angle_hit) else calm + 1
-        xk, xdk, uk = xn, xdn, u1
-    return out_x, out_xd, out_r, out_a
 
 
 @lru_cache(maxsize=64)
@@ -227,17 +186,11 @@ def limited_lowpass2(
         window = min(window, longest)
         # powers[m] = M^m, from the free responses of the two unit states
         powers = np.stack([_free_response(M, np.eye(2)[j], window) for j in range(2)], axis=2)
-        ul = ue.tolist()
         pos = int(viol_idx[0]) - 1  # last state the loop may start from (a segment's rest state at the earliest)
         while True:
             stop = int(seg_stop[np.searchsorted(seg_start, pos, "right") - 1])  # end of pos's segment
-            nx, nxd, nr, na = _loop(ul, x, xd, pos, rate_limit, angle_limit, M, N, h, stop - 1)
-            m = len(nx)
+            m = _fast.tilt_stretch(ue, x, xd, ra, aa, pos, stop - 1, M, N, h, rate_limit, angle_limit, _QUIET_STEPS)
             loop_steps += m
-            x[pos + 1 : pos + 1 + m] = nx
-            xd[pos + 1 : pos + 1 + m] = nxd
-            ra[pos + 1 : pos + 1 + m] = nr
-            aa[pos + 1 : pos + 1 + m] = na
             pos += m
             if pos >= stop - 1:
                 end = stop  # the segment is done; the next one restarts from rest

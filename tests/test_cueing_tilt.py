@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cueing import filters
+from cueing import _fast, filters
 from cueing.tilt import limited_lowpass2, trapezoid_matrices
 
 FS = 50.0
@@ -100,3 +100,81 @@ def test_segments_restart_from_rest_in_one_pass(angle_deg):
     assert got.loop_steps == steps > 0
     # without the layout the filter runs on across the segment edges (the test can fail)
     assert not np.array_equal(limited_lowpass2(u, FS, 0.8, 0.9, r, amax).angle, got.angle)
+
+
+def python_stretch(u, x, xd, start, r, amax, M, N, h, last, quiet=16):
+    """The clamped steps as plain Python (the reference of the compiled
+    ``_fast.tilt_stretch``): samples start+1.. until ``quiet`` calm steps or ``last``."""
+    m00, m01, m10, m11 = float(M[0, 0]), float(M[0, 1]), float(M[1, 0]), float(M[1, 1])
+    n0, n1 = float(N[0]), float(N[1])
+    hh = 0.5 * h
+    xk, xdk = float(x[start]), float(xd[start])
+    k = start
+    uk = u[k]
+    out = []
+    calm = 0
+    while k < last and calm < quiet:
+        k += 1
+        u1 = u[k]
+        s = uk + u1
+        xn = m00 * xk + m01 * xdk + n0 * s
+        xdn = m10 * xk + m11 * xdk + n1 * s
+        rate_hit = angle_hit = False
+        if xdn > r:
+            xdn, rate_hit = r, True
+        elif xdn < -r:
+            xdn, rate_hit = -r, True
+        if rate_hit:
+            xn = xk + hh * (xdk + xdn)
+        if xn > amax:
+            xn, xdn, angle_hit = amax, 0.0, True
+        elif xn < -amax:
+            xn, xdn, angle_hit = -amax, 0.0, True
+        out.append((xn, xdn, rate_hit, angle_hit))
+        calm = 0 if (rate_hit or angle_hit) else calm + 1
+        xk, xdk, uk = xn, xdn, u1
+    return out
+
+
+@pytest.mark.parametrize(
+    "seed, start, last, r_deg, a_deg, quiet",
+    [
+        (0, 0, 2999, 3.0, 12.0, 16),  # a whole flight
+        (1, 100, 2999, 1.0, 4.0, 16),  # mostly clamped
+        (2, 5, 5, 3.0, 12.0, 16),  # nothing to do: start is last
+        (3, 0, 1, 0.1, 0.5, 16),  # one step
+        (4, 10, 2999, np.inf, np.inf, 16),  # no limits: stops after quiet calm steps
+        (5, 10, 2999, 1e-300, 1e-300, 1),  # tiny limits, quiet 1
+        (6, 2990, 2999, 2.0, 2.0, 50),  # stops at last, mid-clamp (a chunk boundary)
+    ],
+)
+def test_compiled_stretch_equals_python_bit_for_bit(seed, start, last, r_deg, a_deg, quiet):
+    rng = np.random.default_rng(seed)
+    u = rng.normal(0, 0.5, 3000)
+    x, xd = rng.normal(0, 0.2, 3000), rng.normal(0, 0.1, 3000)
+    r, amax = np.radians(r_deg), np.radians(a_deg)
+    M, N = trapezoid_matrices(FS, 2 * np.pi * 0.8, 0.9)
+    ref = python_stretch(u.tolist(), x, xd, start, r, amax, M, N, 1 / FS, last, quiet)
+    ra, aa = np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)
+    x0, xd0 = x.copy(), xd.copy()
+    m = _fast.tilt_stretch(u, x, xd, ra, aa, start, last, M, N, 1 / FS, r, amax, quiet)
+    assert m == len(ref)
+    got = list(zip(x[start + 1 : start + 1 + m], xd[start + 1 : start + 1 + m], ra[start + 1 :], aa[start + 1 :]))
+    assert [tuple(map(float, g[:2])) + tuple(map(bool, g[2:])) for g in got] == ref
+    # nothing outside the stretch is written
+    assert np.array_equal(x[: start + 1], x0[: start + 1]) and np.array_equal(x[start + 1 + m :], x0[start + 1 + m :])
+    assert np.array_equal(xd[start + 1 + m :], xd0[start + 1 + m :]) and not ra[start + 1 + m :].any()
+
+
+@pytest.mark.parametrize("length", [0, 1, 2, 7, 2500])
+@pytest.mark.parametrize("f_hz, zeta", [(0.8, 0.9), (0.05, 1.0), (5.0, 0.3), (20.0, 2.0)])
+def test_compiled_recurrence_equals_lfilter_bit_for_bit(length, f_hz, zeta):
+    M, _ = trapezoid_matrices(FS, 2 * np.pi * f_hz, zeta)
+    a1, a2 = -np.trace(M), np.linalg.det(M)
+    a = np.array([1.0, a1, a2])
+    for y0, y1 in ((1.0, 0.0), (0.0, 1.0), (0.3, -1e-9), (0.0, 0.0)):
+        zi = signal.lfiltic([1.0], a, y=[y1, y0])
+        ref = signal.lfilter([1.0], a, np.zeros(length), zi=zi)[0]
+        got = _fast.recurrence2(y0, y1, a1, a2, length)
+        assert got.shape == (length,)
+        assert np.array_equal(got, ref)
