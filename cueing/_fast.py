@@ -100,7 +100,7 @@ def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None) -> NDArray:
         raise ValueError("sos must have shape (m, 6) with a0 = 1")
     x = np.asarray(x, dtype=np.float64)
     shape = x.shape
-    y = np.array(x.reshape(shape[0], -1), order="C")  # a copy, filtered in place
+    y = np.array(x.reshape(shape[0], int(np.prod(shape[1:]))), order="C")  # a copy, filtered in place
     z = np.zeros((sos.shape[0], 2, y.shape[1])) if zi is None else np.array(zi, dtype=np.float64, order="C")
     z = z.reshape(sos.shape[0], 2, y.shape[1])
     _sosfilt_rows(sos, y, z)

@@ -2,8 +2,11 @@
 
 Every linear channel of the washout is a continuous transfer function
 ``b(s) / a(s)`` built from cut-offs in Hz and damping ratios. Each is
-discretised once with the bilinear (Tustin) transform and kept as ``sos``;
-:func:`apply` runs it over time-first data with ``sosfilt(..., axis=0)``.
+discretised once with the bilinear (Tustin) transform and kept as ``sos``
+(:mod:`cueing.design`: scipy.signal's design steps in numpy, so a check
+need not import scipy.signal); :func:`apply` runs it over time-first data
+with the compiled ``sosfilt`` of :mod:`cueing._fast` (scipy's recursion,
+bit for bit).
 
 Why the bilinear transform: applied to a chain ``H(s)``, ``H(s)/s``,
 ``H(s)/s^2`` it is the trapezoidal rule, so the discrete position, velocity
@@ -27,9 +30,9 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from auditor.core.errors import FilterDesignError
+from cueing import _fast, design
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this
 #: (a cut-off below about 1.6e-7 of the sample rate: 0.16 Hz at 1 GHz)
@@ -83,6 +86,8 @@ class ContinuousFilter:
 
     def freqs(self, f_hz: NDArray) -> NDArray:
         """Complex frequency response at ``f_hz`` (Hz), via scipy.signal.freqs."""
+        from scipy import signal  # 1-4 s to import; only the frequency-response tools need it
+
         return signal.freqs(self.b, self.a, worN=2 * np.pi * np.asarray(f_hz, dtype=float))[1]
 
     def dc_gain(self) -> float:
@@ -143,8 +148,8 @@ def _bilinear_sos(b: tuple, a: tuple, fs: float) -> NDArray:
     (several in one audit's scale search) designs the same filters, and the
     design costs more than filtering a short flight."""
     with np.errstate(over="raise", invalid="raise", divide="raise"):
-        z, p, k = signal.tf2zpk(b, a)
-        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs)
+        z, p, k = design.tf2zpk(b, a)
+        zd, pd, kd = design.bilinear_zpk(z, p, k, fs)
     if pd.size:
         gap = float(np.min(np.abs(1.0 - pd)))
         if not gap >= MIN_POLE_GAP:
@@ -153,7 +158,7 @@ def _bilinear_sos(b: tuple, a: tuple, fs: float) -> NDArray:
                 f"its slowest pole, {slowest:.3g} Hz, is {slowest / fs:.2g} of the rate, "
                 f"below the {MIN_POLE_GAP / (2 * np.pi):.2g} that double precision can hold"
             )
-    sos = signal.zpk2sos(zd, pd, kd)
+    sos = design.zpk2sos(zd, pd, kd)
     if not np.all(np.isfinite(sos)):
         raise ValueError("the design is not finite")
     return sos
@@ -208,7 +213,7 @@ def highpass3(cutoff_hz: float, damping: float, return_cutoff_hz: float) -> Cont
 @lru_cache(maxsize=512)
 def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
     """``sosfilt_zi`` of a design given as its bytes (read-only, cached)."""
-    zi = signal.sosfilt_zi(np.frombuffer(sos_bytes, dtype=float).reshape(sections, 6))
+    zi = design.sosfilt_zi(np.frombuffer(sos_bytes, dtype=float).reshape(sections, 6))
     zi.flags.writeable = False
     return zi
 
@@ -240,7 +245,7 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
     if layout is not None and not layout.single:
         return _apply_segments(sos, x, steady, layout)
     if not steady or x.shape[0] == 0:
-        return signal.sosfilt(sos, x, axis=0)
+        return _fast.sosfilt(sos, x)
     sos = np.asarray(sos, dtype=float)
     try:
         zi = _unit_step_zi(sos.tobytes(), sos.shape[0])  # (m, 2), for a unit step
@@ -250,7 +255,7 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
             "resample the series to a lower rate, or raise the cut-off"
         ) from None
     zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[0]
-    return signal.sosfilt(sos, x, axis=0, zi=zi)[0]
+    return _fast.sosfilt(sos, x, zi)
 
 
 def _apply_segments(sos, x, steady, layout):
