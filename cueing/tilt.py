@@ -19,9 +19,9 @@ within a few time constants; the loop is re-entered only where that
 continuation would break a limit. :func:`limited_lowpass2` reports how many
 samples went through the loop (``loop_steps``) so the benchmark can
 measure it. The loop and the free response's recurrence run compiled
-(:mod:`cueing._fast`); their plain references, the same steps in Python and
-``scipy.signal.lfilter``, are in tests/test_cueing_tilt.py, which holds the
-kernels to them bit for bit.
+(:mod:`cueing._fast`); their plain references, the same steps in Python
+(:func:`stretch_reference`) and ``scipy.signal.lfilter``, hold them bit for
+bit in tests/test_cueing_tilt.py.
 """
 
 from dataclasses import dataclass
@@ -99,6 +99,42 @@ def _free_response(M: NDArray, e0: NDArray, length: int) -> NDArray:
         for c in range(2):
             out[2:, c] = _fast.recurrence2(out[0, c], out[1, c], a1, a2, length - 2)
     return out
+
+
+def stretch_reference(u, x, xd, ra, aa, start, last, M, N, h, r, amax, quiet) -> int:
+    """:func:`cueing._fast.tilt_stretch` as plain Python: the reference the
+    compiled loop is held to (bit for bit) and the benchmark's "before".
+
+    Same arguments and result; writes ``x``, ``xd``, ``ra``, ``aa`` in place.
+    """
+    m00, m01, m10, m11 = float(M[0, 0]), float(M[0, 1]), float(M[1, 0]), float(M[1, 1])
+    n0, n1 = float(N[0]), float(N[1])
+    hh = 0.5 * h
+    xk, xdk = float(x[start]), float(xd[start])
+    k = start
+    uk = float(u[k])
+    calm = 0
+    while k < last and calm < quiet:
+        k += 1
+        u1 = float(u[k])
+        s = uk + u1
+        xn = m00 * xk + m01 * xdk + n0 * s
+        xdn = m10 * xk + m11 * xdk + n1 * s
+        rate_hit = angle_hit = False
+        if xdn > r:
+            xdn, rate_hit = r, True
+        elif xdn < -r:
+            xdn, rate_hit = -r, True
+        if rate_hit:
+            xn = xk + hh * (xdk + xdn)  # trapezoid of the clamped rate
+        if xn > amax:
+            xn, xdn, angle_hit = amax, 0.0, True
+        elif xn < -amax:
+            xn, xdn, angle_hit = -amax, 0.0, True
+        x[k], xd[k], ra[k], aa[k] = xn, xdn, rate_hit, angle_hit
+        calm = 0 if (rate_hit or angle_hit) else calm + 1
+        xk, xdk, uk = xn, xdn, u1
+    return k - start
 
 
 @lru_cache(maxsize=64)
@@ -200,7 +236,7 @@ def limited_lowpass2(
                 e0 = np.array([x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]])
                 full = min(window, stop - pos)
                 for length in (min(64, full), full):
-                    free = powers[:length] @ e0
+                    free = powers[:length, :, 0] * e0[0] + powers[:length, :, 1] * e0[1]
                     cx = x_lin[pos : pos + length] + free[:, 0]
                     cxd = xd_lin[pos : pos + length] + free[:, 1]
                     bad = np.flatnonzero((np.abs(cxd[1:]) > rate_limit) | (np.abs(cx[1:]) > angle_limit))

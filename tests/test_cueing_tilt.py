@@ -5,7 +5,7 @@ import pytest
 from scipy import signal
 
 from cueing import _fast, filters
-from cueing.tilt import limited_lowpass2, trapezoid_matrices
+from cueing.tilt import limited_lowpass2, stretch_reference, trapezoid_matrices
 
 FS = 50.0
 
@@ -102,40 +102,6 @@ def test_segments_restart_from_rest_in_one_pass(angle_deg):
     assert not np.array_equal(limited_lowpass2(u, FS, 0.8, 0.9, r, amax).angle, got.angle)
 
 
-def python_stretch(u, x, xd, start, r, amax, M, N, h, last, quiet=16):
-    """The clamped steps as plain Python (the reference of the compiled
-    ``_fast.tilt_stretch``): samples start+1.. until ``quiet`` calm steps or ``last``."""
-    m00, m01, m10, m11 = float(M[0, 0]), float(M[0, 1]), float(M[1, 0]), float(M[1, 1])
-    n0, n1 = float(N[0]), float(N[1])
-    hh = 0.5 * h
-    xk, xdk = float(x[start]), float(xd[start])
-    k = start
-    uk = u[k]
-    out = []
-    calm = 0
-    while k < last and calm < quiet:
-        k += 1
-        u1 = u[k]
-        s = uk + u1
-        xn = m00 * xk + m01 * xdk + n0 * s
-        xdn = m10 * xk + m11 * xdk + n1 * s
-        rate_hit = angle_hit = False
-        if xdn > r:
-            xdn, rate_hit = r, True
-        elif xdn < -r:
-            xdn, rate_hit = -r, True
-        if rate_hit:
-            xn = xk + hh * (xdk + xdn)
-        if xn > amax:
-            xn, xdn, angle_hit = amax, 0.0, True
-        elif xn < -amax:
-            xn, xdn, angle_hit = -amax, 0.0, True
-        out.append((xn, xdn, rate_hit, angle_hit))
-        calm = 0 if (rate_hit or angle_hit) else calm + 1
-        xk, xdk, uk = xn, xdn, u1
-    return out
-
-
 @pytest.mark.parametrize(
     "seed, start, last, r_deg, a_deg, quiet",
     [
@@ -154,13 +120,14 @@ def test_compiled_stretch_equals_python_bit_for_bit(seed, start, last, r_deg, a_
     x, xd = rng.normal(0, 0.2, 3000), rng.normal(0, 0.1, 3000)
     r, amax = np.radians(r_deg), np.radians(a_deg)
     M, N = trapezoid_matrices(FS, 2 * np.pi * 0.8, 0.9)
-    ref = python_stretch(u.tolist(), x, xd, start, r, amax, M, N, 1 / FS, last, quiet)
-    ra, aa = np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)
     x0, xd0 = x.copy(), xd.copy()
+    want = [x.copy(), xd.copy(), np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)]
+    m_ref = stretch_reference(u, *want, start, last, M, N, 1 / FS, r, amax, quiet)
+    ra, aa = np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)
     m = _fast.tilt_stretch(u, x, xd, ra, aa, start, last, M, N, 1 / FS, r, amax, quiet)
-    assert m == len(ref)
-    got = list(zip(x[start + 1 : start + 1 + m], xd[start + 1 : start + 1 + m], ra[start + 1 :], aa[start + 1 :]))
-    assert [tuple(map(float, g[:2])) + tuple(map(bool, g[2:])) for g in got] == ref
+    assert m == m_ref and (m > 0) == (last > start)
+    for got, ref in zip((x, xd, ra, aa), want):
+        assert np.array_equal(got, ref)
     # nothing outside the stretch is written
     assert np.array_equal(x[: start + 1], x0[: start + 1]) and np.array_equal(x[start + 1 + m :], x0[start + 1 + m :])
     assert np.array_equal(xd[start + 1 + m :], xd0[start + 1 + m :]) and not ra[start + 1 + m :].any()
