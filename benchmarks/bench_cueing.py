@@ -33,7 +33,7 @@ from auditor.core.frames import body_rates_from_euler_rates  # noqa: E402
 from auditor.core.series import FlightSeries  # noqa: E402
 from cueing import _fast, design, filters  # noqa: E402
 from cueing.classical import replay_filter, rotational_filter, translational_filters  # noqa: E402
-from cueing.tilt import limited_lowpass2, stretch_reference  # noqa: E402
+from cueing.tilt import drive_reference, limited_lowpass2  # noqa: E402
 
 FS = 50.0
 G = 9.80665
@@ -74,12 +74,15 @@ def _recurrence_reference(y0, y1, a1, a2, length):
 @contextmanager
 def references():
     """The kernels' plain references in their place (the code before them)."""
-    saved = _fast.sosfilt, _fast.tilt_stretch, _fast.recurrence2
-    _fast.sosfilt, _fast.tilt_stretch, _fast.recurrence2 = _sosfilt_reference, stretch_reference, _recurrence_reference
+    names = ("sosfilt", "tilt_drive", "recurrence2")
+    saved = [getattr(_fast, k) for k in names]
+    for k, ref in zip(names, (_sosfilt_reference, drive_reference, _recurrence_reference)):
+        setattr(_fast, k, ref)
     try:
         yield
     finally:
-        _fast.sosfilt, _fast.tilt_stretch, _fast.recurrence2 = saved
+        for k, fn in zip(names, saved):
+            setattr(_fast, k, fn)
 
 
 def _same(a, b) -> bool:

@@ -210,3 +210,67 @@ def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDAr
     out = np.empty(max(int(length), 0))
     _recurrence2(float(y0), float(y1), float(a1), float(a2), out)
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _tilt_drive(
+    ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, mn, hh, r, amax, quiet
+):  # pragma: no cover - compiled
+    window = powers.shape[0]
+    steps = 0
+    pos = viol_idx[0] - 1
+    while True:
+        stop = seg_stop[np.searchsorted(seg_start, pos, side="right") - 1]  # end of pos's segment
+        m = _tilt_stretch(ue, x, xd, ra, aa, pos, stop - 1, mn, hh, r, amax, quiet)
+        steps += m
+        pos += m
+        if pos >= stop - 1:
+            end = stop  # the segment is done; the next one restarts from rest
+        else:
+            # the linear continuation x_lin + M^j e0, up to where it would break a limit
+            e0, e1 = x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]
+            full = min(window, stop - pos)
+            bad = -1
+            for j in range(1, full):
+                cx = x_lin[pos + j] + (powers[j, 0, 0] * e0 + powers[j, 0, 1] * e1)
+                cxd = xd_lin[pos + j] + (powers[j, 1, 0] * e0 + powers[j, 1, 1] * e1)
+                if abs(cxd) > r or abs(cx) > amax:
+                    bad = j
+                    break
+            length = full if bad < 0 else bad
+            for j in range(length):
+                x[pos + j] = x_lin[pos + j] + (powers[j, 0, 0] * e0 + powers[j, 0, 1] * e1)
+                xd[pos + j] = xd_lin[pos + j] + (powers[j, 1, 0] * e0 + powers[j, 1, 1] * e1)
+            if bad >= 0:
+                pos = pos + bad - 1
+                continue
+            end = pos + length  # from here on the error has decayed: x is x_lin
+        i = np.searchsorted(viol_idx, end)
+        if i == viol_idx.size:
+            break
+        pos = viol_idx[i] - 1
+    return steps
+
+
+def tilt_drive(ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, M, N, h, r, amax, quiet) -> int:
+    """The limited stretches of the tilt low-pass and their linear continuations, in place.
+
+    Compiled :func:`cueing.tilt.drive_reference` (same arguments, same
+    result, bit for bit): from each sample where the linear response
+    ``x_lin, xd_lin`` breaks a limit, the clamped steps
+    (:func:`tilt_stretch`), then the linear response plus the free response
+    ``powers[j] @ e0`` of the state error ``e0`` they leave, until that
+    decays (``len(powers)`` samples) or would break a limit again.
+
+    Returns
+    -------
+    int
+        Samples computed by the clamped steps.
+    """
+    mn = np.array([M[0, 0], M[0, 1], M[1, 0], M[1, 1], N[0], N[1]], dtype=np.float64)
+    args = (np.ascontiguousarray(viol_idx, dtype=np.int64), np.ascontiguousarray(seg_start, dtype=np.int64))
+    stops = np.ascontiguousarray(seg_stop, dtype=np.int64)
+    p = np.ascontiguousarray(powers, dtype=np.float64)
+    return int(
+        _tilt_drive(ue, x, xd, x_lin, xd_lin, ra, aa, *args, stops, p, mn, 0.5 * h, float(r), float(amax), quiet)
+    )

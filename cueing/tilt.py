@@ -137,6 +137,56 @@ def stretch_reference(u, x, xd, ra, aa, start, last, M, N, h, r, amax, quiet) ->
     return k - start
 
 
+def drive_reference(
+    ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, M, N, h, rate_limit, angle_limit, quiet
+) -> int:
+    """:func:`cueing._fast.tilt_drive` in numpy and Python: the reference the
+    compiled driver is held to (bit for bit) and the benchmark's "before".
+
+    From the first violation of the linear response, runs the clamped
+    steps (:func:`stretch_reference`), then continues linearly from the
+    state they leave (``x_lin + M^j e0``) until that error has decayed or
+    the continuation would break a limit; repeats from the next violation.
+    Writes ``x``, ``xd``, ``ra``, ``aa`` in place; returns the clamped steps.
+    """
+    window = powers.shape[0]
+    loop_steps = 0
+    pos = int(viol_idx[0]) - 1  # last state the loop may start from (a segment's rest state at the earliest)
+    while True:
+        stop = int(seg_stop[np.searchsorted(seg_start, pos, "right") - 1])  # end of pos's segment
+        m = stretch_reference(ue, x, xd, ra, aa, pos, stop - 1, M, N, h, rate_limit, angle_limit, quiet)
+        loop_steps += m
+        pos += m
+        if pos >= stop - 1:
+            end = stop  # the segment is done; the next one restarts from rest
+        else:
+            # linear continuation from the loop's state: x_lin + M^m e0,
+            # checked over a short stretch first (re-entry is usually soon)
+            e0 = np.array([x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]])
+            full = min(window, stop - pos)
+            for length in (min(64, full), full):
+                free = powers[:length, :, 0] * e0[0] + powers[:length, :, 1] * e0[1]
+                cx = x_lin[pos : pos + length] + free[:, 0]
+                cxd = xd_lin[pos : pos + length] + free[:, 1]
+                bad = np.flatnonzero((np.abs(cxd[1:]) > rate_limit) | (np.abs(cx[1:]) > angle_limit))
+                if bad.size:
+                    break
+            if bad.size:
+                k = int(bad[0]) + 1  # samples pos..pos+k-1 are linear
+                x[pos : pos + k] = cx[:k]
+                xd[pos : pos + k] = cxd[:k]
+                pos = pos + k - 1
+                continue
+            x[pos : pos + length] = cx
+            xd[pos : pos + length] = cxd
+            end = pos + length  # from here on the error has decayed: x is x_lin
+        i = int(np.searchsorted(viol_idx, end))
+        if i == viol_idx.size:
+            break
+        pos = int(viol_idx[i]) - 1
+    return loop_steps
+
+
 @lru_cache(maxsize=64)
 def _rate_of(lp: filters.ContinuousFilter) -> filters.ContinuousFilter:
     """``s * lp``: the rate output of the low-pass (cached, as the designs are)."""
@@ -222,39 +272,25 @@ def limited_lowpass2(
         window = min(window, longest)
         # powers[m] = M^m, from the free responses of the two unit states
         powers = np.stack([_free_response(M, np.eye(2)[j], window) for j in range(2)], axis=2)
-        pos = int(viol_idx[0]) - 1  # last state the loop may start from (a segment's rest state at the earliest)
-        while True:
-            stop = int(seg_stop[np.searchsorted(seg_start, pos, "right") - 1])  # end of pos's segment
-            m = _fast.tilt_stretch(ue, x, xd, ra, aa, pos, stop - 1, M, N, h, rate_limit, angle_limit, _QUIET_STEPS)
-            loop_steps += m
-            pos += m
-            if pos >= stop - 1:
-                end = stop  # the segment is done; the next one restarts from rest
-            else:
-                # linear continuation from the loop's state: x_lin + M^m e0,
-                # checked over a short stretch first (re-entry is usually soon)
-                e0 = np.array([x[pos] - x_lin[pos], xd[pos] - xd_lin[pos]])
-                full = min(window, stop - pos)
-                for length in (min(64, full), full):
-                    free = powers[:length, :, 0] * e0[0] + powers[:length, :, 1] * e0[1]
-                    cx = x_lin[pos : pos + length] + free[:, 0]
-                    cxd = xd_lin[pos : pos + length] + free[:, 1]
-                    bad = np.flatnonzero((np.abs(cxd[1:]) > rate_limit) | (np.abs(cx[1:]) > angle_limit))
-                    if bad.size:
-                        break
-                if bad.size:
-                    k = int(bad[0]) + 1  # samples pos..pos+k-1 are linear
-                    x[pos : pos + k] = cx[:k]
-                    xd[pos : pos + k] = cxd[:k]
-                    pos = pos + k - 1
-                    continue
-                x[pos : pos + length] = cx
-                xd[pos : pos + length] = cxd
-                end = pos + length  # from here on the error has decayed: x is x_lin
-            i = int(np.searchsorted(viol_idx, end))
-            if i == viol_idx.size:
-                break
-            pos = int(viol_idx[i]) - 1
+        loop_steps = _fast.tilt_drive(
+            ue,
+            x,
+            xd,
+            x_lin,
+            xd_lin,
+            ra,
+            aa,
+            viol_idx,
+            seg_start,
+            seg_stop,
+            powers,
+            M,
+            N,
+            h,
+            rate_limit,
+            angle_limit,
+            _QUIET_STEPS,
+        )
     acc = w * w * (ue - x) - 2.0 * damping * w * xd
     acc[ra | aa] = 0.0
     return LimitedLowpass(

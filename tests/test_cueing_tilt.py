@@ -145,3 +145,38 @@ def test_compiled_recurrence_equals_lfilter_bit_for_bit(length, f_hz, zeta):
         got = _fast.recurrence2(y0, y1, a1, a2, length)
         assert got.shape == (length,)
         assert np.array_equal(got, ref)
+
+
+def _fields(res):
+    return [res.angle, res.rate, res.acc, res.rate_demanded, res.rate_active, res.angle_active, res.loop_steps]
+
+
+@pytest.mark.parametrize(
+    "seed, lengths, f_hz, zeta, r_deg, a_deg",
+    [
+        (0, (3000,), 0.8, 0.9, 3.0, 12.0),
+        (1, (3000,), 0.8, 0.9, 0.5, 3.0),  # clamped nearly everywhere
+        (2, (3, 700, 4, 17, 64, 65, 1500, 5, 300), 0.8, 0.9, 3.0, 4.0),  # segment edges
+        (3, (1,), 0.8, 0.9, 0.01, 0.01),  # one sample
+        (4, (5000,), 0.02, 1.0, 0.1, 10.0),  # slow filter: the free response's window is long
+        (5, (2000,), 8.0, 0.2, 20.0, 30.0),  # fast, lightly damped
+        (6, (2, 2, 2), 0.8, 0.9, 1e-6, 1e-6),
+    ],
+)
+def test_compiled_driver_equals_reference_bit_for_bit(monkeypatch, seed, lengths, f_hz, zeta, r_deg, a_deg):
+    """limited_lowpass2 with the compiled driver gives the reference driver's every bit."""
+    from cueing import tilt
+    from cueing.layout import Layout
+
+    rng = np.random.default_rng(seed)
+    n = sum(lengths)
+    b = np.concatenate([[0], np.cumsum(lengths)])
+    layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n) if len(lengths) > 1 else None
+    u = signal.sosfilt(signal.butter(2, 0.7, fs=FS, output="sos"), rng.normal(0, 0.5, n)) + 0.05
+    args = (u, FS, f_hz, zeta, np.radians(r_deg), np.radians(a_deg))
+    got = limited_lowpass2(*args, layout=layout)
+    monkeypatch.setattr(tilt._fast, "tilt_drive", tilt.drive_reference)
+    ref = limited_lowpass2(*args, layout=layout)
+    for g, r in zip(_fields(got), _fields(ref)):
+        assert np.array_equal(g, r)
+    assert got.loop_steps > 0
