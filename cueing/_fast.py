@@ -213,6 +213,19 @@ def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDAr
 
 
 @numba.njit(cache=True, nogil=True)
+def _first_above(a, v, strict):  # pragma: no cover - compiled
+    # np.searchsorted(a, v, "right" if strict else "left"); numba's own takes seconds to compile
+    lo, hi = 0, a.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if a[mid] < v or (strict and a[mid] == v):
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@numba.njit(cache=True, nogil=True)
 def _tilt_drive(
     ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, mn, hh, r, amax, quiet
 ):  # pragma: no cover - compiled
@@ -220,7 +233,7 @@ def _tilt_drive(
     steps = 0
     pos = viol_idx[0] - 1
     while True:
-        stop = seg_stop[np.searchsorted(seg_start, pos, side="right") - 1]  # end of pos's segment
+        stop = seg_stop[_first_above(seg_start, pos, True) - 1]  # end of pos's segment
         m = _tilt_stretch(ue, x, xd, ra, aa, pos, stop - 1, mn, hh, r, amax, quiet)
         steps += m
         pos += m
@@ -245,7 +258,7 @@ def _tilt_drive(
                 pos = pos + bad - 1
                 continue
             end = pos + length  # from here on the error has decayed: x is x_lin
-        i = np.searchsorted(viol_idx, end)
+        i = _first_above(viol_idx, end, False)
         if i == viol_idx.size:
             break
         pos = viol_idx[i] - 1
