@@ -1,11 +1,21 @@
-"""The cueing's speed machinery: pointwise work in cache-sized chunks, on all cores.
+"""The cueing's speed machinery: chunked pointwise work, and compiled recursions.
 
 The washout's per-sample rotations (``R(beta) f`` on a whole flight) are
 elementwise; on a long flight their temporaries fall out of cache. Chunks of
 a few thousand samples stay in cache, and numpy releases the GIL inside each
-operation, so two threads keep two cores busy. The reference of each kernel
-is the plain call on the whole arrays (:func:`auditor.core.frames.rotate`),
-which the tests hold it to; compiled kernels can replace this module.
+operation, so two threads keep two cores busy. The reference of
+:func:`rotated` is the plain call on the whole arrays
+(:func:`auditor.core.frames.rotate`), which the tests hold it to.
+
+The recursions that cannot be vectorised (each sample needs the previous
+state) are numba kernels, ``cache=True`` and ``nogil=True``: the filters'
+direct form II transposed (:func:`sosfilt`, scipy.signal's arithmetic bit
+for bit), and the tilt limiter's clamped steps, their hand-overs to the
+linear response and the free-response recurrence (:func:`tilt_drive`,
+:func:`tilt_stretch`, :func:`recurrence2`, bit for bit their references in
+:mod:`cueing.tilt` and ``scipy.signal.lfilter``). All are one pass over the
+samples with a handful of operations each, so threads (``prange``) would
+not pay on 2 cores.
 """
 
 import os
