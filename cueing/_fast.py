@@ -13,9 +13,9 @@ direct form II transposed (:func:`sosfilt`, scipy.signal's arithmetic bit
 for bit), and the tilt limiter's clamped steps, their hand-overs to the
 linear response and the free-response recurrence (:func:`tilt_drive`,
 :func:`tilt_stretch`, :func:`recurrence2`, bit for bit their references in
-:mod:`cueing.tilt` and ``scipy.signal.lfilter``). All are one pass over the
-samples with a handful of operations each, so threads (``prange``) would
-not pay on 2 cores.
+:mod:`cueing.tilt` and ``scipy.signal.lfilter``). Each is one pass over the
+samples, 10-25 ms a call on a one-hour 50 Hz flight; ``prange`` is not
+used (not measured to pay back its compile time).
 """
 
 import os
