@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cueing import filters
-from cueing.tilt import limited_lowpass2, trapezoid_matrices
+from cueing import _fast, filters
+from cueing.tilt import limited_lowpass2, stretch_reference, trapezoid_matrices
 
 FS = 50.0
 
@@ -100,3 +100,83 @@ def test_segments_restart_from_rest_in_one_pass(angle_deg):
     assert got.loop_steps == steps > 0
     # without the layout the filter runs on across the segment edges (the test can fail)
     assert not np.array_equal(limited_lowpass2(u, FS, 0.8, 0.9, r, amax).angle, got.angle)
+
+
+@pytest.mark.parametrize(
+    "seed, start, last, r_deg, a_deg, quiet",
+    [
+        (0, 0, 2999, 3.0, 12.0, 16),  # a whole flight
+        (1, 100, 2999, 1.0, 4.0, 16),  # mostly clamped
+        (2, 5, 5, 3.0, 12.0, 16),  # nothing to do: start is last
+        (3, 0, 1, 0.1, 0.5, 16),  # one step
+        (4, 10, 2999, np.inf, np.inf, 16),  # no limits: stops after quiet calm steps
+        (5, 10, 2999, 1e-300, 1e-300, 1),  # tiny limits, quiet 1
+        (6, 2990, 2999, 2.0, 2.0, 50),  # stops at last, mid-clamp (a chunk boundary)
+    ],
+)
+def test_compiled_stretch_equals_python_bit_for_bit(seed, start, last, r_deg, a_deg, quiet):
+    rng = np.random.default_rng(seed)
+    u = rng.normal(0, 0.5, 3000)
+    x, xd = rng.normal(0, 0.2, 3000), rng.normal(0, 0.1, 3000)
+    r, amax = np.radians(r_deg), np.radians(a_deg)
+    M, N = trapezoid_matrices(FS, 2 * np.pi * 0.8, 0.9)
+    x0, xd0 = x.copy(), xd.copy()
+    want = [x.copy(), xd.copy(), np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)]
+    m_ref = stretch_reference(u, *want, start, last, M, N, 1 / FS, r, amax, quiet)
+    ra, aa = np.zeros(3000, dtype=bool), np.zeros(3000, dtype=bool)
+    m = _fast.tilt_stretch(u, x, xd, ra, aa, start, last, M, N, 1 / FS, r, amax, quiet)
+    assert m == m_ref and (m > 0) == (last > start)
+    for got, ref in zip((x, xd, ra, aa), want):
+        assert np.array_equal(got, ref)
+    # nothing outside the stretch is written
+    assert np.array_equal(x[: start + 1], x0[: start + 1]) and np.array_equal(x[start + 1 + m :], x0[start + 1 + m :])
+    assert np.array_equal(xd[start + 1 + m :], xd0[start + 1 + m :]) and not ra[start + 1 + m :].any()
+
+
+@pytest.mark.parametrize("length", [0, 1, 2, 7, 2500])
+@pytest.mark.parametrize("f_hz, zeta", [(0.8, 0.9), (0.05, 1.0), (5.0, 0.3), (20.0, 2.0)])
+def test_compiled_recurrence_equals_lfilter_bit_for_bit(length, f_hz, zeta):
+    M, _ = trapezoid_matrices(FS, 2 * np.pi * f_hz, zeta)
+    a1, a2 = -np.trace(M), np.linalg.det(M)
+    a = np.array([1.0, a1, a2])
+    for y0, y1 in ((1.0, 0.0), (0.0, 1.0), (0.3, -1e-9), (0.0, 0.0)):
+        zi = signal.lfiltic([1.0], a, y=[y1, y0])
+        ref = signal.lfilter([1.0], a, np.zeros(length), zi=zi)[0]
+        got = _fast.recurrence2(y0, y1, a1, a2, length)
+        assert got.shape == (length,)
+        assert np.array_equal(got, ref)
+
+
+def _fields(res):
+    return [res.angle, res.rate, res.acc, res.rate_demanded, res.rate_active, res.angle_active, res.loop_steps]
+
+
+@pytest.mark.parametrize(
+    "seed, lengths, f_hz, zeta, r_deg, a_deg",
+    [
+        (0, (3000,), 0.8, 0.9, 3.0, 12.0),
+        (1, (3000,), 0.8, 0.9, 0.5, 3.0),  # clamped nearly everywhere
+        (2, (3, 700, 4, 17, 64, 65, 1500, 5, 300), 0.8, 0.9, 3.0, 4.0),  # segment edges
+        (3, (1,), 0.8, 0.9, 0.01, 0.01),  # one sample
+        (4, (5000,), 0.02, 1.0, 0.1, 10.0),  # slow filter: the free response's window is long
+        (5, (2000,), 8.0, 0.2, 20.0, 30.0),  # fast, lightly damped
+        (6, (2, 2, 2), 0.8, 0.9, 1e-6, 1e-6),
+    ],
+)
+def test_compiled_driver_equals_reference_bit_for_bit(monkeypatch, seed, lengths, f_hz, zeta, r_deg, a_deg):
+    """limited_lowpass2 with the compiled driver gives the reference driver's every bit."""
+    from cueing import tilt
+    from cueing.layout import Layout
+
+    rng = np.random.default_rng(seed)
+    n = sum(lengths)
+    b = np.concatenate([[0], np.cumsum(lengths)])
+    layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n) if len(lengths) > 1 else None
+    u = signal.sosfilt(signal.butter(2, 0.7, fs=FS, output="sos"), rng.normal(0, 0.5, n)) + 0.05
+    args = (u, FS, f_hz, zeta, np.radians(r_deg), np.radians(a_deg))
+    got = limited_lowpass2(*args, layout=layout)
+    monkeypatch.setattr(tilt._fast, "tilt_drive", tilt.drive_reference)
+    ref = limited_lowpass2(*args, layout=layout)
+    for g, r in zip(_fields(got), _fields(ref)):
+        assert np.array_equal(g, r)
+    assert got.loop_steps > 0
