@@ -1,80 +1,187 @@
-"""The scale search on known margin functions."""
+"""The scale search on known margin functions, and on the pipeline."""
 
+import math
+from pathlib import Path
+
+import numpy as np
 import pytest
 
-from auditor.audit.scale import search_scale
+from auditor.audit.scale import GRID, K_MIN, MAX_RUNS, TOLERANCE, search_scale
+
+#: Margins the old search handled in a few runs (speed-like, static part, saturating, a cliff).
+WELL_BEHAVED = {
+    "proportional": lambda k: 20.5 * k,  # speed-like: utilisation proportional to the cue
+    "static and nonlinear": lambda k: 0.1 + 3.0 * k**1.3,
+    "saturating": lambda k: 8.0 * k / (1 + 4.0 * k),  # as a limiter bends the cue
+    "cliff just below 1": lambda k: 1.0004 if k > 0.9995 else 0.5,
+}
 
 
-@pytest.mark.parametrize(
-    "margin",
-    [
-        lambda k: 20.5 * k,  # speed-like: utilisation proportional to the cue
-        lambda k: 0.1 + 3.0 * k**1.3,  # a static part and a nonlinear rise
-        lambda k: 8.0 * k / (1 + 4.0 * k),  # saturating, as a limiter bends the cue
-        lambda k: 1.0004 + 0.0 * k if k > 0.9995 else 0.5,  # a cliff just below 1
-    ],
-)
-def test_guided_search_is_tight_in_few_runs(margin):
-    runs = []
-
-    def worst(k):
-        runs.append(k)
-        return margin(k)
-
-    k = search_scale(worst, margin(1.0), margin(0.0))
-    assert margin(k) <= 1.0 and (k == 1.0 or margin(1.01 * k) > 1.0)
-    assert len(runs) <= 12
+def _plateau_under(k):
+    """The hour flight's translational-only search: w in 0.9996 .. 1.0000 from k = 0.17 to 0.38."""
+    if k < 0.17:
+        return 0.9 + (0.9996 - 0.9) * k / 0.17
+    if k <= 0.38:
+        return 0.9996 + 0.0004 * (k - 0.17) / 0.21
+    return 1.0 + 2.0 * (k - 0.38)
 
 
-def test_guided_search_passing_and_hopeless():
-    assert search_scale(lambda k: 0.5, 0.9, 0.0) == 1.0
-    assert search_scale(lambda k: 2.0, 3.0, 1.5) is None
+#: Margins built to defeat false position: each must still take at most MAX_RUNS runs.
+ADVERSARIAL = {
+    "plateau just under 1": _plateau_under,
+    "plateau just over 1": lambda k: 0.5 + 3.0 * k if k < 0.1666 else (1.0001 if k < 0.9 else 1.5),
+    "step": lambda k: 0.3 if k <= 0.2 else 1.8,
+    "thin failing pocket": lambda k: 2.0 if 0.30 < k < 0.302 else 2.0 * k,
+    "oscillating": lambda k: 0.6 + 0.5 * k + 0.3 * math.sin(40.0 * k),
+    "nearly flat": lambda k: 0.999 + 0.002 * k,
+    "nearly flat over": lambda k: 0.9 if k < 0.01 else 1.0 + 1e-6 * k,
+    "tiny answer": lambda k: 150.0 * k,
+    "no answer above the floor": lambda k: 1e4 * k,
+}
 
 
-def test_guided_search_steps_over_a_thin_failing_pocket():
-    def worst(k):
-        return 2.0 if 0.30 < k < 0.302 else 2.0 * k
+class Counted:
+    """``worst(k)`` that records every call."""
 
-    k = search_scale(worst, worst(1.0), 0.0)
-    assert worst(k) <= 1.0 and worst(1.01 * k) > 1.0
+    def __init__(self, margin):
+        self.margin, self.calls = margin, []
+
+    def __call__(self, k):
+        self.calls.append(k)
+        return self.margin(k)
 
 
-def test_a_wrong_guess_of_the_binding_samples_costs_runs_not_correctness():
-    """The search runs the model on guessed candidate samples only, then
-    verifies on every sample and searches again with any that failed. Start
-    it from the worst possible guess (the one sample least likely to bind)
-    and from every sample: both answers must meet the definition on the whole
-    flight, k passes and 1.01 k fails, and the bad guess must have needed
-    the verification to put it right (more pipeline runs)."""
-    from pathlib import Path
+def _holds(margin, calls, found) -> None:
+    """The definition, on the calls the search really made."""
+    assert len(calls) == found.runs <= MAX_RUNS
+    assert len(set(calls)) == len(calls)  # never the same scale twice
+    k = found.k
+    if k is None:
+        assert found.floor == (margin(0.0) <= 1.0)
+        if found.floor:  # the lowest scale searched was run, and failed
+            low = (1 + TOLERANCE) * K_MIN
+            assert any(c == pytest.approx(low, rel=1e-12) for c in calls)
+            assert margin(low) > 1.0
+        return
+    assert margin(k) <= 1.0
+    assert k == 1.0 or k in calls
+    if k < 1.0:
+        up = [c for c in calls if c == pytest.approx((1 + TOLERANCE) * k, rel=1e-12)]
+        assert (1 + TOLERANCE) * k == pytest.approx(1.0, rel=1e-12) or up  # 1.01 k was run (or is 1)
+        assert margin((1 + TOLERANCE) * k) > 1.0
 
-    import numpy as np
 
+@pytest.mark.parametrize("zero", ["known", "unknown"])
+@pytest.mark.parametrize("name", sorted({**WELL_BEHAVED, **ADVERSARIAL}))
+def test_search_meets_the_definition_within_the_bound(name, zero):
+    margin = {**WELL_BEHAVED, **ADVERSARIAL}[name]
+    worst = Counted(margin)
+    found = search_scale(worst, margin(1.0), margin(0.0) if zero == "known" else None)
+    _holds(margin, worst.calls, found)
+    if zero == "unknown" and margin(0.0) <= 1.0:
+        assert worst.calls[0] == 0.0  # the no-cue run is one of the counted runs
+
+
+@pytest.mark.parametrize(("static", "slope"), [(0.0, 20.5), (0.1, 3.0), (0.6, 0.5)])
+def test_straight_margins_take_two_runs(static, slope):
+    """False position stays what makes the usual search cheap: a margin
+    straight in the cue (a speed, a stroke about a static offset) is closed
+    in two runs, the answer and 1.01 k."""
+
+    def margin(k):
+        return static + slope * k
+
+    worst = Counted(margin)
+    found = search_scale(worst, margin(1.0), margin(0.0))
+    _holds(margin, worst.calls, found)
+    assert found.runs == 2 and found.k == pytest.approx((1 - static) / slope, rel=TOLERANCE)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_random_staircases_stay_within_the_bound(seed):
+    """Piecewise-constant margins with random levels around 1 (any shape,
+    monotonic or not): the bound and the definition hold on every one."""
+    rng = np.random.default_rng(seed)
+    edges = np.sort(rng.uniform(0.0, 1.0, rng.integers(1, 30)))
+    levels = rng.uniform(0.95, 1.05, edges.size + 1)
+    levels[-1] = 1.5  # k = 1 fails
+
+    def margin(k):
+        return float(levels[np.searchsorted(edges, k)])
+
+    worst = Counted(margin)
+    found = search_scale(worst, margin(1.0), None)
+    _holds(margin, worst.calls, found)
+
+
+def test_passing_and_hopeless():
+    assert search_scale(lambda k: 0.5, 0.9, 0.0).k == 1.0
+    hopeless = search_scale(lambda k: 2.0, 3.0, 1.5)
+    assert hopeless.k is None and not hopeless.floor and hopeless.runs == 0
+    probed = search_scale(lambda k: 2.0, 3.0, None)
+    assert probed.k is None and probed.runs == 1
+
+
+def test_the_bound_is_the_grid_bisection():
+    """The proof's arithmetic: the grid takes log2(GRID) bisections, which
+    the budget covers with the no-cue run to spare; a budget that cannot is refused."""
+    assert GRID == 2**9
+    assert pytest.approx(1.01**-512) == K_MIN
+    assert MAX_RUNS >= 9 + 1
+    with pytest.raises(ValueError, match="cannot close"):
+        search_scale(lambda k: 2.0 * k, 2.0, None, max_runs=9)
+    # with no slack at all, pure bisection still closes it in exactly log2(GRID) runs
+    worst = Counted(_plateau_under)
+    found = search_scale(worst, _plateau_under(1.0), _plateau_under(0.0), max_runs=9)
+    _holds(_plateau_under, worst.calls, found)
+    assert found.runs <= 9
+
+
+SAMPLE = Path(__file__).parents[1] / "samples" / "flight.tlog"
+
+
+def test_a_wrong_guess_of_the_binding_samples_costs_model_time_not_correctness():
+    """Each run cues the whole flight and runs the model on guessed
+    candidate samples, then, if they pass, on every other sample. Start it
+    from the worst possible guess (the one sample least likely to bind) and
+    from every sample: both answers meet the definition on the whole flight,
+    within the bound, and the bad guess is put right without a further run."""
     from auditor.audit import limits as lim
     from auditor.audit.evaluator import Evaluator
-    from auditor.audit.scale import _largest_scale
+    from auditor.audit.scale import _both, _search
     from auditor.core.recorder import Recorder
     from auditor.logs import read_flight
     from auditor.platform import load_platform
     from cueing import load_cueing
 
-    sample = Path(__file__).parents[1] / "samples" / "flight.tlog"
-    flight, platform, params = read_flight(sample), load_platform(), load_cueing()
-    ev = Evaluator(flight, platform, params, "paper", lim.limit_values(platform), Recorder())
+    flight, platform, params = read_flight(SAMPLE), load_platform(), load_cueing()
+    recorder = Recorder()
+    ev = Evaluator(flight, platform, params, "paper", lim.limit_values(platform), recorder)
     w_home = lim.worst_utilisation(ev.home_values, ev.limits)
     at_1 = ev.worst(1.0, 1.0)
     w_full, excess = at_1.worst, at_1.excess
     assert w_full > 1.0 >= w_home
 
-    def both(k):
-        return (k, k)
-
     answers = {}
     for guess, start in (("every sample", np.arange(len(flight))), ("worst guess", np.array([np.argmin(excess)]))):
         runs0 = ev.runs
-        k = _largest_scale(ev, both, w_full, w_home, start)
-        answers[guess] = (k, ev.runs - runs0)
+        found = _search(ev, _both, guess, w_full, w_home, start)
+        answers[guess] = found.k
+        assert ev.runs - runs0 == found.runs == recorder.counts[f"scale search: {guess}"] <= MAX_RUNS
+        k = found.k
         assert ev.worst(k, k).worst <= 1.0
         assert ev.worst(1.01 * k, 1.01 * k).worst > 1.0
-    assert answers["worst guess"][1] > answers["every sample"][1]
-    assert answers["worst guess"][0] == pytest.approx(answers["every sample"][0], rel=0.011)
+    assert answers["worst guess"] == pytest.approx(answers["every sample"], rel=0.011)
+
+
+def test_profile_shows_the_runs_of_each_search(capsys):
+    from auditor.cli import main
+
+    main(["check", str(SAMPLE), "--profile", "-q"])
+    err = capsys.readouterr().err
+    lines = err[err.index("pipeline runs\n") :].splitlines()[1:5]
+    names = [line.rsplit(maxsplit=1)[0].strip() for line in lines]
+    assert names == ["the audit", "scale search: overall", "scale search: translational", "scale search: rotational"]
+    runs = [int(line.split()[-1]) for line in lines]
+    assert runs[0] == 1 and all(1 <= n <= MAX_RUNS for n in runs[1:])
+    assert f"{sum(runs)} pipeline runs" in err

@@ -1,20 +1,31 @@
-"""The largest cue scale at which a flight passes.
+"""The largest cue scale at which a flight passes, in a bounded number of runs.
 
 Leg lengths and forces are not linear in the cue scale k (the geometry is
 not linear, the limiters bend the cue, gravity does not scale), so the
-search runs the pipeline at every trial k. It brackets the crossing of the
-worst utilisation through 1 between a passing and a failing scale, placing
-each trial by false position (Illinois variant) rather than bisecting,
-until the two are 1% apart; then it checks the definition directly: the
-answer k passes and 1.01 k fails (unless k = 1). If 1.01 k passes after
-all (the margin is not monotonic in k), the search goes on above it.
+search runs the pipeline at every trial k. A *run* is one cue of the whole
+flight at that trial's scales (every segment; the filters have memory),
+followed by the model on the samples it needs: first the candidate samples
+that can bind (:func:`candidates`); if they all pass, the rest of the
+flight too, on the same cue. A run therefore tells whether k passes on the
+whole flight, and it is what ``auditor check --profile`` and the report's
+``evaluations`` count. Each search takes at most :data:`MAX_RUNS` runs,
+whatever the flight (:func:`search_scale` states the bound and proves it).
+
+The answer k passes and ``(1 + TOLERANCE) k`` fails, unless k = 1; both
+runs are among those counted. Trials lie on the grid ``k_j = (1 +
+TOLERANCE) ** -j``, j = 0 .. :data:`GRID`, so that two neighbours are the
+answer and its check. The search goes no lower than the grid's floor
+:data:`K_MIN`: a flight that fails at ``(1 + TOLERANCE) K_MIN`` (about
+0.0062), the lowest scale run, is reported as having no passing scale,
+with a note saying so.
 
 :func:`suggest_scale` runs it for the audit: the overall scale, then each
-channel alone, each search on the samples that can bind (the model runs on
-ever fewer samples as the trials close in) and verified on all of them.
+channel alone.
 """
 
+import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,115 +37,169 @@ from auditor.audit.result import SuggestedScale
 __all__ = [
     "FRACTION_FROM_FULL",
     "FRACTION_FROM_TRIAL",
-    "MAX_GUESSES",
+    "GRID",
+    "K_MIN",
+    "MAX_RUNS",
     "TOLERANCE",
+    "Search",
     "candidates",
     "search_scale",
     "suggest_scale",
 ]
 
 TOLERANCE = 0.01
+#: Pipeline runs one search may take (each of overall, translational, rotational).
+MAX_RUNS = 12
+#: Grid points below k = 1: ``2 ** 9``, so bisection closes the grid in 9 runs.
+GRID = 512
+#: The grid's floor, ``(1 + TOLERANCE) ** -GRID``, about 0.0061: never run
+#: itself, the lowest scale run is one grid step above it.
+K_MIN = (1.0 + TOLERANCE) ** -GRID
 
 #: Candidates from the full-cue run, where the limiters reorder samples most.
 FRACTION_FROM_FULL = 0.25
 #: Candidates from a trial run, whose neighbours in the bracket are close in scale.
 FRACTION_FROM_TRIAL = 0.5
-#: Search rounds on candidate samples before searching on all of them.
-MAX_GUESSES = 3
 
 
-class _Memo:
-    """``worst(k)`` called at most once per k (the search revisits the bracket's ends)."""
+@dataclass(frozen=True)
+class Search:
+    """What :func:`search_scale` found.
 
-    def __init__(self, worst: Callable[[float], float], known: dict[float, float]):
-        self.worst = worst
-        self.points = dict(known)
+    Attributes
+    ----------
+    k : float or None
+        The answer: passes, and ``(1 + tolerance) k`` fails unless k = 1.
+    runs : int
+        Calls of ``worst`` it took (pipeline runs).
+    floor : bool
+        True when k is None because the lowest scale searched,
+        ``(1 + TOLERANCE) * K_MIN``, fails while the flight passes with no
+        cue (``w_zero <= 1``); False when even no cue fails.
+    """
 
-    def __call__(self, k: float) -> float:
-        if k not in self.points:
-            self.points[k] = self.worst(k)
-        return self.points[k]
+    k: float | None
+    runs: int
+    floor: bool = False
+
+
+def _grid_k(j: int, tolerance: float) -> float:
+    return 1.0 if j == 0 else (1.0 + tolerance) ** -j
+
+
+def _bisections(width: int) -> int:
+    """Halvings that bring a bracket of ``width`` grid steps down to 1."""
+    return (width - 1).bit_length()
+
+
+def _false_position(f: tuple[float, float], p: tuple[float, float], tolerance: float) -> float:
+    """Grid index (real) where the line through (k, w) at the failing end ``f``
+    and the passing end ``p`` crosses w = 1, the line drawn in k: speed-like
+    utilisations are proportional to the cue."""
+    (kf, wf), (kp, wp) = f, p
+    k = kp + (1.0 - wp) * (kf - kp) / (wf - wp) if wf > wp else 0.5 * (kf + kp)
+    return -math.log(max(k, 1e-300)) / math.log1p(tolerance)
 
 
 def search_scale(
     worst: Callable[[float], float],
     w_full: float,
-    w_zero: float,
+    w_zero: float | None,
     tolerance: float = TOLERANCE,
-    max_runs: int = 60,
-    k_full: float = 1.0,
-) -> float | None:
-    """Largest k in (0, 1] with ``worst(k) <= 1``, guided by the margin.
+    max_runs: int = MAX_RUNS,
+    grid: int = GRID,
+) -> Search:
+    """Largest k in (0, 1] with ``worst(k) <= 1``, in at most ``max_runs`` calls.
 
-    Like :func:`largest_passing_scale`, but ``worst(k)`` returns the worst
-    utilisation (not only pass/fail), so each trial k is placed where the
-    line through the bracket's ends crosses 1 (regula falsi), just below it,
-    and the next trial just above closes the bracket: a few runs instead of a
-    bisection's dozen. Safeguards keep every trial inside the bracket.
+    Each call is one pipeline run (module doc) and tells the worst
+    utilisation at k: a value <= 1 means k passes on the whole flight.
+
+    The search keeps a bracket of grid indices ``f < p`` on ``k_j = (1 +
+    tolerance) ** -j``: ``k_f`` fails (f = 0 is k = 1, failing by
+    ``w_full``) and ``k_p`` passes, or p = ``grid``, the floor, never run.
+    It ends when p = f + 1. Then, unless p is the floor, ``k_p`` passes and
+    ``k_f = (1 + tolerance) k_p`` fails: the definition, whether or not the
+    margin is monotonic (a non-monotonic margin gives some such k, not
+    necessarily the largest). Both were runs; no scale is run twice. A trial is placed by false position (the line
+    through the bracket's ends in k, at the grid point just below its
+    crossing of 1, where one more step up closes the bracket), or at the
+    bracket's middle (bisection).
+
+    **Bound.** Let ``need = ceil(log2(p - f))``, the runs bisection alone
+    would still take: cutting a bracket of width w >= 2 at its middle
+    leaves ``floor(w / 2)`` or ``ceil(w / 2)``, and ``ceil(log2(ceil(w /
+    2))) = ceil(log2(w)) - 1``. A false-position trial is placed only while
+    ``runs left - 1 >= need``: if it gains nothing, bisection still has the
+    runs it needs; and no trial makes ``need`` larger, the bracket only
+    shrinks. Otherwise the trial bisects, and ``need`` falls by one with the
+    run. So ``runs left >= need`` holds throughout if it holds at the start,
+    and the search ends (need = 0, width 1) within ``max_runs`` calls. At
+    the start need is ``log2(grid)`` = 9 with 12 runs left, or 11 after the
+    call at ``k = 0`` that an unknown ``w_zero`` costs: 3 (or 2) false
+    positions may miss outright; one that leaves at most half the bracket
+    costs no slack, one that leaves a quarter gains a run. (Bisecting
+    whenever false position fails to halve the bracket would also bound it,
+    but on this grid a good first guess near k = 0.05 leaves 307 of its 512
+    steps and would be followed by a wasted bisection.) Illinois weighting
+    keeps false position from creeping one grid step a run along a plateau
+    of w just under or over 1; when it still does, the slack runs out and
+    bisection finishes.
 
     Parameters
     ----------
     worst : callable
         ``worst(k) -> float``, the largest utilisation at scale k.
-    w_full, w_zero : float
-        ``worst(k_full)`` and the utilisation with no cue at all (k -> 0),
-        known to the caller.
+    w_full : float
+        ``worst(1)``, known to the caller.
+    w_zero : float or None
+        The utilisation with no cue (k = 0): known (the overall scale's
+        limit at home) or None (one call finds it).
     tolerance : float
-        The result k passes and ``(1 + tolerance) k`` fails, unless k = 1.
+        The grid's ratio: the result k passes and ``(1 + tolerance) k``
+        fails, unless k = 1.
     max_runs : int
-        Give up (return the best passing k found, which may be less tight)
-        after this many calls; never reached on well-behaved margins.
-    k_full : float
-        Where ``w_full`` was measured: 1, or a smaller scale already known to
-        fail (``w_full > 1``), which then bounds the search from above.
+        The bound on calls; at least ``ceil(log2(grid))`` (+ 1 when
+        ``w_zero`` is None).
+    grid : int
+        Grid points below 1; the floor is ``(1 + tolerance) ** -grid``.
 
     Returns
     -------
-    k : float or None
-        None when even k -> 0 fails (``w_zero > 1``).
+    Search
+        k None when even k = 0 fails, or (``floor``) when the lowest grid
+        scale run, ``(1 + tolerance) k_min``, fails.
     """
     if w_full <= 1.0:
-        return 1.0
+        return Search(1.0, 0)
+    runs = 0
+    if w_zero is None:
+        w_zero, runs = worst(0.0), 1
     if w_zero > 1.0:
-        return None
-    at = _Memo(worst, {0.0: w_zero, k_full: w_full})
-    points = at.points
-    lo, hi = 0.0, k_full
-    # Illinois variant of false position: when one end of the bracket has
-    # stayed put twice, its margin is halved towards 1 so the line moves.
-    weight_lo = weight_hi = 1.0
-    last = None
-    for _ in range(max_runs):
-        if lo > 0 and hi <= lo * (1 + tolerance):
-            up = lo * (1 + tolerance)
-            if up >= 1.0 or at(up) > 1.0:
-                return lo
-            lo = up  # the margin is not monotonic here: search on above it
-            hi = min(k for k, w in points.items() if k > lo and w > 1.0)
-            weight_lo = weight_hi = 1.0
-            continue
-        w_lo = 1.0 + weight_lo * (points[lo] - 1.0)
-        w_hi = 1.0 + weight_hi * (points[hi] - 1.0)
-        k_line = lo + (1.0 - w_lo) * (hi - lo) / (w_hi - w_lo) if w_hi > w_lo else 0.5 * (lo + hi)
-        if lo > 0 and k_line <= lo * (1 + tolerance):
-            k = lo * (1 + tolerance)  # the crossing is within tolerance: test the top of it
+        return Search(None, runs)
+    if max_runs - runs < _bisections(grid):
+        raise ValueError(f"max_runs {max_runs} cannot close a grid of {grid} (need {_bisections(grid) + runs})")
+    f, p = 0, grid  # p = grid: the floor, never run
+    w_f, w_p, k_p = w_full, w_zero, 0.0  # the floor's line goes through k = 0
+    # Illinois: when the same end moved twice in a row, the other end's
+    # margin (w - 1) is halved on the line, which then moves past it
+    weight_f = weight_p = 1.0
+    last = ""
+    while p - f > 1:
+        if max_runs - runs - 1 >= _bisections(p - f):
+            ends = (_grid_k(f, tolerance), 1.0 + weight_f * (w_f - 1.0)), (k_p, 1.0 + weight_p * (w_p - 1.0))
+            j = min(max(math.ceil(_false_position(*ends, tolerance)), f + 1), p - 1)
         else:
-            k = k_line * (1 - tolerance / 2)  # just below the crossing
-        # keep each trial off the bracket's ends, where false position stalls;
-        # above a passing end, one tolerance step is far enough (a step of 2%
-        # of a wide bracket would overshoot a crossing just above it)
-        span = hi - lo
-        low_step = 0.02 * span if lo == 0 else min(0.02 * span, tolerance * lo)
-        k = min(max(k, lo + low_step), hi - 0.02 * span)
-        side = "lo" if at(k) <= 1.0 else "hi"
-        if side == "lo":
-            lo, weight_lo = k, 1.0
-            weight_hi = weight_hi / 2 if last == "lo" else 1.0
+            j = (f + p) // 2
+        k = _grid_k(j, tolerance)
+        w = worst(k)
+        runs += 1
+        if w <= 1.0:
+            p, w_p, k_p, weight_p = j, w, k, 1.0
+            weight_f, last = (weight_f / 2 if last == "p" else 1.0), "p"
         else:
-            hi, weight_hi = k, 1.0
-            weight_lo = weight_lo / 2 if last == "hi" else 1.0
-        last = side
-    return lo if lo > 0 else None
+            f, w_f, weight_f = j, w, 1.0
+            weight_p, last = (weight_p / 2 if last == "f" else 1.0), "f"
+    return Search(k_p, runs) if p < grid else Search(None, runs, floor=True)
 
 
 def candidates(excess: NDArray, fraction: float) -> NDArray:
@@ -144,8 +209,9 @@ def candidates(excess: NDArray, fraction: float) -> NDArray:
     value (:class:`~auditor.audit.evaluator.Margins`). A sample whose excess
     is under ``fraction`` of the largest can become the worst one only if the
     scale changes the motion's shape a great deal, so the search runs the
-    model on the others only. Every answer is verified on all samples
-    (adding any that fail), so a wrong guess costs time, never correctness.
+    model on the others only. A trial that passes on them is run on all the
+    other samples too (:class:`_Runs`), so a wrong guess costs time, never
+    correctness.
 
     Returns
     -------
@@ -162,60 +228,49 @@ def candidates(excess: NDArray, fraction: float) -> NDArray:
 Pair = Callable[[float], tuple[float, float]]
 
 
-class _Round:
-    """One round of :func:`_largest_scale`: ``worst(k)`` on a narrowing set of samples.
+class _Runs:
+    """``worst(k)`` of one search: each call one pipeline run deciding k on the whole flight.
 
-    Each trial runs the model on ``samples``, then narrows them to those
-    that can bind near that trial's scale (:func:`candidates`), always
-    keeping ``pinned`` (samples seen to fail).
+    The cue runs over the whole flight; the model first on the candidate
+    samples. If one of them fails, so does k (the flight fails where any
+    sample does), and the value is their worst, a lower bound of the
+    flight's, which is all false position needs. If they all pass, the model
+    runs on the rest of the flight too, on the same cue, and the value is
+    the flight's worst: a wrong guess of the candidates costs model time,
+    never a run or a wrong answer. After each call the candidates are
+    narrowed to the samples that can bind near its scale
+    (:func:`candidates`), always keeping every sample seen to fail.
     """
 
-    def __init__(self, ev: Evaluator, pair: Pair, samples: NDArray, pinned: NDArray):
-        self.ev, self.pair, self.pinned = ev, pair, pinned
-        self.samples = np.union1d(samples, pinned)
+    def __init__(self, ev: Evaluator, pair: Pair, start: NDArray):
+        self.ev, self.pair = ev, pair
+        self.every = np.arange(len(ev.flight))
+        self.pinned = np.zeros(0, dtype=np.int64)
+        self.samples = np.unique(start)
 
     def __call__(self, k: float) -> float:
-        trial = self.ev.worst(*self.pair(k), samples=self.samples)
-        keep = self.samples[candidates(trial.excess, FRACTION_FROM_TRIAL)]
-        self.samples = np.union1d(keep, self.pinned)
-        return trial.worst
+        ev = self.ev
+        demand = ev.cue(*self.pair(k), record_events=False).demand
+        idx = self.samples
+        m = ev.margins(demand.rows(idx))
+        util, excess = m.utilisation, m.excess
+        if not util.max() > 1.0:
+            rest = np.setdiff1d(self.every, idx, assume_unique=True)
+            if rest.size:
+                mr = ev.margins(demand.rows(rest))
+                idx = np.concatenate([idx, rest])
+                util, excess = np.concatenate([util, mr.utilisation]), np.concatenate([excess, mr.excess])
+        self.pinned = np.union1d(self.pinned, idx[util > 1.0])
+        self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
+        return float(util.max())
 
 
-def _largest_scale(ev: Evaluator, pair: Pair, w_full: float, w_zero: float | None, start: NDArray) -> float | None:
-    """Guided search on the candidate samples, verified on all of them.
-
-    After each trial the candidates are narrowed to the samples that can
-    bind near that trial's scale (:func:`candidates`): the trials close in
-    on the crossing, so the model runs on ever fewer samples. A verification
-    that fails tells three things, all used by the next round: the scale
-    fails on the whole flight (the new top of the bracket), which samples
-    fail (never narrowed away again, so each round holds more of them), and
-    which bind there (the new candidates). After :data:`MAX_GUESSES` missed
-    rounds the search runs on every sample, which its verification cannot
-    contradict.
-    """
-    pinned = np.zeros(0, dtype=np.int64)
-    every = np.arange(len(ev.flight))
-    cand = start
-    k_top, w_top = 1.0, w_full
-    for guess in range(MAX_GUESSES + 1):
-        if guess == MAX_GUESSES:
-            cand = pinned = every
-        worst = _Memo(_Round(ev, pair, cand, pinned), {})
-        w0 = w_zero if w_zero is not None else worst(0.0)
-        k = search_scale(worst, w_top, w0, k_full=k_top)
-        if k is None or k == 1.0:
-            return k
-        trial = ev.worst(*pair(k))
-        if trial.worst <= 1.0:
-            return k
-        # The guess missed these samples: search again with them, below k,
-        # which is now known to fail on the whole flight, on the samples
-        # that bind there.
-        pinned = np.union1d(pinned, trial.failing)
-        k_top, w_top = k, trial.worst
-        cand = candidates(trial.excess, FRACTION_FROM_FULL)
-    raise AssertionError("unreachable: the last round searches every sample")
+def _search(ev: Evaluator, pair: Pair, name: str, w_full: float, w_zero: float | None, start: NDArray) -> Search:
+    """:func:`search_scale` on the pipeline from the candidates ``start``,
+    its runs counted on the evaluator's recorder as ``scale search: name``."""
+    found = search_scale(_Runs(ev, pair, start), w_full, w_zero)
+    ev.recorder.count(f"scale search: {name}", found.runs)
+    return found
 
 
 def _both(k: float) -> tuple[float, float]:
@@ -230,12 +285,17 @@ def _rotation(k: float) -> tuple[float, float]:
     return (1.0, k)
 
 
+_FLOOR = f"{(1 + TOLERANCE) * K_MIN:.2g}"
+
+
 def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None) -> SuggestedScale:
     """Overall, translational-only and rotational-only scales (see module doc).
 
     Scales are absolute: a value to pass to ``--scale``, whatever
     ``base_scale`` this run used (``main_margins``, that run's
-    :meth:`Evaluator.margins_of`, used when ``base_scale`` is 1).
+    :meth:`Evaluator.margins_of`, used when ``base_scale`` is 1; otherwise
+    one more run at full scale, counted as ``scale search: full scale``).
+    Each search takes at most :data:`MAX_RUNS` runs (:func:`search_scale`).
     """
     notes = []
     runs0 = ev.runs
@@ -252,17 +312,20 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
         w_full, excess_1 = float(main_margins.utilisation.max()), main_margins.excess
     else:
         at_1 = ev.worst(1.0, 1.0)
+        ev.recorder.count("scale search: full scale", 1)
         w_full, excess_1 = at_1.worst, at_1.excess
     cand = candidates(excess_1, FRACTION_FROM_FULL)
-    overall = _largest_scale(ev, _both, w_full, w_home, cand)
-    if overall is None:
-        notes.append("no cue scale passes")
-    trans = rot = None
-    if overall is not None and overall < 1.0:
-        trans = _largest_scale(ev, _translation, w_full, None, cand)
-        rot = _largest_scale(ev, _rotation, w_full, None, cand)
-        if trans is None:
-            notes.append("scaling the specific-force (translational and tilt) cues alone cannot pass")
-        if rot is None:
-            notes.append("scaling the body-rate (rotational) cues alone cannot pass")
-    return SuggestedScale(overall, trans, rot, ev.runs - runs0, tuple(notes))
+    overall = _search(ev, _both, "overall", w_full, w_home, cand)
+    if overall.k is None:
+        notes.append(
+            f"no cue scale passes down to {_FLOOR}, the lowest searched" if overall.floor else "no cue scale passes"
+        )
+    trans = rot = Search(None, 0)
+    if overall.k is not None and overall.k < 1.0:
+        trans = _search(ev, _translation, "translational", w_full, None, cand)
+        rot = _search(ev, _rotation, "rotational", w_full, None, cand)
+        for found, what in ((trans, "specific-force (translational and tilt)"), (rot, "body-rate (rotational)")):
+            if found.k is None:
+                down = f" (not even at {_FLOOR}, the lowest scale searched)" if found.floor else ""
+                notes.append(f"scaling the {what} cues alone cannot pass{down}")
+    return SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes))

@@ -92,7 +92,7 @@ def run(args) -> ExitStatus:
     for w in result.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
     if args.profile:
-        _print_profile(recorder.timings, time.perf_counter() - t0, result)
+        _print_profile(recorder, time.perf_counter() - t0, result)
     if args.view:  # the exit status stays the verdict's, display or not
         view.show(Path(rrd))
     return ExitStatus.PASS if result.passed else ExitStatus.FAIL
@@ -178,13 +178,17 @@ def _not_the_log(files: dict, log) -> None:
             pass
 
 
-def _print_profile(timings: dict, total: float, result) -> None:
-    """Stage times on stderr; cueing and model sum over all pipeline runs."""
+def _print_profile(recorder: Recorder, total: float, result) -> None:
+    """Stage times on stderr; cueing and model sum over all pipeline runs,
+    which are counted per scale search (each at most 12) after the times."""
     startup = time.perf_counter() - T_START - total
     runs = result.suggested_scale.evaluations + 1
     lines = [f"auditor: profile ({result.samples} samples, {runs} pipeline runs)"]
     lines.append(f"  {'start-up (imports, argument parsing)':<40}{startup:>8.3f} s")
-    for stage, dt in timings.items():
+    for stage, dt in recorder.timings.items():
         lines.append(f"  {stage:<40}{dt:>8.3f} s")
     lines.append(f"  {'total':<40}{total + startup:>8.3f} s")
+    lines.append("  pipeline runs")
+    for name, n in {"the audit": 1, **recorder.counts}.items():
+        lines.append(f"    {name:<38}{n:>8d}")
     print("\n".join(lines), file=sys.stderr)

@@ -56,12 +56,16 @@ class Recorder:
     timings : dict
         Stage -> wall time (s) summed over every :meth:`stage` block of that
         name, in the order the stages first ran.
+    counts : dict
+        Name -> tally summed over every :meth:`count` of that name (the
+        pipeline runs of each scale search), in the order first counted.
     """
 
     def __init__(self, listener: Listener | None = None, clock: Callable[[], float] = time.perf_counter):
         self.listener = listener
         self.clock = clock
         self.timings: dict[str, float] = {}
+        self.counts: dict[str, int] = {}
 
     def say(self, stage: str) -> None:
         """Announce a stage without timing it."""
@@ -83,6 +87,10 @@ class Recorder:
             yield
         finally:
             self.timings[name] = self.timings.get(name, 0.0) + self.clock() - t0
+
+    def count(self, name: str, n: int = 1) -> None:
+        """Add ``n`` to the tally ``name`` (``auditor check --profile`` prints them)."""
+        self.counts[name] = self.counts.get(name, 0) + n
 
     def step(self, done: int, total: int, counts: Mapping[str, int]) -> None:
         """A batch's progress: ``done`` of ``total`` items, with running tallies."""
