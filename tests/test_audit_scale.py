@@ -31,12 +31,15 @@ ADVERSARIAL = {
     "plateau just under 1": _plateau_under,
     "plateau just over 1": lambda k: 0.5 + 3.0 * k if k < 0.1666 else (1.0001 if k < 0.9 else 1.5),
     "step": lambda k: 0.3 if k <= 0.2 else 1.8,
+    # flat below k = 0.25, then steep: the rotational channel at full scale holds a leg near its limit
+    "hockey stick": lambda k: 0.956 + 0.05 * k + 6.0 * max(0.0, k - 0.25) ** 1.5,
     "thin failing pocket": lambda k: 2.0 if 0.30 < k < 0.302 else 2.0 * k,
     "oscillating": lambda k: 0.6 + 0.5 * k + 0.3 * math.sin(40.0 * k),
     "nearly flat": lambda k: 0.999 + 0.002 * k,
     "nearly flat over": lambda k: 0.9 if k < 0.01 else 1.0 + 1e-6 * k,
     "tiny answer": lambda k: 150.0 * k,
-    "no answer above the floor": lambda k: 1e4 * k,
+    "tinier answer": lambda k: 1e4 * k,
+    "no answer above the floor": lambda k: 1e6 * k,
 }
 
 
@@ -125,16 +128,17 @@ def test_passing_and_hopeless():
 def test_the_bound_is_the_grid_bisection():
     """The proof's arithmetic: the grid takes log2(GRID) bisections, which
     the budget covers with the no-cue run to spare; a budget that cannot is refused."""
-    assert GRID == 2**9
-    assert pytest.approx(1.01**-512) == K_MIN
-    assert MAX_RUNS >= 9 + 1
+    assert GRID == 2**10
+    assert pytest.approx(1.01**-1024) == K_MIN
+    assert MAX_RUNS >= 10 + 1
     with pytest.raises(ValueError, match="cannot close"):
-        search_scale(lambda k: 2.0 * k, 2.0, None, max_runs=9)
+        search_scale(lambda k: 2.0 * k, 2.0, None, max_runs=10)
     # with no slack at all, pure bisection still closes it in exactly log2(GRID) runs
-    worst = Counted(_plateau_under)
-    found = search_scale(worst, _plateau_under(1.0), _plateau_under(0.0), max_runs=9)
-    _holds(_plateau_under, worst.calls, found)
-    assert found.runs <= 9
+    for margin in ADVERSARIAL.values():
+        worst = Counted(margin)
+        found = search_scale(worst, margin(1.0), margin(0.0), max_runs=10)
+        _holds(margin, worst.calls, found)
+        assert found.runs <= 10
 
 
 SAMPLE = Path(__file__).parents[1] / "samples" / "flight.tlog"

@@ -16,7 +16,7 @@ runs are among those counted. Trials lie on the grid ``k_j = (1 +
 TOLERANCE) ** -j``, j = 0 .. :data:`GRID`, so that two neighbours are the
 answer and its check. The search goes no lower than the grid's floor
 :data:`K_MIN`: a flight that fails at ``(1 + TOLERANCE) K_MIN`` (about
-0.0062), the lowest scale run, is reported as having no passing scale,
+3.8e-5), the lowest scale run, is reported as having no passing scale,
 with a note saying so.
 
 :func:`suggest_scale` runs it for the audit: the overall scale, then each
@@ -50,9 +50,11 @@ __all__ = [
 TOLERANCE = 0.01
 #: Pipeline runs one search may take (each of overall, translational, rotational).
 MAX_RUNS = 12
-#: Grid points below k = 1: ``2 ** 9``, so bisection closes the grid in 9 runs.
-GRID = 512
-#: The grid's floor, ``(1 + TOLERANCE) ** -GRID``, about 0.0061: never run
+#: Grid points below k = 1: ``2 ** 10``, so bisection closes the grid in 10 runs.
+#: (A floor of 1.01 ** -512, 0.0061, was too high: an aggressive multirotor
+#: flight on the embedded platform needs 0.0056.)
+GRID = 1024
+#: The grid's floor, ``(1 + TOLERANCE) ** -GRID``, about 3.8e-5: never run
 #: itself, the lowest scale run is one grid step above it.
 K_MIN = (1.0 + TOLERANCE) ** -GRID
 
@@ -101,6 +103,15 @@ def _false_position(f: tuple[float, float], p: tuple[float, float], tolerance: f
     return -math.log(max(k, 1e-300)) / math.log1p(tolerance)
 
 
+def _shrink(w_new: float, w_old: float) -> float:
+    """Anderson-Bjorck's factor for the end that stayed while the other moved
+    from ``w_old`` to ``w_new``: by how much the moving end's margin to 1
+    shrank (a flat margin barely shrinks, so the stale end weighs less at
+    once), or a half when that is no smaller."""
+    m = 1.0 - (w_new - 1.0) / (w_old - 1.0) if w_old != 1.0 else 0.0
+    return m if m > 0.0 else 0.5
+
+
 def search_scale(
     worst: Callable[[float], float],
     w_full: float,
@@ -134,13 +145,13 @@ def search_scale(
     shrinks. Otherwise the trial bisects, and ``need`` falls by one with the
     run. So ``runs left >= need`` holds throughout if it holds at the start,
     and the search ends (need = 0, width 1) within ``max_runs`` calls. At
-    the start need is ``log2(grid)`` = 9 with 12 runs left, or 11 after the
-    call at ``k = 0`` that an unknown ``w_zero`` costs: 3 (or 2) false
+    the start need is ``log2(grid)`` = 10 with 12 runs left, or 11 after
+    the call at ``k = 0`` that an unknown ``w_zero`` costs: 2 (or 1) false
     positions may miss outright; one that leaves at most half the bracket
     costs no slack, one that leaves a quarter gains a run. (Bisecting
     whenever false position fails to halve the bracket would also bound it,
-    but on this grid a good first guess near k = 0.05 leaves 307 of its 512
-    steps and would be followed by a wasted bisection.) Illinois weighting
+    but on this grid a good first guess near k = 0.05 leaves 307 of its
+    1024 steps and would be followed by a wasted bisection.) Anderson-Bjorck weighting
     keeps false position from creeping one grid step a run along a plateau
     of w just under or over 1; when it still does, the slack runs out and
     bisection finishes.
@@ -180,8 +191,8 @@ def search_scale(
         raise ValueError(f"max_runs {max_runs} cannot close a grid of {grid} (need {_bisections(grid) + runs})")
     f, p = 0, grid  # p = grid: the floor, never run
     w_f, w_p, k_p = w_full, w_zero, 0.0  # the floor's line goes through k = 0
-    # Illinois: when the same end moved twice in a row, the other end's
-    # margin (w - 1) is halved on the line, which then moves past it
+    # Anderson-Bjorck: when the same end moved twice in a row, the other
+    # end's margin (w - 1) is scaled down on the line, which then moves past it
     weight_f = weight_p = 1.0
     last = ""
     while p - f > 1:
@@ -194,11 +205,11 @@ def search_scale(
         w = worst(k)
         runs += 1
         if w <= 1.0:
-            p, w_p, k_p, weight_p = j, w, k, 1.0
-            weight_f, last = (weight_f / 2 if last == "p" else 1.0), "p"
+            weight_f = weight_f * _shrink(w, w_p) if last == "p" else 1.0
+            p, w_p, k_p, weight_p, last = j, w, k, 1.0, "p"
         else:
-            f, w_f, weight_f = j, w, 1.0
-            weight_p, last = (weight_p / 2 if last == "f" else 1.0), "f"
+            weight_p = weight_p * _shrink(w, w_f) if last == "f" else 1.0
+            f, w_f, weight_f, last = j, w, 1.0, "f"
     return Search(k_p, runs) if p < grid else Search(None, runs, floor=True)
 
 
