@@ -131,10 +131,10 @@ def search_scale(
     It ends when p = f + 1. Then, unless p is the floor, ``k_p`` passes and
     ``k_f = (1 + tolerance) k_p`` fails: the definition, whether or not the
     margin is monotonic (a non-monotonic margin gives some such k, not
-    necessarily the largest). Both were runs; no scale is run twice. A trial is placed by false position (the line
-    through the bracket's ends in k, at the grid point just below its
-    crossing of 1, where one more step up closes the bracket), or at the
-    bracket's middle (bisection).
+    necessarily the largest). Both were runs; no scale is run twice. A
+    trial is placed by false position (the line through the bracket's ends
+    in k, at the grid point just below its crossing of 1, where one more
+    step up closes the bracket), or at the bracket's middle (bisection).
 
     **Bound.** Let ``need = ceil(log2(p - f))``, the runs bisection alone
     would still take: cutting a bracket of width w >= 2 at its middle
@@ -150,11 +150,12 @@ def search_scale(
     positions may miss outright; one that leaves at most half the bracket
     costs no slack, one that leaves a quarter gains a run. (Bisecting
     whenever false position fails to halve the bracket would also bound it,
-    but on this grid a good first guess near k = 0.05 leaves 307 of its
-    1024 steps and would be followed by a wasted bisection.) Anderson-Bjorck weighting
-    keeps false position from creeping one grid step a run along a plateau
-    of w just under or over 1; when it still does, the slack runs out and
-    bisection finishes.
+    but a good first guess just above a crossing at k = 0.05 leaves 717 of
+    the 1024 steps, and the bisection at k = 0.0014 that would follow it is
+    wasted: the next false position closes the bracket.) Anderson-Bjorck
+    weighting keeps false position from creeping one grid step a run along
+    a plateau of w just under or over 1; when it still does, the slack runs
+    out and bisection finishes.
 
     Parameters
     ----------
