@@ -133,8 +133,10 @@ def search_scale(
     margin is monotonic (a non-monotonic margin gives some such k, not
     necessarily the largest). Both were runs; no scale is run twice. A
     trial is placed by false position (the line through the bracket's ends
-    in k, at the grid point just below its crossing of 1, where one more
-    step up closes the bracket), or at the bracket's middle (bisection).
+    in k; at the grid point just below its crossing of 1, where one more
+    step up closes the bracket, or just above it after a pass, where a fail
+    closes it: a line that keeps falling short then costs one run, not one
+    a grid step), or at the bracket's middle (bisection).
 
     **Bound.** Let ``need = ceil(log2(p - f))``, the runs bisection alone
     would still take: cutting a bracket of width w >= 2 at its middle
@@ -199,7 +201,10 @@ def search_scale(
     while p - f > 1:
         if max_runs - runs - 1 >= _bisections(p - f):
             ends = (_grid_k(f, tolerance), 1.0 + weight_f * (w_f - 1.0)), (k_p, 1.0 + weight_p * (w_p - 1.0))
-            j = min(max(math.ceil(_false_position(*ends, tolerance)), f + 1), p - 1)
+            x = _false_position(*ends, tolerance)
+            # after a pass, aim just above the crossing (a fail there closes the
+            # bracket from above); otherwise just below it
+            j = min(max(math.floor(x) if last == "p" else math.ceil(x), f + 1), p - 1)
         else:
             j = (f + p) // 2
         k = _grid_k(j, tolerance)
