@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from auditor.audit.scale import GRID, K_MIN, MAX_RUNS, TOLERANCE, search_scale
+from auditor.audit.scale import CHANNEL_GRID, GRID, K_MIN, MAX_RUNS, TOLERANCE, search_scale
 
 #: Margins the old search handled in a few runs (speed-like, static part, saturating, a cliff).
 WELL_BEHAVED = {
@@ -54,7 +54,7 @@ class Counted:
         return self.margin(k)
 
 
-def _holds(margin, calls, found) -> None:
+def _holds(margin, calls, found, grid=GRID) -> None:
     """The definition, on the calls the search really made."""
     assert len(calls) == found.runs <= MAX_RUNS
     assert len(set(calls)) == len(calls)  # never the same scale twice
@@ -62,7 +62,7 @@ def _holds(margin, calls, found) -> None:
     if k is None:
         assert found.floor == (margin(0.0) <= 1.0)
         if found.floor:  # the lowest scale searched was run, and failed
-            low = (1 + TOLERANCE) * K_MIN
+            low = (1 + TOLERANCE) ** (1 - grid)
             assert any(c == pytest.approx(low, rel=1e-12) for c in calls)
             assert margin(low) > 1.0
         return
@@ -74,13 +74,14 @@ def _holds(margin, calls, found) -> None:
         assert margin((1 + TOLERANCE) * k) > 1.0
 
 
+@pytest.mark.parametrize("grid", [GRID, CHANNEL_GRID])
 @pytest.mark.parametrize("zero", ["known", "unknown"])
 @pytest.mark.parametrize("name", sorted({**WELL_BEHAVED, **ADVERSARIAL}))
-def test_search_meets_the_definition_within_the_bound(name, zero):
+def test_search_meets_the_definition_within_the_bound(name, zero, grid):
     margin = {**WELL_BEHAVED, **ADVERSARIAL}[name]
     worst = Counted(margin)
-    found = search_scale(worst, margin(1.0), margin(0.0) if zero == "known" else None)
-    _holds(margin, worst.calls, found)
+    found = search_scale(worst, margin(1.0), margin(0.0) if zero == "known" else None, grid=grid)
+    _holds(margin, worst.calls, found, grid)
     if zero == "unknown" and margin(0.0) <= 1.0:
         assert worst.calls[0] == 0.0  # the no-cue run is one of the counted runs
 
@@ -100,8 +101,9 @@ def test_straight_margins_take_two_runs(static, slope):
     assert found.runs == 2 and found.k == pytest.approx((1 - static) / slope, rel=TOLERANCE)
 
 
+@pytest.mark.parametrize("grid", [GRID, CHANNEL_GRID])
 @pytest.mark.parametrize("seed", range(40))
-def test_random_staircases_stay_within_the_bound(seed):
+def test_random_staircases_stay_within_the_bound(seed, grid):
     """Piecewise-constant margins with random levels around 1 (any shape,
     monotonic or not): the bound and the definition hold on every one."""
     rng = np.random.default_rng(seed)
@@ -113,8 +115,8 @@ def test_random_staircases_stay_within_the_bound(seed):
         return float(levels[np.searchsorted(edges, k)])
 
     worst = Counted(margin)
-    found = search_scale(worst, margin(1.0), None)
-    _holds(margin, worst.calls, found)
+    found = search_scale(worst, margin(1.0), None, grid=grid)
+    _holds(margin, worst.calls, found, grid)
 
 
 def test_passing_and_hopeless():

@@ -17,7 +17,8 @@ TOLERANCE) ** -j``, j = 0 .. :data:`GRID`, so that two neighbours are the
 answer and its check. The search goes no lower than the grid's floor
 :data:`K_MIN`: a flight that fails at ``(1 + TOLERANCE) K_MIN`` (about
 3.8e-5), the lowest scale run, is reported as having no passing scale,
-with a note saying so.
+with a note saying so; a one-channel search stops at 0.0062
+(:data:`CHANNEL_GRID`).
 
 :func:`suggest_scale` runs it for the audit: the overall scale, then each
 channel alone.
@@ -35,6 +36,7 @@ from auditor.audit.limits import worst_utilisation
 from auditor.audit.result import SuggestedScale
 
 __all__ = [
+    "CHANNEL_GRID",
     "FRACTION_FROM_FULL",
     "FRACTION_FROM_TRIAL",
     "GRID",
@@ -57,6 +59,9 @@ GRID = 1024
 #: The grid's floor, ``(1 + TOLERANCE) ** -GRID``, about 3.8e-5: never run
 #: itself, the lowest scale run is one grid step above it.
 K_MIN = (1.0 + TOLERANCE) ** -GRID
+#: The grid of a one-channel search, whose first run (at k = 0) leaves 11:
+#: ``2 ** 9`` steps, floor about 0.0061, keep two runs for false position.
+CHANNEL_GRID = 512
 
 #: Candidates from the full-cue run, where the limiters reorder samples most.
 FRACTION_FROM_FULL = 0.25
@@ -282,10 +287,12 @@ class _Runs:
         return float(util.max())
 
 
-def _search(ev: Evaluator, pair: Pair, name: str, w_full: float, w_zero: float | None, start: NDArray) -> Search:
+def _search(
+    ev: Evaluator, pair: Pair, name: str, w_full: float, w_zero: float | None, start: NDArray, grid: int = GRID
+) -> Search:
     """:func:`search_scale` on the pipeline from the candidates ``start``,
     its runs counted on the evaluator's recorder as ``scale search: name``."""
-    found = search_scale(_Runs(ev, pair, start), w_full, w_zero)
+    found = search_scale(_Runs(ev, pair, start), w_full, w_zero, grid=grid)
     ev.recorder.count(f"scale search: {name}", found.runs)
     return found
 
@@ -302,7 +309,9 @@ def _rotation(k: float) -> tuple[float, float]:
     return (1.0, k)
 
 
-_FLOOR = f"{(1 + TOLERANCE) * K_MIN:.2g}"
+def _lowest(grid: int) -> str:
+    """The lowest scale a search on ``grid`` runs, for a note."""
+    return f"{(1 + TOLERANCE) ** (1 - grid):.2g}"
 
 
 def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None) -> SuggestedScale:
@@ -335,14 +344,16 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
     overall = _search(ev, _both, "overall", w_full, w_home, cand)
     if overall.k is None:
         notes.append(
-            f"no cue scale passes down to {_FLOOR}, the lowest searched" if overall.floor else "no cue scale passes"
+            f"no cue scale passes down to {_lowest(GRID)}, the lowest searched"
+            if overall.floor
+            else "no cue scale passes"
         )
     trans = rot = Search(None, 0)
     if overall.k is not None and overall.k < 1.0:
-        trans = _search(ev, _translation, "translational", w_full, None, cand)
-        rot = _search(ev, _rotation, "rotational", w_full, None, cand)
+        trans = _search(ev, _translation, "translational", w_full, None, cand, CHANNEL_GRID)
+        rot = _search(ev, _rotation, "rotational", w_full, None, cand, CHANNEL_GRID)
         for found, what in ((trans, "specific-force (translational and tilt)"), (rot, "body-rate (rotational)")):
             if found.k is None:
-                down = f" (not even at {_FLOOR}, the lowest scale searched)" if found.floor else ""
+                down = f" (not even at {_lowest(CHANNEL_GRID)}, the lowest scale searched)" if found.floor else ""
                 notes.append(f"scaling the {what} cues alone cannot pass{down}")
     return SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes))
