@@ -94,11 +94,6 @@ def _grid_k(j: int, tolerance: float) -> float:
     return 1.0 if j == 0 else (1.0 + tolerance) ** -j
 
 
-def _bisections(width: int) -> int:
-    """Halvings that bring a bracket of ``width`` grid steps down to 1."""
-    return (width - 1).bit_length()
-
-
 def _false_position(f: tuple[float, float], p: tuple[float, float], tolerance: float) -> float:
     """Grid index (real) where the line through (k, w) at the failing end ``f``
     and the passing end ``p`` crosses w = 1, the line drawn in k: speed-like
@@ -143,26 +138,29 @@ def search_scale(
     closes it: a line that keeps falling short then costs one run, not one
     a grid step), or at the bracket's middle (bisection).
 
-    **Bound.** Let ``need = ceil(log2(p - f))``, the runs bisection alone
-    would still take: cutting a bracket of width w >= 2 at its middle
-    leaves ``floor(w / 2)`` or ``ceil(w / 2)``, and ``ceil(log2(ceil(w /
-    2))) = ceil(log2(w)) - 1``. A false-position trial is placed only while
-    ``runs left - 1 >= need``: if it gains nothing, bisection still has the
-    runs it needs; and no trial makes ``need`` larger, the bracket only
-    shrinks. Otherwise the trial bisects, and ``need`` falls by one with the
-    run. So ``runs left >= need`` holds throughout if it holds at the start,
-    and the search ends (need = 0, width 1) within ``max_runs`` calls. At
-    the start need is ``log2(grid)`` = 10 with 12 runs left, or 11 after
-    the call at ``k = 0`` that an unknown ``w_zero`` costs: 2 (or 1) false
-    positions may miss outright; one that leaves at most half the bracket
-    costs no slack, one that leaves a quarter gains a run. (Bisecting
-    whenever false position fails to halve the bracket would also bound it,
-    but a good first guess just above a crossing at k = 0.05 leaves 717 of
-    the 1024 steps, and the bisection at k = 0.0014 that would follow it is
-    wasted: the next false position closes the bracket.) Anderson-Bjorck
-    weighting keeps false position from creeping one grid step a run along
-    a plateau of w just under or over 1; when it still does, the slack runs
-    out and bisection finishes.
+    **Bound.** Let R be the runs left. Invariant: ``p - f <= 2 ** R``. It
+    holds at the start: ``grid = 2 ** 10`` with R = 12, or 11 after the
+    call at ``k = 0`` that an unknown ``w_zero`` costs (a one-channel
+    search's :data:`CHANNEL_GRID` is ``2 ** 9``). Each trial j is kept in
+    the *safe zone* ``p - 2 ** (R - 1) <= j <= f + 2 ** (R - 1)``, not
+    empty by the invariant: whichever way it goes, the bracket left, ``[f,
+    j]`` or ``[j, p]``, is at most ``2 ** (R - 1)`` wide, with R - 1 runs
+    left, so the invariant holds after it. A bracket of width >= 2 has R >=
+    1, so a run is always there, and the width falls by at least one a run:
+    the search ends (width 1) within ``max_runs`` calls, whatever ``worst``
+    returns. Where false position aims inside the zone, the trial is there;
+    else it is clamped to the zone's nearer end. With runs to spare the zone
+    is the whole bracket; with none (``p - f = 2 ** R``) it is the midpoint
+    alone, and the search is bisection. False position may so spend the
+    runs bisection would not need (2 of 12 for the overall scale, 2 of the
+    11 left after the call at k = 0 for one channel), and every run it
+    saves widens the zone again. (Bisecting whenever false position
+    fails to halve the bracket would also bound it, but a good first guess
+    just above a crossing at k = 0.05 leaves 717 of the 1024 steps, and the
+    bisection at k = 0.0014 that would follow it is wasted: the next false
+    position closes the bracket.) Anderson-Bjorck weighting keeps false
+    position from creeping one grid step a run along a plateau of w just
+    under or over 1; when it still does, the zone narrows to bisection.
 
     Parameters
     ----------
@@ -195,8 +193,8 @@ def search_scale(
         w_zero, runs = worst(0.0), 1
     if w_zero > 1.0:
         return Search(None, runs)
-    if max_runs - runs < _bisections(grid):
-        raise ValueError(f"max_runs {max_runs} cannot close a grid of {grid} (need {_bisections(grid) + runs})")
+    if grid > 1 << (max_runs - runs):  # the invariant at the start (docstring)
+        raise ValueError(f"max_runs {max_runs} cannot close a grid of {grid} (need {(grid - 1).bit_length() + runs})")
     f, p = 0, grid  # p = grid: the floor, never run
     w_f, w_p, k_p = w_full, w_zero, 0.0  # the floor's line goes through k = 0
     # Anderson-Bjorck: when the same end moved twice in a row, the other
@@ -204,14 +202,15 @@ def search_scale(
     weight_f = weight_p = 1.0
     last = ""
     while p - f > 1:
-        if max_runs - runs - 1 >= _bisections(p - f):
-            ends = (_grid_k(f, tolerance), 1.0 + weight_f * (w_f - 1.0)), (k_p, 1.0 + weight_p * (w_p - 1.0))
-            x = _false_position(*ends, tolerance)
-            # after a pass, aim just above the crossing (a fail there closes the
-            # bracket from above); otherwise just below it
-            j = min(max(math.floor(x) if last == "p" else math.ceil(x), f + 1), p - 1)
-        else:
-            j = (f + p) // 2
+        ends = (_grid_k(f, tolerance), 1.0 + weight_f * (w_f - 1.0)), (k_p, 1.0 + weight_p * (w_p - 1.0))
+        x = _false_position(*ends, tolerance)
+        # after a pass, aim just above the crossing (a fail there closes the
+        # bracket from above); otherwise just below it
+        aim = math.floor(x) if last == "p" else math.ceil(x)
+        # the safe zone: whichever way the trial goes, what is left of the
+        # bracket can still be closed by bisection in the runs then left
+        half = 1 << min(max_runs - runs - 1, 62)
+        j = min(max(aim, f + 1, p - half), p - 1, f + half)
         k = _grid_k(j, tolerance)
         w = worst(k)
         runs += 1
