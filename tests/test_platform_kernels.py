@@ -20,8 +20,8 @@ import cueing
 from auditor.core import _chunks, frames
 from auditor.core.demand import PlatformDemand, _about_point_reference, demand_about_point
 from auditor.core.errors import ShapeError
-from auditor.platform import inverse_dynamics, inverse_kinematics, load_platform
-from auditor.platform.dynamics import reference_forces
+from auditor.platform import _fast, inverse_dynamics, inverse_kinematics, load_platform
+from auditor.platform.dynamics import SINGULAR_CONDITION, _exact_condition, reference_forces
 from auditor.platform.kinematics import reference_kinematics, reference_structure_matrices, structure_matrices
 from cueing import _fast as cueing_fast
 
@@ -43,6 +43,13 @@ KIN_FIELDS = (
 @pytest.fixture(scope="module")
 def platform():
     return load_platform()
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def path(request, monkeypatch):
+    """Run the model's chunks through the compiled kernels (from one sample on) or numpy only."""
+    monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", 1 if request.param == "compiled" else sys.maxsize)
+    return request.param
 
 
 def close(kernel, reference):
@@ -70,7 +77,7 @@ def _demands(platform):
 
 
 @pytest.mark.parametrize("case", ["small", "large angles", "home at rest", "one sample", "several chunks"])
-def test_kinematics_kernel_equals_reference(platform, case):
+def test_kinematics_kernel_equals_reference(platform, case, path):
     demand = _demands(platform)[case]
     kin, ref = inverse_kinematics(platform, demand), reference_kinematics(platform, demand)
     for name in KIN_FIELDS:
@@ -83,10 +90,88 @@ def test_kinematics_kernel_equals_reference(platform, case):
 
 @pytest.mark.parametrize("model", ["paper", "exact"])
 @pytest.mark.parametrize("case", ["small", "large angles", "home at rest", "one sample", "several chunks"])
-def test_force_kernels_equal_reference(platform, case, model):
+def test_force_kernels_equal_reference(platform, case, model, path):
     demand = _demands(platform)[case]
     forces = inverse_dynamics(platform, demand, model, condition=False).force
     close(forces, reference_forces(platform, reference_kinematics(platform, demand), model))
+
+
+def _near_singular(platform, n_roll=50):
+    """Static poses at yaw = 90 deg + delta (singular at delta = 0, roll 0),
+    delta from 0.1 down to 0, each with rolls of -0.2..0.2 rad."""
+    delta = np.repeat([1e-1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8, 1e-12, 0.0], n_roll)
+    pose = np.tile(platform.home, (delta.size, 1))
+    pose[:, 5] += np.pi / 2 + delta
+    pose[:, 3] += np.tile(np.linspace(-0.2, 0.2, n_roll), delta.size // n_roll)
+    pose[::n_roll, 3] = 0.0  # the singular pose itself among them
+    return PlatformDemand.static(np.arange(delta.size) * 0.01, pose[:, :3], pose[:, 3:])
+
+
+def assert_condition_close(got, want):
+    """Condition numbers equal to 1e-12 relative where ``want`` < 450, else to
+    10 eps cond: an SVD (numpy's as well as the kernel's) finds sigma_min to
+    about eps sigma_max absolute, so the ratio itself is no more accurate
+    than that. Beyond 1e13 both are only "singular" and must agree on that."""
+    got, want = np.asarray(got), np.asarray(want)
+    assert got.shape == want.shape
+    valued = want < 1e13
+    rtol = np.maximum(1e-12, 10 * np.finfo(float).eps * want[valued])
+    assert np.all(np.abs(got[valued] - want[valued]) <= rtol * want[valued])
+    assert np.all(got[~valued] > SINGULAR_CONDITION)
+
+
+@pytest.mark.parametrize("case", ["small", "large angles", "home at rest", "one sample", "several chunks", "singular"])
+@pytest.mark.parametrize("model", ["paper", "exact"])
+def test_compiled_dynamics_equal_numpy_path(platform, case, model, monkeypatch):
+    """Forces, joint forces and condition numbers (exact and certified) of the
+    compiled kernels against the numpy path and the SVD reference."""
+    demand = _near_singular(platform) if case == "singular" else _demands(platform)[case]
+    threshold = 10 * platform.home_condition
+    runs = {}
+    for name, least in (("compiled", 1), ("numpy", sys.maxsize)):
+        monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", least)
+        runs[name] = [
+            inverse_dynamics(platform, demand, model, condition=False),
+            inverse_dynamics(platform, demand, model),
+            inverse_dynamics(platform, demand, model, certify_below=threshold),
+        ]
+    A, _ = structure_matrices(platform, runs["numpy"][0].kinematics)
+    svd = _exact_condition(A)
+    # Two solvers agree to about eps cond relative: 1e-12 where cond < 450
+    # (every pose but the near-singular ones), else per sample to 10 eps cond.
+    well = svd < 450
+    for got, want in zip(runs["compiled"], runs["numpy"]):
+        finite = np.isfinite(want.force)
+        np.testing.assert_array_equal(np.isfinite(got.force), finite)
+        close(got.force[well & finite.all(axis=1)], want.force[well & finite.all(axis=1)])
+        close(got.joint_force[well & finite.all(axis=1)], want.joint_force[well & finite.all(axis=1)])
+        ill = ~well & finite.all(axis=1)
+        scale = np.abs(want.force[ill]).max(axis=1, keepdims=True)
+        assert np.all(np.abs(got.force[ill] - want.force[ill]) <= 10 * np.finfo(float).eps * svd[ill, None] * scale)
+        if want.condition is not None:
+            assert_condition_close(got.condition, want.condition)
+    assert_condition_close(runs["compiled"][1].condition, svd)
+    # certified: exact wherever the bound does not prove the pose below the threshold
+    cert = runs["compiled"][2].condition
+    assert np.all(cert >= runs["compiled"][1].condition * (1 - 1e-12))
+    exact_there = cert > threshold
+    assert_condition_close(cert[exact_there], svd[exact_there])
+
+
+@pytest.mark.parametrize("log_cond", [0, 2, 4, 6, 8, 10, 12, 14, 16, 18])
+def test_compiled_condition_equals_svd(log_cond):
+    """The Jacobi SVD on matrices of prescribed singular values, well
+    conditioned to numerically singular, and exactly singular ones."""
+    rng = np.random.default_rng(log_cond)
+    U, V = (np.linalg.qr(rng.normal(size=(300, 6, 6)))[0] for _ in range(2))
+    sv = np.logspace(0, -log_cond, 6) * rng.uniform(0.01, 100, (300, 1))
+    A = np.einsum("nij,nj,nkj->nik", U, sv, V)
+    A[-1, :, 2] = 0.0  # exactly singular
+    A[-2] = np.outer(rng.normal(size=6), rng.normal(size=6))  # rank one
+    jit = _fast.compiled(_fast.COMPILED_MIN_SAMPLES)
+    got = _fast.compiled_condition(jit, A)
+    assert_condition_close(got, _exact_condition(A))
+    assert got[-1] == np.inf or got[-1] > 1e15
 
 
 @pytest.mark.parametrize("case", ["small", "large angles", "one sample", "several chunks"])

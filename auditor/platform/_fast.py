@@ -13,10 +13,15 @@ All of the model's speed machinery is here, and only here:
 Each kernel has a plain numpy reference of the same equations in the public
 module (:func:`auditor.platform.kinematics.reference_kinematics`,
 :func:`auditor.platform.dynamics.reference_forces`), written to be read
-against the paper; the tests hold the kernels to them. Compiled kernels can
-replace this module; the references stay.
+against the paper; the tests hold the kernels to them.
+
+From :data:`COMPILED_MIN_SAMPLES` samples per chunk the arithmetic runs in
+the compiled kernels of :mod:`auditor.platform._compiled` (numba), loaded on
+first use; smaller calls (the home pose, one sample) keep the numpy path
+here and never import numba.
 """
 
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -26,6 +31,22 @@ from auditor.core import frames
 from auditor.core._chunks import COMPONENT_MAJOR, map_chunks
 
 __all__ = ["COMPONENT_MAJOR", "map_chunks"]
+
+#: Chunks of at least this many samples use the compiled kernels. Below it
+#: the numpy path is as fast as it needs to be, and a process that only
+#: evaluates a few poses never pays numba's import (~0.7 s) or compilation.
+COMPILED_MIN_SAMPLES = 64
+
+
+def compiled(n: int) -> ModuleType | None:
+    """The compiled kernels' module if a chunk of ``n`` samples should use them, else None."""
+    if n < COMPILED_MIN_SAMPLES:
+        return None
+    # Imported here, on the first large chunk: importing numba costs ~0.7 s.
+    from auditor.platform import _compiled
+
+    return _compiled
+
 
 #: A 3-vector as its components: arrays that broadcast together, or floats for a constant vector.
 Vec = tuple[Any, Any, Any]
@@ -63,6 +84,33 @@ def dot(a: Vec, b: Vec) -> NDArray:
 def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) -> dict[str, NDArray]:
     """The fields of :class:`~auditor.platform.kinematics.LegKinematics` for one
     chunk of a demand (arrays (n, 3)); vectors (n, 6, 3) component-major."""
+    n = np.shape(rpy)[0]
+    jit = compiled(n)
+    if jit is None:
+        return _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base)
+    L, Ld, Ldd = (np.empty((n, 6)) for _ in range(3))
+    s, w, al, rho = (np.empty((3, n, 6)) for _ in range(4))
+    R = np.empty((n, 3, 3))
+    om_p, al_p = np.empty((n, 3)), np.empty((n, 3))
+    inputs = (np.ascontiguousarray(x, dtype=float) for x in (rpy, rpy_rate, rpy_acc, p_base, v_base, a_base))
+    jit.kinematics(*inputs, platform.platform_joints, platform.base_joints, L, Ld, Ldd, s, w, al, rho, R, om_p, al_p)
+    return {
+        "length": L,
+        "speed": Ld,
+        "acceleration": Ldd,
+        "axis": np.moveaxis(s, 0, -1),
+        "omega_leg": np.moveaxis(w, 0, -1),
+        "alpha_leg": np.moveaxis(al, 0, -1),
+        "rho_base": np.moveaxis(rho, 0, -1),
+        "R_platform2base": R,
+        "omega_platform": om_p,
+        "alpha_platform": al_p,
+        "a_base": np.asarray(a_base),
+    }
+
+
+def _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) -> dict[str, NDArray]:
+    """:func:`kinematics` in numpy, on component arrays."""
     trig = frames.EulerTrig(rpy)
     R = frames.matrices_from_rpy(trig)
     omega_p = frames.body_rates_from_euler_rates(trig, rpy_rate)
@@ -179,3 +227,61 @@ def platform_wrench(platform, kin, mass: float) -> tuple[NDArray, NDArray]:
     both = np.matmul(kin.R_platform2base, np.stack([*acc_p, *mom_p], axis=-1).reshape(-1, 2, 3).transpose(0, 2, 1))
     a_cg = kin.a_base + both[:, :, 0]
     return mass * (a_cg - platform.g_base), both[:, :, 1]
+
+
+# --- Eq 15 solved and conditioned, compiled -------------------------------------------
+
+#: ``mode`` of :func:`auditor.platform._compiled.dynamics`
+CONDITION_NONE, CONDITION_EXACT, CONDITION_CERTIFIED = 0, 1, 2
+
+
+def compiled_dynamics(
+    jit: ModuleType, platform, kin, exact: bool, mode: int, limits: tuple[float, float]
+) -> tuple[NDArray, NDArray, NDArray | None]:
+    """Forces (n, 6), joint forces (n, 6, 3) component-major and condition
+    numbers (n,) or None of one chunk, by the compiled kernel (see
+    :func:`auditor.platform._compiled.dynamics` for ``mode`` and ``limits``:
+    the certification threshold, and the condition number above which
+    forces are NaN)."""
+    act, pay = platform.actuator, platform.payload
+    n = kin.length.shape[0]
+    A0 = np.ascontiguousarray(platform.home_structure)
+    V0 = np.linalg.svd(A0)[2].T  # right singular vectors at home: Jacobi starts nearly converged
+    sv0 = np.array(platform.home_singular_values)
+    actuator = np.array([act.m1, act.m2, act.l2, act.d1, act.I1c, act.I2c, platform.gravity, float(exact)])
+    payload = np.array([pay.mass, *np.asarray(pay.cg, dtype=float)])
+
+    def legs(v: NDArray) -> NDArray:
+        return np.ascontiguousarray(np.moveaxis(v, -1, 0), dtype=float)
+
+    def rows(x: NDArray) -> NDArray:
+        return np.ascontiguousarray(x, dtype=float)
+
+    F_a, F_j = np.empty((n, 6)), np.empty((3, n, 6))
+    cond = np.empty(n)
+    jit.dynamics(
+        *(rows(x) for x in (kin.length, kin.speed, kin.acceleration)),
+        *(legs(v) for v in (kin.axis, kin.omega_leg, kin.alpha_leg, kin.rho_base)),
+        *(rows(x) for x in (kin.R_platform2base, kin.omega_platform, kin.alpha_platform, kin.a_base)),
+        actuator,
+        payload,
+        rows(pay.inertia),
+        rows(platform.g_base),
+        A0,
+        V0,
+        sv0,
+        mode,
+        np.array(limits, dtype=float),
+        F_a,
+        F_j,
+        cond,
+    )
+    return F_a, np.moveaxis(F_j, 0, -1), None if mode == CONDITION_NONE else cond
+
+
+def compiled_condition(jit: ModuleType, A: NDArray) -> NDArray:
+    """2-norm condition numbers of the matrices ``A`` (n, 6, 6) by the compiled
+    one-sided Jacobi SVD (from the identity basis); ``inf`` if singular."""
+    out = np.empty(A.shape[0])
+    jit.condition_numbers(np.ascontiguousarray(A, dtype=float), np.eye(6), out)
+    return out

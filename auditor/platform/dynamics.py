@@ -213,7 +213,19 @@ def _slice(kin: LegKinematics, sl: slice) -> LegKinematics:
 
 
 def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition) -> ActuatorLoads:
-    """:func:`inverse_dynamics` on one chunk."""
+    """:func:`inverse_dynamics` on one chunk: compiled from
+    :data:`~auditor.platform._fast.COMPILED_MIN_SAMPLES` samples, else numpy."""
+    jit = _fast.compiled(kin.length.shape[0])
+    if jit is not None:
+        if not condition.wanted:
+            mode = _fast.CONDITION_NONE
+        else:
+            mode = _fast.CONDITION_EXACT if condition.threshold is None else _fast.CONDITION_CERTIFIED
+        limit = SINGULAR_CONDITION if condition.threshold is None else min(condition.threshold, SINGULAR_CONDITION)
+        F_a, joint_force, cond = _fast.compiled_dynamics(
+            jit, platform, kin, model == "exact", mode, (limit, SINGULAR_CONDITION)
+        )
+        return ActuatorLoads(F_a, joint_force, cond, model, kin)
     k, F_T = leg_reactions(platform, kin, model)
     A, u = structure_matrices(platform, kin)
     force_need, moment_need = platform_wrench(platform, kin)
