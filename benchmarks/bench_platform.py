@@ -73,6 +73,8 @@ def main():
     demand, _ = random_motion(np.random.default_rng(0), np.linspace(0, n / 100, n), pf.home, 0.05, 0.3, 5)
 
     compiled_min = getattr(_fast, "COMPILED_MIN_SAMPLES", None)
+    if compiled_min is not None:
+        _fast.COMPILED_AFTER_SAMPLES = 0  # the kernels from the first chunk
     t0 = time.perf_counter()
     inverse_dynamics(pf, demand.rows(slice(0, 4096)), certify_below=10.0 * pf.home_condition)
     warm = time.perf_counter() - t0

@@ -20,6 +20,7 @@ import cueing
 from auditor.core import _chunks, frames
 from auditor.core.demand import PlatformDemand, _about_point_reference, demand_about_point
 from auditor.core.errors import ShapeError
+from auditor.platform import _compiled as _compiled_kernels
 from auditor.platform import _fast, inverse_dynamics, inverse_kinematics, load_platform
 from auditor.platform.dynamics import SINGULAR_CONDITION, _exact_condition, reference_forces
 from auditor.platform.kinematics import reference_kinematics, reference_structure_matrices, structure_matrices
@@ -48,7 +49,9 @@ def platform():
 @pytest.fixture(params=["compiled", "numpy"])
 def path(request, monkeypatch):
     """Run the model's chunks through the compiled kernels (from one sample on) or numpy only."""
-    monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", 1 if request.param == "compiled" else sys.maxsize)
+    compiled = request.param == "compiled"
+    monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", 1 if compiled else sys.maxsize)
+    monkeypatch.setattr(_fast, "COMPILED_AFTER_SAMPLES", 0)
     return request.param
 
 
@@ -128,6 +131,7 @@ def test_compiled_dynamics_equal_numpy_path(platform, case, model, monkeypatch):
     demand = _near_singular(platform) if case == "singular" else _demands(platform)[case]
     threshold = 10 * platform.home_condition
     runs = {}
+    monkeypatch.setattr(_fast, "COMPILED_AFTER_SAMPLES", 0)
     for name, least in (("compiled", 1), ("numpy", sys.maxsize)):
         monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", least)
         runs[name] = [
@@ -168,7 +172,7 @@ def test_compiled_condition_equals_svd(log_cond):
     A = np.einsum("nij,nj,nkj->nik", U, sv, V)
     A[-1, :, 2] = 0.0  # exactly singular
     A[-2] = np.outer(rng.normal(size=6), rng.normal(size=6))  # rank one
-    jit = _fast.compiled(_fast.COMPILED_MIN_SAMPLES)
+    jit = _compiled_kernels
     got = _fast.compiled_condition(jit, A)
     assert_condition_close(got, _exact_condition(A))
     assert got[-1] == np.inf or got[-1] > 1e15
@@ -258,3 +262,18 @@ def test_cueing_does_not_load_the_model_or_use_its_chunking():
     # its pointwise chunks are its own (cueing._fast), not the model's map_chunks
     for path in Path(cueing.__file__).parent.glob("*.py"):
         assert "_chunks" not in path.read_text(), path.name
+
+
+def test_small_work_never_loads_numba():
+    """A process that evaluates a few poses, or a short flight, keeps the numpy
+    path and never imports numba; a long one switches to the kernels."""
+    code = (
+        "import sys, numpy as np; from auditor.platform import load_platform, inverse_dynamics, PlatformDemand, _fast;"
+        " pf = load_platform(); inverse_dynamics(pf, pf.home_demand);"
+        " d = PlatformDemand.static(np.arange(50_000) * 0.01, pf.home[:3], pf.home[3:]);"
+        " inverse_dynamics(pf, d, certify_below=100.0); before = 'numba' in sys.modules;"
+        " [inverse_dynamics(pf, d) for _ in range(4)]; print(before, 'numba' in sys.modules)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["False", "True"]

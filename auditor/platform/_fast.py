@@ -15,10 +15,11 @@ module (:func:`auditor.platform.kinematics.reference_kinematics`,
 :func:`auditor.platform.dynamics.reference_forces`), written to be read
 against the paper; the tests hold the kernels to them.
 
-From :data:`COMPILED_MIN_SAMPLES` samples per chunk the arithmetic runs in
-the compiled kernels of :mod:`auditor.platform._compiled` (numba), loaded on
-first use; smaller calls (the home pose, one sample) keep the numpy path
-here and never import numba.
+Chunks of :data:`COMPILED_MIN_SAMPLES` samples or more, once the process
+has evaluated :data:`COMPILED_AFTER_SAMPLES`, run in the compiled kernels of
+:mod:`auditor.platform._compiled` (numba), loaded then; before that, and for
+small calls (the home pose, one sample), the numpy path here runs and numba
+is never imported.
 """
 
 from types import ModuleType
@@ -32,17 +33,27 @@ from auditor.core._chunks import COMPONENT_MAJOR, map_chunks
 
 __all__ = ["COMPONENT_MAJOR", "map_chunks"]
 
-#: Chunks of at least this many samples use the compiled kernels. Below it
-#: the numpy path is as fast as it needs to be, and a process that only
-#: evaluates a few poses never pays numba's import (~0.7 s) or compilation.
+#: Chunks of at least this many samples may use the compiled kernels.
 COMPILED_MIN_SAMPLES = 64
+
+#: ... once the model has evaluated this many samples in the process. Loading
+#: the kernels costs ~1 s (numba's import and the cached machine code; a
+#: first compilation ~20 s, once per install), the numpy path ~0.3-0.5 s per
+#: 100,000 samples: a short flight never loads them, a long one loads them
+#: during its first pipeline run. Both paths give the same numbers to
+#: round-off (the tests hold them to 1e-12 relative).
+COMPILED_AFTER_SAMPLES = 200_000
+
+_evaluated = 0  # samples the model has evaluated in this process (approximate under threads)
 
 
 def compiled(n: int) -> ModuleType | None:
     """The compiled kernels' module if a chunk of ``n`` samples should use them, else None."""
-    if n < COMPILED_MIN_SAMPLES:
+    global _evaluated
+    _evaluated += n
+    if n < COMPILED_MIN_SAMPLES or _evaluated <= COMPILED_AFTER_SAMPLES:
         return None
-    # Imported here, on the first large chunk: importing numba costs ~0.7 s.
+    # Imported here, on first use: importing numba costs ~0.7 s.
     from auditor.platform import _compiled
 
     return _compiled

@@ -213,8 +213,8 @@ def _slice(kin: LegKinematics, sl: slice) -> LegKinematics:
 
 
 def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition) -> ActuatorLoads:
-    """:func:`inverse_dynamics` on one chunk: compiled from
-    :data:`~auditor.platform._fast.COMPILED_MIN_SAMPLES` samples, else numpy."""
+    """:func:`inverse_dynamics` on one chunk: compiled or numpy (see
+    :func:`auditor.platform._fast.compiled`)."""
     jit = _fast.compiled(kin.length.shape[0])
     if jit is not None:
         if not condition.wanted:
