@@ -272,7 +272,7 @@ def test_small_work_never_loads_numba():
         " pf = load_platform(); inverse_dynamics(pf, pf.home_demand);"
         " d = PlatformDemand.static(np.arange(50_000) * 0.01, pf.home[:3], pf.home[3:]);"
         " inverse_dynamics(pf, d, certify_below=100.0); before = 'numba' in sys.modules;"
-        " [inverse_dynamics(pf, d) for _ in range(4)]; print(before, 'numba' in sys.modules)"
+        " [inverse_dynamics(pf, d) for _ in range(20)]; print(before, 'numba' in sys.modules)"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr

@@ -39,10 +39,11 @@ COMPILED_MIN_SAMPLES = 64
 #: ... once the model has evaluated this many samples in the process. Loading
 #: the kernels costs ~1 s (numba's import and the cached machine code; a
 #: first compilation ~20 s, once per install), the numpy path ~0.3-0.5 s per
-#: 100,000 samples: a short flight never loads them, a long one loads them
-#: during its first pipeline run. Both paths give the same numbers to
-#: round-off (the tests hold them to 1e-12 relative).
-COMPILED_AFTER_SAMPLES = 200_000
+#: 100,000 samples: a short flight never loads them (numba also adds ~60-90
+#: MB of RSS), a long one loads them within its first pipeline runs. Both
+#: paths give the same numbers to round-off (the tests hold them to 1e-12
+#: relative).
+COMPILED_AFTER_SAMPLES = 1_000_000
 
 _evaluated = 0  # samples the model has evaluated in this process (approximate under threads)
 
