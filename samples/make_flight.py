@@ -121,6 +121,31 @@ def flight_states(duration_s):
     t = np.arange(reps * t1.shape[0]) * DT_MODEL
     v = np.tile(v1, (reps, 1))
     yaw = np.concatenate([yaw1 + k * (yaw1[-1] - yaw1[0]) for k in range(reps)])
+    t, rpy, omega, f_body, p, v = multirotor_states(t, v, yaw)
+    keep = t <= duration_s
+    return t[keep], rpy[keep], omega[keep], f_body[keep], p[keep], v[keep]
+
+
+def multirotor_states(t, v, yaw):
+    """Attitude, rates and specific force of a multirotor flying velocity ``v`` with heading ``yaw``.
+
+    The thrust axis (body -z) points along the specific force minus the
+    rotor drag ``-DRAG v``; the heading sets the rotation about it.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        s, uniform with step :data:`DT_MODEL`.
+    v : ndarray, shape (n, 3)
+        Velocity, m/s, NED.
+    yaw : ndarray, shape (n,)
+        Heading, rad (unwrapped).
+
+    Returns
+    -------
+    t, rpy, omega_body, f_body, p_ned, v_ned
+        As :func:`flight_states` returns them.
+    """
     a = np.gradient(v, DT_MODEL, axis=0)
     p = np.cumsum(v, axis=0) * DT_MODEL
     f_ned = a - np.array([0.0, 0.0, G])
@@ -138,8 +163,7 @@ def flight_states(duration_s):
     omega = body_rates_from_euler_rates(rpy, np.gradient(rpy, DT_MODEL, axis=0))
     f_body = np.einsum("nji,nj->ni", R, f_ned)
     rpy[:, 2] = (rpy[:, 2] + np.pi) % (2 * np.pi) - np.pi
-    keep = t <= duration_s
-    return t[keep], rpy[keep], omega[keep], f_body[keep], p[keep], v[keep]
+    return t, rpy, omega, f_body, p, v
 
 
 def _at(t_model, x, t):
@@ -265,7 +289,15 @@ def _housekeeping(rec):
 
 def build_records(duration_s=FLIGHT_S, hour=False, seed=3):
     """All records of the log as (receive stamp in us, frame bytes), in stamp order."""
-    t, rpy, omega, f_body, p, v = flight_states(duration_s)
+    return records_of_states(*flight_states(duration_s), hour=hour, seed=seed)
+
+
+def records_of_states(t, rpy, omega, f_body, p, v, hour=False, seed=3):
+    """The log's records of any flight's states (as :func:`flight_states` returns them), in stamp order.
+
+    Other flight shapes (``benchmarks/corpus.py``) use this to write their
+    states with the same streams, rates, noise and quantisation.
+    """
     rec = _Records(mavlink, np.random.default_rng(seed), t[-1])
     _attitude(rec, t, rpy, omega)
     _imus(rec, t, f_body, omega, hour)
