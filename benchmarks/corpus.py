@@ -13,7 +13,8 @@ module was written with (default platform and cueing); the hour flights
 repeat the same patterns.
 
 ``sample``
-    The project's own benchmark flight (``make_flight.py --hour``): the
+    The project's own benchmark flight (``make_flight.py --hour``, the
+    other log benchmarks' ``/tmp/auditor_hour.tlog`` for one hour): the
     two-minute sample manoeuvres (take-off, 10 m/s cruise, S-turns, a hard
     stop, jinks, a pirouette) repeated. Worst utilisation 20.9 (speed),
     suggested scale 0.043; the search takes 5 runs on it; tilt-rate events on
@@ -92,6 +93,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _common  # noqa: E402
 
 from auditor.audit import limits as lim  # noqa: E402
 from auditor.audit.evaluator import Evaluator  # noqa: E402
@@ -289,6 +293,8 @@ def flight_path(name, minutes=60.0):
                     out.write(log.read_bytes())
             os.replace(tmp, path)
         return path
+    if name == "sample" and minutes == 60:
+        return _common.ensure_hour_log()  # the other log benchmarks' one-hour flight, the same bytes
     tag = f"{minutes:g}min"
     path = CACHE / f"{name}_{tag}_v{VERSION}.tlog"
     if path.exists():
