@@ -20,7 +20,10 @@ process (so imports count):
   (``suggested_scale``);
 - ``rrd``: the same with ``--rrd F`` and no profile;
 - ``nosuggest``: ``check --json F --no-suggest``;
-- ``export``: ``auditor export LOG --out F.csv``.
+- ``export``: ``auditor export LOG --out F.csv``;
+- ``floor`` (only with ``--command floor``): a process that only imports
+  scipy.signal (which the cueing needs) and reads the log into a flight
+  series, no audit: auditor's own floor.
 
 Each row gives the flight's samples, the runs of the search, the wall time,
 the ratio ``pymavlink time / auditor time`` (how many times faster than
@@ -68,7 +71,10 @@ PEAK = (
 
 #: command -> target ratio (pymavlink time / auditor time), issue 15's Targets table
 TARGETS = {"check": 10.0, "rrd": 5.0, "nosuggest": 20.0, "export": 30.0}
+#: Not run unless asked: auditor's own floor, what any audit must do before its first cue.
+FLOOR = "import sys, scipy.signal; from auditor.logs import read_flight; read_flight(sys.argv[1])"
 LABELS = {
+    "floor": "floor: scipy.signal + read",
     "check": "check --json (with search)",
     "rrd": "check --json --rrd",
     "nosuggest": "check --json --no-suggest",
@@ -169,7 +175,10 @@ def command_line(command, log, tmp):
 def measure(tree, flight, log, command, mav, repeat):
     """Run one command of one tree on one flight."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "auditor", *command_line(command, log, tmp)]
+        if command == "floor":
+            cmd = [sys.executable, "-c", FLOOR, str(log)]
+        else:
+            cmd = [sys.executable, "-m", "auditor", *command_line(command, log, tmp)]
         run = timed(cmd, env=tree_env(tree), repeat=repeat)
         json_f = Path(tmp) / "r.json"
         report = json.loads(json_f.read_text()) if json_f.exists() else None
@@ -219,7 +228,7 @@ def summary(rows, trees, commands):
     for tree in trees:
         for command in commands:
             mine = [r for r in rows if r.tree == str(tree) and r.command == command]
-            if not mine:
+            if not mine or command not in TARGETS:
                 continue
             worst = min(mine, key=lambda r: r.ratio)
             worst_cpu = min(mine, key=lambda r: r.cpu_ratio)
@@ -240,7 +249,12 @@ def _label(tree, trees):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flight", action="append", choices=corpus.FLIGHTS, help="only these flights (repeatable)")
-    ap.add_argument("--command", action="append", choices=tuple(TARGETS), help="only these commands (repeatable)")
+    ap.add_argument(
+        "--command",
+        action="append",
+        choices=tuple(LABELS),
+        help="only these commands (repeatable; floor: only if asked)",
+    )
     ap.add_argument("--minutes", type=float, default=60.0, help="length of each generated flight (default 60)")
     ap.add_argument("--hours", type=int, default=1, help="concatenate each flight N times (default 1)")
     ap.add_argument("--tree", action="append", type=Path, help="run this clone's CLI (repeatable; default: this one)")
