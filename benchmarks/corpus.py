@@ -43,7 +43,7 @@ repeat the same patterns.
     3 deg/s tilt-rate limiter takes longer than the half period to follow:
     the ``tilt_rate`` events cover 90% of the samples. Worst utilisation
     12.7, suggested scale 0.15 (translational alone 0.11). The search takes
-    16 runs.
+    16 runs (14 on the one-hour flight).
 ``rotation``
     The rotational cue alone nearly binds: each minute, a vehicle hovering in
     place yaws back and forth for half a minute (two frequencies, up to about
@@ -59,7 +59,8 @@ repeat the same patterns.
     0.9986 at k = 0, 0.1, 0.2; not even monotonic) before crossing at
     k = 0.28: the case that took the old search about 60 runs on another
     flight, and 32 runs on this one (``--characterise`` prints
-    ``worst(k, 1)``). No tilt-rate or tilt-angle events.
+    ``worst(k, 1)``; on the one-hour flight the search took 41 runs). No
+    tilt-rate or tilt-angle events.
 ``real``
     The shared real tlogs (``../shared/logs/*.tlog`` beside the clone, when
     present), concatenated into one long flight: a tlog is a plain stream of
