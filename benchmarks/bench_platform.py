@@ -74,7 +74,8 @@ def main():
 
     compiled_min = getattr(_fast, "COMPILED_MIN_SAMPLES", None)
     if compiled_min is not None:
-        _fast.COMPILED_AFTER_SAMPLES = 0  # the kernels from the first chunk
+        choose = _fast.compiled
+        _fast.compiled = lambda n, wanted: choose(n, True)  # every call as if compiled=True
     t0 = time.perf_counter()
     inverse_dynamics(pf, demand.rows(slice(0, 4096)), certify_below=10.0 * pf.home_condition)
     warm = time.perf_counter() - t0

@@ -51,8 +51,15 @@ def path(request, monkeypatch):
     """Run the model's chunks through the compiled kernels (from one sample on) or numpy only."""
     compiled = request.param == "compiled"
     monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", 1 if compiled else sys.maxsize)
-    monkeypatch.setattr(_fast, "COMPILED_AFTER_SAMPLES", 0)
+    _force_compiled(monkeypatch)
     return request.param
+
+
+def _force_compiled(monkeypatch):
+    """Every model call as if its caller asked for the compiled kernels (``compiled=True``); chunks
+    below ``COMPILED_MIN_SAMPLES`` still take the numpy path."""
+    choose = _fast.compiled
+    monkeypatch.setattr(_fast, "compiled", lambda n, wanted: choose(n, True))
 
 
 def close(kernel, reference):
@@ -131,7 +138,7 @@ def test_compiled_dynamics_equal_numpy_path(platform, case, model, monkeypatch):
     demand = _near_singular(platform) if case == "singular" else _demands(platform)[case]
     threshold = 10 * platform.home_condition
     runs = {}
-    monkeypatch.setattr(_fast, "COMPILED_AFTER_SAMPLES", 0)
+    _force_compiled(monkeypatch)
     for name, least in (("compiled", 1), ("numpy", sys.maxsize)):
         monkeypatch.setattr(_fast, "COMPILED_MIN_SAMPLES", least)
         runs[name] = [
@@ -264,15 +271,16 @@ def test_cueing_does_not_load_the_model_or_use_its_chunking():
         assert "_chunks" not in path.read_text(), path.name
 
 
-def test_small_work_never_loads_numba():
-    """A process that evaluates a few poses, or a short flight, keeps the numpy
-    path and never imports numba; a long one switches to the kernels."""
+def test_numba_loads_only_when_asked_for():
+    """However much the model evaluates, numba is not imported until a caller
+    asks for the compiled kernels: the path is the call's choice, not the
+    process's history, so an input gives the same numbers in every process."""
     code = (
-        "import sys, numpy as np; from auditor.platform import load_platform, inverse_dynamics, PlatformDemand, _fast;"
+        "import sys, numpy as np; from auditor.platform import load_platform, inverse_dynamics, PlatformDemand;"
         " pf = load_platform(); inverse_dynamics(pf, pf.home_demand);"
         " d = PlatformDemand.static(np.arange(50_000) * 0.01, pf.home[:3], pf.home[3:]);"
-        " inverse_dynamics(pf, d, certify_below=100.0); before = 'numba' in sys.modules;"
-        " [inverse_dynamics(pf, d) for _ in range(20)]; print(before, 'numba' in sys.modules)"
+        " [inverse_dynamics(pf, d, certify_below=100.0) for _ in range(30)]; before = 'numba' in sys.modules;"
+        " inverse_dynamics(pf, d, compiled=True); print(before, 'numba' in sys.modules)"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr

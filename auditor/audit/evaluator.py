@@ -13,6 +13,7 @@ from auditor.core.limits import Limit, utilisations
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform, inverse_dynamics
+from auditor.platform._fast import COMPILED_FROM_SAMPLES
 from cueing import CueingParams, CueResult, washout
 
 #: The recorder stages an evaluator times (summed over every run).
@@ -87,6 +88,9 @@ class Evaluator:
         #: pipeline runs (cues of the whole flight) so far
         self.runs = 0
         self._passing: tuple[tuple[float, float], PlatformDemand] | None = None  # last passing subset trial
+        #: the model in compiled kernels: on long flights, where they repay loading them (the same numbers to
+        #: round-off; decided by the flight alone, so an input gives the same report in every process)
+        self.compiled = len(flight) >= COMPILED_FROM_SAMPLES
         #: the checked values at home, with no motion (n = 1)
         self.home_values = lim.checked_values(platform, inverse_dynamics(platform, platform.home_demand, model))
         self._home_util = {k: limits[k].utilisation(float(np.max(v))) for k, v in self.home_values.items()}
@@ -117,7 +121,7 @@ class Evaluator:
         pf, model = self.platform, self.model
 
         def chunk(sl: slice) -> dict:
-            loads = inverse_dynamics(pf, demand.rows(sl), model, condition=True)
+            loads = inverse_dynamics(pf, demand.rows(sl), model, condition=True, compiled=self.compiled)
             values = lim.checked_values(pf, loads)
             if not legs:
                 return {"values": values}
@@ -136,7 +140,7 @@ class Evaluator:
         threshold = limits["singularity"].value
 
         def chunk(sl: slice) -> dict:
-            loads = inverse_dynamics(pf, demand.rows(sl), model, certify_below=threshold)
+            loads = inverse_dynamics(pf, demand.rows(sl), model, certify_below=threshold, compiled=self.compiled)
             m = self.margins_of(utilisations(lim.checked_values(pf, loads), limits).items())
             return {"utilisation": m.utilisation, "excess": m.excess}
 

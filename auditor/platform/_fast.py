@@ -15,11 +15,14 @@ module (:func:`auditor.platform.kinematics.reference_kinematics`,
 :func:`auditor.platform.dynamics.reference_forces`), written to be read
 against the paper; the tests hold the kernels to them.
 
-Chunks of :data:`COMPILED_MIN_SAMPLES` samples or more, once the process
-has evaluated :data:`COMPILED_AFTER_SAMPLES`, run in the compiled kernels of
-:mod:`auditor.platform._compiled` (numba), loaded then; before that, and for
-small calls (the home pose, one sample), the numpy path here runs and numba
-is never imported.
+A caller that asks for them (``compiled=True`` on
+:func:`~auditor.platform.inverse_dynamics`; the audit does for flights of
+:data:`COMPILED_FROM_SAMPLES` samples or more) runs chunks of
+:data:`COMPILED_MIN_SAMPLES` samples or more in the compiled kernels of
+:mod:`auditor.platform._compiled` (numba), loaded then. Otherwise the numpy
+path here runs and numba is never imported. The choice depends only on the
+call, never on what the process ran before, so an input gives the same
+numbers in every process.
 """
 
 from types import ModuleType
@@ -36,23 +39,20 @@ __all__ = ["COMPONENT_MAJOR", "map_chunks"]
 #: Chunks of at least this many samples may use the compiled kernels.
 COMPILED_MIN_SAMPLES = 64
 
-#: ... once the model has evaluated this many samples in the process. Loading
-#: the kernels costs ~1 s (numba's import and the cached machine code; a
-#: first compilation ~20 s, once per install), the numpy path ~0.3-0.5 s per
-#: 100,000 samples: a short flight never loads them (numba also adds ~60-90
-#: MB of RSS), a long one loads them within its first pipeline runs. Both
-#: paths give the same numbers to round-off (the tests hold them to 1e-12
-#: relative).
-COMPILED_AFTER_SAMPLES = 1_000_000
-
-_evaluated = 0  # samples the model has evaluated in this process (approximate under threads)
+#: Flights of at least this many samples (50 min at 50 Hz) are audited with
+#: the compiled kernels. Loading them costs ~1 s (numba's import and the
+#: cached machine code; a first compilation ~20 s, once per install), the
+#: numpy path ~0.3-0.5 s per 100,000 samples and pipeline run: a short flight
+#: never loads them (numba also adds ~60-90 MB of RSS), a long one repays
+#: them. Both paths give the same numbers to round-off (the tests hold them
+#: to 1e-12 relative).
+COMPILED_FROM_SAMPLES = 150_000
 
 
-def compiled(n: int) -> ModuleType | None:
-    """The compiled kernels' module if a chunk of ``n`` samples should use them, else None."""
-    global _evaluated
-    _evaluated += n
-    if n < COMPILED_MIN_SAMPLES or _evaluated <= COMPILED_AFTER_SAMPLES:
+def compiled(n: int, wanted: bool) -> ModuleType | None:
+    """The compiled kernels' module if a chunk of ``n`` samples should use them (``wanted`` by the caller
+    and the chunk not tiny), else None."""
+    if not wanted or n < COMPILED_MIN_SAMPLES:
         return None
     # Imported here, on first use: importing numba costs ~0.7 s.
     from auditor.platform import _compiled
@@ -93,11 +93,12 @@ def dot(a: Vec, b: Vec) -> NDArray:
 # --- inverse kinematics, Eqs 1-10 ---------------------------------------------------
 
 
-def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) -> dict[str, NDArray]:
+def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base, compiled_: bool = False) -> dict[str, NDArray]:
     """The fields of :class:`~auditor.platform.kinematics.LegKinematics` for one
-    chunk of a demand (arrays (n, 3)); vectors (n, 6, 3) component-major."""
+    chunk of a demand (arrays (n, 3)); vectors (n, 6, 3) component-major;
+    ``compiled_``: in the compiled kernel (see :func:`compiled`)."""
     n = np.shape(rpy)[0]
-    jit = compiled(n)
+    jit = compiled(n, compiled_)
     if jit is None:
         return _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base)
     L, Ld, Ldd = (np.empty((n, 6)) for _ in range(3))

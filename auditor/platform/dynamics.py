@@ -139,6 +139,7 @@ def inverse_dynamics(
     *,
     condition: bool = True,
     certify_below: float | None = None,
+    compiled: bool = False,
 ) -> ActuatorLoads:
     """Actuator forces for a demand (Eq 15), per sample.
 
@@ -161,6 +162,11 @@ def inverse_dynamics(
         threshold, and an upper bound elsewhere: pass/fail against the
         threshold is the same as with exact numbers, at a fraction of the
         cost.
+    compiled : bool
+        Run the compiled (numba) kernels rather than numpy, chunks of 64
+        samples or more: the same numbers to round-off (tests hold them to
+        1e-12 relative), faster on long demands, ~1 s to load the first time
+        in a process. The audit asks for them on long flights only.
 
     Returns
     -------
@@ -180,9 +186,13 @@ def inverse_dynamics(
     cond = _Condition(condition, certify_below, home)
     if isinstance(demand, LegKinematics):
         kin = demand
-        return _fast.map_chunks(lambda sl: _dynamics(platform, _slice(kin, sl), model, cond), kin.length.shape[0])
+        return _fast.map_chunks(
+            lambda sl: _dynamics(platform, _slice(kin, sl), model, cond, compiled), kin.length.shape[0]
+        )
     d = demand
-    return _fast.map_chunks(lambda sl: _dynamics(platform, _kin._chunk(platform, d.rows(sl)), model, cond), len(d))
+    return _fast.map_chunks(
+        lambda sl: _dynamics(platform, _kin._chunk(platform, d.rows(sl), compiled), model, cond, compiled), len(d)
+    )
 
 
 @dataclass(frozen=True)
@@ -212,10 +222,10 @@ def _slice(kin: LegKinematics, sl: slice) -> LegKinematics:
     return LegKinematics(**{f.name: getattr(kin, f.name)[sl] for f in dataclasses.fields(kin)})
 
 
-def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition) -> ActuatorLoads:
+def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition, compiled: bool = False) -> ActuatorLoads:
     """:func:`inverse_dynamics` on one chunk: compiled or numpy (see
     :func:`auditor.platform._fast.compiled`)."""
-    jit = _fast.compiled(kin.length.shape[0])
+    jit = _fast.compiled(kin.length.shape[0], compiled)
     if jit is not None:
         if not condition.wanted:
             mode = _fast.CONDITION_NONE

@@ -66,7 +66,7 @@ class LegKinematics:
     a_base: NDArray
 
 
-def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
+def inverse_kinematics(platform, demand: PlatformDemand, *, compiled: bool = False) -> LegKinematics:
     """Leg lengths, rates and angular motion for a pose trajectory.
 
     Parameters
@@ -75,6 +75,10 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
         Joints ``base_joints`` (6, 3) in B and ``platform_joints`` (6, 3) in P.
     demand : PlatformDemand
         Pose of P in B and its first and second derivatives, n samples.
+    compiled : bool
+        Run the compiled (numba) kernels rather than numpy: the same numbers
+        to round-off, faster on long demands, ~1 s to load the first time in
+        a process (:mod:`auditor.platform._fast`).
 
     Returns
     -------
@@ -89,12 +93,14 @@ def inverse_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     >>> kin.length.shape
     (1, 6)
     """
-    return _fast.map_chunks(lambda sl: _chunk(platform, demand.rows(sl)), len(demand))
+    return _fast.map_chunks(lambda sl: _chunk(platform, demand.rows(sl), compiled), len(demand))
 
 
-def _chunk(platform, d: PlatformDemand) -> LegKinematics:
+def _chunk(platform, d: PlatformDemand, compiled: bool = False) -> LegKinematics:
     """:func:`inverse_kinematics` on one chunk (the kernel is :func:`auditor.platform._fast.kinematics`)."""
-    return LegKinematics(**_fast.kinematics(platform, d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base))
+    return LegKinematics(
+        **_fast.kinematics(platform, d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base, compiled)
+    )
 
 
 def reference_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
