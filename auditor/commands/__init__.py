@@ -9,8 +9,8 @@ imports at its top every command pays, ``auditor --help`` included (about
 of it). Imports stay inside ``run`` only for what adds measurably to that,
 each marked "lazy" (``python -X importtime``, on top of the model, on a
 shared 2-core VM): the log readers (``auditor.logs``, +0.2 s), pandas
-(``auditor.platform.trajio``, +1.1 s), the cueing (``cueing``, numba
-linear algebra; it no longer imports scipy.signal, which cost +4 s) and
+(``auditor.platform.trajio``, +1.1 s), the cueing (``cueing``: numba for its kernels, +0.5 s;
+it no longer imports scipy.signal, which cost +4 s) and
 rerun (``reports.recording``, +2.8 s).
 """
 
