@@ -108,12 +108,12 @@ class Row:
     notes: list[str] = field(default_factory=list)
 
 
-def timed(cmd, env=None, repeat=1):
+def timed(cmd, env=None, repeat=1, cwd=None):
     """The fastest of ``repeat`` runs of a child process: wall time (s), peak RSS (MB), stderr, exit code."""
     best = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        p = subprocess.run([sys.executable, "-c", PEAK, *cmd], capture_output=True, text=True, env=env)
+        p = subprocess.run([sys.executable, "-c", PEAK, *cmd], capture_output=True, text=True, env=env, cwd=cwd)
         dt = time.perf_counter() - t0
         lines = p.stderr.strip().splitlines()
         last = lines[-1].split() if lines else []
@@ -179,7 +179,9 @@ def measure(tree, flight, log, command, mav, repeat):
             cmd = [sys.executable, "-c", FLOOR, str(log)]
         else:
             cmd = [sys.executable, "-m", "auditor", *command_line(command, log, tmp)]
-        run = timed(cmd, env=tree_env(tree), repeat=repeat)
+        # from the temporary folder: `python -m` puts the working folder first on sys.path, ahead of
+        # PYTHONPATH, so run from inside a clone it would run that clone, whatever --tree says
+        run = timed(cmd, env=tree_env(tree), repeat=repeat, cwd=tmp)
         json_f = Path(tmp) / "r.json"
         report = json.loads(json_f.read_text()) if json_f.exists() else None
     notes = []
@@ -266,7 +268,9 @@ def main(argv=None):
     logs, skipped = flight_logs(args.flight or corpus.FLIGHTS, args.minutes, args.hours)
     for tree in trees:
         warm = timed(
-            [sys.executable, "-m", "auditor", "check", str(ROOT / "samples" / "flight.tlog"), "-q"], tree_env(tree)
+            [sys.executable, "-m", "auditor", "check", str(ROOT / "samples" / "flight.tlog"), "-q"],
+            tree_env(tree),
+            cwd=tempfile.gettempdir(),
         )
         print(f"{_label(tree, trees)}: {tree} (warm-up check of samples/flight.tlog: {warm.seconds:.1f} s)")
     for note in skipped:
