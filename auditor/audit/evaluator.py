@@ -87,7 +87,6 @@ class Evaluator:
         self.recorder = recorder
         #: pipeline runs (cues of the whole flight) so far
         self.runs = 0
-        self._passing: tuple[tuple[float, float], PlatformDemand] | None = None  # last passing subset trial
         #: the model in compiled kernels: on long flights, where they repay loading them (the same numbers to
         #: round-off; decided by the flight alone, so an input gives the same report in every process)
         self.compiled = len(flight) >= COMPILED_FROM_SAMPLES
@@ -166,21 +165,7 @@ class Evaluator:
         cue = self.cue(k_translation, k_rotation)
         return cue, self.series(cue.demand, legs)
 
-    def worst(self, k_translation: float, k_rotation: float, samples: NDArray | None = None) -> Trial:
-        """The :class:`Trial` at these scales on ``samples`` (indices; None: all)."""
-        key = (k_translation, k_rotation)
-        if self._passing is not None and self._passing[0] == key:
-            full = self._passing[1]
-        else:
-            full = self.cue(k_translation, k_rotation, record_events=False).demand
-        demand = full if samples is None else full.rows(samples)
-        m = self.margins(demand)
-        w = float(m.utilisation.max())
-        failing = np.flatnonzero(m.utilisation > 1.0)
-        if samples is not None:
-            failing = np.asarray(samples)[failing]
-            if w <= 1.0:
-                # the search's new passing end: its verification on every
-                # sample comes next (or after a failing trial) and reuses this cue
-                self._passing = (key, full)
-        return Trial(w, failing, m.excess)
+    def worst(self, k_translation: float, k_rotation: float) -> Trial:
+        """The :class:`Trial` at these scales, on every sample (one pipeline run)."""
+        m = self.margins(self.cue(k_translation, k_rotation, record_events=False).demand)
+        return Trial(float(m.utilisation.max()), np.flatnonzero(m.utilisation > 1.0), m.excess)

@@ -107,17 +107,23 @@ def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base, compile
     om_p, al_p = np.empty((n, 3)), np.empty((n, 3))
     inputs = (np.ascontiguousarray(x, dtype=float) for x in (rpy, rpy_rate, rpy_acc, p_base, v_base, a_base))
     jit.kinematics(*inputs, platform.platform_joints, platform.base_joints, L, Ld, Ldd, s, w, al, rho, R, om_p, al_p)
+    return _kinematics_fields(L, Ld, Ldd, s, w, al, rho, R, om_p, al_p, a_base)
+
+
+def _kinematics_fields(L, L_dot, L_ddot, s_buf, w_buf, al_buf, rho_buf, R, omega_p, alpha_p, a_base) -> dict:
+    """:class:`~auditor.platform.kinematics.LegKinematics`'s fields from either path's outputs; the
+    (3, n, 6) buffers are returned as (n, 6, 3) component-major views."""
     return {
         "length": L,
-        "speed": Ld,
-        "acceleration": Ldd,
-        "axis": np.moveaxis(s, 0, -1),
-        "omega_leg": np.moveaxis(w, 0, -1),
-        "alpha_leg": np.moveaxis(al, 0, -1),
-        "rho_base": np.moveaxis(rho, 0, -1),
+        "speed": L_dot,
+        "acceleration": L_ddot,
+        "axis": np.moveaxis(s_buf, 0, -1),
+        "omega_leg": np.moveaxis(w_buf, 0, -1),
+        "alpha_leg": np.moveaxis(al_buf, 0, -1),
+        "rho_base": np.moveaxis(rho_buf, 0, -1),
         "R_platform2base": R,
-        "omega_platform": om_p,
-        "alpha_platform": al_p,
+        "omega_platform": omega_p,
+        "alpha_platform": alpha_p,
         "a_base": np.asarray(a_base),
     }
 
@@ -163,19 +169,7 @@ def _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) 
     for k in range(3):
         np.multiply(s_ddq[k] - 2.0 * L_dot * w[k], inv_L, out=al_buf[k])
 
-    return {
-        "length": L,
-        "speed": L_dot,
-        "acceleration": L_ddot,
-        "axis": np.moveaxis(s_buf, 0, -1),
-        "omega_leg": np.moveaxis(w_buf, 0, -1),
-        "alpha_leg": np.moveaxis(al_buf, 0, -1),
-        "rho_base": np.moveaxis(rho_buf, 0, -1),
-        "R_platform2base": R,
-        "omega_platform": omega_p,
-        "alpha_platform": alpha_p,
-        "a_base": np.asarray(a_base),
-    }
+    return _kinematics_fields(L, L_dot, L_ddot, s_buf, w_buf, al_buf, rho_buf, R, omega_p, alpha_p, a_base)
 
 
 def structure_matrices(cg: NDArray, kin) -> tuple[NDArray, NDArray]:
