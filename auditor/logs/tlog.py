@@ -127,6 +127,67 @@ class TlogFrames:
     def __len__(self) -> int:
         return self.start.shape[0]
 
+    @property
+    def size(self) -> int:
+        """The file's size, bytes."""
+        return self.data.shape[0]
+
+    def stats(self) -> "ScanStats":
+        """What the walk counted, without the frames."""
+        keys, counts = np.unique(self.sysid.astype(np.int64) * 256 + self.compid, return_counts=True)
+        return ScanStats(
+            name=self.name,
+            size=self.size,
+            frames=len(self),
+            sources=dict(zip(keys.tolist(), counts.tolist())),
+            **{f: getattr(self, f) for f in _COUNTS},
+        )
+
+
+#: The counts a walk keeps beside its frames (:class:`TlogFrames`, :class:`ScanStats`).
+_COUNTS = (
+    "skipped_bytes",
+    "skipped_regions",
+    "bad_crc",
+    "unknown_frames",
+    "unknown_ids",
+    "chained",
+    "unchecked_candidates",
+)
+
+
+@dataclass(frozen=True)
+class ScanStats:
+    """What a walk over a tlog counted (the counts of :class:`TlogFrames`), with no frame kept.
+
+    Attributes
+    ----------
+    name : str
+    size : int
+        The file's size, bytes.
+    frames : int
+        Accepted frames (``len()``).
+    sources : dict
+        ``256 * system + component`` -> accepted frames it sent.
+    skipped_bytes, skipped_regions, bad_crc, unknown_frames, unknown_ids, chained, unchecked_candidates
+        As in :class:`TlogFrames`.
+    """
+
+    name: str
+    size: int
+    frames: int
+    sources: dict
+    skipped_bytes: int = 0
+    skipped_regions: int = 0
+    bad_crc: int = 0
+    unknown_frames: int = 0
+    unknown_ids: dict = field(default_factory=dict)
+    chained: int = 0
+    unchecked_candidates: int = 0
+
+    def __len__(self) -> int:
+        return self.frames
+
 
 def _u8(a):
     return a.astype(np.int64)
@@ -322,7 +383,49 @@ def scan_tlog(
     else:
         pad = np.zeros(size + 16, dtype=np.uint8)  # header reads may run past the end
         pad[:size] = data
-    fast = _fast_module(size, compiled)
+    sc = _scan(pad, size, _fast_module(size, compiled))
+    part = _owned(sc, pad, 0, size, 0)
+    return TlogFrames(
+        name=name,
+        data=data,
+        start=part.start,
+        msgid=part.msgid,
+        plen=part.plen,
+        hdr=part.hdr,
+        version=part.version,
+        signed=part.signed,
+        seq=part.seq,
+        sysid=part.sysid,
+        compid=part.compid,
+        stamp_us=part.stamp_us,
+        skipped_bytes=size - part.covered,
+        skipped_regions=part.regions,
+        bad_crc=part.bad_crc,
+        unknown_frames=part.unknown_frames,
+        unknown_ids=part.unknown_ids,
+        chained=part.chained,
+        unchecked_candidates=part.unchecked,
+    )
+
+
+@dataclass(frozen=True)
+class _Scan:
+    """What the walk found in a buffer, with positions (window offsets), so that
+    the part of it a window owns can be taken (:func:`_owned`)."""
+
+    v: _Headers  # the accepted frames
+    unk_at: NDArray[np.int64]  # frames of unknown ids placed as records
+    unk_id: NDArray[np.int64]
+    bad_at: NDArray[np.int64]  # frames of known ids at a record's place whose CRC failed
+    unchecked_lo: NDArray[np.int64]  # each scan block's first byte and its unchecked candidates
+    unchecked_n: NDArray[np.int64]
+    rec_s: NDArray[np.int64]  # every record (accepted or unknown): stamp start, frame end, sorted
+    rec_e: NDArray[np.int64]
+    rec_chained: NDArray[np.bool_]
+
+
+def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None) -> _Scan:
+    """The walk over ``pad[:size]`` (steps 1 to 3 of the module doc)."""
     blocks = [(lo, min(lo + BLOCK_BYTES, size)) for lo in range(0, size, BLOCK_BYTES)]
     if len(blocks) > 1 and (os.cpu_count() or 1) > 1:
         with ThreadPoolExecutor(2) as pool:  # numpy and the kernels (nogil) release the GIL
@@ -330,7 +433,9 @@ def scan_tlog(
     else:
         found = [_scan_block(pad, size, b[0], b[1], fast) for b in blocks]
     v = _headers(pad, np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64), size, fast)
-    unchecked = sum(f[1] for f in found)
+    unchecked_lo = np.array([b[0] for b in blocks], dtype=np.int64)
+    unchecked_n = np.array([f[1] for f in found], dtype=np.int64)
+    del found
     vs, ve = v.at, v.at + v.total
     if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
         keep = _resolve_overlaps(vs, ve)
@@ -350,55 +455,94 @@ def scan_tlog(
     j = np.minimum(np.searchsorted(vs, ue + STAMP_LEN), max(vs.shape[0] - 1, 0))
     placed = ~h.known & h.fits & (((vs.shape[0] > 0) & (vs[j] == ue + STAMP_LEN)) | (ue == size))
     unk = np.flatnonzero(placed)
-    ids_u, counts = np.unique(h.msgid[unk], return_counts=True)
-    unknown_ids = {int(i): int(c) for i, c in zip(ids_u, counts)}
     k = np.flatnonzero(h.known & h.fits)
-    bad_crc = int(np.count_nonzero(~_crc_ok(pad, h, k))) if k.shape[0] else 0
+    bad_at = nxt[k[~_crc_ok(pad, h, k)]] if k.shape[0] else np.zeros(0, np.int64)
 
-    # bytes covered by records (stamp + frame); the rest was skipped
+    # records (stamp + frame), and whether each is chained to a neighbour (or
+    # to the file's start or end): chance CRC matches in garbage almost never are
     rec_s, rec_e = vs - STAMP_LEN, ve
     if unk.shape[0]:
         rec_s = np.concatenate((rec_s, nxt[unk] - STAMP_LEN))
         rec_e = np.concatenate((rec_e, ue[unk]))
         o = np.argsort(rec_s, kind="stable")
         rec_s, rec_e = rec_s[o], rec_e[o]
-    covered, regions = coverage(rec_s, rec_e, size)
-
-    # records chained to a neighbour (or to the file's start or end): chance
-    # CRC matches in garbage almost never are
-    chained = 0
+    chained = np.zeros(rec_s.shape, dtype=bool)
     if rec_s.shape[0]:
         after_prev = np.concatenate(([rec_s[0] == 0], rec_s[1:] == rec_e[:-1]))
         before_next = np.concatenate((rec_e[:-1] == rec_s[1:], [rec_e[-1] == size]))
-        chained = int(np.count_nonzero(after_prev | before_next))
+        chained = after_prev | before_next
+    return _Scan(v, nxt[unk], h.msgid[unk], bad_at, unchecked_lo, unchecked_n, rec_s, rec_e, chained)
 
-    h = v
-    s = vs
+
+@dataclass(frozen=True)
+class _Part:
+    """The accepted frames and counts of one owned byte range ``[lo, hi)`` of a scan."""
+
+    start: NDArray[np.int64]  # window offsets plus the caller's ``base``
+    msgid: NDArray[np.int64]
+    plen: NDArray[np.int64]
+    hdr: NDArray[np.int64]
+    total: NDArray[np.int64]
+    version: NDArray[np.uint8]
+    signed: NDArray[np.bool_]
+    seq: NDArray[np.uint8]
+    sysid: NDArray[np.uint8]
+    compid: NDArray[np.uint8]
+    stamp_us: NDArray[np.uint64]
+    covered: int  # bytes of [lo, hi) inside records
+    regions: int  # maximal runs of bytes of [lo, hi) outside every record
+    gap_at_lo: bool  # a run of skipped bytes begins at lo (continuing one before it)
+    gap_at_hi: bool  # ... ends at hi
+    bad_crc: int
+    unknown_frames: int
+    unknown_ids: dict
+    chained: int
+    unchecked: int
+
+
+def _owned(sc: _Scan, pad: NDArray[np.uint8], lo: int, hi: int, base: int) -> _Part:
+    """The part of a scan a window owns: records whose stamp begins in ``[lo, hi)``
+    (window offsets), their bytes counted within ``[lo, hi)``; offsets in the
+    result are moved by ``base`` (the window's offset in the file)."""
+    v = sc.v
+    own = ((v.at - STAMP_LEN) >= lo) & ((v.at - STAMP_LEN) < hi)
+    v = _Headers(*(getattr(v, n)[own] for n in _Headers.__dataclass_fields__))
+    s = v.at
     stamp = (
         sliding_window_view(pad, STAMP_LEN)[s - STAMP_LEN].copy().view(">u8")[:, 0].astype(np.uint64)
         if s.shape[0]
         else np.zeros(0, np.uint64)
     )
-    return TlogFrames(
-        name=name,
-        data=data,
-        start=s,
-        msgid=h.msgid,
-        plen=h.plen,
-        hdr=h.hdr,
-        version=np.where(h.is2, 2, 1).astype(np.uint8),
-        signed=h.signed,
-        seq=pad[np.where(h.is2, s + 4, s + 2)],
-        sysid=pad[np.where(h.is2, s + 5, s + 3)],
-        compid=pad[np.where(h.is2, s + 6, s + 4)],
+    unk = (sc.unk_at - STAMP_LEN >= lo) & (sc.unk_at - STAMP_LEN < hi)
+    ids_u, counts = np.unique(sc.unk_id[unk], return_counts=True)
+    bad = np.count_nonzero((sc.bad_at - STAMP_LEN >= lo) & (sc.bad_at - STAMP_LEN < hi))
+    recs = (sc.rec_s >= lo) & (sc.rec_s < hi)
+    # the records' bytes inside [lo, hi): clip those that reach across either end
+    touch = (sc.rec_e > lo) & (sc.rec_s < hi)
+    cs, ce = np.clip(sc.rec_s[touch], lo, hi) - lo, np.clip(sc.rec_e[touch], lo, hi) - lo
+    covered, regions = coverage(cs, ce, hi - lo)
+    blocks = (sc.unchecked_lo >= lo) & (sc.unchecked_lo < hi)
+    return _Part(
+        start=s + base,
+        msgid=v.msgid,
+        plen=v.plen,
+        hdr=v.hdr,
+        total=v.total,
+        version=np.where(v.is2, 2, 1).astype(np.uint8),
+        signed=v.signed,
+        seq=pad[np.where(v.is2, s + 4, s + 2)],
+        sysid=pad[np.where(v.is2, s + 5, s + 3)],
+        compid=pad[np.where(v.is2, s + 6, s + 4)],
         stamp_us=stamp,
-        skipped_bytes=size - covered,
-        skipped_regions=regions,
-        bad_crc=bad_crc,
-        unknown_frames=int(unk.shape[0]),
-        unknown_ids=unknown_ids,
-        chained=chained,
-        unchecked_candidates=unchecked,
+        covered=covered,
+        regions=regions,
+        gap_at_lo=hi > lo and (cs.shape[0] == 0 or cs[0] > 0),
+        gap_at_hi=hi > lo and (ce.shape[0] == 0 or ce[-1] < hi - lo),
+        bad_crc=int(bad),
+        unknown_frames=int(np.count_nonzero(unk)),
+        unknown_ids={int(i): int(c) for i, c in zip(ids_u, counts)},
+        chained=int(np.count_nonzero(sc.rec_chained[recs])),
+        unchecked=int(sc.unchecked_n[blocks].sum()),
     )
 
 
@@ -532,3 +676,122 @@ def read_tlog_frames(path, *, compiled: bool | None = None) -> TlogFrames:
         raise LogFormatError(f"{p.name}: empty file")
     buf[size:] = 0
     return scan_tlog(buf[:size], p.name, padded=buf, compiled=compiled)
+
+
+#: The columns of some message types: name -> field -> values (plus ``_stamp_us``, ``_sysid``, ``_compid``).
+Columns = dict[str, dict[str, NDArray]]
+
+#: A file larger than this is read in windows by :func:`read_tlog_columns`:
+#: its bytes and frames are never in memory all at once.
+WINDOW_BYTES = 32 << 20
+
+#: Bytes read either side of a window, so that every record the window owns
+#: is walked with its neighbours (one scan block: the blocks' CRC budgets then
+#: fall where they fall on the whole file).
+MARGIN_BYTES = BLOCK_BYTES
+
+
+def decode_fields(frames: TlogFrames, name: str, fields: tuple[str, ...]) -> dict[str, NDArray]:
+    """:func:`decode` of every frame of ``name``, only ``fields`` and the stamp and source columns kept."""
+    cols = decode(frames, name)
+    return {f: cols[f] for f in (*fields, "_stamp_us", "_sysid", "_compid")}
+
+
+def read_tlog_columns(
+    path, fields: dict[str, tuple[str, ...]], *, compiled: bool | None = None, window: int | None = None
+) -> tuple[ScanStats, Columns]:
+    """The walk's counts and the columns ``fields`` asks for, of every source.
+
+    The same as :func:`read_tlog_frames` then :func:`decode_fields` of each
+    message, with memory that follows the columns asked for rather than the
+    file: a file over twice ``window`` bytes is read ``window`` bytes at a
+    time, each window walked with :data:`MARGIN_BYTES` of its neighbours on
+    either side and owning the records whose stamp begins in it. A record's
+    acceptance depends on its neighbours only (the frames it overlaps, the
+    records it chains to), so the result is the whole-file walk's unless a
+    run of mutually overlapping CRC-valid frames spans more than the margin,
+    a MiB (tests compare the two on damaged files with small windows).
+
+    Parameters
+    ----------
+    path : str or Path
+    fields : dict
+        Message name -> the fields to keep.
+    compiled : bool, optional
+        As in :func:`scan_tlog` (by default decided by the file's size).
+    window : int, optional
+        Bytes per window, a multiple of :data:`BLOCK_BYTES`; default :data:`WINDOW_BYTES`.
+
+    Raises
+    ------
+    LogFormatError
+        If the file is empty or not a regular file.
+    """
+    window = WINDOW_BYTES if window is None else window
+    if window % BLOCK_BYTES:
+        raise ValueError(f"window must be a multiple of {BLOCK_BYTES} bytes, got {window}")
+    p = Path(path)
+    with open(p, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        require_regular(p, st)
+        if st.st_size <= 2 * window:
+            frames = read_tlog_frames(p, compiled=compiled)
+            return frames.stats(), {n: decode_fields(frames, n, f) for n, f in fields.items()}
+        return _read_windows(fh, p.name, st.st_size, fields, compiled, window)
+
+
+def _read_windows(
+    fh, name: str, size: int, fields: dict, compiled: bool | None, window: int
+) -> tuple[ScanStats, Columns]:
+    """:func:`read_tlog_columns` of a large file, window by window."""
+    fast = _fast_module(size, compiled)
+    buf = np.empty(window + 2 * MARGIN_BYTES + 16, dtype=np.uint8)
+    parts: dict[str, list[dict[str, NDArray]]] = {n: [] for n in fields}
+    sources = np.zeros(1 << 16, dtype=np.int64)
+    counts: dict[str, int] = dict.fromkeys([c for c in _COUNTS if c != "unknown_ids"], 0)
+    unknown_ids: dict[int, int] = {}
+    frames = covered = 0
+    gap_before = False
+    for lo in range(0, size, window):
+        hi = min(lo + window, size)
+        base, end = max(lo - MARGIN_BYTES, 0), min(hi + MARGIN_BYTES, size)
+        fh.seek(base)
+        n = fh.readinto(buf[: end - base].data)
+        if n < hi - base:  # the file shrank while read: walk what is there
+            hi = end = base + n
+        buf[n : n + 16] = 0
+        pad = buf[: n + 16]
+        part = _owned(_scan(pad, n, fast), pad, lo - base, hi - base, 0)
+        wf = TlogFrames(
+            name, pad[:n], part.start, part.msgid, part.plen, part.hdr, part.version, part.signed,
+            part.seq, part.sysid, part.compid, part.stamp_us,
+        )  # fmt: skip
+        for msg, f in fields.items():
+            parts[msg].append(decode_fields(wf, msg, f))
+        sources += np.bincount(part.sysid.astype(np.int64) * 256 + part.compid, minlength=1 << 16)
+        frames += len(wf)
+        covered += part.covered
+        # a run of skipped bytes across the windows' border is one region
+        counts["skipped_regions"] += part.regions - int(gap_before and part.gap_at_lo)
+        gap_before = part.gap_at_hi
+        for k in ("bad_crc", "unknown_frames", "chained"):
+            counts[k] += getattr(part, k)
+        counts["unchecked_candidates"] += part.unchecked
+        for i, c in part.unknown_ids.items():
+            unknown_ids[i] = unknown_ids.get(i, 0) + c
+        del wf, part
+        if hi >= size or n < end - base:  # the end of the file (or of what is left of it)
+            size = hi
+            break
+    counts["skipped_bytes"] = size - covered
+    keys = np.flatnonzero(sources)
+    stats = ScanStats(
+        name=name,
+        size=size,
+        frames=frames,
+        sources=dict(zip(keys.tolist(), sources[keys].tolist())),
+        unknown_ids=unknown_ids,
+        **counts,
+    )
+    cols = {m: {f: np.concatenate([c[f] for c in ps]) for f in ps[0]} for m, ps in parts.items()}
+    return stats, cols

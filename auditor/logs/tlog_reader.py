@@ -1,20 +1,18 @@
 """read_flight for MAVLink telemetry logs (.tlog)."""
 
-from pathlib import Path
-
 from auditor.core.errors import LogFormatError
 from auditor.core.series import FlightSeries
 from auditor.logs.streams import assemble_series
-from auditor.logs.tlog import TlogFrames, read_tlog_frames
-from auditor.logs.tlog_series import choose_vehicle, tlog_streams
+from auditor.logs.tlog import ScanStats, TlogFrames, read_tlog_columns, read_tlog_frames
+from auditor.logs.tlog_series import FIELDS, choose_source, source_streams
 
 
-def damage_warnings(frames: TlogFrames) -> list[str]:
+def damage_warnings(frames: TlogFrames | ScanStats) -> list[str]:
     """What the walk skipped, in words (empty for a clean log)."""
     out = []
     if frames.skipped_bytes:
         out.append(
-            f"skipped {frames.skipped_bytes} of {frames.data.shape[0]} bytes in {frames.skipped_regions} place(s) "
+            f"skipped {frames.skipped_bytes} of {frames.size} bytes in {frames.skipped_regions} place(s) "
             f"that hold no valid MAVLink record ({frames.bad_crc} frame(s) failed their CRC); "
             f"{len(frames)} valid frames were read"
         )
@@ -32,18 +30,24 @@ def damage_warnings(frames: TlogFrames) -> list[str]:
 
 
 def open_tlog(path) -> TlogFrames:
-    """Read a tlog's frames; fail when there are none.
+    """Read a tlog's frames; fail when there are none (:func:`check_walk`)."""
+    frames = read_tlog_frames(path)
+    check_walk(frames)
+    return frames
+
+
+def check_walk(frames: TlogFrames | ScanStats) -> None:
+    """Fail unless a walk over a tlog found a log.
 
     Raises
     ------
     LogFormatError
-        When the file is empty, holds no valid MAVLink frame, or only
-        isolated ones: CRC-valid frames of which none is chained to another
-        record (or to the file's start or end) are chance matches, about one
-        per 65536 candidate bytes of random data, not a log.
+        When the file holds no valid MAVLink frame, or only isolated ones:
+        CRC-valid frames of which none is chained to another record (or to
+        the file's start or end) are chance matches, about one per 65536
+        candidate bytes of random data, not a log.
     """
-    frames = read_tlog_frames(path)
-    size = frames.data.shape[0]
+    size = frames.size
     dense = (
         f"; {frames.unchecked_candidates} chance frame start(s) in runs of 0xFD/0xFE bytes were not checked"
         if frames.unchecked_candidates
@@ -51,27 +55,30 @@ def open_tlog(path) -> TlogFrames:
     )
     if len(frames) == 0:
         raise LogFormatError(
-            f"{Path(path).name}: no valid MAVLink frame in {size} bytes (not a telemetry log, or damaged throughout"
-            f"{dense})"
+            f"{frames.name}: no valid MAVLink frame in {size} bytes (not a telemetry log, or damaged throughout{dense})"
         )
     if frames.chained == 0:
         raise LogFormatError(
-            f"{Path(path).name}: holds no MAVLink telemetry log: {len(frames)} CRC-valid frame(s) in {size} bytes, "
+            f"{frames.name}: holds no MAVLink telemetry log: {len(frames)} CRC-valid frame(s) in {size} bytes, "
             f"none of them chained to another record (chance matches in random or damaged data{dense})"
         )
-    return frames
 
 
 def read_tlog_series(path, *, system=None, component=None, rate_hz=None) -> FlightSeries:
-    """The FlightSeries of one vehicle of a tlog (see :func:`auditor.logs.read_flight`)."""
-    frames = open_tlog(path)
-    sysid, compid, why = choose_vehicle(frames, system, component)
-    streams = tlog_streams(frames, sysid, compid)
-    warns = damage_warnings(frames)
+    """The FlightSeries of one vehicle of a tlog (see :func:`auditor.logs.read_flight`).
+
+    Only the columns the flight reads are decoded (:data:`FIELDS`), and a
+    large file is read in windows (:func:`~auditor.logs.tlog.read_tlog_columns`).
+    """
+    stats, cols = read_tlog_columns(path, FIELDS)
+    check_walk(stats)
+    sysid, compid, why = choose_source(stats, cols, system, component)
+    streams = source_streams(cols, stats.name, sysid, compid)
+    del cols
     return assemble_series(
         streams,
-        name=frames.name,
+        name=stats.name,
         rate_hz=rate_hz,
-        warnings=warns,
+        warnings=damage_warnings(stats),
         extra_sources={"vehicle": f"system {sysid} component {compid} ({why})"},
     )

@@ -21,11 +21,24 @@ import numpy as np
 from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
 from auditor.logs.streams import Stream, pick, rpy_from_quaternions
-from auditor.logs.tlog import TlogFrames, decode
+from auditor.logs.tlog import Columns, ScanStats, TlogFrames, decode, decode_fields
 
 ATTITUDE_MSGS = ("ATTITUDE", "ATTITUDE_QUATERNION")
 IMU_MSGS = ("HIGHRES_IMU", "SCALED_IMU", "RAW_IMU", "SCALED_IMU2", "SCALED_IMU3")
 CLOCK_FIELDS = ("time_boot_ms", "time_usec")
+_RPY_RATES = ("rollspeed", "pitchspeed", "yawspeed")
+_IMU = ("xacc", "yacc", "zacc", "xgyro", "ygyro", "zgyro")
+#: What the flight reads of each message: the vehicle choice and the sources.
+FIELDS: dict[str, tuple[str, ...]] = {
+    "HEARTBEAT": ("type", "autopilot"),
+    "ATTITUDE": ("time_boot_ms", "roll", "pitch", "yaw", *_RPY_RATES),
+    "ATTITUDE_QUATERNION": ("time_boot_ms", "q1", "q2", "q3", "q4", *_RPY_RATES),
+    "HIGHRES_IMU": ("time_usec", *_IMU),
+    "SCALED_IMU": ("time_boot_ms", *_IMU),
+    "RAW_IMU": ("time_usec", *_IMU),
+    "SCALED_IMU2": ("time_boot_ms", *_IMU),
+    "SCALED_IMU3": ("time_boot_ms", *_IMU),
+}
 MAV_AUTOPILOT_INVALID = 8
 NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # GCS, onboard controller, gimbal, ADSB, camera, charging station
 
@@ -71,20 +84,30 @@ def _keys(sysid, compid) -> np.ndarray:
 
 def vehicles(frames: TlogFrames) -> list[Vehicle]:
     """Every (system, component) in the log, with its HEARTBEAT identity (its last one)."""
-    u, counts = np.unique(_keys(frames.sysid, frames.compid), return_counts=True)
-    hb = decode(frames, "HEARTBEAT")
+    return _vehicles(frames.stats().sources, decode(frames, "HEARTBEAT"))
+
+
+def _vehicles(sources: dict, hb: dict) -> list[Vehicle]:
+    """Vehicles from the frames per source key and the HEARTBEAT columns."""
+    u = np.array(sorted(sources), dtype=np.int64)
     last = _per_key_last(u, _keys(hb["_sysid"], hb["_compid"]))
     out = []
-    for k, c, i in zip(u.tolist(), counts.tolist(), last.tolist()):
+    for k, i in zip(u.tolist(), last.tolist()):
         t: str | None = None
         a: str | None = None
         if i >= 0:
             t, a = _enum_name("MAV_TYPE", hb["type"][i]), _enum_name("MAV_AUTOPILOT", hb["autopilot"][i])
-        out.append(Vehicle(k // 256, k % 256, c, t, a))
+        out.append(Vehicle(k // 256, k % 256, sources[k], t, a))
     return out
 
 
 def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int, int, str]:
+    """The (system, component) to read, and why it was chosen (:func:`choose_source` of the frames)."""
+    cols = {n: decode_fields(frames, n, FIELDS[n]) for n in ("HEARTBEAT", *ATTITUDE_MSGS)}
+    return choose_source(frames.stats(), cols, system, component)
+
+
+def choose_source(stats: ScanStats, cols: Columns, system=None, component=None) -> tuple[int, int, str]:
     """The (system, component) to read, and why it was chosen.
 
     The autopilot is the pair whose HEARTBEAT names a real autopilot
@@ -93,20 +116,26 @@ def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int
     the pair with the most attitude frames. ``system`` / ``component``
     restrict the choice.
 
+    Parameters
+    ----------
+    stats : ScanStats
+        The frames per source.
+    cols : Columns
+        HEARTBEAT and the :data:`ATTITUDE_MSGS`, with the fields of :data:`FIELDS`.
+
     Raises
     ------
     LogFormatError
         When no pair matches the given system / component.
     """
-    hb = decode(frames, "HEARTBEAT")
-    att_ids = [ids_by_name()[n] for n in ATTITUDE_MSGS]
-    vs = vehicles(frames)
+    hb = cols["HEARTBEAT"]
+    vs = _vehicles(stats.sources, hb)
     if system is not None:
         vs = [v for v in vs if v.system == system]
     if component is not None:
         vs = [v for v in vs if v.component == component]
     if not vs:
-        raise LogFormatError(f"{frames.name}: no frames from system {system} component {component}")
+        raise LogFormatError(f"{stats.name}: no frames from system {system} component {component}")
     real = (hb["autopilot"] != MAV_AUTOPILOT_INVALID) & ~np.isin(hb["type"], list(NOT_VEHICLES))
     ap_keys = set(np.unique(_keys(hb["_sysid"], hb["_compid"])[real]).tolist())
     ap = [v for v in vs if v.system * 256 + v.component in ap_keys]
@@ -114,8 +143,8 @@ def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int
         v = max(ap, key=lambda v: v.frames)
         why = f"HEARTBEAT autopilot {v.autopilot}, type {v.mav_type}"
     else:
-        sel = np.isin(frames.msgid, att_ids)
-        ku, kc = np.unique(_keys(frames.sysid[sel], frames.compid[sel]), return_counts=True)
+        keys = np.concatenate([_keys(cols[n]["_sysid"], cols[n]["_compid"]) for n in ATTITUDE_MSGS])
+        ku, kc = np.unique(keys, return_counts=True)
         n_att = dict(zip(ku.tolist(), kc.tolist()))
         v = max(vs, key=lambda v: (n_att.get(v.system * 256 + v.component, 0), v.frames))
         why = "no autopilot HEARTBEAT; the source with the most attitude frames"
@@ -149,7 +178,36 @@ def _stream(cols, name, fields, what):
 
 
 def tlog_streams(frames: TlogFrames, system: int, component: int) -> dict:
+    """The attitude, rate and specific-force streams of one vehicle (:func:`source_streams` of the frames)."""
+    cols = {n: decode_fields(frames, n, FIELDS[n]) for n in ATTITUDE_MSGS + IMU_MSGS}
+    return source_streams(cols, frames.name, system, component)
+
+
+def _of_source(c: dict, system: int, component: int) -> dict:
+    """The columns ``c`` of one source (the same arrays when it is the only one)."""
+    sel = (c["_sysid"] == system) & (c["_compid"] == component)
+    return c if sel.all() else {k: v[sel] for k, v in c.items()}
+
+
+def _absent(c: dict, name: str) -> bool:
+    """An accelerometer that reads (nearly) zero throughout is an absent sensor."""
+    acc = _vec(c, name, ("xacc", "yacc", "zacc"))
+    return bool(np.mean(np.linalg.norm(acc, axis=1) < 1.0) > 0.9)
+
+
+def source_streams(cols: Columns, name: str, system: int, component: int) -> dict:
     """The attitude, rate and specific-force streams of one vehicle.
+
+    Each quantity's sources are chosen by their sample counts (:func:`pick`)
+    before any is converted, so only the chosen ones are built.
+
+    Parameters
+    ----------
+    cols : Columns
+        The :data:`ATTITUDE_MSGS` and :data:`IMU_MSGS` of every source, with
+        the fields of :data:`FIELDS`.
+    name : str
+        The file's name, for messages.
 
     Returns
     -------
@@ -161,39 +219,48 @@ def tlog_streams(frames: TlogFrames, system: int, component: int) -> dict:
     LogFormatError
         When the vehicle sent no attitude, or neither rates nor an IMU.
     """
-    sel = (frames.sysid == system) & (frames.compid == component)
-    cols = {n: decode(frames, n, sel) for n in ATTITUDE_MSGS + IMU_MSGS}
     att, rates, force = [], [], []
-    c = cols["ATTITUDE"]
-    if c["_index"].shape[0]:
-        att.append((_stream(c, "ATTITUDE", ("roll", "pitch", "yaw"), "rad"), c["_index"].shape[0]))
-        rates.append((_stream(c, "ATTITUDE", ("rollspeed", "pitchspeed", "yawspeed"), "rad/s"), c["_index"].shape[0]))
-    c = cols["ATTITUDE_QUATERNION"]
-    if c["_index"].shape[0]:
-        s = _stream(c, "ATTITUDE_QUATERNION", ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z")
-        s = Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field)
-        att.append((s, c["_index"].shape[0]))
-        rates.append(
-            (_stream(c, "ATTITUDE_QUATERNION", ("rollspeed", "pitchspeed", "yawspeed"), "rad/s"), c["_index"].shape[0])
-        )
-    for name in IMU_MSGS:
-        c = cols[name]
-        n = c["_index"].shape[0]
-        if n < 2:
+    mine = {}
+    for msg in ATTITUDE_MSGS:
+        c = mine[msg] = _of_source(cols[msg], system, component)
+        n = c["_stamp_us"].shape[0]
+        if n:
+            att.append((msg, n))
+            rates.append(((msg, "rates"), n))
+    for msg in IMU_MSGS:
+        c = mine[msg] = _of_source(cols[msg], system, component)
+        n = c["_stamp_us"].shape[0]
+        if n < 2 or _absent(c, msg):
             continue
-        acc = _stream(
-            c, name, ("xacc", "yacc", "zacc"), "accelerometer, " + layouts()[ids_by_name()[name]].units["xacc"]
-        )
-        if np.mean(np.linalg.norm(acc.values, axis=1) < 1.0) > 0.9:
-            continue  # an absent sensor reports zeros
-        force.append((acc, n))
-        gyr = _stream(c, name, ("xgyro", "ygyro", "zgyro"), "gyro, " + layouts()[ids_by_name()[name]].units["xgyro"])
-        rates.append((gyr, n))
-    where = f"{frames.name}: system {system} component {component}"
+        force.append((msg, n))
+        rates.append(((msg, "gyro"), n))
+    where = f"{name}: system {system} component {component}"
     if not att:
         raise LogFormatError(f"{where} sent no attitude (ATTITUDE or ATTITUDE_QUATERNION)")
     if not rates:
         raise LogFormatError(f"{where} sent no body rates (ATTITUDE or an IMU gyro)")
     if not force:
         raise LogFormatError(f"{where} sent no accelerometer (HIGHRES_IMU, SCALED_IMU*, RAW_IMU)")
-    return {"attitude": pick(att), "rates": pick(rates), "specific_force": pick(force)}
+    return {
+        "attitude": _attitude(mine, pick(att)),
+        "rates": _rates(mine, *pick(rates)),
+        "specific_force": _force(mine, pick(force)),
+    }
+
+
+def _attitude(mine: dict, msg: str) -> Stream:
+    if msg == "ATTITUDE":
+        return _stream(mine[msg], msg, ("roll", "pitch", "yaw"), "rad")
+    s = _stream(mine[msg], msg, ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z")
+    return Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field)
+
+
+def _rates(mine: dict, msg: str, kind: str) -> Stream:
+    if kind == "rates":
+        return _stream(mine[msg], msg, _RPY_RATES, "rad/s")
+    return _stream(mine[msg], msg, ("xgyro", "ygyro", "zgyro"), "gyro, " + layouts()[ids_by_name()[msg]].units["xgyro"])
+
+
+def _force(mine: dict, msg: str) -> Stream:
+    unit = layouts()[ids_by_name()[msg]].units["xacc"]
+    return _stream(mine[msg], msg, ("xacc", "yacc", "zacc"), "accelerometer, " + unit)
