@@ -187,6 +187,11 @@ def _clock_counts(cleaned: dict) -> dict:
     return out
 
 
+def _kept(a: NDArray, mask: NDArray[np.bool_]) -> NDArray:
+    """``a[mask]``, or ``a`` itself when the mask keeps everything (a clean log: no copy)."""
+    return a if mask.all() else a[mask]
+
+
 def _clean_all(streams: dict, name: str, warns: list) -> dict:
     """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`)."""
     cleaned: dict[str, dict] = {}
@@ -197,8 +202,8 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
         finite = np.isfinite(t_all) & np.all(np.isfinite(v_all), axis=1)
         if not finite.all():
             warns.append(f"{q}: dropped {int(np.count_nonzero(~finite))} samples with NaN or infinite values")
-        t, v = t_all[finite], v_all[finite]
-        r = None if s.receive_s is None else np.asarray(s.receive_s, dtype=np.float64)[finite]
+        t, v = _kept(t_all, finite), _kept(v_all, finite)
+        r = None if s.receive_s is None else _kept(np.asarray(s.receive_s, dtype=np.float64), finite)
         try:
             c = clean_clock(t)
             n_rep = 0
@@ -265,7 +270,7 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple
     for q in same:
         c = cleaned[q]["clean"]
         k = c.keep
-        out[q] = (cleaned[q]["t_raw"][k] + ct.offsets[q][c.boot[k]], cleaned[q]["v"][k])
+        out[q] = (_kept(cleaned[q]["t_raw"], k) + ct.offsets[q][_kept(c.boot, k)], _kept(cleaned[q]["v"], k))
     starts = _boot_starts(cleaned, same, ct)
     for q in QUANTITIES:
         if q not in same:
@@ -278,7 +283,7 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple
         if not ok.all():
             warns.append(f"{q}: {int(np.count_nonzero(~ok))} sample(s) fell before earlier ones after the boots "
                          "were placed, and were dropped")  # fmt: skip
-        out[q] = (T[ok], v[ok])
+        out[q] = (_kept(T, ok), _kept(v, ok))
     return out, ct.boots, ct.boot_offsets_s, starts
 
 
