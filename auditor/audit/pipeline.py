@@ -93,19 +93,21 @@ def audit(
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
         violations = lim.violation_intervals(t, values, limits, segments=flight.segments)
+        warnings = [*flight.warnings, *cue.warnings, *_cue_warnings(cue, values)]
+        summaries = lim.summaries(t, values, limits)
+        util = utilisations(values, limits) if series else None
+        kept = _series(flight, cue, run, values, util) if util is not None else AuditSeries()
+        # the search needs only each sample's margins (16 B) from this run; each
+        # limit's utilisations are made and dropped in turn
+        main_margins = _margins(ev, values, limits, util) if suggest and scale == 1.0 else None
+        # the checked values (152 B per sample) are not needed from here on:
+        # the attribution's peak is not added to theirs
+        del values, run, util
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
         violations = attribute(
             platform, cue, model, violations, certify_below=None if exact else limits["singularity"].value
         )
-    warnings = [*flight.warnings, *cue.warnings, *_cue_warnings(cue, values)]
-    summaries = lim.summaries(t, values, limits)
-    util = utilisations(values, limits) if series else None
-    kept = _series(flight, cue, run, values, util) if util is not None else AuditSeries()
-    # the search needs only each sample's margins (16 B) from this run; each
-    # limit's utilisations are made and dropped in turn
-    main_margins = _margins(ev, values, limits, util) if suggest and scale == 1.0 else None
-    del values, run, util
     events = tuple(e.to_dict() for e in cue.events)
     # The search holds cue runs of its own: free this run's cue channels
     # first, so the peak memory is not the sum of both.
