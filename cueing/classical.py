@@ -135,34 +135,40 @@ def _finish(
     flight: FlightSeries,
     home: NDArray,
     c: NDArray,
+    channels: dict[str, _Channel],
     *,
-    translation: _Channel,
-    tilt: _Channel,
-    rotation: _Channel,
     events: EventLog,
     loop_steps: int,
     mode: str,
     layout: Layout | None,
 ) -> CueResult:
-    """The demand of P's origin from the three channels, and the result."""
-    tr = translation
-    rpy = home[3:] + tilt.x + rotation.x
+    """The demand of P's origin from the three channels, and the result.
+
+    ``channels`` ("translation", "tilt", "rotation") is emptied: the result
+    keeps only the channels' positions, so their rates and accelerations
+    (144 B a sample) are freed before the demand is made, as long as the
+    caller holds no other reference to them.
+    """
+    tr, ti, ro = channels.pop("translation"), channels.pop("tilt"), channels.pop("rotation")
+    x_tr, x_ti, x_ro = tr.x, ti.x, ro.x
     # the cue is for the reference point c; the platform model wants P's origin
-    point = PlatformDemand(
-        flight.t_s,
-        point_in_base(home, c) + tr.x,
-        rpy,
+    parts = (
+        point_in_base(home, c) + x_tr,
+        home[3:] + x_ti + x_ro,
         tr.rate,
-        tilt.rate + rotation.rate,
+        ti.rate + ro.rate,
         tr.acc,
-        tilt.acc + rotation.acc,
+        ti.acc + ro.acc,
     )
+    del tr, ti, ro
+    demand = demand_about_point(PlatformDemand(flight.t_s, *parts), c)
+    del parts
     return CueResult(
-        demand=demand_about_point(point, c),
+        demand=demand,
         events=tuple(events.events),
-        translation=tr.x,
-        tilt=tilt.x,
-        rotation=rotation.x,
+        translation=x_tr,
+        tilt=x_ti,
+        rotation=x_ro,
         mode=mode,
         loop_steps=loop_steps,
         warnings=(),
@@ -265,13 +271,17 @@ def classical_washout(
     tr, tr_v, tr_a = _translation(params, a_in, fs, layout)
     del a_in
 
+    channels = {
+        "translation": _Channel(tr, tr_v, tr_a),
+        "tilt": _Channel(tilt, tilt_r, tilt_a),
+        "rotation": _Channel(rot, rot_r, rot_a),
+    }
+    del tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, rot_r, rot_a  # _finish frees what the result does not keep
     return _finish(
         flight,
         home,
         c,
-        translation=_Channel(tr, tr_v, tr_a),
-        tilt=_Channel(tilt, tilt_r, tilt_a),
-        rotation=_Channel(rot, rot_r, rot_a),
+        channels,
         events=events,
         loop_steps=loop_steps,
         mode="classical",
@@ -355,13 +365,17 @@ def attitude_replay(
         events.add("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
     tr, tr_v, tr_a = _translation(params, a_l, fs, layout)
     z = np.zeros((n, 3))
+    channels = {
+        "translation": _Channel(tr, tr_v, tr_a),
+        "tilt": _Channel(z, z, z),
+        "rotation": _Channel(rot, rot_r, rot_a),
+    }
+    del tr, tr_v, tr_a, rot, rot_r, rot_a, y, dy, d2y, x, xr, xa, att, att_r, att_a
     return _finish(
         flight,
         home,
         c,
-        translation=_Channel(tr, tr_v, tr_a),
-        tilt=_Channel(z, z, z),
-        rotation=_Channel(rot, rot_r, rot_a),
+        channels,
         events=events,
         loop_steps=0,
         mode="attitude_replay",
