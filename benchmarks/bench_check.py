@@ -39,9 +39,10 @@ per tree given, so an old tree and the new one are compared in the same run
 on the same flights and the same pymavlink baseline. Each tree first
 audits ``samples/flight.tlog`` once, untimed in the table, so that compiled
 kernels are in their cache before the first flight (that run's time is
-printed: it includes any compilation). ``--hours N`` concatenates a flight
-N times (the vehicle clock restarts at each seam, which the reader treats as
-a reboot) and measures pymavlink on one copy, multiplied by N.
+printed: it includes any compilation). ``--hours N`` makes each flight N
+times as long, one copy after another on one clock (:mod:`long_log`: a
+plain concatenation repeats the vehicle's stamps, which the reader drops as
+stale), and measures pymavlink on one copy, multiplied by N.
 """
 
 import argparse
@@ -57,6 +58,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import corpus  # noqa: E402
+import long_log  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMON = Path(__file__).with_name("_common.py")
@@ -202,12 +204,9 @@ def flight_logs(names, minutes, hours):
             skipped.append(f"{name}: skipped, no shared real tlog in {corpus.SHARED_LOGS}")
             continue
         if hours > 1:
-            long = path.with_name(f"{path.stem}_x{hours}.tlog")
+            long = path.with_name(f"{path.stem}_x{hours}_shifted.tlog")
             if not long.exists():
-                data = path.read_bytes()
-                with open(long, "wb") as out:
-                    for _ in range(hours):
-                        out.write(data)
+                long_log.make(path, long, hours)
             path = long
         logs[name] = path
     return logs, skipped

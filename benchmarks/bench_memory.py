@@ -13,7 +13,9 @@ Inputs:
 - ``csv-dense-50MB``: the same motion with t to 0.01 s and 4 significant
   digits (about 79 B a row: 635 000 rows, 3.5 h, in 50 MB);
 - ``hour``: the one-hour benchmark tlog (44 MB, :func:`_common.ensure_hour_log`), if present
-  or ``--make-hour`` is given.
+  or ``--make-hour`` is given;
+- ``hour-xN``: that hour N times on one clock (:mod:`long_log`; ``--hours``, default 10:
+  the ten-hour flight, 440 MB).
 
 Usage::
 
@@ -34,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import long_log  # noqa: E402
 from _common import DEFAULT, ROOT, ensure_hour_log  # noqa: E402
 
 TMP = Path(tempfile.gettempdir()) / "auditor_bench_memory"
@@ -120,6 +123,12 @@ def inputs(args) -> dict:
     if hour.exists():
         logs["tiny-tlog"] = ROOT / "samples" / "flight.tlog"
         logs["hour"] = hour
+        for h in args.hours:
+            long = TMP / f"hour_x{h}.tlog"
+            if not long.exists():
+                # in a child: a child's peak RSS (os.wait4) starts from its parent's at the fork
+                long_log.make(hour, long, h)
+            logs[f"hour-x{h}"] = long
     return logs
 
 
@@ -203,6 +212,7 @@ def main(argv=None) -> None:
     ap.add_argument("--no-50mb", dest="mb50", action="store_false", help="skip the two 50 MB CSVs")
     ap.add_argument("--hour", default=str(DEFAULT), help="the one-hour tlog (used if it exists)")
     ap.add_argument("--make-hour", action="store_true", help="write the hour tlog if missing (about 3 min)")
+    ap.add_argument("--hours", type=int, nargs="*", default=[10], help="longer tlogs: the hour, N times on one clock")
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS), choices=list(CONFIGS))
     ap.add_argument("--profile", metavar="INPUT", help="tracemalloc snapshot of one input instead of the table")
     ap.add_argument("--no-suggest", action="store_true", help="with --profile: skip the scale search")

@@ -14,6 +14,7 @@ Usage::
 
 import argparse
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -73,6 +74,13 @@ def shifted_copies(src: Path, out: Path, copies: int) -> Path:
                 data[at + 1] = (crc >> 8).astype(np.uint8)
             fh.write(data.tobytes())
     os.replace(tmp, out)
+    return out
+
+
+def make(src: Path, out: Path, copies: int) -> Path:
+    """:func:`shifted_copies` in a child process, so that the caller's memory stays small
+    (a benchmark's children start with its peak RSS, which ``os.wait4`` reports as theirs)."""
+    subprocess.run([sys.executable, __file__, str(src), str(out), "--copies", str(copies)], check=True)
     return out
 
 
