@@ -42,7 +42,7 @@ frames are all isolated holds chance CRC matches, not a log.
 import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from functools import cache
 from pathlib import Path
 from types import ModuleType
@@ -62,8 +62,21 @@ V1, V2 = 0xFE, 0xFD
 SIGNATURE_LEN = 13
 
 
+@dataclass(frozen=True, kw_only=True)
+class WalkCounts:
+    """What a walk over a tlog counted besides its frames (the fields are described in :class:`TlogFrames`)."""
+
+    skipped_bytes: int = 0
+    skipped_regions: int = 0
+    bad_crc: int = 0
+    unknown_frames: int = 0
+    unknown_ids: dict = field(default_factory=dict)
+    chained: int = 0
+    unchecked_candidates: int = 0
+
+
 @dataclass(frozen=True)
-class TlogFrames:
+class TlogFrames(WalkCounts):
     """The accepted frames of a tlog, one entry per record, in file order.
 
     Attributes
@@ -116,13 +129,6 @@ class TlogFrames:
     sysid: NDArray[np.uint8]
     compid: NDArray[np.uint8]
     stamp_us: NDArray[np.uint64]
-    skipped_bytes: int = 0
-    skipped_regions: int = 0
-    bad_crc: int = 0
-    unknown_frames: int = 0
-    unknown_ids: dict = field(default_factory=dict)
-    chained: int = 0
-    unchecked_candidates: int = 0
 
     def __len__(self) -> int:
         return self.start.shape[0]
@@ -145,19 +151,11 @@ class TlogFrames:
 
 
 #: The counts a walk keeps beside its frames (:class:`TlogFrames`, :class:`ScanStats`).
-_COUNTS = (
-    "skipped_bytes",
-    "skipped_regions",
-    "bad_crc",
-    "unknown_frames",
-    "unknown_ids",
-    "chained",
-    "unchecked_candidates",
-)
+_COUNTS = tuple(f.name for f in fields(WalkCounts))
 
 
 @dataclass(frozen=True)
-class ScanStats:
+class ScanStats(WalkCounts):
     """What a walk over a tlog counted (the counts of :class:`TlogFrames`), with no frame kept.
 
     Attributes
@@ -177,13 +175,6 @@ class ScanStats:
     size: int
     frames: int
     sources: dict
-    skipped_bytes: int = 0
-    skipped_regions: int = 0
-    bad_crc: int = 0
-    unknown_frames: int = 0
-    unknown_ids: dict = field(default_factory=dict)
-    chained: int = 0
-    unchecked_candidates: int = 0
 
     def __len__(self) -> int:
         return self.frames
