@@ -376,19 +376,10 @@ def scan_tlog(
         pad[:size] = data
     sc = _scan(pad, size, _fast_module(size, compiled))
     part = _owned(sc, pad, 0, size, 0)
-    return TlogFrames(
-        name=name,
-        data=data,
-        start=part.start,
-        msgid=part.msgid,
-        plen=part.plen,
-        hdr=part.hdr,
-        version=part.version,
-        signed=part.signed,
-        seq=part.seq,
-        sysid=part.sysid,
-        compid=part.compid,
-        stamp_us=part.stamp_us,
+    return _frames(
+        part,
+        name,
+        data,
         skipped_bytes=size - part.covered,
         skipped_regions=part.regions,
         bad_crc=part.bad_crc,
@@ -397,6 +388,12 @@ def scan_tlog(
         chained=part.chained,
         unchecked_candidates=part.unchecked,
     )
+
+
+def _frames(part: "_Part", name: str, data: NDArray[np.uint8], **counts) -> TlogFrames:
+    """The frames of a :class:`_Part` (offsets into ``data``), with the ``counts`` given."""
+    arrays = ("start", "msgid", "plen", "hdr", "version", "signed", "seq", "sysid", "compid", "stamp_us")
+    return TlogFrames(name, data, *(getattr(part, a) for a in arrays), **counts)
 
 
 @dataclass(frozen=True)
@@ -753,10 +750,7 @@ def _read_windows(
         buf[n : n + 16] = 0
         pad = buf[: n + 16]
         part = _owned(_scan(pad, n, fast), pad, lo - base, hi - base, 0)
-        wf = TlogFrames(
-            name, pad[:n], part.start, part.msgid, part.plen, part.hdr, part.version, part.signed,
-            part.seq, part.sysid, part.compid, part.stamp_us,
-        )  # fmt: skip
+        wf = _frames(part, name, pad[:n])
         for msg, f in fields.items():
             parts[msg].append(decode_fields(wf, msg, f))
         sources += np.bincount(part.sysid.astype(np.int64) * 256 + part.compid, minlength=1 << 16)
