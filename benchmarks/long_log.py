@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from auditor.logs.crc import frame_crcs
-from auditor.logs.mavlink_dialect import layouts
+from auditor.logs.mavlink_dialect import id_tables, layouts
 from auditor.logs.tlog import read_tlog_frames
 
 #: time fields moved with the copy, and their units per second
@@ -29,7 +29,7 @@ CLOCKS = {"time_boot_ms": 1_000, "time_usec": 1_000_000}
 
 
 def _add(data: np.ndarray, at: np.ndarray, dtype: str, delta: int) -> None:
-    """Add ``delta`` to the little-endian integers of ``dtype`` at byte offsets ``at`` of ``data``."""
+    """Add ``delta`` to the integers of ``dtype`` (``"<u4"``, ``">u8"``, ...) at byte offsets ``at`` of ``data``."""
     width = np.dtype(dtype).itemsize
     cols = at[:, None] + np.arange(width)
     values = np.ascontiguousarray(data[cols]).view(dtype)[:, 0]
@@ -45,34 +45,33 @@ def shifted_copies(src: Path, out: Path, copies: int) -> Path:
     stamps = frames.stamp_us.astype(np.int64)
     length_s = int(np.ceil((stamps.max() - stamps.min()) / 1e6 + 0.01))  # the seam is one sample step, or a little more
     lay = layouts()
+    ids, extras, _ = id_tables()
+    extra = extras[np.searchsorted(ids, frames.msgid)]  # every accepted frame's id is in the dialect
+    span = frames.hdr - 1 + frames.plen
+    crc_at = frames.start + frames.hdr + frames.plen
+    # (byte offset, dtype, units per second) of every clock field of every frame
+    clocks = []
+    for msgid in np.unique(frames.msgid).tolist():
+        fields = lay[msgid].dtype.fields
+        sel = np.flatnonzero(frames.msgid == msgid)
+        for name, per_s in CLOCKS.items():
+            if name in fields:
+                dt, offset = fields[name][0], fields[name][1]
+                fits = sel[frames.plen[sel] >= offset + dt.itemsize]
+                clocks.append((frames.start[fits] + frames.hdr[fits] + offset, dt.str, per_s))
     tmp = Path(f"{out}.part")
     with open(tmp, "wb") as fh:
         for i in range(copies):
-            data = frames.data.copy()
+            data = np.concatenate([frames.data, np.zeros(16, np.uint8)])  # padded for the CRC's reads
             if i:
                 shift = i * length_s
-                at = frames.start - 8  # the 8-byte big-endian receive stamp before each frame
-                cols = at[:, None] + np.arange(8)
-                big = np.ascontiguousarray(data[cols]).view(">u8")[:, 0] + np.uint64(shift * 1_000_000)
-                data[cols] = big.astype(">u8").view(np.uint8).reshape(-1, 8)
-                for msgid in np.unique(frames.msgid).tolist():
-                    fields = lay[msgid].dtype.fields
-                    sel = np.flatnonzero(frames.msgid == msgid)
-                    for name, per_s in CLOCKS.items():
-                        if name not in fields:
-                            continue
-                        dt, offset = fields[name][0], fields[name][1]
-                        fits = sel[frames.plen[sel] >= offset + dt.itemsize]
-                        at = frames.start[fits] + frames.hdr[fits] + offset
-                        _add(data, at, dt.str, shift * per_s)
-                extra = np.array([lay[m].crc_extra for m in frames.msgid.tolist()], dtype=np.uint8)
-                span = frames.hdr - 1 + frames.plen
-                padded = np.concatenate([data, np.zeros(16, np.uint8)])
-                crc = frame_crcs(padded, frames.start + 1, span, extra)
-                at = frames.start + frames.hdr + frames.plen
-                data[at] = (crc & 0xFF).astype(np.uint8)
-                data[at + 1] = (crc >> 8).astype(np.uint8)
-            fh.write(data.tobytes())
+                _add(data, frames.start - 8, ">u8", shift * 1_000_000)  # the receive stamp before each frame
+                for at, dtype, per_s in clocks:
+                    _add(data, at, dtype, shift * per_s)
+                crc = frame_crcs(data, frames.start + 1, span, extra)
+                data[crc_at] = (crc & 0xFF).astype(np.uint8)
+                data[crc_at + 1] = (crc >> 8).astype(np.uint8)
+            fh.write(data[:-16].tobytes())
     os.replace(tmp, out)
     return out
 

@@ -375,25 +375,7 @@ def scan_tlog(
         pad = np.zeros(size + 16, dtype=np.uint8)  # header reads may run past the end
         pad[:size] = data
     sc = _scan(pad, size, _fast_module(size, compiled))
-    part = _owned(sc, pad, 0, size, 0)
-    return _frames(
-        part,
-        name,
-        data,
-        skipped_bytes=size - part.covered,
-        skipped_regions=part.regions,
-        bad_crc=part.bad_crc,
-        unknown_frames=part.unknown_frames,
-        unknown_ids=part.unknown_ids,
-        chained=part.chained,
-        unchecked_candidates=part.unchecked,
-    )
-
-
-def _frames(part: "_Part", name: str, data: NDArray[np.uint8], **counts) -> TlogFrames:
-    """The frames of a :class:`_Part` (offsets into ``data``), with the ``counts`` given."""
-    arrays = ("start", "msgid", "plen", "hdr", "version", "signed", "seq", "sysid", "compid", "stamp_us")
-    return TlogFrames(name, data, *(getattr(part, a) for a in arrays), **counts)
+    return _owned(sc, pad, data, name, 0, size)[0]
 
 
 @dataclass(frozen=True)
@@ -462,36 +444,20 @@ def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None) -> _Scan:
     return _Scan(v, nxt[unk], h.msgid[unk], bad_at, unchecked_lo, unchecked_n, rec_s, rec_e, chained)
 
 
-@dataclass(frozen=True)
-class _Part:
-    """The accepted frames and counts of one owned byte range ``[lo, hi)`` of a scan."""
+def _owned(
+    sc: _Scan, pad: NDArray[np.uint8], data: NDArray[np.uint8], name: str, lo: int, hi: int
+) -> tuple[TlogFrames, bool, bool]:
+    """The part of a scan of ``data`` that a window owns: the records whose
+    stamp begins in ``[lo, hi)``, with bytes and regions counted within
+    ``[lo, hi)`` (offsets are ``data``'s).
 
-    start: NDArray[np.int64]  # window offsets plus the caller's ``base``
-    msgid: NDArray[np.int64]
-    plen: NDArray[np.int64]
-    hdr: NDArray[np.int64]
-    total: NDArray[np.int64]
-    version: NDArray[np.uint8]
-    signed: NDArray[np.bool_]
-    seq: NDArray[np.uint8]
-    sysid: NDArray[np.uint8]
-    compid: NDArray[np.uint8]
-    stamp_us: NDArray[np.uint64]
-    covered: int  # bytes of [lo, hi) inside records
-    regions: int  # maximal runs of bytes of [lo, hi) outside every record
-    gap_at_lo: bool  # a run of skipped bytes begins at lo (continuing one before it)
-    gap_at_hi: bool  # ... ends at hi
-    bad_crc: int
-    unknown_frames: int
-    unknown_ids: dict
-    chained: int
-    unchecked: int
-
-
-def _owned(sc: _Scan, pad: NDArray[np.uint8], lo: int, hi: int, base: int) -> _Part:
-    """The part of a scan a window owns: records whose stamp begins in ``[lo, hi)``
-    (window offsets), their bytes counted within ``[lo, hi)``; offsets in the
-    result are moved by ``base`` (the window's offset in the file)."""
+    Returns
+    -------
+    frames : TlogFrames
+    gap_at_lo, gap_at_hi : bool
+        Whether a run of skipped bytes begins at ``lo`` / ends at ``hi``
+        (so that one run across two windows' border counts once).
+    """
     v = sc.v
     own = ((v.at - STAMP_LEN) >= lo) & ((v.at - STAMP_LEN) < hi)
     v = _Headers(*(getattr(v, n)[own] for n in _Headers.__dataclass_fields__))
@@ -510,28 +476,30 @@ def _owned(sc: _Scan, pad: NDArray[np.uint8], lo: int, hi: int, base: int) -> _P
     cs, ce = np.clip(sc.rec_s[touch], lo, hi) - lo, np.clip(sc.rec_e[touch], lo, hi) - lo
     covered, regions = coverage(cs, ce, hi - lo)
     blocks = (sc.unchecked_lo >= lo) & (sc.unchecked_lo < hi)
-    return _Part(
-        start=s + base,
+    frames = TlogFrames(
+        name=name,
+        data=data,
+        start=s,
         msgid=v.msgid,
         plen=v.plen,
         hdr=v.hdr,
-        total=v.total,
         version=np.where(v.is2, 2, 1).astype(np.uint8),
         signed=v.signed,
         seq=pad[np.where(v.is2, s + 4, s + 2)],
         sysid=pad[np.where(v.is2, s + 5, s + 3)],
         compid=pad[np.where(v.is2, s + 6, s + 4)],
         stamp_us=stamp,
-        covered=covered,
-        regions=regions,
-        gap_at_lo=hi > lo and (cs.shape[0] == 0 or cs[0] > 0),
-        gap_at_hi=hi > lo and (ce.shape[0] == 0 or ce[-1] < hi - lo),
+        skipped_bytes=(hi - lo) - covered,
+        skipped_regions=regions,
         bad_crc=int(bad),
         unknown_frames=int(np.count_nonzero(unk)),
         unknown_ids={int(i): int(c) for i, c in zip(ids_u, counts)},
         chained=int(np.count_nonzero(sc.rec_chained[recs])),
-        unchecked=int(sc.unchecked_n[blocks].sum()),
+        unchecked_candidates=int(sc.unchecked_n[blocks].sum()),
     )
+    gap_at_lo = hi > lo and (cs.shape[0] == 0 or cs[0] > 0)
+    gap_at_hi = hi > lo and (ce.shape[0] == 0 or ce[-1] < hi - lo)
+    return frames, bool(gap_at_lo), bool(gap_at_hi)
 
 
 def _resolve_overlaps(starts: NDArray[np.int64], ends: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -738,7 +706,7 @@ def _read_windows(
     sources = np.zeros(1 << 16, dtype=np.int64)
     counts: dict[str, int] = dict.fromkeys([c for c in _COUNTS if c != "unknown_ids"], 0)
     unknown_ids: dict[int, int] = {}
-    frames = covered = 0
+    frames = 0
     gap_before = False
     for lo in range(0, size, window):
         hi = min(lo + window, size)
@@ -749,26 +717,22 @@ def _read_windows(
             hi = end = base + n
         buf[n : n + 16] = 0
         pad = buf[: n + 16]
-        part = _owned(_scan(pad, n, fast), pad, lo - base, hi - base, 0)
-        wf = _frames(part, name, pad[:n])
+        wf, gap_at_lo, gap_at_hi = _owned(_scan(pad, n, fast), pad, pad[:n], name, lo - base, hi - base)
         for msg, f in fields.items():
             parts[msg].append(decode_fields(wf, msg, f))
-        sources += np.bincount(part.sysid.astype(np.int64) * 256 + part.compid, minlength=1 << 16)
+        sources += np.bincount(wf.sysid.astype(np.int64) * 256 + wf.compid, minlength=1 << 16)
         frames += len(wf)
-        covered += part.covered
+        for k in counts:
+            counts[k] += getattr(wf, k)
         # a run of skipped bytes across the windows' border is one region
-        counts["skipped_regions"] += part.regions - int(gap_before and part.gap_at_lo)
-        gap_before = part.gap_at_hi
-        for k in ("bad_crc", "unknown_frames", "chained"):
-            counts[k] += getattr(part, k)
-        counts["unchecked_candidates"] += part.unchecked
-        for i, c in part.unknown_ids.items():
+        counts["skipped_regions"] -= int(gap_before and gap_at_lo)
+        gap_before = gap_at_hi
+        for i, c in wf.unknown_ids.items():
             unknown_ids[i] = unknown_ids.get(i, 0) + c
-        del wf, part
+        del wf
         if hi >= size or n < end - base:  # the end of the file (or of what is left of it)
             size = hi
             break
-    counts["skipped_bytes"] = size - covered
     keys = np.flatnonzero(sources)
     stats = ScanStats(
         name=name,

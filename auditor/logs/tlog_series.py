@@ -101,10 +101,14 @@ def _vehicles(sources: dict, hb: dict) -> list[Vehicle]:
     return out
 
 
+def _columns(frames: TlogFrames, names) -> Columns:
+    """The :data:`FIELDS` of the messages ``names``, from every source."""
+    return {n: decode_fields(frames, n, FIELDS[n]) for n in names}
+
+
 def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int, int, str]:
     """The (system, component) to read, and why it was chosen (:func:`choose_source` of the frames)."""
-    cols = {n: decode_fields(frames, n, FIELDS[n]) for n in ("HEARTBEAT", *ATTITUDE_MSGS)}
-    return choose_source(frames.stats(), cols, system, component)
+    return choose_source(frames.stats(), _columns(frames, ("HEARTBEAT", *ATTITUDE_MSGS)), system, component)
 
 
 def choose_source(stats: ScanStats, cols: Columns, system=None, component=None) -> tuple[int, int, str]:
@@ -179,8 +183,7 @@ def _stream(cols, name, fields, what):
 
 def tlog_streams(frames: TlogFrames, system: int, component: int) -> dict:
     """The attitude, rate and specific-force streams of one vehicle (:func:`source_streams` of the frames)."""
-    cols = {n: decode_fields(frames, n, FIELDS[n]) for n in ATTITUDE_MSGS + IMU_MSGS}
-    return source_streams(cols, frames.name, system, component)
+    return source_streams(_columns(frames, ATTITUDE_MSGS + IMU_MSGS), frames.name, system, component)
 
 
 def _of_source(c: dict, system: int, component: int) -> dict:
