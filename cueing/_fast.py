@@ -85,7 +85,7 @@ def _sosfilt_rows(sos, x, zi):  # pragma: no cover - compiled; tested against sc
             x[i, j] = xc
 
 
-def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None) -> NDArray:
+def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None, *, final: bool = False):
     """Second-order sections along axis 0, direct form II transposed.
 
     The same recursion, in the same order of operations, as
@@ -100,10 +100,17 @@ def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None) -> NDArray:
         Input samples.
     zi : ndarray, shape (m, 2) or (m, 2, k), optional
         Initial section states (zeros: at rest).
+    final : bool
+        Also return the final section states, shaped as ``zi`` is for this
+        ``x`` (scipy's ``zf``): filtering a series in two pieces, the
+        second started from the first's final states, is the same
+        arithmetic as filtering it whole, bit for bit.
 
     Returns
     -------
-    ndarray, same shape as ``x``
+    y : ndarray, same shape as ``x``
+    zf : ndarray, shape (m, 2) or (m, 2, k)
+        Only with ``final``.
     """
     sos = np.ascontiguousarray(sos, dtype=np.float64)
     if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(sos[:, 3] == 1.0):
@@ -114,6 +121,8 @@ def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None) -> NDArray:
     z = np.zeros((sos.shape[0], 2, y.shape[1])) if zi is None else np.array(zi, dtype=np.float64, order="C")
     z = z.reshape(sos.shape[0], 2, y.shape[1])
     _sosfilt_rows(sos, y, z)
+    if final:
+        return y.reshape(shape), z.reshape((sos.shape[0], 2) + shape[1:])
     return y.reshape(shape)
 
 

@@ -39,7 +39,7 @@ from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.frames import euler_rates_from_body_rates, point_in_base
 from auditor.core.series import FlightSeries
 from cueing import _fast, filters
-from cueing.layout import Layout, gradient, unwrap
+from cueing.layout import Layout, gradient, unwrap, unwrap_carried
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
 from cueing.result import (
@@ -88,11 +88,14 @@ def replay_filter(params: CueingParams, axis: int) -> filters.ContinuousFilter:
     return filters.highpass2(rp.hp_cutoff_hz[axis], rp.hp_damping[axis])
 
 
-def _translation(params, a_in, fs, layout):
+def _translation(params, a_in, fs, layout, carry):
     """Run the three translational filters per axis; returns p, v, a (n, 3)."""
     designs = [translational_filters(params, i) for i in range(3)]
     return tuple(
-        filters.apply_per_column([d[k].sos(fs) for d in designs], a_in, steady=True, layout=layout) for k in range(3)
+        filters.apply_per_column(
+            [d[k].sos(fs) for d in designs], a_in, steady=True, layout=layout, carry=carry, key=f"translation{k}"
+        )
+        for k in range(3)
     )
 
 
@@ -105,20 +108,25 @@ def _layout(flight: FlightSeries):
     return "short" if np.any(layout.lengths < MIN_SEGMENT_SAMPLES) else layout
 
 
-def _first(x, layout):
-    """Each sample's segment's first row of ``x`` (the first row, for one segment)."""
-    return x[0] if layout is None else layout.first(x)
+def _first(x, layout, carry=None, key=""):
+    """Each sample's segment's first row of ``x`` (the first row, for one
+    segment; the first block's first row, carried, for a later block)."""
+    if layout is not None:
+        return layout.first(x)
+    if carry is None:
+        return x[0]
+    return carry.states.setdefault(key, x[0].copy())
 
 
-def _scaled_specific_force(flight, params, fs, events, layout):
-    """Steps 1-2 for the specific force: f_s (n, 3), body frame."""
-    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)
+def _scaled_specific_force(flight, params, fs, events, layout, keep, t):
+    """Steps 1-2 for the specific force: f_s (n, 3), body frame, at the rows ``keep``."""
+    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)[keep]
     f_1g = np.array([0.0, 0.0, -G])
     dev = np.asarray(params.scale.specific_force) * (f_ref - f_1g)
     lim = np.asarray(params.limits.specific_force_m_s2)
     dev_l, _, _, active = soft_limit(dev, lim, params.limits.linear_fraction)
     for i in range(3):
-        events.add("limiter", f"specific_force_{_XYZ[i]}", flight.t_s, active[:, i], dev[:, i], lim[i])
+        events.add("limiter", f"specific_force_{_XYZ[i]}", t, active[:, i], dev[:, i], lim[i])
     return f_1g + dev_l
 
 
@@ -132,7 +140,7 @@ class _Channel:
 
 
 def _finish(
-    flight: FlightSeries,
+    t: NDArray,
     home: NDArray,
     c: NDArray,
     channels: dict[str, _Channel],
@@ -141,6 +149,7 @@ def _finish(
     loop_steps: int,
     mode: str,
     layout: Layout | None,
+    segments: tuple = (),
 ) -> CueResult:
     """The demand of P's origin from the three channels, and the result.
 
@@ -161,7 +170,7 @@ def _finish(
         ti.acc + ro.acc,
     )
     del tr, ti, ro
-    demand = demand_about_point(PlatformDemand(flight.t_s, *parts), c)
+    demand = demand_about_point(PlatformDemand(t, *parts), c)
     del parts
     return CueResult(
         demand=demand,
@@ -172,12 +181,19 @@ def _finish(
         mode=mode,
         loop_steps=loop_steps,
         warnings=(),
-        segments=() if layout is None else flight.segments,
+        segments=() if layout is None else segments,
     )
 
 
 def classical_washout(
-    flight: FlightSeries, params: CueingParams, *, home, cg_platform, record_events: bool = True
+    flight: FlightSeries,
+    params: CueingParams,
+    *,
+    home,
+    cg_platform,
+    record_events: bool = True,
+    carry=None,
+    fs: float | None = None,
 ) -> CueResult:
     """Classical washout of a flight into a platform demand.
 
@@ -195,6 +211,17 @@ def classical_washout(
     record_events : bool
         False: skip the cue events (``events`` is empty), for runs that only
         need the demand.
+    carry : cueing.carry.Carry, optional
+        ``flight`` is a block of one segment of a longer flight, with
+        ``carry.before`` and ``carry.after`` context samples around it: cue
+        the block on from the state ``carry`` holds and leave its state
+        there for the next (:mod:`cueing.blocks`). The result covers the
+        block's own samples.
+    fs : float, optional
+        The sample rate, Hz, when ``flight`` is a block of a longer flight
+        (that flight's, so every block's filters are the same design; a
+        block's own steps could give a rate that differs in the last bit).
+        Default: measured from ``flight``.
 
     Returns
     -------
@@ -208,11 +235,13 @@ def classical_washout(
     """
     home, c = check_pose_inputs(home, cg_platform)
     layout = _layout(flight)
+    if carry is not None and layout is not None:
+        raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
         return per_segment(
-            classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events
+            classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events, fs=fs
         )
-    fs = sample_rate(flight)
+    fs = sample_rate(flight) if fs is None else fs
     check_cutoffs(
         fs,
         {
@@ -222,16 +251,18 @@ def classical_washout(
             "rotation.hp_cutoff_hz": params.rotation.hp_cutoff_hz,
         },
     )
-    n = len(flight)
-    t = flight.t_s
+    # differences see the context samples; everything else the block's own ("keep")
+    keep = slice(None) if carry is None else carry.kept(len(flight))
+    t = flight.t_s[keep]
+    n = t.shape[0]
     events = EventLog(record_events, None if layout is None else layout.breaks)
-    f_s = _scaled_specific_force(flight, params, fs, events, layout)
+    f_s = _scaled_specific_force(flight, params, fs, events, layout, keep, t)
 
     w_s = np.asarray(params.scale.body_rate) * flight.omega_body
     w_lim = np.radians(params.limits.body_rate_deg_s)
     w_l, _, _, w_act = soft_limit(w_s, w_lim, params.limits.linear_fraction)
     for i in range(3):
-        events.add("limiter", f"body_rate_{_PQR[i]}", t, w_act[:, i], w_s[:, i], w_lim[i])
+        events.add("limiter", f"body_rate_{_PQR[i]}", t, w_act[keep, i], w_s[keep, i], w_lim[i])
 
     # tilt coordination
     tilt, tilt_r, tilt_a = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
@@ -244,7 +275,15 @@ def classical_washout(
         cmd_l, _, _, cmd_act = soft_limit(cmd, tp.angle_limit, params.limits.linear_fraction)
         for i in range(2):
             res = limited_lowpass2(
-                cmd_l[:, i], fs, tp.lp_cutoff_hz, tp.lp_damping, tp.rate_limit, tp.angle_limit, layout=layout
+                cmd_l[:, i],
+                fs,
+                tp.lp_cutoff_hz,
+                tp.lp_damping,
+                tp.rate_limit,
+                tp.angle_limit,
+                layout=layout,
+                carry=carry,
+                key=f"tilt{i}",
             )
             loop_steps += res.loop_steps
             tilt[:, i], tilt_r[:, i], tilt_a[:, i] = res.angle, res.rate, res.acc
@@ -255,20 +294,24 @@ def classical_washout(
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
     del w_s, w_l, w_act  # intermediates are freed as they go: on a long flight each (n, 3) is 24 B a sample
-    e_acc = gradient(e_rate, 1.0 / fs, layout)
+    e_acc = gradient(e_rate, 1.0 / fs, layout)[keep]
+    e_rate = e_rate[keep]
     hps = [rotational_filter(params, i) for i in range(3)]
-    rot = filters.apply_per_column([hp.integrated(1).sos(fs) for hp in hps], e_rate, steady=True, layout=layout)
-    rot_r = filters.apply_per_column([hp.sos(fs) for hp in hps], e_rate, steady=True, layout=layout)
+    rot_sos = [hp.integrated(1).sos(fs) for hp in hps]
+    rot = filters.apply_per_column(rot_sos, e_rate, steady=True, layout=layout, carry=carry, key="rotation")
+    sos = [hp.sos(fs) for hp in hps]
+    rot_r = filters.apply_per_column(sos, e_rate, steady=True, layout=layout, carry=carry, key="rotation_rate")
     # the rate was steady before t0, so its derivative was zero: start at rest
-    rot_a = filters.apply_per_column([hp.sos(fs) for hp in hps], e_acc, steady=False, layout=layout)
-    rot -= _first(rot, layout)  # first-order washout holds rate/w in a steady turn: start at home
+    rot_a = filters.apply_per_column(sos, e_acc, steady=False, layout=layout, carry=carry, key="rotation_acc")
+    # first-order washout holds rate/w in a steady turn: start at home
+    rot -= _first(rot, layout, carry, "rotation_first")
     del e_rate, e_acc
 
     # translational channel, with the simulator attitude
     att = home[3:] + tilt + rot
     a_in = _fast.rotated(att, f_s) + G_BASE
     del att, f_s
-    tr, tr_v, tr_a = _translation(params, a_in, fs, layout)
+    tr, tr_v, tr_a = _translation(params, a_in, fs, layout, carry)
     del a_in
 
     channels = {
@@ -278,7 +321,7 @@ def classical_washout(
     }
     del tr, tr_v, tr_a, tilt, tilt_r, tilt_a, rot, rot_r, rot_a  # _finish frees what the result does not keep
     return _finish(
-        flight,
+        t,
         home,
         c,
         channels,
@@ -286,11 +329,19 @@ def classical_washout(
         loop_steps=loop_steps,
         mode="classical",
         layout=layout,
+        segments=flight.segments,
     )
 
 
 def attitude_replay(
-    flight: FlightSeries, params: CueingParams, *, home, cg_platform, record_events: bool = True
+    flight: FlightSeries,
+    params: CueingParams,
+    *,
+    home,
+    cg_platform,
+    record_events: bool = True,
+    carry=None,
+    fs: float | None = None,
 ) -> CueResult:
     """Attitude replay for device testing: the platform follows the attitude.
 
@@ -311,11 +362,20 @@ def attitude_replay(
     """
     home, c = check_pose_inputs(home, cg_platform)
     layout = _layout(flight)
+    if carry is not None and layout is not None:
+        raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
         return per_segment(
-            attitude_replay, "attitude_replay", flight, params, home=home, cg_platform=c, record_events=record_events
+            attitude_replay,
+            "attitude_replay",
+            flight,
+            params,
+            home=home,
+            cg_platform=c,
+            record_events=record_events,
+            fs=fs,
         )
-    fs = sample_rate(flight)
+    fs = sample_rate(flight) if fs is None else fs
     rp = params.replay
     check_cutoffs(
         fs,
@@ -325,16 +385,18 @@ def attitude_replay(
             "replay.hp_cutoff_hz": rp.hp_cutoff_hz,
         },
     )
-    n = len(flight)
-    t = flight.t_s
+    keep = slice(None) if carry is None else carry.kept(len(flight))
+    t = flight.t_s[keep]
+    n = t.shape[0]
     h = 1.0 / fs
     events = EventLog(record_events, None if layout is None else layout.breaks)
 
-    att = unwrap(flight.rpy, layout)
-    att[:, 2] -= _first(att[:, 2], layout)
+    att = unwrap(flight.rpy, layout) if carry is None else unwrap_carried(flight.rpy, carry)
+    att[:, 2] -= _first(att[:, 2], layout, carry, "replay_yaw")
     att *= np.asarray(params.scale.attitude)
     att_r = gradient(att, h, layout, edge_order=2)
-    att_a = gradient(att_r, h, layout, edge_order=2)
+    att_a = gradient(att_r, h, layout, edge_order=2)[keep]
+    att, att_r = att[keep], att_r[keep]
     x, xr, xa = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     for i in range(3):
         if rp.hp_cutoff_hz[i] == 0:
@@ -343,19 +405,20 @@ def attitude_replay(
         # as the rotational channel: high-pass the rate, integrate it, start
         # at zero; the rate was steady before t0, so its derivative starts at rest
         hp = replay_filter(params, i)
-        x[:, i] = filters.apply(hp.integrated(1).sos(fs), att_r[:, i], steady=True, layout=layout)
-        x[:, i] -= _first(x[:, i], layout)
+        key = f"replay{i}"
+        x[:, i] = filters.apply(hp.integrated(1).sos(fs), att_r[:, i], steady=True, layout=layout, carry=carry, key=key)
+        x[:, i] -= _first(x[:, i], layout, carry, f"{key}_first")
         sos = hp.sos(fs)
-        xr[:, i] = filters.apply(sos, att_r[:, i], steady=True, layout=layout)
-        xa[:, i] = filters.apply(sos, att_a[:, i], steady=False, layout=layout)
+        xr[:, i] = filters.apply(sos, att_r[:, i], steady=True, layout=layout, carry=carry, key=f"{key}_rate")
+        xa[:, i] = filters.apply(sos, att_a[:, i], steady=False, layout=layout, carry=carry, key=f"{key}_acc")
     lim = np.radians(rp.angle_limit_deg)
     y, dy, d2y, act = soft_limit(x, lim, params.limits.linear_fraction)
     rot, rot_r, rot_a = y, dy * xr, d2y * xr * xr + dy * xa
     for i in range(3):
         events.add("limiter", f"attitude_{_RPY[i]}", t, act[:, i], x[:, i], lim[i])
 
-    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)
-    level = flight.rpy.copy()
+    f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)[keep]
+    level = flight.rpy[keep].copy()
     level[:, 2] = 0.0
     a_h = _fast.rotated(level, f_ref) + G_BASE
     a_s = np.asarray(params.scale.specific_force) * a_h
@@ -363,7 +426,7 @@ def attitude_replay(
     a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)
     for i in range(3):
         events.add("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
-    tr, tr_v, tr_a = _translation(params, a_l, fs, layout)
+    tr, tr_v, tr_a = _translation(params, a_l, fs, layout, carry)
     z = np.zeros((n, 3))
     channels = {
         "translation": _Channel(tr, tr_v, tr_a),
@@ -372,7 +435,7 @@ def attitude_replay(
     }
     del tr, tr_v, tr_a, rot, rot_r, rot_a, y, dy, d2y, x, xr, xa, att, att_r, att_a
     return _finish(
-        flight,
+        t,
         home,
         c,
         channels,
@@ -380,4 +443,5 @@ def attitude_replay(
         loop_steps=0,
         mode="attitude_replay",
         layout=layout,
+        segments=flight.segments,
     )

@@ -218,7 +218,7 @@ def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
     return zi
 
 
-def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
+def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry=None, key: str = "") -> NDArray:
     """Filter time-first data along axis 0.
 
     Parameters
@@ -236,6 +236,14 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
         through a few ``sosfilt`` calls, as columns of a 2-D array
         (:attr:`~cueing.layout.Layout.buckets`); each column is the same
         arithmetic as filtering that segment alone.
+    carry : cueing.carry.Carry, optional
+        ``x`` continues a series this filter has filtered before: start from
+        the final states kept in ``carry.states[key]`` (if there are none,
+        start as ``steady`` says), and keep this call's final states there.
+        The pieces together are the same arithmetic as the whole series,
+        bit for bit. Not with a ``layout`` of several segments.
+    key : str
+        This filter's name in ``carry.states``.
 
     Returns
     -------
@@ -243,9 +251,20 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
     """
     x = np.asarray(x, dtype=float)
     if layout is not None and not layout.single:
+        if carry is not None:
+            raise ValueError("a filter state is carried within one segment only")
         return _apply_segments(sos, x, steady, layout)
+    if carry is None:
+        return _start(sos, x, steady, final=False)
+    zi = carry.states.get(key)
+    y, carry.states[key] = _start(sos, x, steady, final=True) if zi is None else _fast.sosfilt(sos, x, zi, final=True)
+    return y
+
+
+def _start(sos: NDArray, x: NDArray, steady: bool, final: bool):
+    """``sosfilt`` started at rest or in the steady state of ``x[0]`` (:func:`apply`)."""
     if not steady or x.shape[0] == 0:
-        return _fast.sosfilt(sos, x)
+        return _fast.sosfilt(sos, x, final=final)
     sos = np.asarray(sos, dtype=float)
     try:
         zi = _unit_step_zi(sos.tobytes(), sos.shape[0])  # (m, 2), for a unit step
@@ -255,7 +274,7 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None) -> NDArray:
             "resample the series to a lower rate, or raise the cut-off"
         ) from None
     zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[0]
-    return _fast.sosfilt(sos, x, zi)
+    return _fast.sosfilt(sos, x, zi, final=final)
 
 
 def _apply_segments(sos, x, steady, layout):
@@ -271,7 +290,7 @@ def _apply_segments(sos, x, steady, layout):
     return out.reshape(x.shape)
 
 
-def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None) -> NDArray:
+def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None, carry=None, key: str = "") -> NDArray:
     """Filter column ``i`` of ``x`` by ``sos_list[i]``, as :func:`apply` does.
 
     Columns with the same design are filtered in one call (the usual case:
@@ -283,8 +302,11 @@ def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None) -> NDAr
     sos_list : sequence of ndarray, shape (m, 6)
         One design per column.
     x : ndarray, shape (n, k)
-    steady, layout
+    steady, layout, carry
         As for :func:`apply`.
+    key : str
+        The filters' name in ``carry.states`` (each group of columns keeps
+        its states under ``key`` and its columns).
 
     Returns
     -------
@@ -297,5 +319,5 @@ def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None) -> NDAr
         groups.setdefault((sos.shape, sos.tobytes()), []).append(i)
     for cols in groups.values():
         sos = sos_list[cols[0]]
-        out[:, cols] = apply(sos, x[:, cols], steady=steady, layout=layout)
+        out[:, cols] = apply(sos, x[:, cols], steady=steady, layout=layout, carry=carry, key=f"{key}{cols}")
     return out

@@ -23,6 +23,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from cueing.carry import CONTEXT
+
 
 class Layout:
     """The segments of ``n`` samples, as arrays.
@@ -141,3 +143,24 @@ def unwrap(p: NDArray, layout: Layout | None = None) -> NDArray:
         a, b = int(layout.starts[k]), int(layout.stops[k])
         out[a:b] = np.unwrap(p[a:b], axis=0)
     return out
+
+
+def unwrap_carried(p: NDArray, carry) -> NDArray:
+    """:func:`unwrap` of a block of one segment, with ``carry`` (a
+    :class:`cueing.carry.Carry`): ``np.unwrap``'s arithmetic, its running
+    correction started from the one carried for the block's first sample
+    (zero for a segment's first block), so the blocks together equal
+    ``np.unwrap`` of the whole segment bit for bit.
+
+    Keeps the correction at the sample a next block starts from, the
+    :data:`~cueing.carry.CONTEXT`-th before this block's end.
+    """
+    dd = np.diff(p, axis=0)
+    ddmod = np.mod(dd + np.pi, 2.0 * np.pi) - np.pi
+    np.copyto(ddmod, np.pi, where=(ddmod == -np.pi) & (dd > 0))
+    correct = ddmod - dd
+    np.copyto(correct, 0.0, where=np.abs(dd) < np.pi)
+    start = carry.states.get("unwrap", np.zeros(p.shape[1:]))
+    running = np.cumsum(np.concatenate([start[None], correct]), axis=0)
+    carry.states["unwrap"] = running[p.shape[0] - carry.after - CONTEXT]
+    return p + running

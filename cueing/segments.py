@@ -57,7 +57,7 @@ def segment_of(flight: FlightSeries, start: int, stop: int) -> FlightSeries:
 
 
 def per_segment(
-    cue_all, mode: str, flight: FlightSeries, params, *, home, cg_platform, record_events: bool
+    cue_all, mode: str, flight: FlightSeries, params, *, home, cg_platform, record_events: bool, fs=None
 ) -> CueResult:
     """Hold the segments too short to cue at home; cue the others with ``cue_all``.
 
@@ -73,7 +73,7 @@ def per_segment(
     flight : FlightSeries
         With two or more segments, all at the same rate
         (:func:`cueing.result.sample_rate` checks it).
-    params, home, cg_platform, record_events
+    params, home, cg_platform, record_events, fs
         As ``cue_all`` takes them.
 
     Returns
@@ -84,12 +84,13 @@ def per_segment(
         :data:`MIN_SEGMENT_SAMPLES` samples is held at home (no motion, no
         events) and ``warnings`` says so.
     """
-    sample_rate(flight)  # the same rate in every segment, or a clear error
+    if fs is None:
+        sample_rate(flight)  # the same rate in every segment, or a clear error
     home = np.asarray(home, dtype=float)
     layout = Layout(flight.segments, len(flight))
     short = layout.lengths < MIN_SEGMENT_SAMPLES
     if not short.any():
-        return cue_all(flight, params, home=home, cg_platform=cg_platform, record_events=record_events)
+        return cue_all(flight, params, home=home, cg_platform=cg_platform, record_events=record_events, fs=fs)
     keep = np.flatnonzero(~short[layout.seg_id])
     t = flight.t_s
     n = t.shape[0]
@@ -115,7 +116,7 @@ def per_segment(
             clock=flight.clock,
             segments=tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist())),
         )
-        res = cue_all(sub, params, home=home, cg_platform=cg_platform, record_events=record_events)
+        res = cue_all(sub, params, home=home, cg_platform=cg_platform, record_events=record_events, fs=fs)
         for k in fields:
             demand[k][keep] = getattr(res.demand, k)
         for k in parts:

@@ -38,6 +38,21 @@ _QUIET_STEPS = 16
 
 
 @dataclass(frozen=True)
+class _TiltState:
+    """The limiter's state after a piece of a command (:func:`limited_lowpass2`'s ``carry``):
+    the last command, the clamped and the linear angle and rate there, and
+    the linear filters' section states."""
+
+    u: float
+    x: float
+    xd: float
+    x_lin: float
+    xd_lin: float
+    zx: NDArray
+    zxd: NDArray
+
+
+@dataclass(frozen=True)
 class LimitedLowpass:
     """Output of :func:`limited_lowpass2` for one axis.
 
@@ -201,6 +216,8 @@ def limited_lowpass2(
     rate_limit: float,
     angle_limit: float,
     layout=None,
+    carry=None,
+    key: str = "tilt",
 ) -> LimitedLowpass:
     """Second-order low-pass with clamped rate and angle, from rest.
 
@@ -223,6 +240,16 @@ def limited_lowpass2(
         The flight's segments: the filter restarts from rest at the first
         sample of each, as if it were a flight of its own (one pass over
         every sample; the linear parts of all segments are filtered at once).
+    carry : cueing.carry.Carry, optional
+        ``u`` continues a command this limiter has run before: start from
+        the state kept in ``carry.states[key]`` (from rest if there is
+        none) and keep this call's final state there. The linear response
+        is carried exactly; where the previous piece ended off it (clamped,
+        or not yet back on it), the clamped loop restarts from the carried
+        state, which agrees with the whole command's hand-over to the
+        linear response to round-off.
+    key : str
+        This limiter's name in ``carry.states``.
 
     Returns
     -------
@@ -240,28 +267,50 @@ def limited_lowpass2(
     n = u.shape[0]
     w = 2.0 * np.pi * cutoff_hz
     h = 1.0 / fs
+    lp = filters.lowpass2(cutoff_hz, damping)
+    state = None if carry is None else carry.states.get(key)
     # Each segment gets an extra sample in front of it: its rest state
-    # before its first sample (u = 0 there). ``rows`` are the real samples.
+    # before its first sample (u = 0 there), or the carried last sample of
+    # the piece before. ``rows`` are the real samples.
     if layout is None or layout.single:
         rows = slice(1, None)
-        ue = np.concatenate([[0.0], u])
+        ue = np.concatenate([[0.0 if state is None else state.u], u])
         ext = None
         seg_start, seg_stop = np.zeros(1, dtype=np.int64), np.array([n + 1])
     else:
+        if carry is not None:
+            raise ValueError("the tilt state is carried within one segment only")
         shift = np.arange(layout.count)
         rows = np.arange(n) + layout.seg_id + 1
         ue = np.zeros(n + layout.count)
         ue[rows] = u
         seg_start, seg_stop = layout.starts + shift, layout.stops + shift + 1
         ext = Layout(np.stack([seg_start, seg_stop], axis=1), n + layout.count)
-    lp = filters.lowpass2(cutoff_hz, damping)
-    x = filters.apply(lp.sos(fs), ue, steady=False, layout=ext)
-    xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False, layout=ext)
+    zx = zxd = None
+    if carry is None:
+        x = filters.apply(lp.sos(fs), ue, steady=False, layout=ext)
+        xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False, layout=ext)
+    elif state is None:  # a first piece: from rest, keeping the linear filters' final states
+        x, zx = _fast.sosfilt(lp.sos(fs), ue, final=True)
+        xd, zxd = _fast.sosfilt(_rate_of(lp).sos(fs), ue, final=True)
+    else:
+        # the linear response continues from the carried filter states; its
+        # first sample is the piece before's last, whose true state is
+        # carried too
+        x, xd = np.empty(n + 1), np.empty(n + 1)
+        x[1:], zx = _fast.sosfilt(lp.sos(fs), u, state.zx, final=True)
+        xd[1:], zxd = _fast.sosfilt(_rate_of(lp).sos(fs), u, state.zxd, final=True)
+        x[0], xd[0] = state.x_lin, state.xd_lin
     ne = ue.shape[0]
     ra = np.zeros(ne, dtype=bool)
     aa = np.zeros(ne, dtype=bool)
     x_lin, xd_lin = x.copy(), xd.copy()
     viol = (np.abs(xd) > rate_limit) | (np.abs(x) > angle_limit)
+    if state is not None:
+        viol[0] = False  # the piece before's sample, done there
+        x[0], xd[0] = state.x, state.xd
+        if n and (state.x != state.x_lin or state.xd != state.xd_lin):
+            viol[1] = True  # off the linear response: the loop goes on from the carried state
     viol_idx = np.flatnonzero(viol)
     loop_steps = 0
     if viol_idx.size:
@@ -290,6 +339,11 @@ def limited_lowpass2(
             rate_limit,
             angle_limit,
             _QUIET_STEPS,
+        )
+    if carry is not None and n:
+        assert zx is not None and zxd is not None
+        carry.states[key] = _TiltState(
+            float(ue[-1]), float(x[-1]), float(xd[-1]), float(x_lin[-1]), float(xd_lin[-1]), zx, zxd
         )
     acc = w * w * (ue - x) - 2.0 * damping * w * xd
     acc[ra | aa] = 0.0

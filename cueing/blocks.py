@@ -1,0 +1,183 @@
+"""A long flight cued block by block, in the memory of a block.
+
+The washout of a whole flight holds about 400 B per sample while it runs
+(its channels, their rates and accelerations, the demand). A long flight is
+cued instead in blocks of at most :data:`BLOCK` samples, each handed to its
+caller (the model) and dropped, so the cue's memory is a block's whatever
+the flight's length:
+
+- a segment longer than a block is cut into pieces of nearly equal length,
+  each cued on from the state the piece before left (:mod:`cueing.carry`):
+  the filters carry their section states, bit for bit the whole segment's
+  arithmetic; the tilt limiter carries its state, the same to round-off;
+  differences see a few samples of context on either side;
+- segments that fit are cued together, whole, several to a block where
+  they fit (each restarted from rest, as always, :mod:`cueing.segments`);
+- a cue event that runs across the end of a piece is joined with its
+  continuation in the next, as if the segment had been cued whole.
+
+A flight of one block is cued exactly as :func:`cueing.washout` cues it.
+"""
+
+from collections.abc import Iterator
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from auditor.core.series import FlightSeries
+from cueing.carry import CONTEXT, Carry
+from cueing.classical import attitude_replay, classical_washout
+from cueing.limiters import CueEvent
+from cueing.result import CueResult, sample_rate
+from cueing.segments import per_segment, segment_of
+
+__all__ = ["BLOCK", "Block", "CueBlocks", "plan_blocks"]
+
+#: Samples per block: 22 minutes at 50 Hz, about 25 MB of cue (the washout
+#: of a block peaks at about 26 MB more).
+BLOCK = 1 << 16
+
+
+class Block(NamedTuple):
+    """Flight rows ``start:stop``; for a piece of a long segment, that
+    segment's ``(start, stop)`` and the piece's number in it (0 first), else
+    None and -1 (whole segments)."""
+
+    start: int
+    stop: int
+    segment: tuple[int, int] | None
+    piece: int
+
+
+def plan_blocks(segments, n: int, block: int = BLOCK) -> list[Block]:
+    """The blocks a flight of ``n`` samples with these ``segments`` is cued in.
+
+    Parameters
+    ----------
+    segments : sequence of (int, int)
+        :attr:`~auditor.core.series.FlightSeries.segments` (empty: one).
+    n : int
+    block : int
+        At most this many samples per block, >= 4.
+
+    Returns
+    -------
+    list of Block
+        In flight order, covering ``0..n``.
+    """
+    if block < 2 * CONTEXT:
+        raise ValueError(f"a block holds at least {2 * CONTEXT} samples, got {block}")
+    seg = list(segments) or [(0, n)]
+    out: list[Block] = []
+    group: int | None = None  # first sample of the group of whole segments being gathered
+    for a, b in seg:
+        if group is not None and b - group > block:
+            out.append(Block(group, a, None, -1))
+            group = None
+        if b - a <= block:
+            group = a if group is None else group
+            continue
+        pieces = -(-(b - a) // block)
+        edges = np.linspace(a, b, pieces + 1).round().astype(int).tolist()
+        out += [Block(lo, hi, (a, b), i) for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:]))]
+    if group is not None:
+        out.append(Block(group, seg[-1][1], None, -1))
+    return out
+
+
+class CueBlocks:
+    """The cue of a flight, block by block: iterate for ``(rows, CueResult)``.
+
+    Parameters
+    ----------
+    flight : FlightSeries
+    params : CueingParams
+        Already scaled.
+    home, cg_platform : array_like
+        As for :func:`cueing.washout`.
+    record_events : bool
+    block : int
+        Samples per block (:func:`plan_blocks`).
+
+    After the iteration, :attr:`events` holds every block's events, those
+    cut by the end of a piece joined, in time order; :attr:`warnings` and
+    :attr:`loop_steps` are summed over the blocks. A flight of one block
+    yields :func:`cueing.washout`'s result for it.
+    """
+
+    def __init__(self, flight, params, *, home, cg_platform, record_events: bool = True, block: int = BLOCK):
+        self.flight, self.params = flight, params
+        self.home, self.cg = np.asarray(home, dtype=float), np.asarray(cg_platform, dtype=float)
+        self.record_events = record_events
+        self.plan = plan_blocks(flight.segments, len(flight), block)
+        self.events: tuple[CueEvent, ...] = ()
+        self.warnings: tuple[str, ...] = ()
+        self.loop_steps = 0
+
+    def __len__(self) -> int:
+        return len(self.plan)
+
+    def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
+        flight = self.flight
+        cue = attitude_replay if self.params.mode == "attitude_replay" else classical_washout
+        # every block's filters are the flight's design, as if it were cued whole
+        fs = sample_rate(flight) if len(self.plan) > 1 else None
+        kw: dict[str, Any] = {"home": self.home, "cg_platform": self.cg, "record_events": self.record_events, "fs": fs}
+        events: list[CueEvent] = []
+        joins: set[tuple[float, float]] = set()  # (last t of a piece, first t of the next)
+        warnings: list[str] = []
+        carry = Carry()
+        for blk in self.plan:
+            a, b, seg, piece = blk
+            if seg is None:
+                if len(self.plan) == 1:
+                    res = cue(flight, self.params, **kw)
+                else:  # whole segments; one too short to cue is held at home, as in a whole flight
+                    res = per_segment(cue, self.params.mode, _rows(flight, a, b), self.params, **kw)
+            else:
+                if piece == 0:
+                    carry = Carry()
+                else:
+                    joins.add((float(flight.t_s[a - 1]), float(flight.t_s[a])))
+                carry.before, carry.after = min(CONTEXT, a - seg[0]), min(CONTEXT, seg[1] - b)
+                res = cue(segment_of(flight, a - carry.before, b + carry.after), self.params, carry=carry, **kw)
+            events += res.events
+            warnings += [w for w in res.warnings if w not in warnings]
+            self.loop_steps += res.loop_steps
+            yield slice(a, b), res
+        self.events = tuple(sorted(_joined(events, joins), key=lambda e: e.t_start))
+        self.warnings = tuple(warnings)
+
+
+def _rows(flight, a: int, b: int):
+    """Rows ``a:b`` of ``flight``, whole segments, as a flight of their own."""
+    segs = tuple((s - a, e - a) for s, e in flight.segments if a <= s and e <= b)
+    sub = segment_of(flight, a, b)
+    return FlightSeries(
+        sub.t_s,
+        sub.rpy,
+        sub.omega_body,
+        sub.f_body,
+        sources=flight.sources,
+        name=flight.name,
+        native_rate_hz=flight.native_rate_hz,
+        faithful=flight.faithful,
+        clock=flight.clock,
+        segments=segs,
+    )
+
+
+def _joined(events: list[CueEvent], joins: set[tuple[float, float]]) -> list[CueEvent]:
+    """Events in block order, with each one cut by the end of a piece joined to its continuation."""
+    out: list[CueEvent] = []
+    last: dict[tuple[str, str], int] = {}  # (kind, channel) -> its latest event in out
+    for e in events:
+        key = (e.kind, e.channel)
+        j = last.get(key)
+        if j is not None and (out[j].t_end, e.t_start) in joins:
+            prev = out[j]
+            out[j] = CueEvent(e.kind, e.channel, prev.t_start, e.t_end, max(prev.peak, e.peak), e.limit)
+        else:
+            out.append(e)
+            last[key] = len(out) - 1
+    return out
