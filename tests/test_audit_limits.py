@@ -139,3 +139,32 @@ def test_run_peaks_equal_a_loop_over_the_runs():
             continue
         loop = [i0 + int(np.argmax(a[i0 : i1 + 1])) for i0, i1 in zip(first, last)]
         assert lim._run_argmax(a, first, last).tolist() == loop
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_findings_block_by_block_equal_the_whole_flight(seed):
+    """Violations and worst cases gathered block by block (as a long flight's
+    model runs) equal those of the whole flight's values, exactly: the same
+    intervals, peaks and peak samples, ties (first largest) included, with runs
+    cut by a block's end, runs a merge gap apart across one, and gaps in the data."""
+    rng = np.random.default_rng(seed)
+    n = 3000
+    dt = 0.02 if seed % 2 else 0.2  # at 5 Hz two touching runs are further apart than the merge gap
+    t = np.arange(n) * dt
+    segments = ((0, 1000), (1000, 1001), (1001, n)) if seed % 3 == 0 else None
+    if segments:
+        t[1000:] += 30.0
+    limits = lim.limit_values(load_platform())
+    values = {
+        "stroke": rng.integers(0, 40, size=(n, 6)) * 0.01,  # many ties, runs of every length
+        "speed": np.where(rng.random((n, 6)) < 0.3, 0.5, 0.0),
+        "singularity": rng.integers(1, 30, size=n).astype(float) * 10.0,
+    }
+    whole = lim.violation_intervals(t, values, limits, segments=segments)
+    assert len(whole) > 50
+    found = lim.Findings(t, limits, segments=segments)
+    cuts = np.unique(np.r_[0, rng.integers(1, n, size=40), 999, 1000, 1001, n])
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        found.add(int(a), {k: v[a:b] for k, v in values.items()})
+    assert found.violations() == whole
+    assert found.summaries() == lim.summaries(t, values, limits)

@@ -23,6 +23,7 @@ from auditor.core.runs import intervals, run_maxima
 
 __all__ = [
     "MERGE_GAP_S",
+    "Findings",
     "checked_values",
     "home_condition",
     "limit_values",
@@ -89,12 +90,9 @@ def checked_values(platform, loads) -> dict:
 
 def summaries(t_s: NDArray, values: Mapping[str, NDArray], limits: Mapping[str, Limit]) -> dict[str, LimitSummary]:
     """The worst case of each limit (:class:`LimitSummary`)."""
-    out = {}
-    for name, v in values.items():
-        j = np.unravel_index(np.argmax(v), v.shape)
-        leg = int(j[1]) + 1 if v.ndim == 2 else None
-        out[name] = LimitSummary(limits[name], float(v[j]), leg, float(t_s[j[0]]))
-    return out
+    found = Findings(t_s, limits)
+    found.add(0, values)
+    return found.summaries()
 
 
 def violation_intervals(
@@ -123,31 +121,119 @@ def violation_intervals(
     list of Violation
         Sorted by start time; ``channel`` not yet attributed.
     """
-    out = []
-    t = np.asarray(t_s, dtype=float)
-    breaks = np.array([a for a, _ in segments[1:]], dtype=np.int64) if segments else _NO_BREAKS
-    for name, v in values.items():
-        over = v > limits[name].value
-        cols = over if over.ndim == 2 else over[:, None]
-        vals = v if v.ndim == 2 else v[:, None]
-        for leg in np.flatnonzero(cols.any(axis=0)):
-            first, last = _runs(cols[:, leg], t, merge_gap_s, breaks)
-            peak = _run_argmax(vals[:, leg], first, last)
+    found = Findings(t_s, limits, merge_gap_s, segments)
+    found.add(0, values)
+    return found.violations()
+
+
+class Findings:
+    """Violations and worst cases of the checked values, gathered block by block.
+
+    A long flight's model runs block by block (:mod:`cueing.blocks`); each
+    block's checked values are reduced here and dropped, so the audit never
+    holds them for the whole flight (152 B a sample). Per limit and leg a
+    block leaves its runs of samples over the limit (first and last sample,
+    first largest value and where), and per limit its first largest value.
+    :meth:`violations` joins the runs as a whole flight's are joined (runs
+    that touch, or lie :data:`MERGE_GAP_S` or less apart, never across a gap
+    in the data), so the result is the same whatever the blocks, down to
+    which sample is a peak.
+
+    Parameters
+    ----------
+    t_s : ndarray, shape (n,)
+        The whole flight's time, s.
+    limits : Mapping of str to Limit
+    merge_gap_s : float
+    segments : tuple of (int, int), optional
+        As :func:`violation_intervals` takes them.
+    """
+
+    def __init__(
+        self, t_s: NDArray, limits: Mapping[str, Limit], merge_gap_s: float = MERGE_GAP_S, segments=None
+    ) -> None:
+        self.t = np.asarray(t_s, dtype=float)
+        self.limits, self.merge_gap_s = limits, merge_gap_s
+        self.breaks = np.array([a for a, _ in segments[1:]], dtype=np.int64) if segments else _NO_BREAKS
+        #: (name, leg or None) -> list of (first, last, peak index, peak value) arrays, one per block
+        self._runs: dict[tuple[str, int | None], list[tuple[NDArray, NDArray, NDArray, NDArray]]] = {}
+        #: name -> (worst value, sample, leg or None): the first largest
+        self._worst: dict[str, tuple[float, int, int | None]] = {}
+
+    def add(self, start: int, values: Mapping[str, NDArray]) -> None:
+        """Reduce the checked values of samples ``start, start + 1, ...`` (the blocks in order)."""
+        for name, v in values.items():
+            n = v.shape[0]
+            if n == 0:
+                continue
+            j = np.unravel_index(np.argmax(v), v.shape)
+            x, leg = float(v[j]), int(j[1]) + 1 if v.ndim == 2 else None
+            best = self._worst.get(name)
+            # np.argmax's order over the whole flight: the first largest, a NaN above all
+            if best is None or (np.isnan(x) and not np.isnan(best[0])) or x > best[0]:
+                self._worst[name] = (x, start + int(j[0]), leg)
+            over = v > self.limits[name].value
+            cols = over if over.ndim == 2 else over[:, None]
+            vals = v if v.ndim == 2 else v[:, None]
+            b = self.breaks[(self.breaks > start) & (self.breaks < start + n)] - start
+            for k in np.flatnonzero(cols.any(axis=0)):
+                first, stop = intervals(cols[:, k], b).T
+                peak = _run_argmax(vals[:, k], first, stop - 1)
+                key = (name, int(k) + 1 if v.ndim == 2 else None)
+                self._runs.setdefault(key, []).append((first + start, stop - 1 + start, peak + start, vals[peak, k]))
+
+    def summaries(self) -> dict[str, LimitSummary]:
+        """The worst case of each limit (:class:`LimitSummary`)."""
+        return {
+            name: LimitSummary(self.limits[name], x, leg, float(self.t[i])) for name, (x, i, leg) in self._worst.items()
+        }
+
+    def violations(self) -> list[Violation]:
+        """Merged intervals where each limit is exceeded, per leg, sorted by start time."""
+        out = []
+        t = self.t
+        for (name, leg), parts in self._runs.items():
+            first, last, at, x = (np.concatenate(a) for a in zip(*parts))
+            new = _starts_interval(first, last, t, self.merge_gap_s, self.breaks)
+            lo = np.flatnonzero(new)
+            hi = np.r_[lo[1:], first.size] - 1
+            top = np.maximum.reduceat(x, lo)
+            # the first run of each interval holding its largest value (runs are in time order)
+            group = np.cumsum(new) - 1
+            hit = np.flatnonzero(x == top[group])
+            peak = at[hit[np.searchsorted(group[hit], np.arange(lo.size))]]
+            limit_value = self.limits[name].value
             out += [
-                Violation(
-                    limit=name,
-                    leg=int(leg) + 1 if v.ndim == 2 else None,
-                    t_start=t0,
-                    t_end=t1,
-                    t_peak=tp,
-                    peak=x,
-                    limit_value=limits[name].value,
-                )
-                for t0, t1, tp, x in zip(
-                    t[first].tolist(), t[last].tolist(), t[peak].tolist(), vals[peak, leg].tolist()
-                )
+                Violation(limit=name, leg=leg, t_start=t0, t_end=t1, t_peak=tp, peak=xp, limit_value=limit_value)
+                for t0, t1, tp, xp in zip(t[first[lo]].tolist(), t[last[hi]].tolist(), t[peak].tolist(), top.tolist())
             ]
-    return sorted(out, key=lambda x: (x.t_start, x.limit, x.leg or 0))
+        return sorted(out, key=lambda x: (x.t_start, x.limit, x.leg or 0))
+
+
+def _starts_interval(first: NDArray, last: NDArray, t_s: NDArray, merge_gap_s: float, breaks: NDArray) -> NDArray:
+    """Which runs (first and last sample, in time order) start a reported
+    interval: those more than ``merge_gap_s`` after the run before, or after
+    a gap in the data (``breaks``: the first sample of each segment after the
+    first). Runs that touch (cut by the end of a block) are one."""
+    new = np.ones(first.shape[0], dtype=bool)
+    if first.size > 1:
+        gap = t_s[first[1:]] - t_s[last[:-1]]
+        # a gap of exactly merge_gap_s merges, whatever the rounding of t
+        apart = (gap > merge_gap_s + 1e-9) & (first[1:] != last[:-1] + 1)
+        if breaks.size:
+            # a run after a gap in the data never merges with one before it
+            apart |= np.searchsorted(breaks, first[1:], "right") != np.searchsorted(breaks, last[:-1], "right")
+        new[1:] = apart
+    return new
+
+
+def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float, breaks: NDArray = _NO_BREAKS) -> tuple[NDArray, NDArray]:
+    """First and last sample index of each reported interval of True in ``mask``."""
+    first, stop = intervals(mask, breaks).T
+    if first.size == 0:
+        return first, first
+    lo = np.flatnonzero(_starts_interval(first, stop - 1, t_s, merge_gap_s, breaks))
+    return first[lo], stop[np.r_[lo[1:], first.size] - 1] - 1
 
 
 def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
@@ -160,22 +246,6 @@ def _run_argmax(a: NDArray, first: NDArray, last: NDArray) -> NDArray:
     pos = first[run] + offset
     at_peak = np.flatnonzero(a[pos] == peak[run])
     return pos[at_peak[np.searchsorted(run[at_peak], np.arange(first.shape[0]))]]
-
-
-def _runs(mask: NDArray, t_s: NDArray, merge_gap_s: float, breaks: NDArray = _NO_BREAKS) -> tuple[NDArray, NDArray]:
-    """First and last sample index of each run of True, closing small gaps
-    within a segment (``breaks``: the first sample of each segment after the first)."""
-    starts, stops = intervals(mask, breaks).T
-    ends = stops - 1
-    if starts.size > 1:
-        gap = t_s[starts[1:]] - t_s[ends[:-1]]
-        keep = gap > merge_gap_s + 1e-9  # a gap of exactly merge_gap_s merges, whatever the rounding of t
-        if breaks.size:
-            # a run after a gap in the data never merges with one before it
-            keep |= np.searchsorted(breaks, starts[1:], "right") != np.searchsorted(breaks, ends[:-1], "right")
-        starts = np.r_[starts[0], starts[1:][keep]]
-        ends = np.r_[ends[:-1][keep], ends[-1]]
-    return starts, ends
 
 
 def worst_utilisation(values: Mapping[str, NDArray], limits: Mapping[str, Limit]) -> float:
