@@ -186,12 +186,14 @@ def profile(args) -> None:
     watch(auditor.logs, "read_flight", "read the log")
     import cueing.classical
 
-    watch(evaluator, "washout", "washout (one cue run)")
+    watch(cueing.classical, "classical_washout", "washout (one block)")
     watch(cueing.classical, "_translation", "  washout: translation")
     watch(cueing.classical, "_finish", "  washout: demand")
-    watch(evaluator.Evaluator, "series", "model, reported run")
+    watch(evaluator.Evaluator, "series", "model, a reported block")
+    watch(evaluator.Evaluator, "report", "reported run (all blocks)")
+    watch(evaluator.Evaluator, "channels_at", "attribution's cue again")
     watch(evaluator.Evaluator, "margins", "model, search trial")
-    watch(pipeline, "attribute", "attribution")
+    watch(pipeline, "attribute_at", "attribution")
     watch(pipeline, "suggest_scale", "suggested scale (all)")
     tracemalloc.start()
     result = auditor.check(str(logs[key]), suggest=not args.no_suggest, series=args.series)

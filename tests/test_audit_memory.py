@@ -46,3 +46,38 @@ def test_recording_joints_are_the_kinematics(both):
     got = platform_joints_base(full, idx)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
     np.testing.assert_allclose(np.linalg.norm(got - pf.base_joints, axis=2), s.leg_length[idx], atol=1e-12)
+
+
+def _close(a, b, path=""):
+    """Equal reports, floats to 1e-9 relative: a flight cued in blocks differs from
+    one cued whole by the tilt limiter's round-off only (tests/test_cueing_blocks.py)."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-12), path
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("series", [False, True])
+def test_a_flight_in_blocks_gives_the_report_of_one_block(monkeypatch, both, series):
+    """The sample (6000 samples, 2 min) audited in cue blocks of 700 samples: the cue,
+    the model, the violations (runs cut by a block's end joined), their attribution
+    (the channels cued again at the peaks), the events and the suggested scale are
+    those of the flight in one block."""
+    import auditor.audit.evaluator as evaluator
+
+    monkeypatch.setattr(evaluator, "BLOCK", 700)
+    blocked = check(SAMPLE, series=series)
+    one = both[0 if series else 1]
+    assert blocked.verdict == one.verdict == "fail" and len(blocked.violations) > 100
+    _close(blocked.to_dict(), one.to_dict())
+    if series:
+        for name, a in one.series.arrays().items():
+            np.testing.assert_allclose(blocked.series.arrays()[name], a, rtol=1e-9, atol=1e-12, err_msg=name)

@@ -48,9 +48,31 @@ def attribute(platform, cue, model, violations, window: int = 2, certify_below: 
         than computed exactly (see :func:`~auditor.platform.inverse_dynamics`),
         enough when no violation is a singularity one; None computes them.
     """
+    channels = {c: np.asarray(getattr(cue, c)) for c in CHANNELS}
+    return attribute_at(
+        platform,
+        np.asarray(cue.demand.t_s),
+        getattr(cue, "segments", ()),
+        lambda idx: {c: a[idx] for c, a in channels.items()},
+        model,
+        violations,
+        window,
+        certify_below,
+    )
+
+
+def attribute_at(
+    platform, t_s, segments, channels_at, model, violations, window: int = 2, certify_below: float | None = None
+) -> list:
+    """:func:`attribute` with the cue's channels given only where they are
+    needed: ``channels_at(idx)``, for an int array ``idx`` of samples of
+    any shape, returns each channel (:data:`CHANNELS`) at them, shape
+    ``idx.shape + (3,)`` (a long flight's cue is cued again there,
+    :meth:`~auditor.audit.evaluator.Evaluator.channels_at`). ``t_s`` is the
+    flight's time, ``segments`` its segments (empty: one)."""
     if not violations:
         return []
-    t = np.asarray(cue.demand.t_s)
+    t = np.asarray(t_s)
     n = t.shape[0]
     if n < 2 * window + 1:
         return list(violations)
@@ -58,7 +80,7 @@ def attribute(platform, cue, model, violations, window: int = 2, certify_below: 
     # Windows of 2*window+1 samples around each peak, kept inside the peak's
     # segment: no difference is taken across a gap in the data.
     width = 2 * window + 1
-    seg = np.asarray(getattr(cue, "segments", ()) or ((0, n),), dtype=np.int64)
+    seg = np.asarray(segments or ((0, n),), dtype=np.int64)
     k = np.searchsorted(seg[:, 0], peaks, "right") - 1
     lo, hi = seg[k, 0], seg[k, 1]
     fits = np.flatnonzero(hi - lo >= width)  # a shorter segment cannot be differenced: left unattributed
@@ -70,8 +92,9 @@ def attribute(platform, cue, model, violations, window: int = 2, certify_below: 
 
     q = {}
     if fits.size:
+        parts = channels_at(idx)
         for removed in (None, *CHANNELS):
-            d = _demand_without(platform, cue, idx, removed, centre)
+            d = _demand_without(platform, t[idx], parts, removed, centre)
             values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify_below))
             q[removed] = values
     out = []
@@ -95,17 +118,12 @@ def _pick(values, v, j):
     return float(arr[j, v.leg - 1] if v.leg is not None else arr[j])
 
 
-def _demand_without(platform, cue, idx, removed, centre) -> PlatformDemand:
-    """The demand at the window centres with one channel removed."""
-    t_w = np.asarray(cue.demand.t_s)[idx]  # (m, w)
+def _demand_without(platform, t_w, parts, removed, centre) -> PlatformDemand:
+    """The demand at the window centres with one channel removed; ``t_w``
+    (m, w) the windows' times, ``parts`` each channel there (m, w, 3)."""
     c = np.asarray(platform.payload.cg)
     home = np.asarray(platform.home)
     c_home = platform.point_at_home(c)
-    parts = {
-        "translation": np.asarray(cue.translation)[idx],
-        "tilt": np.asarray(cue.tilt)[idx],
-        "rotation": np.asarray(cue.rotation)[idx],
-    }
     shape = t_w.shape + (3,)
     pos = c_home + (np.zeros(shape) if removed == "translation" else parts["translation"])
     rpy = home[3:] + sum(parts[k] for k in ("tilt", "rotation") if k != removed)

@@ -1,20 +1,23 @@
 """Cue + model + limits at given cue scales: the step the audit and its scale search repeat."""
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit import limits as lim
-from auditor.core._chunks import map_chunks
+from auditor.audit.attribution import CHANNELS
+from auditor.core._chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform, inverse_dynamics
 from auditor.platform._fast import COMPILED_FROM_SAMPLES
-from cueing import CueingParams, CueResult, washout
+from cueing import CueingParams, CueResult
+from cueing.blocks import BLOCK, CueBlocks
 
 #: The recorder stages an evaluator times (summed over every run).
 CUEING = "cueing"
@@ -50,6 +53,43 @@ class Trial:
     excess: NDArray
 
 
+@dataclass(frozen=True)
+class Reported:
+    """What the reported run leaves, its model run block by block.
+
+    Attributes
+    ----------
+    findings : Findings
+        Violations and worst cases of every limit.
+    singular : int
+        Samples at a singular pose (unbounded forces).
+    events : tuple of CueEvent
+    warnings : tuple of str
+        The cue's.
+    loop_steps : int
+        Samples through the tilt limiter's loop.
+    margins : Margins or None
+        Each sample's :class:`Margins`, if asked for.
+    series : dict or None
+        With ``keep``: "values" (:func:`~auditor.audit.limits.checked_values`),
+        "p_base" and "rpy_platform" (the demand's pose, (n, 3)) and, with
+        ``legs``, "leg_length", "leg_speed", "leg_force" (n, 6).
+    cue : CueResult or None
+        The cue itself, when the flight was one block (it costs nothing to
+        keep); None for a longer flight, whose channels
+        :meth:`Evaluator.channels_at` cues again where needed.
+    """
+
+    findings: lim.Findings
+    singular: int
+    events: tuple
+    warnings: tuple
+    loop_steps: int
+    margins: Margins | None
+    series: dict | None
+    cue: CueResult | None
+
+
 class Evaluator:
     """Runs cue + model + limits at given cue scales.
 
@@ -57,9 +97,11 @@ class Evaluator:
     filters have memory; each segment restarts them from rest, see
     :mod:`cueing.segments`), so every trial of the scale search cues every
     segment; the model can run on a subset of samples, since it is
-    evaluated sample by sample. The model runs chunk by chunk (:func:`map_chunks`) and each
-    chunk keeps only what its caller needs: the full leg kinematics of a
-    long flight would be about 1 kB per sample.
+    evaluated sample by sample. A long flight is cued in blocks
+    (:mod:`cueing.blocks`), each handed to the model and dropped, and the
+    model runs chunk by chunk (:func:`map_chunks`); each keeps only what its
+    caller needs: the full leg kinematics of a long flight would be about
+    1 kB per sample, its cue about 400 B while it is made.
 
     Parameters
     ----------
@@ -71,6 +113,8 @@ class Evaluator:
         :func:`~auditor.audit.limits.limit_values` of the platform.
     recorder : Recorder
         Times each cue and model run (:data:`CUEING`, :data:`MODEL`).
+    block : int, optional
+        Samples per cue block (default :data:`cueing.blocks.BLOCK`).
     """
 
     def __init__(
@@ -81,10 +125,12 @@ class Evaluator:
         model: str,
         limits: Mapping[str, Limit],
         recorder: Recorder,
+        block: int | None = None,
     ):
         self.flight, self.platform, self.params, self.model = flight, platform, params, model
         self.limits = limits
         self.recorder = recorder
+        self.block = BLOCK if block is None else block
         #: pipeline runs (cues of the whole flight) so far
         self.runs = 0
         #: the model in compiled kernels: on long flights, where they repay loading them (the same numbers to
@@ -94,19 +140,33 @@ class Evaluator:
         self.home_values = lim.checked_values(platform, inverse_dynamics(platform, platform.home_demand, model))
         self._home_util = {k: limits[k].utilisation(float(np.max(v))) for k, v in self.home_values.items()}
 
-    def cue(self, k_translation: float, k_rotation: float, record_events: bool = True) -> CueResult:
-        """The cue of the whole flight with the channels' gains scaled (:meth:`CueingParams.scaled`)."""
+    def cue_blocks(self, k_translation: float, k_rotation: float, record_events: bool = True) -> CueBlocks:
+        """The cue of the whole flight with the channels' gains scaled
+        (:meth:`CueingParams.scaled`), block by block: one pipeline run.
+        Iterate :meth:`timed` of it, so the cueing is timed."""
         scaled = self.params.scaled(k_translation, k_rotation)
         pf = self.platform
         self.runs += 1
         self.recorder.say(f"cue and model, run {self.runs}")
-        with self.recorder.stage(CUEING):
-            return washout(self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=record_events)
+        return CueBlocks(
+            self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=record_events, block=self.block
+        )
+
+    def timed(self, blocks: CueBlocks) -> Iterator[tuple[slice, CueResult]]:
+        """``(rows, cue)`` of each block, the cueing timed as :data:`CUEING`."""
+        it = iter(blocks)
+        while True:
+            with self.recorder.stage(CUEING):
+                item = next(it, None)
+            if item is None:
+                return
+            yield item
 
     def series(self, demand: PlatformDemand, legs: bool = True) -> dict[str, NDArray | dict[str, NDArray]]:
-        """The reported run: checked values, exact condition numbers, and
-        (``legs``) the per-leg series the reports plot: 152 B per sample for
-        the values alone, 296 B with the legs' length, speed and force.
+        """The model on a demand, for the reported run: checked values, exact
+        condition numbers, and (``legs``) the per-leg series the reports
+        plot: 152 B per sample for the values alone, 296 B with the legs'
+        length, speed and force.
 
         The platform joints are not kept (144 B per sample): the recording
         recomputes them from the pose of the samples it shows.
@@ -129,6 +189,64 @@ class Evaluator:
 
         with self.recorder.stage(MODEL):
             return map_chunks(chunk, len(demand))
+
+    def report(self, k_translation: float, k_rotation: float, *, keep: bool, legs: bool, margins: bool) -> Reported:
+        """The reported run: the cue and the model on every sample, block by block.
+
+        Each block's checked values are reduced to :class:`Findings` and
+        dropped unless ``keep`` (the series the plots and the recording
+        show, ``legs`` with the legs' length, speed and force); ``margins``
+        keeps each sample's :class:`Margins` (16 B) for the scale search.
+        """
+        blocks = self.cue_blocks(k_translation, k_rotation)
+        n = len(self.flight)
+        found = lim.Findings(self.flight.t_s, self.limits, segments=self.flight.segments)
+        kept, parts = Rows(n), Rows(n)
+        singular = 0
+        only = None
+        for sl, cue in self.timed(blocks):
+            run = self.series(cue.demand, legs and keep)
+            values = cast(dict[str, NDArray], run["values"])
+            with self.recorder.stage(MODEL):
+                found.add(sl.start, values)
+                singular += int(np.isinf(values["force"]).any(axis=1).sum())
+                if margins:
+                    m = self.margins_of((k, self.limits[k].utilisation(v)) for k, v in values.items())
+                    parts.put({"utilisation": m.utilisation, "excess": m.excess}, sl)
+            if keep:
+                kept.put({**run, "p_base": cue.demand.p_base, "rpy_platform": cue.demand.rpy}, sl)
+            if len(blocks) == 1:
+                only = cue
+            del run, values, cue
+        joined = parts.result() if margins else None
+        return Reported(
+            findings=found,
+            singular=singular,
+            events=blocks.events,
+            warnings=blocks.warnings,
+            loop_steps=blocks.loop_steps,
+            margins=Margins(joined["utilisation"], joined["excess"]) if joined is not None else None,
+            series=kept.result() if keep else None,
+            cue=only,
+        )
+
+    def channels_at(self, k_translation: float, k_rotation: float, idx: NDArray) -> dict[str, NDArray]:
+        """Each cue channel (:data:`~auditor.audit.attribution.CHANNELS`) at
+        the samples ``idx`` (any shape), cued again block by block: the
+        attribution of a long flight's violations, whose cue was not kept.
+        Timed as :data:`CUEING`; not a pipeline run of the search."""
+        flat = np.asarray(idx, dtype=np.int64).ravel()
+        out = {c: np.empty((flat.size, 3)) for c in CHANNELS}
+        scaled = self.params.scaled(k_translation, k_rotation)
+        pf = self.platform
+        blocks = CueBlocks(
+            self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=False, block=self.block
+        )
+        for sl, cue in self.timed(blocks):
+            mine = np.flatnonzero((flat >= sl.start) & (flat < sl.stop))
+            for c in CHANNELS:
+                out[c][mine] = getattr(cue, c)[flat[mine] - sl.start]
+        return {c: a.reshape(np.shape(idx) + (3,)) for c, a in out.items()}
 
     def margins(self, demand: PlatformDemand) -> Margins:
         """:class:`Margins` of a demand. Condition numbers are certified
@@ -160,12 +278,11 @@ class Evaluator:
             raise ValueError("margins of no limit")
         return Margins(util, excess)
 
-    def run(self, k_translation: float, k_rotation: float, legs: bool = True) -> tuple[CueResult, dict]:
-        """The whole pipeline on every sample: the cue and :meth:`series`."""
-        cue = self.cue(k_translation, k_rotation)
-        return cue, self.series(cue.demand, legs)
-
     def worst(self, k_translation: float, k_rotation: float) -> Trial:
         """The :class:`Trial` at these scales, on every sample (one pipeline run)."""
-        m = self.margins(self.cue(k_translation, k_rotation, record_events=False).demand)
-        return Trial(float(m.utilisation.max()), np.flatnonzero(m.utilisation > 1.0), m.excess)
+        rows = Rows(len(self.flight))
+        for sl, cue in self.timed(self.cue_blocks(k_translation, k_rotation, record_events=False)):
+            m = self.margins(cue.demand)
+            rows.put({"utilisation": m.utilisation, "excess": m.excess}, sl)
+        j = rows.result()
+        return Trial(float(j["utilisation"].max()), np.flatnonzero(j["utilisation"] > 1.0), j["excess"])

@@ -5,6 +5,7 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 :func:`audit`); this module does no I/O.
 """
 
+from collections import Counter
 from collections.abc import Mapping
 
 import numpy as np
@@ -12,17 +13,17 @@ from numpy.typing import NDArray
 
 from auditor import __version__
 from auditor.audit import limits as lim
-from auditor.audit.attribution import attribute
-from auditor.audit.evaluator import Evaluator, Margins
+from auditor.audit.attribution import CHANNELS, attribute_at
+from auditor.audit.evaluator import Evaluator
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
-from auditor.core.limits import Limit, utilisations
+from auditor.core.limits import utilisations
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from auditor.platform.dynamics import check_model
-from cueing import CueingParams, CueResult
+from cueing import CueingParams
 
 __all__ = ["audit"]
 
@@ -87,31 +88,42 @@ def audit(
     limits = lim.limit_values(platform)
     ev = Evaluator(flight, platform, cueing, model, limits, rec)
     rec.say(f"cueing and model: {len(flight)} samples")
-    cue, run = ev.run(scale, scale, legs=series)
-    values = run.pop("values")
-    t = np.asarray(cue.demand.t_s)
+    # the search needs only each sample's margins (16 B) from this run; the
+    # checked values (152 B a sample) are kept only for the series
+    run = ev.report(scale, scale, keep=series, legs=series, margins=suggest and scale == 1.0)
+    t = np.asarray(flight.t_s)
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
-        violations = lim.violation_intervals(t, values, limits, segments=flight.segments)
-        warnings = [*flight.warnings, *cue.warnings, *_cue_warnings(cue, values)]
-        summaries = lim.summaries(t, values, limits)
-        util = utilisations(values, limits) if series else None
-        kept = _series(flight, cue, run, values, util) if util is not None else AuditSeries()
-        # the search needs only each sample's margins (16 B) from this run; each
-        # limit's utilisations are made and dropped in turn
-        main_margins = _margins(ev, values, limits, util) if suggest and scale == 1.0 else None
-        # the checked values (152 B per sample) are not needed from here on:
-        # the attribution's peak is not added to theirs
-        del values, run, util
+        violations = run.findings.violations()
+        warnings = [*flight.warnings, *run.warnings, *_cue_warnings(run.events, run.singular)]
+        summaries = run.findings.summaries()
+        kept = _series(flight, run.series, utilisations(run.series["values"], limits)) if run.series else AuditSeries()
+        main_margins = run.margins
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
-        violations = attribute(
-            platform, cue, model, violations, certify_below=None if exact else limits["singularity"].value
+        if run.cue is not None:  # one block: its cue was kept
+            cue = run.cue
+
+            def channels_at(idx):
+                return {c: np.asarray(getattr(cue, c))[idx] for c in CHANNELS}
+        else:
+
+            def channels_at(idx):
+                return ev.channels_at(scale, scale, idx)
+
+        violations = attribute_at(
+            platform,
+            t,
+            flight.segments if len(flight.segments) > 1 else (),
+            channels_at,
+            model,
+            violations,
+            certify_below=None if exact else limits["singularity"].value,
         )
-    events = tuple(e.to_dict() for e in cue.events)
-    # The search holds cue runs of its own: free this run's cue channels
-    # first, so the peak memory is not the sum of both.
-    del cue
+    events = tuple(e.to_dict() for e in run.events)
+    # the search holds cue runs of its own: drop this run's first, so the
+    # peak memory is not the sum of both
+    del run, channels_at
     if suggest:
         with rec.stage("suggested scale (total)"):
             suggested = suggest_scale(ev, scale, main_margins)
@@ -135,46 +147,35 @@ def audit(
     )
 
 
-def _cue_warnings(cue: CueResult, values: Mapping[str, NDArray]) -> list[str]:
+def _cue_warnings(events: tuple, singular: int) -> list[str]:
     """What the report warns about the cue: clipped intervals, singular samples."""
     out = []
-    if cue.events:
-        what = ", ".join(f"{k} {n}" for k, n in cue.event_counts().items())
+    if events:
+        counts = dict(sorted(Counter(e.kind for e in events).items()))
+        what = ", ".join(f"{k} {n}" for k, n in counts.items())
         out.append(
-            f"the cue was clipped in {len(cue.events)} intervals ({what}): there the platform "
+            f"the cue was clipped in {len(events)} intervals ({what}): there the platform "
             "does not follow the scaled flight (see the cue events)"
         )
-    singular = int(np.isinf(values["force"]).any(axis=1).sum())
     if singular:
         out.append(f"{singular} samples are at a singular pose: their forces are unbounded")
     return out
 
 
-def _series(
-    flight: FlightSeries, cue: CueResult, run: Mapping, values: Mapping[str, NDArray], util: Mapping[str, NDArray]
-) -> AuditSeries:
+def _series(flight: FlightSeries, run: Mapping, util: Mapping[str, NDArray]) -> AuditSeries:
     """The series the plots and the recording show."""
     return AuditSeries(
         leg_length=run["leg_length"],
         leg_speed=run["leg_speed"],
         leg_force=run["leg_force"],
-        condition=values["singularity"],  # Eq 15's condition number, exact
+        condition=run["values"]["singularity"],  # Eq 15's condition number, exact
         utilisation=util,
         rpy=np.asarray(flight.rpy),
         omega_body=np.asarray(flight.omega_body),
         f_body=np.asarray(flight.f_body),
-        p_base=np.asarray(cue.demand.p_base),
-        rpy_platform=np.asarray(cue.demand.rpy),
+        p_base=run["p_base"],
+        rpy_platform=run["rpy_platform"],
     )
-
-
-def _margins(
-    ev: Evaluator, values: Mapping[str, NDArray], limits: Mapping[str, Limit], util: Mapping[str, NDArray] | None
-) -> Margins:
-    """This run's margins for the scale search, from the utilisations if kept."""
-    if util is not None:
-        return ev.margins_of(util.items())
-    return ev.margins_of((k, limits[k].utilisation(v)) for k, v in values.items())
 
 
 def _info(

@@ -245,6 +245,8 @@ def candidates(excess: NDArray, fraction: float) -> NDArray:
     return np.flatnonzero(excess >= fraction * top)
 
 
+_NO_MARGINS = Margins(np.zeros(0), np.zeros(0))
+
 #: The cue scales of one search at its parameter k: (translational, rotational).
 Pair = Callable[[float], tuple[float, float]]
 
@@ -261,26 +263,42 @@ class _Runs:
     never a run or a wrong answer. After each call the candidates are
     narrowed to the samples that can bind near its scale
     (:func:`candidates`), always keeping every sample seen to fail.
+
+    A long flight is cued block by block and its cue is not kept
+    (:mod:`cueing.blocks`): while no candidate has failed, each block's other
+    samples are run at once on that block's cue, so a passing trial still
+    costs one cue of the flight; a failing one wastes only the model time
+    spent on the others before its first failing block.
     """
 
     def __init__(self, ev: Evaluator, pair: Pair, start: NDArray):
         self.ev, self.pair = ev, pair
-        self.every = np.arange(len(ev.flight))
         self.pinned = np.zeros(0, dtype=np.int64)
         self.samples = np.unique(start)
 
     def __call__(self, k: float) -> float:
         ev = self.ev
-        demand = ev.cue(*self.pair(k), record_events=False).demand
         idx = self.samples
-        m = ev.margins(demand.rows(idx))
-        util, excess = m.utilisation, m.excess
-        if not util.max() > 1.0:
-            rest = np.setdiff1d(self.every, idx, assume_unique=True)
-            if rest.size:
-                mr = ev.margins(demand.rows(rest))
-                idx = np.concatenate([idx, rest])
-                util, excess = np.concatenate([util, mr.utilisation]), np.concatenate([excess, mr.excess])
+        got, rest = [], []  # margins of the candidates, and of the other samples while none has failed
+        failed = False
+        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False)):
+            lo, hi = np.searchsorted(idx, [sl.start, sl.stop])
+            m = ev.margins(cue.demand.rows(idx[lo:hi] - sl.start)) if hi > lo else _NO_MARGINS
+            got.append(m)
+            failed = failed or bool(m.utilisation.size and m.utilisation.max() > 1.0)
+            if not failed:
+                # every candidate so far passes: the others of this block too, on this block's
+                # cue, needed if the trial passes (a block's cue is not kept)
+                others = np.setdiff1d(np.arange(sl.start, sl.stop), idx[lo:hi], assume_unique=True)
+                if others.size:
+                    rest.append((others, ev.margins(cue.demand.rows(others - sl.start))))
+            del cue
+        util = np.concatenate([m.utilisation for m in got])
+        excess = np.concatenate([m.excess for m in got])
+        if not util.max() > 1.0 and rest:
+            idx = np.concatenate([idx, *(r for r, _ in rest)])
+            util = np.concatenate([util, *(m.utilisation for _, m in rest)])
+            excess = np.concatenate([excess, *(m.excess for _, m in rest)])
         self.pinned = np.union1d(self.pinned, idx[util > 1.0])
         self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
         return float(util.max())

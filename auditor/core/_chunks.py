@@ -56,6 +56,29 @@ def map_chunks(fn: Callable[[slice], Any], n: int, chunk: int = CHUNK) -> Any:
     return out()
 
 
+class Rows:
+    """Arrays for ``n`` samples, filled part by part: the joined result of
+    parts made elsewhere (the blocks of a long flight), in the layout of
+    :func:`map_chunks`, allocated once from the first part."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self._build: Callable[[], Any] | None = None
+        self._fill: Callable[[Any, slice], None] | None = None
+
+    def put(self, part: Any, sl: slice) -> None:
+        """Copy ``part`` (arrays with the sample axis first) into rows ``sl``."""
+        if self._fill is None:
+            self._build, self._fill = _allocate(part, self.n, False)
+        self._fill(part, sl)
+
+    def result(self) -> Any:
+        """The joined arrays (every row must have been put)."""
+        if self._build is None:
+            raise ValueError("no part was put")
+        return self._build()
+
+
 @cache
 def _layouts(cls: type) -> tuple[tuple[str, bool], ...]:
     """Each field of a dataclass and whether it is declared component-major."""
