@@ -48,6 +48,14 @@ def test_recording_joints_are_the_kinematics(both):
     np.testing.assert_allclose(np.linalg.norm(got - pf.base_joints, axis=2), s.leg_length[idx], atol=1e-12)
 
 
+def _spy(fn, calls):
+    def wrapped(*args, **kwargs):
+        calls.append(1)
+        return fn(*args, **kwargs)
+
+    return wrapped
+
+
 def _close(a, b, path=""):
     """Equal reports, floats to 1e-9 relative: a flight cued in blocks differs from
     one cued whole by the tilt limiter's round-off only (tests/test_cueing_blocks.py)."""
@@ -65,19 +73,23 @@ def _close(a, b, path=""):
         assert a == b, path
 
 
-@pytest.mark.parametrize("series", [False, True])
-def test_a_flight_in_blocks_gives_the_report_of_one_block(monkeypatch, both, series):
+@pytest.mark.parametrize("series, keep_channels", [(False, 0), (True, 1 << 20)])
+def test_a_flight_in_blocks_gives_the_report_of_one_block(monkeypatch, both, series, keep_channels):
     """The sample (6000 samples, 2 min) audited in cue blocks of 700 samples: the cue,
     the model, the violations (runs cut by a block's end joined), their attribution
-    (the channels cued again at the peaks), the events and the suggested scale are
-    those of the flight in one block."""
+    (from the channels kept, or cued again at the peaks), the events and the
+    suggested scale are those of the flight in one block."""
     import auditor.audit.evaluator as evaluator
 
     monkeypatch.setattr(evaluator, "BLOCK", 700)
+    monkeypatch.setattr(evaluator, "KEEP_CHANNELS", keep_channels)
+    recued = []
+    monkeypatch.setattr(evaluator.Evaluator, "channels_at", _spy(evaluator.Evaluator.channels_at, recued))
     blocked = check(SAMPLE, series=series)
     one = both[0 if series else 1]
     assert blocked.verdict == one.verdict == "fail" and len(blocked.violations) > 100
     _close(blocked.to_dict(), one.to_dict())
+    assert len(recued) == (0 if keep_channels else 1)
     if series:
         for name, a in one.series.arrays().items():
             np.testing.assert_allclose(blocked.series.arrays()[name], a, rtol=1e-9, atol=1e-12, err_msg=name)

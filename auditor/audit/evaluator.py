@@ -19,6 +19,12 @@ from auditor.platform._fast import COMPILED_FROM_SAMPLES
 from cueing import CueingParams, CueResult
 from cueing.blocks import BLOCK, CueBlocks
 
+#: Flights up to this many samples (4 cue blocks, 87 minutes at 50 Hz) keep
+#: their cue channels from the reported run for the attribution (72 B a
+#: sample, 19 MB at most); longer ones are cued again at the violations'
+#: peaks, one cue run more, so their memory stays a block's.
+KEEP_CHANNELS = 4 * BLOCK
+
 #: The recorder stages an evaluator times (summed over every run).
 CUEING = "cueing"
 MODEL = "model (kinematics, dynamics, limits)"
@@ -74,10 +80,11 @@ class Reported:
         With ``keep``: "values" (:func:`~auditor.audit.limits.checked_values`),
         "p_base" and "rpy_platform" (the demand's pose, (n, 3)) and, with
         ``legs``, "leg_length", "leg_speed", "leg_force" (n, 6).
-    cue : CueResult or None
-        The cue itself, when the flight was one block (it costs nothing to
-        keep); None for a longer flight, whose channels
-        :meth:`Evaluator.channels_at` cues again where needed.
+    channels : dict or None
+        Each cue channel (:data:`~auditor.audit.attribution.CHANNELS`),
+        (n, 3), for a flight of up to :data:`KEEP_CHANNELS` samples; None for
+        a longer one, whose channels :meth:`Evaluator.channels_at` cues
+        again where the attribution needs them.
     """
 
     findings: lim.Findings
@@ -87,7 +94,7 @@ class Reported:
     loop_steps: int
     margins: Margins | None
     series: dict | None
-    cue: CueResult | None
+    channels: dict | None
 
 
 class Evaluator:
@@ -203,7 +210,7 @@ class Evaluator:
         found = lim.Findings(self.flight.t_s, self.limits, segments=self.flight.segments)
         kept, parts = Rows(n), Rows(n)
         singular = 0
-        only = None
+        channels = Rows(n) if n <= KEEP_CHANNELS else None
         for sl, cue in self.timed(blocks):
             run = self.series(cue.demand, legs and keep)
             values = cast(dict[str, NDArray], run["values"])
@@ -215,8 +222,8 @@ class Evaluator:
                     parts.put({"utilisation": m.utilisation, "excess": m.excess}, sl)
             if keep:
                 kept.put({**run, "p_base": cue.demand.p_base, "rpy_platform": cue.demand.rpy}, sl)
-            if len(blocks) == 1:
-                only = cue
+            if channels is not None:
+                channels.put({c: getattr(cue, c) for c in CHANNELS}, sl)
             del run, values, cue
         joined = parts.result() if margins else None
         return Reported(
@@ -227,7 +234,7 @@ class Evaluator:
             loop_steps=blocks.loop_steps,
             margins=Margins(joined["utilisation"], joined["excess"]) if joined is not None else None,
             series=kept.result() if keep else None,
-            cue=only,
+            channels=channels.result() if channels is not None else None,
         )
 
     def channels_at(self, k_translation: float, k_rotation: float, idx: NDArray) -> dict[str, NDArray]:

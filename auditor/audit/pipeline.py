@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 
 from auditor import __version__
 from auditor.audit import limits as lim
-from auditor.audit.attribution import CHANNELS, attribute_at
+from auditor.audit.attribution import attribute_at
 from auditor.audit.evaluator import Evaluator
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
@@ -101,11 +101,11 @@ def audit(
         main_margins = run.margins
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
-        if run.cue is not None:  # one block: its cue was kept
-            cue = run.cue
+        if run.channels is not None:  # kept by the reported run
+            kept_channels = run.channels
 
             def channels_at(idx):
-                return {c: np.asarray(getattr(cue, c))[idx] for c in CHANNELS}
+                return {c: a[idx] for c, a in kept_channels.items()}
         else:
 
             def channels_at(idx):
