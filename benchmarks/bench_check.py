@@ -37,9 +37,10 @@ targets (10x faster for ``check``, 5x with ``--rrd``, 20x with
 ``--tree PATH`` runs the CLI of another clone (``PYTHONPATH=PATH``), once
 per tree given, so an old tree and the new one are compared in the same run
 on the same flights and the same pymavlink baseline. Each tree first
-audits ``samples/flight.tlog`` once, untimed in the table, so that compiled
-kernels are in their cache before the first flight (that run's time is
-printed: it includes any compilation). ``--hours N`` makes each flight N
+audits ``samples/flight.tlog`` and the first flight once, untimed in the
+table, so that every compiled kernel is in its cache before the first flight
+is timed (the model's kernels load only for flights of 150,000 samples or
+more; those runs' times are printed: they include any compilation). ``--hours N`` makes each flight N
 times as long, one copy after another on one clock (:mod:`long_log`: a
 plain concatenation repeats the vehicle's stamps, which the reader drops as
 stale), and measures pymavlink on one copy, multiplied by N.
@@ -265,13 +266,17 @@ def main(argv=None):
     trees = [t.resolve() for t in (args.tree or [ROOT])]
     commands = args.command or list(TARGETS)
     logs, skipped = flight_logs(args.flight or corpus.FLIGHTS, args.minutes, args.hours)
+    # the sample is too short for the model's compiled kernels; the first flight is not
+    first = next(iter(logs.values()), ROOT / "samples" / "flight.tlog")
     for tree in trees:
-        warm = timed(
-            [sys.executable, "-m", "auditor", "check", str(ROOT / "samples" / "flight.tlog"), "-q"],
-            tree_env(tree),
-            cwd=tempfile.gettempdir(),
+        warm = [
+            timed([sys.executable, "-m", "auditor", "check", str(log), "-q"], tree_env(tree), cwd=tempfile.gettempdir())
+            for log in (ROOT / "samples" / "flight.tlog", first)
+        ]
+        print(
+            f"{_label(tree, trees)}: {tree} (warm-up checks of samples/flight.tlog and {first.name}: "
+            f"{warm[0].seconds:.1f} s, {warm[1].seconds:.1f} s)"
         )
-        print(f"{_label(tree, trees)}: {tree} (warm-up check of samples/flight.tlog: {warm.seconds:.1f} s)")
     for note in skipped:
         print(note)
     print(
