@@ -24,7 +24,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from auditor.core.series import FlightSeries
 from cueing.carry import CONTEXT, Carry
 from cueing.classical import attitude_replay, classical_washout
 from cueing.limiters import CueEvent
@@ -151,20 +150,7 @@ class CueBlocks:
 
 def _rows(flight, a: int, b: int):
     """Rows ``a:b`` of ``flight``, whole segments, as a flight of their own."""
-    segs = tuple((s - a, e - a) for s, e in flight.segments if a <= s and e <= b)
-    sub = segment_of(flight, a, b)
-    return FlightSeries(
-        sub.t_s,
-        sub.rpy,
-        sub.omega_body,
-        sub.f_body,
-        sources=flight.sources,
-        name=flight.name,
-        native_rate_hz=flight.native_rate_hz,
-        faithful=flight.faithful,
-        clock=flight.clock,
-        segments=segs,
-    )
+    return segment_of(flight, a, b, tuple((s - a, e - a) for s, e in flight.segments if a <= s and e <= b))
 
 
 def _joined(events: list[CueEvent], joins: set[tuple[float, float]]) -> list[CueEvent]:

@@ -35,8 +35,9 @@ from cueing.result import CueResult, sample_rate
 MIN_SEGMENT_SAMPLES = 3
 
 
-def segment_of(flight: FlightSeries, start: int, stop: int) -> FlightSeries:
-    """Samples ``start:stop`` of ``flight`` as a flight of one segment.
+def segment_of(flight: FlightSeries, start: int, stop: int, segments: tuple = ()) -> FlightSeries:
+    """Samples ``start:stop`` of ``flight`` as a flight of one segment (or
+    of ``segments``, indices into the rows taken).
 
     Times are kept (not shifted to 0), so events and reports read on the
     flight's own clock.
@@ -53,6 +54,7 @@ def segment_of(flight: FlightSeries, start: int, stop: int) -> FlightSeries:
         native_rate_hz=flight.native_rate_hz,
         faithful=flight.faithful,
         clock=flight.clock,
+        segments=segments,
     )
 
 

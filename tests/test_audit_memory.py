@@ -49,8 +49,10 @@ def test_recording_joints_are_the_kinematics(both):
 
 
 def _spy(fn, calls):
+    """``fn`` that notes each call that cues again (no channels kept)."""
+
     def wrapped(*args, **kwargs):
-        calls.append(1)
+        calls.append(kwargs.get("kept") is None)
         return fn(*args, **kwargs)
 
     return wrapped
@@ -89,7 +91,7 @@ def test_a_flight_in_blocks_gives_the_report_of_one_block(monkeypatch, both, ser
     one = both[0 if series else 1]
     assert blocked.verdict == one.verdict == "fail" and len(blocked.violations) > 100
     _close(blocked.to_dict(), one.to_dict())
-    assert len(recued) == (0 if keep_channels else 1)
+    assert recued == [not keep_channels]
     if series:
         for name, a in one.series.arrays().items():
             np.testing.assert_allclose(blocked.series.arrays()[name], a, rtol=1e-9, atol=1e-12, err_msg=name)

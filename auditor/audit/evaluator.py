@@ -237,11 +237,16 @@ class Evaluator:
             channels=channels.result() if channels is not None else None,
         )
 
-    def channels_at(self, k_translation: float, k_rotation: float, idx: NDArray) -> dict[str, NDArray]:
+    def channels_at(
+        self, k_translation: float, k_rotation: float, idx: NDArray, kept: dict | None = None
+    ) -> dict[str, NDArray]:
         """Each cue channel (:data:`~auditor.audit.attribution.CHANNELS`) at
-        the samples ``idx`` (any shape), cued again block by block: the
-        attribution of a long flight's violations, whose cue was not kept.
-        Timed as :data:`CUEING`; not a pipeline run of the search."""
+        the samples ``idx`` (any shape), shape ``idx.shape + (3,)``: from
+        ``kept`` (:attr:`Reported.channels`) if given, else cued again block
+        by block, for the attribution of a long flight's violations, whose
+        cue was not kept (timed as :data:`CUEING`; not a pipeline run)."""
+        if kept is not None:
+            return {c: kept[c][idx] for c in CHANNELS}
         flat = np.asarray(idx, dtype=np.int64).ravel()
         out = {c: np.empty((flat.size, 3)) for c in CHANNELS}
         scaled = self.params.scaled(k_translation, k_rotation)

@@ -5,6 +5,7 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 :func:`audit`); this module does no I/O.
 """
 
+import functools
 from collections import Counter
 from collections.abc import Mapping
 
@@ -101,21 +102,12 @@ def audit(
         main_margins = run.margins
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
-        if run.channels is not None:  # kept by the reported run
-            kept_channels = run.channels
-
-            def channels_at(idx):
-                return {c: a[idx] for c, a in kept_channels.items()}
-        else:
-
-            def channels_at(idx):
-                return ev.channels_at(scale, scale, idx)
-
+        kept_channels = run.channels  # None for a long flight: cued again at the violations' peaks
         violations = attribute_at(
             platform,
             t,
-            flight.segments if len(flight.segments) > 1 else (),
-            channels_at,
+            flight.segments,
+            functools.partial(ev.channels_at, scale, scale, kept=kept_channels),
             model,
             violations,
             certify_below=None if exact else limits["singularity"].value,
@@ -123,7 +115,7 @@ def audit(
     events = tuple(e.to_dict() for e in run.events)
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
-    del run, channels_at
+    del run, kept_channels
     if suggest:
         with rec.stage("suggested scale (total)"):
             suggested = suggest_scale(ev, scale, main_margins)
