@@ -39,6 +39,7 @@ from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.frames import euler_rates_from_body_rates, point_in_base
 from auditor.core.series import FlightSeries
 from cueing import _fast, filters
+from cueing.carry import Carry
 from cueing.layout import Layout, gradient, unwrap, unwrap_carried
 from cueing.limiters import EventLog, soft_limit
 from cueing.params import CueingParams
@@ -192,7 +193,7 @@ def classical_washout(
     home,
     cg_platform,
     record_events: bool = True,
-    carry=None,
+    carry: Carry | None = None,
     fs: float | None = None,
 ) -> CueResult:
     """Classical washout of a flight into a platform demand.
@@ -340,7 +341,7 @@ def attitude_replay(
     home,
     cg_platform,
     record_events: bool = True,
-    carry=None,
+    carry: Carry | None = None,
     fs: float | None = None,
 ) -> CueResult:
     """Attitude replay for device testing: the platform follows the attitude.

@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 
 from auditor.core.errors import FilterDesignError
 from cueing import _fast, design
+from cueing.carry import Carry
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this
 #: (a cut-off below about 1.6e-7 of the sample rate: 0.16 Hz at 1 GHz)
@@ -218,7 +219,7 @@ def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
     return zi
 
 
-def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry=None, key: str = "") -> NDArray:
+def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry: Carry | None = None, key: str = "") -> NDArray:
     """Filter time-first data along axis 0.
 
     Parameters
@@ -290,7 +291,9 @@ def _apply_segments(sos, x, steady, layout):
     return out.reshape(x.shape)
 
 
-def apply_per_column(sos_list, x: NDArray, *, steady: bool, layout=None, carry=None, key: str = "") -> NDArray:
+def apply_per_column(
+    sos_list, x: NDArray, *, steady: bool, layout=None, carry: Carry | None = None, key: str = ""
+) -> NDArray:
     """Filter column ``i`` of ``x`` by ``sos_list[i]``, as :func:`apply` does.
 
     Columns with the same design are filtered in one call (the usual case:

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from cueing import _fast, filters
+from cueing.carry import Carry
 from cueing.layout import Layout
 
 #: Consecutive unlimited steps after which the loop hands back to numpy.
@@ -216,7 +217,7 @@ def limited_lowpass2(
     rate_limit: float,
     angle_limit: float,
     layout=None,
-    carry=None,
+    carry: Carry | None = None,
     key: str = "tilt",
 ) -> LimitedLowpass:
     """Second-order low-pass with clamped rate and angle, from rest.
