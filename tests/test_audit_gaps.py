@@ -512,3 +512,20 @@ def test_segmented_gradient_and_unwrap_are_numpys_per_segment():
     for a, c in zip(b[:-1], b[1:]):
         assert np.array_equal(u[a:c], np.unwrap(np.angle(np.exp(1j * x[a:c])), axis=0))
     assert not np.array_equal(u, np.unwrap(np.angle(np.exp(1j * x)), axis=0))
+
+
+def test_a_flight_with_gaps_in_blocks_gives_the_report_of_one_block(monkeypatch):
+    """The moving two-segment flight (1000 samples each side of a gap) audited in cue
+    blocks of 300: each segment is cut into pieces that carry the washout's state, and
+    the report (violations, none across the gap; attribution; events; suggested scale)
+    is the one-block report to round-off."""
+    import auditor.audit.evaluator as evaluator
+    from tests.test_audit_memory import _close
+
+    fl = moving_flight()
+    one = check(fl, series=False)
+    monkeypatch.setattr(evaluator, "BLOCK", 300)
+    monkeypatch.setattr(evaluator, "KEEP_CHANNELS", 0)
+    blocked = check(fl, series=False)
+    assert one.verdict == "fail" and one.violations and one.events
+    _close(blocked.to_dict(), one.to_dict())
