@@ -113,9 +113,6 @@ class CueBlocks:
         self.warnings: tuple[str, ...] = ()
         self.loop_steps = 0
 
-    def __len__(self) -> int:
-        return len(self.plan)
-
     def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
         flight = self.flight
         cue = attitude_replay if self.params.mode == "attitude_replay" else classical_washout

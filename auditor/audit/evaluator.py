@@ -72,8 +72,6 @@ class Reported:
     events : tuple of CueEvent
     warnings : tuple of str
         The cue's.
-    loop_steps : int
-        Samples through the tilt limiter's loop.
     margins : Margins or None
         Each sample's :class:`Margins`, if asked for.
     series : dict or None
@@ -91,7 +89,6 @@ class Reported:
     singular: int
     events: tuple
     warnings: tuple
-    loop_steps: int
     margins: Margins | None
     series: dict | None
     channels: dict | None
@@ -231,7 +228,6 @@ class Evaluator:
             singular=singular,
             events=blocks.events,
             warnings=blocks.warnings,
-            loop_steps=blocks.loop_steps,
             margins=Margins(joined["utilisation"], joined["excess"]) if joined is not None else None,
             series=kept.result() if keep else None,
             channels=channels.result() if channels is not None else None,
