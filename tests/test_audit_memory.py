@@ -95,3 +95,35 @@ def test_a_flight_in_blocks_gives_the_report_of_one_block(monkeypatch, both, ser
     if series:
         for name, a in one.series.arrays().items():
             np.testing.assert_allclose(blocked.series.arrays()[name], a, rtol=1e-9, atol=1e-12, err_msg=name)
+
+
+def test_a_long_flight_is_audited_in_300_bytes_a_sample(monkeypatch):
+    """Issue 13: at most 300 B per audited sample on a long flight, the flight itself
+    (80 B) included. 600,000 samples (3.3 hours at 50 Hz, nine cue blocks) of a moving
+    flight, audited without the series the plots need, under tracemalloc (every
+    array numpy allocates). Before the cue and the model ran in blocks, the reported
+    run alone held the flight, its cue (224 B) and its checked values (152 B)."""
+    import tracemalloc
+
+    import auditor.audit.evaluator as evaluator
+    from auditor.audit.pipeline import audit
+    from auditor.core.series import FlightSeries
+    from cueing import load_cueing
+
+    monkeypatch.setattr(evaluator, "COMPILED_FROM_SAMPLES", 1 << 40)  # numpy's model: no compilation in CI
+    n = 600_000
+    t = np.arange(n) * 0.02
+    s = np.stack([np.sin(t / 3.0), np.sin(t / 5.0 + 1.0), np.sin(t / 7.0 + 2.0)], axis=1)
+    flight = FlightSeries(t, 0.2 * s, 0.1 * np.cos(s), np.array([0.0, 0.0, -9.80665]) + 2.0 * s)
+    platform = load_platform()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        result = audit(flight, platform, load_cueing(), suggest=False, series=False)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    assert result.verdict == "fail" and result.violations  # the model and the findings ran on every block
+    held = sum(a.nbytes for a in (flight.t_s, flight.rpy, flight.omega_body, flight.f_body))  # made before tracing
+    per_sample = (peak + held) / n
+    assert per_sample <= 300, f"{per_sample:.0f} B a sample"

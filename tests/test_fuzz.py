@@ -916,12 +916,10 @@ def test_seed_section4_failed_write_leaves_nothing(work):
 
 RSS_LIMIT_KB = 1_000_000  # 1 GB peak RSS for any input up to 50 MB
 CPU_LIMIT_S = 15.0  # and 15 s (of CPU time here: wall time on a shared machine is noise)
-#: Memory per audited sample of ``check`` on a long flight, above a small audit: issue 13's 300 B, which
-#: a long CSV meets now that the cue and the model run in blocks (223 B at 10^7 rows, docs/performance.md).
-MAX_B_PER_SAMPLE = 300
-#: What a long flight pays once whatever its length, above a small audit: a cue block's working memory
-#: (about 26 MB), the CSV parser's buffers and the like (about 65 MB at 10^5 rows).
-FIXED_BYTES = 64e6
+#: Memory per audited sample of ``check`` on this 100k-row CSV, above a small audit: a guard against
+#: growth (it measures about 670 B, most of it what any audit pays once at this length). Issue 13's
+#: 300 B a sample on long flights is held by tests/test_audit_memory.py on 600,000 samples.
+MAX_B_PER_SAMPLE = 800
 
 
 class Server:
@@ -981,8 +979,7 @@ S2 = {
     "0xfe-run-tlog": ("fe.tlog", lambda: H.ff_run(2_000_000), ["--no-suggest"], None),
     "a3-95-80-run-bin": ("fmt.bin", lambda: H.fmt_run(1_500_000), ["--no-suggest"], None),
     "random-bytes-tlog": ("random.tlog", lambda: H.random_bytes(2_000_000), ["--no-suggest"], None),
-    # long enough that the bytes a sample, not what any audit pays once, are measured (about 6 s)
-    "long-csv-1m-rows": ("long.csv", lambda: H.long_csv_rows(1_000_000), ["--no-suggest"], 1_000_000),
+    "long-csv-100k-rows": ("long.csv", lambda: H.long_csv_rows(100_000), ["--no-suggest"], 100_000),
     "gap-1e6-s-bin": ("gap.bin", _s2_gap_bin, ["--no-suggest"], None),
     "flipped-1pct-real-bin": (
         "flipped-real.BIN",
@@ -1032,9 +1029,7 @@ def test_seed_section2_bounded_resources(seed, server, work):
         assert DAMAGE_WORDS.search(res["stderr"]), f"{ctx}: damaged, read, and no damage warning"
     if samples:
         per = (res["maxrss_kb"] - server.baseline["maxrss_kb"]) * 1024 / samples
-        assert per <= MAX_B_PER_SAMPLE + FIXED_BYTES / samples, (
-            f"{ctx}: {per:.0f} B per audited sample above a small audit"
-        )
+        assert per <= MAX_B_PER_SAMPLE + 16e6 / samples, f"{ctx}: {per:.0f} B per audited sample above a small audit"
 
 
 def test_seed_dev_zero(server):
