@@ -62,5 +62,8 @@ def check(
     with rec.stage("reading the log", announce="reading the log"):
         flight = read_flight(log, system=system, component=component)
     path = Path(log)
-    sha256 = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+    sha256 = None
+    if path.is_file():
+        with open(path, "rb") as fh:  # in blocks: a long log is not read into memory a second time
+            sha256 = hashlib.file_digest(fh, "sha256").hexdigest()
     return audit(flight, pf, params, recorder=rec, log_name=str(log), log_sha256=sha256, **options)

@@ -150,7 +150,7 @@ def run_job(job) -> dict:
     key = {"log": job.log, "log_sha256": job.log_sha256, "config_hash": job.config.hash}
     try:
         with open(job.log, "rb") as fh:
-            sha = hashlib.sha256(fh.read()).hexdigest()
+            sha = hashlib.file_digest(fh, "sha256").hexdigest()
         if sha != job.log_sha256:
             changed = f"{job.log}: the file changed during the batch"
             return {**key, **error_row("LogChanged", changed)}

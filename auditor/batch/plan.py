@@ -168,11 +168,9 @@ def hash_log(path, known=None) -> LogFile:
         key = (str(path), st.st_size, st.st_mtime_ns)
         if known and key in known:
             return LogFile(str(path), st.st_size, st.st_mtime_ns, known[key])
-        h = hashlib.sha256()
         with open(path, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                h.update(block)
-        return LogFile(str(path), st.st_size, st.st_mtime_ns, h.hexdigest())
+            digest = hashlib.file_digest(fh, "sha256").hexdigest()
+        return LogFile(str(path), st.st_size, st.st_mtime_ns, digest)
     except OSError as e:
         return LogFile(str(path), error=f"{path}: {e.strerror or e}", error_type=type(e).__name__)
 
