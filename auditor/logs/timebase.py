@@ -35,7 +35,7 @@ stream's base through the receive clock, matched sample by sample at equal
 receive time, and only then.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -77,28 +77,39 @@ class CleanClock:
     ----------
     keep : ndarray of bool, shape (n,)
         Samples kept.
-    t_s : ndarray, shape (n,)
-        This stream alone on one continuous time, s (boots laid end to end
-        by :func:`common_time` on this stream only); only ``t_s[keep]`` is
-        meaningful and strictly increasing.
-    boot : ndarray of int, shape (n,)
+    boot : ndarray of int32, shape (n,)
         Boot of each sample (0, 1, ... in file order; -1 where dropped).
     resets, steps_back, duplicates, stale, outliers : int
         Counts: new boots, small steps back, repeated times, stale samples
         (late or repeated data after a larger step back), isolated outliers.
+    t_s : ndarray, shape (n,)
+        This stream alone on one continuous time, s (boots laid end to end
+        by :func:`common_time` on this stream only); only ``t_s[keep]`` is
+        meaningful and strictly increasing. Computed when asked for: an
+        audit places the streams together and never needs it.
     segment_offsets_s : tuple of float
         Offset added to each boot's vehicle time in ``t_s``.
     """
 
     keep: NDArray[np.bool_]
-    t_s: NDArray[np.float64]
-    boot: NDArray[np.int64]
+    boot: NDArray[np.int32]
     resets: int
     steps_back: int
     duplicates: int
     stale: int
     outliers: int
-    segment_offsets_s: tuple
+    _t: NDArray[np.float64] = field(repr=False, compare=False)
+    _r: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def segment_offsets_s(self) -> tuple:
+        single = common_time({"s": (self._t, self._r, self.keep, self.boot)})
+        return tuple(float(x) for x in single.offsets["s"])
+
+    @property
+    def t_s(self) -> NDArray[np.float64]:
+        off = np.asarray(self.segment_offsets_s)
+        return np.where(self.keep, self._t + off[np.maximum(self.boot, 0)], self._t)
 
 
 def median_interval_s(t: NDArray) -> float:
@@ -153,12 +164,14 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
         caller adds it.
     """
     t = np.asarray(t_s, dtype=np.float64)
+    r = None if receive_s is None else np.asarray(receive_s, np.float64)
     n = t.shape[0]
     if n == 0:
-        return CleanClock(np.zeros(0, bool), t, np.zeros(0, np.int64), 0, 0, 0, 0, 0, ())
+        return CleanClock(np.zeros(0, bool), np.zeros(0, np.int32), 0, 0, 0, 0, 0, t, r)
     out = _outliers(t, reset_s)
-    idx = np.flatnonzero(~out)
-    tt = t[idx]
+    n_out = int(np.count_nonzero(out))
+    idx = np.flatnonzero(~out) if n_out else None  # None: every sample (no copy of a clean clock)
+    tt = t if idx is None else t[idx]
     m = tt.shape[0]
     rate = 1.0 / median_interval_s(tt)
     triggers = np.flatnonzero(np.diff(tt) < -reset_s) + 1
@@ -204,27 +217,28 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
             starts.append(k)
             run_max, boot_first = float(tt[k]), float(tt[k])
     starts.append(m)
-    boot_c = np.full(m, -1, dtype=np.int64)
+    boot_c = np.full(m, -1, dtype=np.int32)
     keep_c = np.zeros(m, dtype=bool)
     dup = back = 0
     for b, (a, z) in enumerate(zip(starts[:-1], starts[1:])):
         seg = np.where(drop[a:z], -np.inf, tt[a:z])
-        prev = np.concatenate(([-np.inf], np.maximum.accumulate(seg)[:-1]))
+        prev = np.empty_like(seg)
+        prev[0] = -np.inf
+        np.maximum.accumulate(seg[:-1], out=prev[1:])
         ok = (seg > prev) & ~drop[a:z]
         dup += int(np.count_nonzero((seg == prev) & ~drop[a:z]))
         back += int(np.count_nonzero((seg < prev) & ~drop[a:z]))
+        del seg, prev
         keep_c[a:z] = ok
         boot_c[a:z][ok] = b
-    keep = np.zeros(n, dtype=bool)
-    keep[idx] = keep_c
-    boot = np.full(n, -1, dtype=np.int64)
-    boot[idx] = boot_c
-    single = common_time({"s": (t, None if receive_s is None else np.asarray(receive_s, np.float64), keep, boot)})
-    cont = np.where(keep, t + single.offsets["s"][np.maximum(boot, 0)], t)
-    return CleanClock(
-        keep, cont, boot, len(starts) - 2, back, dup, stale, int(np.count_nonzero(out)) + late_out,
-        tuple(float(x) for x in single.offsets["s"]),
-    )  # fmt: skip
+    if idx is None:
+        keep, boot = keep_c, boot_c
+    else:
+        keep = np.zeros(n, dtype=bool)
+        keep[idx] = keep_c
+        boot = np.full(n, -1, dtype=np.int32)
+        boot[idx] = boot_c
+    return CleanClock(keep, boot, len(starts) - 2, back, dup, stale, n_out + late_out, t, r)
 
 
 @dataclass(frozen=True)
@@ -250,8 +264,7 @@ class CommonTime:
 
 def _edges(t, r, n_edge=_EDGE):
     """Receive minus vehicle time, median over the first and the last n_edge samples."""
-    e = r - t
-    return float(np.median(e[:n_edge])), float(np.median(e[-n_edge:]))
+    return float(np.median(r[:n_edge] - t[:n_edge])), float(np.median(r[-n_edge:] - t[-n_edge:]))
 
 
 def _receive_plausible(t: NDArray, r: NDArray) -> bool:
@@ -306,15 +319,47 @@ class _Part:
 
 
 def _boot_parts(streams: dict) -> list[_Part]:
-    """Every (stream, boot) that kept samples, in stream then boot order."""
+    """Every (stream, boot) that kept samples, in stream then boot order (views where a boot is the whole stream)."""
     parts = []
     for key, (t, r, keep, boot) in streams.items():
         nb = int(boot[keep].max()) + 1 if np.any(keep) else 0
         for b in range(nb):
             sel = keep & (boot == b)
-            if np.any(sel):
+            if sel.all():
+                parts.append(_Part(key, b, t, r))
+            elif np.any(sel):
                 parts.append(_Part(key, b, t[sel], None if r is None else r[sel]))
     return parts
+
+
+def _window_lag(members: list[_Part], r0: float) -> NDArray[np.float64]:
+    """Receive minus vehicle time of the ``2 * _EDGE`` samples of ``members`` nearest ``r0`` in receive time.
+
+    The window ``[j - _EDGE, j + _EDGE)`` around ``r0``'s place ``j`` in the
+    members' samples pooled and sorted by receive time (stably, so ties keep
+    member then sample order), found without pooling them: each member
+    gives its own ``_EDGE`` samples on either side of ``r0`` and the window
+    is taken from those. One member alone is used in its own order.
+    """
+    if len(members) == 1:
+        t, r = members[0].t, _receive(members[0])
+        j = int(np.searchsorted(r, r0))
+        a, b = (max(0, j - _EDGE), j + _EDGE) if j < r.shape[0] else (max(0, r.shape[0] - _EDGE), r.shape[0])
+        return r[a:b] - t[a:b]
+    keys, lags = [], []
+    for m, p in enumerate(members):
+        r, t = _receive(p), p.t
+        order = None if bool(np.all(r[1:] >= r[:-1])) else np.argsort(r, kind="stable")
+        rs = r if order is None else r[order]
+        j = int(np.searchsorted(rs, r0))
+        k = np.arange(max(0, j - _EDGE), min(j + _EDGE, rs.shape[0]))
+        pos = k if order is None else order[k]
+        keys.append(np.column_stack((rs[k], np.full(k.shape[0], m), pos)))
+        lags.append(r[pos] - t[pos])
+    key = np.concatenate(keys)
+    lag = np.concatenate(lags)[np.lexsort((key[:, 2], key[:, 1], key[:, 0]))]
+    below = int(np.count_nonzero(key[:, 0] < r0))
+    return lag[max(0, below - _EDGE) : below + _EDGE]
 
 
 def _group_by_receive(parts: list[_Part]) -> list[list[int]]:
@@ -324,29 +369,20 @@ def _group_by_receive(parts: list[_Part]) -> list[list[int]]:
     part's first receive stamp, matches its own within :data:`BOOT_MATCH_S`.
     """
     groups: list[list[int]] = []  # each: list of part indices, in boot order
-    pooled: list[tuple[NDArray, NDArray]] = []  # per group: (r sorted, e = r - t)
-    recv = [p.r for p in parts if p.r is not None]
-    assert len(recv) == len(parts), "grouping by receive time needs every part's receive clock"
-    for i in sorted(range(len(parts)), key=lambda i: recv[i][0]):
-        t, r = parts[i].t, recv[i]
+    assert all(p.r is not None for p in parts), "grouping by receive time needs every part's receive clock"
+    for i in sorted(range(len(parts)), key=lambda i: _receive(parts[i])[0]):
+        t, r = parts[i].t, _receive(parts[i])
         e_start = _edges(t, r)[0]
         hit = None
         for g in range(len(groups) - 1, -1, -1):
-            rg, eg = pooled[g]
-            j = int(np.searchsorted(rg, r[0]))
-            near = eg[max(0, j - _EDGE) : j + _EDGE] if j < rg.shape[0] else eg[-_EDGE:]
+            near = _window_lag([parts[j] for j in groups[g]], float(r[0]))
             if abs(e_start - float(np.median(near))) < BOOT_MATCH_S:
                 hit = g
                 break
         if hit is None:
             groups.append([i])
-            pooled.append((r, r - t))
         else:
             groups[hit].append(i)
-            rg = np.concatenate([recv[j] for j in groups[hit]])
-            eg = np.concatenate([recv[j] - parts[j].t for j in groups[hit]])
-            o = np.argsort(rg, kind="stable")
-            pooled[hit] = (rg[o], eg[o])
     return groups
 
 
@@ -378,8 +414,8 @@ def _boot_offsets(parts: list[_Part], groups: list[list[int]], with_receive: boo
         t_start = min(float(parts[i].t[0]) for i in groups[g])
         off = t_end + dt - t_start
         if with_receive:
-            e_end = float(np.median(np.concatenate([_lag(parts[i])[-_EDGE:] for i in prev])))
-            e_start = float(np.median(np.concatenate([_lag(parts[i])[:_EDGE] for i in groups[g]])))
+            e_end = float(np.median(np.concatenate([_lag(parts[i], slice(-_EDGE, None)) for i in prev])))
+            e_start = float(np.median(np.concatenate([_lag(parts[i], slice(_EDGE)) for i in groups[g]])))
             by_receive = boot_off[-1] + e_start - e_end
             if by_receive + t_start > t_end:
                 off = by_receive
@@ -391,10 +427,15 @@ def _boot_offsets(parts: list[_Part], groups: list[list[int]], with_receive: boo
     return boot_off
 
 
-def _lag(p: _Part) -> NDArray[np.float64]:
-    """Receive minus vehicle time of a part that has a receive clock, s."""
+def _receive(p: _Part) -> NDArray[np.float64]:
+    """The receive clock of a part that has one, s."""
     assert p.r is not None
-    return p.r - p.t
+    return p.r
+
+
+def _lag(p: _Part, which: slice = slice(None)) -> NDArray[np.float64]:
+    """Receive minus vehicle time of samples ``which`` of a part that has a receive clock, s."""
+    return _receive(p)[which] - p.t[which]
 
 
 def different_base(t_a: NDArray, t_b: NDArray) -> bool:
