@@ -122,7 +122,7 @@ def median_rate_hz(t_s: NDArray) -> float:
     return float(1.0 / np.median(d)) if d.size else 0.0
 
 
-def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src_rate_hz=None) -> NDArray:
+def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src_rate_hz=None, out=None) -> NDArray:
     """Values on a uniform grid: box average or linear interpolation.
 
     Parameters
@@ -137,6 +137,8 @@ def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src
         Output rate (``1 / (t_out[1] - t_out[0])``).
     src_rate_hz : float, optional
         The source's rate, Hz, when known (default: its median rate here).
+    out : ndarray, shape (n, k), optional
+        Where to write the result (a slice of a larger array).
 
     Returns
     -------
@@ -145,16 +147,23 @@ def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src
         output interval of it when there is at least one (and the source is
         faster than 1.5 x ``rate_hz``), else the linear interpolation.
     """
-    x_src = np.asarray(x_src, dtype=np.float64)
-    out = np.column_stack([np.interp(t_out, t_src, x_src[:, k]) for k in range(x_src.shape[1])])
-    if (median_rate_hz(t_src) if src_rate_hz is None else src_rate_hz) > 1.5 * rate_hz:
+    x_src = np.asarray(x_src)
+    k = x_src.shape[1]
+    if out is None:
+        out = np.empty((t_out.shape[0], k))
+    box = (median_rate_hz(t_src) if src_rate_hz is None else src_rate_hz) > 1.5 * rate_hz
+    if box:
         h = 0.5 / rate_hz
         lo = np.searchsorted(t_src, t_out - h, side="left")
         hi = np.searchsorted(t_src, t_out + h, side="left")
-        cs = np.vstack((np.zeros((1, x_src.shape[1])), np.cumsum(x_src, axis=0)))
-        cnt = (hi - lo)[:, None]
-        avg = (cs[hi] - cs[lo]) / np.maximum(cnt, 1)
-        out = np.where(cnt > 0, avg, out)
+        cnt = hi - lo
+        some = cnt > 0
+    for j in range(k):  # one column at a time: the temporaries are one column long
+        x = np.asarray(x_src[:, j], dtype=np.float64)
+        out[:, j] = np.interp(t_out, t_src, x)
+        if box:
+            cs = np.concatenate(([0.0], np.cumsum(x)))
+            out[some, j] = ((cs[hi] - cs[lo]) / np.maximum(cnt, 1))[some]
     return out
 
 
@@ -195,17 +204,21 @@ def _kept(a: NDArray, mask: NDArray[np.bool_]) -> NDArray:
 def _clean_all(streams: dict, name: str, warns: list) -> dict:
     """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`)."""
     cleaned: dict[str, dict] = {}
+    clocks: list[tuple[NDArray, CleanClock]] = []  # a clock shared by two streams is classified once
     for q in QUANTITIES:
         s = streams[q]
         t_all = np.asarray(s.t_s, dtype=np.float64)
         v_all = np.asarray(s.values, dtype=np.float64)
-        finite = np.isfinite(t_all) & np.all(np.isfinite(v_all), axis=1)
+        finite = np.isfinite(t_all)
+        for j in range(v_all.shape[1]):
+            finite &= np.isfinite(v_all[:, j])
         if not finite.all():
             warns.append(f"{q}: dropped {int(np.count_nonzero(~finite))} samples with NaN or infinite values")
         t, v = _kept(t_all, finite), _kept(v_all, finite)
         r = None if s.receive_s is None else _kept(np.asarray(s.receive_s, dtype=np.float64), finite)
         try:
-            c = clean_clock(t)
+            c = next((c for u, c in clocks if u is t), None) or clean_clock(t)
+            clocks.append((t, c))
             n_rep = 0
             if c.resets:
                 # A block of records logged twice steps back into the time it covered, and one longer
@@ -241,6 +254,14 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
     return cleaned
 
 
+def _unwrapped(v: NDArray) -> NDArray:
+    """``np.unwrap(v, axis=0)``, a column at a time (its temporaries are one column long)."""
+    out = np.empty(v.shape)
+    for j in range(v.shape[1]):
+        out[:, j] = np.unwrap(v[:, j])
+    return out
+
+
 def _repeated_rows(rows: NDArray) -> NDArray[np.bool_]:
     """True for each row of ``rows`` (n, k) that equals an earlier row, bit for bit."""
     rows = np.ascontiguousarray(rows, dtype=np.float64)
@@ -260,17 +281,25 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple
     common time (s) at which each boot after the first starts.
     """
     ref = cleaned["attitude"]
-    t_ref_kept = ref["t_raw"][ref["clean"].keep]
+    t_ref_kept = _kept(ref["t_raw"], ref["clean"].keep)
     same = [q for q in QUANTITIES
-            if not different_base(cleaned[q]["t_raw"][cleaned[q]["clean"].keep], t_ref_kept)]  # fmt: skip
+            if not different_base(_kept(cleaned[q]["t_raw"], cleaned[q]["clean"].keep), t_ref_kept)]  # fmt: skip
     ct = common_time({q: (cleaned[q]["t_raw"], cleaned[q]["r"], cleaned[q]["clean"].keep, cleaned[q]["clean"].boot)
                       for q in same})  # fmt: skip
     warns.extend(ct.warnings)
     out: dict[str, tuple[NDArray, NDArray]] = {}
-    for q in same:
-        c = cleaned[q]["clean"]
-        k = c.keep
-        out[q] = (_kept(cleaned[q]["t_raw"], k) + ct.offsets[q][_kept(c.boot, k)], _kept(cleaned[q]["v"], k))
+    for i, q in enumerate(same):
+        c, t_raw, off = cleaned[q]["clean"], cleaned[q]["t_raw"], ct.offsets[q]
+        # a clock two streams share, placed with the same offsets, is placed once
+        p = next((p for p in same[:i] if cleaned[p]["t_raw"] is t_raw and cleaned[p]["clean"] is c
+                  and np.array_equal(ct.offsets[p], off)), None)  # fmt: skip
+        if p is not None:
+            T = out[p][0]
+        elif not off.any():
+            T = _kept(t_raw, c.keep)  # one boot, no offset: the vehicle time itself
+        else:
+            T = _kept(t_raw, c.keep) + off[_kept(c.boot, c.keep)]
+        out[q] = (T, _kept(cleaned[q]["v"], c.keep))
     starts = _boot_starts(cleaned, same, ct)
     for q in QUANTITIES:
         if q not in same:
@@ -278,6 +307,8 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple
             warns.append(f"{q}: its clock is on another base than attitude's; aligned through the receive clock")
     for q in QUANTITIES:  # a boot placed by a broken receive clock could still overlap: keep time increasing
         T, v = out[q]
+        if np.all(T[1:] > T[:-1]):
+            continue
         prev = np.concatenate(([-np.inf], np.maximum.accumulate(T)[:-1]))
         ok = prev < T
         if not ok.all():
@@ -463,24 +494,25 @@ def assemble_series(
     t0 = cover[0][0]
     # Work in time from t0: clocks near the Unix epoch (PX4 SITL) hold ~1.7e9 s,
     # where a float64 resolves only ~0.2 us, and t0 + k/rate - t0 would not be uniform.
-    seg_t = [np.asarray(a - t0) + np.arange(m) / rate for (a, _), m in zip(cover, lengths)]
-    t_out = np.concatenate(seg_t)
+    t_out = np.concatenate([np.asarray(a - t0) + np.arange(m) / rate for (a, _), m in zip(cover, lengths)])
     bounds = np.cumsum([0] + lengths)
     segments = tuple(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
+    seg_t = [t_out[i0:i1] for i0, i1 in segments]
     rates: dict[str, float] = {}
     out: dict[str, NDArray] = {}
     faithful, qgaps = True, []
     for q in QUANTITIES:
-        T, vq = placed[q]
+        T, vq = placed.pop(q)
         tq = T - t0
         if q == "attitude":
-            vq = np.unwrap(vq, axis=0)
+            vq = _unwrapped(vq)
         rates[q] = round(median_rate_hz(tq), 3)
         col = np.empty((n_out, vq.shape[1]))
         for (a, b), grid, (i0, i1) in zip(cover, seg_t, segments):
             lo = max(int(np.searchsorted(T, a, side="left")) - 1, 0)
             hi = int(np.searchsorted(T, b, side="right")) + 1
-            col[i0:i1] = resample(tq[lo:hi], vq[lo:hi], grid, rate, src_rate_hz=rates[q])
+            resample(tq[lo:hi], vq[lo:hi], grid, rate, src_rate_hz=rates[q], out=col[i0:i1])
+        del vq
         out[q] = col
         lost = (t0 - T[0]) + (T[-1] - cover[-1][1])
         if lost > split[q]:
@@ -497,9 +529,10 @@ def assemble_series(
             f"is split into {len(segments)} segments; nothing is invented across a gap, and the audit cannot see "
             "what happened in one"
         )
-    rpy = out["attitude"].copy()
-    rpy[:, 0] = np.angle(np.exp(1j * rpy[:, 0]))
-    rpy[:, 1] = np.angle(np.exp(1j * rpy[:, 1]))
+    rpy = out["attitude"]  # resampled unwrapped: wrap roll and pitch back to (-pi, pi]
+    for i in range(0, n_out, 1 << 16):  # in blocks: the complex temporaries stay small
+        b = rpy[i : i + (1 << 16), :2]
+        b[:] = np.angle(np.exp(1j * b))
     clock = {"field": ref.clock_field, "t0_s": float(t0), "resets": boots - 1, **_clock_counts(cleaned),
              "gaps": len(qgaps), "gap_list": gap_list, "quantity_gaps": qgaps,
              "boot_offsets_s": [float(x) for x in boot_offsets]}  # fmt: skip
