@@ -637,9 +637,12 @@ def read_tlog_frames(path, *, compiled: bool | None = None) -> TlogFrames:
 #: The columns of some message types: name -> field -> values (plus ``_stamp_us``, ``_sysid``, ``_compid``).
 Columns = dict[str, dict[str, NDArray]]
 
-#: A file larger than this is read in windows by :func:`read_tlog_columns`:
-#: its bytes and frames are never in memory all at once.
-WINDOW_BYTES = 32 << 20
+#: A file larger than twice this is read in windows of this many bytes by
+#: :func:`read_tlog_columns`: its bytes and frames are never in memory all at
+#: once. A window's walk holds about five times its bytes at its peak (40 MB
+#: for 8 MB), so 8 MB keeps what every long file pays once small; it reads a
+#: one-hour 44 MB log 10 % slower than one whole walk, in a third of the memory.
+WINDOW_BYTES = 8 << 20
 
 #: Bytes read either side of a window, so that every record the window owns
 #: is walked with its neighbours (one scan block: the blocks' CRC budgets then
@@ -702,7 +705,10 @@ def _read_windows(
     """:func:`read_tlog_columns` of a large file, window by window."""
     fast = _fast_module(size, compiled)
     buf = np.empty(window + 2 * MARGIN_BYTES + 16, dtype=np.uint8)
-    parts: dict[str, list[dict[str, NDArray]]] = {n: [] for n in fields}
+    # each window's columns are copied into one array per field, sized from the first window:
+    # thousands of window-sized pieces would be left as holes in the heap once joined
+    joined = {n: _Columns() for n in fields}
+    windows = -(-size // window)
     sources = np.zeros(1 << 16, dtype=np.int64)
     counts: dict[str, int] = dict.fromkeys([c for c in _COUNTS if c != "unknown_ids"], 0)
     unknown_ids: dict[int, int] = {}
@@ -719,7 +725,7 @@ def _read_windows(
         pad = buf[: n + 16]
         wf, gap_at_lo, gap_at_hi = _owned(_scan(pad, n, fast), pad, pad[:n], name, lo - base, hi - base)
         for msg, f in fields.items():
-            parts[msg].append(decode_fields(wf, msg, f))
+            joined[msg].append(decode_fields(wf, msg, f), windows - lo // window)
         sources += np.bincount(wf.sysid.astype(np.int64) * 256 + wf.compid, minlength=1 << 16)
         frames += len(wf)
         for k in counts:
@@ -742,5 +748,38 @@ def _read_windows(
         unknown_ids=unknown_ids,
         **counts,
     )
-    cols = {m: {f: np.concatenate([c[f] for c in ps]) for f in ps[0]} for m, ps in parts.items()}
-    return stats, cols
+    return stats, {m: c.columns() for m, c in joined.items()}
+
+
+class _Columns:
+    """One message's columns, window after window, each field in one growing array."""
+
+    def __init__(self) -> None:
+        self.arrays: dict[str, NDArray] = {}
+        self.n = 0
+
+    def append(self, cols: dict[str, NDArray], windows_left: int) -> None:
+        """Add a window's columns; ``windows_left`` (this one included) sizes the arrays ahead."""
+        m = next(iter(cols.values())).shape[0]
+        if self.n == 0 and m:  # sized by the first window that holds the message
+            self.arrays = {}
+        if not self.arrays:
+            cap = m * windows_left + m // 8 + 64  # the rate so far, an eighth more
+            self.arrays = {f: np.empty((cap, *a.shape[1:]), a.dtype) for f, a in cols.items()}
+        cap = next(iter(self.arrays.values())).shape[0]
+        if self.n + m > cap:
+            cap = max(self.n + m, cap + cap // 2)
+            for f, a in self.arrays.items():
+                grown = np.empty((cap, *a.shape[1:]), a.dtype)
+                grown[: self.n] = a[: self.n]
+                self.arrays[f] = grown
+        for f, a in cols.items():
+            self.arrays[f][self.n : self.n + m] = a
+        self.n += m
+
+    def columns(self) -> dict[str, NDArray]:
+        """The columns, copied to their length when the arrays are more than a sixteenth too long."""
+        cap = next(iter(self.arrays.values())).shape[0] if self.arrays else 0
+        if cap - self.n > cap // 16:
+            return {f: a[: self.n].copy() for f, a in self.arrays.items()}
+        return {f: a[: self.n] for f, a in self.arrays.items()}

@@ -1,6 +1,7 @@
 """read_flight for MAVLink telemetry logs (.tlog)."""
 
 from auditor.core.errors import LogFormatError
+from auditor.core.memory import release_freed
 from auditor.core.series import FlightSeries
 from auditor.logs.streams import assemble_series
 from auditor.logs.tlog import ScanStats, TlogFrames, read_tlog_columns, read_tlog_frames
@@ -71,10 +72,12 @@ def read_tlog_series(path, *, system=None, component=None, rate_hz=None) -> Flig
     large file is read in windows (:func:`~auditor.logs.tlog.read_tlog_columns`).
     """
     stats, cols = read_tlog_columns(path, FIELDS)
+    release_freed()  # the windows' parts and temporaries: holes the series' arrays could not use
     check_walk(stats)
     sysid, compid, why = choose_source(stats, cols, system, component)
     streams = source_streams(cols, stats.name, sysid, compid)
     del cols
+    release_freed()
     return assemble_series(
         streams,
         name=stats.name,

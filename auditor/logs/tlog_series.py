@@ -14,6 +14,7 @@ Units come from pymavlink's ``fieldunits_by_name`` (mG, mrad/s, rad/s, ms,
 us, ...) through :func:`auditor.logs.mavlink_dialect.si_factor`.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -163,20 +164,27 @@ def _clock(cols: dict, name: str) -> tuple[np.ndarray, str]:
     raise LogFormatError(f"{name} has no vehicle clock field")  # pragma: no cover
 
 
+def _clocks(cols: dict, name: str) -> tuple[np.ndarray, str, np.ndarray]:
+    """A message's vehicle clock (s), its field name and its receive clock (s)."""
+    t, field = _clock(cols, name)
+    return t, field, cols["_stamp_us"].astype(np.float64) * 1e-6
+
+
 def _vec(cols: dict, name: str, fields) -> np.ndarray:
     lay = layouts()[ids_by_name()[name]]
-    return np.column_stack(
-        [cols[f].astype(np.float64) * si_factor(lay.units.get(f, ""), f"{name}.{f}") for f in fields]
-    )
+    out = np.empty((cols[fields[0]].shape[0], len(fields)))
+    for j, f in enumerate(fields):  # column by column: no temporaries the size of the result
+        np.multiply(cols[f], si_factor(lay.units.get(f, ""), f"{name}.{f}"), out=out[:, j], dtype=np.float64)
+    return out
 
 
-def _stream(cols, name, fields, what):
-    t, clock_field = _clock(cols, name)
+def _stream(cols, name, fields, what, clocks=None):
+    t, clock_field, receive = _clocks(cols, name) if clocks is None else clocks
     return Stream(
         t_s=t,
         values=_vec(cols, name, fields),
         source=f"{name}.{','.join(fields)} ({what})",
-        receive_s=cols["_stamp_us"].astype(np.float64) * 1e-6,
+        receive_s=receive,
         clock_field=f"{name}.{clock_field}",
     )
 
@@ -194,8 +202,12 @@ def _of_source(c: dict, system: int, component: int) -> dict:
 
 def _absent(c: dict, name: str) -> bool:
     """An accelerometer that reads (nearly) zero throughout is an absent sensor."""
-    acc = _vec(c, name, ("xacc", "yacc", "zacc"))
-    return bool(np.mean(np.linalg.norm(acc, axis=1) < 1.0) > 0.9)
+    lay = layouts()[ids_by_name()[name]]
+    sq = np.zeros(c["xacc"].shape[0])
+    for f in ("xacc", "yacc", "zacc"):
+        a = c[f] * np.float64(si_factor(lay.units.get(f, ""), f"{name}.{f}"))
+        sq += a * a
+    return bool(np.mean(sq < 1.0) > 0.9)
 
 
 def source_streams(cols: Columns, name: str, system: int, component: int) -> dict:
@@ -208,14 +220,17 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
     ----------
     cols : Columns
         The :data:`ATTITUDE_MSGS` and :data:`IMU_MSGS` of every source, with
-        the fields of :data:`FIELDS`.
+        the fields of :data:`FIELDS`. Their entries are removed as they are
+        read, so each message's columns are freed once its streams are built
+        (pass a copy of the dict to keep them).
     name : str
         The file's name, for messages.
 
     Returns
     -------
     streams : dict
-        ``"attitude"``, ``"rates"``, ``"specific_force"`` -> Stream.
+        ``"attitude"``, ``"rates"``, ``"specific_force"`` -> Stream. Streams
+        built from one message share its clock arrays.
 
     Raises
     ------
@@ -225,13 +240,13 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
     att, rates, force = [], [], []
     mine = {}
     for msg in ATTITUDE_MSGS:
-        c = mine[msg] = _of_source(cols[msg], system, component)
+        c = mine[msg] = _of_source(cols.pop(msg), system, component)
         n = c["_stamp_us"].shape[0]
         if n:
             att.append((msg, n))
             rates.append(((msg, "rates"), n))
     for msg in IMU_MSGS:
-        c = mine[msg] = _of_source(cols[msg], system, component)
+        c = mine[msg] = _of_source(cols.pop(msg), system, component)
         n = c["_stamp_us"].shape[0]
         if n < 2 or _absent(c, msg):
             continue
@@ -244,26 +259,35 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
         raise LogFormatError(f"{where} sent no body rates (ATTITUDE or an IMU gyro)")
     if not force:
         raise LogFormatError(f"{where} sent no accelerometer (HIGHRES_IMU, SCALED_IMU*, RAW_IMU)")
-    return {
-        "attitude": _attitude(mine, pick(att)),
-        "rates": _rates(mine, *pick(rates)),
-        "specific_force": _force(mine, pick(force)),
-    }
+    chosen = {"attitude": (pick(att), None), "rates": pick(rates), "specific_force": (pick(force), None)}
+    for msg in [m for m in mine if m not in {c[0] for c in chosen.values()}]:
+        del mine[msg]  # the sources not chosen, freed before the chosen ones are converted
+    build: dict[str, Callable[..., Stream]] = {"attitude": _attitude, "rates": _rates, "specific_force": _force}
+    clocks: dict[str, tuple] = {}
+    out = {}
+    for q, (msg, kind) in chosen.items():
+        if msg not in clocks:
+            clocks[msg] = _clocks(mine[msg], msg)
+        out[q] = build[q](mine, msg, clocks[msg]) if kind is None else build[q](mine, msg, clocks[msg], kind)
+        if all(m != msg for q2, (m, _) in chosen.items() if q2 not in out):
+            del mine[msg]  # every stream of this message is built
+    return out
 
 
-def _attitude(mine: dict, msg: str) -> Stream:
+def _attitude(mine: dict, msg: str, clocks=None) -> Stream:
     if msg == "ATTITUDE":
-        return _stream(mine[msg], msg, ("roll", "pitch", "yaw"), "rad")
-    s = _stream(mine[msg], msg, ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z")
+        return _stream(mine[msg], msg, ("roll", "pitch", "yaw"), "rad", clocks)
+    s = _stream(mine[msg], msg, ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z", clocks)
     return Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field)
 
 
-def _rates(mine: dict, msg: str, kind: str) -> Stream:
+def _rates(mine: dict, msg: str, clocks=None, kind: str = "rates") -> Stream:
     if kind == "rates":
-        return _stream(mine[msg], msg, _RPY_RATES, "rad/s")
-    return _stream(mine[msg], msg, ("xgyro", "ygyro", "zgyro"), "gyro, " + layouts()[ids_by_name()[msg]].units["xgyro"])
+        return _stream(mine[msg], msg, _RPY_RATES, "rad/s", clocks)
+    unit = layouts()[ids_by_name()[msg]].units["xgyro"]
+    return _stream(mine[msg], msg, ("xgyro", "ygyro", "zgyro"), "gyro, " + unit, clocks)
 
 
-def _force(mine: dict, msg: str) -> Stream:
+def _force(mine: dict, msg: str, clocks=None) -> Stream:
     unit = layouts()[ids_by_name()[msg]].units["xacc"]
-    return _stream(mine[msg], msg, ("xacc", "yacc", "zacc"), "accelerometer, " + unit)
+    return _stream(mine[msg], msg, ("xacc", "yacc", "zacc"), "accelerometer, " + unit, clocks)
