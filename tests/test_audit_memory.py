@@ -127,3 +127,18 @@ def test_a_long_flight_is_audited_in_300_bytes_a_sample(monkeypatch):
     held = sum(a.nbytes for a in (flight.t_s, flight.rpy, flight.omega_body, flight.f_body))  # made before tracing
     per_sample = (peak + held) / n
     assert per_sample <= 300, f"{per_sample:.0f} B a sample"
+
+
+def test_attribution_in_small_row_chunks_is_the_same(monkeypatch, both):
+    """The attribution evaluates the model at the violations' peaks a few thousand rows at a
+    time (memory bounded on a flight with 10^5 violations); the rows are independent, so
+    chunks of three rows give the report bit for bit."""
+    import auditor.audit.attribution as attribution
+
+    monkeypatch.setattr(attribution, "ATTRIBUTION_ROWS", 3)
+    small = check(SAMPLE, series=False, suggest=False)
+    one = both[1]
+    assert len(small.violations) > 100 and any(v.channel for v in small.violations)
+    assert [(v.channel, v.channel_shares) for v in small.violations] == [
+        (v.channel, v.channel_shares) for v in one.violations
+    ]

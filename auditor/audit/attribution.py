@@ -21,11 +21,16 @@ is attributed to none.
 import dataclasses
 
 import numpy as np
+from numpy.typing import NDArray
 
 from auditor.audit.limits import checked_values
 from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics
 
 CHANNELS = ("translation", "tilt", "rotation")
+
+ATTRIBUTION_ROWS = 8192
+"""Violations whose model is evaluated at once (the rows are independent: any size gives the same
+values); bounds the attribution's memory on a flight with very many violations."""
 
 
 def attribute(platform, cue, model, violations, window: int = 2, certify_below: float | None = None) -> list:
@@ -90,20 +95,28 @@ def attribute_at(
     row = np.full(len(violations), -1)
     row[fits] = np.arange(fits.size)
 
-    q = {}
+    # The model's values at every window centre, with each channel removed in turn, reduced at
+    # once to the one value each violation compares (its limit, its leg): the checked values of
+    # all the windows at once would cost about a kB per violation (a long flight has 10^5).
+    picked = {removed: np.full(fits.size, np.nan) for removed in (None, *CHANNELS)}
     if fits.size:
         parts = channels_at(idx)
-        for removed in (None, *CHANNELS):
-            d = _demand_without(platform, t[idx], parts, removed, centre)
-            values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify_below))
-            q[removed] = values
+        limit = np.array([violations[i].limit for i in fits.tolist()], dtype=object)
+        leg = np.array([-1 if violations[i].leg is None else violations[i].leg - 1 for i in fits.tolist()])
+        for a in range(0, fits.size, ATTRIBUTION_ROWS):
+            sl = slice(a, a + ATTRIBUTION_ROWS)
+            mine = {c: p[sl] for c, p in parts.items()}
+            for removed in picked:
+                d = _demand_without(platform, t[idx[sl]], mine, removed, centre[sl])
+                values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify_below))
+                picked[removed][sl] = _picks(values, limit[sl], leg[sl])
     out = []
     for j, v in zip(row.tolist(), violations):
         if j < 0:
             out.append(dataclasses.replace(v, channel=None, channel_shares={}))
             continue
-        full = _pick(q[None], v, j)
-        red = {c: max(full - _pick(q[c], v, j), 0.0) for c in CHANNELS}
+        full = float(picked[None][j])
+        red = {c: max(full - float(picked[c][j]), 0.0) for c in CHANNELS}
         total = sum(red.values())
         if not np.isfinite(full) or total <= 0 or not np.isfinite(total):
             out.append(dataclasses.replace(v, channel=None, channel_shares={}))
@@ -113,9 +126,20 @@ def attribute_at(
     return out
 
 
-def _pick(values, v, j):
-    arr = values[v.limit]
-    return float(arr[j, v.leg - 1] if v.leg is not None else arr[j])
+def _picks(values: dict, limit: NDArray, leg: NDArray) -> NDArray:
+    """Row ``j``'s value of limit ``limit[j]``, at leg ``leg[j]`` (-1: a limit of the whole platform)."""
+    out = np.full(limit.shape[0], np.nan)
+    rows = np.arange(limit.shape[0])
+    for name in set(limit.tolist()):
+        arr = values[name]
+        m = limit == name
+        per_leg = m & (leg >= 0)
+        whole = m & (leg < 0)
+        if per_leg.any():
+            out[per_leg] = arr[rows[per_leg], leg[per_leg]]
+        if whole.any():
+            out[whole] = arr[rows[whole]]
+    return out
 
 
 def _demand_without(platform, t_w, parts, removed, centre) -> PlatformDemand:
