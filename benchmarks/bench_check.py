@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "samples"))  # long_log
 import corpus  # noqa: E402
 import long_log  # noqa: E402
 

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "samples"))  # long_log
 import long_log  # noqa: E402
 from _common import DEFAULT, ROOT, ensure_hour_log  # noqa: E402
 

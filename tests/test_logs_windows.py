@@ -145,3 +145,48 @@ def test_random_splices(small_windows, tmp_path, seed):
         else:
             del data[at : at + m]
     assert_same_as_whole(_write(tmp_path, bytes(data)))
+
+
+def test_window_columns_grow_past_the_first_windows_estimate():
+    """The columns of a message that is rare in the first window and dense later (or absent at
+    first) grow past the estimate; what comes out is the concatenation of the windows."""
+    rng = np.random.default_rng(3)
+    sizes = [0, 2, 0, 0, 150, 7, 0, 400, 1]
+    parts = [{"a": rng.integers(0, 99, m).astype("<u4"), "b": rng.normal(size=(m, 3)).astype("<f4")} for m in sizes]
+    cols = tlog._Columns()
+    for i, p in enumerate(parts):
+        cols.append(p, len(sizes) - i)
+    out = cols.columns()
+    for f in ("a", "b"):
+        want = np.concatenate([p[f] for p in parts])
+        assert out[f].dtype == want.dtype and np.array_equal(out[f], want), f
+
+
+def test_reading_a_long_tlog_costs_what_its_samples_need(tmp_path, monkeypatch):
+    """Issue 13, the reader's share of 300 B a sample: the tlog's columns are decoded window by
+    window into one array per field (about 120 B a 50 Hz sample for the sample's attitude and
+    three IMUs), the streams share their message's clocks, and the series (80 B) is resampled
+    a column at a time. The peak of reading 16 copies of the sample on one clock, less that of
+    8 copies, per added sample, stays under 250 B (it was about 400 B, with the windows' parts
+    joined at the end and every stream's clock its own). Fixed costs (a window's walk) cancel."""
+    import tracemalloc
+
+    from samples.long_log import shifted_copies
+
+    monkeypatch.setattr(tlog, "WINDOW_BYTES", tlog.BLOCK_BYTES)
+    monkeypatch.setattr(tlog, "COMPILED_FROM_BYTES", 1 << 62)  # numpy's walk: what tracemalloc sees
+    monkeypatch.setattr(tlog, "COMPILED_WARM_FROM_BYTES", 1 << 62)
+    peaks, samples = [], []
+    for copies in (8, 16):
+        path = shifted_copies(SAMPLE, tmp_path / f"x{copies}.tlog", copies)
+        read_flight(path)  # first: whatever is cached on the first read
+        tracemalloc.start()
+        try:
+            flight = read_flight(path)
+            peaks.append(tracemalloc.get_traced_memory()[1])
+        finally:
+            tracemalloc.stop()
+        samples.append(len(flight.t_s))
+    per_sample = (peaks[1] - peaks[0]) / (samples[1] - samples[0])
+    assert samples[1] > 1.9 * samples[0]
+    assert per_sample <= 250, f"{per_sample:.0f} B a sample"

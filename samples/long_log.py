@@ -9,7 +9,7 @@ follow one another on one clock, as one flight ``copies`` times as long.
 
 Usage::
 
-    python benchmarks/long_log.py SRC OUT --copies 10
+    python samples/long_log.py SRC OUT --copies 10
 """
 
 import argparse
