@@ -196,10 +196,11 @@ class ScaleSentence:
     Attributes
     ----------
     value : str
-        "none" (no scale passes), "1" (full scale passes) or the scale to
-        pass (:func:`scale`).
+        "none" (no scale passes), "not searched" (``--no-suggest``), "1"
+        (full scale passes) or the scale to pass (:func:`scale`).
     meaning : str
-        What the value means: "no cue scale in (0, 1] passes", "the cue
+        What the value means: "no cue scale in (0, 1] passes" (and why, when
+        the report says), "the search was not run (--no-suggest)", "the cue
         passes at full scale", or, for a scale to pass, "for a run that passes".
     option : str or None
         The option to pass, ``--scale 0.417``; None for "none" and "1".
@@ -217,8 +218,15 @@ class ScaleSentence:
 def scale_sentence(suggested: Mapping) -> ScaleSentence:
     """The suggested-scale sentence of a report's ``suggested_scale`` record."""
     k = suggested.get("overall")
-    if k is None:
-        value, meaning, option = "none", "no cue scale in (0, 1] passes", None
+    status = suggested.get("status")  # absent in reports written before it was added
+    if status == "not_searched":
+        value, meaning, option = "not searched", "the search was not run (--no-suggest)", None
+    elif k is None:
+        why = {
+            "fails_at_home": ": the platform exceeds a limit at home, with no motion",
+            "none_above_floor": ", down to the lowest scale searched",
+        }.get(status or "", "")
+        value, meaning, option = "none", "no cue scale in (0, 1] passes" + why, None
     elif float(k) >= 1.0:
         value, meaning, option = "1", "the cue passes at full scale", None
     else:

@@ -171,3 +171,22 @@ def test_cue_then_demand_is_the_front_half_of_check(tmp_path, sample_result):
     np.testing.assert_allclose(out[[f"L{i}" for i in range(1, 7)]], s.leg_length, rtol=1e-8)
     np.testing.assert_allclose(out[[f"Ldot{i}" for i in range(1, 7)]], s.leg_speed, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(out[[f"F{i}" for i in range(1, 7)]], s.leg_force, rtol=1e-6, atol=1e-6)
+
+
+def test_suggested_scale_status_tells_the_null_cases_apart(sample_result, tmp_path, capsys):
+    """status: found (the sample), not_searched (--no-suggest), fails_at_home (a payload the
+    legs cannot hold even at rest): `overall` is null in the last two, for different reasons."""
+    assert sample_result.suggested_scale.status == "found"
+    lean = check(SAMPLE, suggest=False)
+    assert lean.suggested_scale.to_dict()["status"] == "not_searched" and lean.suggested_scale.overall is None
+    assert main(["check", str(SAMPLE), "--no-suggest"]) == 1
+    out = capsys.readouterr().out
+    assert "Suggested scale: not searched - the search was not run (--no-suggest)" in out
+    assert "no cue scale" not in out
+    heavy = tmp_path / "heavy.toml"
+    text = (ROOT / "samples" / "platforms" / "table1.toml").read_text()
+    heavy.write_text(text.replace("mass = 4.0", "mass = 400.0", 1))
+    res = check(SAMPLE, heavy)
+    assert res.suggested_scale.status == "fails_at_home" and res.suggested_scale.overall is None
+    assert main(["check", str(SAMPLE), "--platform", str(heavy)]) == 1
+    assert "no cue scale in (0, 1] passes: the platform exceeds a limit at home" in capsys.readouterr().out

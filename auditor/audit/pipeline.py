@@ -122,7 +122,7 @@ def audit(
         if suggested.overall is None:
             warnings += suggested.notes
     else:
-        suggested = SuggestedScale(None, notes=("not searched (--no-suggest)",))
+        suggested = SuggestedScale(None, status="not_searched")
     return AuditResult(
         verdict=Verdict.FAIL if violations else Verdict.PASS,
         model=model,

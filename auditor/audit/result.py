@@ -140,6 +140,13 @@ class Violation:
         }
 
 
+#: What :attr:`SuggestedScale.status` can be: a scale was found (``overall`` is
+#: one, 1 when the cue passes at full scale); the search was not run
+#: (``--no-suggest``); no scale can pass, since the platform exceeds a limit at
+#: home with no motion; or none passes down to the lowest scale searched.
+SCALE_STATUSES = ("found", "not_searched", "fails_at_home", "none_above_floor")
+
+
 @dataclass(frozen=True)
 class SuggestedScale:
     """The largest cue scales in (0, 1] at which the check passes.
@@ -147,7 +154,8 @@ class SuggestedScale:
     ``overall`` multiplies every cue gain (pass it to ``--scale``);
     ``translational`` only the specific-force gains and ``rotational`` only
     the body-rate (and attitude) gains, the other channel at full scale. Any
-    may be None; ``notes`` says why.
+    may be None; ``notes`` says why, and ``status`` tells the cases of a
+    None ``overall`` apart (:data:`SCALE_STATUSES`).
     """
 
     overall: float | None
@@ -155,9 +163,11 @@ class SuggestedScale:
     rotational: float | None = None
     evaluations: int = 0
     notes: tuple = ()
+    status: str = "found"
 
     def to_dict(self) -> dict:
         return {
+            "status": self.status,
             "overall": self.overall,
             "translational": self.translational,
             "rotational": self.rotational,

@@ -350,7 +350,7 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
             f"no cue scale passes: the platform exceeds its {worst} limit at home, with no motion "
             f"({float(np.max(home_values[worst])):.4g} against {ev.limits[worst].value:.4g})"
         )
-        return SuggestedScale(None, None, None, 0, tuple(notes))
+        return SuggestedScale(None, None, None, 0, tuple(notes), status="fails_at_home")
     if base_scale == 1.0 and main_margins is not None:
         w_full, excess_1 = float(main_margins.utilisation.max()), main_margins.excess
     else:
@@ -373,4 +373,5 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
             if found.k is None:
                 down = f" (not even at {_lowest(CHANNEL_GRID)}, the lowest scale searched)" if found.floor else ""
                 notes.append(f"scaling the {what} cues alone cannot pass{down}")
-    return SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes))
+    status = "found" if overall.k is not None else "none_above_floor" if overall.floor else "fails_at_home"
+    return SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
