@@ -215,6 +215,14 @@ class ScaleSentence:
     channels: list[tuple[str, str]]
 
 
+def verdict(r: Mapping) -> str:
+    """The verdict as the first line shows it: ``PASS``, ``FAIL``, or with why the audit
+    may not have seen the flight, ``PASS (not faithful: attitude 9.8 Hz, 0.36 s of data)``."""
+    word = str(r.get("verdict", "?")).upper()
+    reasons = r.get("not_faithful") or []
+    return f"{word} (not faithful: {', '.join(map(str, reasons))})" if reasons else word
+
+
 def scale_sentence(suggested: Mapping) -> ScaleSentence:
     """The suggested-scale sentence of a report's ``suggested_scale`` record."""
     k = suggested.get("overall")

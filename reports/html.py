@@ -66,7 +66,7 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     counts = f.count_by_limit(r.get("violations", []))
     log_record = r.get("log")
     log = log_record if isinstance(log_record, Mapping) else {}
-    title = f"auditor check: {verdict.upper()}"
+    title = f"auditor check: {f.verdict(r)}"
     if log.get("name"):
         title += f" \u2013 {log['name']}"
 

@@ -38,7 +38,8 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     counts = f.count_by_limit(violations)
     limits = f.ordered_limits(r)
 
-    out = [f"## {_ICON.get(verdict, '')} auditor check: **{verdict.upper()}**".replace("  ", " "), ""]
+    faith = f" (not faithful: {esc(', '.join(map(str, r['not_faithful'])))})" if r.get("not_faithful") else ""
+    out = [f"## {_ICON.get(verdict, '')} auditor check: **{verdict.upper()}**{faith}".replace("  ", " "), ""]
     meta = [f"{k}: {_code(v) if k in ('log', 'platform', 'cueing') else esc(v)}" for k, v in f.source_line(r)]
     out += [" \u00b7 ".join(meta), ""]
     out += _gaps(r.get("gaps") or [], max_gaps)

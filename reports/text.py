@@ -37,7 +37,7 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
     n_viol = len(r.get("violations", []))
 
     verdict = str(r.get("verdict", "?")).upper()
-    head = f"auditor check: {verdict}"
+    head = f"auditor check: {f.verdict(r)}"
     if failed:
         head += f" - {', '.join(failed)} exceeded, {n_viol} violation{'s' * (n_viol != 1)}"
     elif verdict == "PASS":

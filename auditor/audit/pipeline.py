@@ -16,6 +16,7 @@ from auditor import __version__
 from auditor.audit import limits as lim
 from auditor.audit.attribution import attribute_at
 from auditor.audit.evaluator import Evaluator
+from auditor.audit.faithfulness import not_faithful
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
@@ -136,6 +137,7 @@ def audit(
         t_s=t,
         series=kept,
         gaps=flight.gaps,
+        not_faithful=not_faithful(flight),
     )
 
 

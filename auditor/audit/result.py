@@ -304,6 +304,10 @@ class AuditResult:
         the last sample time before each and the first after it, s. No
         samples lie inside one, so nothing there is audited; the cue restarts
         from rest after each (:mod:`cueing.segments`).
+    not_faithful : tuple of str
+        Why the audit may not have seen the flight, in short phrases (a
+        source below 10 Hz, gaps, under 10 s of data:
+        :mod:`auditor.audit.faithfulness`); empty when it is faithful.
     """
 
     verdict: Verdict
@@ -318,6 +322,7 @@ class AuditResult:
     t_s: NDArray[np.float64]
     series: AuditSeries = field(default_factory=AuditSeries)
     gaps: tuple = ()
+    not_faithful: tuple = ()
 
     def __post_init__(self) -> None:
         try:
@@ -340,12 +345,17 @@ class AuditResult:
         set_(self, "limits", dict(self.limits))
         set_(self, "info", dict(self.info))
         set_(self, "t_s", t if not t.flags.writeable else frozen(t))
-        for name in ("violations", "warnings", "events", "gaps"):
+        for name in ("violations", "warnings", "events", "gaps", "not_faithful"):
             set_(self, name, tuple(getattr(self, name)))
 
     @property
     def passed(self) -> bool:
         return self.verdict is Verdict.PASS
+
+    @property
+    def faithful(self) -> bool:
+        """Whether the audit saw the flight (no reason in :attr:`not_faithful`)."""
+        return not self.not_faithful
 
     @property
     def samples(self) -> int:
@@ -370,6 +380,8 @@ class AuditResult:
             "samples": self.samples,
             "duration_s": self.duration_s,
             **({"gaps": self.gap_dicts()} if self.gaps else {}),
+            "faithful": self.faithful,
+            "not_faithful": list(self.not_faithful),
             "limits": {k: v.to_dict() for k, v in self.limits.items()},
             "violations": [v.to_dict() for v in self.violations],
             "suggested_scale": self.suggested_scale.to_dict(),

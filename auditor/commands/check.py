@@ -53,6 +53,12 @@ def add_parser(sub):
         "platform's envelope: plot (.png/.svg/.pdf) or JSON (.json)",
     )
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 when the audit is not faithful (a source below 10 Hz, gaps in the log, under 10 s of "
+        "data), even if every limit holds",
+    )
     p.add_argument("--system", type=int, metavar="N", help="MAVLink system id to read (tlog)")
     p.add_argument("--component", type=int, metavar="N", help="MAVLink component id to read (tlog)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the verdict line")
@@ -95,6 +101,9 @@ def run(args) -> ExitStatus:
         _print_profile(recorder, time.perf_counter() - t0, result)
     if args.view:  # the exit status stays the verdict's, display or not
         view.show(Path(rrd))
+    if args.strict and result.passed and not result.faithful:
+        print(f"auditor: --strict: not faithful ({', '.join(result.not_faithful)}): exit 1", file=sys.stderr)
+        return ExitStatus.FAIL
     return ExitStatus.PASS if result.passed else ExitStatus.FAIL
 
 

@@ -8,6 +8,10 @@ from numpy.typing import NDArray
 from auditor.core.errors import ShapeError
 from auditor.core.validate import check_array, check_times, frozen
 
+MIN_FAITHFUL_RATE_HZ = 10.0
+"""Below this source rate an audit is not faithful: motion above half the
+rate (5 Hz at 10 Hz), which drives actuator speed and force, is absent."""
+
 
 @dataclass(frozen=True)
 class FlightSeries:
@@ -36,7 +40,7 @@ class FlightSeries:
         before resampling.
     faithful : bool
         False when a source is too slow (below
-        :data:`auditor.logs.streams.MIN_FAITHFUL_RATE_HZ`) or has long gaps,
+        :data:`MIN_FAITHFUL_RATE_HZ`) or has long gaps,
         so motion the platform would have to follow is missing from the log;
         ``warnings`` says which and why.
     clock : dict

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
-from auditor.core.series import FlightSeries
+from auditor.core.series import MIN_FAITHFUL_RATE_HZ, FlightSeries
 from auditor.logs.timebase import (
     RESET_S,
     CleanClock,
@@ -50,10 +50,6 @@ __all__ = ["RESET_S", "CleanClock", "Stream", "assemble_series", "clean_clock", 
 DEFAULT_RATE_HZ = 50.0
 """Default output rate: well above the 0.1-5 Hz band washout filters and
 actuator speed limits act on, and the usual ATTITUDE / IMU stream rate."""
-
-MIN_FAITHFUL_RATE_HZ = 10.0
-"""Below this source rate an audit is not faithful: motion above half the
-rate (5 Hz at 10 Hz), which drives actuator speed and force, is absent."""
 
 MAX_BRIDGE_S = 1.0
 """The faithfulness limit for gaps, s: a longer gap is not bridged (for a
@@ -412,17 +408,18 @@ def _rate_warnings(q: str, native_hz: float, rate: float, warns: list) -> bool:
 
     Returns False when the rate is too slow for a faithful audit.
     """
+    if native_hz < MIN_FAITHFUL_RATE_HZ:  # one warning, not this and the interpolation's
+        warns.append(
+            f"{q} at {native_hz:g} Hz is below {MIN_FAITHFUL_RATE_HZ:g} Hz: too slow for a faithful audit "
+            f"(interpolated linearly to {rate:g} Hz; motion above {native_hz / 2:g} Hz, which drives actuator "
+            "speed and force, is missing)"
+        )
+        return False
     if native_hz < rate / 1.5:
         warns.append(
             f"{q}: the log holds it at {native_hz:g} Hz; interpolated linearly to {rate:g} Hz, "
             f"so nothing above {native_hz / 2:g} Hz is in the series"
         )
-    if native_hz < MIN_FAITHFUL_RATE_HZ:
-        warns.append(
-            f"{q} at {native_hz:g} Hz is below {MIN_FAITHFUL_RATE_HZ:g} Hz: too slow for a faithful audit "
-            f"(motion above {native_hz / 2:g} Hz, which drives actuator speed and force, is missing)"
-        )
-        return False
     return True
 
 
