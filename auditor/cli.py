@@ -35,6 +35,7 @@ from auditor.commands import (  # noqa: E402
     view,
 )
 from auditor.core.errors import AuditorError  # noqa: E402
+from auditor.outputs import PipeSafe  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.
@@ -97,8 +98,12 @@ def main(argv=None) -> int:
         return int(e.code or 0)
     show_tb = bool(getattr(args, "traceback", False))
     commands.set_stage(None)
-    with warnings.catch_warnings(record=True) as caught:  # the filters in force stay; only the output is held
-        status, line = _run(args, show_tb)
+    stdout, sys.stdout = sys.stdout, PipeSafe(sys.stdout)  # `| head` ends the printing, not the command
+    try:
+        with warnings.catch_warnings(record=True) as caught:  # the filters in force stay; only the output is held
+            status, line = _run(args, show_tb)
+    finally:
+        sys.stdout = stdout
     if line:
         print(line, file=sys.stderr)
     elif caught and status in (ExitStatus.PASS, ExitStatus.FAIL):  # a command's own exit 2 printed its line

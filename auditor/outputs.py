@@ -21,13 +21,22 @@ A target that exists and is not a regular file (a named pipe,
 (``/dev/stdout``, even when it is redirected to a file), cannot be replaced
 by a rename; it is written directly. A symbolic link to a file is followed:
 the file is replaced, the link kept.
+
+``-`` is standard output, as in Unix tools (``--json -``): the writer writes
+a temporary file in the system's temporary folder, and :meth:`OutputSet.commit`
+copies it to stdout, so nothing reaches stdout unless the whole run
+succeeded. One output at most may be ``-``; the command then prints its
+human summary on stderr (:attr:`OutputSet.human`), so stdout stays
+parseable.
 """
 
 import errno
 import os
 import secrets
+import shutil
 import stat
 import sys
+import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -60,13 +69,21 @@ class Output:
         ``target`` itself when it is a special file (a device, a pipe).
     direct : bool
         True when ``tmp`` is ``target`` (no rename).
+    stdout : bool
+        True for ``-``: ``tmp`` is copied to standard output on commit.
     """
 
-    def __init__(self, target: Path, option: str | None, direct: bool):
+    def __init__(self, target: Path, option: str | None, direct: bool, stdout: bool = False):
         self.target = target
         self.option = option
         self.direct = direct
-        if direct:
+        self.stdout = stdout
+        if stdout:
+            fd, name = tempfile.mkstemp(prefix=".auditor-stdout-", suffix=".tmp")
+            os.close(fd)
+            os.unlink(name)  # written by the writer; "was not written" stays detectable
+            self.tmp = Path(name)
+        elif direct:
             self.tmp = target
         else:
             token = f"{os.getpid()}-{secrets.token_hex(3)}"
@@ -75,7 +92,7 @@ class Output:
 
     @property
     def label(self) -> str:
-        """``--json out/report.json``: how messages name this file."""
+        """``--json out/report.json``: how messages name this file (``--json -`` for stdout)."""
         return _what(self.option, self.target)
 
     @contextmanager
@@ -88,8 +105,15 @@ class Output:
         except OSError as e:
             raise OutputError(f"{self.label}: cannot write: {_reason(e)}") from None
 
-    def write_text(self, text: str, encoding: str = "utf-8") -> None:
-        """Write ``text`` to :attr:`tmp`."""
+    def write_text(self, text: str, encoding: str = "utf-8", append: bool = False) -> None:
+        """Write ``text`` to :attr:`tmp`; with ``append``, after what the target already holds
+        (copied into the temporary file first, so the append lands whole or not at all)."""
+        if append and not self.direct and not self.stdout and self.target.is_file():
+            with self.writing():
+                shutil.copyfile(self.target, self.tmp)
+            with self.writing(), open(self.tmp, "a", encoding=encoding, newline="") as f:
+                f.write(text)
+            return
         stream = self._std_stream()
         if stream is not None:  # /dev/stdout: through sys.stdout, so the text printed after it stays in order
             with self.writing():
@@ -210,6 +234,11 @@ class OutputSet:
         self._outputs: list[Output] = []
         self.committed = False
 
+    @property
+    def human(self):
+        """Where a command prints its human summary: stderr when an output is ``-`` (stdout), else stdout."""
+        return sys.stderr if any(o.stdout for o in self._outputs) else sys.stdout
+
     def __enter__(self):
         return self
 
@@ -222,8 +251,16 @@ class OutputSet:
         """Check ``path`` and register it; returns its :class:`Output`.
 
         The same file named twice (by two options) is refused: one would
-        silently overwrite the other.
+        silently overwrite the other. ``-`` is standard output (module doc),
+        for one output at most.
         """
+        if os.fspath(path) == "-":
+            for o in self._outputs:
+                if o.stdout:
+                    raise OutputError(f"{_what(option, Path('-'))}: stdout is already {o.label}")
+            out = Output(Path("-"), option, direct=False, stdout=True)
+            self._outputs.append(out)
+            return out
         target, direct = check_output_path(path, option)
         for o in self._outputs:
             if not direct and _same(o.target, target):
@@ -256,11 +293,91 @@ class OutputSet:
             if o.direct:
                 continue
             try:
-                os.replace(o.tmp, o.target)
+                if o.stdout:
+                    _to_stdout(o.tmp)
+                    os.unlink(o.tmp)
+                else:
+                    os.replace(o.tmp, o.target)
             except OSError as e:
                 raise OutputError(f"{o.label}: cannot write: {_reason(e)}") from None
         self.committed = True
         return [o.target for o in self._outputs]
+
+
+def is_step_summary(path) -> bool:
+    """Whether ``path`` is the job summary of a GitHub Actions step (``$GITHUB_STEP_SUMMARY``),
+    which a report appends to: other steps' summaries are there already."""
+    summary = os.environ.get("GITHUB_STEP_SUMMARY")
+    if not summary or os.fspath(path) == "-":
+        return False
+    return _same(Path(summary), Path(path))
+
+
+def _to_stdout(path: Path) -> None:
+    """Copy a file's bytes to standard output, after what was printed to it before.
+
+    A reader that leaves early (``| head``) is not an error: the rest is dropped.
+    """
+    try:
+        sys.stdout.flush()
+        buffer = getattr(sys.stdout, "buffer", None)
+        with open(path, "rb") as f:
+            if buffer is not None:
+                shutil.copyfileobj(f, buffer)
+                buffer.flush()
+            else:  # a text stream without bytes (pytest's capture): the outputs are UTF-8 text or binary
+                sys.stdout.write(f.read().decode("utf-8", errors="replace"))
+                sys.stdout.flush()
+    except BrokenPipeError:
+        silence_stdout()
+
+
+class PipeSafe:
+    """A text stream that stops writing, quietly, once its reader has gone.
+
+    ``auditor ... | head -1`` closes the pipe after one line; a Unix tool
+    then stops printing without a word. The command goes on (its files
+    are still written and its exit status is still the verdict); what it
+    prints after that is dropped.
+    """
+
+    def __init__(self, stream):
+        self._stream = stream
+        self.gone = False
+
+    def write(self, text: str) -> int:
+        if not self.gone:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self.gone = True
+                silence_stdout()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.gone:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self.gone = True
+                silence_stdout()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def silence_stdout() -> None:
+    """Point the process's standard output at the null device: the reader has gone, and the
+    interpreter's last flush at exit must not fail on the closed pipe."""
+    real = sys.__stdout__
+    if real is None:  # no standard output at all (an embedded interpreter)
+        return
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, real.fileno())
+        os.close(devnull)
+    except (OSError, AttributeError, ValueError):  # no descriptor to point elsewhere
+        pass
 
 
 def _same(a: Path, b: Path) -> bool:

@@ -19,7 +19,7 @@ import json as _json
 from importlib import resources
 from pathlib import Path
 
-from auditor.outputs import Output, OutputSet
+from auditor.outputs import Output, OutputSet, is_step_summary
 from reports.html import to_html
 from reports.jsonout import to_json
 from reports.junit import to_junit
@@ -106,6 +106,6 @@ def write_reports(result, *, json=None, markdown=None, html=None, junit=None) ->
         outs = [(o if isinstance(o, Output) else own.add(o, opt), render) for opt, o, render in jobs if o is not None]
         texts = [(o, render(result)) for o, render in outs]
         for o, text in texts:
-            o.write_text(text)
+            o.write_text(text, append=o.option == "--markdown" and is_step_summary(o.target))
         own.commit()
     return [o.target for o, _ in texts]

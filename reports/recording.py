@@ -35,6 +35,7 @@ audited.
 """
 
 import os
+import shlex
 import shutil
 import socket
 import subprocess
@@ -508,9 +509,10 @@ def has_display(environ=None, platform: str | None = None) -> bool:
 
 def no_display_message(path) -> str:
     """The one line printed instead of opening a viewer."""
+    where = shlex.quote(str(Path(path).resolve()))  # a bare name fails from another folder
     return (
-        f"auditor: no display here (DISPLAY and WAYLAND_DISPLAY are unset); the recording is {path}: "
-        f"open it on a machine with a display with `rerun {Path(path).name}` "
+        f"auditor: no display here (DISPLAY and WAYLAND_DISPLAY are unset); the recording is {where}: "
+        f"open it on a machine with a display with `rerun {where}` "
         f"(pip install 'rerun-sdk>=0.41,<0.42'), or drop it on {WEB_VIEWER}"
     )
 

@@ -237,7 +237,9 @@ def test_cli_check_rrd_and_view_without_display(tmp_path, monkeypatch, capsys):
     capsys.readouterr()
     assert main(["view", str(out)]) == 0
     line = capsys.readouterr().out.strip()
-    assert "no display" in line and "rerun out.rrd" in line and "\n" not in line
+    assert "no display" in line and f"rerun {out.resolve()}" in line and "\n" not in line
+    assert main(["view", str(out), "--at", "999"]) == 0  # past the end: said, and still shown
+    assert "--at 999 s is outside the recording, which spans 0 to 119.96 s" in capsys.readouterr().err
     assert main(["view", str(tmp_path / "missing.rrd")]) == 2
     junk = tmp_path / "junk.rrd"
     junk.write_bytes(b"not an rrd")
@@ -251,5 +253,8 @@ def test_check_view_without_display_keeps_the_verdict(tmp_path, monkeypatch, cap
     monkeypatch.setattr("sys.platform", "linux")
     monkeypatch.setattr("tempfile.gettempdir", lambda: str(tmp_path))
     assert main(["check", str(SAMPLE), "--no-suggest", "-q", "--view"]) == 1
-    assert (tmp_path / "flight.auditor.rrd").is_file()
-    assert capsys.readouterr().out.splitlines()[-1].startswith("auditor: no display here")
+    (written,) = tmp_path.glob("flight.*.auditor.rrd")  # a name of its own per run
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.startswith("auditor: no display here") and f"`rerun {written.resolve()}`" in last
+    assert main(["check", str(SAMPLE), "--no-suggest", "-q", "--view"]) == 1
+    assert len(list(tmp_path.glob("flight.*.auditor.rrd"))) == 2

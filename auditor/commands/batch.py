@@ -6,7 +6,7 @@ from pathlib import Path
 from auditor.commands import options
 from auditor.core.errors import ConfigError
 from auditor.core.recorder import ProgressLine, Recorder
-from auditor.outputs import OutputSet, check_output_path
+from auditor.outputs import OutputSet, check_output_path, is_step_summary
 from auditor.status import ExitStatus
 
 
@@ -95,7 +95,7 @@ def run(args) -> ExitStatus:
             if s.target.resolve() == Path(args.out).resolve():
                 raise ConfigError(f"{s.label}: the same file as --out {args.out}")
         run_ = _run(args, md, html)
-        summaries[0].write_text(summary_markdown(run_.table))
+        summaries[0].write_text(summary_markdown(run_.table), append=is_step_summary(summaries[0].target))
         summaries[1].write_text(summary_html(run_.table))
         out.commit()
     _report(args, run_, md, html)

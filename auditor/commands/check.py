@@ -1,6 +1,7 @@
 """``auditor check LOG``: is this flight feasible on this platform?"""
 
 import os
+import secrets
 import sys
 import tempfile
 import time
@@ -75,8 +76,8 @@ def run(args) -> ExitStatus:
 
     envelope.check_envelope_path(args.envelope)
     rrd = args.rrd
-    if args.view and rrd is None:
-        rrd = Path(tempfile.gettempdir()) / f"{Path(args.log).stem}.auditor.rrd"
+    if args.view and rrd is None:  # a name of its own: two audits of one log must not share a file
+        rrd = Path(tempfile.gettempdir()) / f"{Path(args.log).stem}.{os.getpid()}-{secrets.token_hex(3)}.auditor.rrd"
     with OutputSet() as out:
         # every output is checked before the audit, not found unwritable after it
         files = {key: out.add(path, opt) for key, opt, path in _outputs(args, rrd) if path is not None}
@@ -90,11 +91,12 @@ def run(args) -> ExitStatus:
         result = _audit(args, platform, params, recorder, stages)
         envelope_line = _write(result, files, platform, args.model, recorder)
         out.commit()  # all written: now rename them all into place
+        human = out.human  # stderr when a report went to stdout (`--json -`)
     set_stage(None)
     text = reports.to_text(result)
-    print(text.splitlines()[0] if args.quiet else text)
+    print(text.splitlines()[0] if args.quiet else text, file=human)
     if envelope_line and not args.quiet:
-        print(envelope_line)
+        print(envelope_line, file=human)
     for w in result.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
     if args.profile:

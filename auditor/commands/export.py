@@ -37,7 +37,10 @@ def run(args) -> ExitStatus:
         with csv.writing() as tmp:
             write_csv(series, tmp)
         out.commit()
+        human = out.human
     for w in series.warnings:
         print(f"auditor: warning: {w}", file=sys.stderr)
-    print(f"{args.out}: {len(series)} samples, {series.t_s[-1]:.2f} s at {1 / (series.t_s[1] - series.t_s[0]):.4g} Hz")
+    rate = 1 / (series.t_s[1] - series.t_s[0])
+    where = "stdout" if args.out == "-" else args.out
+    print(f"{where}: {len(series)} samples, {series.t_s[-1]:.2f} s at {rate:.4g} Hz", file=human)
     return ExitStatus.PASS

@@ -1,5 +1,6 @@
 """``auditor view OUT.rrd``: open an audit recording in the Rerun viewer."""
 
+import sys
 from pathlib import Path
 
 from auditor.core.errors import AuditorError
@@ -39,9 +40,15 @@ def show(path, t_s=None, *, check_file=False) -> ExitStatus:
 
     if check_file:
         try:
-            recording.read_properties(path)
+            props = recording.read_properties(path)
         except Exception as e:  # not an rrd at all
             raise AuditorError(f"{path}: not a Rerun recording ({e})") from None
+        end = props.get("duration_s")
+        if t_s is not None and end is not None and not 0.0 <= t_s <= float(end):
+            print(
+                f"auditor: warning: --at {t_s:g} s is outside the recording, which spans 0 to {float(end):g} s",
+                file=sys.stderr,
+            )
     if not recording.has_display():
         print(recording.no_display_message(path))
         return ExitStatus.PASS
