@@ -330,7 +330,7 @@ def to_ascii(text: str) -> str:
 
 #: Column headers of :func:`violation_row` and :func:`event_row`.
 VIOLATION_HEADERS = ["limit", "leg", "start [s]", "end [s]", "peak at [s]", "peak", "limit", "utilisation", "channel"]
-EVENT_HEADERS = ["kind", "channel", "start [s]", "end [s]", "peak", "limit"]
+EVENT_HEADERS = ["kind", "channel", "start [s]", "end [s]", "peak", "limit", "cue"]
 
 
 def violation_row(v: Mapping) -> list[str]:
@@ -349,13 +349,35 @@ def violation_row(v: Mapping) -> list[str]:
     ]
 
 
+def event_unit(e: Mapping) -> tuple[float, str]:
+    """(factor, unit) a cue event's peak and limit are shown in: angles in deg, rates in
+    deg/s, specific force in m/s^2 (the report's values are SI: rad, rad/s, m/s^2)."""
+    kind, channel = str(e.get("kind", "")), str(e.get("channel", ""))
+    if channel.startswith("specific_force"):
+        return 1.0, "m/s\u00b2"
+    if channel.startswith("body_rate") or kind == "tilt_rate":
+        return math.degrees(1.0), "deg/s"
+    if channel.startswith(("tilt", "attitude")):
+        return math.degrees(1.0), "deg"
+    return 1.0, ""
+
+
+def event_action(e: Mapping) -> str:
+    """ "held" at its limit, "knee" (bent below it by a soft limiter), or "" (a report without it)."""
+    held = e.get("held")
+    return "" if held is None else "held" if held else "knee"
+
+
 def event_row(e: Mapping) -> list[str]:
-    """One cue event as table cells (EVENT_HEADERS); values in SI."""
+    """One cue event as table cells (EVENT_HEADERS), in deg, deg/s or m/s^2 with the unit."""
+    k, unit = event_unit(e)
+    peak, limit = e.get("peak"), e.get("limit")
     return [
         e.get("kind", "?"),
         e.get("channel", "?"),
         seconds(e.get("t_start")),
         seconds(e.get("t_end")),
-        num(e.get("peak")),
-        num(e.get("limit")),
+        quantity(None if peak is None else k * float(peak), unit),
+        quantity(None if limit is None else k * float(limit), unit),
+        event_action(e),
     ]

@@ -206,12 +206,10 @@ def _violations(r, cap) -> str:
 
 def _events(events) -> str:
     if not events:
-        return "<p>The cue was not clipped.</p>"
+        return "<p>The cue was never limited.</p>"
     ev = sorted(events, key=lambda e: e.get("t_start", 0.0))
     rows = [f.event_row(e) for e in ev]
-    return _table(
-        "events-table", ["kind", "channel", "start [s]", "end [s]", "peak (SI)", "limit (SI)"], rows, {2, 3, 4, 5}
-    )
+    return _table("events-table", f.EVENT_HEADERS, rows, {2, 3, 4, 5})
 
 
 def _figures(result, plots, max_points) -> str:

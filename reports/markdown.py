@@ -93,8 +93,8 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
         out += [
             f"<details><summary>Cue events ({len(events)})</summary>",
             "",
-            "| kind | channel | start [s] | end [s] | peak | limit |",
-            "|:---|:---|---:|---:|---:|---:|",
+            "| " + " | ".join(f.EVENT_HEADERS) + " |",
+            "|:---|:---|---:|---:|---:|---:|:---|",
         ]
         out += [_row(f.event_row(e)) for e in shown]
         if rest:

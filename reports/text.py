@@ -84,6 +84,7 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
         lines += _table(f.EVENT_HEADERS, rows, right={2, 3, 4, 5})
         if rest:
             lines.append("  " + f.rest_note(rest, "events", key="kind"))
+        lines.append("  cue: held at its limit, or bent below it by a soft limiter's knee")
 
     warnings = r.get("warnings", [])
     lines += ["", f"Warnings ({len(warnings)})" if warnings else "Warnings: none"]

@@ -6,7 +6,6 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 """
 
 import functools
-from collections import Counter
 from collections.abc import Mapping
 
 import numpy as np
@@ -16,6 +15,7 @@ from auditor import __version__
 from auditor.audit import limits as lim
 from auditor.audit.attribution import attribute_at
 from auditor.audit.evaluator import Evaluator
+from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
@@ -97,7 +97,8 @@ def audit(
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
         violations = run.findings.violations()
-        warnings = [*flight.warnings, *run.warnings, *_cue_warnings(run.events, run.singular)]
+        events = merged_events(run.events, flight.gaps)
+        warnings = [*flight.warnings, *run.warnings, *_cue_warnings(events, run.singular)]
         summaries = run.findings.summaries()
         kept = _series(flight, run.series, utilisations(run.series["values"], limits)) if run.series else AuditSeries()
         main_margins = run.margins
@@ -113,7 +114,7 @@ def audit(
             violations,
             certify_below=None if exact else limits["singularity"].value,
         )
-    events = tuple(e.to_dict() for e in run.events)
+    events = tuple(events)
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
     del run, kept_channels
@@ -141,16 +142,12 @@ def audit(
     )
 
 
-def _cue_warnings(events: tuple, singular: int) -> list[str]:
-    """What the report warns about the cue: clipped intervals, singular samples."""
+def _cue_warnings(events: list[dict], singular: int) -> list[str]:
+    """What the report warns about the cue: limited intervals, singular samples."""
     out = []
-    if events:
-        counts = dict(sorted(Counter(e.kind for e in events).items()))
-        what = ", ".join(f"{k} {n}" for k, n in counts.items())
-        out.append(
-            f"the cue was clipped in {len(events)} intervals ({what}): there the platform "
-            "does not follow the scaled flight (see the cue events)"
-        )
+    line = event_warning(events)
+    if line:
+        out.append(line)
     if singular:
         out.append(f"{singular} samples are at a singular pose: their forces are unbounded")
     return out
