@@ -108,6 +108,25 @@ def worst_first(violations) -> list[dict]:
     return sorted(violations, key=lambda v: (-_severity(v), v.get("t_start", 0.0)))
 
 
+def each_limit_first(violations, by: tuple[str, ...] = ("limit",)) -> list[dict]:
+    """The worst violation of each limit (or of each value of the keys ``by``) first, worst
+    of them first, then the rest, worst first.
+
+    A listing cut at its first rows then shows every limit that failed: the
+    20 worst of the sample are all speed, and its stroke failure would not show.
+    """
+    ranked = worst_first(violations)
+    seen: set = set()
+    heads = []
+    for i, v in enumerate(ranked):
+        key = tuple(v.get(k) for k in by)
+        if key not in seen:
+            seen.add(key)
+            heads.append(i)
+    first = set(heads)
+    return [ranked[i] for i in heads] + [v for i, v in enumerate(ranked) if i not in first]
+
+
 def capped(items, cap: int) -> tuple[list, list]:
     """Split ``items`` into the first ``cap`` and the rest."""
     items = list(items)

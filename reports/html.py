@@ -1,5 +1,12 @@
 """The HTML report: one self-contained file with the tables and the plots.
 
+Verdict first: the first screen holds the verdict (with faithfulness), the
+suggested scale in one sentence, the utilisation of every limit over time
+with the violation bands, and a legs x limits grid of the worst
+utilisations, coloured. The per-quantity plots follow, then the tables
+(limits, violations with the worst of each limit and leg first, cue events,
+gaps), each folded in a ``<details>``.
+
 Everything is inline (CSS, and each figure as a base64 PNG ``<img>``), so
 the file can be archived as a CI artifact, mailed or opened offline. Every
 piece of text from the result is escaped with :func:`html.escape`.
@@ -16,7 +23,7 @@ MAX_VIOLATIONS = 500
 
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 0 auto;
-       max-width: 1100px; padding: 1em 2em; color: #222; line-height: 1.4; }
+       max-width: 1320px; padding: 1em 2em; color: #222; line-height: 1.4; }
 h1 { margin: 0; font-size: 1.6em; }
 header { padding: 0.8em 1.2em; border-radius: 6px; margin-bottom: 1em; }
 header.pass { background: #e6f4ea; border-left: 8px solid #1e8e3e; }
@@ -32,6 +39,19 @@ ul.warnings li { background: #fff8e1; border-left: 4px solid #f9a825; margin: 0.
                  padding: 0.3em 0.6em; list-style: none; }
 figure { margin: 1.5em 0; }
 figure img { max-width: 100%; height: auto; }
+#overview { display: flex; gap: 1.2em; align-items: flex-start; }
+#overview figure { margin: 0; flex: 1 1 auto; min-width: 0; }
+#overview figure h3 { display: none; }
+#overview figcaption { font-size: 0.8em; }
+#overview div.grid { flex: 0 0 auto; font-size: 0.9em; }
+#overview div.grid p { margin: 0; max-width: 22em; }
+p.scale { font-size: 1.1em; margin: 0.4em 0 0.2em; }
+table.grid td { text-align: right; font-variant-numeric: tabular-nums; min-width: 5em; }
+table.grid td.ok { background: #e6f4ea; }
+table.grid td.near { background: #fff4ce; }
+table.grid td.over { background: #f8c9c4; font-weight: 600; }
+details { margin: 0.6em 0; }
+details > summary { cursor: pointer; font-weight: 600; font-size: 1.1em; }
 figcaption { font-size: 0.9em; color: #555; }
 footer { margin-top: 2em; font-size: 0.85em; color: #777; }
 """
@@ -70,16 +90,24 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     if log.get("name"):
         title += f" \u2013 {log['name']}"
 
-    body = [f'<header class="{_e(verdict)}"><h1>{_e(title)}</h1><p>{_e(_headline(r, counts))}</p></header>']
+    figs = _plots(result, plots, max_points)
+    over = figs.pop("utilisation", None)
+    body = [
+        f'<header id="verdict" class="{_e(verdict)}"><h1>{_e(title)}</h1>'
+        f"<p>{_e(_headline(r, counts))}</p>{_scale_line(r.get('suggested_scale') or {})}</header>"
+    ]
+    body.append(_overview(result, r, over))
     body.append(_section("run", "Run", _kv(f.source_line(r))))
-    if r.get("gaps"):
-        body.append(_section("gaps", "Gaps in the log (not audited)", _gaps(r["gaps"])))
     body.append(_warnings(r.get("warnings", [])))
-    body.append(_section("limits", "Limits", _limits(r, counts)))
-    body.append(_section("scale", "Suggested scale", _scale(r.get("suggested_scale") or {})))
-    body.append(_section("violations", "Violations", _violations(r, max_violations)))
-    body.append(_section("events", "Cue events", _events(r.get("events", []))))
-    body.append(_figures(result, plots, max_points))
+    body.append(_figures(result, plots, figs))
+    body.append(_folded("limits", "Limits", _limits(r, counts), open_=True))
+    body.append(_folded("scale", "Suggested scale", _scale(r.get("suggested_scale") or {})))
+    n_v = len(r.get("violations", []))
+    body.append(_folded("violations", f"Violations ({n_v})", _violations(r, max_violations)))
+    n_e = len(r.get("events", []))
+    body.append(_folded("events", f"Cue events ({n_e})", _events(r.get("events", []))))
+    if r.get("gaps"):
+        body.append(_folded("gaps", "Gaps in the log (not audited)", _gaps(r["gaps"]), open_=True))
     body.append(f"<footer>Schema {_e(r.get('schema', ''))} \u00b7 auditor {_e(r.get('auditor_version', ''))}</footer>")
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
@@ -96,6 +124,75 @@ def _e(text) -> str:
 
 def _section(key, title, content) -> str:
     return f'<section id="{key}">\n<h2>{_e(title)}</h2>\n{content}\n</section>'
+
+
+def _folded(key, title, content, open_=False) -> str:
+    """A section folded in a ``<details>`` (open when ``open_``)."""
+    return (
+        f'<section id="{key}">\n<details{" open" if open_ else ""}><summary>{_e(title)}</summary>\n'
+        f"{content}\n</details>\n</section>"
+    )
+
+
+def _scale_line(s) -> str:
+    """The suggested scale in one sentence, for the header."""
+    sentence = f.scale_sentence(s)
+    if sentence.option is None:
+        value, meaning = _e(sentence.value), _e(sentence.meaning)
+        return f'<p class="scale">Suggested scale: <strong>{value}</strong> \u2013 {meaning}.</p>'
+    return (
+        f'<p class="scale">Suggested scale: <strong>{_e(sentence.value)}</strong> \u2013 pass '
+        f"<code>{_e(sentence.option)}</code>: it multiplies every cue gain (translational and rotational), "
+        "and is the largest scale at which every limit holds.</p>"
+    )
+
+
+def _overview(result, r, figure_html) -> str:
+    """The first screen below the header: utilisation over time and the legs x limits grid."""
+    parts = [figure_html] if figure_html else []
+    grid = _grid(result)
+    if grid:
+        parts.append(grid)
+    if not parts:
+        parts.append("<p>No utilisation series: this report holds the tables only.</p>")
+    return '<section id="overview">\n' + "\n".join(parts) + "\n</section>"
+
+
+def _grid(result) -> str:
+    """Worst utilisation of each leg under each per-leg limit, coloured, and the platform-wide ones."""
+    series = getattr(result, "series", None)
+    util = getattr(series, "utilisation", None) or {}
+    if not util:
+        return ""
+    import numpy as np  # here: a report from a dict needs none of it
+
+    per_leg = {k: np.asarray(v, dtype=float) for k, v in util.items() if np.ndim(v) == 2}
+    whole = {k: np.asarray(v, dtype=float) for k, v in util.items() if np.ndim(v) == 1}
+
+    def cell(u) -> str:
+        u = float(u)
+        cls = "over" if u > 1.0 else "near" if u > 0.8 else "ok"
+        return f'<td class="{cls}">{_e(f.percent(None if np.isinf(u) else u))}</td>'
+
+    head = "".join(f'<th scope="col">{_e(k)}</th>' for k in per_leg)
+    rows = []
+    worst = {k: np.nanmax(np.where(np.isnan(v), -np.inf, v), axis=0) for k, v in per_leg.items()}
+    for leg in range(6):
+        cells = "".join(cell(worst[k][leg]) for k in per_leg)
+        rows.append(f'<tr><th scope="row">leg {leg + 1}</th>{cells}</tr>')
+    table = (
+        f'<table id="grid" class="grid"><thead><tr><th></th>{head}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
+    )
+    if whole:
+        pairs = "".join(
+            f'<tr><th scope="row">{_e(k)}</th>{cell(np.nanmax(np.where(np.isnan(v), -np.inf, v)))}</tr>'
+            for k, v in whole.items()
+        )
+        table += f'<table class="grid"><tbody>{pairs}</tbody></table>'
+    return (
+        '<div class="grid"><p>Worst utilisation of each leg over the flight (green under 80 %, '
+        "amber to 100 %, red beyond: the limit is exceeded).</p>" + table + "</div>"
+    )
 
 
 def _headline(r, counts) -> str:
@@ -183,7 +280,7 @@ def _scale(s) -> str:
 
 
 def _violations(r, cap) -> str:
-    vs = f.worst_first(r.get("violations", []))
+    vs = f.each_limit_first(r.get("violations", []), by=("limit", "leg"))
     if not vs:
         return "<p>No violations.</p>"
     shown, rest = f.capped(vs, cap)
@@ -192,7 +289,7 @@ def _violations(r, cap) -> str:
         shares = v.get("channel_shares") or {}
         share = ", ".join(f"{c} {f.percent(x)}" for c, x in shares.items())
         rows.append(f.violation_row(v) + [share or "-"])
-    out = f"<p>{len(vs)} interval{'s' * (len(vs) != 1)}, worst first.</p>"
+    out = f"<p>{len(vs)} interval{'s' * (len(vs) != 1)}: the worst of each limit and leg first, then worst first.</p>"
     out += _table(
         "violations-table",
         f.VIOLATION_HEADERS + ["shares"],
@@ -212,7 +309,25 @@ def _events(events) -> str:
     return _table("events-table", f.EVENT_HEADERS, rows, {2, 3, 4, 5})
 
 
-def _figures(result, plots, max_points) -> str:
+def _plots(result, plots, max_points) -> dict:
+    """Each figure's ``<figure>`` HTML, by key, in report order (empty without series or plots)."""
+    if not plots or not hasattr(result, "series") or not hasattr(result, "t_s"):
+        return {}
+    from reports import plots as p  # matplotlib: about 0.4 s, only for a report with plots
+
+    kw = {} if max_points is None else {"max_points": max_points}
+    out = {}
+    for plot in p.figures(result, **kw):
+        data = base64.b64encode(p.png(plot.figure)).decode("ascii")
+        out[plot.key] = (
+            f'<figure id="fig-{_e(plot.key)}">\n<h3>{_e(plot.title)}</h3>\n'
+            f'<img alt="{_e(plot.title)}" src="data:image/png;base64,{data}">\n'
+            f"<figcaption>{_e(plot.caption)}</figcaption>\n</figure>"
+        )
+    return out
+
+
+def _figures(result, plots, figs: dict) -> str:
     if not plots:
         return ""
     if not hasattr(result, "series") or not hasattr(result, "t_s"):
@@ -221,17 +336,6 @@ def _figures(result, plots, max_points) -> str:
             "Plots",
             "<p>No plots: this report was rendered from a report dict, which holds no time series.</p>",
         )
-    from reports import plots as p  # matplotlib: about 0.4 s, only for a report with plots
-
-    kw = {} if max_points is None else {"max_points": max_points}
-    items = []
-    for plot in p.figures(result, **kw):
-        data = base64.b64encode(p.png(plot.figure)).decode("ascii")
-        items.append(
-            f'<figure id="fig-{_e(plot.key)}">\n<h3>{_e(plot.title)}</h3>\n'
-            f'<img alt="{_e(plot.title)}" src="data:image/png;base64,{data}">\n'
-            f"<figcaption>{_e(plot.caption)}</figcaption>\n</figure>"
-        )
-    if not items:
+    if not figs:
         return _section("figures", "Plots", "<p>No plots: the result holds no series.</p>")
-    return _section("figures", "Plots", "\n".join(items))
+    return _section("figures", "Plots", "\n".join(figs.values()))

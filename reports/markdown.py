@@ -70,7 +70,7 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     out.append("")
 
     if violations:
-        shown, rest = f.capped(f.worst_first(violations), max_violations)
+        shown, rest = f.capped(f.each_limit_first(violations), max_violations)
         per = ", ".join(f"{k} {n}" for k, n in counts.items())
         out += [
             f"### Violations ({len(violations)}: {per})",

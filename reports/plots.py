@@ -28,6 +28,9 @@ LEG_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 #: Values beyond this many times the limit are drawn at that edge.
 CLIP_FACTOR = 4.0
 
+#: The utilisation plot's floor (a fraction): its log axis starts at 1 %.
+UTIL_FLOOR = 0.01
+
 _VIOLATION = "#d62728"
 _EVENT = "#ff7f0e"
 _LIMIT = "#444444"
@@ -172,6 +175,25 @@ class _Context:
             yd = np.insert(yd, at, np.nan)
         ax.plot(td, yd, lw=0.9, **kw)
 
+    def clipped(self, ax, y, lo, hi):
+        """Mark the samples of ``y`` beyond [lo, hi] with a triangle at the edge they were drawn at
+        (at most :attr:`max_points` of each): a clipped line is never a silent flat top.
+        Returns the legend handle, or None when nothing is clipped."""
+        y = np.asarray(y, dtype=float)
+        above, below = y > hi, y < lo
+        if y.ndim == 2:  # per leg: a sample where any leg is beyond
+            above, below = above.any(axis=1), below.any(axis=1)
+        handle = None
+        for side, edge, marker in ((above, hi, "^"), (below, lo, "v")):
+            idx = np.flatnonzero(side)
+            if idx.size == 0:
+                continue
+            if idx.size > self.max_points:
+                idx = idx[np.linspace(0, idx.size - 1, self.max_points).astype(int)]
+            handle = ax.scatter(self.t[idx], np.full(idx.size, edge), marker=marker, s=14, color=_LIMIT,
+                                zorder=5, clip_on=False, label="beyond the plot")  # fmt: skip
+        return handle
+
     def shade(self, ax, intervals, colour, label):
         """Shade merged time intervals across the axes' height (one artist)."""
         spans = _merged(intervals, self.min_width)
@@ -243,6 +265,7 @@ def _per_leg(ctx, key, limit_name, ylabel, title, lines, window, caption):
     for j in range(6):
         ctx.line(ax, _clip(y[:, j], lo, hi), color=LEG_COLOURS[j], label=f"leg {j + 1}")
     handles += ax.get_lines()
+    marks = ctx.clipped(ax, y, lo, hi) if window is not None else None
     for value, style, label in lines:
         h = ax.axhline(value, color=_LIMIT, ls=style, lw=1.0, label=label)
         if label not in [x.get_label() for x in handles]:
@@ -250,6 +273,9 @@ def _per_leg(ctx, key, limit_name, ylabel, title, lines, window, caption):
     patch = ctx.shade(ax, ctx.violation_spans(limit_name), _VIOLATION, f"{limit_name} violation")
     if patch is not None:
         handles.append(patch)
+    if marks is not None:
+        handles.append(marks)
+        caption += " Triangles at the top or bottom edge: samples beyond the plot's range, drawn there."
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     _finish(fig, ax, handles)
@@ -285,7 +311,7 @@ def _symmetric(ctx, key, name, actuator_key, ylabel, title, what):
         window = (-CLIP_FACTOR * v, CLIP_FACTOR * v)
         caption += (
             f" Dashed: +-{v:.4g}, the limit in both directions; values beyond "
-            f"{CLIP_FACTOR:g} times the limit (and infinite ones) are drawn at that edge."
+            f"{CLIP_FACTOR:g} times the limit (and infinite ones) are drawn at that edge, marked."
         )
     caption += f" Shaded: intervals where a leg exceeds the {name} limit."
     return _per_leg(ctx, key, name, ylabel, title, lines, window, caption)
@@ -337,20 +363,28 @@ def _condition(ctx):
     return Plot("condition", "Nearness to a singular pose", caption, fig)
 
 
+def _envelope(u):
+    """The leg nearest its limit at each instant of a per-leg utilisation (n, 6); (n,) as it is."""
+    if u.ndim != 2:
+        return u
+    with np.errstate(invalid="ignore"):
+        finite = np.where(np.isnan(u), -np.inf, u)
+        return np.where(np.all(np.isnan(u), axis=1), np.nan, finite.max(axis=1))
+
+
 def _utilisation(ctx):
     if not ctx.utilisation:
         return None
     names = [n for n in dict.fromkeys([*ctx.limits, *ctx.utilisation]) if n in ctx.utilisation]
     fig, axes = _figure()
     ax = axes[0, 0]
+    top, unbounded = 1.0, False
     colours = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f")
     for i, name in enumerate(names):
-        u = ctx.utilisation[name]
-        if u.ndim == 2:  # the envelope over legs: the leg nearest its limit
-            with np.errstate(invalid="ignore"):
-                finite = np.where(np.isnan(u), -np.inf, u)
-                u = np.where(np.all(np.isnan(u), axis=1), np.nan, finite.max(axis=1))
-        ctx.line(ax, 100.0 * _clip(u, 0.0, CLIP_FACTOR), color=colours[i % len(colours)], label=name)
+        u = _envelope(ctx.utilisation[name])
+        ctx.line(ax, 100.0 * _clip(u, UTIL_FLOOR, np.inf), color=colours[i % len(colours)], label=name)
+        top = max(top, float(np.nanmax(np.where(np.isfinite(u), u, np.nan), initial=0.0)))
+        unbounded |= bool(np.any(np.isposinf(u)))
     handles = list(ax.get_lines())
     handles.append(ax.axhline(100.0, color=_VIOLATION, ls="--", lw=1.0, label="limit (100%)"))
     spans = [(v["t_start"], v["t_end"]) for v in ctx.violations]
@@ -358,14 +392,21 @@ def _utilisation(ctx):
     if patch is not None:
         handles.append(patch)
     ax.set_ylabel("utilisation [%]")
-    ax.set_ylim(bottom=0.0)
-    ax.grid(True, alpha=0.3)
+    ax.set_yscale("log")
+    # the whole range on a log axis: nothing above is cut off; an infinite value (a singular
+    # pose) is drawn at the top, and the caption says so
+    ax.set_ylim(100.0 * UTIL_FLOOR, 100.0 * max(1.5, 1.3 * top))
+    if unbounded:
+        for name in names:
+            ctx.clipped(ax, 100.0 * np.nan_to_num(_envelope(ctx.utilisation[name]), nan=0.0, posinf=np.inf),
+                        -np.inf, 100.0 * max(1.5, 1.3 * top))  # fmt: skip
+    ax.grid(True, alpha=0.3, which="both")
     _finish(fig, ax, handles)
     caption = (
         "Utilisation of each limit over time (value / limit; for stroke the excursion "
         "from mid-stroke over the limit), for per-leg limits the leg nearest its limit at "
-        f"each instant. Values above {100 * CLIP_FACTOR:g}% are drawn at "
-        f"{100 * CLIP_FACTOR:g}%. Shaded: intervals where any limit is exceeded."
+        f"each instant, on a log scale from {100 * UTIL_FLOOR:g}% (lower values are drawn there) "
+        "to above the largest: nothing is cut off at the top. Shaded: intervals where any limit is exceeded."
     )
     return Plot("utilisation", "Utilisation of the limits", caption, fig)
 

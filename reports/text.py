@@ -65,10 +65,10 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
         ["limit", "status", "worst", "limit", "utilisation", "leg", "t [s]", "violations"], rows, right={4, 5, 6, 7}
     )
 
-    violations = f.worst_first(r.get("violations", []))
+    violations = f.each_limit_first(r.get("violations", []))
     if violations:
         shown, rest = f.capped(violations, max_violations)
-        lines += ["", f"Violations ({n_viol}, worst first)"]
+        lines += ["", f"Violations ({n_viol}: the worst of each limit, then worst first)"]
         rows = [f.violation_row(v) for v in shown]
         lines += _table(f.VIOLATION_HEADERS, rows, right={1, 2, 3, 4, 7})
         if rest:

@@ -100,12 +100,12 @@ def test_html_warnings_escaped(failing, failing_doc):
 
 def test_html_image_per_figure(failing, failing_doc):
     doc = failing_doc
-    expected = [
+    expected = [  # the utilisation first: it is on the first screen, beside the legs x limits grid
+        "utilisation",
         "leg_length",
         "leg_speed",
         "leg_force",
         "condition",
-        "utilisation",
         "rotational_cue",
         "translational_cue",
     ]
@@ -129,7 +129,7 @@ def test_html_missing_series_leave_figures_out():
     gone = dict.fromkeys(("leg_force", "condition", "rpy", "rpy_platform", "f_body"))
     r = dataclasses.replace(r, series=dataclasses.replace(r.series, **gone))
     doc = _parse(to_html(r))
-    assert doc.figures == ["fig-leg_length", "fig-leg_speed", "fig-utilisation", "fig-translational_cue"]
+    assert doc.figures == ["fig-utilisation", "fig-leg_length", "fig-leg_speed", "fig-translational_cue"]
     assert "None." not in "".join(doc.text)  # it has warnings
 
 

@@ -40,7 +40,7 @@ def test_text_caps_violations_with_a_count(failing):
     n = len(failing.violations)
     assert n > 20
     text = to_text(failing, max_violations=5)
-    assert f"Violations ({n}, worst first)" in text
+    assert f"Violations ({n}: the worst of each limit, then worst first)" in text
     m = re.search(r"\.\.\. and (\d+) more violations \((.*)\)", text)
     assert m and int(m.group(1)) == n - 5
     assert sum(int(p.split()[1]) for p in m.group(2).split(", ")) == n - 5
@@ -148,3 +148,21 @@ def test_markdown_from_json_equals_from_result(failing):
 def test_md_escape():
     assert esc("a|b*c_d`e[f]<g>") == "a\\|b\\*c\\_d\\`e\\[f\\]&lt;g&gt;"
     assert esc("two\nlines") == "two lines"
+
+
+def test_every_failed_limit_shows_in_a_short_listing():
+    """The sample's 20 worst violations are all speed; its stroke failure must still be listed
+    (the worst of each limit comes first), in the text and the Markdown reports."""
+    from auditor import check
+    from reports import to_markdown
+
+    res = check("samples/flight.tlog", suggest=False)
+    failed = {v.limit for v in res.violations}
+    assert failed == {"speed", "stroke"}
+    worst20 = sorted(res.violations, key=lambda v: -v.utilisation)[:20]
+    assert {v.limit for v in worst20} == {"speed"}  # what a plain worst-first listing would show
+    text = to_text(res, max_violations=3).split("Violations (")[1].splitlines()[3:5]
+    assert {row.split()[0] for row in text} == failed
+    md = [ln for ln in to_markdown(res, max_violations=2).splitlines() if ln.startswith("| ") and "|" in ln[2:]]
+    rows = [ln.split("|")[1].strip() for ln in md if ln.split("|")[1].strip() in failed]
+    assert set(rows[-2:]) == failed
