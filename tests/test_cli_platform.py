@@ -34,6 +34,23 @@ def test_platform_show_json_has_the_contract_keys(capsys):
     assert d["gravity"] == 9.80665
 
 
+def test_platform_show_says_the_singularity_limit_the_audit_applies(capsys):
+    """A file without limits.max_condition (the Rexroth one): `limits` keeps its null, `applied`
+    gives the 10 x home value the audit uses, and says so; `check`'s singularity limit is it."""
+    from auditor.audit.limits import limit_values
+
+    rexroth = "samples/platforms/rexroth_emotion1500.toml"
+    assert main(["platform", "show", rexroth, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    pf = load_platform(rexroth)
+    assert d["limits"]["max_condition"] is None
+    assert d["applied"]["max_condition"] == pytest.approx(10 * pf.home_condition, rel=1e-12)
+    assert d["applied"]["max_condition"] == limit_values(pf)["singularity"].value
+    assert d["applied"]["max_condition_source"].startswith("10 x the condition number at home")
+    assert main(["platform", "show", rexroth]) == 0
+    assert f"condition number at most {d['applied']['max_condition']:.4g}" in capsys.readouterr().out
+
+
 def test_platform_show_text(capsys):
     assert main(["platform", "show"]) == 0
     out = capsys.readouterr().out

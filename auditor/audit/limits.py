@@ -52,8 +52,7 @@ def limit_values(platform) -> dict[str, Limit]:
     The singularity limit is the platform file's ``max_condition``, else 10
     times Eq 15's condition number at home.
     """
-    lim = platform.limits
-    return platform_limits(platform, lim.max_condition if lim.max_condition else 10.0 * home_condition(platform))
+    return platform_limits(platform, platform.max_condition[0])
 
 
 def checked_values(platform, loads) -> dict:

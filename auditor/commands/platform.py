@@ -34,6 +34,7 @@ def run(args) -> ExitStatus:
         f"  rod m1={a.m1:g} kg d1={a.d1:g} m I1c={a.I1c:g} kg m^2; "
         f"cylinder m2={a.m2:g} kg l2={a.l2:g} m I2c={a.I2c:g} kg m^2",
         f"gravity: {pf.gravity:g} m/s^2",
+        f"singularity: condition number at most {pf.max_condition[0]:.4g} ({pf.max_condition[1]})",
         "leg  base joint in B [m]         platform joint in P [m]",
     ]
     for i in range(6):

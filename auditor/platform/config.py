@@ -182,6 +182,15 @@ class Platform:
         s_max, s_min = self.home_singular_values
         return s_max / s_min if s_min > 0 else float("inf")
 
+    @property
+    def max_condition(self) -> tuple[float, str]:
+        """The singularity limit the audit applies, and where it comes from: the file's
+        ``limits.max_condition``, else 10 times Eq 15's condition number at home."""
+        if self.limits.max_condition:
+            return float(self.limits.max_condition), "limits.max_condition of the platform file"
+        home = self.home_condition
+        return 10.0 * home, f"10 x the condition number at home, {home:.4g}; set limits.max_condition to change it"
+
     def point_at_home(self, c_platform) -> NDArray[np.float64]:
         """Where a point of P (e.g. the payload CG, m) is in B at the home pose, m."""
         return point_in_base(self.home, c_platform)
@@ -211,6 +220,8 @@ class Platform:
             },
             "actuator": {k: getattr(a, k) for k in Actuator.__dataclass_fields__},
             "limits": {k: getattr(self.limits, k) for k in AuditLimits.__dataclass_fields__},
+            # what the audit applies where the file leaves a limit unset (null above)
+            "applied": {"max_condition": self.max_condition[0], "max_condition_source": self.max_condition[1]},
             "gravity": self.gravity,
         }
 
