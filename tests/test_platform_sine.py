@@ -63,3 +63,22 @@ def test_rotation_about_cg_keeps_cg_still(platform):
 
     cg = d.p_base + matrices_from_rpy(d.rpy) @ platform.payload.cg
     np.testing.assert_allclose(cg, np.broadcast_to(platform.home[:3] + platform.payload.cg, cg.shape), atol=1e-15)
+
+
+def test_sine_gives_a_verdict_at_the_requested_point(capsys):
+    """The issue's case: 5 cm of heave at 1 rad/s is 241 % of the speed limit (leg speed
+    A1 w |dL/dz| over 0.02 m/s) and exits 1; 1 cm at 0.3 rad/s passes and exits 0."""
+    from auditor.cli import main
+
+    assert main(["sine", "--dof", "heave", "--amplitude", "5cm", "--omega", "1"]) == 1
+    assert "FAIL at omega = 1 rad/s: speed 241% (leg 1) of the limit" in capsys.readouterr().out
+    assert main(["sine", "--dof", "heave", "--amplitude", "1cm", "--omega", "0.3"]) == 0
+    assert "PASS at omega = 0.3 rad/s: every limit holds" in capsys.readouterr().out
+
+
+def test_sine_refuses_a_motion_beyond_the_end_stops(capsys):
+    from auditor.cli import main
+
+    assert main(["sine", "--dof", "heave", "--amplitude", "5", "--omega", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "beyond the actuators' end stops 0.3..0.6 m" in err[0]

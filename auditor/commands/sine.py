@@ -60,6 +60,7 @@ def run(args) -> ExitStatus:
         plot = out.add(args.plot, "--plot") if args.plot else None
         pf = load_platform(args.platform)
         r = sine_analysis(pf, args.dof, amp, args.omega, off, about, args.model)
+        _reachable(pf, r, args)
         if plot is not None:
             with plot.writing() as tmp:
                 plot_sine(r, pf, tmp)
@@ -96,4 +97,41 @@ def run(args) -> ExitStatus:
         print(f"{key:<7} {value:<13} {when}")
     if args.plot:
         print(f"plot: {args.plot}")
-    return ExitStatus.PASS
+    failed = _verdict(pf, r, args.omega)
+    return ExitStatus.FAIL if failed else ExitStatus.PASS
+
+
+def _reachable(pf, r, args) -> None:
+    """Refuse a motion no platform of these actuators can make: a leg beyond its end stops."""
+    a = pf.actuator
+    lo, hi = float(np.min(r.length)), float(np.max(r.length))
+    if not (np.isfinite(lo) and np.isfinite(hi)) or lo < a.min_length or hi > a.max_length:
+        leg = int(np.argmax(np.max(np.abs(r.length - 0.5 * (a.min_length + a.max_length)), axis=0)))
+        raise ConfigError(
+            f"--amplitude {args.amplitude} --offset {args.offset}: the {args.dof} motion needs leg lengths of "
+            f"{lo:.4g}..{hi:.4g} m (leg {leg + 1}), beyond the actuators' end stops "
+            f"{a.min_length:g}..{a.max_length:g} m: no platform of these actuators can make it"
+        )
+
+
+def _verdict(pf, r, omega) -> bool:
+    """Print whether the requested motion passes every limit (and which leg binds); True when it fails."""
+    from auditor.audit.limits import limit_values  # the audit's own limits: the same stroke margin and values
+
+    limits = limit_values(pf)
+    a = pf.actuator
+    mid = 0.5 * (a.min_length + a.max_length)
+    util = {
+        "stroke": np.max(np.abs(r.length - mid), axis=0) / limits["stroke"].value,
+        "speed": np.asarray(r.speed_peak) / limits["speed"].value,
+        "force": np.asarray(r.force_peak) / limits["force"].value,
+    }
+    over = [(k, float(u.max()), int(np.argmax(u))) for k, u in util.items() if u.max() > 1.0]
+    if over:
+        parts = ", ".join(f"{k} {100 * u:.0f}% (leg {leg + 1})" for k, u, leg in over)
+        print(f"FAIL at omega = {omega:g} rad/s: {parts} of the limit")
+    else:
+        k, u = max(((k, float(v.max())) for k, v in util.items()), key=lambda x: x[1])
+        leg = int(np.argmax(util[k])) + 1
+        print(f"PASS at omega = {omega:g} rad/s: every limit holds (nearest: {k} at {100 * u:.0f}%, leg {leg})")
+    return bool(over)

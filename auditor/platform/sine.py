@@ -204,6 +204,10 @@ def plot_sine(result: SineAnalysis, platform, path) -> None:
             ax.plot(deg, y[:, i], label=f"leg {i + 1}")
         for lim in lims:
             ax.axhline(lim, color="k", ls="--", lw=1)
+        over = np.any((y < lims[0]) | (y > lims[1]), axis=1)  # where any leg is beyond a limit
+        if over.any():
+            ax.fill_between(deg, 0, 1, where=over, color="#d93025", alpha=0.15, transform=ax.get_xaxis_transform(),
+                            label="limit exceeded")  # fmt: skip
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=6, fontsize=7, loc="upper center")
@@ -211,7 +215,11 @@ def plot_sine(result: SineAnalysis, platform, path) -> None:
     axes[-1].set_xticks(np.arange(0, 361, 45))
     rotation = DOFS.index(result.dof) >= 3
     amp = f"{np.rad2deg(result.amplitude):g} deg" if rotation else f"{result.amplitude:g} m"
-    fig.suptitle(f"{result.dof}: A1 = {amp}, omega = {result.omega:g} rad/s ({result.model} model); dashed: limits")
+    name = platform.name or platform.source
+    fig.suptitle(
+        f"{name}\n{result.dof}: A1 = {amp}, omega = {result.omega:g} rad/s ({result.model} model); "
+        "dashed: limits, shaded: exceeded"
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
