@@ -89,3 +89,21 @@ def test_nonuniform_csv_is_resampled(tmp_path):
     s = read_csv(p)
     assert s.t_s[1] == pytest.approx(0.02)
     np.testing.assert_allclose(s.f_body[:, 2], 9 * s.t_s, atol=1e-9)
+
+
+def test_inspect_gives_rates_only_where_they_mean_something(main, capsys):
+    """A message seen fewer than 10 times, or with constant stamps, has no rate ("n/a", null in
+    JSON), not "916 Hz" from three messages; --system that is not there lists the sources."""
+    import json
+
+    from auditor.logs.inspection import _rate
+
+    assert _rate(np.array([0.0, 0.001, 0.002])) is None  # three messages
+    assert _rate(np.full(50, 7.0)) is None  # constant stamps
+    assert _rate(np.arange(50) * 0.02) == 50.0
+    assert main(["inspect", str(SAMPLE), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert all(m["rate_hz"] is None or m["rate_hz"] > 0 for m in doc["messages"])
+    assert main(["inspect", str(SAMPLE), "--system", "9"]) == 2
+    err = capsys.readouterr().err
+    assert "no frames from system 9; the log's sources (system/component): 1/1, 255/190" in err

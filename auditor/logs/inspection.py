@@ -33,7 +33,9 @@ class LogInspection:
         ``chosen`` (tlog only).
     messages : list of dict
         ``name``, ``count``, ``rate_hz`` (median, on the vehicle clock where
-        the message has one), and for tlogs ``system`` / ``component``.
+        the message has one; None from fewer than :data:`MIN_RATE_MESSAGES`
+        messages or without usable timestamps), and for tlogs ``system`` /
+        ``component``.
     sources : dict
         Quantity -> source chosen (as in FlightSeries.sources).
     native_rate_hz : dict
@@ -99,9 +101,14 @@ class LogInspection:
 
     def _message_lines(self) -> list[str]:
         lines = ["messages:"]
+        width = max([28, *(len(str(m["name"])) for m in self.messages)])
         for m in self.messages:
             who = f"{m['system']:>3}/{m['component']:<3} " if "system" in m else ""
-            lines.append(f"   {who}{m['name']:<28} {m['count']:>8}  {m['rate_hz']:8.2f} Hz")
+            rate = m.get("rate_hz")
+            shown = f"{rate:8.2f} Hz" if rate is not None else "     n/a"
+            lines.append(f"   {who}{m['name']:<{width}} {m['count']:>8}  {shown}")
+        if any(m.get("rate_hz") is None for m in self.messages):
+            lines.append(f"   (n/a: fewer than {MIN_RATE_MESSAGES} messages, or no usable timestamps)")
         return lines
 
     def _source_lines(self) -> list[str]:
@@ -130,14 +137,22 @@ class LogInspection:
         return lines
 
 
-def _rate(t: np.ndarray) -> float:
-    if t.shape[0] < 2:
-        return 0.0
+MIN_RATE_MESSAGES = 10
+"""A message's rate is given from this many messages: from three (a STATUSTEXT burst) it
+says nothing about the stream."""
+
+
+def _rate(t: np.ndarray) -> float | None:
+    """The median rate of a message on its clock, Hz; None where it means nothing (fewer than
+    :data:`MIN_RATE_MESSAGES` messages, constant or unusable timestamps)."""
+    if t.shape[0] < MIN_RATE_MESSAGES:
+        return None
     try:
         c = clean_clock(t)
     except LogFormatError:  # a clock that steps back throughout has no rate to speak of
-        return 0.0
-    return round(median_rate_hz(c.t_s[c.keep]), 3)
+        return None
+    rate = median_rate_hz(c.t_s[c.keep])
+    return round(rate, 3) if rate > 0 else None
 
 
 def _tlog_inventory(path, system, component):
@@ -188,7 +203,7 @@ def _dataflash_inventory(path):
                 m = cols["I"] == inst
                 msgs.append({"name": f"{f.name}[{inst}]", "count": int(m.sum()), "rate_hz": _rate(t[m])})
         else:
-            msgs.append({"name": f.name, "count": c, "rate_hz": _rate(t) if t is not None else 0.0})
+            msgs.append({"name": f.name, "count": c, "rate_hz": _rate(t) if t is not None else None})
         if t is not None and t.shape[0] > 1:
             span = max(span, float(np.ptp(t)))
     return dict(vehicles=[], messages=msgs, skipped_bytes=log.skipped_bytes,

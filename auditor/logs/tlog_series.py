@@ -140,7 +140,9 @@ def choose_source(stats: ScanStats, cols: Columns, system=None, component=None) 
     if component is not None:
         vs = [v for v in vs if v.component == component]
     if not vs:
-        raise LogFormatError(f"{stats.name}: no frames from system {system} component {component}")
+        asked = " ".join(f"{k} {v}" for k, v in (("system", system), ("component", component)) if v is not None)
+        have = ", ".join(f"{k // 256}/{k % 256}" for k in sorted(stats.sources))
+        raise LogFormatError(f"{stats.name}: no frames from {asked}; the log's sources (system/component): {have}")
     real = (hb["autopilot"] != MAV_AUTOPILOT_INVALID) & ~np.isin(hb["type"], list(NOT_VEHICLES))
     ap_keys = set(np.unique(_keys(hb["_sysid"], hb["_compid"])[real]).tolist())
     ap = [v for v in vs if v.system * 256 + v.component in ap_keys]
