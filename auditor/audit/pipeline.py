@@ -114,7 +114,6 @@ def audit(
             violations,
             certify_below=None if exact else limits["singularity"].value,
         )
-    events = tuple(events)
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
     del run, kept_channels
@@ -134,7 +133,7 @@ def audit(
         suggested_scale=suggested,
         warnings=tuple(warnings),
         info=_info(flight, platform, cueing, log_name, log_sha256),
-        events=events,
+        events=tuple(events),
         t_s=t,
         series=kept,
         gaps=flight.gaps,
