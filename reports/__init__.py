@@ -60,15 +60,29 @@ def schema_path() -> Path:
     return Path(str(resources.files("reports") / "schema" / SCHEMA_FILE))
 
 
-def load_schema() -> dict:
-    """The JSON Schema (draft 2020-12) of ``auditor.report/1``.
+#: The JSON outputs named in the docs, and their schema files (package data, reports/schema/).
+SCHEMAS = {
+    "auditor.report/1": "report-1.schema.json",
+    "auditor.inspect/1": "inspect-1.schema.json",
+    "auditor.envelope/1": "envelope-1.schema.json",
+    "auditor.payload/1": "payload-1.schema.json",
+    "auditor.cueing/1": "cueing-1.schema.json",
+}
+
+
+def load_schema(name: str = "auditor.report/1") -> dict:
+    """The JSON Schema (draft 2020-12) of an auditor JSON output (:data:`SCHEMAS`).
 
     Returns
     -------
     schema : dict
-        For example ``jsonschema.validate(report, load_schema())``.
+        For example ``jsonschema.validate(report, load_schema())``, or
+        ``load_schema("auditor.inspect/1")`` for ``inspect --json``.
     """
-    return _json.loads(schema_path().read_text(encoding="utf-8"))
+    if name not in SCHEMAS:
+        raise KeyError(f"no schema {name!r}; the outputs with one: {', '.join(SCHEMAS)}")
+    path = Path(str(resources.files("reports") / "schema" / SCHEMAS[name]))
+    return _json.loads(path.read_text(encoding="utf-8"))
 
 
 def write_reports(result, *, json=None, markdown=None, html=None, junit=None) -> list[Path]:
