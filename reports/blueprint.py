@@ -34,6 +34,10 @@ LEG_PLOTS = {
     "speed": ("/platform/leg_speed", "leg speed dL/dt [m/s]"),
     "force": ("/platform/leg_force", "actuator force [N]"),
 }
+#: The leg plots' y axes span this many times the speed limit (zoom out for larger speeds).
+Y_LIMITS = 5.0
+#: The leg colours, named in the leg plots' titles instead of a legend over the data.
+LEG_KEY = "legs 1-6 blue, orange, green, red, purple, brown; white: limits"
 UTILISATION = "/verdict/utilisation"
 VIOLATION_LOG = "/verdict/violations"
 EVENT_LOG = "/cueing/events"
@@ -75,7 +79,9 @@ def _whole_flight():
     return rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.infinite())
 
 
-def _plot(origin: str, name: str, t_span: tuple[float, float]) -> rrb.TimeSeriesView:
+def _plot(
+    origin: str, name: str, t_span: tuple[float, float], y_range: tuple[float, float] | None = None, legend=True
+) -> rrb.TimeSeriesView:
     # The data shown is the whole flight (infinite visible range) and so is
     # the x axis: without view_range the viewer opens zoomed on part of it.
     axis = rrb.TimeAxis(
@@ -89,8 +95,27 @@ def _plot(origin: str, name: str, t_span: tuple[float, float]) -> rrb.TimeSeries
         name=name,
         time_ranges=[_whole_flight()],
         axis_x=axis,
-        plot_legend=rrb.PlotLegend(visible=True),
+        # a range that shows the limits (zoom out for what lies beyond); None: fit the data
+        axis_y=rrb.ScalarAxis(range=y_range, zoom_lock=False) if y_range is not None else None,
+        # the legend of six legs and their limit lines covered a third of a plot: in the corner, or off
+        plot_legend=rrb.PlotLegend(rrb.components.Corner2D.RightTop, visible=legend),
     )
+
+
+def _leg_ranges(result) -> dict[str, tuple[float, float] | None]:
+    """The y range of each leg plot: the limits with room around them (the speed limit of
+    0.02 m/s vanished on an axis fitted to 0.4 m/s peaks; the force plot had one tick)."""
+    platform = (getattr(result, "info", None) or {}).get("platform") or {}
+    a = platform.get("actuator") or {}
+    out: dict[str, tuple[float, float] | None] = dict.fromkeys(LEG_PLOTS)
+    try:
+        lo, hi = float(a["min_length"]), float(a["max_length"])
+        out["stroke"] = (lo - 0.25 * (hi - lo), hi + 0.25 * (hi - lo))
+        out["speed"] = (-Y_LIMITS * float(a["max_speed"]), Y_LIMITS * float(a["max_speed"]))
+        out["force"] = (-1.25 * float(a["max_force"]), 1.25 * float(a["max_force"]))
+    except (KeyError, TypeError, ValueError):  # a result without its platform: fit the data
+        pass
+    return out
 
 
 def build_blueprint(result) -> rrb.Blueprint:
@@ -119,7 +144,11 @@ def build_blueprint(result) -> rrb.Blueprint:
     t_focus, t0, t1 = focus(result)
     span = (float(result.t_s[0]), float(result.t_s[-1])) if result.samples else (0.0, 1.0)
     pad = 1.0  # s either side, so a one-sample violation is still visible
-    legs = rrb.Vertical(*(_plot(path, title, span) for path, title in LEG_PLOTS.values()), name="legs")
+    ranges = _leg_ranges(result)
+    legs = rrb.Vertical(
+        *(_plot(path, f"{title}: {LEG_KEY}", span, ranges[k], legend=False) for k, (path, title) in LEG_PLOTS.items()),
+        name="legs",
+    )
     util = _plot(UTILISATION, "utilisation (1 = at the limit)", span)
     flight = rrb.Vertical(
         _plot(FLIGHT[0], "flight attitude [deg]", span),

@@ -258,3 +258,22 @@ def test_check_view_without_display_keeps_the_verdict(tmp_path, monkeypatch, cap
     assert last.startswith("auditor: no display here") and f"`rerun {written.resolve()}`" in last
     assert main(["check", str(SAMPLE), "--no-suggest", "-q", "--view"]) == 1
     assert len(list(tmp_path.glob("flight.*.auditor.rrd"))) == 2
+
+
+def test_leg_plots_open_on_their_limits():
+    """The leg plots' y axes are set from the actuator's limits (the 0.02 m/s speed limit
+    vanished on an axis fitted to 0.4 m/s peaks, and the force plot had one tick), with room
+    around them; a result without its platform lets the viewer fit the data."""
+    from auditor import check
+    from reports.blueprint import Y_LIMITS, _leg_ranges
+
+    res = check(SAMPLE, suggest=False, series=False)
+    r = _leg_ranges(res)
+    assert r["speed"] == pytest.approx((-Y_LIMITS * 0.02, Y_LIMITS * 0.02))
+    assert r["force"][0] < -90.0 and r["force"][1] > 90.0
+    assert r["stroke"][0] < 0.3 and r["stroke"][1] > 0.6
+
+    class Bare:
+        info: dict = {}
+
+    assert _leg_ranges(Bare()) == {"stroke": None, "speed": None, "force": None}
