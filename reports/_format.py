@@ -234,6 +234,21 @@ class ScaleSentence:
     channels: list[tuple[str, str]]
 
 
+def stroke_note(r: Mapping) -> str | None:
+    """What the stroke row's numbers are: an excursion, and the leg length it means."""
+    s = (r.get("limits") or {}).get("stroke")
+    if not isinstance(s, Mapping) or s.get("worst") is None:
+        return None
+    act = ((r.get("platform") or {}).get("actuator") or {}) if isinstance(r.get("platform"), Mapping) else {}
+    text = f"stroke is the excursion from mid-stroke: worst {num(s['worst'])} m"
+    if s.get("leg_length") is not None:
+        text += f", leg {s.get('leg')} at {num(s['leg_length'])} m long"
+    if "min_length" in act and "max_length" in act:
+        lo, hi = float(act["min_length"]), float(act["max_length"])
+        text += f" (legs {num(lo)}..{num(hi)} m, mid-stroke {num(0.5 * (lo + hi))} m)"
+    return text + f", against {num(s.get('limit'))} m"
+
+
 def verdict(r: Mapping) -> str:
     """The verdict as the first line shows it: ``PASS``, ``FAIL``, or with why the audit
     may not have seen the flight, ``PASS (not faithful: attitude 9.8 Hz, 0.36 s of data)``."""

@@ -31,7 +31,7 @@ header.fail { background: #fce8e6; border-left: 8px solid #d93025; }
 table { border-collapse: collapse; margin: 0.5em 0 1em; font-size: 0.92em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; }
 th { background: #f3f3f3; text-align: left; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 tr.fail td { background: #fdf0ef; }
 table.kv th { background: none; border: none; padding-right: 1.5em; }
 table.kv td { border: none; }
@@ -246,13 +246,14 @@ def _limits(r, counts) -> str:
             ]
         )
         classes.append("fail" if st == "FAIL" else "")
+    note = f.stroke_note(r)
     return _table(
         "limits-table",
         ["limit", "status", "worst", "limit", "utilisation", "leg", "t [s]", "violations"],
         rows,
         {2, 3, 4, 5, 6, 7},
         classes,
-    )
+    ) + (f"<p>{_e(note[0].upper() + note[1:])}.</p>" if note else "")
 
 
 def _gaps(gaps) -> str:

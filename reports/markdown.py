@@ -67,6 +67,9 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
                 ]
             )
         )
+    note = f.stroke_note(r)
+    if note:
+        out += ["", f"_{esc(note[0].upper() + note[1:])}._"]
     out.append("")
 
     if violations:

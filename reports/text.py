@@ -64,6 +64,9 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
     lines += _table(
         ["limit", "status", "worst", "limit", "utilisation", "leg", "t [s]", "violations"], rows, right={4, 5, 6, 7}
     )
+    note = f.stroke_note(r)
+    if note:
+        lines += textwrap.wrap(note, WIDTH, initial_indent="  ", subsequent_indent="  ")
 
     violations = f.each_limit_first(r.get("violations", []))
     if violations:

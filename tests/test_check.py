@@ -190,3 +190,12 @@ def test_suggested_scale_status_tells_the_null_cases_apart(sample_result, tmp_pa
     assert res.suggested_scale.status == "fails_at_home" and res.suggested_scale.overall is None
     assert main(["check", str(SAMPLE), "--platform", str(heavy)]) == 1
     assert "no cue scale in (0, 1] passes: the platform exceeds a limit at home" in capsys.readouterr().out
+
+
+def test_stroke_says_which_end_the_leg_went_to(sample_result):
+    """The stroke summary's worst is an excursion from mid-stroke; its leg_length, rebuilt from
+    the cue channels at that sample, is mid-stroke plus or minus it, to round-off."""
+    s = sample_result.limits["stroke"]
+    mid = 0.5 * (0.3 + 0.6)
+    assert s.leg_length is not None and abs(abs(s.leg_length - mid) - s.worst) < 1e-12
+    assert s.to_dict()["leg_length"] == s.leg_length and "leg_length" not in sample_result.limits["speed"].to_dict()

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit.limits import checked_values
-from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics
+from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics, inverse_kinematics
 
 CHANNELS = ("translation", "tilt", "rotation")
 
@@ -82,16 +82,9 @@ def attribute_at(
     if n < 2 * window + 1:
         return list(violations)
     peaks = np.searchsorted(t, [v.t_peak for v in violations]).clip(0, n - 1)
-    # Windows of 2*window+1 samples around each peak, kept inside the peak's
-    # segment: no difference is taken across a gap in the data.
-    width = 2 * window + 1
-    seg = np.asarray(segments or ((0, n),), dtype=np.int64)
-    k = np.searchsorted(seg[:, 0], peaks, "right") - 1
-    lo, hi = seg[k, 0], seg[k, 1]
-    fits = np.flatnonzero(hi - lo >= width)  # a shorter segment cannot be differenced: left unattributed
-    start = np.clip(peaks[fits] - window, lo[fits], hi[fits] - width)
-    idx = start[:, None] + np.arange(width)
-    centre = peaks[fits] - start
+    # Windows of 2*window+1 samples around each peak, kept inside the peak's segment: no
+    # difference is taken across a gap in the data; a shorter segment is left unattributed.
+    fits, idx, centre = windows(t, segments, peaks, window)
     row = np.full(len(violations), -1)
     row[fits] = np.arange(fits.size)
 
@@ -123,6 +116,56 @@ def attribute_at(
             continue
         shares = {c: round(red[c] / total, 4) for c in CHANNELS}
         out.append(dataclasses.replace(v, channel=max(red, key=lambda c: red[c]), channel_shares=shares))
+    return out
+
+
+def windows(t_s, segments, samples, window: int = 2) -> tuple[NDArray, NDArray, NDArray]:
+    """The ``2 * window + 1`` samples around each of ``samples``, inside its segment.
+
+    Returns ``(fits, idx, centre)``: which of ``samples`` have a window (their segment is long
+    enough), the windows' sample indices (len(fits), width) and where each sample lies in its.
+    """
+    n, width = np.asarray(t_s).shape[0], 2 * window + 1
+    samples = np.asarray(samples, dtype=np.int64)
+    seg = np.asarray(segments or ((0, n),), dtype=np.int64)
+    k = np.searchsorted(seg[:, 0], samples, "right") - 1
+    lo, hi = seg[k, 0], seg[k, 1]
+    fits = np.flatnonzero(hi - lo >= width)
+    start = np.clip(samples[fits] - window, lo[fits], hi[fits] - width)
+    return fits, start[:, None] + np.arange(width), samples[fits] - start
+
+
+class SharedChannels:
+    """``channels_at`` for the attribution and for other samples known beforehand (``extra``,
+    an index array) with one call: a long flight's channels are cued again for each call, and
+    this makes it one. The first call fetches ``extra`` too; a later call for exactly
+    ``extra`` is answered from it."""
+
+    def __init__(self, channels_at, extra: NDArray):
+        self.channels_at = channels_at
+        self.extra = np.asarray(extra, dtype=np.int64)
+        self._extra_part: dict | None = None
+
+    def __call__(self, idx):
+        idx = np.asarray(idx, dtype=np.int64)
+        if self._extra_part is not None and idx.shape == self.extra.shape and np.array_equal(idx, self.extra):
+            return self._extra_part
+        both = self.channels_at(np.concatenate([idx.ravel(), self.extra.ravel()]))
+        m = idx.size
+        self._extra_part = {c: a[m:].reshape(self.extra.shape + (3,)) for c, a in both.items()}
+        return {c: a[:m].reshape(idx.shape + (3,)) for c, a in both.items()}
+
+
+def leg_lengths_at(platform, t_s, segments, channels_at, samples, window: int = 2) -> NDArray:
+    """Every leg's length (m), shape (m, 6), at the flight samples ``samples``, from the cue
+    channels there (``channels_at`` as in :func:`attribute_at`): the pose the audit checked,
+    built as the attribution builds it. NaN for a sample in a segment too short for its window."""
+    t = np.asarray(t_s)
+    out = np.full((np.size(samples), 6), np.nan)
+    fits, idx, centre = windows(t, segments, samples, window)
+    if fits.size:
+        d = _demand_without(platform, t[idx], channels_at(idx), None, centre)
+        out[fits] = inverse_kinematics(platform, d).length
     return out
 
 

@@ -5,15 +5,16 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 :func:`audit`); this module does no I/O.
 """
 
+import dataclasses
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor import __version__
 from auditor.audit import limits as lim
-from auditor.audit.attribution import attribute_at
+from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_at, windows
 from auditor.audit.evaluator import Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
@@ -105,15 +106,21 @@ def audit(
         # condition numbers are compared only for singularity violations
         exact = any(v.limit == "singularity" for v in violations)
         kept_channels = run.channels  # None for a long flight: cued again at the violations' peaks
+        channels_at: Callable = functools.partial(ev.channels_at, scale, scale, kept=kept_channels)
+        stroke_k = _worst_sample(summaries.get("stroke"), t)
+        if stroke_k is not None:  # one cue again serves the attribution and the stroke's leg length
+            channels_at = SharedChannels(channels_at, windows(t, flight.segments, [stroke_k])[1])
         violations = attribute_at(
             platform,
             t,
             flight.segments,
-            functools.partial(ev.channels_at, scale, scale, kept=kept_channels),
+            channels_at,
             model,
             violations,
             certify_below=None if exact else limits["singularity"].value,
         )
+        if stroke_k is not None:
+            summaries = _with_stroke_length(summaries, platform, t, flight.segments, channels_at, stroke_k)
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
     del run, kept_channels
@@ -139,6 +146,22 @@ def audit(
         gaps=flight.gaps,
         not_faithful=not_faithful(flight),
     )
+
+
+def _worst_sample(summary, t: NDArray) -> int | None:
+    """The sample of a limit's worst case (None without one)."""
+    if summary is None or summary.leg is None or t.size == 0:
+        return None
+    return int(np.clip(np.searchsorted(t, summary.t), 0, t.size - 1))
+
+
+def _with_stroke_length(summaries: dict, platform: Platform, t: NDArray, segments, channels_at, k: int) -> dict:
+    """The stroke summary with the leg's length at its worst case, sample ``k`` (which end the leg went to)."""
+    s = summaries["stroke"]
+    length = float(leg_lengths_at(platform, t, segments, channels_at, [k])[0, s.leg - 1])
+    if not np.isfinite(length):
+        return summaries
+    return {**summaries, "stroke": dataclasses.replace(s, leg_length=length)}
 
 
 def _cue_warnings(events: list[dict], singular: int) -> list[str]:

@@ -56,12 +56,16 @@ class LimitSummary:
         1-based leg of the worst case (None for singularity).
     t : float
         Time of the worst case, s.
+    leg_length : float or None
+        Stroke only: the leg's length at the worst case, m (mid-stroke plus
+        or minus ``worst``: which end it went to). None when not known.
     """
 
     spec: Limit
     worst: float
     leg: int | None
     t: float
+    leg_length: float | None = None
 
     @property
     def name(self) -> str:
@@ -86,6 +90,7 @@ class LimitSummary:
             "leg": self.leg,
             "t": self.t,
             "unit": self.spec.unit,
+            **({"leg_length": self.leg_length} if self.leg_length is not None else {}),
         }
 
 
