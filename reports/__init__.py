@@ -67,6 +67,7 @@ SCHEMAS = {
     "auditor.envelope/1": "envelope-1.schema.json",
     "auditor.payload/1": "payload-1.schema.json",
     "auditor.cueing/1": "cueing-1.schema.json",
+    "auditor.flight-envelope/1": "flight-envelope-1.schema.json",
 }
 
 
@@ -81,8 +82,21 @@ def load_schema(name: str = "auditor.report/1") -> dict:
     """
     if name not in SCHEMAS:
         raise KeyError(f"no schema {name!r}; the outputs with one: {', '.join(SCHEMAS)}")
-    path = Path(str(resources.files("reports") / "schema" / SCHEMAS[name]))
-    return _json.loads(path.read_text(encoding="utf-8"))
+    return _json.loads(_schema_file(name).read_text(encoding="utf-8"))
+
+
+def _schema_file(name: str) -> Path:
+    return Path(str(resources.files("reports") / "schema" / SCHEMAS[name]))
+
+
+def schema_validator(name: str = "auditor.report/1"):
+    """A ``jsonschema`` validator of an output, with the other schemas it refers to
+    (``auditor.flight-envelope/1`` holds an ``auditor.envelope/1``) registered."""
+    import jsonschema
+    from referencing import Registry, Resource
+
+    resources_ = [(s["$id"], Resource.from_contents(s)) for s in (load_schema(n) for n in SCHEMAS)]
+    return jsonschema.Draft202012Validator(load_schema(name), registry=Registry().with_resources(resources_))
 
 
 def write_reports(result, *, json=None, markdown=None, html=None, junit=None) -> list[Path]:

@@ -72,8 +72,9 @@ def test_payload_mode(tmp_path, capsys):
         "--plot",
         str(png),
     ]
-    assert main(argv) == 0
-    assert "heaviest payload" in capsys.readouterr().out
+    assert main(argv) == 1  # 10 deg of pitch up to 10 Hz: the 4 kg payload fails at the top of the band
+    out = capsys.readouterr().out
+    assert "heaviest payload" in out and out.splitlines()[-1].startswith("FAIL: the file's 4 kg payload fails at")
     d = json.loads(js.read_text())
     assert d["schema"] == "auditor.payload/1" and d["amplitude"] == pytest.approx(np.deg2rad(10))
     assert len(d["mass_kg"]) == 3 and png.read_text().lstrip().startswith("<?xml")
@@ -160,3 +161,13 @@ def test_a_sinusoid_twice_the_envelope_is_flagged_at_its_frequency(platform):
     assert spec.ratio[i, 2] == pytest.approx(2.0, rel=1e-6)
     assert list(np.nonzero(spec.exceeds.any(axis=0))[0]) == [2]
     assert "pitch 0.5-0.5 Hz" in spec.summary()
+
+
+def test_payload_verdict_passes_a_motion_the_payload_can_make(capsys):
+    """A small slow motion: the file's 4 kg payload is carried at every frequency, exit 0; the
+    written files are the same either way (a FAIL still writes them, as check's does)."""
+    argv = ["envelope", "--payload", "surge", "--amplitude", "0.005", "--points", "4", "--freq-max", "0.1"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        "PASS: the file's 4 kg payload can be carried at every frequency, 0.01 to 0.1 Hz"
+    )

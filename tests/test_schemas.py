@@ -7,7 +7,7 @@ import jsonschema
 import pytest
 
 from auditor.cli import main
-from reports import SCHEMAS, load_schema
+from reports import SCHEMAS, load_schema, schema_validator
 
 SAMPLE = "samples/flight.tlog"
 
@@ -44,12 +44,16 @@ def _file_json(tmp_path, argv, name):
             ),
         ),
         ("auditor.cueing/1", lambda c, t: _stdout_json(c, ["cueing", "show", "--json"])),
+        (
+            "auditor.flight-envelope/1",
+            lambda c, t: _file_json(t, ["check", SAMPLE, "--no-suggest", "-q", "--envelope", "{out}"], "f.json"),
+        ),
     ],
 )
 def test_output_validates_against_its_schema(schema, produce, capsys, tmp_path):
     doc = produce(capsys, tmp_path)
     assert doc["schema"] == schema
-    validator = jsonschema.Draft202012Validator(load_schema(schema))
+    validator = schema_validator(schema)
     validator.validate(doc)
     broken = {**doc, "schema": schema.replace("/1", "/0")}
     assert not validator.is_valid(broken)
@@ -61,7 +65,7 @@ def test_every_schema_named_in_the_docs_has_a_file():
 
     root = Path(__file__).resolve().parents[1]
     text = (root / "README.md").read_text() + "".join(p.read_text() for p in (root / "docs").glob("*.md"))
-    named = set(re.findall(r"auditor\.[a-z_]+/1", text))
+    named = set(re.findall(r"auditor\.[a-z_-]+/1", text))
     assert named <= set(SCHEMAS), named - set(SCHEMAS)
     for name in SCHEMAS:
         jsonschema.Draft202012Validator.check_schema(load_schema(name))

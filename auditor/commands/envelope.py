@@ -102,10 +102,12 @@ def _run(args, f_hz, files) -> ExitStatus:
         result = payload_curve(pf, dof, amp, f_hz, model=args.model, about=about)
         if not args.quiet:
             _print_payload(result, pf)
+        failed = _payload_verdict(result, pf)
     else:
         if args.amplitude:
             raise ConfigError("--amplitude is for --payload; the envelope finds the amplitude")
         result = envelope(pf, check_dofs(args.dof), f_hz, model=args.model, about=about)
+        failed = False  # an envelope is a capability, not a pass or fail: `sine` gives one at a point
         if not args.quiet:
             _print_envelope(result)
     if "csv" in files:
@@ -119,13 +121,37 @@ def _run(args, f_hz, files) -> ExitStatus:
                 envelope_plot.plot_payload(result, tmp)
             else:
                 envelope_plot.plot_envelope(result, tmp)
-    return ExitStatus.PASS
+    return ExitStatus.FAIL if failed else ExitStatus.PASS
+
+
+def _payload_verdict(curve, pf) -> bool:
+    """Print whether the platform file's payload can be carried through the motion at every
+    frequency of the grid; True when it cannot (exit 1)."""
+    m0 = float(pf.payload.mass)
+    heavy = ~(np.nan_to_num(curve.mass, nan=-np.inf) >= m0)  # heavier than the heaviest (or none)
+    bad = heavy | ~np.asarray(curve.kinematic_ok, dtype=bool)
+    f = np.asarray(curve.frequency_hz)
+    if not bad.any():
+        print(f"PASS: the file's {m0:g} kg payload can be carried at every frequency, {f[0]:.4g} to {f[-1]:.4g} Hz")
+        return False
+    j = int(np.argmax(bad))
+    why = (
+        "the motion exceeds stroke or speed whatever the payload"
+        if not curve.kinematic_ok[j]
+        else f"the heaviest payload there is {curve.mass[j]:.4g} kg"
+        if np.isfinite(curve.mass[j])
+        else "no payload can be carried there"
+    )
+    n = int(bad.sum())
+    print(f"FAIL: the file's {m0:g} kg payload fails at {n} of {f.size} frequencies, from {f[j]:.4g} Hz ({why})")
+    return True
 
 
 def _print_envelope(env):
     print(
         f"envelope of {env.platform} ({env.model} model), largest A1 of A1 cos(omega t) about home; "
-        "m for translations, deg for rotations; binding limit and leg"
+        "m for translations, deg for rotations; binding limit and leg (a capability, not a verdict: "
+        "`auditor sine` says pass or fail at one amplitude and frequency)"
     )
     head = "   f Hz " + "".join(f"{d:>19}" for d in env.dofs)
     print(head)
