@@ -92,7 +92,7 @@ def _schema_file(name: str) -> Path:
 def schema_validator(name: str = "auditor.report/1"):
     """A ``jsonschema`` validator of an output, with the other schemas it refers to
     (``auditor.flight-envelope/1`` holds an ``auditor.envelope/1``) registered."""
-    import jsonschema
+    import jsonschema  # type: ignore[import-untyped]  # the test extra; a user validating reports has it
     from referencing import Registry, Resource
 
     resources_ = [(s["$id"], Resource.from_contents(s)) for s in (load_schema(n) for n in SCHEMAS)]
