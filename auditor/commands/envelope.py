@@ -118,7 +118,7 @@ def _run(args, f_hz, files) -> ExitStatus:
     if "plot" in files:
         with files["plot"].writing() as tmp:
             if isinstance(result, PayloadCurve):
-                envelope_plot.plot_payload(result, tmp)
+                envelope_plot.plot_payload(result, tmp, platform=pf.name or pf.source)
             else:
                 envelope_plot.plot_envelope(result, tmp)
     return ExitStatus.FAIL if failed else ExitStatus.PASS

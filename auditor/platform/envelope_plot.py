@@ -77,7 +77,7 @@ def plot_envelope(env: Envelope, path, dpi: int = 100) -> None:
     plt.close(fig)
 
 
-def plot_payload(curve: PayloadCurve, path, dpi: int = 100) -> None:
+def plot_payload(curve: PayloadCurve, path, dpi: int = 100, platform: str = "") -> None:
     """Heaviest payload (Eq 17) against frequency; hollow where stroke or speed fails anyway."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.6))
@@ -96,7 +96,8 @@ def plot_payload(curve: PayloadCurve, path, dpi: int = 100) -> None:
         label="stroke or speed exceeded at this amplitude",
     )
     a, unit = _shown(curve.dof, curve.amplitude)
-    ax.set_title(f"{curve.dof} A1 = {float(a):.4g} {unit}: heaviest payload (Eq 17, {curve.model})", fontsize=10)
+    on = f" on {platform}" if platform else ""
+    ax.set_title(f"{curve.dof} A1 = {float(a):.4g} {unit}{on}: heaviest payload (Eq 17, {curve.model})", fontsize=10)
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("payload mass [kg]")
     ax.set_ylim(bottom=0)
