@@ -289,9 +289,8 @@ class OutputSet:
         for o in self._outputs:
             if not o.direct and not o.tmp.exists():
                 raise OutputError(f"{o.label}: was not written")
-        for o in self._outputs:
-            if o.direct:
-                continue
+        # the files first, stdout last: stdout gets nothing from a run whose files could not land
+        for o in sorted((o for o in self._outputs if not o.direct), key=lambda o: o.stdout):
             try:
                 if o.stdout:
                     _to_stdout(o.tmp)
