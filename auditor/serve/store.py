@@ -1,0 +1,287 @@
+"""The audit service's job and result store: SQLite in a data folder, blobs named by content.
+
+The first piece of ``auditor serve`` (the HTTP layer is not built yet). It
+holds what the service must never lose:
+
+- **jobs**, one row each in ``jobs.sqlite3`` (WAL mode, so readers never wait
+  for the writer): the uploaded log's SHA-256 and name, the resolved
+  configuration and its hash (:func:`auditor.batch.plan.config_hash`, the key
+  ``batch`` resumes by), the status (``queued``, ``running``, ``done``,
+  ``error``), the verdict and exit code, the attempts, and the SHA-256 of a
+  delete token (the token itself is never stored);
+- **blobs**: uploaded logs in ``blobs/``, each named by the SHA-256 of its
+  bytes. Only these server-chosen names ever touch the file system; a
+  client's file name is kept as a label in the database, never used as a path.
+
+Deduplication: the same log bytes with the same configuration hash is the
+same job, whatever it is called. Recovery: :meth:`JobStore.recover`, run at
+start, puts jobs left ``running`` by a stopped service back in the queue; a
+job whose worker died twice (:data:`MAX_ATTEMPTS`) becomes an error that says
+so.
+"""
+
+import contextlib
+import hashlib
+import json
+import os
+import secrets
+import sqlite3
+import tempfile
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+#: A job is tried at most this many times: a worker that dies during an audit (killed, out of
+#: memory) gets its job retried once, then the job is an error with the reason.
+MAX_ATTEMPTS = 2
+
+STATUSES = ("queued", "running", "done", "error")
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS jobs (
+    id TEXT PRIMARY KEY,
+    created REAL NOT NULL,
+    status TEXT NOT NULL,
+    log_sha256 TEXT NOT NULL,
+    log_name TEXT NOT NULL,
+    config_hash TEXT NOT NULL,
+    config TEXT NOT NULL,
+    platform TEXT NOT NULL,
+    verdict TEXT,
+    exit_code INTEGER,
+    error TEXT,
+    attempts INTEGER NOT NULL DEFAULT 0,
+    delete_token_sha256 TEXT NOT NULL,
+    finished REAL
+);
+CREATE UNIQUE INDEX IF NOT EXISTS jobs_key ON jobs (log_sha256, config_hash);
+CREATE INDEX IF NOT EXISTS jobs_created ON jobs (created);
+"""
+
+
+class UploadTooLarge(Exception):
+    """An upload over the store's size cap (the service answers 413)."""
+
+
+@dataclass(frozen=True)
+class Job:
+    """One audit as the store holds it (see the module doc for the fields)."""
+
+    id: str
+    created: float
+    status: str
+    log_sha256: str
+    log_name: str
+    config_hash: str
+    config: dict
+    platform: str
+    verdict: str | None
+    exit_code: int | None
+    error: str | None
+    attempts: int
+    finished: float | None
+
+    def to_dict(self) -> dict:
+        """JSON-ready, without the delete token's hash."""
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+class JobStore:
+    """Jobs and blobs in ``data_dir`` (created if missing).
+
+    Parameters
+    ----------
+    data_dir : str or Path
+    max_upload_bytes : int
+        :meth:`put_log` refuses more than this (:class:`UploadTooLarge`).
+
+    Safe to share between the threads of one process (one connection, one lock);
+    several processes may open the same folder (SQLite's WAL and its locks).
+    """
+
+    def __init__(self, data_dir, max_upload_bytes: int = 512 << 20):
+        self.root = Path(data_dir)
+        self.blobs = self.root / "blobs"
+        self.blobs.mkdir(parents=True, exist_ok=True)
+        self.max_upload_bytes = int(max_upload_bytes)
+        self._lock = threading.Lock()
+        self._db = sqlite3.connect(self.root / "jobs.sqlite3", check_same_thread=False, isolation_level=None)
+        self._db.row_factory = sqlite3.Row
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA busy_timeout=10000")
+        self._db.executescript(_SCHEMA)
+
+    def close(self) -> None:
+        self._db.close()
+
+    # --- blobs ---------------------------------------------------------------
+
+    def put_log(self, chunks) -> tuple[str, int]:
+        """Store an upload, streamed from an iterable of byte chunks; returns (sha256, size).
+
+        Written under a temporary name in ``blobs/`` and renamed to its hash, so a
+        partial upload never has a blob's name. Over ``max_upload_bytes`` the
+        partial file is removed and :class:`UploadTooLarge` raised.
+        """
+        h = hashlib.sha256()
+        size = 0
+        fd, tmp = tempfile.mkstemp(dir=self.blobs, prefix=".upload-", suffix=".part")
+        try:
+            with os.fdopen(fd, "wb") as out:
+                for chunk in chunks:
+                    size += len(chunk)
+                    if size > self.max_upload_bytes:
+                        raise UploadTooLarge(f"the upload is over the cap of {self.max_upload_bytes} bytes")
+                    h.update(chunk)
+                    out.write(chunk)
+            digest = h.hexdigest()
+            os.replace(tmp, self.blob_path(digest))
+            return digest, size
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise
+
+    def blob_path(self, sha256: str) -> Path:
+        """Where the blob of ``sha256`` lies; refuses anything that is not a SHA-256 in hex."""
+        if len(sha256) != 64 or any(c not in "0123456789abcdef" for c in sha256):
+            raise ValueError(f"not a SHA-256: {sha256!r}")
+        return self.blobs / sha256
+
+    # --- jobs ----------------------------------------------------------------
+
+    def submit(self, log_sha256: str, log_name: str, config: dict, config_hash: str, platform: str = ""):
+        """A job for this log and configuration: ``(job, delete_token, created)``.
+
+        The same log bytes with the same configuration hash returns the job already
+        stored (``created`` False, no token: only the first submitter holds one).
+        """
+        self.blob_path(log_sha256)  # a valid hash, whose blob the caller stored
+        token = secrets.token_urlsafe(24)
+        job_id = secrets.token_hex(8)
+        with self._lock:
+            cur = self._db.execute(
+                "INSERT OR IGNORE INTO jobs (id, created, status, log_sha256, log_name, config_hash, config, "
+                "platform, delete_token_sha256) VALUES (?, ?, 'queued', ?, ?, ?, ?, ?, ?)",
+                (job_id, time.time(), log_sha256, str(log_name), config_hash, json.dumps(config), platform,
+                 _sha(token)),
+            )  # fmt: skip
+            created = cur.rowcount == 1
+            row = self._db.execute(
+                "SELECT * FROM jobs WHERE log_sha256 = ? AND config_hash = ?", (log_sha256, config_hash)
+            ).fetchone()
+        return _job(row), (token if created else None), created
+
+    def claim(self) -> Job | None:
+        """The oldest queued job, marked running (one more attempt); None when the queue is empty."""
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                row = self._db.execute(
+                    "SELECT id FROM jobs WHERE status = 'queued' ORDER BY created LIMIT 1"
+                ).fetchone()
+                if row is None:
+                    self._db.execute("COMMIT")
+                    return None
+                self._db.execute(
+                    "UPDATE jobs SET status = 'running', attempts = attempts + 1 WHERE id = ?", (row["id"],)
+                )
+                self._db.execute("COMMIT")
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+        return self.get(row["id"])
+
+    def finish(self, job_id: str, verdict: str, exit_code: int) -> None:
+        """Record a finished audit (``verdict`` "pass" or "fail", the exit code ``check`` gives)."""
+        self._set(job_id, status="done", verdict=verdict, exit_code=int(exit_code), error=None)
+
+    def fail(self, job_id: str, error: str, exit_code: int = 2) -> None:
+        """Record an audit that could not be made (a refused log: exit 2; a bug: 3)."""
+        self._set(job_id, status="error", verdict=None, exit_code=int(exit_code), error=str(error))
+
+    def worker_died(self, job_id: str, reason: str) -> Job:
+        """A worker died during the job: back in the queue, or an error after :data:`MAX_ATTEMPTS`."""
+        job = self.get(job_id)
+        if job is None:
+            raise KeyError(job_id)
+        if job.attempts >= MAX_ATTEMPTS:
+            self.fail(job_id, f"the worker died {job.attempts} times during this audit; last: {reason}", 3)
+        else:
+            self._set(job_id, status="queued", finished=None)
+        return self.get(job_id)  # type: ignore[return-value]
+
+    def recover(self) -> int:
+        """At start: jobs a stopped service left running count as a died worker; returns how many."""
+        with self._lock:
+            ids = [r["id"] for r in self._db.execute("SELECT id FROM jobs WHERE status = 'running'")]
+        for job_id in ids:
+            self.worker_died(job_id, "the service stopped while it ran")
+        return len(ids)
+
+    def get(self, job_id: str) -> Job | None:
+        with self._lock:
+            row = self._db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
+        return None if row is None else _job(row)
+
+    def list(self, *, verdict=None, platform=None, log_sha256=None, since=None, limit: int = 50, offset: int = 0):
+        """Jobs newest first, filtered by verdict, platform, log hash and creation time (s since the epoch)."""
+        where, args = [], []
+        for column, value in (("verdict", verdict), ("platform", platform), ("log_sha256", log_sha256)):
+            if value is not None:
+                where.append(f"{column} = ?")
+                args.append(value)
+        if since is not None:
+            where.append("created >= ?")
+            args.append(float(since))
+        sql = "SELECT * FROM jobs" + (" WHERE " + " AND ".join(where) if where else "")
+        sql += " ORDER BY created DESC, id LIMIT ? OFFSET ?"
+        with self._lock:
+            rows = self._db.execute(sql, (*args, int(limit), int(offset))).fetchall()
+        return [_job(r) for r in rows]
+
+    def counts(self) -> dict[str, int]:
+        """Jobs by status (every status present, zero or more)."""
+        with self._lock:
+            rows = self._db.execute("SELECT status, COUNT(*) AS n FROM jobs GROUP BY status").fetchall()
+        return {**dict.fromkeys(STATUSES, 0), **{r["status"]: r["n"] for r in rows}}
+
+    def delete(self, job_id: str, token: str | None, admin: bool = False) -> bool:
+        """Delete a job given its delete token (or as an admin); False when refused or absent.
+
+        The log's blob goes too when no other job (another configuration) still uses it.
+        """
+        with self._lock:
+            row = self._db.execute(
+                "SELECT delete_token_sha256, log_sha256 FROM jobs WHERE id = ?", (job_id,)
+            ).fetchone()
+            if row is None:
+                return False
+            ok = admin or (token is not None and secrets.compare_digest(row["delete_token_sha256"], _sha(token)))
+            if not ok:
+                return False
+            self._db.execute("DELETE FROM jobs WHERE id = ?", (job_id,))
+            used = self._db.execute("SELECT 1 FROM jobs WHERE log_sha256 = ? LIMIT 1", (row["log_sha256"],)).fetchone()
+        if used is None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.blob_path(row["log_sha256"]))
+        return True
+
+    def _set(self, job_id: str, **fields) -> None:
+        if fields.get("status") in ("done", "error"):
+            fields["finished"] = time.time()
+        cols = ", ".join(f"{k} = ?" for k in fields)
+        with self._lock:
+            self._db.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*fields.values(), job_id))
+
+
+def _sha(token: str) -> str:
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def _job(row) -> Job:
+    d = dict(row)
+    d.pop("delete_token_sha256")
+    d["config"] = json.loads(d["config"])
+    return Job(**d)
