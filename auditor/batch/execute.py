@@ -79,7 +79,7 @@ def _lost(job, e) -> dict:
 PRELOAD = ["auditor.batch.job", "auditor.audit.pipeline", "auditor.logs", "cueing"]
 
 
-def _context():
+def pool_context():
     """forkserver with the pipeline preloaded where there is one, else spawn.
 
     Not fork: forking a process that holds threads (a Dask client, a test
@@ -97,7 +97,7 @@ def _context():
 
 
 def _processes(jobs, n: int) -> Iterator[dict]:
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=_context())
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=pool_context())
     try:
         futures = {pool.submit(run_job, job): job for job in jobs}
         for fut in as_completed(futures):
