@@ -31,6 +31,7 @@ from auditor.commands import (  # noqa: E402
     export,
     inspect,
     platform,
+    serve,
     sine,
     view,
 )
@@ -39,7 +40,7 @@ from auditor.outputs import PipeSafe  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.
-COMMANDS = (check, batch, view, inspect, export, cue, cueing, platform, demand, sine, envelope)
+COMMANDS = (check, batch, serve, view, inspect, export, cue, cueing, platform, demand, sine, envelope)
 
 
 class _Parser(argparse.ArgumentParser):

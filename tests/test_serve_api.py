@@ -1,0 +1,145 @@
+"""The audit service over HTTP (FastAPI's TestClient, the real worker pool): upload, wait, the
+report that `check --json` gives, the report files, deduplication, refusals and the size cap."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("fastapi")
+pytest.importorskip("httpx")
+from fastapi.testclient import TestClient  # noqa: E402
+
+from auditor.serve.app import create_app  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "flight.tlog"
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    app = create_app(tmp_path_factory.mktemp("data"), workers=1, max_upload_mb=2)
+    with TestClient(app) as c:
+        yield c
+
+
+def _upload(client, data: bytes, name="flight.tlog", wait=True, **form):
+    return client.post("/api/audits", params={"wait": str(wait).lower()}, files={"log": (name, data)}, data=form)
+
+
+def test_an_upload_gives_the_report_check_gives(client, tmp_path):
+    r = _upload(client, SAMPLE.read_bytes(), name="../../etc/flight.tlog", suggest="false")
+    assert r.status_code == 200, r.text
+    job = r.json()
+    assert job["status"] == "done" and job["verdict"] == "fail" and job["exit_code"] == 1
+    assert job["delete_token"] and job["links"]["report_html"].endswith("/report.html")
+    out = tmp_path / "r.json"
+    assert subprocess.run([sys.executable, "-m", "auditor", "check", str(SAMPLE), "--no-suggest", "-q",
+                           "--json", str(out)], cwd=ROOT, capture_output=True).returncode == 1  # fmt: skip
+    want = json.loads(out.read_text())
+    got = job["report"]
+    assert got["log"]["name"] == "../../etc/flight.tlog"  # a label: the file on disk is named by its hash
+    for d in (got, want):
+        d.pop("log")
+    assert got == want
+    for name, kind in (("report.html", "text/html"), ("report.md", "text/markdown"), ("junit.xml", "application/xml")):
+        f = client.get(f"/api/audits/{job['id']}/{name}")
+        assert f.status_code == 200 and f.headers["content-type"].startswith(kind) and len(f.content) > 500
+    assert client.get(f"/api/audits/{job['id']}/../../jobs.sqlite3").status_code == 404
+
+
+def test_the_same_log_and_configuration_is_deduplicated(client):
+    first = _upload(client, SAMPLE.read_bytes(), suggest="false").json()
+    again = _upload(client, SAMPLE.read_bytes(), name="other.tlog", suggest="false").json()
+    assert again["id"] == first["id"] and again["deduplicated"] is True and "delete_token" not in again
+    other = _upload(client, SAMPLE.read_bytes(), wait=False, suggest="false", scale="0.5")
+    assert other.status_code == 202 and other.json()["id"] != first["id"]
+
+
+def test_a_log_check_refuses_is_400_with_its_line(client):
+    r = _upload(client, b"\x00" * 100, name="junk.tlog")
+    assert r.status_code == 400
+    assert r.json()["status"] == "error" and "no valid MAVLink frame" in r.json()["error"]
+    assert _upload(client, SAMPLE.read_bytes(), cueing="no-such-preset").status_code == 400
+
+
+def test_an_upload_over_the_cap_is_413(client):
+    r = _upload(client, b"\xfe" * (4 << 20), wait=False)
+    assert r.status_code == 413 and "cap" in r.json()["detail"]
+
+
+def test_list_delete_health_and_metrics(client):
+    job = _upload(client, SAMPLE.read_bytes(), suggest="false", scale="0.25").json()
+    listed = client.get("/api/audits", params={"limit": 2}).json()["audits"]
+    assert len(listed) <= 2 and listed[0]["created"] >= listed[-1]["created"]
+    assert client.delete(f"/api/audits/{job['id']}").status_code == 403
+    assert client.delete(f"/api/audits/{job['id']}", headers={"X-Delete-Token": job["delete_token"]}).status_code == 200
+    assert client.get(f"/api/audits/{job['id']}").status_code == 404
+    assert client.get("/healthz").json()["status"] == "ok"
+    assert 'auditor_jobs{state="done"}' in client.get("/metrics").text
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _serve(data, port):
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "auditor", "serve", "--data", str(data), "--port", str(port), "--workers", "1"]
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def _wait_up(url, proc, seconds=60.0):
+    import time
+
+    import httpx
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            raise AssertionError(f"the server exited {proc.returncode}: {proc.stderr.read().decode()[-500:]}")
+        try:
+            if httpx.get(f"{url}/healthz", timeout=1.0).status_code == 200:
+                return
+        except httpx.HTTPError:
+            time.sleep(0.2)
+    raise AssertionError("the server did not come up")
+
+
+def test_a_real_server_keeps_its_jobs_across_a_restart(tmp_path):
+    """`auditor serve` in a subprocess on a free port, over HTTP with httpx: a queued job is
+    stopped with the server (SIGKILL), and done by the server started again on the same folder."""
+    import httpx
+
+    port = _free_port()
+    url = f"http://127.0.0.1:{port}"
+    proc = _serve(tmp_path / "data", port)
+    try:
+        _wait_up(url, proc)
+        files = {"log": ("flight.tlog", SAMPLE.read_bytes())}
+        queued = httpx.post(f"{url}/api/audits", files=files, data={"suggest": "false"}, timeout=30).json()
+        assert queued["status"] in ("queued", "running", "done")
+    finally:
+        proc.kill()
+        proc.wait()
+    proc = _serve(tmp_path / "data", port)
+    try:
+        _wait_up(url, proc)
+        import time
+
+        end = time.monotonic() + 90
+        while (job := httpx.get(f"{url}/api/audits/{queued['id']}", timeout=5).json())["status"] != "done":
+            assert time.monotonic() < end, job
+            time.sleep(0.3)
+        assert job["verdict"] == "fail" and job["report"]["schema"] == "auditor.report/1"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
