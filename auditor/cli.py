@@ -33,6 +33,7 @@ from auditor.commands import (  # noqa: E402
     platform,
     serve,
     sine,
+    submit,
     view,
 )
 from auditor.core.errors import AuditorError  # noqa: E402
@@ -40,7 +41,7 @@ from auditor.outputs import PipeSafe  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.
-COMMANDS = (check, batch, serve, view, inspect, export, cue, cueing, platform, demand, sine, envelope)
+COMMANDS = (check, batch, serve, submit, view, inspect, export, cue, cueing, platform, demand, sine, envelope)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -143,3 +143,32 @@ def test_a_real_server_keeps_its_jobs_across_a_restart(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_submit_prints_checks_summary_and_exits_with_its_code(tmp_path):
+    """`auditor submit LOG --server URL --wait` against a real server: the summary `check` prints,
+    and its exit code (1: the sample fails); a file the service refuses exits 2 with one line."""
+    port = _free_port()
+    url = f"http://127.0.0.1:{port}"
+    proc = _serve(tmp_path / "data", port)
+    try:
+        _wait_up(url, proc)
+        cli = [sys.executable, "-m", "auditor", "submit"]
+        r = subprocess.run([*cli, str(SAMPLE), "--server", url, "--wait", "--no-suggest"], cwd=ROOT,
+                           capture_output=True, text=True, timeout=120)  # fmt: skip
+        local = subprocess.run([sys.executable, "-m", "auditor", "check", str(SAMPLE), "--no-suggest"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert r.returncode == local.returncode == 1, r.stderr
+        assert r.stdout.splitlines()[0] == local.stdout.splitlines()[0]
+        assert r.stdout.split("\nLimits")[1] == local.stdout.split("\nLimits")[1]  # all but the run lines
+        junk = tmp_path / "junk.tlog"
+        junk.write_bytes(b"\x00" * 100)
+        bad = subprocess.run([*cli, str(junk), "--server", url, "--wait"], cwd=ROOT, capture_output=True, text=True)
+        assert bad.returncode == 2 and "no valid MAVLink frame" in bad.stderr
+        assert len(bad.stderr.strip().splitlines()) == 1
+        gone = subprocess.run([*cli, str(SAMPLE), "--server", "http://127.0.0.1:9", "--wait"], cwd=ROOT,
+                              capture_output=True, text=True)  # fmt: skip
+        assert gone.returncode == 2 and "cannot reach the service" in gone.stderr
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)

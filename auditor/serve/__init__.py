@@ -14,5 +14,6 @@ What exists:
 
 Not yet: API keys (so the service listens on this machine only), registered
 platforms and cueing files, per-job memory and time limits, the Dask
-scheduler, the web page, the recording viewer and ``auditor submit``.
+scheduler, the web page and the recording viewer. ``auditor submit`` is the
+client (:mod:`auditor.commands.submit`).
 """

@@ -16,8 +16,8 @@ Endpoints (OpenAPI at ``/docs``):
 - ``DELETE /api/audits/{id}`` with header ``X-Delete-Token``.
 - ``GET /healthz``; ``GET /metrics`` (Prometheus text: jobs by state).
 
-Not yet: registered platforms and cueings, API keys, per-job memory and
-time limits, the Dask scheduler, the web page and the recording viewer.
+Not yet: registered platforms and cueing files, API keys, per-job memory
+and time limits, the Dask scheduler, the web page and the recording viewer.
 The upload's file name is a label only: nothing the client sends names a
 file on the server.
 """

@@ -1,0 +1,87 @@
+"""``auditor submit LOG --server URL``: audit a log on the lab's service, as ``check`` would here."""
+
+import sys
+from pathlib import Path
+
+from auditor.core.errors import AuditorError, ConfigError
+from auditor.status import ExitStatus
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "submit",
+        help="audit a log on an `auditor serve` service; with --wait, its summary and exit code are check's",
+        description=(
+            "Upload LOG to the audit service at URL. With --wait, wait for the verdict, print the summary "
+            "`check` prints and exit as `check` does (0 pass, 1 fail, 2 a log or option the service "
+            "refuses or cannot be reached, 3 an internal error); without, print the job's id and links."
+        ),
+    )
+    p.add_argument("log", metavar="LOG", help="flight log to upload")
+    p.add_argument("--server", required=True, metavar="URL", help="the service, e.g. http://127.0.0.1:8000")
+    p.add_argument("--wait", action="store_true", help="wait for the verdict (exit code as check's)")
+    p.add_argument("--cueing", metavar="PRESET", help="cueing preset name (default: built-in tuning)")
+    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="cue scale (default 1)")
+    p.add_argument("--model", choices=("paper", "exact"), default="paper")
+    p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
+    p.add_argument("--timeout", type=float, default=600.0, metavar="S", help="seconds to wait in all (default 600)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> ExitStatus:
+    try:
+        import httpx
+    except ImportError:
+        raise ConfigError("auditor submit needs httpx: pip install 'auditor[serve]'") from None
+    import reports
+
+    path = Path(args.log)
+    if not path.is_file():
+        raise FileNotFoundError(2, "no such file", str(path))
+    form = {"scale": repr(args.scale), "model": args.model, "suggest": str(not args.no_suggest).lower()}
+    if args.cueing:
+        form["cueing"] = args.cueing
+    url = args.server.rstrip("/")
+    try:
+        with open(path, "rb") as fh:
+            r = httpx.post(f"{url}/api/audits", params={"wait": "true" if args.wait else "false"},
+                           files={"log": (path.name, fh)}, data=form, timeout=args.timeout)  # fmt: skip
+        job = _job(r, url)
+        if args.wait:
+            job = _until_done(httpx, url, job, args.timeout)
+    except httpx.HTTPError as e:
+        raise AuditorError(f"--server {url}: cannot reach the service ({type(e).__name__}: {e})") from None
+    if not args.wait:
+        print(f"{job['id']}: {job['status']}; {url}{job['links']['self']}")
+        return ExitStatus.PASS
+    if job["status"] == "error":
+        raise (AuditorError if job.get("exit_code") == 2 else RuntimeError)(job.get("error") or "the audit failed")
+    text = reports.to_text(job["report"])
+    print(text)
+    for w in job["report"].get("warnings", []):
+        print(f"auditor: warning: {w}", file=sys.stderr)
+    return ExitStatus(job["exit_code"])
+
+
+def _job(r, url: str) -> dict:
+    """The job of a response, or the one-line error the service gave."""
+    try:
+        body = r.json()
+    except ValueError:
+        body = {}
+    if r.status_code in (200, 202) or (r.status_code == 400 and "status" in body):
+        return body
+    detail = body.get("detail") if isinstance(body, dict) else None
+    raise AuditorError(f"--server {url}: {r.status_code} {detail or r.reason_phrase}")
+
+
+def _until_done(httpx, url: str, job: dict, timeout: float) -> dict:
+    import time
+
+    end = time.monotonic() + timeout
+    while job["status"] not in ("done", "error"):
+        if time.monotonic() > end:
+            raise AuditorError(f"--server {url}: audit {job['id']} not done after {timeout:g} s ({job['status']})")
+        time.sleep(0.5)
+        job = _job(httpx.get(f"{url}/api/audits/{job['id']}", timeout=30), url)
+    return job
