@@ -172,3 +172,31 @@ def test_submit_prints_checks_summary_and_exits_with_its_code(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+def test_a_worker_killed_during_an_audit_gets_its_job_retried_once(tmp_path):
+    """kill -9 of the worker process in the middle of an audit: the runner rebuilds its pool and
+    runs the job again (attempts 2), and the job ends done, not lost."""
+    import os
+    import signal
+    import time
+
+    from samples.long_log import shifted_copies
+
+    log = shifted_copies(SAMPLE, tmp_path / "long.tlog", 6)  # 12 minutes: an audit of a few seconds
+    app = create_app(tmp_path / "data", workers=1)
+    with TestClient(app) as c:
+        job = _upload(c, log.read_bytes(), wait=False).json()
+        store, runner = app.state.store, app.state.runner
+        end = time.monotonic() + 60
+        while store.get(job["id"]).status != "running" or not runner._pool._processes:
+            assert time.monotonic() < end
+            time.sleep(0.05)
+        time.sleep(0.5)  # inside the audit
+        for pid in list(runner._pool._processes):
+            os.kill(pid, signal.SIGKILL)
+        end = time.monotonic() + 120
+        while (j := store.get(job["id"])).status not in ("done", "error"):
+            assert time.monotonic() < end, j
+            time.sleep(0.2)
+        assert j.status == "done" and j.attempts == 2, j
