@@ -57,12 +57,12 @@ def write_recording(result, path, **kwargs):
 
 def schema_path() -> Path:
     """Path of the JSON Schema of ``auditor.report/1`` (package data)."""
-    return Path(str(resources.files("reports") / "schema" / SCHEMA_FILE))
+    return _schema_file("auditor.report/1")
 
 
 #: The JSON outputs named in the docs, and their schema files (package data, reports/schema/).
 SCHEMAS = {
-    "auditor.report/1": "report-1.schema.json",
+    "auditor.report/1": SCHEMA_FILE,
     "auditor.inspect/1": "inspect-1.schema.json",
     "auditor.envelope/1": "envelope-1.schema.json",
     "auditor.payload/1": "payload-1.schema.json",

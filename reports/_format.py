@@ -239,7 +239,8 @@ def stroke_note(r: Mapping) -> str | None:
     s = (r.get("limits") or {}).get("stroke")
     if not isinstance(s, Mapping) or s.get("worst") is None:
         return None
-    act = ((r.get("platform") or {}).get("actuator") or {}) if isinstance(r.get("platform"), Mapping) else {}
+    platform = r.get("platform")
+    act = (platform.get("actuator") or {}) if isinstance(platform, Mapping) else {}
     text = f"stroke is the excursion from mid-stroke: worst {num(s['worst'])} m"
     if s.get("leg_length") is not None:
         text += f", leg {s.get('leg')} at {num(s['leg_length'])} m long"

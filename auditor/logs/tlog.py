@@ -761,9 +761,7 @@ class _Columns:
     def append(self, cols: dict[str, NDArray], windows_left: int) -> None:
         """Add a window's columns; ``windows_left`` (this one included) sizes the arrays ahead."""
         m = next(iter(cols.values())).shape[0]
-        if self.n == 0 and m:  # sized by the first window that holds the message
-            self.arrays = {}
-        if not self.arrays:
+        if self.n == 0 and (m or not self.arrays):  # sized by the first window that holds the message
             cap = m * windows_left + m // 8 + 64  # the rate so far, an eighth more
             self.arrays = {f: np.empty((cap, *a.shape[1:]), a.dtype) for f, a in cols.items()}
         cap = next(iter(self.arrays.values())).shape[0]

@@ -135,7 +135,10 @@ async def submit(
     if wait:
         job = await _wait_for(store, job.id, request.app.state.wait_s)
     body = {**_status(job, runner), "links": _links(job.id)}
-    body["delete_token" if created else "deduplicated"] = token if created else True
+    if created:
+        body["delete_token"] = token  # only the first upload of a log and configuration holds one
+    else:
+        body["deduplicated"] = True
     done = job.status in ("done", "error")
     if done and job.exit_code == 2:  # a log check refuses: 400, with check's one line
         return JSONResponse(body, status_code=400)
