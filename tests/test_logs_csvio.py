@@ -19,5 +19,8 @@ def test_same_text_as_savetxt_across_blocks(tmp_path, monkeypatch):
     np.savetxt(tmp_path / "b.csv", np.column_stack((t, vals)), delimiter=",", header=",".join(COLUMNS),
                comments="", fmt="%.12g")  # fmt: skip
     assert got == (tmp_path / "b.csv").read_bytes()
-    back = read_csv(tmp_path / "a.csv")
-    assert np.allclose(back.rpy, vals[:, :3], rtol=1e-11, atol=0)
+    # read back (values a sensor can produce: the reader drops the others, tests/test_logs_sanity.py)
+    sound = rng.normal(size=(n, 9)) * 10.0 ** rng.integers(-15, 1, (n, 9))
+    s = FlightSeries(t_s=t, rpy=sound[:, :3], omega_body=sound[:, 3:6], f_body=sound[:, 6:])
+    back = read_csv(write_csv(s, tmp_path / "c.csv"))
+    assert np.allclose(back.rpy, sound[:, :3], rtol=1e-11, atol=0)

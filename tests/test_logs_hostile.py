@@ -138,7 +138,9 @@ def test_dataflash_parse_of_flipped_bytes_is_bounded(tmp_path):
     p.write_bytes(bench.flip(bench.dataflash_log(seconds=120.0), 0.01, start=267))
     code = (
         "import sys; from auditor.logs.dataflash import read_dataflash, dataflash_streams, damage_warnings\n"
-        "log = read_dataflash(sys.argv[1]); notes = damage_warnings(log); s = dataflash_streams(log, notes)\n"
+        "from auditor.logs.sanity import implausible_warnings\n"
+        "log = read_dataflash(sys.argv[1]); d = {}; s = dataflash_streams(log, d)\n"
+        "notes = damage_warnings(log) + implausible_warnings(d)\n"
         "print(len(log), log.skipped_bytes, s['attitude'].t_s.shape[0]); print(*notes, sep='\\n')"
     )
     env = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -155,7 +157,7 @@ def test_flipped_dataflash_audits_within_the_limits(tmp_path):
     p.write_bytes(bench.flip(bench.dataflash_log(seconds=120.0), 0.01, start=267))
     rc, _, err = cli("check", p, "--no-suggest")
     assert rc in (0, 1) and not any("Traceback" in e for e in err), err[-5:]
-    assert any("dropped" in e and "ATT record(s)" in e for e in err), err
+    assert any("dropped as physically implausible" in e and "ATT records" in e for e in err), err
 
 
 @pytest.mark.skipif(not (SHARED / "quad_real_auavx21_px4.ulg").is_file(), reason="../shared/logs is absent")
@@ -179,7 +181,7 @@ def test_pyulog_prints_become_warnings_and_inspect_json_stays_json(tmp_path):
     assert rc in (0, 2) and not err, err[-5:]
     warns = json.loads(out)["warnings"]
     assert any(w.startswith("pyulog: ") for w in warns) and len(warns) < 20, warns
-    assert any("dropped" in w and "record(s)" in w for w in warns), warns
+    assert sum("dropped as physically implausible" in w for w in warns) == 1, warns
 
 
 def test_vectorised_fmt_check_equals_building_the_layout():

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
 from auditor.core.series import FlightSeries
+from auditor.logs.sanity import Dropped, implausible_warnings, plausible_records, plausible_unwrapped, with_counts
 from auditor.logs.streams import Stream, assemble_series
 
 COLUMNS = ("t", "roll", "pitch", "yaw", "p", "q", "r", "fx", "fy", "fz")
@@ -89,13 +90,42 @@ def _read_table(p: Path) -> tuple[list[str], NDArray[np.float64]]:
     return header, table
 
 
+def _screen(p: Path, table: NDArray[np.float64], header: list[str]) -> tuple[NDArray[np.float64], Dropped]:
+    """``table`` without the rows that hold a value no sensor can produce (:mod:`auditor.logs.sanity`).
+
+    A row is dropped whole, for every quantity: roll and pitch beyond
+    ``PLAUSIBLE["angle"]``, a yaw (continuous, unwrapped) beyond what the
+    rate limit allows over the file's span, rates, specific force, and a
+    ``t`` that is not finite.
+    """
+    i = {h: k for k, h in enumerate(header)}
+    t = table[:, i["t"]]
+    finite_t = np.isfinite(t)
+    span = float(np.ptp(t[finite_t])) if finite_t.any() else 0.0
+    good = finite_t & plausible_records(
+        [(table[:, [i["roll"], i["pitch"]]], "angle"), (table[:, [i["p"], i["q"], i["r"]]], "rate"),
+         (table[:, [i["fx"], i["fy"], i["fz"]]], "force")],
+        table.shape[0],
+    ) & plausible_unwrapped(table[:, i["yaw"]], span)  # fmt: skip
+    n_bad = int(np.count_nonzero(~good))
+    if table.shape[0] - n_bad < MIN_ROWS:
+        raise LogFormatError(
+            f"{p.name}: {n_bad} of {table.shape[0]} CSV row(s) hold values no sensor can produce (not finite, or "
+            f"beyond any sensor's range); at least {MIN_ROWS} sound rows are needed"
+        )
+    return (table[good] if n_bad else table), Dropped("CSV", n_bad, table.shape[0], "row")
+
+
 def read_csv(path, *, rate_hz=None) -> FlightSeries:
     """Read a CSV in the export format into a FlightSeries.
 
     Columns are found by name (order free, extra columns ignored; a name
     given twice is refused). A CSV is a table, not a vehicle clock: rows out
     of time order are sorted by ``t`` with a warning, and rows with a
-    repeated time are dropped with a warning. A CSV on a uniform time base is
+    repeated time are dropped with a warning. Rows holding a value no sensor
+    can produce are dropped first, counted (``clock["implausible"]``) and
+    warned of (:func:`_screen`), so the file reads as it would without them
+    (a uniform CSV that loses a row is resampled). A CSV on a uniform time base is
     kept as it is unless ``rate_hz`` is given; otherwise it is resampled
     (default 50 Hz), and gaps split it into segments as for any log.
 
@@ -108,9 +138,11 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
     """
     p = Path(path)
     header, table = _read_table(p)
+    table, dropped = _screen(p, table, header)
+    by_q = dict.fromkeys(("attitude", "rates", "specific_force"), dropped)
     col = {h: table[:, i] for i, h in enumerate(header)}
     t = col["t"]
-    warns = []
+    warns = implausible_warnings(by_q)
     d = np.diff(t)
     if np.any(d < 0):
         order = np.argsort(t, kind="stable")
@@ -133,18 +165,18 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
     w = np.column_stack([col[c] for c in ("p", "q", "r")])
     f = np.column_stack([col[c] for c in ("fx", "fy", "fz")])
     uniform = np.all(d > 0) and np.ptp(d) <= 1e-6 * np.mean(d)
-    if uniform and rate_hz is None and np.all(np.isfinite(table)):
-        return FlightSeries(
+    if uniform and rate_hz is None:
+        return with_counts(FlightSeries(
             t_s=t - t[0], rpy=rpy, omega_body=w, f_body=f, name=p.name, warnings=tuple(warns),
             sources={q: f"CSV columns {c}" for q, c in (("attitude", "roll,pitch,yaw"), ("rates", "p,q,r"),
                                                           ("specific_force", "fx,fy,fz"), ("time", "t"))},
             native_rate_hz={q: float(1 / np.mean(d)) for q in ("attitude", "rates", "specific_force")},
             clock={"field": "t", "t0_s": float(t[0]), "resets": 0, "steps_back": 0, "duplicates": 0, "stale": 0,
                    "outliers": 0, "gaps": 0, "gap_list": [], "quantity_gaps": [], "boot_offsets_s": [0.0]},
-        )  # fmt: skip
+        ), by_q)  # fmt: skip
     streams = {
         "attitude": Stream(t, rpy, "CSV columns roll,pitch,yaw (rad)", clock_field="t"),
         "rates": Stream(t, w, "CSV columns p,q,r (rad/s)", clock_field="t"),
         "specific_force": Stream(t, f, "CSV columns fx,fy,fz (m/s^2)", clock_field="t"),
     }
-    return assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns)
+    return with_counts(assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns), by_q)

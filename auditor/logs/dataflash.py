@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.records import coverage, greedy_records, overlaps_earlier
-from auditor.logs.sanity import as_float64, plausible_rows
+from auditor.logs.sanity import Dropped, as_float64, implausible_warnings, plausible_records, with_counts
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
 
@@ -325,25 +325,59 @@ def _instance0(cols: dict) -> dict:
     return cols
 
 
-def _stream(log, name, fields, scale, what, kind, notes):
+#: What the flight reads of each message: field groups, each with its scale to SI, unit and kind of value
+#: (:data:`auditor.logs.sanity.PLAUSIBLE`).
+_ATT = (("Roll", "Pitch", "Yaw"), np.pi / 180.0, "deg", "angle")
+_GYR = (("GyrX", "GyrY", "GyrZ"), 1.0, "rad/s", "rate")
+_ACC = (("AccX", "AccY", "AccZ"), 1.0, "m/s^2", "force")
+READS = {"ATT": (_ATT,), "AHR2": (_ATT,), "IMU": (_GYR, _ACC), "IMU2": (_GYR, _ACC), "GYR": (_GYR,), "ACC": (_ACC,)}
+
+
+@dataclass(frozen=True)
+class _Records:
+    """The sound records of one message (instance 0): clock (s), SI values per field group, what was dropped."""
+
+    name: str
+    t: NDArray[np.float64]
+    clock: str
+    values: dict
+    instance: bool
+    dropped: Dropped
+
+
+def _records(log: DataflashLog, name: str) -> _Records | None:
+    """Message ``name``'s records, without those holding a value no sensor can produce (None: no usable source).
+
+    A record is dropped whole when any value the flight reads from it is
+    implausible (:func:`auditor.logs.sanity.plausible_records`): an IMU
+    record with a damaged AccX is lost to the body rates too.
+    """
     cols = _instance0(decode(log, name))
-    if not cols or any(f not in cols for f in fields):
+    groups = [g for g in READS[name] if cols and all(f in cols for f in g[0])]
+    if not groups:
         return None
     t, clock = _clock(cols, name)
     if t is None or t.shape[0] < 2:
         return None
-    v = np.column_stack([as_float64(cols[f]) for f in fields]) * scale
-    good = plausible_rows(v, kind)
-    if not good.all():
-        notes.append(
-            f"dropped {int(np.count_nonzero(~good))} of {good.shape[0]} {name} record(s) whose "
-            f"{','.join(fields)} are not finite or beyond any sensor's range (damaged records)"
-        )
-        t, v = t[good], v[good]
+    values = {g[0]: np.column_stack([as_float64(cols[f]) for f in g[0]]) * g[1] for g in groups}
+    good = plausible_records([(values[g[0]], g[3]) for g in groups], t.shape[0])
+    n_bad = int(np.count_nonzero(~good))
+    if n_bad:
+        t = t[good]
+        values = {k: v[good] for k, v in values.items()}
         if t.shape[0] < 2:
             return None
-    inst = " instance 0" if "I" in cols else ""
-    return Stream(t, v, f"{name}{inst}.{','.join(fields)} ({what})", None, clock), t.shape[0]
+    return _Records(name, t, clock, values, "I" in cols, Dropped(name, n_bad, good.shape[0]))
+
+
+def _stream(rec: _Records | None, group: tuple):
+    """``((Stream, Dropped), samples)`` of one field group of ``rec`` for :func:`pick`, or None."""
+    if rec is None or group[0] not in rec.values:
+        return None
+    fields, _, unit, _ = group
+    inst = " instance 0" if rec.instance else ""
+    s = Stream(rec.t, rec.values[fields], f"{rec.name}{inst}.{','.join(fields)} ({unit})", None, rec.clock)
+    return (s, rec.dropped), rec.t.shape[0]
 
 
 def damage_warnings(log: DataflashLog) -> list[str]:
@@ -357,38 +391,41 @@ def damage_warnings(log: DataflashLog) -> list[str]:
     return out
 
 
-def dataflash_streams(log: DataflashLog, notes: list | None = None) -> dict:
+def dataflash_streams(log: DataflashLog, dropped: dict | None = None) -> dict:
     """The attitude, rate and specific-force streams of a DataFlash log.
 
     Parameters
     ----------
     log : DataflashLog
-    notes : list, optional
-        Receives a warning for each source whose damaged records were dropped
-        (values not finite, or beyond :data:`auditor.logs.sanity.PLAUSIBLE`).
+    dropped : dict, optional
+        Receives ``{quantity: auditor.logs.sanity.Dropped}``: the records of
+        each chosen source dropped as physically implausible.
 
     Raises
     ------
     LogFormatError
         When a quantity has no source.
     """
-    notes = [] if notes is None else notes
-    deg = np.pi / 180.0
-    rpy = ("Roll", "Pitch", "Yaw")
-    att = [s for s in (_stream(log, m, rpy, deg, "deg", "angle", notes) for m in ("ATT", "AHR2")) if s]
+    recs = {m: _records(log, m) for m in READS}
+    att = [s for s in (_stream(recs[m], _ATT) for m in ("ATT", "AHR2")) if s]
     imus = ("IMU", "IMU2")
-    gyr, acc = ("GyrX", "GyrY", "GyrZ"), ("AccX", "AccY", "AccZ")
-    rates = [s for s in (_stream(log, m, gyr, 1.0, "rad/s", "rate", notes) for m in imus + ("GYR",)) if s]
-    force = [s for s in (_stream(log, m, acc, 1.0, "m/s^2", "force", notes) for m in imus + ("ACC",)) if s]
+    rates = [s for s in (_stream(recs[m], _GYR) for m in imus + ("GYR",)) if s]
+    force = [s for s in (_stream(recs[m], _ACC) for m in imus + ("ACC",)) if s]
     for q, c in (("attitude (ATT, AHR2)", att), ("body rates (IMU, GYR)", rates), ("specific force (IMU, ACC)", force)):
         if not c:
             raise LogFormatError(f"{log.name}: no {q} in the log")
-    return {"attitude": pick(att), "rates": pick(rates), "specific_force": pick(force)}
+    out = {}
+    for q, c in (("attitude", att), ("rates", rates), ("specific_force", force)):
+        out[q], d = pick(c)
+        if dropped is not None:
+            dropped[q] = d
+    return out
 
 
 def read_dataflash_series(path, *, rate_hz=None):
     """The FlightSeries of a DataFlash log (see :func:`auditor.logs.read_flight`)."""
     log = read_dataflash(path)
-    notes = damage_warnings(log)
-    streams = dataflash_streams(log, notes)
-    return assemble_series(streams, name=log.name, rate_hz=rate_hz, warnings=notes)
+    dropped: dict = {}
+    streams = dataflash_streams(log, dropped)
+    warns = damage_warnings(log) + implausible_warnings(dropped)
+    return with_counts(assemble_series(streams, name=log.name, rate_hz=rate_hz, warnings=warns), dropped)

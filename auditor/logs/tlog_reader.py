@@ -3,6 +3,7 @@
 from auditor.core.errors import LogFormatError
 from auditor.core.memory import release_freed
 from auditor.core.series import FlightSeries
+from auditor.logs.sanity import implausible_warnings, with_counts
 from auditor.logs.streams import assemble_series
 from auditor.logs.tlog import ScanStats, TlogFrames, read_tlog_columns, read_tlog_frames
 from auditor.logs.tlog_series import FIELDS, choose_source, source_streams
@@ -75,13 +76,15 @@ def read_tlog_series(path, *, system=None, component=None, rate_hz=None) -> Flig
     release_freed()  # the windows' parts and temporaries: holes the series' arrays could not use
     check_walk(stats)
     sysid, compid, why = choose_source(stats, cols, system, component)
-    streams = source_streams(cols, stats.name, sysid, compid)
+    dropped: dict = {}
+    streams = source_streams(cols, stats.name, sysid, compid, dropped)
     del cols
     release_freed()
-    return assemble_series(
+    series = assemble_series(
         streams,
         name=stats.name,
         rate_hz=rate_hz,
-        warnings=damage_warnings(stats),
+        warnings=damage_warnings(stats) + implausible_warnings(dropped),
         extra_sources={"vehicle": f"system {sysid} component {compid} ({why})"},
     )
+    return with_counts(series, dropped)

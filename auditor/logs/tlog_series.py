@@ -21,6 +21,7 @@ import numpy as np
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
+from auditor.logs.sanity import Dropped, plausible_records
 from auditor.logs.streams import Stream, pick, rpy_from_quaternions
 from auditor.logs.tlog import Columns, ScanStats, TlogFrames, decode, decode_fields
 
@@ -40,6 +41,10 @@ FIELDS: dict[str, tuple[str, ...]] = {
     "SCALED_IMU2": ("time_boot_ms", *_IMU),
     "SCALED_IMU3": ("time_boot_ms", *_IMU),
 }
+#: The kind of value (:data:`auditor.logs.sanity.PLAUSIBLE`) of each field of :data:`FIELDS` that is screened.
+KINDS = {**dict.fromkeys(("roll", "pitch", "yaw"), "angle"), **dict.fromkeys(("q1", "q2", "q3", "q4"), "quaternion"),
+         **dict.fromkeys((*_RPY_RATES, "xgyro", "ygyro", "zgyro"), "rate"),
+         **dict.fromkeys(("xacc", "yacc", "zacc"), "force")}  # fmt: skip
 MAV_AUTOPILOT_INVALID = 8
 NOT_VEHICLES = {6, 18, 26, 27, 30, 31}  # GCS, onboard controller, gimbal, ADSB, camera, charging station
 
@@ -212,7 +217,27 @@ def _absent(c: dict, name: str) -> bool:
     return bool(np.mean(sq < 1.0) > 0.9)
 
 
-def source_streams(cols: Columns, name: str, system: int, component: int) -> dict:
+def _sound(c: dict, name: str, screened: dict) -> dict:
+    """The columns ``c`` of message ``name`` without the messages holding a value no sensor can produce.
+
+    Every field the flight reads is screened (:func:`auditor.logs.sanity.plausible_records`),
+    and a message is dropped whole, for every quantity it carries; ``screened[name]`` receives the count.
+    """
+    lay, n = layouts()[ids_by_name()[name]], c["_stamp_us"].shape[0]
+    blocks: dict[tuple[str, str], list] = {}  # (kind, unit) -> fields
+    for f in FIELDS[name]:
+        if f in KINDS:
+            blocks.setdefault((KINDS[f], lay.units.get(f, "")), []).append(f)
+    good = plausible_records(
+        [([c[f] for f in fs], k, 1.0 if k == "quaternion" else si_factor(u, f"{name}.{fs[0]}"))
+         for (k, u), fs in blocks.items()],
+        n,
+    )  # fmt: skip
+    screened[name] = Dropped(name, n - int(np.count_nonzero(good)), n, "message")
+    return c if good.all() else {k: v[good] for k, v in c.items()}
+
+
+def source_streams(cols: Columns, name: str, system: int, component: int, dropped: dict | None = None) -> dict:
     """The attitude, rate and specific-force streams of one vehicle.
 
     Each quantity's sources are chosen by their sample counts (:func:`pick`)
@@ -227,6 +252,9 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
         (pass a copy of the dict to keep them).
     name : str
         The file's name, for messages.
+    dropped : dict, optional
+        Receives ``{quantity: auditor.logs.sanity.Dropped}``: the messages of
+        each chosen source dropped as physically implausible (:func:`_sound`).
 
     Returns
     -------
@@ -240,15 +268,15 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
         When the vehicle sent no attitude, or neither rates nor an IMU.
     """
     att, rates, force = [], [], []
-    mine = {}
+    mine, screened = {}, {}
     for msg in ATTITUDE_MSGS:
-        c = mine[msg] = _of_source(cols.pop(msg), system, component)
+        c = mine[msg] = _sound(_of_source(cols.pop(msg), system, component), msg, screened)
         n = c["_stamp_us"].shape[0]
         if n:
             att.append((msg, n))
             rates.append(((msg, "rates"), n))
     for msg in IMU_MSGS:
-        c = mine[msg] = _of_source(cols.pop(msg), system, component)
+        c = mine[msg] = _sound(_of_source(cols.pop(msg), system, component), msg, screened)
         n = c["_stamp_us"].shape[0]
         if n < 2 or _absent(c, msg):
             continue
@@ -262,6 +290,7 @@ def source_streams(cols: Columns, name: str, system: int, component: int) -> dic
     if not force:
         raise LogFormatError(f"{where} sent no accelerometer (HIGHRES_IMU, SCALED_IMU*, RAW_IMU)")
     chosen = {"attitude": (pick(att), None), "rates": pick(rates), "specific_force": (pick(force), None)}
+    ({} if dropped is None else dropped).update({q: screened[msg] for q, (msg, _) in chosen.items()})
     for msg in [m for m in mine if m not in {c[0] for c in chosen.values()}]:
         del mine[msg]  # the sources not chosen, freed before the chosen ones are converted
     build: dict[str, Callable[..., Stream]] = {"attitude": _attitude, "rates": _rates, "specific_force": _force}

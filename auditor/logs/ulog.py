@@ -1,6 +1,9 @@
 """PX4 ULog (.ulg) through pyulog, which already parses each topic into numpy columns.
 
-Sources (multi-instance 0 of each topic):
+Sources (multi-instance 0 of each topic), in order of preference; a later one
+is used only when it has more than 1.2 times the samples of the earlier one
+(the rule of every format, docs/logs.md: a PX4 SITL log that holds
+vehicle_acceleration at 20 Hz and sensor_combined at 250 Hz gets the 250 Hz):
 
 - attitude: vehicle_attitude ``q[0..3]`` (Hamilton w, x, y, z, body FRD -> NED);
 - body rates: vehicle_angular_velocity ``xyz[0..2]`` (rad/s, bias-corrected
@@ -21,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from auditor.core.errors import LogFormatError
-from auditor.logs.sanity import as_float64, plausible_rows
+from auditor.logs.sanity import Dropped, as_float64, implausible_warnings, plausible_records, with_counts
 from auditor.logs.sniff import require_regular
-from auditor.logs.streams import Stream, assemble_series, rpy_from_quaternions
+from auditor.logs.streams import Stream, assemble_series, pick, rpy_from_quaternions
 
 TOPICS = ["vehicle_attitude", "vehicle_angular_velocity", "vehicle_acceleration", "sensor_combined"]
 
@@ -138,65 +141,97 @@ def _topic(ulog, name):
     return None
 
 
-def _stream(ulog, topic, fields, what, kind, convert=None):
+#: What the flight reads of each topic: field groups, each with its unit and kind of value
+#: (:data:`auditor.logs.sanity.PLAUSIBLE`).
+_Q = (("q[0]", "q[1]", "q[2]", "q[3]"), "quaternion w,x,y,z", "quaternion")
+_ATT_RATES = (("rollspeed", "pitchspeed", "yawspeed"), "rad/s", "rate")
+_XYZ = ("xyz[0]", "xyz[1]", "xyz[2]")
+_AV, _ACC = (_XYZ, "rad/s", "rate"), (_XYZ, "m/s^2", "force")
+_SC_GYRO = (("gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"), "rad/s", "rate")
+_SC_ACC = (("accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"), "m/s^2", "force")
+READS = {
+    "vehicle_attitude": (_Q, _ATT_RATES),
+    "vehicle_angular_velocity": (_AV,),
+    "vehicle_acceleration": (_ACC,),
+    "sensor_combined": (_SC_GYRO, _SC_ACC),
+}
+
+
+def _records(ulog, topic: str):
+    """``(t_s, {fields: values}, Dropped)`` of a topic's sound samples (instance 0), or None.
+
+    A sample is dropped whole when any value the flight reads from it is
+    implausible (:func:`auditor.logs.sanity.plausible_records`): a
+    sensor_combined sample with a damaged accelerometer is lost to the body
+    rates too.
+    """
     d = _topic(ulog, topic)
-    if d is None or any(f not in d for f in fields) or d["timestamp"].shape[0] < 2:
+    if d is None or d["timestamp"].shape[0] < 2:
         return None
-    v = np.column_stack([as_float64(d[f]) for f in fields])
+    groups = [g for g in READS[topic] if all(f in d for f in g[0])]
+    if not groups:
+        return None
+    values = {g[0]: np.column_stack([as_float64(d[f]) for f in g[0]]) for g in groups}
     t = d["timestamp"].astype(np.float64) * 1e-6
-    good = plausible_rows(v, kind)
-    if not good.all():
-        ulog._auditor_notes = getattr(ulog, "_auditor_notes", []) + [
-            f"dropped {int(np.count_nonzero(~good))} of {good.shape[0]} {topic} record(s) whose "
-            f"{','.join(fields)} are not finite or beyond any sensor's range (damaged records)"
-        ]
-        t, v = t[good], v[good]
+    good = plausible_records([(values[g[0]], g[2]) for g in groups], t.shape[0])
+    n_bad = int(np.count_nonzero(~good))
+    if n_bad:
+        t = t[good]
+        values = {k: v[good] for k, v in values.items()}
         if t.shape[0] < 2:
             return None
-    if convert is not None:
-        v = convert(v)
-    src = f"{topic}.{','.join(fields)} ({what})"
-    return Stream(t, v, src, None, f"{topic}.timestamp"), v.shape[0]
+    return t, values, Dropped(topic, n_bad, good.shape[0])
 
 
-def ulog_streams(ulog, name: str) -> dict:
+def _stream(recs: dict, topic: str, group: tuple, convert=None):
+    """``((Stream, Dropped), samples)`` of one field group of a topic, for :func:`pick`; None without it."""
+    r = recs[topic]
+    if r is None or group[0] not in r[1]:
+        return None
+    t, values, dropped = r
+    fields, what, _ = group
+    v = values[fields] if convert is None else convert(values[fields])
+    s = Stream(t, v, f"{topic}.{','.join(fields)} ({what})", None, f"{topic}.timestamp")
+    return (s, dropped), t.shape[0]
+
+
+def ulog_streams(ulog, name: str, dropped: dict | None = None) -> dict:
     """The attitude, rate and specific-force streams of a parsed ULog.
+
+    Each quantity's sources are taken in the order of the module docstring;
+    a later one is used only when it has more than 1.2 times the samples of
+    the earlier one (:func:`auditor.logs.streams.pick`, as for every format).
+
+    Parameters
+    ----------
+    dropped : dict, optional
+        Receives ``{quantity: auditor.logs.sanity.Dropped}``: the samples of
+        each chosen topic dropped as physically implausible.
 
     Raises
     ------
     LogFormatError
         When a quantity has no source.
     """
-    q = ("q[0]", "q[1]", "q[2]", "q[3]")
-    att = [
-        s for s in [_stream(ulog, "vehicle_attitude", q, "quaternion w,x,y,z", "quaternion", rpy_from_quaternions)] if s
-    ]
-    rates = [
-        _stream(ulog, "vehicle_angular_velocity", ("xyz[0]", "xyz[1]", "xyz[2]"), "rad/s", "rate"),
-        _stream(ulog, "vehicle_attitude", ("rollspeed", "pitchspeed", "yawspeed"), "rad/s", "rate"),
-        _stream(ulog, "sensor_combined", ("gyro_rad[0]", "gyro_rad[1]", "gyro_rad[2]"), "rad/s", "rate"),
-    ]
-    force = [
-        _stream(ulog, "vehicle_acceleration", ("xyz[0]", "xyz[1]", "xyz[2]"), "m/s^2", "force"),
-        _stream(
-            ulog,
-            "sensor_combined",
-            ("accelerometer_m_s2[0]", "accelerometer_m_s2[1]", "accelerometer_m_s2[2]"),
-            "m/s^2",
-            "force",
-        ),
-    ]
-    # the filtered topics are preferred whatever their rate: they are what the controller used
-    rates = [s for s in rates if s]
-    force = [s for s in force if s]
-    for what, c in (("vehicle_attitude", att), ("body rates", rates), ("specific force", force)):
+    recs = {topic: _records(ulog, topic) for topic in READS}
+    att = [s for s in [_stream(recs, "vehicle_attitude", _Q, rpy_from_quaternions)] if s]
+    rates = [_stream(recs, "vehicle_angular_velocity", _AV), _stream(recs, "vehicle_attitude", _ATT_RATES),
+             _stream(recs, "sensor_combined", _SC_GYRO)]  # fmt: skip
+    force = [_stream(recs, "vehicle_acceleration", _ACC), _stream(recs, "sensor_combined", _SC_ACC)]
+    out = {}
+    for q, what, c in (("attitude", "vehicle_attitude", att), ("rates", "body rates", rates),
+                       ("specific_force", "specific force", force)):  # fmt: skip
+        c = [s for s in c if s]
         if not c:
             raise LogFormatError(f"{name}: no {what} in the log")
-    return {"attitude": att[0][0], "rates": rates[0][0], "specific_force": force[0][0]}
+        out[q], d = pick(c)
+        if dropped is not None:
+            dropped[q] = d
+    return out
 
 
 def damage_warnings(ulog) -> list[str]:
-    """pyulog's own notes on damage, what it printed, a cut end and dropped records."""
+    """pyulog's own notes on damage: what it printed, a cut end, the logger's dropouts."""
     out = list(getattr(ulog, "_auditor_notes", []))
     if getattr(ulog, "file_corruption", False) or getattr(ulog, "_file_corrupt", False):
         out.append(
@@ -213,5 +248,7 @@ def read_ulog_series(path, *, rate_hz=None):
     """The FlightSeries of a ULog (see :func:`auditor.logs.read_flight`)."""
     p = Path(path)
     ulog = open_ulog(p)
-    streams = ulog_streams(ulog, p.name)
-    return assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=damage_warnings(ulog))
+    dropped: dict = {}
+    streams = ulog_streams(ulog, p.name, dropped)
+    warns = damage_warnings(ulog) + implausible_warnings(dropped)
+    return with_counts(assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns), dropped)
