@@ -15,12 +15,16 @@ def add_parser(sub):
         "emulate",
         help="a motion platform on UDP that checks every set-point it receives (to rehearse replay)",
         description=(
-            "Listen for a replay protocol's packets (moog6dof or udp-json), follow engage and park, move each "
-            "actuator with first-order dynamics, answer with feedback where the protocol has it, and check every "
-            "set-point with the model. At the first park (or Ctrl-C, or --idle-s without a packet) print a "
-            "summary: frames, gaps, reordered and repeated packets, the largest step between frames, the "
-            "limits the set-points exceed, and where the platform was left. Exit 1 when a set-point exceeds "
-            "a limit, else 0."
+            "Listen for a replay protocol's packets (moog6dof or udp-json) and behave as a base does: "
+            "DOF_MODE selects DOF mode; ENGAGE goes through STANDBY for --engage-s before ENGAGED; PARK goes "
+            "through PARKING for --park-s, back to neutral, then IDLE (udp-json has no handshake: engage and "
+            "park are immediate). Each actuator follows its set-point with a first-order lag within the "
+            "platform's actuator speed and --max-accel; a set-point beyond a leg's stroke, or a jump no "
+            "actuator could follow, puts it in FAULT, where it stays. It answers every datagram with its "
+            "feedback where the protocol has it and checks every set-point with the model. Once parked (or "
+            "Ctrl-C, or --idle-s without a packet) it prints a summary: frames, gaps, reordered and repeated "
+            "packets, the largest step between frames, the limits the set-points exceed, any fault, and where "
+            "the platform was left. Exit 1 when a set-point exceeds a limit or it faulted, else 0."
         ),
     )
     p.add_argument("--listen", default="127.0.0.1:9991", metavar="HOST:PORT", help="address (default 127.0.0.1:9991)")
@@ -29,6 +33,12 @@ def add_parser(sub):
     p.add_argument("--rate", type=float, metavar="HZ", help="the sender's frame rate (default: the protocol's)")
     p.add_argument("--tau-s", type=float, default=0.05, metavar="S", help="actuator time constant (default 0.05)")
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--engage-s", type=float, default=3.0, metavar="S",
+                   help="how long an engage takes, in STANDBY (default 3)")  # fmt: skip
+    p.add_argument("--park-s", type=float, default=3.0, metavar="S",
+                   help="how long a park takes, in PARKING (default 3)")  # fmt: skip
+    p.add_argument("--max-accel", type=float, metavar="M/S2",
+                   help="each actuator's acceleration limit, m/s^2 (default: none)")  # fmt: skip
     p.add_argument("--idle-s", type=float, metavar="S", help="stop after this long without a packet")
     p.add_argument("--keep-going", action="store_true", help="do not stop at the first park")
     p.add_argument("--json", metavar="F", help="write the summary as JSON (- for stdout)")
@@ -43,6 +53,12 @@ def run(args) -> ExitStatus:
     names = [n for n, cls in protocols().items() if n != "csv"]
     if args.protocol not in names:
         raise ConfigError(f"--protocol {args.protocol}: one of {', '.join(names)}")
+    for name, value, low in (("--tau-s", args.tau_s, 0.0), ("--max-accel", args.max_accel, 0.0)):
+        if value is not None and not (low < value < 1e6):
+            raise ConfigError(f"{name} {value:g}: a number > 0")
+    for name, value in (("--engage-s", args.engage_s), ("--park-s", args.park_s), ("--idle-s", args.idle_s)):
+        if value is not None and not (0.0 <= value <= 3600.0):
+            raise ConfigError(f"{name} {value:g}: between 0 and 3600 s")
     host, sep, port = args.listen.rpartition(":")
     if not sep or not port.isdigit():
         raise ConfigError(f"--listen {args.listen}: expected HOST:PORT")
@@ -51,7 +67,8 @@ def run(args) -> ExitStatus:
     js = out.add(args.json, "--json") if args.json else None  # checked before it listens
     try:
         emu = Emulator(platform, args.protocol, host.strip("[]") or "127.0.0.1", int(port), rate_hz=args.rate,
-                       tau_s=args.tau_s, model=args.model)  # fmt: skip
+                       tau_s=args.tau_s, model=args.model, engage_s=args.engage_s, park_s=args.park_s,
+                       max_accel=args.max_accel)  # fmt: skip
     except OSError as e:
         raise ConfigError(f"--listen {args.listen}: {e.strerror or e}") from None
     stop = threading.Event()
@@ -69,8 +86,10 @@ def run(args) -> ExitStatus:
             js.write_text(json.dumps({"schema": "auditor.emulate/1", **summary}, indent=2) + "\n")
         out.commit()
     over = ", ".join(summary["over_limits"]) or "none"
+    if summary["fault"]:
+        print(f"auditor emulate: FAULT (0x{summary['faults']:x}): {summary['fault']}", file=sys.stderr)
     print(f"auditor emulate: {summary['frames']} set-points, {summary['gaps']} gaps, {summary['reordered']} "
           f"reordered, {summary['repeated']} repeated, {summary['invalid']} unreadable; limits exceeded: {over}; "
           f"left {summary['final_offset_from_home'] * 1e3:.2f} mm/mrad from neutral, {summary['state']}",
           file=sys.stderr)  # fmt: skip
-    return ExitStatus.FAIL if summary["over_limits"] else ExitStatus.PASS
+    return ExitStatus.FAIL if summary["over_limits"] or summary["faults"] else ExitStatus.PASS

@@ -3,7 +3,8 @@
 - :mod:`~auditor.platform.config`: the platform description (TOML) and the
   embedded Table 1 default;
 - :mod:`~auditor.core.demand`: a pose trajectory of P in B;
-- :mod:`~auditor.platform.kinematics`: inverse kinematics, Eqs 1-10;
+- :mod:`~auditor.platform.kinematics`: inverse kinematics, Eqs 1-10, and
+  forward kinematics (the pose from the six leg lengths);
 - :mod:`~auditor.platform.dynamics`: inverse dynamics, Eqs 11-17;
 - :mod:`~auditor.platform.sine`: the paper's sinusoid analysis, Eq 18;
 - :mod:`~auditor.platform.trajio`: the TRAJ and LEGS CSV formats.
@@ -17,7 +18,13 @@ from auditor.platform.dynamics import (
     inverse_dynamics,
     payload_capacity,
 )
-from auditor.platform.kinematics import LegKinematics, inverse_kinematics
+from auditor.platform.kinematics import (
+    LegKinematics,
+    inverse_kinematics,
+    leg_jacobian,
+    leg_lengths,
+    pose_from_lengths,
+)
 
 __all__ = [
     "Actuator",
@@ -30,6 +37,9 @@ __all__ = [
     "eq17_payload",
     "inverse_dynamics",
     "inverse_kinematics",
+    "leg_jacobian",
+    "leg_lengths",
     "load_platform",
     "payload_capacity",
+    "pose_from_lengths",
 ]

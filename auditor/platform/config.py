@@ -2,7 +2,8 @@
 
 A platform file has the tables ``[joints]``, ``[home]``, ``[payload]`` and
 ``[actuator]``, the optional ``[limits]`` and ``[replay]`` (the per-axis
-clamps ``auditor replay`` applies), and the top-level keys ``name`` and
+clamps ``auditor replay`` applies and the heave zero of a base that commands
+heave), and the top-level keys ``name`` and
 ``gravity``; the embedded
 default (``table1.toml`` beside this module, the paper's Table 1) documents
 every key. Values are SI unless the key ends in a unit (``_deg``). Unknown
@@ -144,6 +145,9 @@ class Platform:
     replay_clamp : ndarray, shape (6,), optional
         ``[replay]``: the largest offset from home ``auditor replay`` may send
         on each axis (x, y, z in m; roll, pitch, yaw in rad); None: none set.
+    replay_heave_zero_m : float
+        ``[replay] heave_zero_m``: the heave (m, up positive) a base that
+        commands heave (moog6dof) takes for the home pose; 0 by default.
     """
 
     base_joints: NDArray[np.float64]
@@ -156,6 +160,7 @@ class Platform:
     source: str = field(default="", compare=False)
     limits: AuditLimits = field(default_factory=AuditLimits)
     replay_clamp: NDArray[np.float64] | None = field(default=None, compare=False)
+    replay_heave_zero_m: float = field(default=0.0, compare=False)
 
     def __post_init__(self):
         for k in ("base_joints", "platform_joints", "home"):
@@ -231,11 +236,17 @@ class Platform:
             # what the audit applies where the file leaves a limit unset (null above)
             "applied": {"max_condition": self.max_condition[0], "max_condition_source": self.max_condition[1]},
             "gravity": self.gravity,
-        } | ({} if self.replay_clamp is None else {"replay": _clamp_dict(self.replay_clamp)})
+        } | _replay_dict(self.replay_clamp, self.replay_heave_zero_m)
 
 
-def _clamp_dict(clamp) -> dict:
-    return {"max_offset_m": [float(x) for x in clamp[:3]], "max_offset_rad": [float(x) for x in clamp[3:]]}
+def _replay_dict(clamp, heave_zero_m: float) -> dict:
+    """The ``replay`` key of :meth:`Platform.to_dict`: absent when the file set nothing in ``[replay]``."""
+    out: dict = {}
+    if clamp is not None:
+        out = {"max_offset_m": [float(x) for x in clamp[:3]], "max_offset_rad": [float(x) for x in clamp[3:]]}
+    if heave_zero_m != 0.0:
+        out["heave_zero_m"] = float(heave_zero_m)
+    return {"replay": out} if out else {}
 
 
 # --- reading TOML ------------------------------------------------------------
@@ -309,22 +320,30 @@ def platform_from_dict(data: dict, source: str = "") -> Platform:
     name = data.get("name", "")
     if not isinstance(name, str):
         raise ConfigError("`name` must be a string")
-    clamp = _replay(data["replay"]) if "replay" in data else None
-    platform = Platform(base, plat, home, payload, actuator, gravity, name, source, limits, clamp)
+    clamp, heave_zero = _replay(data["replay"]) if "replay" in data else (None, 0.0)
+    platform = Platform(base, plat, home, payload, actuator, gravity, name, source, limits, clamp, heave_zero)
     _check_home(platform)
     return platform
 
 
-def _replay(t) -> NDArray:
-    """``[replay]``: ``max_offset_m`` (x, y, z) and ``max_offset_rad`` (roll, pitch, yaw), each > 0."""
+#: The largest heave zero a platform file may set, m (the 6DOF2000E's is 0 or -0.2286).
+HEAVE_ZERO_M = 1.0
+
+
+def _replay(t) -> tuple[NDArray | None, float]:
+    """``[replay]``: the clamps ``max_offset_m`` (x, y, z) and ``max_offset_rad`` (roll, pitch, yaw),
+    each > 0, both or neither; ``heave_zero_m`` (|v| <= :data:`HEAVE_ZERO_M`, default 0)."""
     if not isinstance(t, dict):
         raise ConfigError("`replay` must be a table")
-    _no_unknown(t, {"max_offset_m", "max_offset_rad"}, "replay")
+    _no_unknown(t, {"max_offset_m", "max_offset_rad", "heave_zero_m"}, "replay")
+    heave_zero = _number(t, "heave_zero_m", "replay", default=0.0, bound=HEAVE_ZERO_M)
+    if "max_offset_m" not in t and "max_offset_rad" not in t:
+        return None, heave_zero
     m = _vector(t, "max_offset_m", "replay", (3,), bound=LENGTH_M)
     rad = _vector(t, "max_offset_rad", "replay", (3,), bound=np.pi)
     if np.any(m <= 0) or np.any(rad <= 0):
         raise ConfigError("`replay.max_offset_m` and `replay.max_offset_rad` must be > 0 on every axis")
-    return np.concatenate([m, rad])
+    return np.concatenate([m, rad]), heave_zero
 
 
 def _no_unknown(table: dict, allowed: set, prefix: str):

@@ -15,8 +15,13 @@ For leg i, with ``rho_i = R r_i`` the platform joint relative to P's origin::
 
 ``w`` and ``alpha_leg`` are the leg's angular velocity and acceleration
 perpendicular to its axis (spin about the axis carries no inertia).
+
+Forward kinematics (:func:`pose_from_lengths`, the pose whose legs have given
+lengths) is Newton's method on :func:`leg_lengths` with the analytic leg
+Jacobian :func:`leg_jacobian`.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -166,3 +171,125 @@ def reference_structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray,
     u = kin.rho_base - (kin.R_platform2base @ platform.payload.cg)[:, None, :]
     A = np.concatenate([kin.axis, np.cross(u, kin.axis)], axis=-1).transpose(0, 2, 1)
     return A, u
+
+
+# --- forward kinematics ---------------------------------------------------------
+
+
+def _legs(platform, pose) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Lengths (n, 6), unit axes s (n, 6, 3), joint arms rho = R r (n, 6, 3) and R (n, 3, 3) at ``pose``."""
+    pose = np.asarray(pose, dtype=float).reshape(-1, 6)
+    R = frames.matrices_from_rpy(pose[:, 3:])
+    rho = np.einsum("nij,kj->nki", R, platform.platform_joints)
+    leg = pose[:, None, :3] + rho - platform.base_joints  # L s = q - b (Eq 1)
+    L = np.sqrt(np.einsum("nki,nki->nk", leg, leg))
+    return L, leg / L[..., None], rho, R
+
+
+def leg_lengths(platform, pose) -> NDArray:
+    """The six actuator lengths (m) at each pose, Eq 1.
+
+    Parameters
+    ----------
+    platform : Platform
+    pose : array_like, shape (6,) or (n, 6)
+        x, y, z (m) of P's origin in B and roll, pitch, yaw (rad, ZYX) of P in B.
+
+    Returns
+    -------
+    ndarray, shape (n, 6)
+        ``L_i = |p + R r_i - b_i|``, m (n = 1 for one pose).
+    """
+    return _legs(platform, pose)[0]
+
+
+def leg_jacobian(platform, pose) -> NDArray:
+    """``d L_i / d pose_j`` at each pose: the analytic leg Jacobian, shape (n, 6, 6).
+
+    Row i is leg i; columns are x, y, z (m/m) and roll, pitch, yaw (m/rad),
+    the pose as :func:`leg_lengths` takes it.
+
+    Derivation, in docs/model.md's frames (B, z down) and Euler convention
+    (``R = Rz(yaw) Ry(pitch) Rx(roll)``, P to B). With ``rho_i = R r_i``,
+    ``L_i s_i = p + rho_i - b_i`` and ``L_i^2 = |p + rho_i - b_i|^2``, so
+    ``dL_i = s_i . (dp + d rho_i)``:
+
+    - position: ``dL_i/dp = s_i`` (the unit leg vector, in B);
+    - attitude: each Euler angle turns P about an axis fixed in B at that
+      instant, ``dR/dangle_j = [e_j]x R``, so ``d rho_i/dangle_j = e_j x rho_i``
+      and ``dL_i/dangle_j = s_i . (e_j x rho_i) = e_j . (rho_i x s_i)``, with
+      the axes in B ``e_roll = Rz Ry x = (cos yaw cos pitch, sin yaw cos
+      pitch, -sin pitch)``, ``e_pitch = Rz y = (-sin yaw, cos yaw, 0)`` and
+      ``e_yaw = z = (0, 0, 1)``.
+
+    Singular where the legs' Plücker lines are dependent (Eq 15's matrix is
+    singular there too); the tests hold it to finite differences.
+    """
+    _, s, rho, _ = _legs(platform, pose)
+    return _jacobian(np.asarray(pose, dtype=float).reshape(-1, 6), s, rho)
+
+
+def _jacobian(pose: NDArray, s: NDArray, rho: NDArray) -> NDArray:
+    cp, sp = np.cos(pose[:, 4]), np.sin(pose[:, 4])
+    cy, sy = np.cos(pose[:, 5]), np.sin(pose[:, 5])
+    zero, one = np.zeros_like(cp), np.ones_like(cp)
+    E = np.stack([np.stack([cy * cp, sy * cp, -sp], -1), np.stack([-sy, cy, zero], -1),
+                  np.stack([zero, zero, one], -1)], axis=-1)  # fmt: skip  # columns e_roll, e_pitch, e_yaw (n, 3, 3)
+    arm = np.cross(rho, s)  # rho_i x s_i (n, 6, 3)
+    return np.concatenate([s, np.einsum("nki,nij->nkj", arm, E)], axis=-1)
+
+
+def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: float = 1e-12) -> NDArray:
+    """Forward kinematics: the pose whose six legs have ``lengths``, by Newton's method from ``guess``.
+
+    Parameters
+    ----------
+    platform : Platform
+    lengths : array_like, shape (6,)
+        Actuator lengths, m.
+    guess : array_like, shape (6,)
+        A pose near the answer (as :func:`leg_lengths` takes it): the last
+        known pose. From the pose one frame earlier two or three iterations
+        converge (Newton's method converges quadratically this close).
+    iterations : int
+        At most this many Newton steps.
+    tol_m : float
+        Stop once every leg is within this of its length, m.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        The pose: x, y, z (m) and roll, pitch, yaw (rad) of P in B. Which of
+        the several poses with these lengths is found depends on ``guess``:
+        the one connected to it.
+    """
+    pose = np.asarray(guess, dtype=float).reshape(6).copy()
+    target = np.asarray(lengths, dtype=float).reshape(6)
+    r, b = np.asarray(platform.platform_joints), np.asarray(platform.base_joints)
+    for _ in range(iterations):
+        L, jac = _one_pose(pose, r, b)
+        miss = target - L
+        if np.max(np.abs(miss)) < tol_m:
+            break
+        pose += np.linalg.solve(jac, miss)
+    return pose
+
+
+def _one_pose(pose: NDArray, r: NDArray, b: NDArray) -> tuple[NDArray, NDArray]:
+    """:func:`leg_lengths` and :func:`leg_jacobian` at one pose (6,), on 3x3 and 6x3 arrays: the
+    same arithmetic without the batch machinery, which costs more than the arithmetic at n = 1."""
+    cf, sf = math.cos(pose[3]), math.sin(pose[3])
+    cp, sp = math.cos(pose[4]), math.sin(pose[4])
+    cy, sy = math.cos(pose[5]), math.sin(pose[5])
+    R = np.array([[cy * cp, cy * sp * sf - sy * cf, cy * sp * cf + sy * sf],
+                  [sy * cp, sy * sp * sf + cy * cf, sy * sp * cf - cy * sf],
+                  [-sp, cp * sf, cp * cf]])  # fmt: skip  # Rz(yaw) Ry(pitch) Rx(roll), Eq 2
+    rho = r @ R.T
+    leg = rho + (pose[:3] - b)
+    L = np.sqrt((leg * leg).sum(axis=1))
+    s = leg / L[:, None]
+    E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])  # columns e_roll, e_pitch, e_yaw
+    jac = np.empty((6, 6))
+    jac[:, :3] = s
+    jac[:, 3:] = np.cross(rho, s) @ E
+    return L, jac

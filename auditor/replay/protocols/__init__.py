@@ -9,6 +9,13 @@ Poses are those of the model (docs/model.md): the position of the platform
 frame P's origin in the base frame B (m, B's axes: x forward, y right, z
 down) and the roll, pitch, yaw of P in B (rad). ``home`` is the platform's
 neutral pose; a protocol that commands offsets from neutral subtracts it.
+
+A protocol with :attr:`Protocol.handshake` (moog6dof) is a base with a state
+machine: the host repeats each command at the protocol's rate until the base
+reports the state it leads to (DOF_MODE until the answer has ``dof_mode``,
+ENGAGE until "engaged", PARK until "idle"). One without (udp-json, csv) is
+sent each command once. :func:`make_protocol` builds a protocol for a
+platform, with the platform file's ``[replay]`` settings.
 """
 
 import importlib
@@ -18,8 +25,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-#: What a packet asks for.
-KINDS = ("engage", "pose", "park")
+#: What a packet asks for: DOF mode (a protocol without a mode command sends nothing for it),
+#: engage, a set-point, park.
+KINDS = ("dof_mode", "engage", "pose", "park")
+
+#: The states a platform reports (:attr:`Feedback.state`).
+STATES = ("idle", "standby", "engaged", "parking", "fault", "disabled", "inhibited", "unknown")
 
 
 @dataclass(frozen=True)
@@ -28,7 +39,7 @@ class Packet:
 
     Attributes
     ----------
-    kind : {"engage", "pose", "park"}
+    kind : {"dof_mode", "engage", "pose", "park"}
     seq : int
         Sequence counter, one more each packet sent (0 first).
     pose : ndarray, shape (6,)
@@ -46,11 +57,24 @@ class Packet:
 
 @dataclass(frozen=True)
 class Feedback:
-    """What a platform reports back: its state and its measured pose (as :attr:`Packet.pose`)."""
+    """What a platform reports back.
+
+    Attributes
+    ----------
+    state : str
+        One of :data:`STATES`.
+    pose : ndarray, shape (6,)
+        Its measured pose, as :attr:`Packet.pose`.
+    faults : int
+        Latched fault bits (0: none).
+    dof_mode : bool
+        The base is in DOF mode (it takes poses as degrees of freedom).
+    """
 
     state: str
     pose: NDArray[np.float64]
     faults: int = 0
+    dof_mode: bool = False
 
 
 class Protocol:
@@ -63,17 +87,24 @@ class Protocol:
     has_feedback = False
     #: The platform always answers (replay waits for engaged and watches the answers); else it may.
     feedback_required = False
+    #: Each command is repeated at the protocol's rate until the base reports the state it leads to.
+    handshake = False
 
-    def __init__(self, home):
+    def __init__(self, home, *, heave_zero_m: float = 0.0):
+        """``home``: the platform's neutral pose (as :attr:`Packet.pose`); ``heave_zero_m``: the heave
+        (m, up positive) a base that commands heave takes for that pose (the platform file's
+        ``[replay] heave_zero_m``)."""
         self.home = np.asarray(home, dtype=float).reshape(6)
+        self.heave_zero_m = float(heave_zero_m)
 
     def encode(self, packet: Packet) -> list[bytes]:
-        """The datagrams (or lines) of ``packet``, in the order they are sent."""
+        """The datagrams (or lines) of exactly ``packet``, in the order they are sent (``[]`` for a
+        kind the protocol has no command for)."""
         raise NotImplementedError
 
     def decode(self, data: bytes) -> Packet | None:
-        """The packet of one datagram; None for the protocol's own housekeeping (a mode command);
-        ``ValueError`` for bytes that are not one."""
+        """The packet of one datagram (a mode command is a "dof_mode" packet); None for a datagram
+        the protocol ignores; ``ValueError`` for bytes that are not one."""
         raise NotImplementedError
 
     def encode_feedback(self, feedback: Feedback) -> bytes | None:
@@ -81,6 +112,11 @@ class Protocol:
 
     def decode_feedback(self, data: bytes) -> Feedback | None:
         return None
+
+
+def make_protocol(name: str, platform) -> Protocol:
+    """The protocol ``name`` for ``platform``: its home pose and its file's ``[replay]`` settings."""
+    return protocols()[name](platform.home, heave_zero_m=platform.replay_heave_zero_m)
 
 
 def protocols() -> dict[str, type[Protocol]]:

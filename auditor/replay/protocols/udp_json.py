@@ -8,7 +8,9 @@ A command is a UTF-8 JSON object::
 ``kind`` is "engage", "pose" or "park"; ``pose`` is P in B (m, rad; B's x
 forward, y right, z down), absolute, not an offset; ``home`` is the neutral
 pose (in every packet, so a receiver needs no configuration); ``t`` is the
-frame's time on the replay's timeline, s. A rig may answer each command with
+frame's time on the replay's timeline, s. There is no mode command (a
+"dof_mode" packet encodes to nothing) and no handshake: each command is sent
+once. A rig may answer each command with
 ``{"proto": "auditor-feedback/1", "state": "engaged", "pose": [...]}``.
 """
 
@@ -25,6 +27,8 @@ class UdpJson(Protocol):
     has_feedback = True
 
     def encode(self, packet: Packet) -> list[bytes]:
+        if packet.kind == "dof_mode":
+            return []
         body = {"proto": "auditor-pose/1", "seq": packet.seq, "kind": packet.kind, "t": round(packet.t_s, 6),
                 "pose": [float(x) for x in packet.pose], "home": [float(x) for x in self.home]}  # fmt: skip
         return [json.dumps(body, separators=(",", ":")).encode()]
@@ -32,7 +36,7 @@ class UdpJson(Protocol):
     def decode(self, data: bytes) -> Packet | None:
         try:
             body = json.loads(data)
-            if body.get("proto") != "auditor-pose/1" or body.get("kind") not in KINDS:
+            if body.get("proto") != "auditor-pose/1" or body.get("kind") not in KINDS[1:]:
                 raise ValueError("not an auditor-pose/1 packet")
             pose = np.asarray(body["pose"], dtype=float).reshape(6)
             return Packet(body["kind"], int(body["seq"]), pose, float(body.get("t", 0.0)))
