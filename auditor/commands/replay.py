@@ -1,16 +1,10 @@
 """``auditor replay LOG --to PROTOCOL://HOST:PORT``: send an audited demand to a motion platform."""
 
 import json
-import signal
 import sys
-import threading
-import time
-
-import numpy as np
 
 from auditor.core.errors import ConfigError
 from auditor.outputs import OutputSet
-from auditor.replay.plan import AXES
 from auditor.status import ExitStatus
 
 
@@ -41,8 +35,10 @@ def add_parser(sub):
                    help="a frame later than this stops the replay (default 100)")  # fmt: skip
     p.add_argument("--feedback-timeout-s", type=float, default=1.0, metavar="S",
                    help="a platform that answers, silent this long, stops the replay (default 1)")  # fmt: skip
-    p.add_argument("--engage-timeout-s", type=float, default=10.0, metavar="S",
-                   help="a platform that answers must report engaged within this (default 10)")  # fmt: skip
+    p.add_argument("--engage-timeout-s", type=float, default=30.0, metavar="S",
+                   help="a platform that answers must report engaged within this (default 30)")  # fmt: skip
+    p.add_argument("--park-timeout-s", type=float, default=30.0, metavar="S",
+                   help="a moog6dof base must report idle within this of PARK (default 30)")  # fmt: skip
     p.add_argument("--feedback-tolerance", type=float, nargs=2, default=(0.05, 0.1), metavar=("M", "RAD"),
                    help="feedback this far from the pose sent stops the replay (default 0.05 m 0.1 rad)")  # fmt: skip
     p.add_argument("--no-feedback", action="store_true", help="do not wait for or watch the platform's answers")
@@ -58,7 +54,8 @@ def run(args) -> ExitStatus:
     from auditor.platform import load_platform
     from auditor.replay.link import open_link, parse_target
     from auditor.replay.plan import plan_frames
-    from auditor.replay.protocols import protocols
+    from auditor.replay.protocols import make_protocol, protocols
+    from auditor.replay.session import Options, run_session
     from cueing import load_cueing
 
     target = parse_target(args.to)
@@ -92,11 +89,20 @@ def run(args) -> ExitStatus:
                 js.write_text(json.dumps({"schema": "auditor.replay/1", "plan": plan, "sent": None}, indent=2) + "\n")
             out.commit()
             return ExitStatus.PASS
+        options = Options(args.max_late_ms / 1e3, args.feedback_timeout_s, args.engage_timeout_s, args.park_timeout_s,
+                          tuple(args.feedback_tolerance), not args.no_feedback, args.model)  # fmt: skip
         link = open_link(target)
         try:
-            outcome = _replay(args, link, protocol(platform.home), frames, platform, rate, rrd)
+            session = run_session(link, make_protocol(target.protocol, platform), frames, platform, options)
         finally:
             link.close()
+        outcome = session.to_dict()
+        if rrd is not None:
+            from auditor.replay.record import write_replay_recording
+
+            with rrd.writing() as tmp:
+                fb = session.feedback
+                write_replay_recording(tmp, session.sent_t, session.sent_pose, [f[0] for f in fb], [f[1] for f in fb])
         if js is not None:
             js.write_text(json.dumps({"schema": "auditor.replay/1", "plan": plan, "sent": outcome}, indent=2) + "\n")
         out.commit()
@@ -109,8 +115,7 @@ def run(args) -> ExitStatus:
               "which the plan had checked within it", file=sys.stderr)  # fmt: skip
         return ExitStatus.INTERNAL
     if outcome["stopped"]:
-        print(f"auditor replay: stopped ({outcome['stopped']}): ramped to neutral in "
-              f"{outcome['stop_ramp_frames']} frames and parked", file=sys.stderr)  # fmt: skip
+        print(f"auditor replay: stopped ({outcome['stopped']}): {_how_it_ended(outcome)}", file=sys.stderr)
         return ExitStatus.ERROR
     return ExitStatus.PASS
 
@@ -133,101 +138,15 @@ def _scale(args, platform, params) -> float:
     return k
 
 
-def _replay(args, link, proto, frames, platform, rate: float, rrd=None) -> dict:
-    """Engage, send the frames, ramp to neutral if stopped, park: what happened."""
-    from functools import partial
-
-    from auditor.replay.clock import Sent as _Sent
-    from auditor.replay.clock import send
-    from auditor.replay.plan import clamped, stop_ramp
-    from auditor.replay.protocols import Packet
-
-    stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
-    watch = None
-    if proto.has_feedback and not args.no_feedback:
-        watch = _Watch(proto, args.feedback_timeout_s, args.feedback_tolerance, proto.feedback_required)
-    try:
-        link.send(proto.encode(Packet("engage", 0, platform.home, float(frames.t_s[0]))))
-        if watch is not None and watch.required and not watch.wait_engaged(link, stop, args.engage_timeout_s):
-            link.send(proto.encode(Packet("park", 1, platform.home, float(frames.t_s[0]))))
-            return {"frames_sent": 0, "stopped": watch.refused, "stop_ramp_frames": 0, "clamped_frames": 0,
-                    "timing": _Sent().stats(1)}  # fmt: skip
-        clamp = partial(clamped, platform)
-        sent = send(link, proto, frames.t_s, frames.pose, rate, seq=1, stop=stop, max_late_s=args.max_late_ms / 1e3,
-                    check=None if watch is None else watch.check, clamp=clamp)  # fmt: skip
-        ramp_frames = 0
-        if sent.stopped:
-            last = frames.pose[: max(sent.last, 0) + 1]
-            back = stop_ramp(platform, last, rate, args.model)
-            t0 = float(frames.t_s[max(sent.last, 0)])
-            t_back = t0 + (1 + np.arange(len(back), dtype=float)) / rate
-            ramped = send(link, proto, t_back, back, rate, seq=sent.seq, max_late_s=10.0, clamp=clamp)  # no stop
-            ramp_frames, seq = ramped.sent, ramped.seq
-            sent.lateness_s += ramped.lateness_s
-            sent.clamped += ramped.clamped
-        else:
-            seq = sent.seq
-        link.send(proto.encode(Packet("park", seq, platform.home, float(frames.t_s[-1]))))
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-    if rrd is not None:
-        from auditor.replay.record import write_replay_recording
-
-        shown_t = frames.t_s[: sent.last + 1] if sent.last >= 0 else frames.t_s[:0]
-        shown = frames.pose[: len(shown_t)]
-        if ramp_frames:
-            shown_t = np.concatenate([shown_t, t_back[:ramp_frames]])
-            shown = np.concatenate([shown, back[:ramp_frames]])
-        fb = watch.feedback if watch is not None else []
-        with rrd.writing() as tmp:
-            write_replay_recording(tmp, shown_t, shown, [f[0] for f in fb], [f[1] for f in fb])
-    return {"frames_sent": sent.sent, "stopped": sent.stopped, "stop_ramp_frames": ramp_frames,
-            "clamped_frames": sent.clamped, "timing": sent.stats(1.0 / rate)}  # fmt: skip
-
-
-class _Watch:
-    """The platform's answers during a replay: engaged before the flight, and never silent too long."""
-
-    def __init__(self, proto, timeout_s: float, tolerance=(0.05, 0.1), required: bool = True):
-        # a platform that may answer (udp-json) is watched from its first answer on
-        self.proto, self.timeout_s, self.required, self.seen = proto, timeout_s, required, required
-        self.tolerance = np.repeat(np.asarray(tolerance, dtype=float), 3)  # m for x, y, z; rad for the angles
-        self.last = time.monotonic()
-        self.refused = ""
-        self.feedback: list[tuple[float, object]] = []  # (frame time, reported pose), for --rrd
-
-    def wait_engaged(self, link, stop: threading.Event, within_s: float = 10.0) -> bool:
-        """Whether the platform reported engaged within ``within_s`` (else ``refused`` says so)."""
-        end = time.monotonic() + within_s
-        while time.monotonic() < end and not stop.is_set():
-            for data in link.answers():
-                fb = self.proto.decode_feedback(data)
-                if fb is not None and fb.state == "engaged":
-                    self.last = time.monotonic()
-                    return True
-            time.sleep(0.01)
-        self.refused = "interrupted" if stop.is_set() else f"the platform did not report engaged within {within_s:g} s"
-        return False
-
-    def check(self, answers: list, t_s: float = 0.0, pose=None) -> str:
-        now = time.monotonic()
-        for data in answers:
-            fb = self.proto.decode_feedback(data)
-            if fb is None:
-                continue
-            self.last, self.seen = now, True
-            self.feedback.append((t_s, fb.pose))
-            if fb.faults or fb.state not in ("engaged",):
-                return f"the platform reported {fb.state}" + (f" with faults 0x{fb.faults:04x}" if fb.faults else "")
-            off = np.abs(fb.pose - pose) - self.tolerance if pose is not None else np.zeros(6)
-            if np.any(off > 0):
-                axis = int(np.argmax(off))
-                return f"the platform's {AXES[axis]} is {off[axis]:.3g} beyond --feedback-tolerance of the pose sent"
-        if self.seen and now - self.last > self.timeout_s:
-            return f"no feedback for {self.timeout_s:g} s"
-        return ""
+def _how_it_ended(outcome: dict) -> str:
+    if outcome["frames_sent"] == 0 and outcome["stop_ramp_frames"] == 0:
+        what = "no frame was sent"
+    else:
+        what = f"ramped to neutral in {outcome['stop_ramp_frames']} frames"
+    parked = "parked" if outcome["park_s"] is not None or outcome["last_state"] is None else "sent PARK"
+    if "report idle after PARK" in outcome["stopped"]:
+        parked = "sent PARK, not confirmed"
+    return f"{what}; {parked}"
 
 
 def _plan_line(plan: dict) -> str:

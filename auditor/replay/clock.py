@@ -4,10 +4,13 @@
 purpose: each frame waits for its own deadline, ``start + i / rate``, so
 lateness never accumulates. It sleeps until a millisecond before the
 deadline and spins the rest. A frame more than a period late is skipped
-(the next one is sent on time instead) and counted. A stop (Ctrl-C,
-SIGTERM, a deadline missed by more than ``max_late_s``, lost feedback)
-ends the flight's frames: the caller then sends :func:`auditor.replay.plan.stop_ramp`
-to neutral through the same loop, and parks.
+(the next one is sent on time instead) and counted, and its lateness (how
+late it was when skipped) is in the lateness figures with the frames sent:
+a stall shows as late frames, not as a gap nobody counted. A stop (Ctrl-C,
+SIGTERM, a deadline missed by more than ``max_late_s``, lost feedback) ends
+the flight's frames: the caller then sends
+:func:`auditor.replay.plan.stop_after`'s frames to neutral through the same
+loop, on the same schedule, and parks.
 """
 
 import threading
@@ -30,7 +33,8 @@ class Sent:
     skipped : int
         Frames not sent: more than a period late.
     lateness_s : list of float
-        Each sent frame's lateness after its deadline, s.
+        Each frame's lateness after its deadline, s: of the frames sent and
+        of the frames skipped (how late each was when skipped), in order.
     stopped : str
         Why the run stopped early ("" when it sent every frame).
     clamped : int
@@ -39,6 +43,8 @@ class Sent:
         Index of the last frame sent (-1: none).
     seq : int
         The next sequence number (the frame after the last one sent or skipped).
+    start : float
+        ``time.perf_counter()`` deadline of frame 0 (the schedule; a stop continues it).
     """
 
     sent: int = 0
@@ -48,20 +54,31 @@ class Sent:
     last: int = -1
     seq: int = 0
     clamped: int = 0
+    start: float = 0.0
+
+    def add(self, other: "Sent") -> None:
+        """Count ``other``'s frames (a stop ramp's) with these: sent, skipped, lateness, clamped."""
+        self.sent += other.sent
+        self.skipped += other.skipped
+        self.lateness_s += other.lateness_s
+        self.clamped += other.clamped
 
     def stats(self, late_s: float) -> dict:
-        """p50, p99 and max lateness (ms) and the frames later than ``late_s``."""
+        """Lateness (ms: p50, p99, max) over every frame due, sent or skipped; ``late``, the frames due
+        more than ``late_s`` late (the skipped ones among them); ``frames``, the frames sent."""
         a = np.asarray(self.lateness_s) * 1e3
         if a.size == 0:
             return {"frames": 0, "p50_ms": None, "p99_ms": None, "max_ms": None, "late": 0, "skipped": self.skipped}
-        return {"frames": int(a.size), "p50_ms": round(float(np.percentile(a, 50)), 3),
+        return {"frames": self.sent, "p50_ms": round(float(np.percentile(a, 50)), 3),
                 "p99_ms": round(float(np.percentile(a, 99)), 3), "max_ms": round(float(a.max()), 3),
                 "late": int(np.count_nonzero(a > late_s * 1e3)), "skipped": self.skipped}  # fmt: skip
 
 
 def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: threading.Event | None = None,
-         max_late_s: float = 0.1, check=None, clamp=None) -> Sent:  # fmt: skip
+         max_late_s: float = 0.1, check=None, clamp=None, start: float | None = None) -> Sent:  # fmt: skip
     """Send ``poses`` (n, 6) at ``rate_hz``, frame i at ``start + i / rate_hz``.
+
+    ``start`` is a ``time.perf_counter()`` time (default: one period from now).
 
     ``stop`` ends the run before the next frame; so does a frame later than
     ``max_late_s`` (``stopped`` says why); ``check``, called after each
@@ -70,9 +87,9 @@ def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: thre
     a function of a pose returning ``(pose, acted)``, is applied to every
     frame last (:func:`auditor.replay.plan.clamped`).
     """
-    out = Sent(seq=seq)
     period = 1.0 / rate_hz
-    start = time.perf_counter() + period
+    start = time.perf_counter() + period if start is None else start
+    out = Sent(seq=seq, start=start)
     for i in range(len(poses)):
         if stop is not None and stop.is_set():
             out.stopped = "interrupted"
@@ -82,6 +99,7 @@ def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: thre
         late = time.perf_counter() - deadline
         if late > period:
             out.skipped += 1
+            out.lateness_s.append(late)
             out.seq = seq + i + 1
             if late > max_late_s:
                 out.stopped = f"a frame was {late * 1e3:.0f} ms late (more than {max_late_s * 1e3:.0f} ms)"

@@ -1,19 +1,26 @@
 """The frames replay sends: the audited demand at the replay rate, between two ramps, all checked.
 
 :func:`plan_frames` takes an audit (with its series) and gives the frame
-sequence: a ramp from the platform's neutral pose to the flight's first
-pose, the flight's platform poses at the replay rate (a cubic spline through
-the audit's samples), and a ramp back to neutral. Each ramp is a
-minimum-jerk move (``s = 10 u^3 - 15 u^4 + 6 u^5``, at rest at both ends)
-whose duration is doubled from 2 s until the model finds it within every
-limit with a margin (:data:`RAMP_MARGIN`). Then the whole sequence, exactly
-as it will be sent, is checked once more by the model with its velocities
-and accelerations differenced from the frames, as the platform will see
-them: a frame the model does not pass is never sent (:class:`NotReplayable`).
-:func:`stop_ramp` plans the ramp to neutral from wherever a stopped replay is.
+sequence: a ramp from the platform's neutral pose into the flight's first
+frames, the flight's platform poses at the replay rate (a cubic spline
+through the audit's samples), and a ramp back to neutral.
+
+Every stop, the normal ramp out included, is :func:`stop_from` the last frame
+sent: from that frame's pose, velocity and acceleration (as the frames sent
+have them) a :func:`brake` to rest, then a minimum-jerk move home
+(``s = 10 u^3 - 15 u^4 + 6 u^5``, at rest at both ends) whose duration is
+doubled from 2 s until the model finds it within every limit with a margin
+(:data:`RAMP_MARGIN`). The ramp in is the same built backwards from the
+flight's first frames. The brake and the frames before it are checked
+together, so the junction is. Then the whole sequence, exactly as it will be
+sent, is checked once more by the model with its velocities and
+accelerations from one-sided differences of the frames (:func:`sent_demand`),
+as the platform will see them: a frame the model does not pass is never sent
+(:class:`NotReplayable`). :func:`stop_after` plans the stop of a replay
+interrupted after any frame.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,7 +61,10 @@ class Frames:
     rate_hz : float
     ramp_in_s, ramp_out_s : float
     utilisation : dict
-        Limit name -> the worst utilisation over the frames as sent (differenced).
+        Limit name -> the worst utilisation over the frames as sent (one-sided differences).
+    max_step : ndarray, shape (6,)
+        Per axis, the largest one-frame velocity change between consecutive
+        frames of the flight (m/s, rad/s): what a stop's brake keeps within.
     """
 
     t_s: NDArray[np.float64]
@@ -64,6 +74,7 @@ class Frames:
     ramp_in_s: float
     ramp_out_s: float
     utilisation: dict
+    max_step: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
 
     def __len__(self) -> int:
         return self.t_s.shape[0]
@@ -78,10 +89,23 @@ def utilisation_by_limit(platform, demand: PlatformDemand, model: str = "paper")
 
 
 def sent_demand(t_s: NDArray, pose: NDArray) -> PlatformDemand:
-    """The demand of frames as a platform follows them: rates and accelerations differenced."""
-    v = np.gradient(pose, t_s, axis=0)
-    a = np.gradient(v, t_s, axis=0)
-    return PlatformDemand(t_s, pose[:, :3], pose[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
+    """The demand of frames as a platform receives them: one-sided (backward) differences.
+
+    Frame i's velocity is ``(pose[i] - pose[i-1]) / (t[i] - t[i-1])`` and its
+    acceleration the same difference of those velocities, so a one-frame
+    step shows at its full size (``np.gradient``'s central differences halve
+    it). Before the first frame the platform is taken at rest there (a replay
+    starts at neutral, at rest): frame 0 has velocity and acceleration 0.
+    Units: m, rad, s; poses are P in B.
+    """
+    t = np.asarray(t_s, dtype=float)
+    pose = np.asarray(pose, dtype=float)
+    dt = np.diff(t)[:, None]
+    v = np.zeros_like(pose)
+    v[1:] = np.diff(pose, axis=0) / dt
+    a = np.zeros_like(pose)
+    a[1:] = np.diff(v, axis=0) / dt
+    return PlatformDemand(t, pose[:, :3], pose[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
 
 
 def ramp(start, end, duration_s: float, rate_hz: float) -> tuple[NDArray, PlatformDemand]:
@@ -133,16 +157,24 @@ def flight_poses(result, rate_hz: float) -> tuple[NDArray, NDArray]:
 
 
 def plan_frames(result, platform, rate_hz: float = 60.0, model: str = "paper") -> Frames:
-    """Ramp in, the flight, ramp out; every frame checked as sent (see the module doc)."""
+    """Ramp in, the flight, ramp out; every frame checked as sent (see the module doc).
+
+    The ramp out is :func:`stop_from` the flight's last frame: a brake from
+    its pose, velocity and acceleration to rest, then home. The ramp in is
+    the same built backwards in time from the flight's first frames: from
+    neutral to a rest point, then a quartic that arrives with the flight's
+    first velocity and acceleration, so neither junction has a step.
+    """
     t_flight, flight = flight_poses(result, rate_hz)
-    home = np.asarray(platform.home, dtype=float)
-    ramp_in_s, ramp_in = safe_ramp(platform, home, flight[0], rate_hz, model)
-    ramp_out_s, ramp_out = safe_ramp(platform, flight[-1], home, rate_hz, model)
+    max_step = np.max(np.abs(velocity_steps(flight, rate_hz)), axis=0) if len(flight) > 2 else np.zeros(6)
+    into = stop_from(platform, flight[:3][::-1], rate_hz, model, max_step)
+    ramp_in = np.concatenate([into.pose[::-1], flight[:1]])  # from home (its first frame), ends at flight[0]
+    out = stop_from(platform, flight, rate_hz, model, max_step)
     period = 1.0 / rate_hz
     t_in = (np.arange(ramp_in.shape[0] - 1) - (ramp_in.shape[0] - 1)) * period  # ends one period before 0
-    t_out = t_flight[-1] + (np.arange(1, ramp_out.shape[0])) * period
+    t_out = t_flight[-1] + (np.arange(1, len(out) + 1)) * period
     t = np.concatenate([t_in, t_flight, t_out])
-    pose = np.concatenate([ramp_in[:-1], flight, ramp_out[1:]])
+    pose = np.concatenate([ramp_in[:-1], flight, out.pose])
     phase = np.concatenate([np.full(t_in.size, RAMP_IN), np.full(t_flight.size, FLIGHT),
                             np.full(t_out.size, RAMP_OUT)]).astype(np.int8)  # fmt: skip
     _check_clamps(platform, t, pose)
@@ -152,7 +184,7 @@ def plan_frames(result, platform, rate_hz: float = 60.0, model: str = "paper") -
         name = max(over, key=over.get)  # type: ignore[arg-type]
         raise NotReplayable(f"the frames as sent at {rate_hz:g} Hz would exceed the {name} limit "
                             f"({over[name]:.2f} of it) though the audit passed: try another --rate")  # fmt: skip
-    return Frames(t, pose, phase, rate_hz, ramp_in_s, ramp_out_s, worst)
+    return Frames(t, pose, phase, rate_hz, t_in.size * period, t_out.size * period, worst, max_step)
 
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -182,9 +214,163 @@ def clamped(platform, pose: NDArray) -> tuple[NDArray, bool]:
     return cut, bool(np.any(cut != pose))
 
 
-def stop_ramp(platform, last_poses: NDArray, rate_hz: float, model: str = "paper") -> NDArray:
-    """The poses from a stopped replay back to neutral (its first pose the next frame after the last
-    sent): a minimum-jerk ramp from the last sent pose, checked with the frames before it."""
+#: The brake durations tried, s (a factor sqrt 2 apart), in two batches for the model.
+BRAKE_S = (tuple(0.25 * 2 ** (k / 2) for k in range(7)), tuple(0.25 * 2 ** (k / 2) for k in range(7, 15)))
+
+
+def frame_state(poses: NDArray, rate_hz: float) -> tuple[NDArray, NDArray, NDArray]:
+    """The state of the motion at the last of ``poses`` (k, 6), frames sent ``1 / rate_hz`` apart.
+
+    Pose, velocity and acceleration (m, rad; per s; per s^2) of the parabola
+    through the last three frames, at the last: its velocity is the last
+    backward difference plus half a period of the last acceleration, so a
+    motion continued from it keeps the velocity and acceleration the frames
+    as sent have. With fewer than three frames the platform was at rest
+    before the first (as :func:`sent_demand` takes it).
+    """
+    p = np.asarray(poses, dtype=float).reshape(-1, 6)
+    p = np.concatenate([np.repeat(p[:1], max(3 - len(p), 0), axis=0), p[-3:]])
+    dt = 1.0 / rate_hz
+    v_back, v_before = (p[2] - p[1]) / dt, (p[1] - p[0]) / dt
+    a = (v_back - v_before) / dt
+    return p[2], v_back + 0.5 * a * dt, a
+
+
+def brake(p0, v0, a0, duration_s: float, rate_hz: float) -> NDArray:
+    """The frames (k, 6) at ``dt, 2 dt, ... T`` of the smoothest motion from pose ``p0`` moving at ``v0``
+    with ``a0`` to rest (velocity and acceleration 0) at ``T``, ``duration_s`` rounded up to frames.
+
+    The minimum-jerk motion with a free end pose is a quartic (the end's
+    natural condition makes the quintic term vanish): ``p(t) = p0 + v0 t +
+    a0 t^2 / 2 + c3 t^3 + c4 t^4`` with ``c3 = -(2 a0 / 3) / T - v0 / T^2``
+    and ``c4 = (v0 + a0 T / 2) / (2 T^3)``; it comes to rest
+    ``v0 T / 2 + a0 T^2 / 12`` from ``p0``.
+    """
+    k = max(int(np.ceil(duration_s * rate_hz - 1e-9)), 1)
+    T = k / rate_hz
+    t = (np.arange(1, k + 1) / rate_hz)[:, None]
+    v0, a0 = np.asarray(v0, dtype=float), np.asarray(a0, dtype=float)
+    c3 = -(2.0 * a0 / 3.0) / T - v0 / T**2
+    c4 = (v0 + a0 * T / 2.0) / (2.0 * T**3)
+    return np.asarray(p0, dtype=float) + v0 * t + 0.5 * a0 * t**2 + c3 * t**3 + c4 * t**4
+
+
+def row_utilisation(platform, demand: PlatformDemand, model: str = "paper") -> NDArray:
+    """The worst utilisation of any limit at each of the demand's samples (n,)."""
+    loads = inverse_dynamics(platform, demand, model)
+    u = utilisations(lim.checked_values(platform, loads), lim.limit_values(platform))
+    n = len(demand)
+    return np.max(np.column_stack([np.reshape(v, (n, -1)) for v in u.values()]), axis=1)
+
+
+def velocity_steps(pose: NDArray, rate_hz: float) -> NDArray:
+    """The one-frame velocity changes (k - 2, 6) of consecutive frames ``pose`` (k, 6): the change
+    between the backward differences at frames i and i + 1 (m/s, rad/s), as the frames were sent."""
+    v = np.diff(np.asarray(pose, dtype=float), axis=0) * rate_hz
+    return np.diff(v, axis=0)
+
+
+@dataclass(frozen=True)
+class Stop:
+    """The frames after a last frame sent, to neutral, and how they were checked.
+
+    Attributes
+    ----------
+    pose : ndarray, shape (k, 6)
+        The brake to rest, then the minimum-jerk ramp home (its last frame at home).
+    brake_frames : int
+        How many of them are the brake.
+    worst : float
+        The worst utilisation of any limit over them, differenced with the frames before them as sent.
+    within_steps : bool
+        Whether each of its one-frame velocity changes is within the flight's largest, per axis.
+    """
+
+    pose: NDArray[np.float64]
+    brake_frames: int
+    worst: float
+    within_steps: bool
+
+    def __len__(self) -> int:
+        return self.pose.shape[0]
+
+
+def stop_from(platform, sent: NDArray, rate_hz: float, model: str = "paper", max_step=None) -> Stop:
+    """The stop after the frames ``sent`` (k >= 1, 6): from the state of the last (pose, velocity and
+    acceleration, :func:`frame_state`) a :func:`brake` to rest, then :func:`safe_ramp` to neutral.
+
+    The brake is the shortest of :data:`BRAKE_S` whose frames, differenced
+    one-sidedly together with the last frames sent (so the junction counts),
+    are within every limit by :data:`RAMP_MARGIN` or by what the last frame
+    sent already used (a brake cannot start gentler than the motion it
+    stops), stay within the platform file's clamps and, when ``max_step``
+    (6,) is given, change velocity by at most that per frame on each axis.
+    Failing the steps everywhere, the least used within the limits; failing
+    those, the least bad (its ``worst`` says how bad: the caller refuses a
+    plan over 1 and reports a stop over 1).
+    """
     home = np.asarray(platform.home, dtype=float)
-    _, poses = safe_ramp(platform, last_poses[-1], home, rate_hz, model)
-    return poses[1:]
+    sent = np.asarray(sent, dtype=float).reshape(-1, 6)
+    context = np.concatenate([np.repeat(sent[:1], max(3 - len(sent), 0), axis=0), sent[-3:]])
+    p0, v0, a0 = frame_state(sent, rate_hz)
+    if np.any(v0 != 0.0) or np.any(a0 != 0.0):
+        batches = ([brake(p0, v0, a0, T, rate_hz) for T in group] for group in BRAKE_S)
+    else:  # at rest: no brake
+        batches = iter([[np.zeros((0, 6))]])
+    best = None
+    for brakes in batches:
+        for b, (u_last, u) in zip(brakes, _check_after(platform, context, brakes, rate_hz, model)):
+            allowed = min(max(RAMP_MARGIN, u_last), 1.0)
+            steps = np.abs(velocity_steps(np.concatenate([context, b]), rate_hz))
+            steps_ok = max_step is None or bool(np.all(steps <= np.asarray(max_step) + 1e-12))
+            inside = u <= allowed + 1e-12 and _within_clamps(platform, b)
+            rank = (not inside, not steps_ok, u)
+            if best is None or rank < best[0]:
+                best = (rank, b, u, steps_ok)
+            if inside and steps_ok:
+                break
+        if not any(best[0][:2]):
+            break
+    _, b, u_brake, steps_ok = best
+    rest = b[-1] if len(b) else p0
+    _, home_ramp = safe_ramp(platform, rest, home, rate_hz, model) if np.any(rest != home) else (0.0, home[None])
+    pose = np.concatenate([b, home_ramp[1:]]) if len(home_ramp) > 1 else b
+    if len(pose) == 0:  # at rest at home already: one frame there, so a park follows a frame
+        pose = home[None].copy()
+    pose[-1] = home  # exactly (the ramp's last frame is home to rounding)
+    ((_, u_all),) = _check_after(platform, context, [pose], rate_hz, model)
+    return Stop(pose, len(b), max(u_all, u_brake), steps_ok)
+
+
+def _check_after(platform, context: NDArray, tails: list, rate_hz: float, model: str) -> list:
+    """For each tail (k, 6) after the three frames ``context``: the worst utilisation at the last
+    context frame and over the tail, differenced one-sidedly through the junction (one model run)."""
+    pieces, sizes = [], []
+    for tail in tails:
+        seq = np.concatenate([context, tail])
+        d = sent_demand(np.arange(len(seq)) / rate_hz, seq)
+        pieces.append([np.asarray(getattr(d, f))[2:] for f in ("p_base", "rpy", "v_base", "rpy_rate", "a_base",
+                                                               "rpy_acc")])  # fmt: skip
+        sizes.append(len(seq) - 2)
+    joined = [np.concatenate([p[i] for p in pieces]) for i in range(6)]
+    n = sum(sizes)
+    u = row_utilisation(platform, PlatformDemand(np.arange(n) / rate_hz, *joined), model)
+    out, at = [], 0
+    for size in sizes:
+        rows = u[at : at + size]
+        out.append((float(rows[0]), float(np.max(rows[1:])) if size > 1 else 0.0))
+        at += size
+    return out
+
+
+def _within_clamps(platform, pose: NDArray) -> bool:
+    clamp = platform.replay_clamp
+    return clamp is None or not np.any(np.abs(pose - platform.home) - clamp > 1e-12)
+
+
+def stop_after(platform, frames: Frames, last: int, model: str = "paper") -> Stop:
+    """The stop of a replay whose last frame sent is ``frames`` index ``last`` (-1: none sent, nothing
+    to stop): :func:`stop_from` those frames, the flight's largest velocity step as the bound."""
+    if last < 0:
+        return Stop(np.zeros((0, 6)), 0, 0.0, True)
+    return stop_from(platform, frames.pose[: last + 1], frames.rate_hz, model, frames.max_step)

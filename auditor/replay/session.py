@@ -1,0 +1,322 @@
+"""One replay session on a link: engage, the frames, a stop if one is needed, park; what happened.
+
+:func:`run_session` is what ``auditor replay`` does once the plan is made.
+
+- **Handshake.** A protocol with :attr:`~auditor.replay.protocols.Protocol.handshake`
+  (moog6dof) is a base with a state machine, and the host sends one
+  datagram each frame period in every state: DOF_MODE until an answer says
+  DOF mode, ENGAGE until the base reports "engaged" (both within
+  ``engage_timeout_s``), NEW_POSITION each frame, PARK until it reports
+  "idle" (within ``park_timeout_s``). A protocol without it is sent one
+  engage and one park (and, where the platform must answer, waits for
+  "engaged"). A timeout names the last state the base reported.
+- **Watchdog.** Ctrl-C or SIGTERM (a signal only sets an event), a frame
+  later than ``max_late_s``, feedback silent for ``feedback_timeout_s``,
+  a state other than "engaged" or a fault, or a pose farther than
+  ``feedback_tolerance`` from the pose sent stop the flight.
+- **Stop.** The frames of :func:`auditor.replay.plan.stop_after` the last
+  frame sent go out on the flight's own schedule (so the junction is the
+  one the plan checked), unless the stop came from a stall longer than a
+  period, when they start one period from now. Their skipped frames and
+  lateness count with the flight's.
+"""
+
+import signal
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from auditor.replay.clock import Sent, send
+from auditor.replay.plan import AXES, Frames, clamped, stop_after
+from auditor.replay.protocols import Feedback, Packet
+
+
+@dataclass(frozen=True)
+class Options:
+    """How a session watches the platform (the ``auditor replay`` options of the same names).
+
+    Times in s; ``feedback_tolerance`` is (m on x, y, z; rad on the angles).
+    """
+
+    max_late_s: float = 0.1
+    feedback_timeout_s: float = 1.0
+    engage_timeout_s: float = 30.0
+    park_timeout_s: float = 30.0
+    feedback_tolerance: tuple = (0.05, 0.1)
+    feedback: bool = True
+    model: str = "paper"
+
+
+@dataclass
+class Outcome:
+    """What a session did (:meth:`to_dict` is ``auditor.replay/1``'s ``sent``).
+
+    Attributes
+    ----------
+    frames_sent : int
+        Frames of the plan sent (the stop's not included).
+    stopped : str
+        Why the flight stopped or the platform was refused or not parked ("" when all went well).
+    stop_ramp_frames : int
+        Frames of the stop sent.
+    stop_utilisation : float or None
+        The worst utilisation of any limit over the stop's frames, differenced with the frames before.
+    clamped_frames : int
+    timing : dict
+        :meth:`auditor.replay.clock.Sent.stats` over the flight's frames and the stop's.
+    last_state : str or None
+        The last state the platform reported (None: it never answered, or is not watched).
+    engage_s, park_s : float or None
+        From the first ENGAGE to "engaged", from the first PARK to "idle" (handshake only).
+    sent_t, sent_pose : ndarray
+        Each frame sent (plan and stop), its time on the replay's timeline (s) and pose.
+    feedback : list of (float, ndarray)
+        The poses the platform reported during the flight, at the time of the frame last sent.
+    """
+
+    frames_sent: int = 0
+    stopped: str = ""
+    stop_ramp_frames: int = 0
+    stop_utilisation: float | None = None
+    clamped_frames: int = 0
+    timing: dict = field(default_factory=lambda: Sent().stats(1.0))
+    last_state: str | None = None
+    engage_s: float | None = None
+    park_s: float | None = None
+    sent_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sent_pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    feedback: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        def num(x):
+            return None if x is None else round(float(x), 4)
+
+        return {"frames_sent": self.frames_sent, "stopped": self.stopped, "stop_ramp_frames": self.stop_ramp_frames,
+                "stop_utilisation": num(self.stop_utilisation), "clamped_frames": self.clamped_frames,
+                "timing": self.timing, "last_state": self.last_state, "engage_s": num(self.engage_s),
+                "park_s": num(self.park_s)}  # fmt: skip
+
+
+def run_session(link, proto, frames: Frames, platform, options: Options = Options(),
+                stop: threading.Event | None = None) -> Outcome:  # fmt: skip
+    """Engage, send ``frames``, stop if the watchdog says so, park (see the module doc).
+
+    ``stop`` (default: a new event) is set by SIGINT and SIGTERM while the
+    session runs, when it runs in the main thread; setting it from elsewhere
+    stops the flight the same way.
+    """
+    stop = threading.Event() if stop is None else stop
+    with _signals_set(stop):
+        return _session(link, proto, frames, platform, options, stop)
+
+
+def _session(link, proto, frames: Frames, platform, opt: Options, stop: threading.Event) -> Outcome:
+    rate, home, t0 = frames.rate_hz, np.asarray(platform.home, dtype=float), float(frames.t_s[0])
+    watch = None
+    if proto.has_feedback and opt.feedback:
+        watch = Watch(proto, opt.feedback_timeout_s, opt.feedback_tolerance, proto.feedback_required)
+    hand = getattr(proto, "handshake", False) and watch is not None
+    out = Outcome()
+    ok, why, seq, out.engage_s = _engage(link, proto, hand, watch, opt, rate, home, t0, stop)
+    if not ok:
+        # a base that never answered gets one PARK (nobody is there to wait for)
+        answered = hand and watch.last_state is not None
+        out.park_s, park_why, seq = _park(link, proto, answered, watch, opt, rate, seq, home, t0)
+        out.stopped = why + (f"; {park_why}" if park_why else "")
+        out.last_state = watch.last_state if watch is not None else None
+        return out
+
+    clamp = _Clamp(platform)
+    sent = send(link, proto, frames.t_s, frames.pose, rate, seq=seq, stop=stop, max_late_s=opt.max_late_s,
+                check=None if watch is None else watch.check, clamp=clamp)  # fmt: skip
+    out.frames_sent, out.stopped = sent.sent, sent.stopped
+    out.sent_t, out.sent_pose = frames.t_s[: sent.last + 1], frames.pose[: sent.last + 1]
+    seq, t_end = sent.seq, float(frames.t_s[-1])
+    if sent.stopped:
+        seq, t_end = _stop(link, proto, frames, platform, opt, sent, clamp, out)
+    out.park_s, park_why, seq = _park(link, proto, hand, watch, opt, rate, seq, home, t_end)
+    if park_why:
+        out.stopped += ("; " if out.stopped else "") + park_why
+    out.clamped_frames, out.timing = sent.clamped, sent.stats(1.0 / rate)
+    if watch is not None:
+        out.last_state, out.feedback = watch.last_state, watch.feedback
+    return out
+
+
+def _engage(link, proto, hand: bool, watch, opt: Options, rate: float, home, t0: float, stop):
+    """DOF mode and engage: (engaged, why not, the next sequence number, seconds to engaged or None)."""
+    if not hand:
+        seq = 0
+        for kind in ("dof_mode", "engage"):  # once each (a protocol without a mode command has nothing for it)
+            datagrams = proto.encode(Packet(kind, seq, home, t0))
+            link.send(datagrams)
+            seq += bool(datagrams)
+        if watch is not None and watch.required and not watch.wait_engaged(link, stop, opt.engage_timeout_s):
+            return False, watch.refused, seq, None
+        return True, "", seq, None
+    began = time.monotonic()
+    ok, seq, why = _repeat(link, proto, "dof_mode", opt.engage_timeout_s, rate, 0, watch,
+                           home, t0, stop, opt.engage_timeout_s)  # fmt: skip
+    if not ok:
+        return False, why, seq, None
+    left = opt.engage_timeout_s - (time.monotonic() - began)
+    ok, seq, why = _repeat(link, proto, "engage", left, rate, seq, watch, home, t0,
+                           stop, opt.engage_timeout_s)  # fmt: skip
+    return ok, why, seq, (watch.first_sent_to_done if ok else None)
+
+
+def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp, out: Outcome) -> tuple[int, float]:
+    """Send the stop after the last frame sent; its counts go into ``sent`` and ``out``. (next seq, its last time)."""
+    period = 1.0 / frames.rate_hz
+    plan = stop_after(platform, frames, sent.last, opt.model)
+    out.stop_utilisation = plan.worst
+    if not len(plan):
+        return sent.seq, float(frames.t_s[-1])
+    last = max(sent.last, 0)
+    t_back = float(frames.t_s[last]) + (1 + np.arange(len(plan), dtype=float)) * period
+    slot = sent.start + (last + 1) * period
+    start = slot if time.perf_counter() - slot <= period else time.perf_counter() + period
+    # never stopped: a second Ctrl-C does not interrupt the way home
+    ramped = send(link, proto, t_back, plan.pose, frames.rate_hz, seq=sent.seq, max_late_s=10.0, clamp=clamp,
+                  start=start)  # fmt: skip
+    sent.add(ramped)
+    out.stop_ramp_frames = ramped.sent
+    went = np.flatnonzero(np.asarray(ramped.lateness_s) <= period)  # the stop's frames sent, not skipped
+    out.sent_t = np.concatenate([out.sent_t, t_back[went]])
+    out.sent_pose = np.concatenate([out.sent_pose, plan.pose[went]])
+    return ramped.seq, float(t_back[-1])
+
+
+def _park(link, proto, hand: bool, watch, opt: Options, rate: float, seq: int, home, t_s: float):
+    """PARK: repeated until "idle" with a handshake, else once. (seconds to idle or None, why not, next seq)."""
+    if not hand:
+        link.send(proto.encode(Packet("park", seq, home, t_s)))
+        return None, "", seq + 1
+    ok, seq, why = _repeat(link, proto, "park", opt.park_timeout_s, rate, seq, watch,
+                           home, t_s, None)  # fmt: skip
+    return (watch.first_sent_to_done if ok else None), why, seq
+
+
+#: What ends each command's repetition.
+_DONE: dict[str, Callable[[Feedback], bool]] = {
+    "dof_mode": lambda fb: fb.dof_mode,
+    "engage": lambda fb: fb.state == "engaged",
+    "park": lambda fb: fb.state == "idle",
+}
+_DOING = {"dof_mode": "answer in DOF mode", "engage": "report engaged", "park": "report idle after PARK"}
+
+
+def _repeat(link, proto, kind: str, within_s: float, rate: float, seq: int, watch: "Watch", home, t_s: float,
+            stop: threading.Event | None, said_within: float | None = None):  # fmt: skip
+    """Send ``kind`` once a period until an answer is the state it leads to (:data:`_DONE`), for at
+    most ``within_s``.
+
+    Returns (done, the next sequence number, why not: the timeout with the
+    last state reported, or "interrupted"). A fault or a disabled or
+    inhibited base ends it at once, except while parking (a base parks from
+    a fault).
+    """
+    period = 1.0 / rate
+    begin = time.perf_counter()
+    watch.first_sent_to_done = None
+    i = 0
+    while True:
+        if stop is not None and stop.is_set():
+            return False, seq, "interrupted"
+        if time.perf_counter() - begin > within_s:
+            state = watch.last_state or "no answer"
+            return False, seq, (f"the platform did not {_DOING[kind]} within {said_within or within_s:g} s "
+                                f"(last state reported: {state})")  # fmt: skip
+        link.send(proto.encode(Packet(kind, seq, home, t_s)))
+        seq += 1
+        i += 1
+        left = begin + i * period - time.perf_counter()
+        if left > 0:
+            time.sleep(left)
+        for fb in watch.decode(link.answers()):
+            if _DONE[kind](fb):
+                watch.first_sent_to_done = time.perf_counter() - begin
+                return True, seq, ""
+            if kind != "park" and (fb.faults or fb.state in ("fault", "disabled", "inhibited")):
+                return False, seq, f"the platform reported {watch.describe(fb)} before it was engaged"
+
+
+class _Clamp:
+    """The platform file's clamps as :func:`auditor.replay.clock.send` applies them."""
+
+    def __init__(self, platform):
+        self.platform = platform
+
+    def __call__(self, pose):
+        return clamped(self.platform, pose)
+
+
+class _signals_set:
+    """SIGINT and SIGTERM set ``stop`` while inside (in the main thread; elsewhere nothing changes)."""
+
+    def __init__(self, stop: threading.Event):
+        self.stop, self.previous = stop, {}
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {s: signal.signal(s, lambda *_: self.stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for s, handler in self.previous.items():
+            signal.signal(s, handler)
+        return False
+
+
+class Watch:
+    """The platform's answers during a replay: engaged before the flight, and never silent too long."""
+
+    def __init__(self, proto, timeout_s: float, tolerance=(0.05, 0.1), required: bool = True):
+        # a platform that may answer (udp-json) is watched from its first answer on
+        self.proto, self.timeout_s, self.required, self.seen = proto, timeout_s, required, required
+        self.tolerance = np.repeat(np.asarray(tolerance, dtype=float), 3)  # m for x, y, z; rad for the angles
+        self.last = time.monotonic()
+        self.refused = ""
+        self.last_state: str | None = None
+        self.first_sent_to_done: float | None = None
+        self.feedback: list[tuple[float, object]] = []  # (frame time, reported pose), for --rrd
+
+    def decode(self, answers: list) -> list[Feedback]:
+        """The feedback in ``answers`` (what is not feedback is left out); notes the time and state."""
+        out = [fb for fb in (self.proto.decode_feedback(d) for d in answers) if fb is not None]
+        if out:
+            self.last, self.seen, self.last_state = time.monotonic(), True, out[-1].state
+        return out
+
+    @staticmethod
+    def describe(fb: Feedback) -> str:
+        return fb.state + (f" with faults 0x{fb.faults:04x}" if fb.faults else "")
+
+    def wait_engaged(self, link, stop: threading.Event, within_s: float = 30.0) -> bool:
+        """Whether the platform reported engaged within ``within_s`` (else ``refused`` says so)."""
+        end = time.monotonic() + within_s
+        while time.monotonic() < end and not stop.is_set():
+            if any(fb.state == "engaged" for fb in self.decode(link.answers())):
+                return True
+            time.sleep(0.01)
+        self.refused = "interrupted" if stop.is_set() else (
+            f"the platform did not report engaged within {within_s:g} s "
+            f"(last state reported: {self.last_state or 'no answer'})")  # fmt: skip
+        return False
+
+    def check(self, answers: list, t_s: float = 0.0, pose=None) -> str:
+        """Why the flight must stop, from the answers to the frame at ``t_s`` sent as ``pose`` ("" if not)."""
+        for fb in self.decode(answers):
+            self.feedback.append((t_s, fb.pose))
+            if fb.faults or fb.state != "engaged":
+                return f"the platform reported {self.describe(fb)}"
+            off = np.abs(fb.pose - pose) - self.tolerance if pose is not None else np.zeros(6)
+            if np.any(off > 0):
+                axis = int(np.argmax(off))
+                return f"the platform's {AXES[axis]} is {off[axis]:.3g} beyond --feedback-tolerance of the pose sent"
+        if self.seen and time.monotonic() - self.last > self.timeout_s:
+            return f"no feedback for {self.timeout_s:g} s"
+        return ""
