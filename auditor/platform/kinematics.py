@@ -254,7 +254,8 @@ def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: flo
     iterations : int
         At most this many Newton steps.
     tol_m : float
-        Stop once every leg is within this of its length, m.
+        Stop once every leg is within this of its length, m, or after a step
+        smaller than 1e-6 (m, rad), which leaves an error of ~1e-11.
 
     Returns
     -------
@@ -265,31 +266,45 @@ def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: flo
     """
     pose = np.asarray(guess, dtype=float).reshape(6).copy()
     target = np.asarray(lengths, dtype=float).reshape(6)
-    r, b = np.asarray(platform.platform_joints), np.asarray(platform.base_joints)
+    rT, bT = np.asarray(platform.platform_joints).T.copy(), np.asarray(platform.base_joints).T.copy()
     for _ in range(iterations):
-        L, jac = _one_pose(pose, r, b)
+        L, jac = _one_pose(pose, rT, bT)
         miss = target - L
         if np.max(np.abs(miss)) < tol_m:
             break
-        pose += np.linalg.solve(jac, miss)
+        step = np.linalg.solve(jac, miss)
+        pose += step
+        if np.max(np.abs(step)) < _LAST_STEP:  # quadratic convergence: what is left is ~ step^2, far below tol_m
+            break
     return pose
 
 
-def _one_pose(pose: NDArray, r: NDArray, b: NDArray) -> tuple[NDArray, NDArray]:
-    """:func:`leg_lengths` and :func:`leg_jacobian` at one pose (6,), on 3x3 and 6x3 arrays: the
-    same arithmetic without the batch machinery, which costs more than the arithmetic at n = 1."""
+#: A Newton step smaller than this (m, rad) is the last one taken: Newton's error after it is of the
+#: order of its square over the legs' length (~1e-11 m, rad for legs of a few decimetres).
+_LAST_STEP = 1e-6
+
+
+def _one_pose(pose: NDArray, rT: NDArray, bT: NDArray) -> tuple[NDArray, NDArray]:
+    """:func:`leg_lengths` and :func:`leg_jacobian` at one pose (6,), with the joints given as
+    (3, 6) arrays (``rT = r.T``, ``bT = b.T``): the same arithmetic on 3 x 6 arrays without the
+    batch machinery, which costs more than the arithmetic at n = 1."""
     cf, sf = math.cos(pose[3]), math.sin(pose[3])
     cp, sp = math.cos(pose[4]), math.sin(pose[4])
     cy, sy = math.cos(pose[5]), math.sin(pose[5])
     R = np.array([[cy * cp, cy * sp * sf - sy * cf, cy * sp * cf + sy * sf],
                   [sy * cp, sy * sp * sf + cy * cf, sy * sp * cf - cy * sf],
                   [-sp, cp * sf, cp * cf]])  # fmt: skip  # Rz(yaw) Ry(pitch) Rx(roll), Eq 2
-    rho = r @ R.T
-    leg = rho + (pose[:3] - b)
-    L = np.sqrt((leg * leg).sum(axis=1))
-    s = leg / L[:, None]
+    rho = R @ rT  # column i: R r_i
+    leg = rho - bT
+    leg[0] += pose[0]
+    leg[1] += pose[1]
+    leg[2] += pose[2]
+    L = np.sqrt(leg[0] * leg[0] + leg[1] * leg[1] + leg[2] * leg[2])
+    s = leg / L
+    (x, y, z), (u, v, w) = rho, s
+    arm = np.array([y * w - z * v, z * u - x * w, x * v - y * u])  # rho_i x s_i, column i
     E = np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])  # columns e_roll, e_pitch, e_yaw
     jac = np.empty((6, 6))
-    jac[:, :3] = s
-    jac[:, 3:] = np.cross(rho, s) @ E
+    jac[:, :3] = s.T
+    jac[:, 3:] = arm.T @ E
     return L, jac
