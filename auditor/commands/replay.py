@@ -63,6 +63,10 @@ def run(args) -> ExitStatus:
     rate = float(args.rate or protocol.rate_hz)
     if not 1.0 <= rate <= 1000.0:
         raise ConfigError(f"--rate {args.rate}: between 1 and 1000 Hz")
+    for flag in ("max_late_ms", "feedback_timeout_s", "engage_timeout_s", "park_timeout_s"):
+        value = getattr(args, flag)
+        if not 0 < value < float("inf"):
+            raise ConfigError(f"--{flag.replace('_', '-')} {value:g}: a number > 0")
     if args.dry_run and args.rrd:
         raise ConfigError("--rrd: a dry run sends nothing to record")
     platform, params = load_platform(args.platform), load_cueing(args.cueing)

@@ -9,7 +9,11 @@
   ``engage_timeout_s``), NEW_POSITION each frame, PARK until it reports
   "idle" (within ``park_timeout_s``). A protocol without it is sent one
   engage and one park (and, where the platform must answer, waits for
-  "engaged"). A timeout names the last state the base reported.
+  "engaged"). A timeout names the last state the base reported. Once a
+  handshake base is engaged (at its own neutral), the pose it reports must
+  be home within ``feedback_tolerance`` before any frame is sent: a wrong
+  heave zero (the platform file's ``[replay] heave_zero_m``) is refused
+  there, before the first NEW_POSITION would move the base by it.
 - **Watchdog.** Ctrl-C or SIGTERM (a signal only sets an event), a frame
   later than ``max_late_s``, feedback silent for ``feedback_timeout_s``,
   a state other than "engaged" or a fault, or a pose farther than
@@ -165,7 +169,17 @@ def _engage(link, proto, hand: bool, watch, opt: Options, rate: float, home, t0:
     left = opt.engage_timeout_s - (time.monotonic() - began)
     ok, seq, why = _repeat(link, proto, "engage", left, rate, seq, watch, home, t0,
                            stop, opt.engage_timeout_s)  # fmt: skip
-    return ok, why, seq, (watch.first_sent_to_done if ok else None)
+    if not ok:
+        return False, why, seq, None
+    # engaged, the base is at its own neutral: where it says it is, read with the platform file's heave
+    # zero, must be home, or the first NEW_POSITION would move it by the difference
+    off = np.abs(watch.last_pose - home) - watch.tolerance
+    if np.any(off > 0):
+        axis = int(np.argmax(off))
+        hint = ": check the platform file's [replay] heave_zero_m" if axis == 2 else ""
+        return False, (f"the platform reports engaged {abs(watch.last_pose[axis] - home[axis]):.4g} "
+                       f"{'m' if axis < 3 else 'rad'} from neutral on {AXES[axis]}{hint}"), seq, None  # fmt: skip
+    return True, "", seq, watch.first_sent_to_done
 
 
 def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp, out: Outcome) -> tuple[int, float]:
@@ -281,6 +295,7 @@ class Watch:
         self.last = time.monotonic()
         self.refused = ""
         self.last_state: str | None = None
+        self.last_pose = np.full(6, np.nan)
         self.first_sent_to_done: float | None = None
         self.feedback: list[tuple[float, object]] = []  # (frame time, reported pose), for --rrd
 
@@ -289,6 +304,7 @@ class Watch:
         out = [fb for fb in (self.proto.decode_feedback(d) for d in answers) if fb is not None]
         if out:
             self.last, self.seen, self.last_state = time.monotonic(), True, out[-1].state
+            self.last_pose = np.asarray(out[-1].pose, dtype=float)
         return out
 
     @staticmethod
