@@ -145,6 +145,8 @@ def audit(
         series=kept,
         gaps=flight.gaps,
         not_faithful=not_faithful(flight),
+        gap_causes=tuple(flight.clock.get("gap_causes", ())),
+        boots=tuple(flight.clock.get("boots", ())),
     )
 
 

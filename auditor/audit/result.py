@@ -313,6 +313,14 @@ class AuditResult:
         Why the audit may not have seen the flight, in short phrases (a
         source below 10 Hz, gaps, under 10 s of data:
         :mod:`auditor.audit.faithfulness`); empty when it is faithful.
+    gap_causes : tuple of dict
+        Per gap, why it is there (``cause``, ``quantities``: the
+        ``FlightSeries.clock["gap_causes"]`` of the log readers); empty when
+        the flight does not say.
+    boots : tuple of dict
+        The vehicle's boots (``FlightSeries.clock["boots"]``: ``boot``,
+        ``t_start_s``, ``t_end_s``, ``placed_by``, ``evidence``); empty when
+        the flight does not say.
     """
 
     verdict: Verdict
@@ -328,6 +336,8 @@ class AuditResult:
     series: AuditSeries = field(default_factory=AuditSeries)
     gaps: tuple = ()
     not_faithful: tuple = ()
+    gap_causes: tuple = ()
+    boots: tuple = ()
 
     def __post_init__(self) -> None:
         try:
@@ -350,7 +360,7 @@ class AuditResult:
         set_(self, "limits", dict(self.limits))
         set_(self, "info", dict(self.info))
         set_(self, "t_s", t if not t.flags.writeable else frozen(t))
-        for name in ("violations", "warnings", "events", "gaps", "not_faithful"):
+        for name in ("violations", "warnings", "events", "gaps", "not_faithful", "gap_causes", "boots"):
             set_(self, name, tuple(getattr(self, name)))
 
     @property
@@ -371,8 +381,10 @@ class AuditResult:
         return float(self.t_s[-1] - self.t_s[0]) if self.samples else 0.0
 
     def gap_dicts(self) -> list:
-        """The gaps as JSON records: ``t_start``, ``t_end`` and ``duration_s``, s."""
-        return [{"t_start": a, "t_end": b, "duration_s": b - a} for a, b in self.gaps]
+        """The gaps as JSON records: ``t_start``, ``t_end`` and ``duration_s``, s, and their ``cause`` and
+        ``quantities`` where the flight says."""
+        causes = self.gap_causes if len(self.gap_causes) == len(self.gaps) else [{}] * len(self.gaps)
+        return [{"t_start": a, "t_end": b, "duration_s": b - a, **dict(c)} for (a, b), c in zip(self.gaps, causes)]
 
     def to_dict(self) -> dict:
         """The JSON report (schema ``auditor.report/1``); ``gaps`` only when
@@ -385,6 +397,7 @@ class AuditResult:
             "samples": self.samples,
             "duration_s": self.duration_s,
             **({"gaps": self.gap_dicts()} if self.gaps else {}),
+            **({"boots": [dict(b) for b in self.boots]} if self.boots else {}),
             "faithful": self.faithful,
             "not_faithful": list(self.not_faithful),
             "limits": {k: v.to_dict() for k, v in self.limits.items()},

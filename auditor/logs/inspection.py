@@ -134,7 +134,36 @@ class LogInspection:
             lines.append(f"   gap in {g['quantity']}: {g['length_s']:.3f} s at t = {g['t_s']:.3f} s ({how})")
         if len(self.gaps) > 20:
             lines.append(f"   ... and {len(self.gaps) - 20} more")
+        for (t, length), c in zip(self.clock.get("gap_list", []), self.clock.get("gap_causes", [])):
+            missing = ", ".join(c.get("quantities") or ["?"])
+            why = "a reboot" if c.get("cause") == "reboot" else f"no samples of {missing}"
+            lines.append(f"   series split at t = {t:.3f} s for {length:.3f} s: {why}")
+        lines += boot_lines(self.clock.get("boots", []))
         return lines
+
+
+def boot_lines(boots: list) -> list[str]:
+    """The boots as ``inspect`` prints them, each with what placed it (empty for a single boot)."""
+    if len(boots) < 2:
+        return []
+    lines = [f"boots: {len(boots)} (each reboot makes the audit not faithful)"]
+    for b in boots:
+        span = (f"from t = {b['t_start_s']:.3f} s to {b['t_end_s']:.3f} s" if b.get("t_start_s") is not None
+                else "no sample in the series")  # fmt: skip
+        ev = b.get("evidence") or {}
+        signs = []
+        for sign in ev.get("signs", []):
+            if sign == "lag jump" and ev.get("lag_jump_s") is not None:
+                signs.append(f"lag jump {ev['lag_jump_s']:.3g} s")
+            elif sign == "step back" and ev.get("step_s") is not None:
+                signs.append(f"step back {-ev['step_s']:.3g} s")
+            else:
+                signs.append(sign)
+        if not signs and ev.get("step_s") is not None:
+            signs.append(f"vehicle clock step {ev['step_s']:+.3g} s")
+        why = f"; signs: {', '.join(signs)}" if signs else ""
+        lines.append(f"   boot {b['boot']}: {span}, placed by {b.get('placed_by', '?')}{why}")
+    return lines
 
 
 MIN_RATE_MESSAGES = 10

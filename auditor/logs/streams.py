@@ -43,6 +43,8 @@ from auditor.logs.timebase import (
     clean_clock,
     common_time,
     different_base,
+    receive_rate,
+    unwrap_counter,
 )
 
 __all__ = ["RESET_S", "CleanClock", "Stream", "assemble_series", "clean_clock", "find_gaps", "resample"]
@@ -87,6 +89,10 @@ class Stream:
         Receive clock (tlog stamp), s since the Unix epoch.
     clock_field : str
         Name of the clock field, e.g. ``"time_boot_ms"``.
+    clock_wrap_s : float, optional
+        The period of the clock field when it is a counter that wraps
+        (:data:`auditor.logs.timebase.UINT32_MS_PERIOD_S` for a uint32 ms
+        ``time_boot_ms``), s; None for one that does not (uint64 us).
     """
 
     t_s: NDArray[np.float64]
@@ -94,6 +100,7 @@ class Stream:
     source: str
     receive_s: NDArray[np.float64] | None = None
     clock_field: str = ""
+    clock_wrap_s: float | None = None
 
 
 def find_gaps(t_s: NDArray, min_gap_s: float | None = None) -> list[tuple[float, float]]:
@@ -181,6 +188,7 @@ def _clock_counts(cleaned: dict) -> dict:
     """Steps back, duplicates, stale samples and outliers, counted once per clock (not per quantity)."""
     out = {"steps_back": 0, "duplicates": 0, "stale": 0, "outliers": 0}
     seen: list[NDArray] = []
+    wraps = 0
     for q in QUANTITIES:
         t, c = cleaned[q]["t_raw"], cleaned[q]["clean"]
         if any(t.shape == u.shape and np.array_equal(t, u) for u in seen):
@@ -189,7 +197,8 @@ def _clock_counts(cleaned: dict) -> dict:
         for k in out:
             out[k] += getattr(c, k)
         out["stale"] += cleaned[q]["repeated"]
-    return out
+        wraps += cleaned[q]["wraps"]
+    return {**out, "wraps": wraps}
 
 
 def _kept(a: NDArray, mask: NDArray[np.bool_]) -> NDArray:
@@ -197,10 +206,45 @@ def _kept(a: NDArray, mask: NDArray[np.bool_]) -> NDArray:
     return a if mask.all() else a[mask]
 
 
+RECEIVE_RESCALE = (0.5, 2.0)
+"""A receive clock running slower or faster than this, s per s of the vehicle clock (a simulator's, run
+faster or slower than real time), is rescaled to the vehicle clock's speed before it is used."""
+
+
+def _receive_scale(streams: dict, warns: list) -> float | None:
+    """The factor dividing every receive clock's advance, or None when the receive clock is not usable.
+
+    Estimated on the attitude stream (one receive clock for the log); 1.0 where it runs near the vehicle
+    clock's speed, its speed where it runs at a steady other one.
+    """
+    s = streams["attitude"]
+    if s.receive_s is None:
+        return None
+    t, r = np.asarray(s.t_s, np.float64), np.asarray(s.receive_s, np.float64)
+    fin = np.isfinite(t) & np.isfinite(r)
+    rho = receive_rate(t[fin], r[fin])
+    if rho is None or not 1e-3 <= rho <= 1e3:
+        return None
+    if np.count_nonzero(np.diff(r[fin]) < -1.0 * rho) > 0.01 * r.shape[0]:
+        return None  # runs back often: no clock to judge the vehicle's by
+    if RECEIVE_RESCALE[0] <= rho <= RECEIVE_RESCALE[1]:
+        return 1.0
+    warns.append(f"the receive clock runs at {rho:.3g} s per s of the vehicle clock (a simulator faster or slower "
+                 "than real time): rescaled to the vehicle clock's speed before it is used")  # fmt: skip
+    return rho
+
+
 def _clean_all(streams: dict, name: str, warns: list) -> dict:
-    """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`)."""
+    """Finite samples of each stream, its clock classified (see :func:`auditor.logs.timebase.clean_clock`).
+
+    A wrapping counter is unwrapped first; the receive clock (rescaled to the vehicle clock's speed where
+    it runs at another) is used to find reboots and late packets when it is usable.
+    """
     cleaned: dict[str, dict] = {}
     clocks: list[tuple[NDArray, CleanClock]] = []  # a clock shared by two streams is classified once
+    unwrapped: list[tuple[NDArray, NDArray, int]] = []  # ... and unwrapped once
+    scale = _receive_scale(streams, warns)
+    r0 = None
     for q in QUANTITIES:
         s = streams[q]
         t_all = np.asarray(s.t_s, dtype=np.float64)
@@ -212,28 +256,18 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
             warns.append(f"{q}: dropped {int(np.count_nonzero(~finite))} samples with NaN or infinite values")
         t, v = _kept(t_all, finite), _kept(v_all, finite)
         r = None if s.receive_s is None else _kept(np.asarray(s.receive_s, dtype=np.float64), finite)
+        if r is not None and scale is not None and scale != 1.0:
+            r0 = float(r[0]) if r0 is None else r0
+            r = r0 + (r - r0) / scale
+        if s.clock_wrap_s:
+            t = _unwrapped_clock(s, q, t, r if scale is not None else None, unwrapped, warns)
+        r_detect = r if scale is not None else None
         try:
-            c = next((c for u, c in clocks if u is t), None) or clean_clock(t)
+            c = next((c for u, c in clocks if u is t), None) or clean_clock(t, r_detect)
             clocks.append((t, c))
             n_rep = 0
             if c.resets:
-                # A block of records logged twice steps back into the time it covered, and one longer
-                # than the stale rule looks at reads as a reboot; a reboot does not repeat the old
-                # boot's values bit for bit. Such records (with the same receive stamp, where the log
-                # has one: a copy received again later is the receive clock's to place) are stale.
-                # Either copy may be the one out of place: drop the one whose removal leaves the
-                # fewest resets, then the fewest samples dropped.
-                key = np.column_stack((t, v if r is None else np.column_stack((v, r))))
-                later = _repeated_rows(key)
-                if later.any():
-                    best: tuple[int, int, NDArray[np.bool_] | None, CleanClock] = (c.resets, c.stale, None, c)
-                    for rep in (later, _repeated_rows(key[::-1])[::-1]):
-                        c2 = clean_clock(t[~rep])
-                        best = min(best, (c2.resets, c2.stale, rep, c2), key=lambda b: b[:2])
-                    if best[2] is not None:
-                        rep, c = best[2], best[3]
-                        t, v, n_rep = t[~rep], v[~rep], int(np.count_nonzero(rep))
-                        r = None if r is None else r[~rep]
+                t, v, r, c, n_rep = _without_repeats(t, v, r, r_detect, c)
         except LogFormatError as e:
             raise LogFormatError(f"{name}: {q} ({s.source}): {e}") from None
         if np.count_nonzero(c.keep) < 2:
@@ -246,8 +280,49 @@ def _clean_all(streams: dict, name: str, warns: list) -> dict:
                 f"neighbours), {c.stale + n_rep} stale sample(s) (a step back into the time already covered: late or "
                 f"repeated data), {c.steps_back} small step(s) back and {c.duplicates} duplicate time(s)"
             )
-        cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c, "repeated": n_rep}
+        wraps = next((u[2] for u in unwrapped if u[1] is t), 0)
+        cleaned[q] = {"t_raw": t, "v": v, "r": r, "clean": c, "repeated": n_rep, "wraps": wraps}
     return cleaned
+
+
+def _unwrapped_clock(s: Stream, q: str, t: NDArray, r: NDArray | None, done: list, warns: list) -> NDArray:
+    """Stream ``s``'s clock ``t`` with its counter's wraps undone (:func:`unwrap_counter`), once per clock
+    (``done`` holds ``(t, unwrapped, wraps)`` of the clocks seen), with a note for each clock that wrapped."""
+    hit = next((u for u in done if u[0] is t), None)
+    if hit is None:
+        assert s.clock_wrap_s is not None
+        hit = (t, *unwrap_counter(t, s.clock_wrap_s, r))
+        done.append(hit)
+        if hit[2]:
+            warns.append(f"{s.clock_field or q}: the counter wrapped {hit[2]} time(s) (its period is "
+                         f"{s.clock_wrap_s / 86400:.3g} days) and was unwrapped: the flight goes on across it, "
+                         "nothing lost")  # fmt: skip
+    return hit[1]
+
+
+def _without_repeats(t: NDArray, v: NDArray, r: NDArray | None, r_detect: NDArray | None, c: CleanClock):
+    """A clock with resets, without the records repeated bit for bit when that removes resets.
+
+    A block of records logged twice steps back into the time it covered, and one longer than the stale
+    rule looks at reads as a reboot; a reboot does not repeat the old boot's values bit for bit. Such
+    records (with the same receive stamp, where the log has one: a copy received again later is the
+    receive clock's to place) are stale. Either copy may be the one out of place: drop the one whose
+    removal leaves the fewest resets, then the fewest samples dropped.
+
+    Returns ``(t, v, r, clean, repeated)``.
+    """
+    key = np.column_stack((t, v if r is None else np.column_stack((v, r))))
+    later = _repeated_rows(key)
+    if not later.any():
+        return t, v, r, c, 0
+    best: tuple[int, int, NDArray[np.bool_] | None, CleanClock] = (c.resets, c.stale, None, c)
+    for rep in (later, _repeated_rows(key[::-1])[::-1]):
+        c2 = clean_clock(t[~rep], None if r_detect is None else r_detect[~rep])
+        best = min(best, (c2.resets, c2.stale, rep, c2), key=lambda b: b[:2])
+    if best[2] is None:
+        return t, v, r, c, 0
+    rep = best[2]
+    return t[~rep], v[~rep], None if r is None else r[~rep], best[3], int(np.count_nonzero(rep))
 
 
 def _unwrapped(v: NDArray) -> NDArray:
@@ -270,10 +345,10 @@ def _repeated_rows(rows: NDArray) -> NDArray[np.bool_]:
     return rep
 
 
-def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple[NDArray, NDArray]], int, tuple, list]:
+def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple[NDArray, NDArray]], CommonTime, list]:
     """Each quantity's kept samples on the attitude stream's time base, one offset per boot.
 
-    Returns ``({q: (T, values)}, boots, boot_offsets_s, boot_starts)``, ``boot_starts`` the
+    Returns ``({q: (T, values)}, common_time, boot_starts)``, ``boot_starts`` the
     common time (s) at which each boot after the first starts.
     """
     ref = cleaned["attitude"]
@@ -311,7 +386,7 @@ def _common_base(cleaned: dict, name: str, warns: list) -> tuple[dict[str, tuple
             warns.append(f"{q}: {int(np.count_nonzero(~ok))} sample(s) fell before earlier ones after the boots "
                          "were placed, and were dropped")  # fmt: skip
         out[q] = (_kept(T, ok), _kept(v, ok))
-    return out, ct.boots, ct.boot_offsets_s, starts
+    return out, ct, starts
 
 
 def _boot_starts(cleaned: dict, same: list, ct: CommonTime) -> list[float]:
@@ -478,13 +553,10 @@ def assemble_series(
     warns = list(warnings)
     ref = streams["attitude"]
     cleaned = _clean_all(streams, name, warns)
-    placed, boots, boot_offsets, boot_starts = _common_base(cleaned, name, warns)
+    placed, ct, boot_starts = _common_base(cleaned, name, warns)
+    boots, boot_offsets = ct.boots, ct.boot_offsets_s
     if boots > 1:
-        warns.append(
-            f"the vehicle clock has {boots - 1} reset(s) (reboot): each boot placed with one offset for every "
-            + ("quantity, from the receive clock" if all(streams[q].receive_s is not None for q in QUANTITIES)
-               else "quantity, one interval after the previous boot")
-        )  # fmt: skip
+        warns.append(_reboot_warning(ct))
     split = {q: max(MAX_BRIDGE_S, GAP_FACTOR * float(np.median(np.diff(placed[q][0])))) for q in QUANTITIES}
     cover, lengths = _stretches(placed, split, boot_starts, rate, name, warns)
     n_out = sum(lengths)
@@ -518,6 +590,8 @@ def assemble_series(
         faithful &= _rate_warnings(q, rates[q], rate, warns)
         qgaps += _gap_warnings(q, tq, split[q], warns)
     gap_list = [(float(t_out[a - 1]), float(t_out[a] - t_out[a - 1])) for a, _ in segments[1:]]
+    boot_list = _boots(cleaned, ct, [b - t0 for b in boot_starts], t_out)
+    faithful &= boots == 1  # a reboot: the platform would have had to stop and start again
     if gap_list:
         faithful = False
         worst = max(gap_list, key=lambda g: g[1])
@@ -531,8 +605,9 @@ def assemble_series(
         b = rpy[i : i + (1 << 16), :2]
         b[:] = np.angle(np.exp(1j * b))
     clock = {"field": ref.clock_field, "t0_s": float(t0), "resets": boots - 1, **_clock_counts(cleaned),
-             "gaps": len(qgaps), "gap_list": gap_list, "quantity_gaps": qgaps,
-             "boot_offsets_s": [float(x) for x in boot_offsets]}  # fmt: skip
+             "gaps": len(qgaps), "gap_list": gap_list, "gap_causes": _gap_causes(gap_list, boot_list, qgaps),
+             "quantity_gaps": qgaps, "boot_offsets_s": [float(x) for x in boot_offsets],
+             "boots": boot_list}  # fmt: skip
     sources = {q: streams[q].source for q in QUANTITIES}
     sources["time"] = f"{ref.clock_field} (vehicle clock), resampled to {rate:g} Hz"
     if extra_sources:
@@ -550,6 +625,56 @@ def assemble_series(
         clock=clock,
         segments=segments,
     )
+
+
+def _reboot_warning(ct: CommonTime) -> str:
+    """One line on the reboots and how each boot was placed (as :attr:`CommonTime.placed_by` says)."""
+    later = list(ct.placed_by[1:])
+    by_rx = [g + 2 for g, how in enumerate(later) if how == "receive clock"]
+    if len(by_rx) == len(later):
+        how = "from the receive clock (the pause of each reboot kept as a gap of its real length)"
+    elif not by_rx:
+        how = "one interval after the previous boot (the real pause is unknown)"
+    else:
+        how = (f"from the receive clock for boot(s) {', '.join(map(str, by_rx))}, one interval after the previous "
+               "boot for the others")  # fmt: skip
+    return (f"the vehicle clock has {ct.boots - 1} reset(s) (reboot): each boot placed with one offset for every "
+            f"quantity, {how}; a reboot makes the audit not faithful")  # fmt: skip
+
+
+def _boots(cleaned: dict, ct: CommonTime, starts: list, t_out: NDArray) -> list[dict]:
+    """The boots of the vehicle as series data: ``boot`` (1, 2, ... as the warnings number them),
+    ``t_start_s`` and ``t_end_s`` (its first and last series sample, s; None when none of its samples is
+    in the series), ``placed_by`` and ``evidence`` (:attr:`auditor.logs.timebase.CleanClock.evidence`
+    of its attitude stream, or of the first stream that has the boot)."""
+    bounds = [-np.inf, *starts, np.inf]
+    out = []
+    for g in range(ct.boots):
+        members = dict(ct.members[g]) if g < len(ct.members) else {}
+        key = "attitude" if "attitude" in members else next(iter(members), None)
+        ev = cleaned[key]["clean"].evidence[members[key]] if key is not None else {}
+        lo, hi = (bounds[g], bounds[g + 1]) if g + 1 < len(bounds) else (np.inf, np.inf)
+        i0 = int(np.searchsorted(t_out, lo - 1e-9, side="left"))
+        i1 = int(np.searchsorted(t_out, hi - 1e-9, side="left"))
+        inside = i1 > i0
+        out.append({"boot": g + 1, "t_start_s": float(t_out[i0]) if inside else None,
+                    "t_end_s": float(t_out[i1 - 1]) if inside else None,
+                    "placed_by": ct.placed_by[g] if g < len(ct.placed_by) else "log start",
+                    "evidence": dict(ev)})  # fmt: skip
+    return out
+
+
+def _gap_causes(gap_list: list, boots: list, qgaps: list) -> list[dict]:
+    """Why each gap between segments is there: ``cause`` ``"reboot"`` (a boot starts after it) or
+    ``"no_samples"`` (the link or the logging stopped), and ``quantities``, those without a sample in it."""
+    starts = [b["t_start_s"] for b in boots[1:] if b["t_start_s"] is not None]
+    out = []
+    for a, length in gap_list:
+        b = a + length
+        missing = sorted({q for q, t, ln, bridged in qgaps if not bridged and t < b - 1e-9 and t + ln > a + 1e-9})
+        cause = "reboot" if any(a < s <= b + 1e-9 for s in starts) else "no_samples"
+        out.append({"cause": cause, "quantities": [q for q in QUANTITIES if q in missing]})
+    return out
 
 
 def rpy_from_quaternions(q: NDArray) -> NDArray:

@@ -23,6 +23,7 @@ from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
 from auditor.logs.sanity import Dropped, plausible_records
 from auditor.logs.streams import Stream, pick, rpy_from_quaternions
+from auditor.logs.timebase import UINT32_MS_PERIOD_S
 from auditor.logs.tlog import Columns, ScanStats, TlogFrames, decode, decode_fields
 
 ATTITUDE_MSGS = ("ATTITUDE", "ATTITUDE_QUATERNION")
@@ -193,6 +194,7 @@ def _stream(cols, name, fields, what, clocks=None):
         source=f"{name}.{','.join(fields)} ({what})",
         receive_s=receive,
         clock_field=f"{name}.{clock_field}",
+        clock_wrap_s=UINT32_MS_PERIOD_S if clock_field == "time_boot_ms" else None,  # uint32 ms; time_usec is uint64
     )
 
 
@@ -309,7 +311,7 @@ def _attitude(mine: dict, msg: str, clocks=None) -> Stream:
     if msg == "ATTITUDE":
         return _stream(mine[msg], msg, ("roll", "pitch", "yaw"), "rad", clocks)
     s = _stream(mine[msg], msg, ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z", clocks)
-    return Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field)
+    return Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field, s.clock_wrap_s)
 
 
 def _rates(mine: dict, msg: str, clocks=None, kind: str = "rates") -> Stream:
