@@ -11,9 +11,10 @@
   engage and one park (and, where the platform must answer, waits for
   "engaged"). A timeout names the last state the base reported. Once a
   handshake base is engaged (at its own neutral), the pose it reports must
-  be home within ``feedback_tolerance`` before any frame is sent: a wrong
-  heave zero (the platform file's ``[replay] heave_zero_m``) is refused
-  there, before the first NEW_POSITION would move the base by it.
+  be home within ``feedback_tolerance`` before any frame is sent (a base
+  that engages to its own neutral while the platform file's ``[replay]
+  heave_zero_m`` is wrong is refused there, before the first NEW_POSITION
+  would move it by the error).
 - **Watchdog.** Ctrl-C or SIGTERM (a signal only sets an event), a frame
   later than ``max_late_s``, feedback silent for ``feedback_timeout_s``,
   a state other than "engaged" or a fault, or a pose farther than
@@ -171,8 +172,8 @@ def _engage(link, proto, hand: bool, watch, opt: Options, rate: float, home, t0:
                            stop, opt.engage_timeout_s)  # fmt: skip
     if not ok:
         return False, why, seq, None
-    # engaged, the base is at its own neutral: where it says it is, read with the platform file's heave
-    # zero, must be home, or the first NEW_POSITION would move it by the difference
+    # engaged, the base is at neutral: where it says it is, read with the platform file's heave zero,
+    # must be home, or the first NEW_POSITION would move it by the difference
     off = np.abs(watch.last_pose - home) - watch.tolerance
     if np.any(off > 0):
         axis = int(np.argmax(off))
