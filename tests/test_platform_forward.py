@@ -39,6 +39,8 @@ def test_leg_lengths_are_the_inverse_kinematics():
     demand = PlatformDemand.static(np.arange(len(poses), dtype=float), poses[:, :3], poses[:, 3:])
     np.testing.assert_allclose(leg_lengths(PLATFORM, poses), inverse_kinematics(PLATFORM, demand).length,
                                rtol=0, atol=1e-15)  # fmt: skip
+    one = np.vstack([leg_lengths(PLATFORM, p) for p in poses[:50]])  # the single-pose path
+    np.testing.assert_allclose(one, inverse_kinematics(PLATFORM, demand).length[:50], rtol=0, atol=1e-15)
 
 
 def test_forward_inverts_the_inverse_to_1e_9_from_home_and_from_the_frame_before():

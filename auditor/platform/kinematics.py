@@ -200,6 +200,9 @@ def leg_lengths(platform, pose) -> NDArray:
     ndarray, shape (n, 6)
         ``L_i = |p + R r_i - b_i|``, m (n = 1 for one pose).
     """
+    pose = np.asarray(pose, dtype=float)
+    if pose.shape == (6,):  # one pose (the emulator's each packet): the single-pose arithmetic
+        return _one_pose(pose, platform.platform_joints.T, platform.base_joints.T)[0][None]
     return _legs(platform, pose)[0]
 
 
