@@ -260,3 +260,22 @@ def test_a_signalling_nan_is_dropped_without_a_warning(recwarn):
     snan = np.array([0x7FA00000, 0x3F800000], dtype=np.uint32).view(np.float32)
     assert plausible_records([(snan, "angle")], 2).tolist() == [False, True]
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize("kind", ["bin", "ulg"])
+def test_a_quantity_whose_every_record_is_implausible_is_refused_saying_why(tmp_path, capsys, kind):
+    """Every IMU record (DataFlash) or vehicle_attitude sample (ULog) holds a NaN: no source is left, and the
+    one-line refusal says the records were dropped, not that the log lacks the message."""
+    if kind == "bin":
+        c = bin_corpus()
+        recs = [_bin_imu(r, 4, math.nan) if inf["type"] == 36 else r for r, inf in zip(c.records, c.record_info)]
+        what, source = "no body rates (IMU, GYR)", "IMU records"
+    else:
+        c = ulg_corpus()
+        recs = [_ulg_value(r, 0, math.nan) if i % 3 == 0 else r for i, r in enumerate(c.records)]
+        what, source = "no vehicle_attitude", "vehicle_attitude records"
+    n = c.samples
+    p = _write(tmp_path / f"allnan.{kind}", c.prefix, recs)
+    assert main(["check", str(p), "--no-suggest"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and what in err[0] and f"{WARNING}, " in err[0] and f"{n} of {n} {source}" in err[0], err

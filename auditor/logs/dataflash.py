@@ -30,7 +30,14 @@ from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.records import coverage, greedy_records, overlaps_earlier
-from auditor.logs.sanity import Dropped, as_float64, implausible_warnings, plausible_records, with_counts
+from auditor.logs.sanity import (
+    Dropped,
+    as_float64,
+    implausible_refusal,
+    implausible_warnings,
+    plausible_records,
+    with_counts,
+)
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
 
@@ -346,7 +353,7 @@ class _Records:
 
 
 def _records(log: DataflashLog, name: str) -> _Records | None:
-    """Message ``name``'s records, without those holding a value no sensor can produce (None: no usable source).
+    """Message ``name``'s records, without those holding a value no sensor can produce (None: no such source).
 
     A record is dropped whole when any value the flight reads from it is
     implausible (:func:`auditor.logs.sanity.plausible_records`): an IMU
@@ -365,14 +372,12 @@ def _records(log: DataflashLog, name: str) -> _Records | None:
     if n_bad:
         t = t[good]
         values = {k: v[good] for k, v in values.items()}
-        if t.shape[0] < 2:
-            return None
     return _Records(name, t, clock, values, "I" in cols, Dropped(name, n_bad, good.shape[0]))
 
 
 def _stream(rec: _Records | None, group: tuple):
     """``((Stream, Dropped), samples)`` of one field group of ``rec`` for :func:`pick`, or None."""
-    if rec is None or group[0] not in rec.values:
+    if rec is None or group[0] not in rec.values or rec.t.shape[0] < 2:
         return None
     fields, _, unit, _ = group
     inst = " instance 0" if rec.instance else ""
@@ -411,9 +416,12 @@ def dataflash_streams(log: DataflashLog, dropped: dict | None = None) -> dict:
     imus = ("IMU", "IMU2")
     rates = [s for s in (_stream(recs[m], _GYR) for m in imus + ("GYR",)) if s]
     force = [s for s in (_stream(recs[m], _ACC) for m in imus + ("ACC",)) if s]
-    for q, c in (("attitude (ATT, AHR2)", att), ("body rates (IMU, GYR)", rates), ("specific force (IMU, ACC)", force)):
+    for q, c, msgs in (("attitude (ATT, AHR2)", att, ("ATT", "AHR2")),
+                       ("body rates (IMU, GYR)", rates, imus + ("GYR",)),
+                       ("specific force (IMU, ACC)", force, imus + ("ACC",))):  # fmt: skip
         if not c:
-            raise LogFormatError(f"{log.name}: no {q} in the log")
+            lost = [r.dropped for m in msgs if (r := recs[m]) is not None and r.dropped.dropped]
+            raise LogFormatError(f"{log.name}: no {q} in the log" + implausible_refusal(lost))
     out = {}
     for q, c in (("attitude", att), ("rates", rates), ("specific_force", force)):
         out[q], d = pick(c)

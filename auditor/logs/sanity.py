@@ -155,6 +155,14 @@ def implausible_warnings(dropped: dict[str, Dropped]) -> list[str]:
     ]
 
 
+def implausible_refusal(lost: list[Dropped]) -> str:
+    """The end of a refusal for a quantity left without a source: which sources lost records to the screening."""
+    if not lost:
+        return ""
+    parts = ", ".join(f"{d.dropped} of {_n(d.read, d.source + ' ' + d.what)}" for d in lost)
+    return f" (dropped as physically implausible, a value not finite or beyond any sensor's range: {parts})"
+
+
 def _n(n: int, thing: str) -> str:
     return f"{n} {thing}" + ("" if n == 1 else "s")
 

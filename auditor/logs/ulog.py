@@ -24,7 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from auditor.core.errors import LogFormatError
-from auditor.logs.sanity import Dropped, as_float64, implausible_warnings, plausible_records, with_counts
+from auditor.logs.sanity import (
+    Dropped,
+    as_float64,
+    implausible_refusal,
+    implausible_warnings,
+    plausible_records,
+    with_counts,
+)
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick, rpy_from_quaternions
 
@@ -178,15 +185,13 @@ def _records(ulog, topic: str):
     if n_bad:
         t = t[good]
         values = {k: v[good] for k, v in values.items()}
-        if t.shape[0] < 2:
-            return None
     return t, values, Dropped(topic, n_bad, good.shape[0])
 
 
 def _stream(recs: dict, topic: str, group: tuple, convert=None):
     """``((Stream, Dropped), samples)`` of one field group of a topic, for :func:`pick`; None without it."""
     r = recs[topic]
-    if r is None or group[0] not in r[1]:
+    if r is None or group[0] not in r[1] or r[0].shape[0] < 2:
         return None
     t, values, dropped = r
     fields, what, _ = group
@@ -219,11 +224,15 @@ def ulog_streams(ulog, name: str, dropped: dict | None = None) -> dict:
              _stream(recs, "sensor_combined", _SC_GYRO)]  # fmt: skip
     force = [_stream(recs, "vehicle_acceleration", _ACC), _stream(recs, "sensor_combined", _SC_ACC)]
     out = {}
+    sources = {"attitude": ("vehicle_attitude",),
+               "rates": ("vehicle_angular_velocity", "vehicle_attitude", "sensor_combined"),
+               "specific_force": ("vehicle_acceleration", "sensor_combined")}  # fmt: skip
     for q, what, c in (("attitude", "vehicle_attitude", att), ("rates", "body rates", rates),
                        ("specific_force", "specific force", force)):  # fmt: skip
+        if not any(c):
+            lost = [r[2] for tp in sources[q] if (r := recs[tp]) is not None and r[2].dropped]
+            raise LogFormatError(f"{name}: no {what} in the log" + implausible_refusal(lost))
         c = [s for s in c if s]
-        if not c:
-            raise LogFormatError(f"{name}: no {what} in the log")
         out[q], d = pick(c)
         if dropped is not None:
             dropped[q] = d
