@@ -202,7 +202,7 @@ def leg_lengths(platform, pose) -> NDArray:
     """
     pose = np.asarray(pose, dtype=float)
     if pose.shape == (6,):  # one pose (the emulator's each packet): the single-pose arithmetic
-        return _one_pose(pose, platform.platform_joints.T, platform.base_joints.T)[0][None]
+        return _one_pose(pose, platform.platform_joints.T, platform.base_joints.T, jacobian=False)[0][None]
     return _legs(platform, pose)[0]
 
 
@@ -272,6 +272,7 @@ def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: flo
     rT, bT = np.asarray(platform.platform_joints).T.copy(), np.asarray(platform.base_joints).T.copy()
     for _ in range(iterations):
         L, jac = _one_pose(pose, rT, bT)
+        assert jac is not None
         miss = target - L
         if np.max(np.abs(miss)) < tol_m:
             break
@@ -287,7 +288,7 @@ def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: flo
 _LAST_STEP = 1e-6
 
 
-def _one_pose(pose: NDArray, rT: NDArray, bT: NDArray) -> tuple[NDArray, NDArray]:
+def _one_pose(pose: NDArray, rT: NDArray, bT: NDArray, jacobian: bool = True) -> tuple[NDArray, NDArray | None]:
     """:func:`leg_lengths` and :func:`leg_jacobian` at one pose (6,), with the joints given as
     (3, 6) arrays (``rT = r.T``, ``bT = b.T``): the same arithmetic on 3 x 6 arrays without the
     batch machinery, which costs more than the arithmetic at n = 1."""
@@ -303,6 +304,8 @@ def _one_pose(pose: NDArray, rT: NDArray, bT: NDArray) -> tuple[NDArray, NDArray
     leg[1] += pose[1]
     leg[2] += pose[2]
     L = np.sqrt(leg[0] * leg[0] + leg[1] * leg[1] + leg[2] * leg[2])
+    if not jacobian:
+        return L, None
     s = leg / L
     (x, y, z), (u, v, w) = rho, s
     arm = np.array([y * w - z * v, z * u - x * w, x * v - y * u])  # rho_i x s_i, column i
