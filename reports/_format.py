@@ -312,6 +312,8 @@ def source_line(report: Mapping) -> list[tuple[str, str]]:
         out.append(("duration", f"{float(report['duration_s']):.3f} s"))
     if report.get("gaps"):
         out.append(("gaps", gap_summary(report["gaps"])))
+    if len(report.get("boots") or ()) > 1:
+        out.append(("boots", boot_summary(report["boots"])))
     if report.get("auditor_version"):
         out.append(("auditor", str(report["auditor_version"])))
     return out
@@ -322,8 +324,40 @@ GAPS_LISTED = 2
 
 
 def gap_span(g: Mapping) -> str:
-    """ "12.300-45.600 s": one gap's times."""
-    return f"{seconds(g.get('t_start'))}-{seconds(g.get('t_end'))} s"
+    """ "12.300-45.600 s": one gap's times, and "(reboot)" after them when a reboot made it."""
+    return f"{seconds(g.get('t_start'))}-{seconds(g.get('t_end'))} s" + (" (reboot)" * (g.get("cause") == "reboot"))
+
+
+def gap_cause(g: Mapping) -> str:
+    """ "reboot", "no samples of attitude, rates", or "-" for a report that does not say."""
+    if g.get("cause") == "reboot":
+        return "reboot"
+    if g.get("cause") == "no_samples":
+        return "no samples" + (f" of {', '.join(g['quantities'])}" if g.get("quantities") else "")
+    return "-"
+
+
+#: How a boot was placed (a boot's ``placed_by``), as the reports say it.
+PLACED = {
+    "log start": "the log's start",
+    "receive clock": "placed by the receive clock",
+    "one interval after the previous boot": "placed one interval after the previous boot (the pause is unknown)",
+}
+
+
+def boot_summary(boots) -> str:
+    """One line for a report's boots when the vehicle rebooted: how many, and where each later one starts
+    with what placed it ("2: boot 2 at 8.480 s, placed by the receive clock (lag jump 3.5 s, step back 0.5 s)")."""
+    parts = []
+    for b in list(boots)[1:]:
+        ev = b.get("evidence") or {}
+        signs = [f"lag jump {ev['lag_jump_s']:.3g} s" if x == "lag jump" and ev.get("lag_jump_s") is not None
+                 else f"step back {-ev['step_s']:.3g} s" if x == "step back" and ev.get("step_s") is not None
+                 else x for x in ev.get("signs", [])]  # fmt: skip
+        at = f"at {seconds(b.get('t_start_s'))} s" if b.get("t_start_s") is not None else "(no sample audited)"
+        how = PLACED.get(str(b.get("placed_by")), f"placed by {b.get('placed_by')}")
+        parts.append(f"boot {b.get('boot')} {at}, {how}" + (f" ({', '.join(signs)})" if signs else ""))
+    return f"{len(boots)}: " + "; ".join(parts)
 
 
 def gap_summary(gaps, listed: int = GAPS_LISTED) -> str:
@@ -348,12 +382,12 @@ GAP_NOTE = (
 
 
 #: Column headers of :func:`gap_row`.
-GAP_HEADERS = ["start [s]", "end [s]", "duration [s]"]
+GAP_HEADERS = ["start [s]", "end [s]", "duration [s]", "cause"]
 
 
 def gap_row(g: Mapping) -> list[str]:
     """One gap as table cells (GAP_HEADERS)."""
-    return [seconds(g.get("t_start")), seconds(g.get("t_end")), seconds(g.get("duration_s"))]
+    return [seconds(g.get("t_start")), seconds(g.get("t_end")), seconds(g.get("duration_s")), gap_cause(g)]
 
 
 def to_ascii(text: str) -> str:

@@ -120,7 +120,7 @@ def _gaps(gaps: list, cap: int) -> list[str]:
         f"**Not audited: {len(gaps)} gap{'s' * (len(gaps) != 1)} in the log** ({total:.1f} s). {esc(f.GAP_NOTE)}",
         "",
         "| " + " | ".join(f.GAP_HEADERS) + " |",
-        "|---:|---:|---:|",
+        "|---:|---:|---:|---|",
     ]
     out += [_row(f.gap_row(g)) for g in shown]
     if rest:

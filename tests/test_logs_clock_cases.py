@@ -20,6 +20,7 @@ import pytest
 
 from auditor import check
 from auditor.logs import inspect_log, read_flight
+from reports import to_markdown, to_text
 
 G = 9.80665
 RATE = 50.0
@@ -169,8 +170,27 @@ def test_reboot_of_any_step_is_found_placed_by_the_receive_clock_and_not_faithfu
     assert [g["cause"] for g in d["gaps"]] == ["reboot"]
     assert [b["boot"] for b in d["boots"]] == [1, 2]
     assert d["boots"][1]["evidence"]["lag_jump_s"] == pytest.approx(lag_jump, abs=0.01)
-    text = inspect_log(p).format_text()
-    assert "boot 2: from t = " in text and "lag jump 3.5" in text
+    ins = inspect_log(p)
+    assert ins.to_dict()["clock"]["boots"] == d["boots"]  # inspect shows the same boots, with their evidence
+    text = ins.format_text()
+    assert f"boot 2: from t = {boots[1]['t_start_s']:.3f} s" in text and "lag jump 3.5 s" in text
+    assert "a reboot" in text  # the series split's cause
+    res = check(s, suggest=False)
+    assert "(reboot)" in to_text(res) and "placed by the receive clock (lag jump 3.5 s" in to_text(res)
+    assert "| reboot |" in to_markdown(res)
+
+
+def test_a_receive_clock_that_stands_still_gives_warnings_that_agree(tmp_path):
+    """Every receive stamp equal (a recorder that stamped nothing): the receive clock is not used, the
+    reboot is found by its step back and placed one interval after the old boot, and no warning says it
+    was placed from the receive clock (one rover log said both)."""
+    w, ms = _reboot(6.0, 3.0, 5.5)
+    s = read_flight(_write(tmp_path / "still.tlog", _frames(w, ms, ms * 1000, rx_rate=0.0)))
+    assert s.clock["resets"] == 1 and s.clock["boots"][1]["placed_by"] == "one interval after the previous boot"
+    assert s.clock["boots"][1]["evidence"]["signs"] == ["step back"]
+    said = " ".join(s.warnings)
+    assert "boots placed without it" in said and "from the receive clock" not in said
+    assert "one interval after the previous boot" in said
 
 
 def test_a_dropout_is_not_a_reboot(tmp_path):

@@ -162,7 +162,9 @@ def boot_lines(boots: list) -> list[str]:
         if not signs and ev.get("step_s") is not None:
             signs.append(f"vehicle clock step {ev['step_s']:+.3g} s")
         why = f"; signs: {', '.join(signs)}" if signs else ""
-        lines.append(f"   boot {b['boot']}: {span}, placed by {b.get('placed_by', '?')}{why}")
+        how = {"log start": "the log's start", "receive clock": "placed by the receive clock"}.get(
+            b.get("placed_by"), f"placed {b.get('placed_by')} (the pause is unknown)")  # fmt: skip
+        lines.append(f"   boot {b['boot']}: {span}, {how}{why}")
     return lines
 
 
