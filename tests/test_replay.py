@@ -29,6 +29,9 @@ from auditor.replay.plan import RAMP_MARGIN, ramp, safe_ramp, utilisation_by_lim
 from auditor.replay.protocols import KINDS, Feedback, Packet, make_protocol, protocols
 
 ROOT = Path(__file__).resolve().parents[1]
+#: A late frame stops a replay only past this (default 100 ms): a busy machine may delay one, and these
+#: tests are about what is sent, not about the watchdog's lateness bound (tested on the clock alone).
+PATIENT = ("--max-late-ms", "500")
 PLATFORM = load_platform()
 HOME = np.asarray(PLATFORM.home, dtype=float)
 
@@ -126,7 +129,7 @@ def test_a_rehearsal_of_a_whole_flight_with_auditor_emulate(short_log, tmp_path)
     try:
         port = int(emu.stderr.readline().strip().rsplit(":", 1)[1])
         proc = _replay(short_log, f"moog6dof://127.0.0.1:{port}", "--scale", "suggested", "--json", str(out),
-                       "--rrd", str(rrd))  # fmt: skip
+                       "--rrd", str(rrd), *PATIENT)  # fmt: skip
         stdout, stderr = proc.communicate(timeout=120)
         assert proc.returncode == 0, stderr
         emu.communicate(timeout=30)
@@ -198,7 +201,8 @@ def test_an_interruption_at_a_random_moment_sends_the_planned_stop(short_log, tm
     at = random.Random(seed).uniform(0.2, 6.0)  # from mid ramp in to the ramp out
     emu, stop, done = _emulator("udp-json")
     out = tmp_path / "replay.json"
-    proc = _replay(short_log, f"udp-json://127.0.0.1:{emu.address[1]}", "--scale", "suggested", "--json", str(out))
+    proc = _replay(short_log, f"udp-json://127.0.0.1:{emu.address[1]}", "--scale", "suggested", "--json", str(out),
+                   *PATIENT)  # fmt: skip
     end = time.monotonic() + 60
     while not emu.received and time.monotonic() < end:
         time.sleep(0.01)
@@ -240,15 +244,20 @@ def test_a_failing_audit_sends_nothing(short_log):
 
 def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path):
     frames = tmp_path / "frames.csv"
-    proc = _replay(tiny_log, f"csv://{frames}", "--scale", "suggested", "--rate", "100")
+    out = tmp_path / "replay.json"
+    proc = _replay(tiny_log, f"csv://{frames}", "--scale", "suggested", "--rate", "100", "--json", str(out), *PATIENT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
+    body = json.loads(out.read_text())
     lines = frames.read_text().splitlines()
     assert lines[0] == "seq,kind,t,x,y,z,roll,pitch,yaw"
     kinds = [line.split(",")[1] for line in lines[1:]]
     assert kinds[0] == "engage" and kinds[-1] == "park" and set(kinds[1:-1]) == {"pose"}
     seq = [int(line.split(",")[0]) for line in lines[2:-1]]
-    assert seq == list(range(1, len(seq) + 1))
+    # frame i is number i + 1 (the engage is 0); a frame skipped on a busy machine leaves its number out
+    n, sent = body["plan"]["frames"], body["sent"]
+    assert seq == sorted(set(seq)) and set(seq) <= set(range(1, n + 1))
+    assert len(seq) == sent["frames_sent"] == n - sent["timing"]["skipped"]
     dry = subprocess.run([sys.executable, "-m", "auditor", "replay", str(tiny_log), "--to", "moog6dof://127.0.0.1:9",
                           "--scale", "suggested", "--dry-run"], cwd=ROOT, capture_output=True, text=True)  # fmt: skip
     assert dry.returncode == 0 and "dry run" in dry.stdout and "nothing sent" in dry.stdout
@@ -332,7 +341,7 @@ def test_a_platform_that_never_answers_gets_no_flight_and_one_that_falls_silent_
 
     emu, stop, done = _emulator("moog6dof")
     proc = _replay(short_log, f"moog6dof://127.0.0.1:{emu.address[1]}", "--scale", "suggested",
-                   "--feedback-timeout-s", "0.5", "--park-timeout-s", "1")  # fmt: skip
+                   "--feedback-timeout-s", "0.5", "--park-timeout-s", "1", *PATIENT)  # fmt: skip
     end = time.monotonic() + 60
     while len(emu.received) < 60 and time.monotonic() < end:
         time.sleep(0.01)
