@@ -270,7 +270,8 @@ def source_streams(cols: Columns, name: str, system: int, component: int, droppe
         When the vehicle sent no attitude, or neither rates nor an IMU.
     """
     att, rates, force = [], [], []
-    mine, screened = {}, {}
+    mine = {}
+    screened: dict[str, Dropped] = {}
     for msg in ATTITUDE_MSGS:
         c = mine[msg] = _sound(_of_source(cols.pop(msg), system, component), msg, screened)
         n = c["_stamp_us"].shape[0]
