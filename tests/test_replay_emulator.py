@@ -291,6 +291,28 @@ def test_a_jump_beyond_max_accel_faults_it(max_accel, faults):
     host.close()
 
 
+def test_a_junction_where_the_motion_stops_in_one_frame_faults_it_and_a_brake_does_not():
+    """Item 7's junction: a rise at half the speed limit that stops dead (a ramp planned from rest at
+    the last pose) asks 0.5 VMAX x 60 = 0.6 m/s^2 of the legs in one frame, beyond --max-accel 0.5;
+    braking over 12 frames asks 0.05 m/s^2. (Replay before issue 26 faulted it at its ramp out: 0.53
+    m/s^2 on the 8 s sample, where replay now stays below 0.1.)"""
+    dL_dz = abs(heave_length(HOME[2] - 1e-3) - heave_length(HOME[2])) / 1e-3
+    dz = 0.5 * VMAX / 60 / dL_dz  # heave a frame at half the speed limit
+    ease = np.linspace(0, 1, 13)[1:] * dz  # from rest up to speed in 12 frames
+    for stop, faults in (("dead", FAULT_BITS["acceleration"]), ("brake", 0)):
+        emu, host = _engaged(max_accel=0.5)
+        steps = np.concatenate([ease, np.full(20, dz), np.zeros(10) if stop == "dead" else ease[::-1]])
+        first = host.seq + 1  # the sequence number of the first set-point
+        for up in np.cumsum(steps):
+            got = host.send("pose", heave_pose(up))
+        assert got["faults"] == faults, (stop, emu.fault)
+        if faults:
+            stopped = first + len(ease) + 20  # the first frame that does not move
+            assert emu.fault.startswith(f"acceleration: set-point {stopped} ") and "0.6 m/s^2" in emu.fault
+        emu.close()
+        host.close()
+
+
 # --- the actuators -------------------------------------------------------------------------------
 
 
