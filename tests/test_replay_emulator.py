@@ -119,6 +119,8 @@ def test_each_packet_kind_encodes_exactly_that_command():
             (data,) = p.encode(Packet(kind, 2, pose))
             assert p.decode(data.rstrip(b"\n") if name == "csv" else data).kind == kind
     assert 220 not in {struct.unpack(">I", moog.encode(Packet(k, 0, HOME))[0][:4])[0] for k in KINDS}
+    with pytest.raises(ConfigError, match="protocol 'moog': one of csv, moog6dof, udp-json"):
+        make_protocol("moog", PLATFORM)
 
 
 def test_the_moog_feedback_carries_the_interfaces_state_codes_and_the_dof_mode_bit_only_in_dof_mode():

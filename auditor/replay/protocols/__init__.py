@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core.errors import ConfigError
+
 #: What a packet asks for: DOF mode (a protocol without a mode command sends nothing for it),
 #: engage, a set-point, park.
 KINDS = ("dof_mode", "engage", "pose", "park")
@@ -115,8 +117,12 @@ class Protocol:
 
 
 def make_protocol(name: str, platform) -> Protocol:
-    """The protocol ``name`` for ``platform``: its home pose and its file's ``[replay]`` settings."""
-    return protocols()[name](platform.home, heave_zero_m=platform.replay_heave_zero_m)
+    """The protocol ``name`` for ``platform``: its home pose and its file's ``[replay]`` settings
+    (:class:`~auditor.core.errors.ConfigError` for a name no protocol has)."""
+    found = protocols()
+    if name not in found:
+        raise ConfigError(f"protocol {name!r}: one of {', '.join(found)}")
+    return found[name](platform.home, heave_zero_m=platform.replay_heave_zero_m)
 
 
 def protocols() -> dict[str, type[Protocol]]:
