@@ -111,9 +111,11 @@ def run(args) -> ExitStatus:
             js.write_text(json.dumps({"schema": "auditor.replay/1", "plan": plan, "sent": outcome}, indent=2) + "\n")
         out.commit()
     timing = outcome["timing"]
-    print(f"auditor replay: {outcome['frames_sent']} of {len(frames)} frames to {args.to} at {rate:g} Hz; "
-          f"lateness p50 {timing['p50_ms']} ms, p99 {timing['p99_ms']} ms, max {timing['max_ms']} ms; "
-          f"{timing['late']} late, {timing['skipped']} skipped", file=out.human)  # fmt: skip
+    lateness = "" if timing["p50_ms"] is None else (
+        f"; lateness p50 {timing['p50_ms']} ms, p99 {timing['p99_ms']} ms, max {timing['max_ms']} ms; "
+        f"{timing['late']} late, {timing['skipped']} skipped")  # fmt: skip
+    print(f"auditor replay: {outcome['frames_sent']} of {len(frames)} frames to {args.to} at {rate:g} Hz{lateness}",
+          file=out.human)  # fmt: skip
     if outcome["clamped_frames"]:  # the audit said it could not happen: a bug, whatever else happened
         print(f"auditor replay: error: a clamp of the platform file cut {outcome['clamped_frames']} frames, "
               "which the plan had checked within it", file=sys.stderr)  # fmt: skip
@@ -143,14 +145,16 @@ def _scale(args, platform, params) -> float:
 
 
 def _how_it_ended(outcome: dict) -> str:
+    """What replay did after the stop: the frames home, and whether the base confirmed the park."""
     if outcome["frames_sent"] == 0 and outcome["stop_ramp_frames"] == 0:
         what = "no frame was sent"
     else:
         what = f"ramped to neutral in {outcome['stop_ramp_frames']} frames"
-    parked = "parked" if outcome["park_s"] is not None or outcome["last_state"] is None else "sent PARK"
     if "report idle after PARK" in outcome["stopped"]:
-        parked = "sent PARK, not confirmed"
-    return f"{what}; {parked}"
+        return f"{what}; sent PARK, the base did not confirm it"
+    if outcome["last_state"] is None and outcome["frames_sent"] == 0:
+        return f"{what}; sent PARK"
+    return f"{what} and parked"
 
 
 def _plan_line(plan: dict) -> str:

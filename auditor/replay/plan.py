@@ -20,6 +20,7 @@ as the platform will see them: a frame the model does not pass is never sent
 interrupted after any frame.
 """
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -313,11 +314,12 @@ def stop_from(platform, sent: NDArray, rate_hz: float, model: str = "paper", max
     sent = np.asarray(sent, dtype=float).reshape(-1, 6)
     context = np.concatenate([np.repeat(sent[:1], max(3 - len(sent), 0), axis=0), sent[-3:]])
     p0, v0, a0 = frame_state(sent, rate_hz)
+    batches: Iterable[list[NDArray]]
     if np.any(v0 != 0.0) or np.any(a0 != 0.0):
         batches = ([brake(p0, v0, a0, T, rate_hz) for T in group] for group in BRAKE_S)
     else:  # at rest: no brake
-        batches = iter([[np.zeros((0, 6))]])
-    best = None
+        batches = [[np.zeros((0, 6))]]
+    best: tuple | None = None
     for brakes in batches:
         for b, (u_last, u) in zip(brakes, _check_after(platform, context, brakes, rate_hz, model)):
             allowed = min(max(RAMP_MARGIN, u_last), 1.0)
@@ -329,17 +331,29 @@ def stop_from(platform, sent: NDArray, rate_hz: float, model: str = "paper", max
                 best = (rank, b, u, steps_ok)
             if inside and steps_ok:
                 break
-        if not any(best[0][:2]):
+        if best is not None and not any(best[0][:2]):
             break
+    assert best is not None
     _, b, u_brake, steps_ok = best
     rest = b[-1] if len(b) else p0
-    _, home_ramp = safe_ramp(platform, rest, home, rate_hz, model) if np.any(rest != home) else (0.0, home[None])
+    home_ramp = _ramp_home(platform, rest, rate_hz, model) if np.any(rest != home) else home[None]
     pose = np.concatenate([b, home_ramp[1:]]) if len(home_ramp) > 1 else b
     if len(pose) == 0:  # at rest at home already: one frame there, so a park follows a frame
         pose = home[None].copy()
     pose[-1] = home  # exactly (the ramp's last frame is home to rounding)
     ((_, u_all),) = _check_after(platform, context, [pose], rate_hz, model)
     return Stop(pose, len(b), max(u_all, u_brake), steps_ok)
+
+
+def _ramp_home(platform, rest: NDArray, rate_hz: float, model: str) -> NDArray:
+    """:func:`safe_ramp` from ``rest`` home; when none is within the margin, the longest (a stop must
+    still go home: the caller's check of the whole says how far over it is)."""
+    home = np.asarray(platform.home, dtype=float)
+    try:
+        return safe_ramp(platform, rest, home, rate_hz, model)[1]
+    except NotReplayable:
+        _, d = ramp(rest, home, RAMP_S[1], rate_hz)
+        return np.column_stack([d.p_base, d.rpy])
 
 
 def _check_after(platform, context: NDArray, tails: list, rate_hz: float, model: str) -> list:

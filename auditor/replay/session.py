@@ -128,7 +128,7 @@ def _session(link, proto, frames: Frames, platform, opt: Options, stop: threadin
     ok, why, seq, out.engage_s = _engage(link, proto, hand, watch, opt, rate, home, t0, stop)
     if not ok:
         # a base that never answered gets one PARK (nobody is there to wait for)
-        answered = hand and watch.last_state is not None
+        answered = hand and watch is not None and watch.last_state is not None
         out.park_s, park_why, seq = _park(link, proto, answered, watch, opt, rate, seq, home, t0)
         out.stopped = why + (f"; {park_why}" if park_why else "")
         out.last_state = watch.last_state if watch is not None else None
@@ -140,9 +140,11 @@ def _session(link, proto, frames: Frames, platform, opt: Options, stop: threadin
     out.frames_sent, out.stopped = sent.sent, sent.stopped
     out.sent_t, out.sent_pose = frames.t_s[: sent.last + 1], frames.pose[: sent.last + 1]
     seq, t_end = sent.seq, float(frames.t_s[-1])
-    if sent.stopped:
-        seq, t_end = _stop(link, proto, frames, platform, opt, sent, clamp, out)
-    out.park_s, park_why, seq = _park(link, proto, hand, watch, opt, rate, seq, home, t_end)
+    try:
+        if sent.stopped:
+            seq, t_end = _stop(link, proto, frames, platform, opt, sent, clamp, out)
+    finally:  # park even after an error in the stop (which is then raised: exit 3)
+        out.park_s, park_why, seq = _park(link, proto, hand, watch, opt, rate, seq, home, t_end)
     if park_why:
         out.stopped += ("; " if out.stopped else "") + park_why
     out.clamped_frames, out.timing = sent.clamped, sent.stats(1.0 / rate)
@@ -273,7 +275,8 @@ class _signals_set:
     """SIGINT and SIGTERM set ``stop`` while inside (in the main thread; elsewhere nothing changes)."""
 
     def __init__(self, stop: threading.Event):
-        self.stop, self.previous = stop, {}
+        self.stop = stop
+        self.previous: dict = {}
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
