@@ -21,6 +21,7 @@ from auditor.platform import inverse_dynamics, load_platform
 from auditor.replay.plan import (
     FLIGHT,
     RAMP_IN,
+    RAMP_MARGIN,
     RAMP_OUT,
     brake,
     frame_state,
@@ -135,7 +136,8 @@ def test_a_stop_after_any_frame_continues_the_motion_and_stays_within_every_limi
     largest velocity and of the largest velocity change), anywhere in the flight, and in the ramp
     out. Each stop (what replay sends after that frame) begins with a one-frame velocity change
     no larger, per axis, than the flight's largest between consecutive frames; every frame of the
-    replay so stopped is within every limit (as sent); and it ends at home, at rest."""
+    replay so stopped is within every limit (as sent), using none more than the frames sent before
+    it did or than the ramps' margin; and it ends at home, at rest."""
     seed = random.randrange(1 << 30)
     rng = random.Random(seed)
     fl = np.flatnonzero(frames.phase == FLIGHT)
@@ -154,6 +156,7 @@ def test_a_stop_after_any_frame_continues_the_motion_and_stays_within_every_limi
         junction = _steps(seq)[last - 1 : last + 1]  # the changes at the last frame sent and the first of the stop
         assert np.all(junction <= largest + 1e-12), (seed, last, junction / np.maximum(largest, 1e-300))
         assert stop.within_steps and stop.worst <= 1.0, (seed, last)
-        assert _worst(seq) <= 1.0, (seed, last)
+        # within every limit, and using none more than the frames before it did (or the ramps' 80 %)
+        assert _worst(seq) <= max(RAMP_MARGIN, _worst(frames.pose[: last + 1])) + 1e-9 <= 1.0, (seed, last)
         assert np.array_equal(seq[-1], HOME) and np.allclose(_velocity(seq[-2:]), 0, atol=1e-4), (seed, last)
     assert len(stop_after(PLATFORM, frames, -1)) == 0  # nothing sent: nothing to stop

@@ -219,6 +219,12 @@ def clamped(platform, pose: NDArray) -> tuple[NDArray, bool]:
 BRAKE_S = (tuple(0.25 * 2 ** (k / 2) for k in range(7)), tuple(0.25 * 2 ** (k / 2) for k in range(7, 15)))
 
 
+#: How much of the last frame's acceleration a brake keeps, tried in turn: all of it first (the smoothest
+#: continuation), less where that takes a limit past what the last frame used (stopped at a speed
+#: peak, carrying on accelerating for a frame would).
+KEEP_ACCEL = (1.0, 0.5, 0.0)
+
+
 def frame_state(poses: NDArray, rate_hz: float) -> tuple[NDArray, NDArray, NDArray]:
     """The state of the motion at the last of ``poses`` (k, 6), frames sent ``1 / rate_hz`` apart.
 
@@ -300,7 +306,8 @@ def stop_from(platform, sent: NDArray, rate_hz: float, model: str = "paper", max
     """The stop after the frames ``sent`` (k >= 1, 6): from the state of the last (pose, velocity and
     acceleration, :func:`frame_state`) a :func:`brake` to rest, then :func:`safe_ramp` to neutral.
 
-    The brake is the shortest of :data:`BRAKE_S` whose frames, differenced
+    The brake is the shortest of :data:`BRAKE_S` (keeping the first of
+    :data:`KEEP_ACCEL` that gives one) whose frames, differenced
     one-sidedly together with the last frames sent (so the junction counts),
     are within every limit by :data:`RAMP_MARGIN` or by what the last frame
     sent already used (a brake cannot start gentler than the motion it
@@ -314,9 +321,11 @@ def stop_from(platform, sent: NDArray, rate_hz: float, model: str = "paper", max
     sent = np.asarray(sent, dtype=float).reshape(-1, 6)
     context = np.concatenate([np.repeat(sent[:1], max(3 - len(sent), 0), axis=0), sent[-3:]])
     p0, v0, a0 = frame_state(sent, rate_hz)
+    v_back = v0 - 0.5 * a0 / rate_hz  # the last frame's backward difference
     batches: Iterable[list[NDArray]]
     if np.any(v0 != 0.0) or np.any(a0 != 0.0):
-        batches = ([brake(p0, v0, a0, T, rate_hz) for T in group] for group in BRAKE_S)
+        batches = ([brake(p0, v_back + 0.5 * k * a0 / rate_hz, k * a0, T, rate_hz) for T in group]
+                   for k in KEEP_ACCEL for group in BRAKE_S)  # fmt: skip
     else:  # at rest: no brake
         batches = [[np.zeros((0, 6))]]
     best: tuple | None = None
