@@ -279,10 +279,15 @@ def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path):
     (["--to", "csv://f.csv", "--park-timeout-s", "0"], "--park-timeout-s 0: a number > 0"),
     (["--to", "csv://f.csv", "--engage-timeout-s", "-1"], "--engage-timeout-s -1: a number > 0"),
 ])  # fmt: skip
-def test_bad_options_are_one_line_and_exit_2(short_log, tmp_path, options, words):
-    r = subprocess.run([sys.executable, "-m", "auditor", "replay", str(short_log), *options], cwd=tmp_path,
-                       capture_output=True, text=True)  # fmt: skip
-    assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+def test_bad_options_are_one_line_and_exit_2(short_log, tmp_path, monkeypatch, capsys, options, words):
+    """In-process (the command line's own main): each is refused before the audit and before any packet."""
+    from auditor.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["replay", str(short_log), *options]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "f.csv").exists()
 
 
 def _clamped_platform(tmp_path, m, rad):
