@@ -57,8 +57,8 @@ def add_parser(sub):
     p.add_argument(
         "--strict",
         action="store_true",
-        help="exit 1 when the audit is not faithful (a source below 10 Hz, gaps in the log, under 10 s of "
-        "data), even if every limit holds",
+        help="exit 1 when the audit is not faithful (a source below 10 Hz, a reboot, gaps in the log, under "
+        "10 s of data), even if every limit holds",
     )
     p.add_argument("--system", type=int, metavar="N", help="MAVLink system id to read (tlog)")
     p.add_argument("--component", type=int, metavar="N", help="MAVLink component id to read (tlog)")

@@ -40,7 +40,7 @@ class FlightSeries:
         before resampling.
     faithful : bool
         False when a source is too slow (below
-        :data:`MIN_FAITHFUL_RATE_HZ`) or has long gaps,
+        :data:`MIN_FAITHFUL_RATE_HZ`) or has long gaps, or the vehicle rebooted,
         so motion the platform would have to follow is missing from the log;
         ``warnings`` says which and why.
     clock : dict
@@ -51,8 +51,13 @@ class FlightSeries:
         between segments as ``"gap_list"`` (``(t_start_s, length_s)`` in
         series time), every quantity's gaps as ``"quantity_gaps"``
         (``(quantity, t_start_s, length_s, bridged)``), and the offset of
-        each boot as ``"boot_offsets_s"``. Readers fill what their format
-        has (see :func:`auditor.logs.streams.assemble_series`).
+        each boot as ``"boot_offsets_s"``; the cause of each gap between
+        segments as ``"gap_causes"`` (``cause`` ``"reboot"`` or
+        ``"no_samples"``, ``quantities``), the boots as ``"boots"``
+        (``boot`` 1, 2, ..., ``t_start_s`` and ``t_end_s`` in series time,
+        ``placed_by``, ``evidence``) and the counter wraps undone as
+        ``"wraps"``. Readers fill what their format has (see
+        :func:`auditor.logs.streams.assemble_series`).
     segments : tuple of (int, int)
         Half-open sample ranges ``(start, stop)`` that cover ``0..n`` in
         order. Within a segment ``t_s`` is uniform; between two segments

@@ -5,9 +5,12 @@ body rates, specific force), each with the vehicle's own clock. This module
 does what is common to all formats:
 
 1. **clock cleaning and one time base** (:mod:`auditor.logs.timebase`):
-   isolated outlier stamps, stale (late or repeated) samples, duplicates and
-   small steps back are dropped and counted; a step back to a new boot is a
-   reset. Every boot gets ONE offset, shared by all quantities of the
+   a wrapping ``time_boot_ms`` is unwrapped; a receive clock at a steady
+   other speed (a simulator's) is rescaled to the vehicle clock's; isolated
+   outlier stamps, stale (late or repeated) samples, duplicates and small
+   steps back are dropped and counted; a lasting rise of the
+   receive-minus-vehicle time, or a lasting step back, is a reset (a new
+   boot), which makes the series not faithful. Every boot gets ONE offset, shared by all quantities of the
    vehicle and estimated from all streams together, so samples the vehicle
    stamped with the same time land on the same series time. Streams on
    different clock bases (boot time and Unix time) are aligned through the
@@ -533,7 +536,8 @@ def assemble_series(
     -------
     FlightSeries
         With ``segments`` (one per stretch between gaps too long to bridge)
-        and in ``clock``: ``"resets"`` (per vehicle), ``"steps_back"``,
+        and in ``clock``: ``"boots"``, ``"gap_causes"``, ``"wraps"`` (see
+        :attr:`auditor.core.series.FlightSeries.clock`), ``"resets"`` (per vehicle), ``"steps_back"``,
         ``"duplicates"``, ``"stale"``, ``"outliers"`` (per clock), ``"gaps"``
         (count of gaps of any quantity), ``"gap_list"`` (``(t_start_s,
         length_s)`` of each gap between segments, in series time: ``t_start_s``

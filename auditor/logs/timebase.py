@@ -107,6 +107,7 @@ UINT32_MS_PERIOD_S = 2**32 * 1e-3
 
 _EDGE = 20  # samples at each end of a boot its receive-minus-vehicle time is measured on
 _OUTLIER_LOOK = OUTLIER_MAX_RUN + 2  # samples after an outlier's successor that must stay below the run
+_HOLD_MAX = 4096  # samples at most in a hold window of the lag
 
 
 @dataclass(frozen=True)
@@ -284,7 +285,7 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
     triggers = _lasting_steps_back(tt, reset_s)
     if triggers.shape[0] > MAX_CLOCK_EVENTS:
         raise LogFormatError(f"vehicle clock unusable: it steps back {triggers.shape[0]} times in {n} samples")
-    lags = None if lag is None else _Lag(tt, lag, rate, None if r is None else (r if idx is None else r[idx]))
+    lags = None if lag is None or r is None else _Lag(tt, lag, rate, r if idx is None else r[idx])
     rises = {} if lags is None else lags.rises()
     drop, starts, evidence, stale, late_out = _walk(tt, lags, sorted(set(triggers.tolist()) | set(rises)), rises,
                                                     reset_s, rate)  # fmt: skip
@@ -373,8 +374,10 @@ def _base(tt: NDArray, run_max: float, scanned: int, k: int, reset_s: float):
 def _after_step(tt: NDArray, lags: "_Lag | None", k: int, base: float, reset_s: float, rate: float,
                 boot_first: float) -> tuple[str, int]:  # fmt: skip
     """What a step back at sample ``k`` below ``base`` is: ``("back", j)`` when the stream is back above
-    ``base`` at sample ``j`` at the lag it had before (samples ``k:j`` late or repeated), ``("end", m)`` when
-    the last few samples step back inside the span covered, else ``("boot", k)``."""
+    ``base`` at sample ``j`` at the lag it had before (samples ``k:j`` late or repeated), or when the
+    step is not followed by :data:`LAG_HOLD_SAMPLES` samples running forward (jumbled records: a new
+    boot's clock runs on); ``("end", m)`` when the last few samples step back inside the span covered; else
+    ``("boot", k)``."""
     m = tt.shape[0]
     depth = base - tt[k]
     w_lim = STALE_MAX_SAMPLES if lags is not None else int(min(STALE_DENSITY * depth * rate + 2, STALE_MAX_SAMPLES))
@@ -385,6 +388,8 @@ def _after_step(tt: NDArray, lags: "_Lag | None", k: int, base: float, reset_s: 
             return "back", j
     elif k + w_lim + 1 >= m and tt[k] >= boot_first:
         return "end", m
+    if not np.all(np.diff(tt[k : k + LAG_HOLD_SAMPLES + 1]) > 0):
+        return "back", k  # jumbled samples (shuffled records), not a new boot: its clock runs forward
     return "boot", k
 
 
@@ -438,32 +443,30 @@ def _lasting_steps_back(tt: NDArray, reset_s: float) -> NDArray:
     return back[(top - tt[back] > reset_s) | ~recovered]
 
 
-@dataclass(frozen=True)
 class _Lag:
     """The receive-minus-vehicle time of one stream's samples, and what it says about reboots.
 
     ``t`` vehicle time (s), ``lag`` receive minus vehicle time (s), ``rate``
     the stream's rate (Hz), ``r`` the receive time (s, at the vehicle
-    clock's speed) whose running maximum places the hold windows.
+    clock's speed), whose running maximum places the hold windows. The
+    threshold and the running maximum are computed once: a clock may be
+    asked about thousands of steps.
     """
 
-    t: NDArray[np.float64]
-    lag: NDArray[np.float64]
-    rate: float
-    r: NDArray[np.float64] | None
-
-    @property
-    def thr(self) -> float:
-        return lag_threshold(self.lag)
+    def __init__(self, t: NDArray, lag: NDArray, rate: float, r: NDArray):
+        self.t, self.lag, self.rate, self.r = t, lag, rate, r
+        self.thr = lag_threshold(lag)
+        self._r_max = np.maximum.accumulate(r)
 
     def _windows(self, k: NDArray) -> tuple[NDArray, NDArray]:
         """Start of the hold window before ``k`` and end of the one from ``k``: LAG_HOLD_S of receive
         time and at least LAG_HOLD_SAMPLES samples each (so a burst of late packets is not held)."""
         m = self.lag.shape[0]
-        r = np.maximum.accumulate(self.r)
+        r = self._r_max
         lo = np.minimum(np.searchsorted(r, r[np.maximum(k - 1, 0)] - LAG_HOLD_S, side="left"), k - LAG_HOLD_SAMPLES)
         hi = np.maximum(np.searchsorted(r, r[k] + LAG_HOLD_S, side="right"), k + LAG_HOLD_SAMPLES)
-        return np.maximum(lo, 0), np.minimum(hi, m)
+        # a receive clock that stalls would make a window the whole log: a few thousand samples are plenty
+        return np.maximum(lo, np.maximum(k - _HOLD_MAX, 0)), np.minimum(hi, np.minimum(k + _HOLD_MAX, m))
 
     def rise(self, k: int, before: int | None = None) -> float:
         """Minimum lag held from sample ``k`` on, minus the minimum before sample ``before`` (default k), s."""
@@ -500,7 +503,7 @@ def _evidence(tt: NDArray, lags: "_Lag | None", k: int, base: float, rise: float
             signs.append("lag jump")
     if step < 0:
         signs.append("step back")
-    if lags is not None and lags.r is not None and tt[k] - tt[0] < lags.r[k] - lags.r[0] - lags.thr:
+    if lags is not None and tt[k] - tt[0] < lags.r[k] - lags.r[0] - lags.thr:
         signs.append("boot time below the time since the log's start")
     return {"signs": signs, "step_s": round(step, 6), "lag_jump_s": None if rise is None else round(float(rise), 6)}
 
