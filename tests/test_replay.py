@@ -488,6 +488,7 @@ def test_the_clock_sends_at_absolute_deadlines_and_a_late_frame_stops_it():
     assert run.stopped == "" and run.sent + run.skipped == 40
     seqs = [json.loads(d)["seq"] for d in link.sent]
     assert len(seqs) == run.sent and seqs == sorted(set(seqs)) and set(seqs) <= set(range(40))
+    assert run.indices == seqs  # what --rrd shows as sent: exactly these frames
     # the schedule held (absolute deadlines): the frames due during the 150 ms stall were skipped, their
     # numbers left out, instead of all of them going out 150 ms late
     assert run.skipped >= 25 and max(np.diff(seqs)) >= 25

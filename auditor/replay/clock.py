@@ -45,6 +45,8 @@ class Sent:
         The next sequence number (the frame after the last one sent or skipped).
     start : float
         ``time.perf_counter()`` deadline of frame 0 (the schedule; a stop continues it).
+    indices : list of int
+        The indices of the frames sent, in order (a skipped frame's is not there).
     """
 
     sent: int = 0
@@ -55,6 +57,7 @@ class Sent:
     seq: int = 0
     clamped: int = 0
     start: float = 0.0
+    indices: list = field(default_factory=list)
 
     def add(self, other: "Sent") -> None:
         """Count ``other``'s frames (a stop ramp's) with these: sent, skipped, lateness, clamped."""
@@ -113,6 +116,7 @@ def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: thre
             out.clamped += acted
         link.send(protocol.encode(Packet("pose", seq + i, pose, float(t_s[i]))))
         out.lateness_s.append(late)
+        out.indices.append(i)
         out.sent += 1
         out.last = i
         out.seq = seq + i + 1

@@ -138,7 +138,7 @@ def _session(link, proto, frames: Frames, platform, opt: Options, stop: threadin
     sent = send(link, proto, frames.t_s, frames.pose, rate, seq=seq, stop=stop, max_late_s=opt.max_late_s,
                 check=None if watch is None else watch.check, clamp=clamp)  # fmt: skip
     out.frames_sent, out.stopped = sent.sent, sent.stopped
-    out.sent_t, out.sent_pose = frames.t_s[: sent.last + 1], frames.pose[: sent.last + 1]
+    out.sent_t, out.sent_pose = frames.t_s[sent.indices], frames.pose[sent.indices]
     seq, t_end = sent.seq, float(frames.t_s[-1])
     try:
         if sent.stopped:
@@ -201,9 +201,8 @@ def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp
                   start=start)  # fmt: skip
     sent.add(ramped)
     out.stop_ramp_frames = ramped.sent
-    went = np.flatnonzero(np.asarray(ramped.lateness_s) <= period)  # the stop's frames sent, not skipped
-    out.sent_t = np.concatenate([out.sent_t, t_back[went]])
-    out.sent_pose = np.concatenate([out.sent_pose, plan.pose[went]])
+    out.sent_t = np.concatenate([out.sent_t, t_back[ramped.indices]])
+    out.sent_pose = np.concatenate([out.sent_pose, plan.pose[ramped.indices]])
     return ramped.seq, float(t_back[-1])
 
 
