@@ -285,7 +285,7 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
     triggers = _lasting_steps_back(tt, reset_s)
     if triggers.shape[0] > MAX_CLOCK_EVENTS:
         raise LogFormatError(f"vehicle clock unusable: it steps back {triggers.shape[0]} times in {n} samples")
-    lags = None if lag is None or r is None else _Lag(tt, lag, rate, r if idx is None else r[idx])
+    lags = None if lag is None or r is None else _Lag(lag, r if idx is None else r[idx])
     rises = {} if lags is None else lags.rises()
     drop, starts, evidence, stale, late_out = _walk(tt, lags, sorted(set(triggers.tolist()) | set(rises)), rises,
                                                     reset_s, rate)  # fmt: skip
@@ -444,17 +444,15 @@ def _lasting_steps_back(tt: NDArray, reset_s: float) -> NDArray:
 
 
 class _Lag:
-    """The receive-minus-vehicle time of one stream's samples, and what it says about reboots.
+    """The receive-minus-vehicle time ``lag`` (s) of one stream's samples, and what it says about reboots.
 
-    ``t`` vehicle time (s), ``lag`` receive minus vehicle time (s), ``rate``
-    the stream's rate (Hz), ``r`` the receive time (s, at the vehicle
-    clock's speed), whose running maximum places the hold windows. The
-    threshold and the running maximum are computed once: a clock may be
-    asked about thousands of steps.
+    ``r`` is the receive time (s, at the vehicle clock's speed), whose
+    running maximum places the hold windows. The threshold and the running
+    maximum are computed once: a clock may be asked about thousands of steps.
     """
 
-    def __init__(self, t: NDArray, lag: NDArray, rate: float, r: NDArray):
-        self.t, self.lag, self.rate, self.r = t, lag, rate, r
+    def __init__(self, lag: NDArray, r: NDArray):
+        self.lag, self.r = lag, r
         self.thr = lag_threshold(lag)
         self._r_max = np.maximum.accumulate(r)
 
@@ -601,8 +599,8 @@ def common_time(streams: dict) -> CommonTime:
     for g, members in enumerate(groups):
         for i in members:
             offsets[parts[i].key][parts[i].boot] = boot_off[g]
-    members = tuple(tuple((parts[i].key, parts[i].boot) for i in g) for g in groups)
-    return CommonTime(offsets, max(len(groups), 1), tuple(boot_off), tuple(warns), members, tuple(placed))
+    in_boot = tuple(tuple((parts[i].key, parts[i].boot) for i in g) for g in groups)
+    return CommonTime(offsets, max(len(groups), 1), tuple(boot_off), tuple(warns), in_boot, tuple(placed))
 
 
 @dataclass(frozen=True)
