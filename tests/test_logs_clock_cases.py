@@ -208,6 +208,21 @@ def test_a_dropout_is_not_a_reboot(tmp_path):
 # -- case 2: a time_boot_ms wrap
 
 
+def test_a_wrap_inside_a_dropout_is_unwrapped_by_the_receive_clock(tmp_path):
+    """The link is silent for 3 s (wall 10.5 to 13.5 s) while time_boot_ms wraps (at wall 12 s): after the
+    silence the counter is 1.5 s past 0, and the receive clock says 3 s went by, so it is a wrap, not a
+    reboot: one boot, the silence a gap of 3 s with cause no_samples, every channel at its wall time."""
+    w = _wall(silent=(10.52, 13.5))
+    boot0 = WRAP_S - 12.0
+    ms = np.round((w + boot0) * 1000).astype(np.int64)
+    s = read_flight(_write(tmp_path / "wrapgap.tlog", _frames(w, ms, ms * 1000)))
+    assert s.clock["resets"] == 0 and s.clock["wraps"] == 1
+    _assert_sits(s, lambda s: s.t_s + s.clock["t0_s"] - boot0)
+    ((t_last, length),) = s.clock["gap_list"]
+    assert length == pytest.approx(3.0, abs=1e-6)
+    assert [g["cause"] for g in _report(s)["gaps"]] == ["no_samples"]
+
+
 @pytest.mark.parametrize("imu", ["RAW_IMU", "SCALED_IMU"])
 def test_a_uint32_ms_wrap_is_unwrapped_nothing_lost(tmp_path, imu):
     """49.7 days up: time_boot_ms (uint32 ms) wraps to 0 at wall 12 s, while the receive clock runs on;
@@ -356,3 +371,18 @@ def test_without_a_receive_clock_a_forward_step_is_a_pause_not_a_reboot(tmp_path
     s = read_flight(_dataflash(tmp_path / "fwd.bin", w, ms * 1000))
     assert s.clock["resets"] == 0 and len(s.clock["boots"]) == 1
     assert [g[2] for g in s.clock["quantity_gaps"] if g[0] == "attitude"] == [pytest.approx(0.5, abs=1e-3)]
+
+
+def test_without_a_receive_clock_a_late_sample_after_a_dropout_keeps_the_valid_ones(tmp_path):
+    """Case 3 in DataFlash: after 1.5 s without records, two valid ones, then one stamped 1.5 s earlier,
+    then the flight. On the vehicle clock alone the two valid ones are kept (the stream goes on at their
+    level: no outliers) and the late one is stale."""
+    w = _wall(silent=(15.0, 16.5))
+    us = np.round((w + BOOT0_S) * 1e6).astype(np.int64)
+    i = int(np.searchsorted(w, 16.53))
+    w, us = np.insert(w, i, 15.0), np.insert(us, i, int((15.0 + BOOT0_S) * 1e6))
+    s = read_flight(_dataflash(tmp_path / "late.bin", w, us))
+    assert s.clock["resets"] == 0 and s.clock["outliers"] == 0 and s.clock["stale"] == 2  # ATT and IMU
+    ((t_last, length),) = s.clock["gap_list"]
+    assert t_last + length + s.clock["t0_s"] - BOOT0_S == pytest.approx(16.5, abs=1e-3)
+    _assert_sits(s, quants=(2e-4, 1e-6, 1e-5))
