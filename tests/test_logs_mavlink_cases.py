@@ -203,3 +203,38 @@ def test_crcs_of_frames_of_every_length_at_once_equal_pymavlink():
     for f, s, e, g in zip(first.tolist(), span.tolist(), extra.tolist(), got.tolist()):
         buf = data[f : f + s].tobytes() + bytes([e])
         assert g == x25crc(buf).crc == crc_bytes(buf)
+
+
+def test_attitude_quaternion_alone_gives_the_attitude_pymavlink_decodes(tmp_path):
+    """A vehicle that sends ATTITUDE_QUATERNION and no ATTITUDE (its q1..q4 have no unit in the dialect).
+
+    Reference: pymavlink's own decoding of each frame, turned into roll, pitch, yaw by scipy's
+    intrinsic z-y-x Euler angles of the quaternion w, x, y, z (the aerospace sequence of docs/model.md).
+    """
+    from pymavlink import mavutil
+    from scipy.spatial.transform import Rotation
+
+    mav, link = _link(1, 1)
+    out = []
+    for k in range(200):
+        t = k / 50
+        ms, stamp = int(round(t * 1000)) + 5000, 1_600_000_000_000_000 + int(t * 1e6) + 3000
+        roll = 0.1 * np.sin(t)
+        w, x, y, z = Rotation.from_euler("ZYX", [0.3 + 0.2 * t, -0.05, roll]).as_quat(scalar_first=True)
+        out.append((stamp, bytes(mav.MAVLink_attitude_quaternion_message(ms, w, x, y, z, 0.01, 0.02, 0.03).pack(link))))
+        f = np.array([0.0, G * np.sin(roll), -G * np.cos(roll)])
+        imu = mav.MAVLink_raw_imu_message(
+            ms * 1000, *np.round(f / G * 1000).astype(int).tolist(), 10, 20, 30, 0, 0, 0, 0, 0
+        )
+        out.append((stamp + 500, bytes(imu.pack(link))))
+    path = tmp_path / "quat.tlog"
+    write(path, out)
+    series = read_flight(path)
+    log = mavutil.mavlink_connection(str(path))
+    q = []
+    while (m := log.recv_match(type="ATTITUDE_QUATERNION")) is not None:
+        q.append([m.q2, m.q3, m.q4, m.q1])
+    ypr = Rotation.from_quat(np.array(q)).as_euler("ZYX")
+    want = np.column_stack([ypr[:, 2], ypr[:, 1], np.unwrap(ypr[:, 0])])
+    assert series.rpy.shape == (200, 3)
+    np.testing.assert_allclose(series.rpy, want, atol=1e-9)

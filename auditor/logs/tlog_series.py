@@ -178,11 +178,14 @@ def _clocks(cols: dict, name: str) -> tuple[np.ndarray, str, np.ndarray]:
     return t, field, cols["_stamp_us"].astype(np.float64) * 1e-6
 
 
-def _vec(cols: dict, name: str, fields) -> np.ndarray:
+def _vec(cols: dict, name: str, fields, dimensionless: bool = False) -> np.ndarray:
+    """The fields as columns (n, k) in SI; ``dimensionless`` fields (a quaternion's, whose unit the
+    dialect leaves empty) are taken as they are."""
     lay = layouts()[ids_by_name()[name]]
     out = np.empty((cols[fields[0]].shape[0], len(fields)))
     for j, f in enumerate(fields):  # column by column: no temporaries the size of the result
-        np.multiply(cols[f], si_factor(lay.units.get(f, ""), f"{name}.{f}"), out=out[:, j], dtype=np.float64)
+        k = 1.0 if dimensionless else si_factor(lay.units.get(f, ""), f"{name}.{f}")
+        np.multiply(cols[f], k, out=out[:, j], dtype=np.float64)
     return out
 
 
@@ -190,7 +193,7 @@ def _stream(cols, name, fields, what, clocks=None):
     t, clock_field, receive = _clocks(cols, name) if clocks is None else clocks
     return Stream(
         t_s=t,
-        values=_vec(cols, name, fields),
+        values=_vec(cols, name, fields, dimensionless=what.startswith("quaternion")),
         source=f"{name}.{','.join(fields)} ({what})",
         receive_s=receive,
         clock_field=f"{name}.{clock_field}",
