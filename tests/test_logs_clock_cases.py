@@ -386,3 +386,35 @@ def test_without_a_receive_clock_a_late_sample_after_a_dropout_keeps_the_valid_o
     ((t_last, length),) = s.clock["gap_list"]
     assert t_last + length + s.clock["t0_s"] - BOOT0_S == pytest.approx(16.5, abs=1e-3)
     _assert_sits(s, quants=(2e-4, 1e-6, 1e-5))
+
+
+def test_an_old_dataflash_timems_wrap_is_unwrapped(tmp_path):
+    """Old DataFlash logs (ArduCopter 3.2) stamp records with ``TimeMS``, a uint32 ms counter: 49.7 days up,
+    it wraps. Without a receive clock a wrap is the counter falling by about 2^32 ms while the samples
+    around it stay one interval apart, so the flight goes on across it: one segment, every channel at its
+    time since the first sample, faithful, with the wrap noted.
+    """
+    from _hostile import DF_HEAD, _df_fmt_record, _df_record
+
+    wall = np.arange(0, 40, 1 / RATE)
+    ms = (np.round(wall * 1000).astype(np.int64) + 2**32 - 10_000) % 2**32  # wraps 10 s in
+    rpy, rates, f = motion(wall)
+    deg = np.degrees(rpy)
+    out = [_df_fmt_record(128, "FMT", "BBnNZ", "Type,Length,Name,Format,Columns"),
+           _df_fmt_record(35, "ATT", "IccccCCCC", "TimeMS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw"),
+           _df_fmt_record(36, "IMU", "Iffffff", "TimeMS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")]  # fmt: skip
+    for k in range(wall.shape[0]):
+        out.append(_df_record(36, "Iffffff", int(ms[k]), *map(float, rates[k]), *map(float, f[k])))
+        r, p, y = (int(round(x * 100)) for x in deg[k])
+        out.append(_df_record(35, "IccccCCCC", int(ms[k]), r, r, p, p, y % 36000, y % 36000, 2, 3))
+    assert out[0].startswith(DF_HEAD)
+    path = tmp_path / "old.bin"
+    path.write_bytes(b"".join(out))
+    s = read_flight(path)
+    assert "TimeMS" in s.sources["time"]
+    assert s.t_s[-1] - s.t_s[0] == pytest.approx(wall[-1], abs=1e-6)
+    assert len(s) == wall.shape[0]
+    _assert_sits(s, wall_of=lambda s: s.t_s - s.t_s[0], quants=(2e-4, 1e-6, 1e-5))
+    d = _report(s)
+    assert d["faithful"] and "gaps" not in d
+    assert any("wrapped 1 time" in w for w in d["warnings"])

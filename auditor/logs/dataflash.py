@@ -40,6 +40,7 @@ from auditor.logs.sanity import (
 )
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
+from auditor.logs.timebase import UINT32_MS_PERIOD_S
 
 HEAD = (0xA3, 0x95)
 FMT_TYPE, FMT_LEN = 0x80, 89
@@ -381,7 +382,8 @@ def _stream(rec: _Records | None, group: tuple):
         return None
     fields, _, unit, _ = group
     inst = " instance 0" if rec.instance else ""
-    s = Stream(rec.t, rec.values[fields], f"{rec.name}{inst}.{','.join(fields)} ({unit})", None, rec.clock)
+    wrap = UINT32_MS_PERIOD_S if rec.clock.endswith(".TimeMS") else None  # uint32 ms; TimeUS is uint64
+    s = Stream(rec.t, rec.values[fields], f"{rec.name}{inst}.{','.join(fields)} ({unit})", None, rec.clock, wrap)
     return (s, rec.dropped), rec.t.shape[0]
 
 
