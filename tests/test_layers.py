@@ -1,6 +1,6 @@
 """The import graph keeps one direction (docs/design.md, "Layers").
 
-Bottom to top: ``auditor.core``; then ``cueing``, ``auditor.platform`` (the
+Bottom to top: ``auditor.core``; then ``cueing``, ``perception``, ``auditor.platform`` (the
 model) and ``auditor.logs`` (the readers), each on core alone; then
 ``auditor.audit`` on core, cueing and platform; the reports on the audit's
 result (and core, and the atomic file writes of ``auditor.outputs``). Each case imports one
@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: The project's top-level packages: a loaded module belongs to the project when its root is one of these.
-PROJECT = ("auditor", "cueing", "reports")
+PROJECT = ("auditor", "cueing", "perception", "reports")
 
 _PROBE = """
 import json, sys
@@ -50,6 +50,7 @@ def _offenders(target: str, allowed: tuple[str, ...]) -> list[str]:
 # target -> the project packages it may load (itself included).
 CASES = {
     "cueing": ("cueing", "auditor.core"),
+    "perception": ("perception", "auditor.core"),
     "auditor.platform": ("auditor.platform", "auditor.core"),
     "auditor.logs": ("auditor.logs", "auditor.core"),
     "auditor.core": ("auditor.core",),
