@@ -105,13 +105,16 @@ def _buckets(starts: NDArray, stops: NDArray):
     return out
 
 
-def _filter_segments(sos: NDArray, x: NDArray, starts: NDArray, stops: NDArray) -> NDArray:
-    """``sosfilt`` of ``x`` (N, k) along time, restarted at each segment in the steady state of its first row."""
+def _filter_segments(sos: NDArray, x: NDArray, buckets: list) -> NDArray:
+    """``sosfilt`` of ``x`` (N, k) along time, restarted at each segment (``buckets``, from
+    :func:`_buckets`; None: one segment) in the steady state of its first row."""
     from scipy import signal  # 1.5 s to import: only filtering and responses need it
 
     zi_unit = signal.sosfilt_zi(sos)  # (sections, 2): the state for a unit step held for ever
+    if buckets is None:
+        return signal.sosfilt(sos, x, axis=0, zi=zi_unit[:, :, None] * x[0][None, None])[0]
     y = np.empty_like(x)
-    for gather, src, dst in _buckets(starts, stops):  # one call per group of segments, not per segment
+    for gather, src, dst in buckets:  # one call per group of segments, not per segment
         block = x[gather]  # (L, c, k)
         zi = zi_unit[:, :, None, None] * block[0][None, None]
         out, _ = signal.sosfilt(sos, block, axis=0, zi=zi)
@@ -159,9 +162,11 @@ def perceive(t_s, x, models: tuple[Zpk, ...], segments=()) -> NDArray:
     m = upsampling(fs)
     pos, src, frac, fine_starts, fine_stops = _fine_grid(starts, stops, n, m)
     nxt = np.minimum(src + 1, n - 1)
+    buckets = _buckets(fine_starts, fine_stops) if starts.size > 1 else None
     out = np.empty_like(a)
     for j, model in enumerate(models):  # six channels, each its own filter
         col = a[:, j, :]
         fine = col[src] + frac[:, None] * (col[nxt] - col[src]) if m > 1 else col
-        out[:, j, :] = _filter_segments(discrete(model, m * fs), fine, fine_starts, fine_stops)[pos]
+        y = _filter_segments(discrete(model, m * fs), fine, buckets)
+        out[:, j, :] = y[pos] if m > 1 else y
     return out.reshape(shape)

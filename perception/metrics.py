@@ -93,12 +93,14 @@ class Fidelity:
 
 
 def _pct(mask: NDArray) -> NDArray:
-    return 100.0 * np.mean(mask, axis=0)
+    return 100.0 * np.count_nonzero(mask, axis=1) / mask.shape[1]
 
 
 def _correlation(v: NDArray, p: NDArray, thr: NDArray) -> list:
-    sv, sp = v.std(axis=0), p.std(axis=0)
-    cov = np.mean((v - v.mean(axis=0)) * (p - p.mean(axis=0)), axis=0)
+    """Pearson's r per channel of (6, n) signals; None where either is constant."""
+    dv, dp = v - v.mean(axis=1, keepdims=True), p - p.mean(axis=1, keepdims=True)
+    sv, sp = np.sqrt(np.mean(dv * dv, axis=1)), np.sqrt(np.mean(dp * dp, axis=1))
+    cov = np.mean(dv * dp, axis=1)
     constant = (sv < CONSTANT_FRACTION * thr) | (sp < CONSTANT_FRACTION * thr)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.clip(cov / (sv * sp), -1.0, 1.0)
@@ -129,16 +131,19 @@ def fidelity(perceived_vehicle: ArrayLike, perceived_platform: ArrayLike, thresh
     base = check_array(rest, "rest", (6,))
     if v.shape[0] == 0:
         raise ValueError("fidelity of an empty series")
+    # channels first: every reduction below runs along contiguous memory
+    v, p = np.ascontiguousarray(v.T), np.ascontiguousarray(p.T)
+    t, b = thr[:, None], base[:, None]
     e = v - p
-    rms = np.sqrt(np.mean(e * e, axis=0))
-    peak = np.max(np.abs(e), axis=0)
-    cv, cp = v - base, p - base
-    v_cue, p_cue = np.abs(cv) > thr, np.abs(cp) > thr
-    same_sign = cv * cp > 0
-    felt = v_cue & p_cue & same_sign
-    n_cue, n_felt = v_cue.sum(axis=0), felt.sum(axis=0)
+    rms = np.sqrt(np.mean(e * e, axis=1))
+    peak = np.max(np.abs(e), axis=1)
+    cv, cp = v - b, p - b
+    v_cue, p_cue = np.abs(cv) > t, np.abs(cp) > t
+    product = cv * cp
+    felt = v_cue & p_cue & (product > 0)
+    n_cue, n_felt = np.count_nonzero(v_cue, axis=1), np.count_nonzero(felt, axis=1)
     corr = _correlation(v, p, thr)
-    above, false, missing = _pct(np.abs(e) > thr), _pct(p_cue & (~v_cue | (cv * cp < 0))), _pct(v_cue & ~p_cue)
+    above, false, missing = _pct(np.abs(e) > t), _pct(p_cue & (~v_cue | (product < 0))), _pct(v_cue & ~p_cue)
     channels = tuple(
         (
             name,

@@ -75,10 +75,11 @@ def test_second_set_sanity_values():
     """The second set at 1 rad/s: canal (third order) 0.98/+5.5 deg roll, 0.98/+6.9 deg pitch,
     0.99/+1.8 deg yaw; the slow otolith (tau_S 0.66 s) 0.815/-27.1 deg."""
     ms = P.channel_models(P.load_perception("chalmers-benson"))
-    want = [(0.98, 5.5), (0.98, 6.9), (0.99, 1.8)] + [(0.815, -27.1)] * 3
-    for m, (gain, phase) in zip(ms, want):
+    # (gain, its last digit's half-unit as the notes round it, phase in deg)
+    want = [(0.98, 5e-3, 5.5), (0.98, 5e-3, 6.9), (0.99, 5e-3, 1.8)] + [(0.815, 5e-4, -27.1)] * 3
+    for m, (gain, tol, phase) in zip(ms, want):
         h = m.response([1.0])[0]
-        assert abs(h) == pytest.approx(gain, abs=0.006 if gain < 0.8 or gain > 0.9 else 5e-4)
+        assert abs(h) == pytest.approx(gain, abs=tol)
         assert math.degrees(np.angle(h)) == pytest.approx(phase, abs=0.05)
 
 
