@@ -285,7 +285,7 @@ def test_the_platform_channels_equal_numerical_rigid_body_kinematics():
 def test_the_vehicle_channels_at_the_reference_point():
     """Offset zero: the body rates and specific force themselves. Yawing at a constant r with the
     reference point d ahead of the IMU: f_ref = f + omega x (omega x r) = f + (-r^2 d, 0, 0); a
-    yaw acceleration alpha adds alpha x r = (0, alpha d, 0)."""
+    yaw acceleration alpha adds alpha x r = (0, alpha d, 0), alpha differenced within each segment."""
     t = np.arange(0.0, 2.0, 0.01)
     w = np.column_stack([np.zeros_like(t), np.zeros_like(t), 0.5 + 0.1 * t])
     f = np.tile([0.0, 0.0, -G], (t.size, 1))
@@ -296,6 +296,10 @@ def test_the_vehicle_channels_at_the_reference_point():
     np.testing.assert_allclose(ch[:, 3], -r * r * d, atol=1e-12)
     np.testing.assert_allclose(ch[:, 4], 0.1 * d, atol=1e-12)
     np.testing.assert_allclose(ch[:, 5], -G, atol=1e-12)
+    # a lone sample between two gaps has no known rate of change: no tangential term there
+    lone = P.vehicle_channels(w, f, (d, 0.0, 0.0), fs_hz=100.0, segments=((0, 100), (100, 101), (101, 200)))
+    assert lone[100, 4] == 0.0 and lone[100, 3] == pytest.approx(-(w[100, 2] ** 2) * d)
+    np.testing.assert_allclose(np.delete(lone, 100, axis=0), np.delete(ch, 100, axis=0), atol=1e-12)
 
 
 def test_a_sustained_tilt_is_perceived_as_the_equivalent_acceleration():
