@@ -105,7 +105,7 @@ def _buckets(starts: NDArray, stops: NDArray):
     return out
 
 
-def _filter_segments(sos: NDArray, x: NDArray, buckets: list) -> NDArray:
+def _filter_segments(sos: NDArray, x: NDArray, buckets: list | None) -> NDArray:
     """``sosfilt`` of ``x`` (N, k) along time, restarted at each segment (``buckets``, from
     :func:`_buckets`; None: one segment) in the steady state of its first row."""
     from scipy import signal  # 1.5 s to import: only filtering and responses need it
