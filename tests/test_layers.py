@@ -2,7 +2,7 @@
 
 Bottom to top: ``auditor.core``; then ``cueing``, ``perception``, ``auditor.platform`` (the
 model) and ``auditor.logs`` (the readers), each on core alone; then
-``auditor.audit`` on core, cueing and platform; the reports on the audit's
+``auditor.audit`` on core, cueing, perception and platform; the reports on the audit's
 result (and core, and the atomic file writes of ``auditor.outputs``). Each case imports one
 package in a fresh interpreter and lists, from its ``sys.modules``, the
 project modules it loaded that its layer may not depend on.
@@ -54,7 +54,7 @@ CASES = {
     "auditor.platform": ("auditor.platform", "auditor.core"),
     "auditor.logs": ("auditor.logs", "auditor.core"),
     "auditor.core": ("auditor.core",),
-    "auditor.audit": ("auditor.audit", "auditor.core", "auditor.platform", "cueing"),
+    "auditor.audit": ("auditor.audit", "auditor.core", "auditor.platform", "cueing", "perception"),
     # the renderers see the audit's result only; they write through the atomic outputs (on core)
     "reports": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),
     "reports.recording": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),

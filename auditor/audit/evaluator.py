@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from auditor.audit import limits as lim
 from auditor.audit.attribution import CHANNELS
+from auditor.audit.fidelity import platform_part
 from auditor.core._chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
@@ -28,6 +29,7 @@ KEEP_CHANNELS = 4 * BLOCK
 #: The recorder stages an evaluator times (summed over every run).
 CUEING = "cueing"
 MODEL = "model (kinematics, dynamics, limits)"
+FIDELITY = "fidelity (perception model)"
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,9 @@ class Reported:
         (n, 3), for a flight of up to :data:`KEEP_CHANNELS` samples; None for
         a longer one, whose channels :meth:`Evaluator.channels_at` cues
         again where the attribution needs them.
+    platform_input : ndarray or None
+        With ``head_point``: the platform's six perception channels, (n, 6)
+        (:func:`auditor.audit.fidelity.platform_part` of each block's demand).
     """
 
     findings: lim.Findings
@@ -92,6 +97,7 @@ class Reported:
     margins: Margins | None
     series: dict | None
     channels: dict | None
+    platform_input: NDArray | None = None
 
 
 class Evaluator:
@@ -194,13 +200,24 @@ class Evaluator:
         with self.recorder.stage(MODEL):
             return map_chunks(chunk, len(demand))
 
-    def report(self, k_translation: float, k_rotation: float, *, keep: bool, legs: bool, margins: bool) -> Reported:
+    def report(
+        self,
+        k_translation: float,
+        k_rotation: float,
+        *,
+        keep: bool,
+        legs: bool,
+        margins: bool,
+        head_point: NDArray | None = None,
+    ) -> Reported:
         """The reported run: the cue and the model on every sample, block by block.
 
         Each block's checked values are reduced to :class:`Findings` and
         dropped unless ``keep`` (the series the plots and the recording
         show, ``legs`` with the legs' length, speed and force); ``margins``
-        keeps each sample's :class:`Margins` (16 B) for the scale search.
+        keeps each sample's :class:`Margins` (16 B) for the scale search;
+        ``head_point`` (m, in P) keeps the platform's perception channels
+        (48 B a sample) for the fidelity, from the same demand.
         """
         blocks = self.cue_blocks(k_translation, k_rotation)
         n = len(self.flight)
@@ -208,6 +225,7 @@ class Evaluator:
         kept, parts = Rows(n), Rows(n)
         singular = 0
         channels = Rows(n) if n <= KEEP_CHANNELS else None
+        felt = Rows(n) if head_point is not None else None
         for sl, cue in self.timed(blocks):
             run = self.series(cue.demand, legs and keep)
             values = cast(dict[str, NDArray], run["values"])
@@ -221,6 +239,9 @@ class Evaluator:
                 kept.put({**run, "p_base": cue.demand.p_base, "rpy_platform": cue.demand.rpy}, sl)
             if channels is not None:
                 channels.put({c: getattr(cue, c) for c in CHANNELS}, sl)
+            if felt is not None:
+                with self.recorder.stage(FIDELITY):
+                    felt.put(platform_part(cue.demand, head_point), sl)
             del run, values, cue
         joined = parts.result() if margins else None
         return Reported(
@@ -231,6 +252,7 @@ class Evaluator:
             margins=Margins(joined["utilisation"], joined["excess"]) if joined is not None else None,
             series=kept.result() if keep else None,
             channels=channels.result() if channels is not None else None,
+            platform_input=felt.result() if felt is not None else None,
         )
 
     def channels_at(

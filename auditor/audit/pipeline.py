@@ -15,11 +15,13 @@ from numpy.typing import NDArray
 from auditor import __version__
 from auditor.audit import limits as lim
 from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_at, windows
-from auditor.audit.evaluator import Evaluator
+from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
+from auditor.audit.fidelity import AuditFidelity, head_point, platform_part, score_flight, vehicle_input
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
+from auditor.core._chunks import Rows
 from auditor.core.errors import ConfigError
 from auditor.core.limits import utilisations
 from auditor.core.recorder import Recorder
@@ -27,6 +29,7 @@ from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from auditor.platform.dynamics import check_model
 from cueing import CueingParams
+from perception import PerceptionParams, load_perception
 
 __all__ = ["audit"]
 
@@ -43,6 +46,7 @@ def audit(
     recorder: Recorder | None = None,
     log_name: str | None = None,
     log_sha256: str | None = None,
+    perception: PerceptionParams | None = None,
 ) -> AuditResult:
     """Audit a flight against a platform: what ``auditor check`` reports.
 
@@ -72,6 +76,9 @@ def audit(
         the path it was read from.
     log_sha256 : str, optional
         The log file's SHA-256, hex, for the report.
+    perception : PerceptionParams, optional
+        The perception set the cue's fidelity is scored with
+        (:func:`perception.load_perception`); default the default set.
 
     Returns
     -------
@@ -88,13 +95,18 @@ def audit(
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
     rec = recorder if recorder is not None else Recorder()
+    felt_params = perception if perception is not None else load_perception()
+    head = head_point(platform)
     limits = lim.limit_values(platform)
     ev = Evaluator(flight, platform, cueing, model, limits, rec)
     rec.say(f"cueing and model: {len(flight)} samples")
     # the search needs only each sample's margins (16 B) from this run; the
     # checked values (152 B a sample) are kept only for the series
-    run = ev.report(scale, scale, keep=series, legs=series, margins=suggest and scale == 1.0)
+    run = ev.report(scale, scale, keep=series, legs=series, margins=suggest and scale == 1.0, head_point=head)
     t = np.asarray(flight.t_s)
+    with rec.stage(FIDELITY, announce="fidelity"):
+        vehicle = vehicle_input(flight, cueing)
+        scored = score_flight(flight, vehicle, run.platform_input, felt_params)
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
         violations = run.findings.violations()
@@ -131,6 +143,15 @@ def audit(
             warnings += suggested.notes
     else:
         suggested = SuggestedScale(None, status="not_searched")
+    fidelity = AuditFidelity(
+        felt_params,
+        head,
+        scored.fidelity,
+        *_at_suggested(ev, flight, vehicle, scored, scale, suggested.overall, head, felt_params),
+        perceived_vehicle=scored.vehicle if series else None,
+        perceived_platform=scored.platform if series else None,
+    )
+    del scored, vehicle
     return AuditResult(
         verdict=Verdict.FAIL if violations else Verdict.PASS,
         model=model,
@@ -147,7 +168,27 @@ def audit(
         not_faithful=not_faithful(flight),
         gap_causes=tuple(flight.clock.get("gap_causes", ())),
         boots=tuple(flight.clock.get("boots", ())),
+        fidelity=fidelity,
     )
+
+
+def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle: NDArray, scored, scale: float, suggested, head, params):
+    """``(fidelity, scale)`` at the suggested scale: one cue run more at that
+    scale and the perception model on it (no platform model run); the
+    audit's own when the suggested scale is the one audited, ``(None,
+    None)`` when there is none."""
+    if suggested is None:
+        return None, None
+    if suggested == scale:
+        return scored.fidelity, float(suggested)
+    rec = ev.recorder
+    rows = Rows(len(flight))
+    for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)):
+        with rec.stage(FIDELITY):
+            rows.put(platform_part(cue.demand, head), sl)
+        del cue
+    with rec.stage(FIDELITY):
+        return score_flight(flight, vehicle, rows.result(), params).fidelity, float(suggested)
 
 
 def _worst_sample(summary, t: NDArray) -> int | None:

@@ -8,6 +8,7 @@ JSON report (schema ``auditor.report/1``).
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,10 +17,14 @@ from auditor.core.errors import ShapeError
 from auditor.core.limits import LIMIT_NAMES, LIMIT_UNITS, Limit
 from auditor.core.validate import check_times, frozen
 
+if TYPE_CHECKING:
+    from perception import Fidelity, PerceptionParams
+
 __all__ = [
     "LIMIT_NAMES",
     "LIMIT_UNITS",
     "SCHEMA",
+    "AuditFidelity",
     "AuditResult",
     "AuditSeries",
     "LimitSummary",
@@ -275,6 +280,66 @@ def _read_only(a, name: str) -> NDArray:
 
 
 @dataclass(frozen=True, eq=False)
+class AuditFidelity:
+    """The fidelity of an audit's cue, and of the cue at the suggested scale
+    (made by :mod:`auditor.audit.fidelity`; the perception types are not
+    imported here, so the reports that read a result do not load the model).
+
+    Attributes
+    ----------
+    params : perception.PerceptionParams
+        The perception set scored with.
+    head_point : ndarray, shape (3,)
+        Where the pilot's head is, in P, m.
+    fidelity : perception.Fidelity
+        At the scale audited.
+    at_suggested : perception.Fidelity or None
+        At :attr:`suggested_scale`; None when the audit has no suggested
+        scale (not searched, or none passes).
+    suggested_scale : float or None
+        The scale :attr:`at_suggested` was scored at.
+    perceived_vehicle, perceived_platform : ndarray, shape (n, 6), optional
+        The perceived signals at the scale audited, in
+        :data:`perception.CHANNELS` order (rad/s, m/s^2); kept only when the
+        audit keeps its series (the plots show them).
+    """
+
+    params: "PerceptionParams"
+    head_point: NDArray
+    fidelity: "Fidelity"
+    at_suggested: "Fidelity | None" = None
+    suggested_scale: float | None = None
+    perceived_vehicle: NDArray | None = None
+    perceived_platform: NDArray | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "head_point", frozen(np.array(self.head_point, dtype=float)))
+        for name in ("perceived_vehicle", "perceived_platform"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, _read_only(v, name))
+
+    @property
+    def thresholds(self) -> tuple:
+        """The six thresholds, channel order, SI (rad/s, m/s^2)."""
+        return tuple(self.params.thresholds.si)
+
+    def to_dict(self) -> dict:
+        """The report's ``fidelity`` key (docs/reports.md): ``perception``,
+        ``head_point``, ``channels``, ``total_thr``, ``cues_felt_pct``,
+        ``at_suggested`` (with its ``scale``, or null)."""
+        at = None
+        if self.at_suggested is not None:
+            at = {"scale": self.suggested_scale, **self.at_suggested.to_dict()}
+        return {
+            "perception": self.params.to_dict(),
+            "head_point": [float(x) for x in self.head_point],
+            **self.fidelity.to_dict(),
+            "at_suggested": at,
+        }
+
+
+@dataclass(frozen=True, eq=False)
 class AuditResult:
     """Everything an audit found, plus the series behind it (for plots).
 
@@ -321,6 +386,10 @@ class AuditResult:
         The vehicle's boots (``FlightSeries.clock["boots"]``: ``boot``,
         ``t_start_s``, ``t_end_s``, ``placed_by``, ``evidence``); empty when
         the flight does not say.
+    fidelity : AuditFidelity or None
+        What the pilot would still feel of the flight's motion on the
+        platform (:mod:`auditor.audit.fidelity`), at the scale audited and at
+        the suggested scale; None when not scored.
     """
 
     verdict: Verdict
@@ -338,6 +407,7 @@ class AuditResult:
     not_faithful: tuple = ()
     gap_causes: tuple = ()
     boots: tuple = ()
+    fidelity: AuditFidelity | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -350,10 +420,19 @@ class AuditResult:
         bad = [k for k, v in self.limits.items() if not isinstance(v, LimitSummary) or v.name != k]
         if bad:
             raise ShapeError(f"expected a LimitSummary of the same name for each limit, got {bad}")
+        if self.fidelity is not None and not isinstance(self.fidelity, AuditFidelity):
+            raise ShapeError(f"expected an AuditFidelity or None, got {type(self.fidelity).__name__}, for `fidelity`")
         if not isinstance(self.series, AuditSeries):
             raise ShapeError(f"expected an AuditSeries, got {type(self.series).__name__}, for `series`")
         t = check_times(self.t_s, "t_s")
         self.series.check_length(t.shape[0])
+        for name in ("perceived_vehicle", "perceived_platform"):
+            v = getattr(self.fidelity, name, None)
+            if v is not None and v.shape != (t.shape[0], 6):
+                raise ShapeError(
+                    f"expected an array of shape (n, 6) with n = {t.shape[0]}, got shape {v.shape}, "
+                    f"for `fidelity.{name}`"
+                )
         set_ = object.__setattr__
         set_(self, "verdict", verdict)
         set_(self, "scale", float(self.scale))
@@ -388,7 +467,7 @@ class AuditResult:
 
     def to_dict(self) -> dict:
         """The JSON report (schema ``auditor.report/1``); ``gaps`` only when
-        the log has some."""
+        the log has some, ``fidelity`` when the cue was scored."""
         return {
             "schema": SCHEMA,
             "verdict": self.verdict.value,
@@ -405,6 +484,7 @@ class AuditResult:
             "suggested_scale": self.suggested_scale.to_dict(),
             "warnings": list(self.warnings),
             "events": list(self.events),
+            **({"fidelity": self.fidelity.to_dict()} if self.fidelity is not None else {}),
             **self.info,
         }
 

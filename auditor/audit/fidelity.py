@@ -1,0 +1,67 @@
+"""What the pilot still feels: an audit's cue scored by the perception model.
+
+The glue between the audit and :mod:`perception` (docs/perception.md). The
+vehicle's six channels (body rates, and the specific force moved to the
+cueing reference point ``reference.offset_body_m``, as the cueing moves it)
+do not depend on the cue scale; the platform's (the angular velocity of P
+in P, and the specific force at the head point in P) come from each cue
+block's :class:`~auditor.core.demand.PlatformDemand`, so the reported run
+needs no extra cue. Both are on the series' clock; the filters restart at
+each segment (:func:`perception.score`).
+
+The head point is the platform file's ``head_point`` (m, in P), else the
+cueing point, the payload CG.
+"""
+
+from collections.abc import Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+import perception
+from auditor.audit.result import AuditFidelity
+from auditor.core._chunks import Rows
+from auditor.core.demand import PlatformDemand
+from auditor.core.series import FlightSeries
+from auditor.platform import Platform
+from cueing import CueingParams
+from cueing.result import sample_rate
+
+__all__ = ["AuditFidelity", "head_point", "platform_part", "score_flight", "vehicle_input"]
+
+
+def head_point(platform: Platform) -> NDArray:
+    """The head point in P, m: the platform file's ``head_point``, else the payload CG (the cueing point)."""
+    h = getattr(platform, "head_point", None)
+    return np.array(platform.payload.cg if h is None else h, dtype=float)
+
+
+def vehicle_input(flight: FlightSeries, cueing: CueingParams) -> NDArray:
+    """The vehicle's six channels, (n, 6): body rates (rad/s) and the specific
+    force at the cueing reference point (m/s^2), body frame."""
+    offset = np.asarray(cueing.reference.offset_body_m, dtype=float)
+    fs = sample_rate(flight) if np.any(offset) else None
+    return perception.vehicle_channels(
+        flight.omega_body, flight.f_body, offset, fs_hz=fs, segments=tuple(flight.segments)
+    )
+
+
+def platform_part(demand: PlatformDemand, head_platform_m: NDArray) -> NDArray:
+    """The platform's six channels for one block's demand, (m, 6): the angular
+    velocity of P in P (rad/s) and the specific force at the head point in P (m/s^2)."""
+    return perception.platform_channels(demand.rpy, demand.rpy_rate, demand.rpy_acc, demand.a_base, head_platform_m)
+
+
+def platform_input(demands: Iterable[tuple[slice, PlatformDemand]], n: int, head_platform_m: NDArray) -> NDArray:
+    """The platform's six channels, (n, 6), joined from the demand of each cue block."""
+    rows = Rows(n)
+    for sl, demand in demands:
+        rows.put(platform_part(demand, head_platform_m), sl)
+    return rows.result()
+
+
+def score_flight(
+    flight: FlightSeries, vehicle: NDArray, platform: NDArray, params: perception.PerceptionParams
+) -> perception.Scored:
+    """:func:`perception.score` on the flight's clock, the filters restarting at each segment."""
+    return perception.score(flight.t_s, vehicle, platform, params, tuple(flight.segments))
