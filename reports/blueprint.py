@@ -12,8 +12,9 @@ Layout (left to right)::
     |  (coloured by          |       flight | cue output    |
     |   utilisation)         |  legs: length, speed, force  |
     +------------------------+   each against its limits    |
-    | tabs: violations |     |                              |
-    |       cue events       |                              |
+    | tabs: violations |     |  perceived: per channel, the |
+    |       cue events       |  perceived vehicle against   |
+    |                        |  the platform, threshold band|
     +------------------------+------------------------------+
 
 Every plot shows the whole flight (an infinite visible time range and an
@@ -44,6 +45,18 @@ EVENT_LOG = "/cueing/events"
 GAP_LOG = "/flight/gaps"
 FLIGHT = ("/flight/rpy_deg", "/flight/omega_body_deg_s", "/flight/f_body")
 CUE = ("/cueing/rpy_platform_deg", "/cueing/p_base")
+#: The perceived motion: ``/fidelity/<channel>`` holds ``vehicle``, ``platform`` and ``threshold``
+#: (the band's two edges), one plot per channel.
+FIDELITY = "/fidelity"
+FIDELITY_CHANNELS = ("roll_rate", "pitch_rate", "yaw_rate", "fx", "fy", "fz")
+FIDELITY_UNITS = {"roll_rate": "deg/s", "pitch_rate": "deg/s", "yaw_rate": "deg/s",
+                  "fx": "m/s^2", "fy": "m/s^2", "fz": "m/s^2"}  # fmt: skip
+
+
+def has_perceived(result) -> bool:
+    """Whether the result holds its fidelity's perceived signals (the recording's ``/fidelity`` then)."""
+    held = getattr(result, "fidelity", None)
+    return all(getattr(held, k, None) is not None for k in ("perceived_vehicle", "perceived_platform"))
 
 
 #: Camera of the 3D view, in B (m): front right of and above the platform.
@@ -131,7 +144,8 @@ def build_blueprint(result) -> rrb.Blueprint:
     rrb.Blueprint
         The 3D platform view, the leg length, speed and force plots against
         their limits, the violation log (and, in tabs, utilisation, flight
-        input, cue output, cue events, and the gaps when the log has some);
+        input, cue output, the perceived motion when the result holds it,
+        cue events, and the gaps when the log has some);
         the time panel on ``flight_time``,
         paused, the worst violation's interval selected.
 
@@ -178,7 +192,23 @@ def build_blueprint(result) -> rrb.Blueprint:
         ),
         row_shares=[3, 2],
     )
-    right = rrb.Tabs(legs, util, flight, cue, name="series")
+    tabs = [legs, util, flight, cue]
+    if has_perceived(result):
+        tabs.append(
+            rrb.Grid(
+                *(
+                    _plot(
+                        f"{FIDELITY}/{k}",
+                        f"perceived {k} [{FIDELITY_UNITS[k]}]: vehicle, platform, threshold band",
+                        span,
+                    )  # fmt: skip
+                    for k in FIDELITY_CHANNELS
+                ),
+                grid_columns=2,
+                name="perceived",
+            )
+        )
+    right = rrb.Tabs(*tabs, name="series")
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[2, 3]),
         rrb.TimePanel(

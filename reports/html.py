@@ -3,9 +3,11 @@
 Verdict first: the first screen holds the verdict (with faithfulness), the
 suggested scale in one sentence, the utilisation of every limit over time
 with the violation bands, and a legs x limits grid of the worst
-utilisations, coloured. The per-quantity plots follow, then the tables
-(limits, violations with the worst of each limit and leg first, cue events,
-gaps), each folded in a ``<details>``.
+utilisations, coloured; the header also says how much of the flight's cue
+the pilot would still feel (the report's ``fidelity``). The per-quantity
+plots follow (the perceived vehicle against the perceived platform among
+them), then the tables (limits, fidelity, violations with the worst of each
+limit and leg first, cue events, gaps), each folded in a ``<details>``.
 
 Everything is inline (CSS, and each figure as a base64 PNG ``<img>``), so
 the file can be archived as a CI artifact, mailed or opened offline. Every
@@ -16,6 +18,7 @@ import base64
 import html as _html
 from collections.abc import Mapping
 
+from reports import _fidelity as fid
 from reports import _format as f
 
 #: Violations listed in the HTML table (worst first); the rest are counted.
@@ -77,8 +80,9 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     -------
     text : str
         One HTML5 document with sections ``run``, ``gaps`` (only when the
-        log has gaps), ``warnings``, ``limits``,
-        ``scale``, ``violations``, ``events`` and ``figures``; each figure
+        log has gaps), ``warnings``, ``limits``, ``fidelity`` (only when the
+        report has one), ``scale``, ``violations``, ``events`` and
+        ``figures``; each figure
         is a ``<figure>`` holding one ``<img>`` with a data URI.
     """
     r = f.report_dict(result)
@@ -94,13 +98,16 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     over = figs.pop("utilisation", None)
     body = [
         f'<header id="verdict" class="{_e(verdict)}"><h1>{_e(title)}</h1>'
-        f"<p>{_e(_headline(r, counts))}</p>{_scale_line(r.get('suggested_scale') or {})}</header>"
+        f"<p>{_e(_headline(r, counts))}</p>{_scale_line(r.get('suggested_scale') or {})}"
+        f"{_fidelity_line(r.get('fidelity'))}</header>"
     ]
     body.append(_overview(result, r, over))
     body.append(_section("run", "Run", _kv(f.source_line(r))))
     body.append(_warnings(r.get("warnings", [])))
     body.append(_figures(result, plots, figs))
     body.append(_folded("limits", "Limits", _limits(r, counts), open_=True))
+    if r.get("fidelity"):
+        body.append(_folded("fidelity", "Fidelity: what the pilot still feels", _fidelity(r["fidelity"]), open_=True))
     body.append(_folded("scale", "Suggested scale", _scale(r.get("suggested_scale") or {})))
     n_v = len(r.get("violations", []))
     body.append(_folded("violations", f"Violations ({n_v})", _violations(r, max_violations)))
@@ -145,6 +152,78 @@ def _scale_line(s) -> str:
         f"<code>{_e(sentence.option)}</code>: it multiplies every cue gain (translational and rotational), "
         "and is the largest scale at which every limit holds.</p>"
     )
+
+
+def _felt(pct) -> str:
+    return "no cue to feel" if pct is None else f"{pct:.0f} % of the flight's cues felt"
+
+
+def _fidelity_line(fidelity) -> str:
+    """The fidelity in one sentence, for the header ("" when the report has none)."""
+    if not fidelity:
+        return ""
+    text = f"Fidelity at this scale: {_felt(fidelity.get('cues_felt_pct'))}, total_thr {fidelity['total_thr']:.2f}"
+    at = fidelity.get("at_suggested")
+    if at:
+        text += f"; at the suggested {f.scale(at['scale'])}: {_felt(at.get('cues_felt_pct'))}, "
+        text += f"total_thr {at['total_thr']:.2f}"
+    worst = fid.worst_channel(fidelity)
+    if worst:
+        c = fid.channels(fidelity)[worst]
+        text += f"; worst: {fid.label(worst)} ({c['rms_error_thr']:.2f} x threshold rms"
+        text += f", cue missed {c['missing_cue_pct']:.0f} % of the time)"
+    return f'<p class="fidelity">{_e(text)}.</p>'
+
+
+#: The fidelity table's columns: header, key, whether the value is in the channel's unit.
+_FIDELITY_COLUMNS = (
+    ("threshold", "threshold", True),
+    ("rms error", "rms_error", True),
+    ("rms error / thr", "rms_error_thr", False),
+    ("peak error", "peak_error", True),
+    ("correlation", "correlation", False),
+    ("error > thr [%]", "error_above_thr_pct", False),
+    ("false cue [%]", "false_cue_pct", False),
+    ("missing cue [%]", "missing_cue_pct", False),
+    ("cues felt [%]", "cues_felt_pct", False),
+)
+
+
+def _fidelity_table(table_id: str, fidelity) -> str:
+    rows = []
+    for key, c in fid.channels(fidelity).items():
+        _, _, unit, k = fid.CHANNELS.get(key, (key, "", "", 1.0))
+        cells = [fid.label(key), unit]
+        for _, name, scaled in _FIDELITY_COLUMNS:
+            x = c.get(name)
+            cells.append("-" if x is None else f.num(x * k if scaled else x))
+        rows.append(cells)
+    rows.append(["all six", "", "", "", f.num(fidelity.get("total_thr")), "", "", "", "", "",
+                 "-" if fidelity.get("cues_felt_pct") is None else f.num(fidelity["cues_felt_pct"])])  # fmt: skip
+    headers = ["channel", "unit", *(h for h, _, _ in _FIDELITY_COLUMNS)]
+    return _table(table_id, headers, rows, set(range(2, len(headers))))
+
+
+def _fidelity(fidelity) -> str:
+    """The fidelity tables: at the scale audited, and at the suggested scale when there is one."""
+    perception = fidelity.get("perception") or {}
+    head = fidelity.get("head_point") or []
+    out = (
+        f"<p>The flight's and the platform's motion through the same vestibular model, perception set "
+        f"<strong>{_e(perception.get('name', '?'))}</strong>, the pilot's head at "
+        f"({', '.join(f.num(x) for x in head)}) m in P. The error is perceived vehicle minus perceived platform; "
+        "total_thr (last row) is the mean of the six rms error / thr (0 is a perfect cue; above 1 the error is "
+        "felt on average), and cues felt the share of the flight's perceptible cue samples the platform cues "
+        "perceptibly with the same sign.</p>"
+    )
+    out += "<h3>At the scale audited</h3>" + _fidelity_table("fidelity-table", fidelity)
+    at = fidelity.get("at_suggested")
+    if at:
+        out += f"<h3>At the suggested scale {_e(f.scale(at['scale']))}</h3>"
+        out += _fidelity_table("fidelity-suggested-table", at)
+    else:
+        out += "<p>No suggested scale: no fidelity at a suggested scale.</p>"
+    return out
 
 
 def _overview(result, r, figure_html) -> str:

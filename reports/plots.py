@@ -19,6 +19,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from reports import _fidelity as fid
+
 #: Points per line after decimation (two per bucket: its min and its max).
 MAX_POINTS = 4000
 
@@ -115,10 +117,12 @@ def figures(result, *, max_points: int = MAX_POINTS) -> list[Plot]:
     -------
     plots : list of Plot
         In report order: leg length, leg speed, leg force, condition
-        number, utilisation, rotational cue, translational cue.
+        number, utilisation, rotational cue, translational cue, perceived
+        motion (when the result holds its fidelity's perceived signals).
     """
     ctx = _Context(result, max_points)
-    builders = (_leg_length, _leg_speed, _leg_force, _condition, _utilisation, _rotational_cue, _translational_cue)
+    builders = (_leg_length, _leg_speed, _leg_force, _condition, _utilisation, _rotational_cue, _translational_cue,
+                _perceived)  # fmt: skip
     return [p for p in (b(ctx) for b in builders) if p is not None]
 
 
@@ -152,6 +156,12 @@ class _Context:
         self.specs = {k: s.spec for k, s in getattr(result, "limits", {}).items() if hasattr(s, "spec")}
         self.violations = self.report.get("violations", [])
         self.events = self.report.get("events", [])
+        #: the report's fidelity and the perceived signals behind it, (n, 6) each, or None
+        self.fidelity = self.report.get("fidelity") or {}
+        held = getattr(result, "fidelity", None)
+        perceived = [getattr(held, k, None) for k in ("perceived_vehicle", "perceived_platform")]
+        ok = all(a is not None and _usable(a, n) and np.ndim(a) == 2 and np.shape(a)[1] == 6 for a in perceived)
+        self.perceived = tuple(np.asarray(a, dtype=float) for a in perceived) if ok else None
         #: first sample time after each gap in the log (lines break there)
         self.gap_ends = np.array([b for _, b in getattr(result, "gaps", ())], dtype=float)
         span = float(self.t[-1] - self.t[0]) if self.t.size > 1 else 1.0
@@ -482,3 +492,37 @@ def _translational_cue(ctx):
         "the cueing clipped the specific-force channel of that axis."
     )
     return Plot("translational_cue", "Cue input against platform output: translation", caption, fig)
+
+
+def _perceived(ctx):
+    """Per channel, the perceived vehicle against the perceived platform, with the threshold band."""
+    chans = fid.channels(ctx.fidelity)
+    if ctx.perceived is None or list(chans)[:6] != list(fid.CHANNELS):
+        return None
+    vehicle, platform = ctx.perceived
+    fig, axes = _figure(3, 2, height=6.6)
+    handles = {}
+    for j, key in enumerate(fid.CHANNELS):
+        ax = axes[j % 3, j // 3]
+        name, _, unit, k = fid.CHANNELS[key]
+        c = chans[key]
+        centre, thr = fid.rest_value(ctx.fidelity, key), float(c["threshold"])
+        band = ax.axhspan((centre - thr) * k, (centre + thr) * k, color="#999999", alpha=0.25, lw=0,
+                          label="below the perception threshold")  # fmt: skip
+        ctx.line(ax, vehicle[:, j] * k, color="#1f77b4", label="perceived vehicle")
+        ctx.line(ax, platform[:, j] * k, color="#ff7f0e", label="perceived platform")
+        handles.update({h.get_label(): h for h in ax.get_lines()})
+        handles[band.get_label()] = band
+        ax.set_ylabel(f"{key} [{unit}]")
+        ax.set_title(f"{name}: {c['rms_error_thr']:.2f} x threshold rms", fontsize="small", loc="left")
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    _finish(fig, axes[-1, 1], list(handles.values()))
+    caption = (
+        "Perceived motion at the scale audited: the flight's and the platform's motion through the same "
+        "vestibular model (canals on the body rates, left, deg/s; otoliths on the specific force, right, m/s^2), "
+        f"perception set {ctx.fidelity.get('perception', {}).get('name', '?')}. Grey band: within the perception "
+        "threshold of what the model perceives at rest (0, and on f_z the otolith gain times -g), where a cue "
+        "is not felt. Each title gives the channel's RMS perceived error over its threshold (rms_error_thr)."
+    )
+    return Plot("perceived", "Perceived motion: vehicle against platform", caption, fig)

@@ -24,12 +24,19 @@ sample. Entity paths are ``/stage/signal``:
 ``/platform/<q>/violations/leg<i>`` markers at the samples where leg i exceeds it
 ``/verdict/utilisation``            per limit, of the worst leg (1 = at the limit); ``/limit``
 ``/verdict/violations``             text log, one entry per violation interval
+``/fidelity/<channel>/vehicle``     perceived vehicle motion (deg/s on the rates, m/s^2 on fx, fy, fz)
+``/fidelity/<channel>/platform``    perceived platform motion, same units
+``/fidelity/<channel>/threshold``   the threshold band's lower and upper edges
 ``/world``                          3D: ``base``, ``plate`` and ``legs``, in B
 ==================================  ===========================================
 
 The verdict, the platform and the log's name are recording properties
 (``/__properties/audit``); so is ``gaps``, their count, when the log has
-gaps. No samples lie in a gap: the viewer draws each series' line straight
+gaps, and the fidelity's ``total_thr``, ``cues_felt_pct`` and worst channel
+when the result has one. ``/fidelity`` is there when the result holds its
+perceived signals (an audit that keeps its series); the threshold band is
+centred on what the model perceives at rest (0; on fz the otolith gain
+times -9.80665 m/s^2). No samples lie in a gap: the viewer draws each series' line straight
 across one, and the ``/flight/gaps`` entry at its start says it is not
 audited.
 """
@@ -51,6 +58,7 @@ import rerun as rr  # noqa: E402
 from auditor.audit.result import LIMIT_UNITS, AuditResult, Verdict  # noqa: E402
 from auditor.core import frames  # noqa: E402
 from auditor.outputs import Output, OutputSet  # noqa: E402
+from reports import _fidelity as fid  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
 
 #: Rate of the 3D view, Hz. The scalar series keep the full rate (50 Hz).
@@ -77,6 +85,11 @@ LEG_RADIUS = 0.005  # m
 OVER_LIMIT_RADIUS = 0.010  # m
 #: Limit lines in the plots: light grey, readable on the dark theme.
 LIMIT_RGB = (220, 220, 220)
+
+#: The perceived vehicle and platform (as the HTML plot's blue and orange) and the threshold band's edges.
+VEHICLE_RGB = (31, 119, 180)
+PLATFORM_RGB = (255, 127, 14)
+THRESHOLD_RGB = (150, 150, 150)
 
 
 def _leg_series(result: AuditResult, limit: str) -> np.ndarray:
@@ -257,6 +270,7 @@ def _send_all(rec, result, display_rate_hz):
             display_rate_hz=float(display_rate_hz),
             auditor_version=str(info.get("auditor_version", "")),
             **({"gaps": len(result.gaps)} if getattr(result, "gaps", ()) else {}),
+            **_fidelity_properties(result),
         ),
     )
 
@@ -321,8 +335,49 @@ def _send_all(rec, result, display_rate_hz):
     )
     rec.send_columns(f"{bp.UTILISATION}/limit", indexes=span, columns=rr.Scalars.columns(scalars=const))
 
+    _send_fidelity(rec, result, time, span, const)
     _send_text_logs(rec, result)
     _send_world(rec, result, shown)
+
+
+def _fidelity_properties(result) -> dict:
+    """The fidelity's headline numbers as recording properties (none without a fidelity)."""
+    held = getattr(result, "fidelity", None)
+    if held is None:
+        return {}
+    d = result.to_dict().get("fidelity") or {}
+    felt = d.get("cues_felt_pct")
+    return {
+        "perception": str((d.get("perception") or {}).get("name", "")),
+        "total_thr": float(d["total_thr"]),
+        "cues_felt_pct": float("nan") if felt is None else float(felt),
+        "worst_channel": fid.worst_channel(d),
+    }
+
+
+def _send_fidelity(rec, result, time, span, const) -> None:
+    """Per channel, the perceived vehicle and platform (full rate) and the threshold band (two edges)."""
+    if not bp.has_perceived(result):
+        return
+    d = result.to_dict()["fidelity"]
+    chans = fid.channels(d)
+    vehicle = np.asarray(result.fidelity.perceived_vehicle, dtype=float)
+    platform = np.asarray(result.fidelity.perceived_platform, dtype=float)
+    for j, key in enumerate(bp.FIDELITY_CHANNELS):
+        k = fid.CHANNELS[key][3]
+        entity = f"{bp.FIDELITY}/{key}"
+        for name, values, colour in (("vehicle", vehicle, VEHICLE_RGB), ("platform", platform, PLATFORM_RGB)):
+            rec.log(f"{entity}/{name}", rr.SeriesLines(names=[f"perceived {name}"], colors=[colour]), static=True)
+            rec.send_columns(f"{entity}/{name}", indexes=time, columns=rr.Scalars.columns(scalars=values[:, j] * k))
+        centre, thr = fid.rest_value(d, key), float(chans[key]["threshold"])
+        rec.log(
+            f"{entity}/threshold",
+            rr.SeriesLines(names=["threshold -", "threshold +"], colors=[THRESHOLD_RGB] * 2, widths=[1.5, 1.5]),
+            static=True,
+        )
+        edges = np.array([centre - thr, centre + thr]) * k
+        band = rr.Scalars.columns(scalars=const[:, None] * edges)
+        rec.send_columns(f"{entity}/threshold", indexes=span, columns=band)
 
 
 def _worst_leg(u) -> np.ndarray:

@@ -89,7 +89,10 @@ def test_entity_paths(store):
     assert expected <= set(store)
     # every path is /stage/signal[/...] under the stages the design names
     stages = {p.split("/")[1] for p in store}
-    assert stages <= {"flight", "cueing", "platform", "verdict", "world", "__properties"}
+    assert stages <= {"flight", "cueing", "platform", "verdict", "world", "fidelity", "__properties"}
+    assert {f"/fidelity/{c}/{k}" for c in bp.FIDELITY_CHANNELS for k in ("vehicle", "platform", "threshold")} <= set(
+        store
+    )
 
 
 def test_full_rate_series_have_one_row_per_sample(store, result):
@@ -277,3 +280,59 @@ def test_leg_plots_open_on_their_limits():
         info: dict = {}
 
     assert _leg_ranges(Bare()) == {"stroke": None, "speed": None, "force": None}
+
+
+def test_perceived_motion_is_the_results_and_the_band_its_threshold(store, result, rrd):
+    """Each ``/fidelity/<channel>`` holds the result's perceived vehicle and platform (full rate;
+    rates in deg/s) and the threshold band about what the model perceives at rest.
+
+    Reference: the band's edges are the report's own ``threshold`` of the channel about the rest
+    value, 0 on the rates and on fx, fy; on fz the otolith's DC gain K (the set's ``otolith.gain``,
+    0.4 in the default set, docs/perception.md section 5) times the rest specific force -9.80665.
+    The recording's properties carry the report's ``total_thr`` and ``cues_felt_pct``.
+    """
+    d = result.to_dict()["fidelity"]
+    held = result.fidelity
+    assert held.perceived_vehicle is not None  # the module's result keeps its series
+    for j, key in enumerate(bp.FIDELITY_CHANNELS):
+        k = np.rad2deg(1.0) if key.endswith("_rate") else 1.0
+        for name, want in (("vehicle", held.perceived_vehicle), ("platform", held.perceived_platform)):
+            t, got = _scalars(store, f"/fidelity/{key}/{name}")
+            np.testing.assert_allclose(t, result.t_s, atol=1e-9)
+            np.testing.assert_allclose(got.ravel(), want[:, j] * k, rtol=1e-12, err_msg=f"{key} {name}")
+        thr = d["channels"][key]["threshold"]
+        rest = -0.4 * 9.80665 if key == "fz" else 0.0
+        t, band = _scalars(store, f"/fidelity/{key}/threshold")
+        np.testing.assert_allclose(t, [result.t_s[0], result.t_s[-1]], atol=1e-9)
+        np.testing.assert_allclose(band, [[(rest - thr) * k, (rest + thr) * k]] * 2, rtol=1e-12, err_msg=key)
+    # the default set's rate thresholds are Benson's 2.04, 2.07, 1.5 deg/s: the band's half-width
+    _, roll = _scalars(store, "/fidelity/roll_rate/threshold")
+    assert roll[0, 1] == pytest.approx(2.04, rel=1e-12)
+    props = recording.read_properties(rrd)
+    assert props["total_thr"] == d["total_thr"]
+    assert props["cues_felt_pct"] == d["cues_felt_pct"]
+    worst = max(d["channels"], key=lambda c: d["channels"][c]["rms_error_thr"])
+    assert props["worst_channel"] == worst
+
+
+def test_blueprint_has_the_perceived_view_only_with_perceived_series(result):
+    """The default blueprint's "perceived" tab has one plot per channel on ``/fidelity/<channel>``;
+    a result without the perceived signals (an audit that keeps no series) gets none."""
+
+    def origins(blueprint_result):
+        views = []
+
+        def walk(c):
+            for child in getattr(c, "contents", None) or []:
+                walk(child)
+            if isinstance(c, rr.blueprint.TimeSeriesView):
+                views.append(str(c.origin))
+
+        walk(bp.build_blueprint(blueprint_result).root_container)
+        return views
+
+    assert {f"/fidelity/{c}" for c in bp.FIDELITY_CHANNELS} <= set(origins(result))
+    bare = dataclasses.replace(
+        result, fidelity=dataclasses.replace(result.fidelity, perceived_vehicle=None, perceived_platform=None)
+    )
+    assert not [o for o in origins(bare) if o.startswith("/fidelity")]

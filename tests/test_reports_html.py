@@ -209,3 +209,103 @@ def test_write_reports_writes_nothing_if_a_render_fails(tmp_path):
     with pytest.raises(TypeError):
         reports.write_reports(r, markdown=tmp_path / "a.md", json=tmp_path / "a.json")
     assert list(tmp_path.iterdir()) == []
+
+
+# --- fidelity ---------------------------------------------------------------
+
+
+def _with_fidelity(r, suggested=True):
+    """``r`` with a fidelity scored by the perception model on a known motion.
+
+    The vehicle rolls and surges as sines (0.3 rad/s at 0.5 rad/s; 1.5 m/s^2 at 0.3 rad/s) over
+    gravity; the platform gives half of each. The numbers the report must show are the ones
+    :func:`perception.score` returns (independent of the renderer); the suggested scale's
+    fidelity is the platform at a quarter.
+    """
+    import perception
+    from auditor.audit.fidelity import AuditFidelity
+
+    t = np.asarray(r.t_s)
+    vehicle = np.zeros((t.size, 6))
+    vehicle[:, 0] = 0.3 * np.sin(0.5 * t)
+    vehicle[:, 3] = 1.5 * np.sin(0.3 * t)
+    vehicle[:, 5] = -perception.G
+    half, quarter = vehicle * 0.5, vehicle * 0.25
+    half[:, 5] = quarter[:, 5] = -perception.G
+    params = perception.load_perception()
+    scored = perception.score(t, vehicle, half, params)
+    at = perception.score(t, vehicle, quarter, params).fidelity if suggested else None
+    fid = AuditFidelity(params, np.array([0.0, 0.0, -0.05]), scored.fidelity, at, 0.25 if suggested else None,
+                        scored.vehicle, scored.platform)  # fmt: skip
+    return dataclasses.replace(r, fidelity=fid), scored
+
+
+def _cells_match(row, channel: dict, k: float):
+    """A fidelity table row against the report's numbers for its channel (4 significant figures)."""
+    scaled = ("threshold", "rms_error", None, "peak_error")
+    keys = ["threshold", "rms_error", "rms_error_thr", "peak_error", "correlation", "error_above_thr_pct",
+            "false_cue_pct", "missing_cue_pct", "cues_felt_pct"]  # fmt: skip
+    for cell, key in zip(row[2:], keys, strict=True):
+        want = channel[key]
+        if want is None:
+            assert cell == "-", key
+        else:
+            assert float(cell) == pytest.approx(want * (k if key in scaled else 1.0), rel=5e-4, abs=1e-12), key
+
+
+def test_html_fidelity_tables_are_the_results_numbers():
+    r, _ = _with_fidelity(make_result(failing=False, n=3000))
+    d = r.to_dict()["fidelity"]
+    doc = _parse(to_html(r, plots=False))
+    for table, fid in (("fidelity-table", d), ("fidelity-suggested-table", d["at_suggested"])):
+        rows = doc.tables[table]
+        assert [x[0] for x in rows[1:7]] == ["roll rate", "pitch rate", "yaw rate", "specific force x",
+                                            "specific force y", "specific force z"]  # fmt: skip
+        for row, key in zip(rows[1:7], ["roll_rate", "pitch_rate", "yaw_rate", "fx", "fy", "fz"], strict=True):
+            _cells_match(row, fid["channels"][key], np.rad2deg(1.0) if key.endswith("_rate") else 1.0)
+        total = rows[7]
+        assert total[0] == "all six" and float(total[4]) == pytest.approx(fid["total_thr"], rel=5e-4)
+        assert float(total[-1]) == pytest.approx(fid["cues_felt_pct"], rel=5e-4)
+    # Benson's roll threshold, 2.04 deg/s, as the set gives it
+    assert doc.tables["fidelity-table"][1][2] == "2.04"
+    text = " ".join(doc.text)
+    worst = max(d["channels"], key=lambda c: d["channels"][c]["rms_error_thr"])
+    assert worst == "fx"  # the surge's error, 0.75 m/s^2 amplitude, is 12 thresholds; the roll's 4
+    assert f"Fidelity at this scale: {d['cues_felt_pct']:.0f} % of the flight's cues felt" in text
+    assert f"total_thr {d['total_thr']:.2f}" in text and "worst: specific force x" in text
+    assert f"at the suggested 0.25: {d['at_suggested']['cues_felt_pct']:.0f} %" in text
+
+
+def test_html_without_fidelity_or_suggested_scale():
+    """A report without ``fidelity`` has no fidelity section nor perceived figure; one without a
+    suggested scale says so instead of a second table."""
+    r = make_result(failing=False, n=600)
+    doc = _parse(to_html(r))
+    assert "fidelity-table" not in doc.tables and "fig-perceived" not in doc.figures
+    r, _ = _with_fidelity(r, suggested=False)
+    doc = _parse(to_html(r))
+    assert "fidelity-table" in doc.tables and "fidelity-suggested-table" not in doc.tables
+    assert "No suggested scale: no fidelity at a suggested scale." in "".join(doc.text)
+    assert doc.figures[-1] == "fig-perceived"
+
+
+def test_perceived_figure_draws_the_perceived_signals_and_threshold_bands():
+    """One axes per channel: the perceived vehicle and platform lines are the result's signals
+    (rates in deg/s), and the grey band spans the threshold about the rest value: 0, and on fz the
+    default set's otolith gain 0.4 times -9.80665 m/s^2 (docs/perception.md section 5)."""
+    r, scored = _with_fidelity(make_result(failing=False, n=3000))
+    (plot,) = [p for p in plots.figures(r) if p.key == "perceived"]
+    axes = plot.figure.axes
+    d = r.to_dict()["fidelity"]["channels"]
+    for j, key in enumerate(["roll_rate", "pitch_rate", "yaw_rate", "fx", "fy", "fz"]):
+        ax = axes[(j % 3) * 2 + j // 3]  # 3 x 2, rates in the left column
+        k = np.rad2deg(1.0) if key.endswith("_rate") else 1.0
+        lines = {ln.get_label(): ln for ln in ax.get_lines()}
+        np.testing.assert_allclose(lines["perceived vehicle"].get_ydata(), scored.vehicle[:, j] * k, rtol=1e-12)
+        np.testing.assert_allclose(lines["perceived platform"].get_ydata(), scored.platform[:, j] * k, rtol=1e-12)
+        (band,) = [p for p in ax.patches if p.get_label() == "below the perception threshold"]
+        lo, hi = band.get_y(), band.get_y() + band.get_height()  # a Rectangle in axes-x, data-y
+        rest = -0.4 * 9.80665 if key == "fz" else 0.0
+        thr = d[key]["threshold"]
+        assert (lo, hi) == pytest.approx(((rest - thr) * k, (rest + thr) * k), rel=1e-12, abs=1e-15)
+        assert f"{d[key]['rms_error_thr']:.2f} x threshold" in ax.get_title(loc="left")
