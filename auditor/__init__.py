@@ -15,6 +15,7 @@ def check(
     platform=None,
     cueing=None,
     *,
+    perception=None,
     system: int | None = None,
     component: int | None = None,
     recorder=None,
@@ -30,6 +31,9 @@ def check(
         Platform file or object; default the embedded Table 1 platform.
     cueing : str, Path or CueingParams, optional
         Cueing file, preset name or parameters; default the built-in tuning.
+    perception : str, Path or PerceptionParams, optional
+        Perception set (name or TOML file) or parameters the fidelity is
+        scored with; default the default set (:mod:`perception`).
     system, component : int, optional
         MAVLink source to read from a tlog with several.
     recorder : auditor.audit.Recorder, optional
@@ -53,10 +57,13 @@ def check(
     from auditor.logs import read_flight
     from auditor.platform import Platform, load_platform
     from cueing import CueingParams, load_cueing
+    from perception import PerceptionParams, load_perception
 
     rec = recorder if recorder is not None else Recorder()
     pf = platform if isinstance(platform, Platform) else load_platform(platform)
     params = cueing if isinstance(cueing, CueingParams) else load_cueing(cueing)
+    felt = perception if isinstance(perception, PerceptionParams) else load_perception(perception)
+    options["perception"] = felt
     if isinstance(log, FlightSeries):
         return audit(log, pf, params, recorder=rec, **options)
     with rec.stage("reading the log", announce="reading the log"):

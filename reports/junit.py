@@ -11,6 +11,7 @@ the ``gaps`` property counts them).
 import re
 import xml.etree.ElementTree as ET
 
+from reports import _felt as felt
 from reports import _format as f
 
 # Characters XML 1.0 cannot hold, even escaped.
@@ -59,6 +60,7 @@ def to_junit(result, *, suite: str = "auditor") -> str:
         *f.source_line(r),
         ("suggested_scale", f.scale(scale)),
         ("warnings", len(r.get("warnings", []))),
+        *felt.properties(r.get("fidelity") or {}),
     ]:
         ET.SubElement(props, "property", name=str(key), value=_clean(value))
 

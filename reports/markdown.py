@@ -6,6 +6,7 @@ warnings. Long listings are capped so the summary stays far below the
 1 MiB a job summary may hold.
 """
 
+from reports import _felt as felt
 from reports import _format as f
 
 _ICON = {"pass": "\u2705", "fail": "\u274c"}
@@ -89,6 +90,7 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
         out += ["No violations.", ""]
 
     out += ["### Suggested scale", ""] + _scale(r.get("suggested_scale") or {}) + [""]
+    out += _fidelity(r)
 
     events = sorted(r.get("events", []), key=lambda e: e.get("t_start", 0.0))
     if events:
@@ -126,6 +128,27 @@ def _gaps(gaps: list, cap: int) -> list[str]:
     if rest:
         out += ["", f"_... and {len(rest)} more gaps_"]
     return out + [""]
+
+
+def _fidelity(r: dict) -> list[str]:
+    """The fidelity section: the sentence, what it means, and a table per scale (none in an older report)."""
+    fid = r.get("fidelity")
+    if not fid:
+        return []
+    out = ["### Fidelity", "", esc(felt.sentence(fid, r.get("scale"))) + ".", "", f"_{esc(felt.meaning(fid))}._", ""]
+    parts = [(f"At the scale audited, {f.scale(r.get('scale'))}", fid)]
+    if fid.get("at_suggested"):
+        parts.append((f"At the suggested scale, {f.scale(fid['at_suggested'].get('scale'))}", fid["at_suggested"]))
+    for title, part in parts:
+        out += [
+            f"{title}: mean RMS error / threshold {f.num(part.get('total_thr'), 3)}, "
+            f"cues felt {felt.pct(part.get('cues_felt_pct'))}",
+            "",
+        ]
+        out += ["| " + " | ".join(felt.HEADERS) + " |", "|:---|" + "---:|" * (len(felt.HEADERS) - 1)]
+        out += [_row(felt.row(k, c)) for k, c in felt.channels(part)]
+        out.append("")
+    return out
 
 
 def _scale(s: dict) -> list[str]:

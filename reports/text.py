@@ -6,6 +6,7 @@ in a terminal, a CI log and an email.
 
 import textwrap
 
+from reports import _felt as felt
 from reports import _format as f
 
 #: Longest line the summary writes.
@@ -78,6 +79,12 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
             lines.append("  " + f.rest_note(rest))
 
     lines += [""] + _scale_lines(r.get("suggested_scale") or {})
+
+    fid = r.get("fidelity")
+    if fid:
+        lines.append("")
+        lines += textwrap.wrap(felt.sentence(fid, r.get("scale")), WIDTH, subsequent_indent="  ")
+        lines += textwrap.wrap(felt.meaning(fid), WIDTH, initial_indent="  ", subsequent_indent="  ")
 
     events = sorted(r.get("events", []), key=lambda e: e.get("t_start", 0.0))
     if events:

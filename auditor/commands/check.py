@@ -35,6 +35,11 @@ def add_parser(sub):
     p.add_argument("log", metavar="LOG", help="flight log: .tlog, .bin, .ulg, or export-format .csv")
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--cueing", metavar="C.toml", help="cueing file or preset name (default: built-in tuning)")
+    p.add_argument(
+        "--perception",
+        metavar="NAME|FILE",
+        help="perception set (name or TOML file) the fidelity is scored with (default: bruschetta-benson)",
+    )
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
     p.add_argument("--json", metavar="F", help="write the JSON report (schema auditor.report/1)")
@@ -73,6 +78,7 @@ def run(args) -> ExitStatus:
     import reports
     from auditor.platform import load_platform
     from cueing import load_cueing
+    from perception import load_perception
 
     envelope.check_envelope_path(args.envelope)
     rrd = args.rrd
@@ -85,10 +91,11 @@ def run(args) -> ExitStatus:
         # the configuration before the log: a bad platform or cueing file costs no read of a long log
         set_stage("reading the platform and cueing files")
         platform, params = load_platform(args.platform), load_cueing(args.cueing)
+        felt = load_perception(args.perception)
         t0 = time.perf_counter()
         stages = _Stages()
         recorder = Recorder(stages)
-        result = _audit(args, platform, params, recorder, stages)
+        result = _audit(args, platform, params, felt, recorder, stages)
         envelope_line = _write(result, files, platform, args.model, recorder)
         out.commit()  # all written: now rename them all into place
         human = out.human  # stderr when a report went to stdout (`--json -`)
@@ -128,13 +135,14 @@ class _Stages:
             self.line = None
 
 
-def _audit(args, platform, params, recorder: Recorder, stages: _Stages):
+def _audit(args, platform, params, felt, recorder: Recorder, stages: _Stages):
     """:func:`auditor.check` with this command's options; the status line cleared after it."""
     try:
         return auditor.check(
             args.log,
             platform,
             params,
+            perception=felt,
             scale=args.scale,
             model=args.model,
             suggest=not args.no_suggest,

@@ -3,8 +3,8 @@
 A platform file has the tables ``[joints]``, ``[home]``, ``[payload]`` and
 ``[actuator]``, the optional ``[limits]`` and ``[replay]`` (the per-axis
 clamps ``auditor replay`` applies and the heave zero of a base that commands
-heave), and the top-level keys ``name`` and
-``gravity``; the embedded
+heave), and the top-level keys ``name``, ``gravity`` and ``head_point``
+(where the pilot's head is, m in P, for the fidelity; default the payload CG); the embedded
 default (``table1.toml`` beside this module, the paper's Table 1) documents
 every key. Values are SI unless the key ends in a unit (``_deg``). Unknown
 keys and impossible values raise :class:`~auditor.core.errors.ConfigError`
@@ -148,6 +148,10 @@ class Platform:
     replay_heave_zero_m : float
         ``[replay] heave_zero_m``: the heave (m, up positive) a base that
         commands heave (moog6dof) takes for the home pose; 0 by default.
+    head_point : ndarray, shape (3,), optional
+        ``head_point``: the pilot's head in P, m, where the audit's fidelity
+        takes the platform's specific force; None: the payload CG (the
+        cueing point).
     """
 
     base_joints: NDArray[np.float64]
@@ -161,10 +165,13 @@ class Platform:
     limits: AuditLimits = field(default_factory=AuditLimits)
     replay_clamp: NDArray[np.float64] | None = field(default=None, compare=False)
     replay_heave_zero_m: float = field(default=0.0, compare=False)
+    head_point: NDArray[np.float64] | None = field(default=None, compare=False)
 
     def __post_init__(self):
         for k in ("base_joints", "platform_joints", "home"):
             object.__setattr__(self, k, frozen(np.array(getattr(self, k), dtype=float)))
+        if self.head_point is not None:
+            object.__setattr__(self, "head_point", frozen(np.array(self.head_point, dtype=float)))
         if self.replay_clamp is not None:
             object.__setattr__(self, "replay_clamp", frozen(np.array(self.replay_clamp, dtype=float)))
 
@@ -236,22 +243,24 @@ class Platform:
             # what the audit applies where the file leaves a limit unset (null above)
             "applied": {"max_condition": self.max_condition[0], "max_condition_source": self.max_condition[1]},
             "gravity": self.gravity,
-        } | _replay_dict(self.replay_clamp, self.replay_heave_zero_m)
+        } | _optional_dict(self.replay_clamp, self.replay_heave_zero_m, self.head_point)
 
 
-def _replay_dict(clamp, heave_zero_m: float) -> dict:
-    """The ``replay`` key of :meth:`Platform.to_dict`: absent when the file set nothing in ``[replay]``."""
+def _optional_dict(clamp, heave_zero_m: float, head_point) -> dict:
+    """The optional keys of :meth:`Platform.to_dict`: ``replay``, absent when the file set nothing in
+    ``[replay]``, and ``head_point``, absent when the file does not set it."""
     out: dict = {}
     if clamp is not None:
         out = {"max_offset_m": [float(x) for x in clamp[:3]], "max_offset_rad": [float(x) for x in clamp[3:]]}
     if heave_zero_m != 0.0:
         out["heave_zero_m"] = float(heave_zero_m)
-    return {"replay": out} if out else {}
+    head = {} if head_point is None else {"head_point": [float(x) for x in head_point]}
+    return ({"replay": out} if out else {}) | head
 
 
 # --- reading TOML ------------------------------------------------------------
 
-_TOP_KEYS = {"name", "gravity", "joints", "home", "payload", "actuator", "limits", "replay"}
+_TOP_KEYS = {"name", "gravity", "head_point", "joints", "home", "payload", "actuator", "limits", "replay"}
 _LIMIT_KEYS = set(AuditLimits.__dataclass_fields__)
 _SYMMETRIC_KEYS = {
     "base_radius",
@@ -321,7 +330,8 @@ def platform_from_dict(data: dict, source: str = "") -> Platform:
     if not isinstance(name, str):
         raise ConfigError("`name` must be a string")
     clamp, heave_zero = _replay(data["replay"]) if "replay" in data else (None, 0.0)
-    platform = Platform(base, plat, home, payload, actuator, gravity, name, source, limits, clamp, heave_zero)
+    head = _head_point(data)
+    platform = Platform(base, plat, home, payload, actuator, gravity, name, source, limits, clamp, heave_zero, head)
     _check_home(platform)
     return platform
 
@@ -376,6 +386,20 @@ def _number(table, key, prefix, default=None, minimum=None, strict=False, bound=
             raise ConfigError(f"missing key `{full}`")
         return float(default)
     return check_number(table[key], full, minimum=minimum, strict=strict, bound=bound, beyond="any real platform")
+
+
+def _head_point(data: dict) -> NDArray | None:
+    """The optional top-level ``head_point``: three finite numbers, m in P, within a platform's size."""
+    if "head_point" not in data:
+        return None
+    a = _array(data["head_point"], "head_point", "3 numbers (m, in the platform frame)")
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ConfigError(f"`head_point` must be 3 finite numbers (m, in the platform frame), got shape {a.shape}")
+    if np.abs(a).max() > LENGTH_M:
+        raise ConfigError(
+            f"`head_point` holds {np.abs(a).max():g} m, beyond any real platform (|value| <= {LENGTH_M:g})"
+        )
+    return a
 
 
 def _vector(table, key, prefix, shape, bound=ABSURD) -> NDArray:
