@@ -36,6 +36,7 @@ from auditor.commands import (  # noqa: E402
     serve,
     sine,
     submit,
+    tune,
     view,
 )
 from auditor.core.errors import AuditorError  # noqa: E402
@@ -44,7 +45,8 @@ from auditor.status import ExitStatus  # noqa: E402
 
 # One module per command (or command group), in the order --help lists them.
 COMMANDS = (
-    check, batch, serve, submit, replay, emulate, view, inspect, export, cue, cueing, platform, demand, sine, envelope
+    check, batch, tune, serve, submit, replay, emulate, view, inspect, export, cue, cueing, platform, demand, sine,
+    envelope,
 )  # fmt: skip
 
 

@@ -55,6 +55,8 @@ CASES = {
     "auditor.logs": ("auditor.logs", "auditor.core"),
     "auditor.core": ("auditor.core",),
     "auditor.audit": ("auditor.audit", "auditor.core", "auditor.platform", "cueing", "perception"),
+    # the search takes flights already read, like the audit: it loads no reader
+    "auditor.tuning": ("auditor.tuning", "auditor.audit", "auditor.core", "auditor.platform", "cueing", "perception"),
     # the renderers see the audit's result only; they write through the atomic outputs (on core)
     "reports": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),
     "reports.recording": ("reports", "auditor.audit.result", "auditor.core", "auditor.outputs"),

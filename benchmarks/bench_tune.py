@@ -1,0 +1,124 @@
+"""`auditor tune` on the sample against issue 27's targets, and how its cost grows.
+
+    python benchmarks/bench_tune.py                    # the sample, default budget (90 s)
+    python benchmarks/bench_tune.py --budget-s 30 --seed 1
+    python benchmarks/bench_tune.py --growth           # also: cost per candidate against length and flights
+
+The targets, each measured by a separate process of the command line:
+
+- ``auditor tune samples/flight.tlog --out T`` finishes within 120 s (wall,
+  imports included) with its default budget;
+- ``auditor check samples/flight.tlog --cueing T`` passes at scale 1
+  (exit 0, ``verdict`` in its JSON);
+- its ``fidelity.total_thr`` is at most 0.7 of the default cueing's at that
+  cueing's suggested scale (``fidelity.at_suggested.total_thr`` of
+  ``auditor check samples/flight.tlog --json``).
+
+``--growth`` times one candidate's cheap evaluation (the search's inner
+step, :func:`auditor.tuning.objective.evaluate`) on the sample repeated to
+2, 4 and 8 minutes and on 1, 2 and 4 copies of it: the search's work is
+its evaluations times this cost, and its generations within a budget are
+the budget over (population x cost).
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "flight.tlog"
+TARGET_S = 120.0
+TARGET_RATIO = 0.7
+
+
+def _auditor(*argv: str) -> tuple[int, str, float]:
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "auditor", *argv], cwd=ROOT, capture_output=True, text=True)
+    return r.returncode, r.stdout + r.stderr, time.perf_counter() - t0
+
+
+def targets(budget_s: float | None, seed: int, tmp: Path) -> bool:
+    """Run tune, then check on its file and on the default; print each target's number."""
+    tuned = tmp / "tuned.toml"
+    extra = [] if budget_s is None else ["--budget-s", f"{budget_s:g}"]
+    code, out, wall = _auditor("tune", str(SAMPLE), "--out", str(tuned), "--seed", str(seed), *extra)
+    print(out.rstrip())
+    print(f"\ntune exit {code}, wall {wall:.1f} s (target {TARGET_S:g} s)")
+    if code != 0:
+        print("FAIL: tune found no passing cueing")
+        return False
+    code_t, _, _ = _auditor("check", str(SAMPLE), "--cueing", str(tuned), "--json", str(tmp / "t.json"), "-q")
+    code_d, _, _ = _auditor("check", str(SAMPLE), "--json", str(tmp / "d.json"), "-q")
+    t, d = (json.loads((tmp / f"{n}.json").read_text()) for n in ("t", "d"))
+    thr_t = t["fidelity"]["total_thr"]
+    at = d["fidelity"]["at_suggested"]
+    thr_d = at["total_thr"]
+    ratio = thr_t / thr_d
+    ok = [code_t == 0 and t["verdict"] == "pass", ratio <= TARGET_RATIO, wall <= TARGET_S]
+    print(f"check --cueing tuned: exit {code_t}, verdict {t['verdict']} at scale 1")
+    print(f"total_thr tuned {thr_t:.3f}; default at its suggested scale {at['scale']:.4g}: {thr_d:.3f}")
+    print(f"ratio {ratio:.3f} (target <= {TARGET_RATIO:g}); cues felt {t['fidelity']['cues_felt_pct']:.1f} %")
+    for name, good in zip(("passes at scale 1", "total_thr ratio", "wall time"), ok, strict=True):
+        print(f"  {name:<20}{'met' if good else 'NOT met'}")
+    return all(ok)
+
+
+def growth(tmp: Path) -> None:
+    """Cost of one cheap evaluation against flight length and the number of flights."""
+    sys.path.insert(0, str(ROOT))
+    import cueing
+    import perception
+    from auditor.logs import read_flight
+    from auditor.platform import load_platform
+    from auditor.tuning.objective import cases, evaluate
+
+    pf, felt, start = load_platform(None), perception.load_perception(), cueing.load_cueing().scaled(0.04)
+
+    def cost(flights) -> float:
+        cs = cases(flights, pf, start, felt)
+        evaluate(start, cs, felt)  # warm
+        t0 = time.perf_counter()
+        for _ in range(10):
+            evaluate(start, cs, felt)
+        return (time.perf_counter() - t0) / 10 * 1e3
+
+    print("\ncheap evaluation, ms per candidate (a passing one: the model on every other sample)")
+    for minutes in (2, 4, 8):
+        log = tmp / f"s{minutes}.tlog"
+        subprocess.run(
+            [
+                sys.executable,
+                str(ROOT / "samples" / "make_flight.py"),
+                "--duration",
+                str(60 * minutes),
+                "--out",
+                str(log),
+            ],
+            check=True,
+            capture_output=True,
+        )
+        print(f"  one flight of {minutes} min: {cost([read_flight(log)]):7.1f}")
+    sample = read_flight(SAMPLE)
+    for n in (1, 2, 4):
+        print(f"  {n} x the 2-min sample:  {cost([sample] * n):7.1f}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget-s", type=float, help="tune's --budget-s (default: tune's own default)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--growth", action="store_true", help="also time one evaluation against length and flights")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        ok = targets(args.budget_s, args.seed, Path(d))
+        if args.growth:
+            growth(Path(d))
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
