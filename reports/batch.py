@@ -14,6 +14,7 @@ which a limit is exceeded (a row may exceed several).
 import math
 
 from auditor.audit.result import LIMIT_NAMES
+from reports import _fidelity as fid
 from reports import _format as f
 from reports import html as _h
 from reports.markdown import _code, esc
@@ -23,6 +24,14 @@ MAX_WORST = 10
 
 #: Error rows listed; the rest are counted.
 MAX_ERRORS = 20
+
+#: What the fidelity columns mean, under the tables that show them.
+FIDELITY_NOTE = (
+    "Fidelity at the scale audited: total_thr is the mean over the six channels of the RMS perceived error "
+    "over the perception threshold (0 is a perfect cue; above 1 the error is felt on average); cues felt is "
+    "the share of the flight's perceptible cue samples that the platform cues perceptibly and with the same "
+    "sign; the worst channel has the largest RMS error over threshold."
+)
 
 
 def batch_summary(table, *, max_worst: int = MAX_WORST, max_errors: int = MAX_ERRORS) -> dict:
@@ -42,11 +51,14 @@ def batch_summary(table, *, max_worst: int = MAX_WORST, max_errors: int = MAX_ER
         (pass / rows, None for an empty table) and ``audited_pass_rate``
         (pass / (pass + fail)); ``binding`` and ``violated`` (limit -> rows,
         most frequent first); ``configs`` (per platform x cueing: counts,
-        pass rate, most frequent binding limit); ``worst`` (rows by worst
-        utilisation, largest first: log, platform, cueing, verdict,
-        binding_limit, worst_utilisation, suggest, suggested_scale); ``errors``
+        pass rate, most frequent binding limit, ``total_thr``: the largest
+        of its audited rows, None when none was scored); ``worst`` (rows by
+        worst utilisation, largest first: log, platform, cueing, verdict,
+        binding_limit, worst_utilisation, suggest, suggested_scale, and the
+        fidelity: total_thr, cues_felt_pct, worst_channel); ``errors``
         (log, platform, cueing, error_type, error) and ``errors_not_listed``;
-        ``versions`` (auditor versions that audited the rows).
+        ``versions`` (auditor versions that audited the rows); ``perceptions``
+        (the perception sets the rows' fidelity was scored with, by name).
     """
     v = table["verdict"]
     n = len(table)
@@ -72,10 +84,12 @@ def batch_summary(table, *, max_worst: int = MAX_WORST, max_errors: int = MAX_ER
                 **{k: int((gv == k).sum()) for k in ("pass", "fail", "error")},
                 "pass_rate": float((gv == "pass").mean()),
                 "binding_limit": next(iter(gb), ""),
+                "total_thr": _max(g["total_thr"][gv != "error"]),
             }
         )
 
-    cols = ["log", "platform", "cueing", "verdict", "binding_limit", "worst_utilisation", "suggest", "suggested_scale"]
+    cols = ["log", "platform", "cueing", "verdict", "binding_limit", "worst_utilisation", "suggest", "suggested_scale",
+            "total_thr", "cues_felt_pct", "worst_channel"]  # fmt: skip
     worst = ok.sort_values(["worst_utilisation", "log"], ascending=[False, True], kind="stable")
     errors = table[v == "error"]
     return {
@@ -93,6 +107,7 @@ def batch_summary(table, *, max_worst: int = MAX_WORST, max_errors: int = MAX_ER
         ],
         "errors_not_listed": max(0, len(errors) - max_errors),
         "versions": sorted(set(table["auditor_version"]) - {""}),
+        "perceptions": sorted(set(ok["perception_name"]) - {""}),
     }
 
 
@@ -103,6 +118,27 @@ def _order(name) -> int:
 def _ranked(series) -> dict:
     counts = series.value_counts()
     return dict(sorted(((str(k), int(c)) for k, c in counts.items()), key=lambda kv: (-kv[1], _order(kv[0]))))
+
+
+def _fidelity_note(s) -> str:
+    sets = ", ".join(s["perceptions"])
+    return FIDELITY_NOTE + (f" Perception set: {sets}." if sets else "")
+
+
+def _max(values):
+    """The largest non-NaN value, None when there is none."""
+    values = values.dropna()
+    return float(values.max()) if len(values) else None
+
+
+def _thr(x) -> str:
+    """A fidelity ratio (rms perceived error over threshold), "-" when not scored."""
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.2f}"
+
+
+def _felt(x) -> str:
+    """``cues_felt_pct``, already a percentage; "-" when not scored or the flight has no cue."""
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.0f}%"
 
 
 def _plain(row: dict) -> dict:
@@ -161,14 +197,14 @@ def summary_markdown(table, **options) -> str:
     out += [
         "### Configurations",
         "",
-        "| platform | cueing | rows | pass | fail | error | pass rate | binds most |",
-        "|:---|:---|---:|---:|---:|---:|---:|:---|",
+        "| platform | cueing | rows | pass | fail | error | pass rate | binds most | worst total_thr |",
+        "|:---|:---|---:|---:|---:|---:|---:|:---|---:|",
     ]
     for c in s["configs"]:
         out.append(
             f"| {_code(c['platform'])} | {_code(c['cueing'])} | {c['rows']} | {c['pass']} "
             f"| {c['fail']} | {c['error']} | {_rate(c['pass_rate'])} "
-            f"| {esc(c['binding_limit'] or '-')} |"
+            f"| {esc(c['binding_limit'] or '-')} | {_thr(c['total_thr'])} |"
         )
     out.append("")
 
@@ -186,15 +222,17 @@ def summary_markdown(table, **options) -> str:
         out += [
             f"### Worst scenarios (top {len(s['worst'])} by utilisation)",
             "",
-            "| log | platform | cueing | verdict | binding limit | utilisation | suggested scale |",
-            "|:---|:---|:---|:---|:---|---:|---:|",
+            "| log | platform | cueing | verdict | binding limit | utilisation | suggested scale "
+            "| total_thr | cues felt | worst channel |",
+            "|:---|:---|:---|:---|:---|---:|---:|---:|---:|:---|",
         ]
         for r in s["worst"]:
             out.append(
                 f"| {_code(r['log'])} | {_code(r['platform'])} | {_code(r['cueing'])} "
                 f"| {esc(r['verdict'])} | {esc(r['binding_limit'] or '-')} "
                 f"| {f.percent(r['worst_utilisation'])} "
-                f"| {_scale(r)} |"
+                f"| {_scale(r)} | {_thr(r['total_thr'])} | {_felt(r['cues_felt_pct'])} "
+                f"| {esc(fid.label(r['worst_channel']) if r['worst_channel'] else '-')} |"
             )
         out.append("")
 
@@ -209,6 +247,8 @@ def summary_markdown(table, **options) -> str:
             out.append("")
             out.append(f"... and {s['errors_not_listed']} more error rows.")
         out.append("")
+    if s["worst"]:
+        out += [_fidelity_note(s), ""]
     out.append(f"auditor {esc(', '.join(s['versions']) or '?')}")
     return "\n".join(out) + "\n"
 
@@ -276,6 +316,7 @@ def summary_html(table, **options) -> str:
             c["error"],
             _rate(c["pass_rate"]),
             c["binding_limit"] or "-",
+            _thr(c["total_thr"]),
         ]
         for c in s["configs"]
     ]
@@ -285,9 +326,9 @@ def summary_html(table, **options) -> str:
             "Configurations",
             _h._table(
                 "configs-table",
-                ["platform", "cueing", "rows", "pass", "fail", "error", "pass rate", "binds most"],
+                ["platform", "cueing", "rows", "pass", "fail", "error", "pass rate", "binds most", "worst total_thr"],
                 rows,
-                {2, 3, 4, 5, 6},
+                {2, 3, 4, 5, 6, 8},
                 ["fail" if c["pass"] < c["rows"] else "" for c in s["configs"]],
             ),
         )
@@ -311,6 +352,9 @@ def summary_html(table, **options) -> str:
             r["binding_limit"] or "-",
             f.percent(r["worst_utilisation"]),
             _scale(r),
+            _thr(r["total_thr"]),
+            _felt(r["cues_felt_pct"]),
+            fid.label(r["worst_channel"]) if r["worst_channel"] else "-",
         ]
         for r in s["worst"]
     ]
@@ -320,11 +364,23 @@ def summary_html(table, **options) -> str:
             "Worst scenarios",
             _h._table(
                 "worst-table",
-                ["log", "platform", "cueing", "verdict", "binding limit", "utilisation", "suggested scale"],
+                [
+                    "log",
+                    "platform",
+                    "cueing",
+                    "verdict",
+                    "binding limit",
+                    "utilisation",
+                    "suggested scale",
+                    "total_thr",
+                    "cues felt",
+                    "worst channel",
+                ],
                 rows,
-                {5, 6},
+                {5, 6, 7, 8},
                 ["fail" if r["verdict"] == "fail" else "" for r in s["worst"]],
             )
+            + f"<p>{e(_fidelity_note(s))}</p>"
             if rows
             else "<p>No scenario was audited.</p>",
         )

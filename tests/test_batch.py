@@ -96,6 +96,14 @@ def test_rows_hold_the_check_result(local_table):
         binding = max(d["limits"], key=lambda k: d["limits"][k]["utilisation"])
         assert (rows.binding_limit == binding).all()
         assert rows.suggested_scale.isna().all() and not rows.suggest.any()
+        # the fidelity beside the verdict: the report's own numbers, the worst channel its largest rms_error_thr
+        fid = d["fidelity"]
+        worst = max(fid["channels"], key=lambda k: fid["channels"][k]["rms_error_thr"])
+        assert (rows.total_thr == fid["total_thr"]).all() and (rows.cues_felt_pct == fid["cues_felt_pct"]).all()
+        assert (rows.worst_channel == worst).all()
+        assert (rows.worst_channel_thr == fid["channels"][worst]["rms_error_thr"]).all()
+        assert rows.suggested_total_thr.isna().all() and fid["at_suggested"] is None  # no search, no scale
+        assert (rows.perception == "default").all() and (rows.perception_name == fid["perception"]["name"]).all()
 
 
 def test_a_corrupt_log_is_an_error_row_among_good_ones(local_table):
@@ -206,7 +214,16 @@ def test_config_hash_follows_content_not_path(tmp_path):
     (c,) = load_configs([REXROTH], [None], scale=0.5)
     (d,) = load_configs([REXROTH], ["reid-nahon-1986"])
     (e,) = load_configs([REXROTH], [None], suggest=False)
-    assert len({a.hash, c.hash, d.hash, e.hash}) == 4
+    (f,) = load_configs([REXROTH], [None], perception="chalmers-benson")
+    assert len({a.hash, c.hash, d.hash, e.hash, f.hash}) == 5
+    # the default set named or as a file of the same content is the default: one hash
+    from perception import DEFAULT_SET
+
+    shipped = ROOT / "perception" / "sets" / f"{DEFAULT_SET}.toml"
+    (g,) = load_configs([REXROTH], [None], perception=DEFAULT_SET)
+    assert g.hash == a.hash and g.perception_label == DEFAULT_SET
+    (h,) = load_configs([REXROTH], [None], perception=shipped)
+    assert h.hash == a.hash and h.perception.name == g.perception.name
 
 
 def test_run_job_never_raises(tmp_path):
@@ -223,10 +240,47 @@ def test_suggest_gives_the_suggested_scale(tmp_path):
 
     run = run_batch([SAMPLE], [REXROTH], out=tmp_path / "s.csv", workers=1)
     row = run.table.iloc[0]
-    k = check(SAMPLE, REXROTH).suggested_scale
+    result = check(SAMPLE, REXROTH)
+    k = result.suggested_scale
     assert row.suggest and row.suggested_scale == k.overall
     assert np.isnan(row.suggested_translational) == (k.translational is None)
     assert read_table(tmp_path / "s.csv").equals(run.table)
+    at = result.to_dict()["fidelity"]["at_suggested"]
+    assert at["scale"] == k.overall
+    assert row.suggested_total_thr == at["total_thr"] and row.suggested_cues_felt_pct == at["cues_felt_pct"]
+
+
+def test_cli_perception_scores_every_row_with_that_set(tmp_path, capsys):
+    """``batch --perception chalmers-benson``: each row's fidelity is that set's, as the audit scores it
+    (the reference is :func:`auditor.audit.audit` with the set's parameters), not the default's;
+    the summaries show the row's total_thr and worst channel."""
+    from auditor.audit import audit
+    from auditor.logs import read_flight
+    from auditor.platform import load_platform
+    from cueing import load_cueing
+    from perception import load_perception
+
+    out = tmp_path / "r.csv"
+    argv = ["batch", str(SAMPLE), "--perception", "chalmers-benson", "--no-suggest", "--workers", "1"]
+    assert main([*argv, "--out", str(out)]) == 1
+    (row,) = read_table(out).to_dict("records")
+    params = load_perception("chalmers-benson")
+    want = audit(read_flight(SAMPLE), load_platform(), load_cueing(), perception=params, suggest=False, series=False)
+    fid = want.to_dict()["fidelity"]
+    default = audit(read_flight(SAMPLE), load_platform(), load_cueing(), suggest=False, series=False)
+    assert row["perception"] == "chalmers-benson" and row["perception_name"] == params.name
+    assert row["total_thr"] == fid["total_thr"] != default.to_dict()["fidelity"]["total_thr"]
+    assert row["cues_felt_pct"] == fid["cues_felt_pct"]
+    worst = max(fid["channels"], key=lambda k: fid["channels"][k]["rms_error_thr"])
+    assert row["worst_channel"] == worst
+    md = (tmp_path / "r.summary.md").read_text()
+    label = {"roll_rate": "roll rate", "pitch_rate": "pitch rate", "yaw_rate": "yaw rate", "fx": "specific force x",
+             "fy": "specific force y", "fz": "specific force z"}[worst]  # fmt: skip
+    assert f"| {fid['total_thr']:.2f} | {fid['cues_felt_pct']:.0f}% | {label} |" in md
+    assert f"Perception set: {params.name}." in md
+    html = (tmp_path / "r.summary.html").read_text()
+    assert f'<td class="num">{fid["total_thr"]:.2f}</td>' in html and f"<td>{label}</td>" in html
+    capsys.readouterr()
 
 
 # --- the command ----------------------------------------------------------------------------
@@ -298,6 +352,7 @@ def test_cli_exit_2_when_no_row_could_be_audited(library, tmp_path, capsys):
         (["--out", "r.txt"], "must be .parquet or .csv"),
         (["--platform", "nope.toml"], "--platform nope.toml: No such file"),
         (["--cueing", "no-such-preset"], "no cueing file or preset"),
+        (["--perception", "no-such-set"], "no perception file or set named 'no-such-set'"),
         (["--scale", "0"], "--scale: expected a cue scale K with 0 < K <= 1000"),
         (["--workers", "0"], "--workers must be at least 1"),
         (["--scheduler", "tcp://127.0.0.1:1", "--workers", "2"], "--workers sets the local pool"),

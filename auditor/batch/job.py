@@ -17,6 +17,7 @@ from auditor.audit import audit
 from auditor.audit.result import LIMIT_NAMES
 from auditor.core.errors import AuditorError
 from auditor.logs import read_flight
+from reports._fidelity import worst_channel
 
 #: ``error_type`` of a row whose worker died.
 WORKER_ERROR = "WorkerError"
@@ -53,6 +54,8 @@ def scenario_columns(log, config) -> dict:
         "platform_name": config.platform.name,
         "cueing": config.cueing_label,
         "cueing_name": config.cueing.name,
+        "perception": config.perception_label,
+        "perception_name": config.perception.name if config.perception is not None else "",
         "model": config.model,
         "scale": config.scale,
         "suggest": config.suggest,
@@ -85,7 +88,8 @@ def outcome_columns(report: dict) -> dict:
     -------
     dict
         Verdict, per-limit utilisation/leg/time, the binding limit, the
-        suggested scales, violation and warning counts.
+        suggested scales, violation and warning counts, and the fidelity
+        (:func:`fidelity_columns`).
     """
     limits = report["limits"]
     row = {"verdict": report["verdict"]}
@@ -118,7 +122,29 @@ def outcome_columns(report: dict) -> dict:
         error="",
         auditor_version=report.get("auditor_version", ""),
     )
+    row.update(fidelity_columns(report.get("fidelity")))
     return row
+
+
+def fidelity_columns(fidelity: dict | None) -> dict:
+    """The fidelity columns of a row, from a report's ``fidelity`` (None: NaN and "").
+
+    ``total_thr`` and ``cues_felt_pct`` (%) at the audited scale, the
+    worst channel (:func:`reports._fidelity.worst_channel`) and its ``rms_error_thr``, and
+    ``total_thr`` and ``cues_felt_pct`` at the suggested scale (NaN when
+    there is none).
+    """
+    fid = fidelity or {}
+    at = fid.get("at_suggested") or {}
+    worst = worst_channel(fid)
+    return {
+        "total_thr": _opt(fid.get("total_thr")),
+        "cues_felt_pct": _opt(fid.get("cues_felt_pct")),
+        "worst_channel": worst,
+        "worst_channel_thr": _opt(fid["channels"][worst]["rms_error_thr"]) if worst else math.nan,
+        "suggested_total_thr": _opt(at.get("total_thr")),
+        "suggested_cues_felt_pct": _opt(at.get("cues_felt_pct")),
+    }
 
 
 def _opt(x) -> float:
@@ -163,6 +189,7 @@ def run_job(job) -> dict:
                 flight,
                 c.platform,
                 c.cueing,
+                perception=c.perception,
                 scale=c.scale,
                 model=c.model,
                 suggest=c.suggest,

@@ -22,6 +22,7 @@ from auditor.core.errors import ConfigError
 from auditor.platform import load_platform
 from auditor.platform.dynamics import check_model
 from cueing import load_cueing
+from perception import load_perception
 
 #: Extensions of the logs a directory is searched for (case-insensitive).
 LOG_EXTENSIONS = (".tlog", ".bin", ".ulg", ".csv")
@@ -45,6 +46,12 @@ class Config:
     suggest : bool
     hash : str
         :func:`config_hash` of all the above but the labels.
+    perception_label : str
+        What the user named with ``--perception`` (a set's name, a path, or
+        ``"default"``).
+    perception : PerceptionParams or None
+        The perception set the fidelity is scored with (None: the default
+        set, :data:`perception.DEFAULT_SET`).
     """
 
     platform_label: str
@@ -55,6 +62,8 @@ class Config:
     scale: float = 1.0
     suggest: bool = True
     hash: str = ""
+    perception_label: str = DEFAULT_LABEL
+    perception: object = field(default=None, repr=False)
 
 
 @dataclass(frozen=True)
@@ -175,7 +184,7 @@ def hash_log(path, known=None) -> LogFile:
         return LogFile(str(path), error=f"{path}: {e.strerror or e}", error_type=type(e).__name__)
 
 
-def config_hash(platform, cueing, model: str, scale: float, suggest: bool) -> str:
+def config_hash(platform, cueing, model: str, scale: float, suggest: bool, perception=None) -> str:
     """sha256 of everything besides the log that decides an audit's row.
 
     Parameters
@@ -189,6 +198,9 @@ def config_hash(platform, cueing, model: str, scale: float, suggest: bool) -> st
     scale : float
     suggest : bool
         A row audited without the scale search lacks the suggested scale.
+    perception : PerceptionParams, optional
+        Hashed as :meth:`PerceptionParams.to_dict` (None: the default set),
+        as it decides the row's fidelity.
 
     Returns
     -------
@@ -204,6 +216,7 @@ def config_hash(platform, cueing, model: str, scale: float, suggest: bool) -> st
         "model": model,
         "scale": float(scale),
         "suggest": bool(suggest),
+        "perception": (perception if perception is not None else load_perception()).to_dict(),
         "auditor_version": __version__,
     }
     text = json.dumps(payload, sort_keys=True, default=_jsonable, separators=(",", ":"))
@@ -218,7 +231,7 @@ def _jsonable(x):
     raise TypeError(f"cannot hash {type(x).__name__}")
 
 
-def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True) -> list[Config]:
+def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True, perception=None) -> list[Config]:
     """Resolve every platform x cueing combination, failing on the first bad file.
 
     Parameters
@@ -229,6 +242,9 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True) 
         Cueing files or preset names; None is the built-in tuning.
     model, scale, suggest
         As for :func:`auditor.audit.audit`.
+    perception : str, Path or None
+        A perception set's name or TOML file (``--perception``), the same
+        for every configuration; None is the default set.
 
     Returns
     -------
@@ -256,8 +272,20 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True) 
 
     pfs = {_label(p): resolved(load_platform, p, "--platform") for p in platforms or [None]}
     cus = {_label(c): resolved(load_cueing, c, "--cueing") for c in cueings or [None]}
+    pe = resolved(load_perception, perception, "--perception")
     return [
-        Config(pl, cl, pf, cu, model, float(scale), bool(suggest), config_hash(pf, cu, model, scale, suggest))
+        Config(
+            pl,
+            cl,
+            pf,
+            cu,
+            model,
+            float(scale),
+            bool(suggest),
+            config_hash(pf, cu, model, scale, suggest, pe),
+            perception_label=_label(perception),
+            perception=pe,
+        )
         for pl, pf in pfs.items()
         for cl, cu in cus.items()
     ]

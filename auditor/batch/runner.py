@@ -34,6 +34,8 @@ SCENARIO_COLUMNS = (
     "platform_name",
     "cueing",
     "cueing_name",
+    "perception",
+    "perception_name",
     "model",
     "scale",
     "suggest",
@@ -103,6 +105,7 @@ def run_batch(
     model: str = "paper",
     scale: float = 1.0,
     suggest: bool = True,
+    perception=None,
     workers: int | None = None,
     scheduler: str | None = None,
     force: bool = False,
@@ -127,6 +130,9 @@ def run_batch(
         then rewritten; None keeps the table in memory only.
     model, scale, suggest
         As for :func:`auditor.audit.audit`, for every audit.
+    perception : str or Path, optional
+        The perception set (a shipped set's name or a TOML file) every
+        audit's fidelity is scored with; default the default set.
     workers : int, optional
         Local worker processes (default: one per core; 1: in this process).
     scheduler : str, optional
@@ -151,13 +157,13 @@ def run_batch(
     Raises
     ------
     ConfigError
-        Before any audit, and before ``out`` is touched: a bad platform or
-        cueing file, option, path, no logs, an ``out`` that is not a
+        Before any audit, and before ``out`` is touched: a bad platform,
+        cueing or perception file, option, path, no logs, an ``out`` that is not a
         results table, no Dask, an unreachable scheduler.
     """
     if out is not None:
         table_format(out)
-    configs = load_configs(platforms, cueings, model=model, scale=scale, suggest=suggest)
+    configs = load_configs(platforms, cueings, model=model, scale=scale, suggest=suggest, perception=perception)
     paths = find_logs(logs, exclude=[p for p in (out, *exclude) if p is not None])
     old = None if out is None else read_table(out)
     known, done = _earlier(old, force)

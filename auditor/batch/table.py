@@ -37,6 +37,8 @@ COLUMNS = dict(
         ("platform_name", "str"),
         ("cueing", "str"),
         ("cueing_name", "str"),
+        ("perception", "str"),  # --perception as given, or "default"
+        ("perception_name", "str"),
         ("model", "str"),
         ("scale", "float64"),
         ("suggest", "bool"),
@@ -47,6 +49,13 @@ COLUMNS = dict(
         ("worst_utilisation", "float64"),
         ("violated_limits", "str"),  # comma-separated, report order
         ("n_violations", "Int64"),
+        # the fidelity (the report's `fidelity`): at the audited scale, then at the suggested one
+        ("total_thr", "float64"),  # mean over six channels of rms perceived error / threshold
+        ("cues_felt_pct", "float64"),  # % of the vehicle's cue samples the platform cues alike
+        ("worst_channel", "str"),  # the channel of largest rms_error_thr
+        ("worst_channel_thr", "float64"),
+        ("suggested_total_thr", "float64"),
+        ("suggested_cues_felt_pct", "float64"),
         *LIMIT_COLUMNS,
         ("suggested_scale", "float64"),
         ("suggested_translational", "float64"),

@@ -21,7 +21,7 @@ def add_parser(sub):
             "a row with its error. A re-run skips the combinations already in the table (same "
             "log content, same configuration) unless --force. Exit status: 0 every combination "
             "passes, 1 some combination fails or could not be audited, 2 the batch could not "
-            "run (bad option, platform or cueing file, no logs) or no log could be audited, "
+            "run (bad option, platform, cueing or perception file, no logs) or no log could be audited, "
             "3 some audit hit an internal error (a bug in auditor; its rows say which)."
         ),
     )
@@ -42,6 +42,12 @@ def add_parser(sub):
         action="append",
         metavar="C.toml",
         help="cueing file or preset name; repeat for several (default: built-in tuning)",
+    )
+    p.add_argument(
+        "--perception",
+        metavar="NAME|FILE",
+        help="perception set (a shipped set's name or a TOML file) the fidelity columns are scored with "
+        "(default: bruschetta-benson)",
     )
     p.add_argument(
         "--out",
@@ -116,6 +122,7 @@ def _run(args, md, html):
             model=args.model,
             scale=args.scale,
             suggest=not args.no_suggest,
+            perception=args.perception,
             workers=args.workers,
             scheduler=args.scheduler,
             force=args.force,
