@@ -230,3 +230,72 @@ def test_a_worker_is_replaced_after_a_drawing(tmp_path):
         assert pool._slots[0].process.pid != first
         assert app.state.store.get(job["id"]).artifacts == "done"
         assert c.get(f"/api/audits/{job['id']}/report.html").status_code == 200  # drawn once for both
+
+
+def test_perception_by_name_or_upload_scores_the_fidelity_check_gives(client):
+    """``perception`` as a form field: a shipped set's name or an uploaded TOML. The report's
+    fidelity is the one ``auditor.check`` scores with that set (the reference, in this process),
+    and the audit list's summary carries its total_thr, cues_felt_pct and worst channel."""
+    import re
+
+    from auditor import check
+
+    want = json.loads(json.dumps(check(SAMPLE, perception="chalmers-benson", suggest=False).to_dict()["fidelity"]))
+    r = _upload(client, SAMPLE.read_bytes(), suggest="false", perception="chalmers-benson")
+    assert r.status_code == 200, r.text
+    job = r.json()
+    got = job["report"]["fidelity"]
+    assert got == want
+    assert client.app.state.store.get(job["id"]).config["perception_label"] == "chalmers-benson"
+    default = _upload(client, SAMPLE.read_bytes(), suggest="false").json()
+    assert default["id"] != job["id"]  # another set, another audit
+    assert default["report"]["fidelity"]["total_thr"] != got["total_thr"]
+
+    listed = {a["id"]: a for a in client.get("/api/audits", params={"status": "done", "limit": 500}).json()["audits"]}
+    summary = listed[job["id"]]["summary"]
+    worst = max(got["channels"], key=lambda k: got["channels"][k]["rms_error_thr"])
+    assert summary["total_thr"] == got["total_thr"] and summary["cues_felt_pct"] == got["cues_felt_pct"]
+    assert summary["worst_channel"] == worst
+
+    # the same set uploaded as a file, without its name: the same numbers, named by its label (never a server path)
+    text = (ROOT / "perception" / "sets" / "chalmers-benson.toml").read_text()
+    unnamed = re.sub(r'(?m)^name = ".*"\n', "", text)
+    assert unnamed != text
+    files = {"log": ("flight.tlog", SAMPLE.read_bytes()), "perception": ("mine.toml", unnamed)}
+    up = client.post("/api/audits", params={"wait": "true"}, data={"suggest": "false"}, files=files)
+    assert up.status_code == 200, up.text
+    fid = up.json()["report"]["fidelity"]
+    assert fid["perception"]["name"].startswith("upload:") and "configs" not in fid["perception"]["name"]
+    assert fid["channels"] == got["channels"] and fid["total_thr"] == got["total_thr"]
+
+
+def test_a_perception_the_service_cannot_use_is_400_with_one_line(client):
+    r = _upload(client, SAMPLE.read_bytes(), perception="no-such-set")
+    assert r.status_code == 400
+    assert "no registered perception named 'no-such-set'" in r.json()["detail"]
+    assert "chalmers-benson" in r.json()["detail"]  # the names it takes
+    bad = client.post("/api/audits", files={"log": ("f.tlog", SAMPLE.read_bytes()),
+                                            "perception": ("p.toml", b"[canal]\ntau_l_s = -1\n")})  # fmt: skip
+    assert bad.status_code == 400 and "\n" not in bad.json()["detail"]
+    assert "upload:p.toml" in bad.json()["detail"]
+
+
+def test_the_audit_list_page_shows_the_fidelity_and_offers_the_sets(client):
+    """The web page's list shows each done audit's total_thr, cues felt and worst channel beside its
+    verdict (the summary's numbers, from the report), and the form offers every shipped set."""
+    from perception import perception_sets
+
+    job = _upload(client, SAMPLE.read_bytes(), suggest="false", scale="0.5").json()
+    fid = job["report"]["fidelity"]
+    page = client.get("/")
+    assert page.status_code == 200
+    html = page.text
+    row = html[html.index(f'href="/audits/{job["id"]}"') :].split("</tr>", 1)[0]
+    assert f'<td class="num fidelity">{fid["total_thr"]:.2f}</td>' in row
+    assert f"{fid['cues_felt_pct']:.0f} %" in row
+    worst = max(fid["channels"], key=lambda k: fid["channels"][k]["rms_error_thr"])
+    assert f"<td>{worst}</td>" in row
+    form = html[html.index('<select name="perception">') :].split("</select>", 1)[0]
+    assert [f"<option>{s}</option>" in form for s in perception_sets()] == [True] * len(perception_sets())
+    detail = client.get(f"/audits/{job['id']}").text
+    assert f"Fidelity: total_thr {fid['total_thr']:.2f}" in detail

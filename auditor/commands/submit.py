@@ -17,7 +17,8 @@ def add_parser(sub):
             "`check` prints and exit as `check` does (0 pass, 1 fail, 2 a log or option the service "
             "refuses or cannot be reached, 3 an internal error); without, print the job's id and links. "
             "--platform and --cueing take a name the service has registered (or a cueing preset), or a "
-            "TOML file here, which is uploaded with the log. A service with API keys reads the key from "
+            "TOML file here, which is uploaded with the log; so does --perception (a perception set's name, "
+            "or a TOML file to upload). A service with API keys reads the key from "
             "the environment variable AUDITOR_API_KEY or from --key-file."
         ),
     )
@@ -26,6 +27,11 @@ def add_parser(sub):
     p.add_argument("--wait", action="store_true", help="wait for the verdict (exit code as check's)")
     p.add_argument("--platform", metavar="NAME|FILE", help="a registered platform, or a platform TOML to upload")
     p.add_argument("--cueing", metavar="NAME|FILE", help="a registered cueing or preset, or a cueing TOML to upload")
+    p.add_argument(
+        "--perception",
+        metavar="NAME|FILE",
+        help="a perception set's name, or a perception TOML to upload (default: bruschetta-benson)",
+    )
     p.add_argument("--scale", type=float, default=1.0, metavar="K", help="cue scale (default 1)")
     p.add_argument("--model", choices=("paper", "exact"), default="paper")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
@@ -46,7 +52,7 @@ def run(args) -> ExitStatus:
         raise FileNotFoundError(2, "no such file", str(path))
     form = {"scale": repr(args.scale), "model": args.model, "suggest": str(not args.no_suggest).lower()}
     files: dict = {}
-    for field in ("platform", "cueing"):
+    for field in ("platform", "cueing", "perception"):
         value = getattr(args, field)
         if value and Path(value).is_file():  # a file here is uploaded; anything else is a name on the service
             files[field] = (Path(value).name, Path(value).read_bytes())

@@ -4,7 +4,8 @@ Endpoints (OpenAPI at ``/docs``; the scope each needs when the config has API ke
 
 - ``POST /api/audits`` (write): a multipart upload, the ``log`` file plus
   optional ``platform`` and ``cueing`` (a registered name, a cueing preset,
-  or an uploaded TOML file), ``scale``, ``model`` and ``suggest``. Answers
+  or an uploaded TOML file), ``perception`` (a shipped perception set's
+  name or an uploaded TOML file), ``scale``, ``model`` and ``suggest``. Answers
   ``202`` with ``{"id", "status", "links", "delete_token"}``; with
   ``?wait=true``, ``200`` with the finished job
   (``202`` if it is still running after ``?timeout=`` s, at most the
@@ -56,14 +57,16 @@ from auditor.serve.store import DURATION_BUCKETS, JobStore
 from auditor.serve.upload import SmallFile, StoredLog, read_form
 from auditor.serve.worker import HTML, RECORDING, REPORTS
 from cueing import params_from_dict, presets
+from perception import params_from_dict as perception_from_dict
+from perception import perception_sets
 
 _MEDIA = {HTML: "text/html", "report.md": "text/markdown", "junit.xml": "application/xml",
           RECORDING: "application/octet-stream"}  # fmt: skip
 
 #: Form fields of ``POST /api/audits``.
-FIELDS = ("log", "platform", "cueing", "scale", "model", "suggest")
+FIELDS = ("log", "platform", "cueing", "perception", "scale", "model", "suggest")
 
-#: The largest platform or cueing TOML accepted (they are a few kB).
+#: The largest platform, cueing or perception TOML accepted (they are a few kB).
 MAX_TOML_BYTES = 1 << 20
 
 #: The cookie the web page keeps an API key in (HttpOnly), for browsers that cannot send a header.
@@ -257,9 +260,11 @@ def _resolve_form(store: JobStore, form: dict) -> tuple[dict, str, str]:
     suggest = _flag(form, "suggest")
     platform = _resolve_toml(store, "platform", form.get("platform"))
     cueing = _resolve_toml(store, "cueing", form.get("cueing"))
-    paths = [store.config_path(x["sha256"]) if x["sha256"] else x["load"] for x in (platform, cueing)]
-    (resolved,) = load_configs([paths[0]], [paths[1]], model=model, scale=scale, suggest=suggest)
-    job_config = {f"{kind}{suffix}": entry[field] for kind, entry in (("platform", platform), ("cueing", cueing))
+    perception = _resolve_toml(store, "perception", form.get("perception"))
+    entries = (("platform", platform), ("cueing", cueing), ("perception", perception))
+    paths = [store.config_path(x["sha256"]) if x["sha256"] else x["load"] for _, x in entries]
+    (resolved,) = load_configs([paths[0]], [paths[1]], model=model, scale=scale, suggest=suggest, perception=paths[2])
+    job_config = {f"{kind}{suffix}": entry[field] for kind, entry in entries
                   for suffix, field in (("", "load"), ("_sha256", "sha256"), ("_label", "label"))}  # fmt: skip
     job_config.update(scale=scale, model=model, suggest=suggest)
     return job_config, platform["label"], resolved.hash
@@ -278,8 +283,9 @@ def _flag(form, name: str) -> bool:
 
 
 def _resolve_toml(store: JobStore, kind: str, value) -> dict:
-    """A form's ``platform`` or ``cueing``: ``{"load", "sha256", "label"}``, where ``load`` is what
-    the worker loads when there is no stored TOML (None: the default; a cueing preset's name)."""
+    """A form's ``platform``, ``cueing`` or ``perception``: ``{"load", "sha256", "label"}``, where
+    ``load`` is what the worker loads when there is no stored TOML (None: the default; a cueing
+    preset's or a perception set's name)."""
     if value is None or value == "":
         return {"load": None, "sha256": None, "label": "default"}
     if isinstance(value, SmallFile):
@@ -289,14 +295,20 @@ def _resolve_toml(store: JobStore, kind: str, value) -> dict:
     known = store.lookup(kind, name)
     if known is not None:
         return {"load": None, "sha256": known, "label": name}
-    if kind == "cueing" and name in presets():
+    builtin = _builtin(kind)
+    if name in builtin:
         return {"load": name, "sha256": None, "label": name}
-    known = ", ".join([r["name"] for r in store.registered(kind)] + (presets() if kind == "cueing" else [])) or "none"
+    known = ", ".join([r["name"] for r in store.registered(kind)] + builtin) or "none"
     raise HTTPException(400, f"no registered {kind} named {name!r} (registered: {known}; or upload a TOML file)")
 
 
+def _builtin(kind: str) -> list[str]:
+    """The names a ``kind`` takes without a file: the cueing presets, the shipped perception sets."""
+    return presets() if kind == "cueing" else perception_sets() if kind == "perception" else []
+
+
 def _store_toml(store: JobStore, kind: str, data: bytes, label: str) -> str:
-    """Validate a platform or cueing TOML as ``check`` would read it, store it, return its SHA-256;
+    """Validate a platform, cueing or perception TOML as ``check`` would read it, store it, return its SHA-256;
     ConfigError with one line for one it refuses (a request answers it 400: :func:`_refused`)."""
     if len(data) > MAX_TOML_BYTES:
         raise ConfigError(f"{label}: a {kind} file is at most {MAX_TOML_BYTES} bytes")
@@ -304,6 +316,8 @@ def _store_toml(store: JobStore, kind: str, data: bytes, label: str) -> str:
         parsed = tomllib.loads(data.decode("utf-8"))
         if kind == "platform":
             platform_from_dict(parsed, source=label)
+        elif kind == "perception":
+            perception_from_dict(parsed, label)
         else:
             params_from_dict(parsed, label)
     except UnicodeDecodeError:
@@ -597,6 +611,7 @@ _SUBMIT_DOC = _multipart(["log"], {
     "log": {"type": "string", "format": "binary", "description": "the flight log"},
     "platform": {"description": "a registered platform's name, or a platform TOML file"},
     "cueing": {"description": "a registered cueing's name, a preset, or a cueing TOML file"},
+    "perception": {"description": "a perception set's name (default bruschetta-benson), or a perception TOML file"},
     "scale": {"type": "number", "default": 1.0, "description": "cue scale, > 0"},
     "model": {"type": "string", "enum": ["paper", "exact"], "default": "paper"},
     "suggest": {"type": "boolean", "default": True, "description": "search the largest safe scale"},

@@ -112,9 +112,9 @@ class Runner:
                 listener(event.job_id)
 
     def _paths(self, config: dict) -> dict:
-        """The job's stored platform and cueing TOMLs (by hash) as the paths the worker reads."""
+        """The job's stored platform, cueing and perception TOMLs (by hash) as the paths the worker reads."""
         out = dict(config)
-        for key in ("platform", "cueing"):
+        for key in ("platform", "cueing", "perception"):
             sha = config.get(f"{key}_sha256")
             if sha:
                 out[key] = str(self.store.config_path(sha))

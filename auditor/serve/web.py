@@ -29,6 +29,7 @@ from auditor.core.errors import AuditorError
 from auditor.serve.store import STATUSES
 from auditor.serve.worker import HTML, RECORDING, REPORTS
 from cueing import presets
+from perception import perception_sets
 
 TEMPLATES = Jinja2Templates(directory=str(Path(__file__).with_name("templates")))
 TEMPLATES.env.filters["datetime"] = lambda t: time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime(t))
@@ -86,6 +87,7 @@ def index(request: Request, verdict: str = "", status: str = "", platform: str =
             "platforms": ["default"] + [r["name"] for r in store.registered("platform")],
             "cueings": [r["name"] for r in store.registered("cueing")],
             "presets": presets(),
+            "perceptions": perception_sets(),
             "counts": store.counts(),
             "error": error,
             "can_write": "write" in who.scopes,
@@ -203,4 +205,22 @@ def _summary(report: dict) -> list[str]:
     lines = [f"{verdict(report)}: " + (f"violations: {found}" if found else "every limit holds")]
     s = scale_sentence(report.get("suggested_scale") or {})
     lines.append(f"Largest safe cue scale: {s.value}: {s.meaning}" + (f" ({s.option})" if s.option else ""))
+    fid = report.get("fidelity")
+    if fid:
+        lines.append(_fidelity_line(fid))
     return lines
+
+
+def _fidelity_line(fid: dict) -> str:
+    """The fidelity at the scale audited (and at the suggested one) in one sentence, from the report's numbers."""
+    from reports._fidelity import worst_channel
+
+    def felt(x) -> str:
+        return "no cue to feel" if x is None else f"{x:.0f} % of the flight's cues felt"
+
+    at = fid.get("at_suggested")
+    text = f"Fidelity: total_thr {fid['total_thr']:.2f}, {felt(fid.get('cues_felt_pct'))} at this scale"
+    if at:
+        text += f"; {at['total_thr']:.2f}, {felt(at.get('cues_felt_pct'))} at the suggested {at['scale']:.3g}"
+    worst = worst_channel(fid)
+    return text + (f"; worst channel: {worst}" if worst else "")

@@ -35,8 +35,8 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
     out_dir : str
         The job's result folder (created).
     config : dict
-        ``platform`` and ``cueing`` (a file path, a preset name, or None for
-        the defaults), ``scale``, ``model``, ``suggest``, ``log_name`` (what
+        ``platform``, ``cueing`` and ``perception`` (a file path, a preset's
+        or perception set's name, or None for the defaults), ``scale``, ``model``, ``suggest``, ``log_name`` (what
         the reports call the log), and ``phase`` ("verdict", the default,
         or "artifacts").
 
@@ -55,6 +55,7 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
     from auditor.logs import read_flight
     from auditor.platform import load_platform
     from cueing import load_cueing
+    from perception import load_perception
 
     # the reports and errors name the log as the client did; only server-chosen names touch the disk
     name = str(config.get("log_name") or Path(log_path).name)
@@ -65,12 +66,17 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
         platform, cueing = load_platform(config.get("platform")), load_cueing(config.get("cueing"))
         if config.get("platform") and config.get("platform_label"):  # its name on the service, not its blob's path
             platform = dataclasses.replace(platform, source=str(config["platform_label"]))
+        perception = load_perception(config.get("perception"))
+        if config.get("perception_sha256") and perception.name == str(config.get("perception")):
+            # an uploaded file without a name of its own: named by its label, never by the blob's path
+            perception = dataclasses.replace(perception, name=str(config.get("perception_label")))
         flight = dataclasses.replace(read_flight(path), name=name)
         artifacts = config.get("phase") == "artifacts"
         result = audit(
             flight,
             platform,
             cueing,
+            perception=perception,
             scale=float(config.get("scale", 1.0)),
             model=config.get("model", "paper"),
             suggest=bool(config.get("suggest", True)),
@@ -104,14 +110,22 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
 
 def headline(report: dict) -> dict:
     """What the audit list shows of a report: the violations, the binding limit (the one used the
-    most, as a fraction of itself: over 1 it is exceeded) and the suggested scale."""
+    most, as a fraction of itself: over 1 it is exceeded), the suggested scale, and the fidelity at
+    the scale audited (``total_thr``, ``cues_felt_pct`` and the worst channel, as ``batch``'s columns;
+    None where the report has no fidelity)."""
+    from reports._fidelity import worst_channel
+
     limits = report.get("limits") or {}
     worst = max(limits, key=lambda k: limits[k].get("utilisation") or 0.0, default=None)
+    fid = report.get("fidelity") or {}
     return {
         "violations": len(report.get("violations") or []),
         "binding": worst,
         "utilisation": None if worst is None else limits[worst].get("utilisation"),
         "suggested_scale": (report.get("suggested_scale") or {}).get("overall"),
+        "total_thr": fid.get("total_thr"),
+        "cues_felt_pct": fid.get("cues_felt_pct"),
+        "worst_channel": worst_channel(fid) or None,
     }
 
 
