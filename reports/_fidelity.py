@@ -1,36 +1,32 @@
-"""Reading a report's ``fidelity`` for the renderers: channel labels, units, bands, the worst channel.
+"""Reading a report's ``fidelity`` for the HTML report, the recording, batch and serve.
 
 Nothing here scores anything: the numbers are the report's
 (:meth:`AuditResult.to_dict` ``["fidelity"]``, docs/perception.md). Plain
-Python, no numpy: ``auditor batch``'s workers read it too.
+Python, no numpy: ``auditor batch``'s workers read it too. The labels,
+units and the worst channel are :mod:`reports._felt`'s (the terminal's and
+Markdown's), so every report names the same channel the same way.
 """
 
 from collections.abc import Mapping
 
-#: Channel key -> (label, SI unit, display unit, factor from SI to display).
-CHANNELS = {
-    "roll_rate": ("roll rate", "rad/s", "deg/s", 57.29577951308232),
-    "pitch_rate": ("pitch rate", "rad/s", "deg/s", 57.29577951308232),
-    "yaw_rate": ("yaw rate", "rad/s", "deg/s", 57.29577951308232),
-    "fx": ("specific force x", "m/s^2", "m/s^2", 1.0),
-    "fy": ("specific force y", "m/s^2", "m/s^2", 1.0),
-    "fz": ("specific force z", "m/s^2", "m/s^2", 1.0),
-}
+from reports import _felt
+
+#: Channel key -> (label, display unit, factor from SI to the display unit): the text and Markdown reports'.
+CHANNELS = _felt.CHANNELS
 
 #: Standard gravity, m/s^2: at rest, level, the specific force is (0, 0, -G) in a z-down frame.
 G = 9.80665
 
 
 def channels(fidelity: Mapping | None) -> dict:
-    """The report's channels (key -> its numbers) in :data:`CHANNELS` order, then any others."""
-    got = dict((fidelity or {}).get("channels") or {})
-    return {k: got[k] for k in [*CHANNELS, *got] if k in got}
+    """The report's channels (key -> its numbers) in :data:`CHANNELS` order."""
+    return dict(_felt.channels(fidelity or {}))
 
 
 def worst_channel(fidelity: Mapping | None) -> str:
-    """The channel of largest ``rms_error_thr`` (the one that adds most to ``total_thr``); "" when none."""
-    scored = {k: c["rms_error_thr"] for k, c in channels(fidelity).items() if c.get("rms_error_thr") is not None}
-    return max(scored, key=lambda k: scored[k]) if scored else ""
+    """The channel of largest ``rms_error_thr`` (the one that adds most to ``total_thr``), as the
+    terminal line names it (:func:`reports._felt.worst`); "" when there is none."""
+    return _felt.worst(fidelity or {}) or ""
 
 
 def label(channel: str) -> str:

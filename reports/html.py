@@ -192,7 +192,7 @@ _FIDELITY_COLUMNS = (
 def _fidelity_table(table_id: str, fidelity) -> str:
     rows = []
     for key, c in fid.channels(fidelity).items():
-        _, _, unit, k = fid.CHANNELS.get(key, (key, "", "", 1.0))
+        _, unit, k = fid.CHANNELS[key]
         cells = [fid.label(key), unit]
         for _, name, scaled in _FIDELITY_COLUMNS:
             x = c.get(name)

@@ -504,7 +504,7 @@ def _perceived(ctx):
     handles = {}
     for j, key in enumerate(fid.CHANNELS):
         ax = axes[j % 3, j // 3]
-        name, _, unit, k = fid.CHANNELS[key]
+        name, unit, k = fid.CHANNELS[key]
         c = chans[key]
         centre, thr = fid.rest_value(ctx.fidelity, key), float(c["threshold"])
         band = ax.axhspan((centre - thr) * k, (centre + thr) * k, color="#999999", alpha=0.25, lw=0,

@@ -364,7 +364,7 @@ def _send_fidelity(rec, result, time, span, const) -> None:
     vehicle = np.asarray(result.fidelity.perceived_vehicle, dtype=float)
     platform = np.asarray(result.fidelity.perceived_platform, dtype=float)
     for j, key in enumerate(bp.FIDELITY_CHANNELS):
-        k = fid.CHANNELS[key][3]
+        k = fid.CHANNELS[key][2]
         entity = f"{bp.FIDELITY}/{key}"
         for name, values, colour in (("vehicle", vehicle, VEHICLE_RGB), ("platform", platform, PLATFORM_RGB)):
             rec.log(f"{entity}/{name}", rr.SeriesLines(names=[f"perceived {name}"], colors=[colour]), static=True)
