@@ -192,7 +192,7 @@ def build_blueprint(result) -> rrb.Blueprint:
         ),
         row_shares=[3, 2],
     )
-    tabs = [legs, util, flight, cue]
+    tabs: list[rrb.Container | rrb.View] = [legs, util, flight, cue]
     if has_perceived(result):
         tabs.append(
             rrb.Grid(
