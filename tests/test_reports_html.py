@@ -223,7 +223,7 @@ def _with_fidelity(r, suggested=True):
     fidelity is the platform at a quarter.
     """
     import perception
-    from auditor.audit.fidelity import AuditFidelity
+    from auditor.audit.result import AuditFidelity
 
     t = np.asarray(r.t_s)
     vehicle = np.zeros((t.size, 6))
