@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from auditor.audit import limits as lim
 from auditor.audit.attribution import CHANNELS
-from auditor.audit.fidelity import platform_part
+from auditor.audit.fidelity import STAGE, platform_part
 from auditor.core._chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
@@ -29,7 +29,7 @@ KEEP_CHANNELS = 4 * BLOCK
 #: The recorder stages an evaluator times (summed over every run).
 CUEING = "cueing"
 MODEL = "model (kinematics, dynamics, limits)"
-FIDELITY = "fidelity (perception model)"
+FIDELITY = STAGE
 
 
 @dataclass(frozen=True)

@@ -22,12 +22,16 @@ import perception
 from auditor.audit.result import AuditFidelity
 from auditor.core._chunks import Rows
 from auditor.core.demand import PlatformDemand
+from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from cueing import CueingParams
 from cueing.result import sample_rate
 
-__all__ = ["AuditFidelity", "head_point", "platform_part", "score_flight", "vehicle_input"]
+#: The recorder stage the fidelity is timed as (``check --profile``).
+STAGE = "fidelity (perception model)"
+
+__all__ = ["AuditFidelity", "head_point", "perceived", "platform_input", "platform_part", "scored", "vehicle_input"]
 
 
 def head_point(platform: Platform) -> NDArray:
@@ -52,16 +56,25 @@ def platform_part(demand: PlatformDemand, head_platform_m: NDArray) -> NDArray:
     return perception.platform_channels(demand.rpy, demand.rpy_rate, demand.rpy_acc, demand.a_base, head_platform_m)
 
 
-def platform_input(demands: Iterable[tuple[slice, PlatformDemand]], n: int, head_platform_m: NDArray) -> NDArray:
-    """The platform's six channels, (n, 6), joined from the demand of each cue block."""
+def platform_input(
+    demands: Iterable[tuple[slice, PlatformDemand]], n: int, head_platform_m: NDArray, recorder: Recorder
+) -> NDArray:
+    """The platform's six channels, (n, 6), joined from the demand of each cue block (timed as
+    :data:`STAGE`; making each demand is the cue's time)."""
     rows = Rows(n)
     for sl, demand in demands:
-        rows.put(platform_part(demand, head_platform_m), sl)
+        with recorder.stage(STAGE):
+            rows.put(platform_part(demand, head_platform_m), sl)
     return rows.result()
 
 
-def score_flight(
-    flight: FlightSeries, vehicle: NDArray, platform: NDArray, params: perception.PerceptionParams
-) -> perception.Scored:
-    """:func:`perception.score` on the flight's clock, the filters restarting at each segment."""
-    return perception.score(flight.t_s, vehicle, platform, params, tuple(flight.segments))
+def perceived(flight: FlightSeries, channels: NDArray, params: perception.PerceptionParams) -> NDArray:
+    """One motion's six channels as perceived, (n, 6), on the flight's clock, the filters restarting at
+    each segment (:func:`perception.perceive`). The vehicle's is perceived once and scored against the
+    platform's at each scale: the same numbers as :func:`perception.score`, a third less filtering."""
+    return perception.perceive(flight.t_s, channels, perception.channel_models(params), tuple(flight.segments))
+
+
+def scored(vehicle: NDArray, platform: NDArray, params: perception.PerceptionParams) -> perception.Fidelity:
+    """The fidelity of the perceived platform to the perceived vehicle (:func:`perception.fidelity`)."""
+    return perception.fidelity(vehicle, platform, params.thresholds.si, perception.rest_perceived(params))

@@ -18,10 +18,9 @@ from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_
 from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
-from auditor.audit.fidelity import AuditFidelity, head_point, platform_part, score_flight, vehicle_input
+from auditor.audit.fidelity import AuditFidelity, head_point, perceived, platform_input, scored, vehicle_input
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
-from auditor.core._chunks import Rows
 from auditor.core.errors import ConfigError
 from auditor.core.limits import utilisations
 from auditor.core.recorder import Recorder
@@ -105,8 +104,9 @@ def audit(
     run = ev.report(scale, scale, keep=series, legs=series, margins=suggest and scale == 1.0, head_point=head)
     t = np.asarray(flight.t_s)
     with rec.stage(FIDELITY, announce="fidelity"):
-        vehicle = vehicle_input(flight, cueing)
-        scored = score_flight(flight, vehicle, run.platform_input, felt_params)
+        felt_vehicle = perceived(flight, vehicle_input(flight, cueing), felt_params)
+        felt_platform = perceived(flight, run.platform_input, felt_params)
+        fid = scored(felt_vehicle, felt_platform, felt_params)
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
         violations = run.findings.violations()
@@ -146,12 +146,12 @@ def audit(
     fidelity = AuditFidelity(
         felt_params,
         head,
-        scored.fidelity,
-        *_at_suggested(ev, flight, vehicle, scored, scale, suggested.overall, head, felt_params),
-        perceived_vehicle=scored.vehicle if series else None,
-        perceived_platform=scored.platform if series else None,
+        fid,
+        *_at_suggested(ev, flight, felt_vehicle, fid, scale, suggested.overall, head, felt_params),
+        perceived_vehicle=felt_vehicle if series else None,
+        perceived_platform=felt_platform if series else None,
     )
-    del scored, vehicle
+    del felt_vehicle, felt_platform
     return AuditResult(
         verdict=Verdict.FAIL if violations else Verdict.PASS,
         model=model,
@@ -172,23 +172,23 @@ def audit(
     )
 
 
-def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle: NDArray, scored, scale: float, suggested, head, params):
+def _at_suggested(
+    ev: Evaluator, flight: FlightSeries, felt_vehicle: NDArray, fid, scale: float, suggested, head, params
+):
     """``(fidelity, scale)`` at the suggested scale: one cue run more at that
-    scale and the perception model on it (no platform model run); the
-    audit's own when the suggested scale is the one audited, ``(None,
-    None)`` when there is none."""
+    scale and the perception model on its platform motion (no platform model
+    run); the audit's own ``fid`` when the suggested scale is the one
+    audited, ``(None, None)`` when there is none. ``felt_vehicle``: the
+    vehicle as perceived, which no scale changes."""
     if suggested is None:
         return None, None
     if suggested == scale:
-        return scored.fidelity, float(suggested)
+        return fid, float(suggested)
     rec = ev.recorder
-    rows = Rows(len(flight))
-    for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)):
-        with rec.stage(FIDELITY):
-            rows.put(platform_part(cue.demand, head), sl)
-        del cue
+    demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
+    platform = platform_input(demands, len(flight), head, rec)
     with rec.stage(FIDELITY):
-        return score_flight(flight, vehicle, rows.result(), params).fidelity, float(suggested)
+        return scored(felt_vehicle, perceived(flight, platform, params), params), float(suggested)
 
 
 def _worst_sample(summary, t: NDArray) -> int | None:
