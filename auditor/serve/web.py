@@ -214,6 +214,7 @@ def _summary(report: dict) -> list[str]:
 def _fidelity_line(fid: dict) -> str:
     """The fidelity at the scale audited (and at the suggested one) in one sentence, from the report's numbers."""
     from reports._fidelity import worst_channel
+    from reports._format import scale
 
     def felt(x) -> str:
         return "no cue to feel" if x is None else f"{x:.0f} % of the flight's cues felt"
@@ -221,6 +222,6 @@ def _fidelity_line(fid: dict) -> str:
     at = fid.get("at_suggested")
     text = f"Fidelity: total_thr {fid['total_thr']:.2f}, {felt(fid.get('cues_felt_pct'))} at this scale"
     if at:
-        text += f"; {at['total_thr']:.2f}, {felt(at.get('cues_felt_pct'))} at the suggested {at['scale']:.3g}"
+        text += f"; {at['total_thr']:.2f}, {felt(at.get('cues_felt_pct'))} at the suggested {scale(at['scale'])}"
     worst = worst_channel(fid)
     return text + (f"; worst channel: {worst}" if worst else "")
