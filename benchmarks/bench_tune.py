@@ -3,6 +3,7 @@
     python benchmarks/bench_tune.py                    # the sample, default budget (90 s)
     python benchmarks/bench_tune.py --budget-s 30 --seed 1
     python benchmarks/bench_tune.py --growth           # also: cost per candidate against length and flights
+    python benchmarks/bench_tune.py --platform samples/platforms/rexroth_emotion1500.toml
 
 The targets, each measured by a separate process of the command line:
 
@@ -41,18 +42,19 @@ def _auditor(*argv: str) -> tuple[int, str, float]:
     return r.returncode, r.stdout + r.stderr, time.perf_counter() - t0
 
 
-def targets(budget_s: float | None, seed: int, tmp: Path) -> bool:
+def targets(budget_s: float | None, seed: int, tmp: Path, platform: str | None = None) -> bool:
     """Run tune, then check on its file and on the default; print each target's number."""
     tuned = tmp / "tuned.toml"
     extra = [] if budget_s is None else ["--budget-s", f"{budget_s:g}"]
-    code, out, wall = _auditor("tune", str(SAMPLE), "--out", str(tuned), "--seed", str(seed), *extra)
+    pf = [] if platform is None else ["--platform", platform]
+    code, out, wall = _auditor("tune", str(SAMPLE), "--out", str(tuned), "--seed", str(seed), *extra, *pf)
     print(out.rstrip())
     print(f"\ntune exit {code}, wall {wall:.1f} s (target {TARGET_S:g} s)")
     if code != 0:
         print("FAIL: tune found no passing cueing")
         return False
-    code_t, _, _ = _auditor("check", str(SAMPLE), "--cueing", str(tuned), "--json", str(tmp / "t.json"), "-q")
-    code_d, _, _ = _auditor("check", str(SAMPLE), "--json", str(tmp / "d.json"), "-q")
+    code_t, _, _ = _auditor("check", str(SAMPLE), "--cueing", str(tuned), "--json", str(tmp / "t.json"), "-q", *pf)
+    code_d, _, _ = _auditor("check", str(SAMPLE), "--json", str(tmp / "d.json"), "-q", *pf)
     t, d = (json.loads((tmp / f"{n}.json").read_text()) for n in ("t", "d"))
     thr_t = t["fidelity"]["total_thr"]
     at = d["fidelity"]["at_suggested"]
@@ -111,10 +113,11 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget-s", type=float, help="tune's --budget-s (default: tune's own default)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--platform", metavar="P.toml", help="platform file (default: the embedded Table 1)")
     ap.add_argument("--growth", action="store_true", help="also time one evaluation against length and flights")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
-        ok = targets(args.budget_s, args.seed, Path(d))
+        ok = targets(args.budget_s, args.seed, Path(d), args.platform)
         if args.growth:
             growth(Path(d))
     return 0 if ok else 1

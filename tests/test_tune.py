@@ -84,6 +84,28 @@ def test_knobs_map_a_cueing_to_a_vector_and_back():
         knobs(cueing.load_cueing("attitude-replay"), thr)
 
 
+def test_cheap_evaluation_agrees_with_the_full_audit(logs):
+    """The search's fidelity is the full audit's (``auditor.audit.audit``, its ``fidelity``)
+    to round-off, its worst utilisation is at most the audit's (fewer samples) and close to it,
+    and with two flights it is the largest of each flight's alone."""
+    from auditor.audit import audit
+    from auditor.tuning.objective import cases, evaluate
+
+    flights = [read_flight(p) for p in logs]
+    pf, felt = load_platform(None), perception.load_perception()
+    params = cueing.load_cueing().scaled(0.05)
+    alone = []
+    for flight in flights:
+        e = evaluate(params, cases([flight], pf, params, felt), felt)
+        full = audit(flight, pf, params, suggest=False, series=False, perception=felt)
+        worst = max(s.utilisation for s in full.limits.values())
+        assert e.total_thr == pytest.approx(full.fidelity.fidelity.total_thr, rel=1e-12)
+        assert e.worst <= worst + 1e-12 and e.worst == pytest.approx(worst, rel=0.05)
+        alone.append(e)
+    both = evaluate(params, cases(flights, pf, params, felt), felt)
+    assert both.total_thr == max(e.total_thr for e in alone) and both.worst == max(e.worst for e in alone)
+
+
 def test_search_is_deterministic_for_a_seed(logs):
     """The same seed gives the same result; another seed another (so the comparison can fail)."""
     flight = read_flight(logs[0])
