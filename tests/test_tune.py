@@ -183,6 +183,21 @@ def test_holdout_reports_the_unseen_flights(capsys, logs, tmp_path):
     assert f"on {int(passed)} of 1" in out
 
 
+def test_several_flights_each_pass_and_the_table_has_each(capsys, logs, tmp_path):
+    """Two flights: the result passes both at scale 1 (``check`` on each), the table has a row per
+    flight and cueing, and the summary's largest total_thr is the larger of check's two."""
+    tuned = tmp_path / "tuned.toml"
+    code, out, err = _tune(capsys, [str(logs[0]), str(logs[1]), "--out", str(tuned), "--generations", "1"])
+    assert code == 0, err
+    totals = []
+    for log in logs:
+        assert sum(1 for line in out.splitlines() if log.name in line) == 5  # start x2, two presets, tuned
+        c, report = _check_json(capsys, log, tuned, tmp_path, log.stem)
+        assert c == 0
+        totals.append(report["fidelity"]["total_thr"])
+    assert f"largest total_thr {max(totals):.3f}" in out
+
+
 def test_no_passing_candidate_exits_1_and_writes_nothing(capsys, logs, tmp_path):
     """A payload the legs cannot hold even at rest: no cueing passes; exit 1, no file."""
     heavy = tmp_path / "heavy.toml"
