@@ -46,9 +46,11 @@ FULL_CHECKS = 6
 
 
 def population_size(n_knobs: int) -> int:
-    """Members of a generation: twice the knobs (a compromise between DE's
-    usual 10 to 15 per knob and the evaluations a minute and a half allows)."""
-    return max(10, 2 * n_knobs)
+    """Members of a generation: as many as the knobs, at least 10. DE's usual
+    10 to 15 per knob would leave a minute and a half a few generations; on
+    the sample, in 60 s beside another run, one per knob (19 generations) reached total_thr
+    8.53, two per knob (10 generations) 9.07, a half (35) 8.80."""
+    return max(10, n_knobs)
 
 
 def rotation_threshold_deg_s(perception: PerceptionParams) -> float:
