@@ -121,13 +121,48 @@ def test_the_audit_scores_the_cue_it_audited(flight):
     scored = perception.score(flight.t_s, vehicle, platform, felt, flight.segments)
     np.testing.assert_allclose(result.fidelity.perceived_platform, scored.platform, rtol=0, atol=1e-9)
     np.testing.assert_allclose(result.fidelity.perceived_vehicle, scored.vehicle, rtol=0, atol=1e-12)
+    got, want = result.fidelity.fidelity.to_dict(), scored.fidelity.to_dict()
     for k in CHANNELS:
-        assert result.fidelity.fidelity.channel(k).rms_error == pytest.approx(scored.fidelity.channel(k).rms_error)
+        for m, w in want["channels"][k].items():
+            g = got["channels"][k][m]
+            assert (g is None) == (w is None) and (w is None or g == pytest.approx(w, rel=1e-9, abs=1e-12)), (k, m)
+    assert got["total_thr"] == pytest.approx(want["total_thr"], rel=1e-9)
+    assert got["cues_felt_pct"] == pytest.approx(want["cues_felt_pct"], rel=1e-12)
     s = result.suggested_scale.overall
     assert s is not None and s < 1.0
     at_s = audit(flight, pf, params, scale=s, suggest=False).fidelity.fidelity.to_dict()
     assert result.fidelity.to_dict()["at_suggested"] == {"scale": s, **at_s}
     assert result.fidelity.at_suggested.total_thr != result.fidelity.fidelity.total_thr
+
+
+@pytest.mark.parametrize("chunk", [7, 1 << 16])
+def test_chunked_channel_metrics_equal_perception_fidelity(monkeypatch, chunk):
+    """The audit's per-channel metrics summed over chunks of samples (auditor.audit.fidelity.score, memory
+    bounded on a long flight) are perception.fidelity's on the whole arrays: the same counts exactly,
+    the sums to round-off. Random perceived signals about the rest reading, with a constant channel
+    (correlation None), one with no vehicle cue (cues_felt None) and samples of opposite sign."""
+    import auditor.audit.fidelity as af
+
+    monkeypatch.setattr(af, "CHUNK", chunk)
+    params = perception.load_perception()
+    thr, rest = np.array(params.thresholds.si), perception.rest_perceived(params)
+    rng = np.random.default_rng(7)
+    n = 1000
+    v = rest + rng.normal(size=(n, 6)) * 3 * thr
+    p = rest + 0.6 * (v - rest) + rng.normal(size=(n, 6)) * thr
+    v[:, 1] = rest[1] + 0.5 * thr[1] * np.sin(np.arange(n) / 50)  # below threshold: no vehicle cue
+    p[:, 2] = rest[2]  # the platform never moves on yaw: constant
+    want = perception.fidelity(v, p, thr, rest)
+    got = [af.channel_fidelity(v[:, j], p[:, j], float(thr[j]), float(rest[j])) for j in range(6)]
+    for j, (name, w) in enumerate(want.channels):
+        g = got[j][0]
+        for key in ("error_above_thr_pct", "false_cue_pct", "missing_cue_pct", "cues_felt_pct", "peak_error"):
+            assert getattr(g, key) == getattr(w, key), (name, key)
+        for key in ("rms_error", "rms_error_thr", "correlation"):
+            a, b = getattr(g, key), getattr(w, key)
+            assert (a is None) == (b is None) and (a is None or a == pytest.approx(b, rel=1e-12, abs=1e-15))
+    assert got[1][0].cues_felt_pct is None and got[2][0].correlation is None
+    assert got[0][0].false_cue_pct > 0 and got[0][0].cues_felt_pct > 0
 
 
 def test_vehicle_moved_to_the_reference_point_as_the_cueing_moves_it(flight):

@@ -18,7 +18,7 @@ from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_
 from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
-from auditor.audit.fidelity import AuditFidelity, head_point, perceived, platform_input, scored, vehicle_input
+from auditor.audit.fidelity import AuditFidelity, Perceived, head_point, platform_input, score, vehicle_columns
 from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
@@ -103,10 +103,6 @@ def audit(
     # checked values (152 B a sample) are kept only for the series
     run = ev.report(scale, scale, keep=series, legs=series, margins=suggest and scale == 1.0, head_point=head)
     t = np.asarray(flight.t_s)
-    with rec.stage(FIDELITY, announce="fidelity"):
-        felt_vehicle = perceived(flight, vehicle_input(flight, cueing), felt_params)
-        felt_platform = perceived(flight, run.platform_input, felt_params)
-        fid = scored(felt_vehicle, felt_platform, felt_params)
 
     with rec.stage("violations and attribution", announce="limits and attribution"):
         violations = run.findings.violations()
@@ -135,7 +131,12 @@ def audit(
             summaries = _with_stroke_length(summaries, platform, t, flight.segments, channels_at, stroke_k)
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
+    platform_in = run.platform_input
     del run, kept_channels
+    with rec.stage(FIDELITY, announce="fidelity"):
+        vehicle = vehicle_columns(flight, cueing)
+        felt = score(flight, vehicle, platform_in, felt_params, keep=series)
+    del platform_in
     if suggest:
         with rec.stage("suggested scale (total)"):
             suggested = suggest_scale(ev, scale, main_margins)
@@ -146,12 +147,12 @@ def audit(
     fidelity = AuditFidelity(
         felt_params,
         head,
-        fid,
-        *_at_suggested(ev, flight, felt_vehicle, fid, scale, suggested.overall, head, felt_params),
-        perceived_vehicle=felt_vehicle if series else None,
-        perceived_platform=felt_platform if series else None,
+        felt.fidelity,
+        *_at_suggested(ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params),
+        perceived_vehicle=felt.vehicle,
+        perceived_platform=felt.platform,
     )
-    del felt_vehicle, felt_platform
+    del felt, vehicle
     return AuditResult(
         verdict=Verdict.FAIL if violations else Verdict.PASS,
         model=model,
@@ -172,23 +173,23 @@ def audit(
     )
 
 
-def _at_suggested(
-    ev: Evaluator, flight: FlightSeries, felt_vehicle: NDArray, fid, scale: float, suggested, head, params
-):
+def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived, scale: float, suggested, head, params):
     """``(fidelity, scale)`` at the suggested scale: one cue run more at that
     scale and the perception model on its platform motion (no platform model
-    run); the audit's own ``fid`` when the suggested scale is the one
-    audited, ``(None, None)`` when there is none. ``felt_vehicle``: the
-    vehicle as perceived, which no scale changes."""
+    run); the audit's own when the suggested scale is the one audited,
+    ``(None, None)`` when there is none. ``vehicle``: its channels
+    (:func:`~auditor.audit.fidelity.vehicle_columns`); its perceived motion,
+    which no scale changes, is reused when the audit kept it."""
     if suggested is None:
         return None, None
     if suggested == scale:
-        return fid, float(suggested)
+        return felt.fidelity, float(suggested)
     rec = ev.recorder
     demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
     platform = platform_input(demands, len(flight), head, rec)
     with rec.stage(FIDELITY):
-        return scored(felt_vehicle, perceived(flight, platform, params), params), float(suggested)
+        at = score(flight, vehicle, platform, params, felt_vehicle=felt.vehicle)
+    return at.fidelity, float(suggested)
 
 
 def _worst_sample(summary, t: NDArray) -> int | None:
