@@ -239,7 +239,7 @@ class Evaluator:
                 kept.put({**run, "p_base": cue.demand.p_base, "rpy_platform": cue.demand.rpy}, sl)
             if channels is not None:
                 channels.put({c: getattr(cue, c) for c in CHANNELS}, sl)
-            if felt is not None:
+            if felt is not None and head_point is not None:
                 with self.recorder.stage(FIDELITY):
                     felt.put(platform_part(cue.demand, head_point), sl)
             del run, values, cue

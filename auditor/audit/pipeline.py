@@ -132,6 +132,8 @@ def audit(
     # the search holds cue runs of its own: drop this run's first, so the
     # peak memory is not the sum of both
     platform_in = run.platform_input
+    if platform_in is None:  # asked for with the head point above
+        raise RuntimeError("the reported run kept no platform motion for the fidelity")
     del run, kept_channels
     with rec.stage(FIDELITY, announce="fidelity"):
         vehicle = vehicle_columns(flight, cueing)
@@ -144,11 +146,13 @@ def audit(
             warnings += suggested.notes
     else:
         suggested = SuggestedScale(None, status="not_searched")
+    at_suggested, at_scale = _at_suggested(ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params)
     fidelity = AuditFidelity(
         felt_params,
         head,
         felt.fidelity,
-        *_at_suggested(ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params),
+        at_suggested,
+        at_scale,
         perceived_vehicle=felt.vehicle,
         perceived_platform=felt.platform,
     )
