@@ -100,7 +100,7 @@ def _population(ks: tuple[Knob, ...], seeds: list[np.ndarray], seed: int) -> np.
     n = len(ks)
     size = population_size(n)
     lo, hi = np.array([k.bounds for k in ks]).T
-    pop = qmc.scale(qmc.LatinHypercube(d=n, rng=np.random.default_rng(seed)).random(size), lo, hi)
+    pop = qmc.scale(qmc.LatinHypercube(d=n, seed=np.random.default_rng(seed)).random(size), lo, hi)
     for i, v in enumerate(seeds[:size]):
         pop[i] = v
     return pop
@@ -172,7 +172,7 @@ def tune(
     gens = [0]
     stopped = ["generations"]
 
-    def progress(intermediate_result) -> bool:
+    def progress(*_args, **_kwargs) -> bool:  # scipy's old (xk, convergence) and new (intermediate_result) forms
         gens[0] += 1
         e = best[1]
         what = (
@@ -195,7 +195,7 @@ def tune(
         [k.bounds for k in ks],
         maxiter=generations,
         init=pop,
-        rng=np.random.default_rng(seed),
+        seed=np.random.default_rng(seed),  # `seed`, not `rng`: scipy >= 1.11 (rng came in 1.15)
         callback=progress,
         polish=False,
         tol=0.0,
