@@ -29,9 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import cueing  # noqa: E402
+from auditor.core import filter_design as design  # noqa: E402
 from auditor.core.frames import body_rates_from_euler_rates  # noqa: E402
 from auditor.core.series import FlightSeries  # noqa: E402
-from cueing import _fast, design, filters  # noqa: E402
+from cueing import _fast, filters  # noqa: E402
 from cueing.classical import replay_filter, rotational_filter, translational_filters  # noqa: E402
 from cueing.tilt import drive_reference, limited_lowpass2  # noqa: E402
 
@@ -60,10 +61,11 @@ def best(fn, repeat=5):
     return min(times), out
 
 
-def _sosfilt_reference(sos, x, zi=None):
+def _sosfilt_reference(sos, x, zi=None, *, final=False):
     if zi is None:
-        return signal.sosfilt(sos, x, axis=0)
-    return signal.sosfilt(sos, x, axis=0, zi=zi)[0]
+        zi = np.zeros((sos.shape[0], 2) + np.shape(x)[1:])
+    y, zf = signal.sosfilt(sos, x, axis=0, zi=zi)
+    return (y, zf) if final else y
 
 
 def _recurrence_reference(y0, y1, a1, a2, length):
@@ -74,15 +76,18 @@ def _recurrence_reference(y0, y1, a1, a2, length):
 @contextmanager
 def references():
     """The kernels' plain references in their place (the code before them)."""
-    names = ("sosfilt", "tilt_drive", "recurrence2")
-    saved = [getattr(_fast, k) for k in names]
-    for k, ref in zip(names, (_sosfilt_reference, drive_reference, _recurrence_reference)):
-        setattr(_fast, k, ref)
+    from cueing import tilt
+
+    places = ((filters, "sosfilt"), (tilt, "sosfilt"), (_fast, "tilt_drive"), (_fast, "recurrence2"))
+    refs = (_sosfilt_reference, _sosfilt_reference, drive_reference, _recurrence_reference)
+    saved = [getattr(m, k) for m, k in places]
+    for (m, k), ref in zip(places, refs):
+        setattr(m, k, ref)
     try:
         yield
     finally:
-        for k, fn in zip(names, saved):
-            setattr(_fast, k, fn)
+        for (m, k), fn in zip(places, saved):
+            setattr(m, k, fn)
 
 
 def _same(a, b) -> bool:

@@ -7,9 +7,10 @@ Each run is ``auditor check LOG --json F -q --profile`` in a process of its own 
 fidelity's share is read from the profile: its own stage, "fidelity (perception model)" (the
 perception filters and metrics at the scale audited and at the suggested scale, and the platform's
 channels from each cue block's demand), plus the one cue run at the suggested scale it adds (the
-"cueing" stage over its pipeline runs). That is set against the rest of the run's total. A separate
-process times ``import scipy.signal`` alone: the perception filters need it and nothing else in a
-check does, so it is part of the stage on a first call.
+"cueing" stage over its pipeline runs). That is set against the rest of the run's total (the
+target: at most 10 %). The perception filters are designed and run without scipy.signal
+(``auditor.core.filter_design`` and the compiled ``sosfilt``, as the washout's are), so the
+stage pays no import.
 
 The table gives the median over ``--repeat`` runs (the machine is shared: medians, not minima, and CPU
 noise shows in the spread).
@@ -57,12 +58,6 @@ def one_run(log: Path) -> dict:
     return {"total": total, "fidelity": fid, "extra_cue": cue_run, "share": (fid + cue_run) / (total - fid - cue_run)}
 
 
-def import_time() -> float:
-    """``import scipy.signal`` alone in a fresh process (numpy already loaded, as in a check), s."""
-    code = "import time, numpy; t = time.perf_counter(); import scipy.signal; print(time.perf_counter() - t)"
-    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout)
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flight", action="append", help="corpus flight (default: sample and tilt)")
@@ -70,19 +65,15 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per flight (default 3)")
     args = ap.parse_args(argv)
     flights = args.flight or ["sample", "tilt"]
-    imp = statistics.median(import_time() for _ in range(args.repeat))
-    print(f"import scipy.signal alone: {imp:.2f} s (median of {args.repeat})")
-    print(f"{'flight':<10} {'total s':>8} {'fidelity s':>10} {'+cue run s':>10} {'adds':>7} {'adds w/o import':>16}")
+    print(f"{'flight':<10} {'total s':>8} {'fidelity s':>10} {'+cue run s':>10} {'adds':>7}")
     for name in flights:
         log = SAMPLE if name == "sample" else corpus.flight_path(name, args.minutes)
         t0 = time.perf_counter()
         runs = [one_run(log) for _ in range(args.repeat)]
         med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-        rest = med["total"] - med["fidelity"] - med["extra_cue"]
-        no_import = (max(med["fidelity"] - imp, 0.0) + med["extra_cue"]) / rest
         print(
             f"{name:<10} {med['total']:>8.2f} {med['fidelity']:>10.2f} {med['extra_cue']:>10.2f} "
-            f"{100 * med['share']:>6.1f}% {100 * no_import:>15.1f}%   ({time.perf_counter() - t0:.0f} s)"
+            f"{100 * med['share']:>6.1f}%   ({time.perf_counter() - t0:.0f} s)"
         )
     return 0
 

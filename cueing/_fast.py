@@ -8,14 +8,15 @@ operation, so two threads keep two cores busy. The reference of
 (:func:`auditor.core.frames.rotate`), which the tests hold it to.
 
 The recursions that cannot be vectorised (each sample needs the previous
-state) are numba kernels, ``cache=True`` and ``nogil=True``: the filters'
-direct form II transposed (:func:`sosfilt`, scipy.signal's arithmetic bit
-for bit), and the tilt limiter's clamped steps, their hand-overs to the
+state) are numba kernels, ``cache=True`` and ``nogil=True``: the tilt
+limiter's clamped steps, their hand-overs to the
 linear response and the free-response recurrence (:func:`tilt_drive`,
 :func:`tilt_stretch`, :func:`recurrence2`, bit for bit their references in
 :mod:`cueing.tilt` and ``scipy.signal.lfilter``). Each is one pass over the
 samples, 10-25 ms a call on a one-hour 50 Hz flight; ``prange`` is not
-used (not measured to pay back its compile time).
+used (not measured to pay back its compile time). The filters' direct form
+II transposed, shared with the perception model, is
+:func:`auditor.core._sosfilt.sosfilt`.
 """
 
 import os
@@ -62,68 +63,11 @@ def rotated(rpy: NDArray, v: NDArray, chunk: int = CHUNK) -> NDArray:
     return out
 
 
-# -- compiled kernels (numba): the two sequential recursions of the washout --
+# -- compiled kernels (numba): the tilt limiter's sequential recursions --
 #
-# Their plain references: scipy.signal.sosfilt (the tests compare bit for
-# bit) and the per-sample loop of the tilt clamp written out in Python in
-# tests/test_cueing_tilt.py. numba costs about 0.7 s to import, so it is
+# Their plain reference: the per-sample loop of the tilt clamp written out in
+# Python in tests/test_cueing_tilt.py. numba costs about 0.7 s to import, so it is
 # imported here only, by the washout that uses both kernels.
-
-
-@numba.njit(cache=True, nogil=True)
-def _sosfilt_rows(sos, x, zi):  # pragma: no cover - compiled; tested against scipy
-    n, k = x.shape
-    m = sos.shape[0]
-    for i in range(n):
-        for j in range(k):
-            xc = x[i, j]
-            for s in range(m):
-                y = sos[s, 0] * xc + zi[s, 0, j]
-                zi[s, 0, j] = sos[s, 1] * xc - sos[s, 4] * y + zi[s, 1, j]
-                zi[s, 1, j] = sos[s, 2] * xc - sos[s, 5] * y
-                xc = y
-            x[i, j] = xc
-
-
-def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None, *, final: bool = False):
-    """Second-order sections along axis 0, direct form II transposed.
-
-    The same recursion, in the same order of operations, as
-    ``scipy.signal.sosfilt(sos, x, axis=0, zi=zi)[0]`` (equal bit for bit),
-    on time-first data without scipy's transposed copy.
-
-    Parameters
-    ----------
-    sos : ndarray, shape (m, 6)
-        Sections ``b0 b1 b2 1 a1 a2`` (``a0`` must be 1).
-    x : ndarray, shape (n,) or (n, k)
-        Input samples.
-    zi : ndarray, shape (m, 2) or (m, 2, k), optional
-        Initial section states (zeros: at rest).
-    final : bool
-        Also return the final section states, shaped as ``zi`` is for this
-        ``x`` (scipy's ``zf``): filtering a series in two pieces, the
-        second started from the first's final states, is the same
-        arithmetic as filtering it whole, bit for bit.
-
-    Returns
-    -------
-    y : ndarray, same shape as ``x``
-    zf : ndarray, shape (m, 2) or (m, 2, k)
-        Only with ``final``.
-    """
-    sos = np.ascontiguousarray(sos, dtype=np.float64)
-    if sos.ndim != 2 or sos.shape[1] != 6 or not np.all(sos[:, 3] == 1.0):
-        raise ValueError("sos must have shape (m, 6) with a0 = 1")
-    x = np.asarray(x, dtype=np.float64)
-    shape = x.shape
-    y = np.array(x.reshape(shape[0], int(np.prod(shape[1:]))), order="C")  # a copy, filtered in place
-    z = np.zeros((sos.shape[0], 2, y.shape[1])) if zi is None else np.array(zi, dtype=np.float64, order="C")
-    z = z.reshape(sos.shape[0], 2, y.shape[1])
-    _sosfilt_rows(sos, y, z)
-    if final:
-        return y.reshape(shape), z.reshape((sos.shape[0], 2) + shape[1:])
-    return y.reshape(shape)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -3,9 +3,9 @@
 Every linear channel of the washout is a continuous transfer function
 ``b(s) / a(s)`` built from cut-offs in Hz and damping ratios. Each is
 discretised once with the bilinear (Tustin) transform and kept as ``sos``
-(:mod:`cueing.design`: scipy.signal's design steps in numpy, so a check
+(:mod:`auditor.core.filter_design`: scipy.signal's design steps in numpy, so a check
 need not import scipy.signal); :func:`apply` runs it over time-first data
-with the compiled ``sosfilt`` of :mod:`cueing._fast` (scipy's recursion,
+with the compiled ``sosfilt`` of :mod:`auditor.core._sosfilt` (scipy's recursion,
 bit for bit).
 
 Why the bilinear transform: applied to a chain ``H(s)``, ``H(s)/s``,
@@ -31,8 +31,9 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core import filter_design as design
+from auditor.core._sosfilt import sosfilt
 from auditor.core.errors import FilterDesignError
-from cueing import _fast, design
 from cueing.carry import Carry
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this
@@ -258,14 +259,14 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry: Carry |
     if carry is None:
         return _start(sos, x, steady, final=False)
     zi = carry.states.get(key)
-    y, carry.states[key] = _start(sos, x, steady, final=True) if zi is None else _fast.sosfilt(sos, x, zi, final=True)
+    y, carry.states[key] = _start(sos, x, steady, final=True) if zi is None else sosfilt(sos, x, zi, final=True)
     return y
 
 
 def _start(sos: NDArray, x: NDArray, steady: bool, final: bool):
     """``sosfilt`` started at rest or in the steady state of ``x[0]`` (:func:`apply`)."""
     if not steady or x.shape[0] == 0:
-        return _fast.sosfilt(sos, x, final=final)
+        return sosfilt(sos, x, final=final)
     sos = np.asarray(sos, dtype=float)
     try:
         zi = _unit_step_zi(sos.tobytes(), sos.shape[0])  # (m, 2), for a unit step
@@ -275,7 +276,7 @@ def _start(sos: NDArray, x: NDArray, steady: bool, final: bool):
             "resample the series to a lower rate, or raise the cut-off"
         ) from None
     zi = zi.reshape(zi.shape + (1,) * (x.ndim - 1)) * x[0]
-    return _fast.sosfilt(sos, x, zi, final=final)
+    return sosfilt(sos, x, zi, final=final)
 
 
 def _apply_segments(sos, x, steady, layout):

@@ -30,6 +30,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core._sosfilt import sosfilt
 from cueing import _fast, filters
 from cueing.carry import Carry
 from cueing.layout import Layout
@@ -292,15 +293,15 @@ def limited_lowpass2(
         x = filters.apply(lp.sos(fs), ue, steady=False, layout=ext)
         xd = filters.apply(_rate_of(lp).sos(fs), ue, steady=False, layout=ext)
     elif state is None:  # a first piece: from rest, keeping the linear filters' final states
-        x, zx = _fast.sosfilt(lp.sos(fs), ue, final=True)
-        xd, zxd = _fast.sosfilt(_rate_of(lp).sos(fs), ue, final=True)
+        x, zx = sosfilt(lp.sos(fs), ue, final=True)
+        xd, zxd = sosfilt(_rate_of(lp).sos(fs), ue, final=True)
     else:
         # the linear response continues from the carried filter states; its
         # first sample is the piece before's last, whose true state is
         # carried too
         x, xd = np.empty(n + 1), np.empty(n + 1)
-        x[1:], zx = _fast.sosfilt(lp.sos(fs), u, state.zx, final=True)
-        xd[1:], zxd = _fast.sosfilt(_rate_of(lp).sos(fs), u, state.zxd, final=True)
+        x[1:], zx = sosfilt(lp.sos(fs), u, state.zx, final=True)
+        xd[1:], zxd = sosfilt(_rate_of(lp).sos(fs), u, state.zxd, final=True)
         x[0], xd[0] = state.x_lin, state.xd_lin
     ne = ue.shape[0]
     ra = np.zeros(ne, dtype=bool)

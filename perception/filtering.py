@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core import filter_design
+from auditor.core._sosfilt import sosfilt
 from auditor.core.errors import ShapeError
 from auditor.core.validate import check_array, check_times
 from perception.models import Zpk, discrete
@@ -108,16 +110,14 @@ def _buckets(starts: NDArray, stops: NDArray):
 def _filter_segments(sos: NDArray, x: NDArray, buckets: list | None) -> NDArray:
     """``sosfilt`` of ``x`` (N, k) along time, restarted at each segment (``buckets``, from
     :func:`_buckets`; None: one segment) in the steady state of its first row."""
-    from scipy import signal  # 1.5 s to import: only filtering and responses need it
-
-    zi_unit = signal.sosfilt_zi(sos)  # (sections, 2): the state for a unit step held for ever
+    zi_unit = filter_design.sosfilt_zi(sos)  # (sections, 2): the state for a unit step held for ever
     if buckets is None:
-        return signal.sosfilt(sos, x, axis=0, zi=zi_unit[:, :, None] * x[0][None, None])[0]
+        return sosfilt(sos, x, zi_unit[:, :, None] * x[0][None, None])
     y = np.empty_like(x)
     for gather, src, dst in buckets:  # one call per group of segments, not per segment
         block = x[gather]  # (L, c, k)
         zi = zi_unit[:, :, None, None] * block[0][None, None]
-        out, _ = signal.sosfilt(sos, block, axis=0, zi=zi)
+        out = sosfilt(sos, block, zi)
         y[dst] = out.reshape(-1, x.shape[1])[src]
     return y
 

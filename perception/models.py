@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from auditor.core import filter_design
 from perception.params import PerceptionParams
 
 #: The six channels, in the order every array here uses.
@@ -71,7 +72,7 @@ def channel_models(params: PerceptionParams) -> tuple[Zpk, ...]:
 
 def discrete(model: Zpk, fs_hz: float) -> NDArray:
     """Bilinear-transform discretisation at ``fs_hz`` as second-order sections, shape (m, 6)."""
-    from scipy import signal  # 1.5 s to import: only filtering and responses need it
-
-    z, p, k = signal.bilinear_zpk(model.zeros, model.poles, model.gain, fs_hz)
-    return signal.zpk2sos(z, p, k)
+    z, p, k = filter_design.bilinear_zpk(
+        np.asarray(model.zeros, dtype=float), np.asarray(model.poles, dtype=float), float(model.gain), fs_hz
+    )
+    return filter_design.zpk2sos(z, p, k)

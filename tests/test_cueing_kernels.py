@@ -1,8 +1,8 @@
 """The washout's filter design and filtering without scipy.signal, against scipy.signal.
 
 References: ``scipy.signal``'s ``tf2zpk``/``bilinear_zpk``/``zpk2sos``/
-``sosfilt_zi`` for :mod:`cueing.design`, and ``scipy.signal.sosfilt`` for the
-compiled ``cueing._fast.sosfilt``; both are held to them bit for bit. Last,
+``sosfilt_zi`` for :mod:`auditor.core.filter_design`, and ``scipy.signal.sosfilt``
+for the compiled ``auditor.core._sosfilt.sosfilt``; both are held to them bit for bit. Last,
 ``auditor check`` of the sample flight must not import scipy.signal at all.
 """
 
@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cueing import _fast, design, filters, load_cueing, presets
+from auditor.core import _sosfilt as _fast
+from auditor.core import filter_design as design
+from cueing import filters, load_cueing, presets
 from cueing.classical import replay_filter, rotational_filter, translational_filters
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -595,3 +595,19 @@ def test_loader_errors_for_names_and_files(tmp_path):
     p = P.load_perception(good)
     assert p.name == "mine" and p.thresholds.rate_deg_s == (2.0, 2.0, 2.0)
     assert p.to_dict()["canal"]["tau_a_s"] == {"value": [80.0] * 3, "source": "Rader 2009", "read": "Table 4"}
+
+
+@pytest.mark.parametrize("name", ["bruschetta-benson", "chalmers-benson"])
+@pytest.mark.parametrize("fs", [100.0, 250.0, 400.0])
+def test_the_filters_are_scipy_signals_bit_for_bit(name, fs):
+    """The filters are designed and run without scipy.signal (a check need not import it), by its own
+    steps: the sections equal ``scipy.signal.zpk2sos(*bilinear_zpk(...))`` and the perceived signals
+    equal ``scipy.signal.sosfilt`` started at ``sosfilt_zi`` times the first input, bit for bit."""
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.normal(size=(1000, 2)), axis=0) * 0.01
+    for model in P.channel_models(P.load_perception(name)):
+        sos = models.discrete(model, fs)
+        ref = signal.zpk2sos(*signal.bilinear_zpk(model.zeros, model.poles, model.gain, fs))
+        assert np.array_equal(sos, ref)
+        zi = signal.sosfilt_zi(ref)[:, :, None] * x[0][None, None]
+        assert np.array_equal(filtering._filter_segments(sos, x, None), signal.sosfilt(ref, x, axis=0, zi=zi)[0])

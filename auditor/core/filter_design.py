@@ -1,13 +1,15 @@
-"""The bilinear design of the washout filters, in numpy alone.
+"""The bilinear design of linear filters (the washout's, the perception model's), in numpy alone.
 
-Designing a washout filter takes microseconds; importing ``scipy.signal``
+Designing a filter takes microseconds; importing ``scipy.signal``
 to do it took 1-4 s of every ``auditor check``. These are scipy.signal's own
 steps (``tf2zpk``, ``bilinear_zpk``, ``zpk2sos`` with its default
 ``"nearest"`` pairing, ``sosfilt_zi``; scipy is BSD-3-Clause), restricted
-to what the washout designs (real coefficients, proper transfer functions)
-and written with the same numpy calls in the same order, so the sections are
-scipy's, bit for bit: tests/test_cueing_filters.py compares the two on the
-presets' filters at the usual rates and on random ones. Nothing is cached
+to what the washout and the perception model design (real coefficients,
+proper transfer functions) and written with the same numpy calls in the
+same order, so the sections are scipy's, bit for bit:
+tests/test_cueing_kernels.py compares the two on the presets' filters at
+the usual rates and on random ones, tests/test_perception.py on the
+perception sets'. Nothing is cached
 on disk: there is nothing to invalidate, and the in-process caches of
 :mod:`cueing.filters` keep a warm process from redesigning.
 """
