@@ -19,13 +19,11 @@ presets in ``cueing/presets`` are.
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
 
 from auditor.core.errors import ConfigError
+from auditor.core.tomlfiles import read_named_toml, shipped
 from auditor.core.validate import check_number
 
 MODES = ("classical", "attitude_replay")
@@ -425,8 +423,7 @@ def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:
 
 def presets() -> list[str]:
     """Names of the presets shipped in ``cueing/presets`` (file stems)."""
-    folder = resources.files("cueing").joinpath("presets")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped("cueing", "presets")
 
 
 def load_cueing(path=None) -> CueingParams:
@@ -452,20 +449,5 @@ def load_cueing(path=None) -> CueingParams:
     """
     if path is None:
         return CueingParams()
-    p = Path(path)
-    if not p.exists() and p.suffix == "" and p.parent == Path("."):
-        if str(path) not in presets():
-            raise ConfigError(f"no cueing file or preset named {str(path)!r} (presets: {', '.join(presets())})")
-        text = resources.files("cueing").joinpath("presets", f"{path}.toml").read_text("utf-8")
-        where = f"preset {path}"
-    else:
-        try:
-            text = p.read_text(encoding="utf-8")
-        except UnicodeDecodeError:
-            raise ConfigError(f"{p}: not a TOML cueing file (not UTF-8 text)") from None
-        where = str(p)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{where}: not valid TOML: {e}") from None
+    data, where = read_named_toml(path, "cueing", "presets", "cueing", "preset", "presets")
     return params_from_dict(data, where)

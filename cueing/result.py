@@ -9,7 +9,7 @@ from numpy.typing import ArrayLike, NDArray
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError, ShapeError
 from auditor.core.series import FlightSeries
-from auditor.core.validate import check_array, frozen
+from auditor.core.validate import check_array, frozen, uniform_rate
 from cueing.layout import gradient
 
 G = 9.80665  #: standard gravity, m/s^2
@@ -85,15 +85,7 @@ def sample_rate(flight: FlightSeries) -> float:
     t = flight.t_s
     if t.shape[0] < 3:
         raise ShapeError(f"expected at least 3 samples, got {t.shape[0]}, for `t_s`")
-    dt = np.diff(t)
-    if len(flight.segments) > 1:
-        dt = np.delete(dt, [a - 1 for a, _ in flight.segments[1:]])
-        if dt.size == 0:
-            raise ShapeError("expected a segment of at least 2 samples, got single samples between gaps, for `t_s`")
-    h = float(np.mean(dt))
-    if np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
-        raise ShapeError("expected a uniform time base (resample first), got uneven steps, for `t_s`")
-    return 1.0 / h
+    return uniform_rate(t, [a for a, _ in flight.segments[1:]])
 
 
 def check_pose_inputs(home, cg_platform):

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from auditor.core import filter_design
 from auditor.core._sosfilt import sosfilt
 from auditor.core.errors import ShapeError
-from auditor.core.validate import check_array, check_times
+from auditor.core.validate import check_array, check_times, uniform_rate
 from perception.models import Zpk, discrete
 
 #: The slowest rate the filters run at, Hz.
@@ -45,23 +45,6 @@ def _segments(segments, n: int) -> tuple[NDArray, NDArray]:
     if starts[0] != 0 or stops[-1] != n or np.any(stops <= starts) or np.any(starts[1:] != stops[:-1]):
         raise ShapeError(f"expected segments that tile 0..{n} in order, got {seg.tolist()[:4]}..., for `segments`")
     return starts, stops
-
-
-def series_rate(t_s: NDArray, starts: NDArray) -> float:
-    """The uniform sample rate within the segments, Hz (steps across a gap left out).
-
-    Raises
-    ------
-    ShapeError
-        No two samples in one segment, or uneven steps within the segments.
-    """
-    dt = np.delete(np.diff(t_s), starts[1:] - 1)
-    if dt.size == 0:
-        raise ShapeError("expected a segment of at least 2 samples, got none, for `t_s`")
-    h = float(np.mean(dt))
-    if np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
-        raise ShapeError("expected a uniform time base (resample first), got uneven steps, for `t_s`")
-    return 1.0 / h
 
 
 def upsampling(fs_hz: float) -> int:
@@ -158,7 +141,7 @@ def perceive(t_s, x, models: tuple[Zpk, ...], segments=()) -> NDArray:
         a = a[:, :, None]
     a = check_array(a, "x", (n, len(models), None))
     starts, stops = _segments(segments, n)
-    fs = series_rate(t, starts) if n > 1 else MIN_FILTER_RATE_HZ
+    fs = uniform_rate(t, starts[1:]) if n > 1 else MIN_FILTER_RATE_HZ
     m = upsampling(fs)
     pos, src, frac, fine_starts, fine_stops = _fine_grid(starts, stops, n, m)
     nxt = np.minimum(src + 1, n - 1)

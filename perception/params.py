@@ -18,12 +18,10 @@ second-order canal (no third pole).
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
 
 from auditor.core.errors import ConfigError
+from auditor.core.tomlfiles import read_named_toml, shipped
 from auditor.core.validate import check_number
 
 #: The shipped set used when none is named.
@@ -267,8 +265,7 @@ def params_from_dict(data: dict, where: str = "perception file") -> PerceptionPa
 
 def perception_sets() -> list[str]:
     """Names of the sets shipped in ``perception/sets`` (file stems)."""
-    folder = resources.files("perception").joinpath("sets")
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped("perception", "sets")
 
 
 def load_perception(name_or_path=None) -> PerceptionParams:
@@ -288,26 +285,12 @@ def load_perception(name_or_path=None) -> PerceptionParams:
     """
     if name_or_path is None:
         name_or_path = DEFAULT_SET
-    p = Path(name_or_path)
-    if not p.exists() and p.suffix == "" and p.parent == Path("."):
-        if str(name_or_path) not in perception_sets():
-            raise ConfigError(
-                f"no perception file or set named {str(name_or_path)!r} (sets: {', '.join(perception_sets())})"
-            )
-        text = resources.files("perception").joinpath("sets", f"{name_or_path}.toml").read_text("utf-8")
-        where = f"perception set {name_or_path}"
-    else:
-        try:
-            text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise ConfigError(f"{p}: no such perception file") from None
-        except IsADirectoryError:
-            raise ConfigError(f"{p}: a folder, not a perception file") from None
-        except UnicodeDecodeError:
-            raise ConfigError(f"{p}: not a TOML perception file (not UTF-8 text)") from None
-        where = str(p)
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{where}: not valid TOML: {e}") from None
+        data, where = read_named_toml(
+            name_or_path, "perception", "sets", "perception", "set", "sets", label="perception set"
+        )
+    except FileNotFoundError:
+        raise ConfigError(f"{name_or_path}: no such perception file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{name_or_path}: a folder, not a perception file") from None
     return params_from_dict(data, where)

@@ -54,6 +54,27 @@ def check_times(t, name: str = "t_s") -> NDArray[np.float64]:
     return t
 
 
+def uniform_rate(t_s: NDArray, segment_starts=(), name: str = "t_s") -> float:
+    """The uniform sample rate of ``t_s`` (s) within its segments, Hz.
+
+    ``segment_starts`` are the first samples of the segments after the first
+    (after each gap): the steps across a gap are not sample intervals and are
+    left out; every other step must be the same (to 1e-6 relative).
+
+    Raises
+    ------
+    ShapeError
+        No segment of 2 or more samples, or uneven steps within the segments.
+    """
+    dt = np.delete(np.diff(t_s), np.asarray(segment_starts, dtype=np.int64) - 1)
+    if dt.size == 0:
+        raise ShapeError(f"expected a segment of at least 2 samples, got single samples between gaps, for `{name}`")
+    h = float(np.mean(dt))
+    if np.max(np.abs(dt - h)) > 1e-6 * h + 1e-9:
+        raise ShapeError(f"expected a uniform time base (resample first), got uneven steps, for `{name}`")
+    return 1.0 / h
+
+
 def check_number(
     value: object,
     name: str,
