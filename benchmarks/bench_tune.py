@@ -4,6 +4,7 @@
     python benchmarks/bench_tune.py --budget-s 30 --seed 1
     python benchmarks/bench_tune.py --growth           # also: cost per candidate against length and flights
     python benchmarks/bench_tune.py --platform samples/platforms/rexroth_emotion1500.toml
+    python benchmarks/bench_tune.py --corpus           # per flight, and held out, on the corpus's shapes
 
 The targets, each measured by a separate process of the command line:
 
@@ -20,6 +21,17 @@ step, :func:`auditor.tuning.objective.evaluate`) on the sample repeated to
 2, 4 and 8 minutes and on 1, 2 and 4 copies of it: the search's work is
 its evaluations times this cost, and its generations within a budget are
 the budget over (population x cost).
+
+``--corpus`` runs the corpus's flights (``benchmarks/corpus.py``: the
+sample's generator and the four shapes, each ``--minutes`` long, default 4,
+and the shared real logs where present). For each flight: ``tune`` on it
+alone, then ``check --cueing T`` of it at scale 1 against the default's
+``total_thr`` at its suggested scale. Then each flight held out: ``tune`` on
+all the others, and the held-out flight's verdict at scale 1 and its
+``total_thr`` at its suggested scale against the default's. It prints both
+tables and the worst rows. The corpus's flights are four minutes, not an
+hour, because the search's cost is its evaluations, each linear in the
+flight (``--growth``): a one-hour flight gets 1/15 of the generations.
 """
 
 import argparse
@@ -109,14 +121,92 @@ def growth(tmp: Path) -> None:
         print(f"  {n} x the 2-min sample:  {cost([sample] * n):7.1f}")
 
 
+def _check(log: Path, tmp: Path, *extra: str) -> dict:
+    out = tmp / "c.json"
+    code, text, _ = _auditor("check", str(log), "--json", str(out), "-q", *extra)
+    if code not in (0, 1):
+        raise SystemExit(f"check failed on {log}: {text.strip()}")
+    return json.loads(out.read_text())
+
+
+def _tune(logs: list[Path], out: Path, budget_s: float | None, seed: int) -> tuple[int, float]:
+    extra = [] if budget_s is None else ["--budget-s", f"{budget_s:g}"]
+    code, text, wall = _auditor("tune", *map(str, logs), "--out", str(out), "--seed", str(seed), *extra)
+    if code not in (0, 1):
+        raise SystemExit(f"tune failed on {[p.name for p in logs]}: {text.strip()}")
+    return code, wall
+
+
+def corpus_tables(budget_s: float | None, seed: int, minutes: float, tmp: Path) -> None:
+    """Tuned per flight, and held out (tuned on the others), on the corpus's flights."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import corpus
+
+    logs = {name: corpus.flight_path(name, minutes) for name in corpus.FLIGHTS}
+    logs = {k: Path(v) for k, v in logs.items() if v is not None}
+    default = {}
+    for name, log in logs.items():
+        d = _check(log, tmp)
+        at = d["fidelity"].get("at_suggested") or {}
+        default[name] = (at.get("scale"), at.get("total_thr"))
+
+    def row(name: str, tuned: Path | None, code: int, wall: float) -> tuple[str, bool, float | None]:
+        scale, thr_d = default[name]
+        if tuned is None or code != 0:
+            print(f"  {name:<11}{'no cueing':>10}{'':>10}{'':>10}{thr_d or float('nan'):>10.3f}{'':>8}{wall:>7.0f}")
+            return name, False, None
+        t = _check(logs[name], tmp, "--cueing", str(tuned))
+        thr_t = t["fidelity"]["total_thr"]
+        ratio = thr_t / thr_d if thr_d else None
+        print(
+            f"  {name:<11}{t['verdict']:>10}{_worst(t):>10.3f}"
+            f"{thr_t:>10.3f}{thr_d:>10.3f}{ratio if ratio is not None else float('nan'):>8.3f}{wall:>7.0f}"
+        )
+        return name, t["verdict"] == "pass", ratio
+
+    head = f"  {'flight':<11}{'verdict':>10}{'worst u':>10}{'tuned thr':>10}{'default':>10}{'ratio':>8}{'wall s':>7}"
+    print(f"\ntuned per flight ({minutes:g} min each; default at its suggested scale; target ratio <= 0.7)")
+    print(head)
+    per = []
+    for name, log in logs.items():
+        out = tmp / f"{name}.toml"
+        code, wall = _tune([log], out, budget_s, seed)
+        per.append(row(name, out, code, wall))
+    print("\nheld out: tuned on every other flight, checked on this one")
+    print(head)
+    held = []
+    for name in logs:
+        out = tmp / f"without_{name}.toml"
+        code, wall = _tune([p for k, p in logs.items() if k != name], out, budget_s, seed)
+        held.append(row(name, out, code, wall))
+    for label, rows in (("per flight", per), ("held out", held)):
+        ratios = [(r, n) for n, ok, r in rows if r is not None]
+        passed = sum(ok for _, ok, _ in rows)
+        worst = max(ratios) if ratios else (None, None)
+        print(
+            f"{label}: {passed}/{len(rows)} pass at scale 1; worst ratio "
+            f"{'n/a' if worst[0] is None else f'{worst[0]:.3f} ({worst[1]})'}"
+        )
+
+
+def _worst(report: dict) -> float:
+    """The largest utilisation over the limits of a report (1 is the limit)."""
+    return max((v.get("utilisation") or 0.0) for v in report["limits"].values())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--budget-s", type=float, help="tune's --budget-s (default: tune's own default)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--platform", metavar="P.toml", help="platform file (default: the embedded Table 1)")
     ap.add_argument("--growth", action="store_true", help="also time one evaluation against length and flights")
+    ap.add_argument("--corpus", action="store_true", help="tune per flight and held out on the corpus, not the sample")
+    ap.add_argument("--minutes", type=float, default=4.0, help="length of the corpus flights with --corpus (default 4)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
+        if args.corpus:
+            corpus_tables(args.budget_s, args.seed, args.minutes, Path(d))
+            return 0
         ok = targets(args.budget_s, args.seed, Path(d), args.platform)
         if args.growth:
             growth(Path(d))

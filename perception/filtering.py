@@ -24,6 +24,7 @@ filtered (tests/test_perception.py checks both routes agree).
 """
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -105,7 +106,57 @@ def _filter_segments(sos: NDArray, x: NDArray, buckets: list | None) -> NDArray:
     return y
 
 
-def perceive(t_s, x, models: tuple[Zpk, ...], segments=()) -> NDArray:
+@dataclass(frozen=True)
+class Grid:
+    """Where a series' samples sit on the filters' grid (:func:`grid`): what :func:`perceive` needs of
+    the time base and the segments, built once for every channel filtered on that series.
+
+    Attributes
+    ----------
+    n : int
+        Samples of the series.
+    fs_hz : float
+        The series' rate, Hz (uniform within its segments).
+    m : int
+        Grid steps per sample step (:func:`upsampling`).
+    pos, src, nxt, frac : ndarray
+        Each sample's index on the grid; each grid point's sample to the left, the one after it, and its
+        fraction of the step between them (the linear interpolation of the inputs).
+    buckets : list or None
+        The segments stacked for one ``sosfilt`` call per group (:func:`_buckets`); None: one segment.
+    """
+
+    n: int
+    fs_hz: float
+    m: int
+    pos: NDArray
+    src: NDArray
+    nxt: NDArray
+    frac: NDArray
+    buckets: list | None
+
+
+def grid(t_s, segments=()) -> Grid:
+    """The filters' grid for a series: its time ``t_s`` (s, uniform within each segment) and its
+    ``segments`` (half-open sample ranges that tile it; none: one segment).
+
+    Raises
+    ------
+    ShapeError
+        Segments that do not tile the series, or a time base not uniform within its segments.
+    """
+    t = check_times(t_s)
+    n = t.shape[0]
+    starts, stops = _segments(segments, n)
+    fs = uniform_rate(t, starts[1:]) if n > 1 else MIN_FILTER_RATE_HZ
+    m = upsampling(fs)
+    pos, src, frac, fine_starts, fine_stops = _fine_grid(starts, stops, n, m)
+    nxt = np.minimum(src + 1, n - 1)
+    buckets = _buckets(fine_starts, fine_stops) if starts.size > 1 else None
+    return Grid(n, float(fs), m, pos, src, nxt, frac, buckets)
+
+
+def perceive(t_s, x, models: tuple[Zpk, ...], segments=(), *, on: Grid | None = None) -> NDArray:
     """The perceived signals: each column of ``x`` through its channel's model.
 
     Parameters
@@ -121,6 +172,10 @@ def perceive(t_s, x, models: tuple[Zpk, ...], segments=()) -> NDArray:
     segments : sequence of (int, int), optional
         Half-open sample ranges between gaps, tiling ``0..n`` (as
         ``FlightSeries.segments``); none: one segment.
+    on : Grid, optional
+        :func:`grid` of ``t_s`` and ``segments``, when the caller filters
+        several inputs on one series (then ``t_s`` and ``segments`` are not
+        read again).
 
     Returns
     -------
@@ -133,23 +188,18 @@ def perceive(t_s, x, models: tuple[Zpk, ...], segments=()) -> NDArray:
         Wrong shapes, non-finite values, segments that do not tile the
         series, or a time base not uniform within its segments.
     """
-    t = check_times(t_s)
-    n = t.shape[0]
+    n = on.n if on is not None else check_times(t_s).shape[0]
     a = np.asarray(x, dtype=float)
     shape = a.shape
     if a.ndim == 2:
         a = a[:, :, None]
     a = check_array(a, "x", (n, len(models), None))
-    starts, stops = _segments(segments, n)
-    fs = uniform_rate(t, starts[1:]) if n > 1 else MIN_FILTER_RATE_HZ
-    m = upsampling(fs)
-    pos, src, frac, fine_starts, fine_stops = _fine_grid(starts, stops, n, m)
-    nxt = np.minimum(src + 1, n - 1)
-    buckets = _buckets(fine_starts, fine_stops) if starts.size > 1 else None
+    g = on if on is not None else grid(t_s, segments)
+    m = g.m
     out = np.empty_like(a)
     for j, model in enumerate(models):  # six channels, each its own filter
         col = a[:, j, :]
-        fine = col[src] + frac[:, None] * (col[nxt] - col[src]) if m > 1 else col
-        y = _filter_segments(discrete(model, m * fs), fine, buckets)
-        out[:, j, :] = y[pos] if m > 1 else y
+        fine = col[g.src] + g.frac[:, None] * (col[g.nxt] - col[g.src]) if m > 1 else col
+        y = _filter_segments(discrete(model, m * g.fs_hz), fine, g.buckets)
+        out[:, j, :] = y[g.pos] if m > 1 else y
     return out.reshape(shape)

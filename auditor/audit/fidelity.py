@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import perception
+import perception.filtering
 import perception.metrics
 from auditor.audit.result import AuditFidelity
 from auditor.core._chunks import Rows
@@ -133,14 +134,15 @@ def score(
     t, segs = flight.t_s, tuple(flight.segments)
     n = t.shape[0]
     kept_v, kept_p = (np.empty((n, 6)), np.empty((n, 6))) if keep else (None, None)
+    on = perception.filtering.grid(t, segs)  # the time base and segments, read once for all twelve filters
     found = []
     for j, model in enumerate(models):
         if felt_vehicle is not None:
             v = felt_vehicle[:, j]
         else:
             col = vehicle[0][:, j] if j < 3 else vehicle[1][:, j - 3]
-            v = perception.perceive(t, col[:, None], (model,), segs)[:, 0]
-        p = perception.perceive(t, platform[:, j : j + 1], (model,), segs)[:, 0]
+            v = perception.perceive(t, col[:, None], (model,), on=on)[:, 0]
+        p = perception.perceive(t, platform[:, j : j + 1], (model,), on=on)[:, 0]
         found.append(channel_fidelity(v, p, float(thr[j]), float(rest[j])))
         if kept_v is not None and kept_p is not None:
             kept_v[:, j], kept_p[:, j] = v, p
