@@ -3,6 +3,20 @@
 Usage::
 
     python benchmarks/bench_logs.py [--log /tmp/auditor_hour.tlog] [--mav-seconds S]
+    python benchmarks/bench_logs.py --corpus [--runs 5]
+
+``--corpus`` reads every one-hour corpus flight (``benchmarks/corpus.py``,
+cached under ``$TMPDIR/auditor_corpus/``) and the shared real tlogs
+concatenated (where present), and prints, per flight, the median of
+``--runs`` runs (wall and CPU time, in this process, kernels warm) of each
+stage between the bytes and the FlightSeries against the floor, reading
+the file's bytes (``np.fromfile``): the walk (frames found, CRC-checked,
+in windows as ``read_flight`` reads them), the walk and the decoding of
+the messages the series uses (``read_tlog_columns``), the choice of the
+source and the streams (sanity screening, clock analysis), and the series
+(time base, resampling); then MB/s of the walk and decode and of the whole
+``read_flight``, judged by the worst flight (CPU time: one core's work,
+whatever else runs on the shared machine).
 
 Generates the log with ``samples/make_flight.py --hour --duration 3600``
 when it is missing (about 44 MB, a few minutes, not committed). Then, in
@@ -131,13 +145,96 @@ def check_values(cols, ref) -> int:
     return n_checked
 
 
+def timed(fn):
+    """Wall and CPU time (s, this process's threads summed) of one call, and its result."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return time.perf_counter() - t0, time.process_time() - c0, out
+
+
+def corpus_stages(path, runs):
+    """Median wall and CPU times (s) of the stages of ``read_flight`` on one tlog (kernels warm).
+
+    Returns
+    -------
+    dict
+        Stage -> (wall, cpu): ``bytes`` (``np.fromfile``, the floor), ``walk``
+        (the windowed walk, no message decoded), ``walk+decode``
+        (``read_tlog_columns`` of :data:`auditor.logs.tlog_series.FIELDS`),
+        ``source+streams`` (source choice, sanity screening, streams and their
+        clocks), ``series`` (time base, resampling) and ``read_flight`` (whole).
+    """
+    from auditor.core.memory import release_freed
+    from auditor.logs.tlog import read_tlog_columns
+    from auditor.logs.tlog_series import FIELDS, choose_source, source_streams
+
+    read_flight(path)  # the page cache and the kernels, outside every timing
+    rows: dict[str, list] = {}
+    for _ in range(runs):
+        got = {"bytes": timed(lambda: np.fromfile(path, np.uint8))[:2]}
+        got["walk"] = timed(lambda: read_tlog_columns(path, {}, compiled=True))[:2]
+        wall, cpu, (stats, cols) = timed(lambda: read_tlog_columns(path, FIELDS, compiled=True))
+        got["walk+decode"] = wall, cpu
+        release_freed()
+
+        def streams(stats=stats, cols=cols):
+            sysid, compid, _ = choose_source(stats, cols, None, None)
+            return source_streams(cols, stats.name, sysid, compid, {})
+
+        wall, cpu, made = timed(streams)
+        got["source+streams"] = wall, cpu
+        del cols
+        got["series"] = timed(lambda m=made, n=stats.name: assemble_series(m, name=n, rate_hz=None, warnings=[]))[:2]
+        del made
+        got["read_flight"] = timed(lambda: read_flight(path))[:2]
+        for k, v in got.items():
+            rows.setdefault(k, []).append(v)
+    return {k: tuple(float(x) for x in np.median(np.array(v), axis=0)) for k, v in rows.items()}
+
+
+def corpus_main(runs):
+    """``--corpus``: every one-hour corpus flight's stages, MB/s, and the worst flight."""
+    import corpus
+
+    layouts()
+    import auditor.logs._fast  # noqa: F401  numba loaded: the kernels' path, as in a warm process
+
+    flights = [f for f in corpus.FLIGHTS if f != "real" or corpus.real_logs()]
+    print(
+        f"numpy {np.__version__}, numba {sys.modules['numba'].__version__}; medians of {runs} runs; "
+        "CPU s (wall s) per stage; MB/s from CPU time"
+    )
+    worst = {}
+    for name in flights:
+        path = corpus.flight_path(name)
+        mb = path.stat().st_size / 1e6
+        st = corpus_stages(path, runs)
+        cells = "  ".join(f"{k} {c:.3f} ({w:.3f})" for k, (w, c) in st.items())
+        wd, rf = mb / st["walk+decode"][1], mb / st["read_flight"][1]
+        print(f"{name:10s} {mb:5.1f} MB  {cells}")
+        print(
+            f"{'':10s} walk+decode {wd:5.0f} MB/s, read_flight {rf:5.0f} MB/s, bytes {mb / st['bytes'][1]:5.0f} MB/s; "
+            "x bytes: " + ", ".join(f"{k} {c / st['bytes'][1]:.1f}" for k, (w, c) in st.items() if k != "bytes")
+        )
+        worst[name] = (wd, rf)
+    name = min(worst, key=lambda n: worst[n][0])
+    print(
+        f"worst flight (walk+decode): {name}, {worst[name][0]:.0f} MB/s (target 200); "
+        f"whole read worst: {min(v[1] for v in worst.values()):.0f} MB/s"
+    )
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--log", type=Path, default=Path("/tmp/auditor_hour.tlog"))
     ap.add_argument(
         "--mav-seconds", type=float, default=0.0, help="stop pymavlink after this long and extrapolate (0: read all)"
     )
+    ap.add_argument("--corpus", action="store_true", help="the stages and MB/s of every one-hour corpus flight")
+    ap.add_argument("--runs", type=int, default=5, help="runs per flight with --corpus (medians)")
     args = ap.parse_args(argv)
+    if args.corpus:
+        return corpus_main(args.runs)
     ensure_hour_log(args.log)
     size = args.log.stat().st_size
 

@@ -228,7 +228,7 @@ class _Headers:
 def _headers(pad: NDArray[np.uint8], at: NDArray[np.int64], size: int, fast: ModuleType | None = None) -> _Headers:
     ids = id_tables()[0]
     if fast is not None:  # the same fields in one compiled pass
-        return _Headers(at, *fast.headers(pad, at, size, ids))
+        return _Headers(at, *fast.headers(pad, at, size, ids, _header_lookup()))
     w = sliding_window_view(pad, 10)[at]  # the longest header, one gather (pad covers the end)
     is2 = w[:, 0] == V2
     plen = w[:, 1].astype(np.int64)
@@ -308,7 +308,7 @@ def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int, fast: Modul
 
 
 @cache
-def _kernel_tables() -> tuple[NDArray[np.int32], NDArray[np.uint8], NDArray[np.int64]]:
+def _kernel_tables() -> tuple[NDArray[np.int32], NDArray[np.uint8], NDArray[np.int32]]:
     """For the compiled walk: id -> index of its CRC_EXTRA (-1: unknown), the extras, the CRC tables."""
     from auditor.logs._fast import slice_tables  # numba: see _fast_module
 
@@ -316,6 +316,14 @@ def _kernel_tables() -> tuple[NDArray[np.int32], NDArray[np.uint8], NDArray[np.i
     pos = np.full(int(ids[-1]) + 1, -1, dtype=np.int32)
     pos[ids] = np.arange(ids.shape[0], dtype=np.int32)
     return pos, extras, slice_tables(crc_table())
+
+
+@cache
+def _header_lookup() -> NDArray[np.int64]:
+    """For the compiled headers: each id's index in the dialect's sorted ids (:func:`auditor.logs._fast.id_lookup`)."""
+    from auditor.logs._fast import id_lookup  # numba: see _fast_module
+
+    return id_lookup(id_tables()[0])
 
 
 def _fast_module(size: int, compiled: bool | None) -> ModuleType | None:
@@ -391,35 +399,48 @@ class _Scan:
     unchecked_n: NDArray[np.int64]
     rec_s: NDArray[np.int64]  # every record (accepted or unknown): stamp start, frame end, sorted
     rec_e: NDArray[np.int64]
-    rec_chained: NDArray[np.bool_]
+    rec_chained: NDArray[np.bool_] | None  # None when the kernels walked (they count it per window)
+    size: int  # the walked bytes
+    fast: ModuleType | None  # the kernels that walked, if any
+    blocks: list  # ((lo, hi), (at, unchecked)) of each scan block (_scan_block's result)
 
 
-def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None) -> _Scan:
-    """The walk over ``pad[:size]`` (steps 1 to 3 of the module doc)."""
+def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None, known: dict | None = None) -> _Scan:
+    """The walk over ``pad[:size]`` (steps 1 to 3 of the module doc).
+
+    ``known`` maps the first byte of some scan blocks to what
+    :func:`_scan_block` gives for them (a previous window's walk of the same
+    bytes, :func:`_carried`): those blocks are not scanned again.
+    """
     blocks = [(lo, min(lo + BLOCK_BYTES, size)) for lo in range(0, size, BLOCK_BYTES)]
-    if len(blocks) > 1 and (os.cpu_count() or 1) > 1:
+    known = known or {}
+    todo = [b for b in blocks if b[0] not in known]
+    if len(todo) > 1 and (os.cpu_count() or 1) > 1:
         with ThreadPoolExecutor(2) as pool:  # numpy and the kernels (nogil) release the GIL
-            found = list(pool.map(lambda b: _scan_block(pad, size, b[0], b[1], fast), blocks))
+            done = list(pool.map(lambda b: _scan_block(pad, size, b[0], b[1], fast), todo))
     else:
-        found = [_scan_block(pad, size, b[0], b[1], fast) for b in blocks]
+        done = [_scan_block(pad, size, b[0], b[1], fast) for b in todo]
+    found = [known[b[0]] if b[0] in known else done.pop(0) for b in blocks] if known else done
+    scanned = list(zip(blocks, found))
     v = _headers(pad, np.concatenate([f[0] for f in found]) if found else np.zeros(0, np.int64), size, fast)
     unchecked_lo = np.array([b[0] for b in blocks], dtype=np.int64)
     unchecked_n = np.array([f[1] for f in found], dtype=np.int64)
-    del found
-    vs, ve = v.at, v.at + v.total
-    if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
-        keep = _resolve_overlaps(vs, ve)
-        v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
-        vs, ve = v.at, v.at + v.total
-
+    del found, done
     # Where each accepted record ends, the next record's stamp should begin: a
     # frame there whose id the dialect lacks, and that ends where the next
     # accepted record's stamp begins (or at the end of the file), is a record we
     # cannot decode; a frame there of a known id whose CRC fails is damage.
-    nxt = ve + STAMP_LEN
-    nxt = nxt[(nxt < size) & ((pad[np.minimum(nxt, size)] == V1) | (pad[np.minimum(nxt, size)] == V2))]
-    if vs.shape[0]:
-        nxt = nxt[vs[np.minimum(np.searchsorted(vs, nxt), vs.shape[0] - 1)] != nxt]
+    nxt = fast.unchained(pad, size, v.at, v.total) if fast is not None else None  # None: records overlap
+    vs, ve = v.at, v.at + v.total
+    if nxt is None:
+        if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
+            keep = _resolve_overlaps(vs, ve)
+            v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
+            vs, ve = v.at, v.at + v.total
+        nxt = ve + STAMP_LEN
+        nxt = nxt[(nxt < size) & ((pad[np.minimum(nxt, size)] == V1) | (pad[np.minimum(nxt, size)] == V2))]
+        if vs.shape[0]:
+            nxt = nxt[vs[np.minimum(np.searchsorted(vs, nxt), vs.shape[0] - 1)] != nxt]
     h = _headers(pad, nxt, size, fast)
     ue = nxt + h.total
     j = np.minimum(np.searchsorted(vs, ue + STAMP_LEN), max(vs.shape[0] - 1, 0))
@@ -436,12 +457,56 @@ def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None) -> _Scan:
         rec_e = np.concatenate((rec_e, ue[unk]))
         o = np.argsort(rec_s, kind="stable")
         rec_s, rec_e = rec_s[o], rec_e[o]
-    chained = np.zeros(rec_s.shape, dtype=bool)
-    if rec_s.shape[0]:
-        after_prev = np.concatenate(([rec_s[0] == 0], rec_s[1:] == rec_e[:-1]))
-        before_next = np.concatenate((rec_e[:-1] == rec_s[1:], [rec_e[-1] == size]))
-        chained = after_prev | before_next
-    return _Scan(v, nxt[unk], h.msgid[unk], bad_at, unchecked_lo, unchecked_n, rec_s, rec_e, chained)
+    chained = None  # the kernels count the chained records of a window themselves (_owned)
+    if fast is None:
+        chained = np.zeros(rec_s.shape, dtype=bool)
+        if rec_s.shape[0]:
+            after_prev = np.concatenate(([rec_s[0] == 0], rec_s[1:] == rec_e[:-1]))
+            before_next = np.concatenate((rec_e[:-1] == rec_s[1:], [rec_e[-1] == size]))
+            chained = after_prev | before_next
+    return _Scan(
+        v, nxt[unk], h.msgid[unk], bad_at, unchecked_lo, unchecked_n, rec_s, rec_e, chained, size, fast, scanned
+    )
+
+
+#: The longest frame: a MAVLink 2 header, 255 payload bytes, the CRC and a signature.
+MAX_FRAME = 10 + 255 + 2 + SIGNATURE_LEN
+
+
+def _carried(
+    blocks: list, old_size: int, fast: ModuleType | None, pad: NDArray[np.uint8], size: int, shift: int
+) -> dict:
+    """The blocks of a window's walk that the next window's walk would scan alike, for its ``known``.
+
+    ``blocks`` are ``_Scan.blocks`` of the window's walk over ``old_size``
+    bytes. The next window's buffer starts ``shift`` bytes further into the
+    file and runs further (``pad[:size]``, already read). Only blocks the
+    kernels checked in full are carried: a dense block's choice of
+    candidates is left to a new scan. A block's result depends on its own
+    bytes, and on the buffer's ends only through two things, both redone:
+    no frame starts in a buffer's first 8 bytes (they cannot hold its stamp),
+    and a frame must end inside the buffer (the frames starting in the
+    last :data:`MAX_FRAME` bytes of the old buffer are checked again).
+    """
+    if fast is None:
+        return {}
+    out = {}
+    for (lo, hi), (at, unchecked) in blocks:
+        nlo = lo - shift
+        if nlo < 0 or unchecked or hi - lo != BLOCK_BYTES:
+            continue
+        at = at - shift
+        at = at[at >= max(nlo, STAMP_LEN)]
+        if hi == old_size:  # the old buffer's end: the frames that did not fit there may fit now
+            tail = max(hi - MAX_FRAME, lo) - shift
+            again = fast.block_candidates(
+                pad, size, max(tail, STAMP_LEN), hi - shift, CRC_BUDGET * BLOCK_BYTES, *_kernel_tables()
+            )
+            if again is None:
+                continue
+            at = np.concatenate((at[at < tail], again))
+        out[nlo] = (at, 0)
+    return out
 
 
 def _owned(
@@ -459,22 +524,33 @@ def _owned(
         (so that one run across two windows' border counts once).
     """
     v = sc.v
-    own = ((v.at - STAMP_LEN) >= lo) & ((v.at - STAMP_LEN) < hi)
-    v = _Headers(*(getattr(v, n)[own] for n in _Headers.__dataclass_fields__))
+    # the frames are sorted by offset: those the window owns are a slice
+    i0, i1 = np.searchsorted(v.at, (lo + STAMP_LEN, hi + STAMP_LEN)).tolist()
+    v = _Headers(*(getattr(v, n)[i0:i1] for n in _Headers.__dataclass_fields__))
     s = v.at
-    stamp = (
-        sliding_window_view(pad, STAMP_LEN)[s - STAMP_LEN].copy().view(">u8")[:, 0].astype(np.uint64)
-        if s.shape[0]
-        else np.zeros(0, np.uint64)
-    )
+    if sc.fast is not None:
+        stamp, version, seq, sysid, compid = sc.fast.frame_fields(pad, s, v.is2)
+        covered, regions, chained, gap_at_lo, gap_at_hi = sc.fast.records_in(sc.rec_s, sc.rec_e, sc.size, lo, hi)
+    else:
+        stamp = (
+            sliding_window_view(pad, STAMP_LEN)[s - STAMP_LEN].copy().view(">u8")[:, 0].astype(np.uint64)
+            if s.shape[0]
+            else np.zeros(0, np.uint64)
+        )
+        version = np.where(v.is2, 2, 1).astype(np.uint8)
+        seq, sysid, compid = (pad[np.where(v.is2, s + k + 2, s + k)] for k in (2, 3, 4))
+        recs = (sc.rec_s >= lo) & (sc.rec_s < hi)
+        # the records' bytes inside [lo, hi): clip those that reach across either end
+        touch = (sc.rec_e > lo) & (sc.rec_s < hi)
+        cs, ce = np.clip(sc.rec_s[touch], lo, hi) - lo, np.clip(sc.rec_e[touch], lo, hi) - lo
+        covered, regions = coverage(cs, ce, hi - lo)
+        assert sc.rec_chained is not None  # the reference walk keeps it
+        chained = int(np.count_nonzero(sc.rec_chained[recs]))
+        gap_at_lo = hi > lo and (cs.shape[0] == 0 or cs[0] > 0)
+        gap_at_hi = hi > lo and (ce.shape[0] == 0 or ce[-1] < hi - lo)
     unk = (sc.unk_at - STAMP_LEN >= lo) & (sc.unk_at - STAMP_LEN < hi)
     ids_u, counts = np.unique(sc.unk_id[unk], return_counts=True)
     bad = np.count_nonzero((sc.bad_at - STAMP_LEN >= lo) & (sc.bad_at - STAMP_LEN < hi))
-    recs = (sc.rec_s >= lo) & (sc.rec_s < hi)
-    # the records' bytes inside [lo, hi): clip those that reach across either end
-    touch = (sc.rec_e > lo) & (sc.rec_s < hi)
-    cs, ce = np.clip(sc.rec_s[touch], lo, hi) - lo, np.clip(sc.rec_e[touch], lo, hi) - lo
-    covered, regions = coverage(cs, ce, hi - lo)
     blocks = (sc.unchecked_lo >= lo) & (sc.unchecked_lo < hi)
     frames = TlogFrames(
         name=name,
@@ -483,22 +559,20 @@ def _owned(
         msgid=v.msgid,
         plen=v.plen,
         hdr=v.hdr,
-        version=np.where(v.is2, 2, 1).astype(np.uint8),
+        version=version,
         signed=v.signed,
-        seq=pad[np.where(v.is2, s + 4, s + 2)],
-        sysid=pad[np.where(v.is2, s + 5, s + 3)],
-        compid=pad[np.where(v.is2, s + 6, s + 4)],
+        seq=seq,
+        sysid=sysid,
+        compid=compid,
         stamp_us=stamp,
         skipped_bytes=(hi - lo) - covered,
         skipped_regions=regions,
         bad_crc=int(bad),
         unknown_frames=int(np.count_nonzero(unk)),
         unknown_ids={int(i): int(c) for i, c in zip(ids_u, counts)},
-        chained=int(np.count_nonzero(sc.rec_chained[recs])),
+        chained=chained,
         unchecked_candidates=int(sc.unchecked_n[blocks].sum()),
     )
-    gap_at_lo = hi > lo and (cs.shape[0] == 0 or cs[0] > 0)
-    gap_at_hi = hi > lo and (ce.shape[0] == 0 or ce[-1] < hi - lo)
     return frames, bool(gap_at_lo), bool(gap_at_hi)
 
 
@@ -573,29 +647,47 @@ def decode(frames: TlogFrames, name: str, select: NDArray[np.bool_] | None = Non
         bytes, NUL-padded). Also ``_index`` (position in ``frames``),
         ``_stamp_us``, ``_sysid``, ``_compid``.
     """
-    try:
-        msgid = ids_by_name()[name]
-    except KeyError:
-        raise LogFormatError(f"{frames.name}: pymavlink's dialect has no message {name!r}") from None
-    lay = layouts()[msgid]
+    msgid = _message_id(frames, name)
     m = frames.msgid == msgid
     if select is not None:
         m &= select
-    idx = np.flatnonzero(m)
+    return _decode_at(frames, msgid, np.flatnonzero(m))
+
+
+def _message_id(frames: TlogFrames, name: str) -> int:
+    try:
+        return ids_by_name()[name]
+    except KeyError:
+        raise LogFormatError(f"{frames.name}: pymavlink's dialect has no message {name!r}") from None
+
+
+def _decode_at(
+    frames: TlogFrames,
+    msgid: int,
+    idx: NDArray[np.int64],
+    fields: tuple[str, ...] | None = None,
+    buf: NDArray[np.uint8] | None = None,
+) -> dict[str, NDArray]:
+    """:func:`decode` of the frames ``idx`` (all of id ``msgid``): every field, or only ``fields``.
+
+    ``buf``, when given, holds their payloads already (zero-padded rows).
+    """
+    lay = layouts()[msgid]
     size = lay.dtype.itemsize
     fast = sys.modules.get("auditor.logs._fast")  # loaded by the scan when the file is large enough
-    pstart = frames.start[idx] + frames.hdr[idx]
-    if fast is not None:
-        buf = fast.gather_payloads(frames.data, pstart, frames.plen[idx], size)
-    else:
-        buf = np.zeros((idx.shape[0], size), dtype=np.uint8)
-        plen = np.minimum(frames.plen[idx], size)
-        for L in np.unique(plen).tolist():
-            sel = plen == L
-            if L > 0:
-                buf[sel, :L] = sliding_window_view(frames.data, L)[pstart[sel]]
+    if buf is None:
+        pstart = frames.start[idx] + frames.hdr[idx]
+        if fast is not None:
+            buf = fast.gather_payloads(frames.data, pstart, frames.plen[idx], size)
+        else:
+            buf = np.zeros((idx.shape[0], size), dtype=np.uint8)
+            plen = np.minimum(frames.plen[idx], size)
+            for L in np.unique(plen).tolist():
+                sel = plen == L
+                if L > 0:
+                    buf[sel, :L] = sliding_window_view(frames.data, L)[pstart[sel]]
     rec = buf.view(lay.dtype)[:, 0] if idx.shape[0] else np.zeros(0, lay.dtype)
-    out = {f: np.ascontiguousarray(rec[f]) for f in lay.fieldnames}
+    out = {f: np.ascontiguousarray(rec[f]) for f in (lay.fieldnames if fields is None else fields)}
     out["_index"] = idx
     out["_stamp_us"] = frames.stamp_us[idx]
     out["_sysid"] = frames.sysid[idx]
@@ -652,8 +744,29 @@ MARGIN_BYTES = BLOCK_BYTES
 
 def decode_fields(frames: TlogFrames, name: str, fields: tuple[str, ...]) -> dict[str, NDArray]:
     """:func:`decode` of every frame of ``name``, only ``fields`` and the stamp and source columns kept."""
-    cols = decode(frames, name)
-    return {f: cols[f] for f in (*fields, "_stamp_us", "_sysid", "_compid")}
+    return decode_many(frames, {name: fields})[name]
+
+
+def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]]) -> Columns:
+    """:func:`decode_fields` of each message of ``fields`` (name -> its fields to keep).
+
+    Only the fields asked for are copied out of the payloads, and the
+    compiled kernels, when loaded, find every message's frames and gather
+    their payloads in one pass over the frames in file order
+    (:func:`auditor.logs._fast.frames_by_id`).
+    """
+    ids = [_message_id(frames, n) for n in fields]
+    fast = sys.modules.get("auditor.logs._fast")
+    if fast is not None and ids:
+        sizes = [layouts()[i].dtype.itemsize for i in ids]
+        where = fast.frames_by_id(frames.data, frames.start, frames.hdr, frames.plen, frames.msgid, ids, sizes)
+    else:
+        where = [(np.flatnonzero(frames.msgid == i), None) for i in ids]
+    out = {}
+    for (name, keep), msgid, (idx, buf) in zip(fields.items(), ids, where):
+        cols = _decode_at(frames, msgid, idx, tuple(keep), buf)
+        out[name] = {f: cols[f] for f in (*keep, "_stamp_us", "_sysid", "_compid")}
+    return out
 
 
 def read_tlog_columns(
@@ -695,7 +808,7 @@ def read_tlog_columns(
         require_regular(p, st)
         if st.st_size <= 2 * window:
             frames = read_tlog_frames(p, compiled=compiled)
-            return frames.stats(), {n: decode_fields(frames, n, f) for n, f in fields.items()}
+            return frames.stats(), decode_many(frames, fields)
         return _read_windows(fh, p.name, st.st_size, fields, compiled, window)
 
 
@@ -714,6 +827,7 @@ def _read_windows(
     unknown_ids: dict[int, int] = {}
     frames = 0
     gap_before = False
+    prev: tuple | None = None  # the previous window's walk and buffer start
     for lo in range(0, size, window):
         hi = min(lo + window, size)
         base, end = max(lo - MARGIN_BYTES, 0), min(hi + MARGIN_BYTES, size)
@@ -723,9 +837,14 @@ def _read_windows(
             hi = end = base + n
         buf[n : n + 16] = 0
         pad = buf[: n + 16]
-        wf, gap_at_lo, gap_at_hi = _owned(_scan(pad, n, fast), pad, pad[:n], name, lo - base, hi - base)
-        for msg, f in fields.items():
-            joined[msg].append(decode_fields(wf, msg, f), windows - lo // window)
+        known = _carried(prev[0], prev[1], fast, pad, n, base - prev[2]) if prev is not None else None
+        sc = _scan(pad, n, fast, known)
+        wf, gap_at_lo, gap_at_hi = _owned(sc, pad, pad[:n], name, lo - base, hi - base)
+        # the next window's margin is this one's last two blocks: keep their result, not the walk
+        prev = (sc.blocks[-2:], sc.size, base)
+        del sc
+        for msg, cols in decode_many(wf, fields).items():
+            joined[msg].append(cols, windows - lo // window)
         sources += np.bincount(wf.sysid.astype(np.int64) * 256 + wf.compid, minlength=1 << 16)
         frames += len(wf)
         for k in counts:
