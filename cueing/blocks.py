@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from cueing.carry import CONTEXT, Carry
-from cueing.classical import attitude_replay, classical_washout
+from cueing.classical import at_rows, attitude_replay, classical_washout
 from cueing.limiters import CueEvent
 from cueing.result import CueResult, sample_rate
 from cueing.segments import per_segment, segment_of
@@ -97,6 +97,10 @@ class CueBlocks:
     record_events : bool
     block : int
         Samples per block (:func:`plan_blocks`).
+    rows : ndarray of int, optional
+        Increasing sample indices of the flight: each block's result is then
+        at its rows among these only (its demand made only there; the
+        filters still run over every sample). Default: every sample.
 
     After the iteration, :attr:`events` holds every block's events, those
     cut by the end of a piece joined, in time order; :attr:`warnings` and
@@ -104,8 +108,9 @@ class CueBlocks:
     yields :func:`cueing.washout`'s result for it.
     """
 
-    def __init__(self, flight, params, *, home, cg_platform, record_events: bool = True, block: int = BLOCK):
+    def __init__(self, flight, params, *, home, cg_platform, record_events: bool = True, block: int = BLOCK, rows=None):
         self.flight, self.params = flight, params
+        self.rows = None if rows is None else np.asarray(rows, dtype=np.int64)
         self.home, self.cg = np.asarray(home, dtype=float), np.asarray(cg_platform, dtype=float)
         self.record_events = record_events
         self.plan = plan_blocks(flight.segments, len(flight), block)
@@ -125,18 +130,24 @@ class CueBlocks:
         carry = Carry()
         for blk in self.plan:
             a, b, seg, piece = blk
+            local = None
+            if self.rows is not None:
+                lo, hi = np.searchsorted(self.rows, [a, b])
+                local = self.rows[lo:hi] - a
             if seg is None:
                 if len(self.plan) == 1:
-                    res = cue(flight, self.params, **kw)
+                    res = cue(flight, self.params, rows=local, **kw)
                 else:  # whole segments; one too short to cue is held at home, as in a whole flight
                     res = per_segment(cue, self.params.mode, _rows(flight, a, b), self.params, **kw)
+                    res = res if local is None else at_rows(res, local)
             else:
                 if piece == 0:
                     carry = Carry()
                 else:
                     joins.add((float(flight.t_s[a - 1]), float(flight.t_s[a])))
                 carry.before, carry.after = min(CONTEXT, a - seg[0]), min(CONTEXT, seg[1] - b)
-                res = cue(segment_of(flight, a - carry.before, b + carry.after), self.params, carry=carry, **kw)
+                block = segment_of(flight, a - carry.before, b + carry.after)
+                res = cue(block, self.params, carry=carry, rows=local, **kw)
             events += res.events
             warnings += [w for w in res.warnings if w not in warnings]
             self.loop_steps += res.loop_steps

@@ -30,6 +30,7 @@ sample, so the platform starts at home. A flight with gaps restarts all of
 this at the first sample after each gap (:mod:`cueing.segments`).
 """
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -151,15 +152,21 @@ def _finish(
     mode: str,
     layout: Layout | None,
     segments: tuple = (),
+    rows: NDArray | None = None,
 ) -> CueResult:
     """The demand of P's origin from the three channels, and the result.
 
     ``channels`` ("translation", "tilt", "rotation") is emptied: the result
     keeps only the channels' positions, so their rates and accelerations
     (144 B a sample) are freed before the demand is made, as long as the
-    caller holds no other reference to them.
+    caller holds no other reference to them. ``rows``: the result at these
+    samples only (the demand is made only there).
     """
     tr, ti, ro = channels.pop("translation"), channels.pop("tilt"), channels.pop("rotation")
+    if rows is not None:
+        t = t[rows]
+        tr, ti, ro = (_Channel(ch.x[rows], ch.rate[rows], ch.acc[rows]) for ch in (tr, ti, ro))
+        segments = ()
     x_tr, x_ti, x_ro = tr.x, ti.x, ro.x
     # the cue is for the reference point c; the platform model wants P's origin
     parts = (
@@ -186,6 +193,19 @@ def _finish(
     )
 
 
+def at_rows(res: CueResult, rows: NDArray) -> CueResult:
+    """``res`` at the samples ``rows`` only (increasing indices): its demand and channels there, its
+    events and warnings whole."""
+    return dataclasses.replace(
+        res,
+        demand=res.demand.rows(rows),
+        translation=res.translation[rows],
+        tilt=res.tilt[rows],
+        rotation=res.rotation[rows],
+        segments=(),
+    )
+
+
 def classical_washout(
     flight: FlightSeries,
     params: CueingParams,
@@ -195,6 +215,7 @@ def classical_washout(
     record_events: bool = True,
     carry: Carry | None = None,
     fs: float | None = None,
+    rows: NDArray | None = None,
 ) -> CueResult:
     """Classical washout of a flight into a platform demand.
 
@@ -223,6 +244,12 @@ def classical_washout(
         (that flight's, so every block's filters are the same design; a
         block's own steps could give a rate that differs in the last bit).
         Default: measured from ``flight``.
+    rows : ndarray of int, optional
+        Increasing indices into the result's samples (the block's own, with
+        ``carry``): the result at these samples only. The filters still run
+        over every sample (they have memory); the demand is made only at
+        these, for a run that needs the motion at a few samples (the scale
+        search's candidates, :mod:`auditor.audit.scale`).
 
     Returns
     -------
@@ -239,9 +266,10 @@ def classical_washout(
     if carry is not None and layout is not None:
         raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
-        return per_segment(
+        res = per_segment(
             classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events, fs=fs
         )
+        return res if rows is None else at_rows(res, rows)
     fs = sample_rate(flight) if fs is None else fs
     check_cutoffs(
         fs,
@@ -331,6 +359,7 @@ def classical_washout(
         mode="classical",
         layout=layout,
         segments=flight.segments,
+        rows=rows,
     )
 
 
@@ -343,6 +372,7 @@ def attitude_replay(
     record_events: bool = True,
     carry: Carry | None = None,
     fs: float | None = None,
+    rows: NDArray | None = None,
 ) -> CueResult:
     """Attitude replay for device testing: the platform follows the attitude.
 
@@ -366,7 +396,7 @@ def attitude_replay(
     if carry is not None and layout is not None:
         raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
-        return per_segment(
+        res = per_segment(
             attitude_replay,
             "attitude_replay",
             flight,
@@ -376,6 +406,7 @@ def attitude_replay(
             record_events=record_events,
             fs=fs,
         )
+        return res if rows is None else at_rows(res, rows)
     fs = sample_rate(flight) if fs is None else fs
     rp = params.replay
     check_cutoffs(
@@ -445,4 +476,5 @@ def attitude_replay(
         mode="attitude_replay",
         layout=layout,
         segments=flight.segments,
+        rows=rows,
     )

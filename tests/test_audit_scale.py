@@ -189,5 +189,134 @@ def test_profile_shows_the_runs_of_each_search(capsys):
     names = [line.rsplit(maxsplit=1)[0].strip() for line in lines]
     assert names == ["the audit", "scale search: overall", "scale search: translational", "scale search: rotational"]
     runs = [int(line.split()[-1]) for line in lines]
-    assert runs[0] == 1 and all(1 <= n <= MAX_RUNS for n in runs[1:])
+    assert runs[0] == 1 and all(1 <= n <= MAX_RUNS + 1 for n in runs[1:])
     assert f"{sum(runs)} pipeline runs" in err
+    # each run with the samples it cued (the whole flight) and the model's: the audit's every sample,
+    # a search's trials only their candidates, its verification every sample
+    each = err[err.index("each run") :].splitlines()[1:]
+    n = int(err.split(" samples, ")[0].rsplit("(", 1)[1])
+    rows = [(line[:42].split(maxsplit=1)[1].strip(), int(line.split()[-2]), int(line.split()[-1])) for line in each]
+    assert rows[0] == ("the audit", n, n)
+    searches = [r for r in rows if r[0].startswith("scale search: ")]
+    assert len(searches) == sum(runs[1:]) and all(cued == n for _, cued, _ in searches)
+    overall = [m for name, _, m in searches if name == "scale search: overall"]
+    assert max(overall[:-1]) < n and overall[-1] == n  # trials on candidates, then the verification
+
+
+def _corpus_flight(name: str, minutes: float, tmp: Path):
+    """A short flight of one of the benchmark corpus's shapes (benchmarks/corpus.py), written as a tlog."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import corpus
+
+    from auditor.logs import read_flight
+
+    path = tmp / f"{name}.tlog"
+    corpus.write_shape(name, path, minutes)
+    return read_flight(str(path))
+
+
+def _both_searches(flight, preset):
+    """Each of the three searches run twice on one flight: on the candidates with one verification
+    (the search as shipped) and as before issue 28 (``whole``: every provisional pass decided on the
+    whole flight, the reference). Returns ``{name: (shipped, reference, model samples shipped,
+    model samples reference)}``."""
+    from auditor.audit import limits as lim
+    from auditor.audit.evaluator import Evaluator
+    from auditor.audit.scale import (
+        CHANNEL_GRID,
+        FRACTION_FROM_FULL,
+        _both,
+        _rotation,
+        _search,
+        _translation,
+        candidates,
+    )
+    from auditor.core.recorder import Recorder
+    from auditor.platform import load_platform
+    from cueing import load_cueing
+
+    platform, params = load_platform(), load_cueing(preset)
+    out = {}
+    for name, pair, grid, w0 in (
+        ("overall", _both, GRID, "home"),
+        ("translational", _translation, CHANNEL_GRID, None),
+        ("rotational", _rotation, CHANNEL_GRID, None),
+    ):
+        got = []
+        for whole in (False, True):
+            rec = Recorder()
+            ev = Evaluator(flight, platform, params, "paper", lim.limit_values(platform), rec)
+            at_1 = ev.worst(1.0, 1.0)
+            w_home = lim.worst_utilisation(ev.home_values, ev.limits) if w0 == "home" else None
+            start = candidates(at_1.excess, FRACTION_FROM_FULL)
+            rec.runs.clear()
+            found = _search(ev, pair, name, at_1.worst, w_home, start, grid, whole=whole)
+            got.append((found, sum(r[2] for r in rec.runs)))
+        (new, n_new), (ref, n_ref) = got
+        out[name] = (new, ref, n_new, n_ref)
+    return out
+
+
+# Flights whose worst utilisation does not rise steadily with the scale (a dip of 0.3 to 2 % just
+# under 1, measured on a 60-point grid of k): the tilt and rotation shapes under the attitude replay
+# and Reid & Nahon's washout. The others rise steadily.
+SEARCH_CASES = [
+    ("sample", None),
+    ("cruise", None),
+    ("aggressive", None),
+    ("tilt", None),
+    ("rotation", None),
+    ("tilt", "attitude-replay"),
+    ("tilt", "reid-nahon-1986"),
+    ("rotation", "attitude-replay"),
+]
+
+
+@pytest.mark.parametrize(("shape", "preset"), SEARCH_CASES)
+def test_the_search_on_candidates_gives_the_answer_of_the_search_on_the_whole_flight(tmp_path, shape, preset):
+    """Issue 28: the trials run the model on the candidate samples only and the answer is verified once
+    on the whole flight. Its k must be bit for bit the k of the search before (every passing trial run
+    on the whole flight), for the overall scale and each channel's, on flights of every shape and on
+    ones whose worst utilisation dips as the scale rises. Its runs stay within their bound: a search of
+    at most MAX_RUNS, one verification, and a second search only if the verification fails. What it saves (the model's
+    samples, the demand's) is measured by benchmarks/bench_search.py, not here: on a half-minute
+    flight the candidates are a large part of it."""
+    from auditor.logs import read_flight
+
+    flight = read_flight(str(SAMPLE)) if shape == "sample" else _corpus_flight(shape, 0.5, tmp_path)
+    for name, (new, ref, _, _) in _both_searches(flight, preset).items():
+        assert new.k == ref.k, (name, new, ref)
+        assert new.floor == ref.floor
+        assert new.runs <= 2 * MAX_RUNS + 1
+
+
+def test_a_failed_verification_searches_again_on_the_whole_flight():
+    """Started from the one sample least likely to bind, the trials on the candidates pass where the
+    flight fails; the verification finds it, and the search runs again as before issue 28 from the
+    samples seen to fail: the answer is the reference search's, from every sample."""
+    from auditor.audit import limits as lim
+    from auditor.audit.evaluator import Evaluator
+    from auditor.audit.scale import _both, _search
+    from auditor.core.recorder import Recorder
+    from auditor.logs import read_flight
+    from auditor.platform import load_platform
+    from cueing import load_cueing
+
+    flight, platform, params = read_flight(SAMPLE), load_platform(), load_cueing()
+    rec = Recorder()
+    ev = Evaluator(flight, platform, params, "paper", lim.limit_values(platform), rec)
+    w_home = lim.worst_utilisation(ev.home_values, ev.limits)
+    at_1 = ev.worst(1.0, 1.0)
+    worst_guess = np.array([np.argmin(at_1.excess)])
+    rec.runs.clear()
+    found = _search(ev, _both, "guess", at_1.worst, w_home, worst_guess)
+    labels = [r[0] for r in rec.runs]
+    assert labels == ["scale search: guess"] * found.runs
+    # some run after the first verification evaluated the whole flight (the search again, whole)
+    full = [i for i, r in enumerate(rec.runs) if r[2] == len(flight)]
+    assert len(full) >= 2
+    ref = _search(ev, _both, "every sample", at_1.worst, w_home, np.arange(len(flight)), whole=True)
+    assert found.k == ref.k
+    assert ev.worst(found.k, found.k).worst <= 1.0 < ev.worst(1.01 * found.k, 1.01 * found.k).worst

@@ -143,6 +143,8 @@ class Evaluator:
         self.block = BLOCK if block is None else block
         #: pipeline runs (cues of the whole flight) so far
         self.runs = 0
+        #: what the next runs are for, in the recorder's list of runs (``check --profile``)
+        self.label = "the audit"
         #: the model in compiled kernels: on long flights, where they repay loading them (the same numbers to
         #: round-off; decided by the flight alone, so an input gives the same report in every process)
         self.compiled = len(flight) >= COMPILED_FROM_SAMPLES
@@ -150,16 +152,27 @@ class Evaluator:
         self.home_values = lim.checked_values(platform, inverse_dynamics(platform, platform.home_demand, model))
         self._home_util = {k: limits[k].utilisation(float(np.max(v))) for k, v in self.home_values.items()}
 
-    def cue_blocks(self, k_translation: float, k_rotation: float, record_events: bool = True) -> CueBlocks:
+    def cue_blocks(
+        self, k_translation: float, k_rotation: float, record_events: bool = True, rows: NDArray | None = None
+    ) -> CueBlocks:
         """The cue of the whole flight with the channels' gains scaled
         (:meth:`CueingParams.scaled`), block by block: one pipeline run.
-        Iterate :meth:`timed` of it, so the cueing is timed."""
+        ``rows`` (increasing sample indices): each block's demand at its rows
+        among these only (``CueBlocks(rows=)``), for a run that needs the
+        model there alone. Iterate :meth:`timed` of it, so the cueing is timed."""
         scaled = self.params.scaled(k_translation, k_rotation)
         pf = self.platform
         self.runs += 1
         self.recorder.say(f"cue and model, run {self.runs}")
+        self.recorder.run(self.label, len(self.flight))
         return CueBlocks(
-            self.flight, scaled, home=pf.home, cg_platform=pf.payload.cg, record_events=record_events, block=self.block
+            self.flight,
+            scaled,
+            home=pf.home,
+            cg_platform=pf.payload.cg,
+            record_events=record_events,
+            block=self.block,
+            rows=rows,
         )
 
     def timed(self, blocks: CueBlocks) -> Iterator[tuple[slice, CueResult]]:
@@ -198,6 +211,7 @@ class Evaluator:
             return {"values": values, "leg_length": kin.length, "leg_speed": kin.speed, "leg_force": loads.force}
 
         with self.recorder.stage(MODEL):
+            self.recorder.evaluated(len(demand))
             return map_chunks(chunk, len(demand))
 
     def report(
@@ -292,6 +306,7 @@ class Evaluator:
             return {"utilisation": m.utilisation, "excess": m.excess}
 
         with self.recorder.stage(MODEL):
+            self.recorder.evaluated(len(demand))
             joined = map_chunks(chunk, len(demand))
         return Margins(joined["utilisation"], joined["excess"])
 

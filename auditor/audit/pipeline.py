@@ -189,6 +189,7 @@ def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived,
     if suggested == scale:
         return felt.fidelity, float(suggested)
     rec = ev.recorder
+    ev.label = "the fidelity at the suggested scale"
     demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
     platform = platform_input(demands, len(flight), head, rec)
     with rec.stage(FIDELITY):

@@ -4,12 +4,18 @@ Leg lengths and forces are not linear in the cue scale k (the geometry is
 not linear, the limiters bend the cue, gravity does not scale), so the
 search runs the pipeline at every trial k. A *run* is one cue of the whole
 flight at that trial's scales (every segment; the filters have memory),
-followed by the model on the samples it needs: first the candidate samples
-that can bind (:func:`candidates`); if they all pass, the rest of the
-flight too, on the same cue. A run therefore tells whether k passes on the
-whole flight, and it is what ``auditor check --profile`` and the report's
-``evaluations`` count. Each search takes at most :data:`MAX_RUNS` runs,
-whatever the flight (:func:`search_scale` states the bound and proves it).
+with the demand made and the model run only on the candidate samples that
+can bind (:func:`candidates`). A candidate that fails decides that k fails;
+when they all pass, k passes on them, provisionally. The search's answer
+is then verified by one run on every sample; if a sample outside the
+candidates fails there, the search runs again as it did before (every
+provisional pass decided on the whole flight, :class:`_Runs`), so the
+answer is always decided on the whole flight. Runs are what ``auditor
+check --profile`` (with the samples each cued and evaluated) and the
+report's ``evaluations`` count. Each search takes at most :data:`MAX_RUNS`
+runs, whatever the flight (:func:`search_scale` states the bound and proves
+it), plus the verification, plus a second search only when the
+verification fails.
 
 The answer k passes and ``(1 + TOLERANCE) k`` fails, unless k = 1; both
 runs are among those counted. Trials lie on the grid ``k_j = (1 +
@@ -252,31 +258,60 @@ Pair = Callable[[float], tuple[float, float]]
 
 
 class _Runs:
-    """``worst(k)`` of one search: each call one pipeline run deciding k on the whole flight.
+    """``worst(k)`` of one search: each call one pipeline run, on the candidates.
 
-    The cue runs over the whole flight; the model first on the candidate
-    samples. If one of them fails, so does k (the flight fails where any
-    sample does), and the value is their worst, a lower bound of the
-    flight's, which is all false position needs. If they all pass, the model
-    runs on the rest of the flight too, on the same cue, and the value is
-    the flight's worst: a wrong guess of the candidates costs model time,
-    never a run or a wrong answer. After each call the candidates are
-    narrowed to the samples that can bind near its scale
-    (:func:`candidates`), always keeping every sample seen to fail.
+    The cue runs over the whole flight (its filters have memory), but its
+    demand is made only at the candidate samples (``CueBlocks(rows=)``), and
+    the model runs only there. If a candidate fails, so does k (the flight
+    fails where any sample does), and the value is their worst, a lower
+    bound of the flight's, which is all false position needs. If they all
+    pass, k passes on them: a provisional pass, which :meth:`verify` settles
+    for the search's answer alone, with one run on every sample. After a
+    failing call the candidates are narrowed to the samples that can bind
+    near its scale (:func:`candidates`), always keeping every sample seen to
+    fail; a provisional pass keeps them (it says nothing of the samples it
+    did not run, so it cannot tell which of its own matter less).
 
-    A long flight is cued block by block and its cue is not kept
-    (:mod:`cueing.blocks`): while no candidate has failed, each block's other
-    samples are run at once on that block's cue, so a passing trial still
-    costs one cue of the flight; a failing one wastes only the model time
-    spent on the others before its first failing block.
+    ``whole=True`` is the search before issue 28 (the reference the tests
+    compare with, and the retry after a failed verification): a trial whose
+    candidates all pass runs the model on the rest of the flight too, so
+    every value it returns is decided on the whole flight.
     """
 
-    def __init__(self, ev: Evaluator, pair: Pair, start: NDArray):
-        self.ev, self.pair = ev, pair
+    def __init__(self, ev: Evaluator, pair: Pair, start: NDArray, whole: bool = False):
+        self.ev, self.pair, self.whole = ev, pair, whole
         self.pinned = np.zeros(0, dtype=np.int64)
         self.samples = np.unique(start)
 
     def __call__(self, k: float) -> float:
+        if self.whole:
+            return self._whole(k)
+        ev, idx = self.ev, self.samples
+        got = [
+            ev.margins(cue.demand) if len(cue.demand) else _NO_MARGINS
+            for _, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False, rows=idx))
+        ]
+        util = np.concatenate([m.utilisation for m in got])
+        excess = np.concatenate([m.excess for m in got])
+        w = float(util.max())
+        if w > 1.0:  # narrowed only where k is decided: a pass on the candidates says nothing of the others
+            self.pinned = np.union1d(self.pinned, idx[util > 1.0])
+            self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
+        return w
+
+    def verify(self, k: float) -> NDArray:
+        """One run at ``k`` on every sample: the samples that fail there (none: k passes on the
+        whole flight). They are pinned to the candidates of any later call."""
+        ev = self.ev
+        failing = []
+        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False)):
+            failing.append(sl.start + np.flatnonzero(ev.margins(cue.demand).utilisation > 1.0))
+        bad = np.concatenate(failing)
+        self.pinned = np.union1d(self.pinned, bad)
+        self.samples = np.union1d(self.samples, bad)
+        return bad
+
+    def _whole(self, k: float) -> float:
         ev = self.ev
         idx = self.samples
         got, rest = [], []  # margins of the candidates, and of the other samples while none has failed
@@ -305,13 +340,37 @@ class _Runs:
 
 
 def _search(
-    ev: Evaluator, pair: Pair, name: str, w_full: float, w_zero: float | None, start: NDArray, grid: int = GRID
+    ev: Evaluator,
+    pair: Pair,
+    name: str,
+    w_full: float,
+    w_zero: float | None,
+    start: NDArray,
+    grid: int = GRID,
+    whole: bool = False,
 ) -> Search:
     """:func:`search_scale` on the pipeline from the candidates ``start``,
-    its runs counted on the evaluator's recorder as ``scale search: name``."""
-    found = search_scale(_Runs(ev, pair, start), w_full, w_zero, grid=grid)
-    ev.recorder.count(f"scale search: {name}", found.runs)
-    return found
+    its runs counted on the evaluator's recorder as ``scale search: name``.
+
+    The trials run on the candidates (:class:`_Runs`); the answer is then
+    verified with one run on every sample. If a sample outside the
+    candidates fails there, the search runs again as before issue 28
+    (``whole``: every provisional pass decided on the whole flight), from
+    the candidates and every sample seen to fail, so the answer is always
+    decided on the whole flight."""
+    ev.label = f"scale search: {name}"
+    runs = _Runs(ev, pair, start, whole=whole)
+    found = search_scale(runs, w_full, w_zero, grid=grid)
+    total = found.runs
+    if not whole and found.k is not None and found.k < 1.0:
+        total += 1
+        if runs.verify(found.k).size:
+            ev.recorder.say(f"scale search ({name}): k = {found.k:.4g} fails outside the candidates; searching again")
+            again = search_scale(_Runs(ev, pair, runs.samples, whole=True), w_full, w_zero, grid=grid)
+            found, total = again, total + again.runs
+    ev.label = "the audit"
+    ev.recorder.count(f"scale search: {name}", total)
+    return Search(found.k, total, found.floor)
 
 
 def _both(k: float) -> tuple[float, float]:

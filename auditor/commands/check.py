@@ -9,7 +9,7 @@ from pathlib import Path
 
 import auditor
 from auditor.cli import T_START
-from auditor.commands import envelope, options, set_stage, view
+from auditor.commands import options, set_stage
 from auditor.core.errors import FilterDesignError, OutputError
 from auditor.core.recorder import ProgressLine, Recorder, Update
 from auditor.outputs import Output, OutputSet
@@ -73,9 +73,10 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    # Imported here, not at the top: the CLI imports every command's module to build its
-    # parser, and these load numpy, scipy.signal and the model (about 0.5 s of start-up).
+    # Imported here, not at the top: `check --help` needs none of them, and they load numpy,
+    # the readers, the cueing and the model (about 0.5 s of start-up).
     import reports
+    from auditor.commands import envelope, view
     from auditor.platform import load_platform
     from cueing import load_cueing
     from perception import load_perception
@@ -171,6 +172,8 @@ def _write(result, files: dict[str, Output], platform, model: str, recorder: Rec
             write_recording(result, files["rrd"])
     if "envelope" not in files:
         return None
+    from auditor.commands import envelope  # see run
+
     recorder.say("holding the demand against the envelope")
     return envelope.write_flight_envelope(result, platform, model, files["envelope"])
 
@@ -210,4 +213,8 @@ def _print_profile(recorder: Recorder, total: float, result) -> None:
     lines.append("  pipeline runs")
     for name, n in {"the audit": 1, **recorder.counts}.items():
         lines.append(f"    {name:<38}{n:>8d}")
+    if recorder.runs:
+        lines.append(f"  {'each run':<40}{'cued':>10}{'model on':>10}")
+        for i, (label, cued, evaluated) in enumerate(recorder.runs, 1):
+            lines.append(f"    {f'{i:>2} {label}':<38}{cued:>10d}{evaluated:>10d}")
     print("\n".join(lines), file=sys.stderr)

@@ -59,6 +59,9 @@ class Recorder:
     counts : dict
         Name -> tally summed over every :meth:`count` of that name (the
         pipeline runs of each scale search), in the order first counted.
+    runs : list of [str, int, int]
+        One entry per pipeline run, in order (:meth:`run`): what it was for,
+        the samples it cued and the samples the model evaluated on that cue.
     """
 
     def __init__(self, listener: Listener | None = None, clock: Callable[[], float] = time.perf_counter):
@@ -66,6 +69,7 @@ class Recorder:
         self.clock = clock
         self.timings: dict[str, float] = {}
         self.counts: dict[str, int] = {}
+        self.runs: list[list] = []
 
     def say(self, stage: str) -> None:
         """Announce a stage without timing it."""
@@ -87,6 +91,15 @@ class Recorder:
             yield
         finally:
             self.timings[name] = self.timings.get(name, 0.0) + self.clock() - t0
+
+    def run(self, label: str, cued: int) -> None:
+        """A pipeline run begins: ``label`` (what it is for), ``cued`` samples."""
+        self.runs.append([label, cued, 0])
+
+    def evaluated(self, n: int) -> None:
+        """The model evaluated ``n`` samples more on the latest run's cue."""
+        if self.runs:
+            self.runs[-1][2] += n
 
     def count(self, name: str, n: int = 1) -> None:
         """Add ``n`` to the tally ``name`` (``auditor check --profile`` prints them)."""
