@@ -432,11 +432,14 @@ def _scan(pad: NDArray[np.uint8], size: int, fast: ModuleType | None, known: dic
     # cannot decode; a frame there of a known id whose CRC fails is damage.
     nxt = fast.unchained(pad, size, v.at, v.total) if fast is not None else None  # None: records overlap
     vs, ve = v.at, v.at + v.total
+    # the kernel's None means an overlap; without the kernel, look (a record is its stamp and its frame)
+    if nxt is None and (fast is not None or np.any(overlaps_earlier(vs - STAMP_LEN, ve))):
+        keep = _resolve_overlaps(vs, ve)
+        v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
+        vs, ve = v.at, v.at + v.total
+        if fast is not None:  # the records no longer overlap: the kernel finds where chains break
+            nxt = fast.unchained(pad, size, v.at, v.total)
     if nxt is None:
-        if np.any(overlaps_earlier(vs - STAMP_LEN, ve)):  # a record is its stamp and its frame
-            keep = _resolve_overlaps(vs, ve)
-            v = _Headers(*(getattr(v, n)[keep] for n in _Headers.__dataclass_fields__))
-            vs, ve = v.at, v.at + v.total
         nxt = ve + STAMP_LEN
         nxt = nxt[(nxt < size) & ((pad[np.minimum(nxt, size)] == V1) | (pad[np.minimum(nxt, size)] == V2))]
         if vs.shape[0]:
@@ -667,10 +670,13 @@ def _decode_at(
     idx: NDArray[np.int64],
     fields: tuple[str, ...] | None = None,
     buf: NDArray[np.uint8] | None = None,
+    copy: bool = True,
 ) -> dict[str, NDArray]:
     """:func:`decode` of the frames ``idx`` (all of id ``msgid``): every field, or only ``fields``.
 
     ``buf``, when given, holds their payloads already (zero-padded rows).
+    ``copy=False`` leaves the fields strided views of the payloads, for a
+    caller that copies them anyway.
     """
     lay = layouts()[msgid]
     size = lay.dtype.itemsize
@@ -687,7 +693,7 @@ def _decode_at(
                 if L > 0:
                     buf[sel, :L] = sliding_window_view(frames.data, L)[pstart[sel]]
     rec = buf.view(lay.dtype)[:, 0] if idx.shape[0] else np.zeros(0, lay.dtype)
-    out = {f: np.ascontiguousarray(rec[f]) for f in (lay.fieldnames if fields is None else fields)}
+    out = {f: np.ascontiguousarray(rec[f]) if copy else rec[f] for f in (lay.fieldnames if fields is None else fields)}
     out["_index"] = idx
     out["_stamp_us"] = frames.stamp_us[idx]
     out["_sysid"] = frames.sysid[idx]
@@ -747,8 +753,10 @@ def decode_fields(frames: TlogFrames, name: str, fields: tuple[str, ...]) -> dic
     return decode_many(frames, {name: fields})[name]
 
 
-def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]]) -> Columns:
+def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy: bool = True) -> Columns:
     """:func:`decode_fields` of each message of ``fields`` (name -> its fields to keep).
+
+    ``copy=False``: the payload fields may be strided views (see :func:`_decode_at`).
 
     Only the fields asked for are copied out of the payloads, and the
     compiled kernels, when loaded, find every message's frames and gather
@@ -764,7 +772,7 @@ def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]]) -> Colum
         where = [(np.flatnonzero(frames.msgid == i), None) for i in ids]
     out = {}
     for (name, keep), msgid, (idx, buf) in zip(fields.items(), ids, where):
-        cols = _decode_at(frames, msgid, idx, tuple(keep), buf)
+        cols = _decode_at(frames, msgid, idx, tuple(keep), buf, copy)
         out[name] = {f: cols[f] for f in (*keep, "_stamp_us", "_sysid", "_compid")}
     return out
 
@@ -843,7 +851,7 @@ def _read_windows(
         # the next window's margin is this one's last two blocks: keep their result, not the walk
         prev = (sc.blocks[-2:], sc.size, base)
         del sc
-        for msg, cols in decode_many(wf, fields).items():
+        for msg, cols in decode_many(wf, fields, copy=False).items():  # copied into `joined`
             joined[msg].append(cols, windows - lo // window)
         sources += np.bincount(wf.sysid.astype(np.int64) * 256 + wf.compid, minlength=1 << 16)
         frames += len(wf)
