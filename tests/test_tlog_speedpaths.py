@@ -236,3 +236,64 @@ def test_damage_across_borders_with_the_carry(small_windows, monkeypatch, tmp_pa
     path.write_bytes(flipped(bytes(data), 2e-4, seed=7))
     stats, _, _ = _assert_windows_equal_whole(path, monkeypatch)
     assert stats.skipped_bytes > 0 and stats.unchecked_candidates > 0 and stats.bad_crc > 0
+
+
+def _outliers_reference(t, reset_s):
+    """The clock's outlier runs as first written: window reductions over ``sliding_window_view``."""
+    from auditor.logs import timebase
+
+    n, look = t.shape[0], timebase._OUTLIER_LOOK
+    mark = np.zeros(n + 1, dtype=np.int64)
+    later = np.lib.stride_tricks.sliding_window_view(np.concatenate((t, np.full(look, -np.inf))), look)[: n + 1]
+    later = later.max(axis=1)
+    for w in range(1, timebase.OUTLIER_MAX_RUN + 1):
+        if n < w + 2:
+            break
+        low = np.lib.stride_tricks.sliding_window_view(t, w).min(axis=1)
+        prev, run, nxt = t[: n - w - 1], low[1 : n - w], t[w + 1 :]
+        i = np.flatnonzero((nxt > prev) & (run > nxt + reset_s) & (later[w + 2 : n + 1] < run - reset_s)) + 1
+        np.add.at(mark, i, 1)
+        np.add.at(mark, i + w, -1)
+    out = np.cumsum(mark[:n]) > 0
+    if n >= 3 and t[0] > t[1] + reset_s and t[2] > t[1] and later[2] < t[0] - reset_s:
+        out[0] = True
+    return out
+
+
+def test_clock_outliers_match_the_window_reductions():
+    """Shifted running minima and maxima give the runs that window reductions give (steps ahead, back, NaN)."""
+    from auditor.logs import timebase
+
+    rng = np.random.default_rng(8)
+    found = 0
+    for trial in range(3000):
+        n = int(rng.integers(0, 40))
+        steps = rng.choice([0.02, 0.02, 0.02, -5.0, 5.0, 0.0, np.nan if trial % 50 == 0 else 0.02], n)
+        t = np.cumsum(steps)
+        ref = _outliers_reference(t, 1.0)
+        assert np.array_equal(timebase._outliers(t, 1.0), ref), t
+        found += int(ref.any())
+    assert found > 100
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_unwrapped_is_np_unwrap_bit_for_bit(dtype):
+    """Columns without a half-turn step skip np.unwrap's zero correction: same bits (-0.0 included), else unwrap."""
+    from auditor.logs.streams import _unwrapped
+
+    rng = np.random.default_rng(1)
+    n = 5000
+    v = np.column_stack(
+        (
+            0.3 * np.sin(np.linspace(0, 20, n)),  # no wrap
+            np.angle(np.exp(1j * np.linspace(0, 60, n))),  # wraps every turn
+            np.where(rng.random(n) < 0.5, -0.0, 0.0),  # signed zeros
+            np.concatenate((rng.normal(0, 0.1, n - 1), [np.nan])),  # a NaN step
+            np.linspace(-np.pi, np.pi, n) * (1 - 1e-9),  # steps just under the test's threshold
+        )
+    ).astype(dtype)
+    v[100, 4], v[101, 4] = -np.pi + 1e-3, np.pi - 1e-3  # one step just under a turn
+    got = _unwrapped(v)
+    ref = np.unwrap(v, axis=0).astype(np.float64)  # as the reader kept it: float64 columns
+    assert got.dtype == np.float64
+    assert np.array_equal(got.view(np.int64), ref.view(np.int64))  # bit for bit, signs of zeros and NaNs

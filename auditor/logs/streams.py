@@ -329,10 +329,21 @@ def _without_repeats(t: NDArray, v: NDArray, r: NDArray | None, r_detect: NDArra
 
 
 def _unwrapped(v: NDArray) -> NDArray:
-    """``np.unwrap(v, axis=0)``, a column at a time (its temporaries are one column long)."""
+    """``np.unwrap(v, axis=0)``, a column at a time (its temporaries are one column long).
+
+    A column with no step of half a turn or more (roll and pitch, nearly
+    always) is its own unwrapping: ``np.unwrap`` adds a correction of zeros
+    then, which is done here without computing it (the same values, -0.0
+    made 0.0 as there; a NaN step takes ``np.unwrap``).
+    """
     out = np.empty(v.shape)
     for j in range(v.shape[1]):
-        out[:, j] = np.unwrap(v[:, j])
+        col = v[:, j]
+        if np.all(abs(np.diff(col)) < np.pi):  # np.unwrap's own test of a step (discont = period / 2)
+            out[:, j] = col
+            out[1:, j] += 0.0
+        else:
+            out[:, j] = np.unwrap(col)
     return out
 
 

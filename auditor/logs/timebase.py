@@ -174,13 +174,19 @@ def _outliers(t: NDArray, reset_s: float) -> NDArray[np.bool_]:
     out = np.zeros(n, dtype=bool)
     mark = np.zeros(n + 1, dtype=np.int64)
     # later[i] = max t[i : i + _OUTLIER_LOOK] (-inf past the end): a run is ahead of the stream only
-    # when the stream does not come back up to it (valid samples after a dropout, then a late packet)
-    later = np.lib.stride_tricks.sliding_window_view(np.concatenate((t, np.full(_OUTLIER_LOOK, -np.inf))),
-                                                     _OUTLIER_LOOK)[: n + 1].max(axis=1)  # fmt: skip
+    # when the stream does not come back up to it (valid samples after a dropout, then a late packet).
+    # Running maxima and minima of shifted copies: a reduction over a window of 3 to 5 samples costs
+    # numpy several times more than as many element-wise maxima, for the same values.
+    tail = np.concatenate((t, np.full(_OUTLIER_LOOK, -np.inf)))
+    later = tail[: n + 1].copy()
+    for k in range(1, _OUTLIER_LOOK):
+        np.maximum(later, tail[k : k + n + 1], out=later)
+    low = t.copy()  # low[i] = min t[i:i+w], for w = 1, 2, ... in turn
     for w in range(1, OUTLIER_MAX_RUN + 1):
         if n < w + 2:
             break
-        low = np.lib.stride_tricks.sliding_window_view(t, w).min(axis=1)  # low[i] = min t[i:i+w]
+        if w > 1:
+            low = np.minimum(low[:-1], t[w - 1 :])
         prev, run, nxt = t[: n - w - 1], low[1 : n - w], t[w + 1 :]
         ok = (nxt > prev) & (run > nxt + reset_s) & (later[w + 2 : n + 1] < run - reset_s)
         i = np.flatnonzero(ok) + 1
