@@ -100,7 +100,9 @@ class CueBlocks:
     rows : ndarray of int, optional
         Increasing sample indices of the flight: each block's result is then
         at its rows among these only (its demand made only there; the
-        filters still run over every sample). Default: every sample.
+        filters still run over every sample up to it), and the blocks after
+        the last of them are not cued at all (the cue is causal: nothing
+        later changes it). Default: every sample.
 
     After the iteration, :attr:`events` holds every block's events, those
     cut by the end of a piece joined, in time order; :attr:`warnings` and
@@ -117,6 +119,8 @@ class CueBlocks:
         self.events: tuple[CueEvent, ...] = ()
         self.warnings: tuple[str, ...] = ()
         self.loop_steps = 0
+        #: samples cued so far (fewer than the flight's when ``rows`` ends early)
+        self.cued = 0
 
     def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
         flight = self.flight
@@ -130,6 +134,8 @@ class CueBlocks:
         carry = Carry()
         for blk in self.plan:
             a, b, seg, piece = blk
+            if self.rows is not None and (self.rows.size == 0 or a > self.rows[-1]):
+                break  # no row asked for from here on; a causal cue needs nothing later
             local = None
             if self.rows is not None:
                 lo, hi = np.searchsorted(self.rows, [a, b])
@@ -151,6 +157,7 @@ class CueBlocks:
             events += res.events
             warnings += [w for w in res.warnings if w not in warnings]
             self.loop_steps += res.loop_steps
+            self.cued += b - a
             yield slice(a, b), res
         self.events = tuple(sorted(_joined(events, joins), key=lambda e: e.t_start))
         self.warnings = tuple(warnings)

@@ -137,3 +137,34 @@ def test_unwrap_carried_is_numpy_bit_for_bit():
         ext = p[a - carry.before : b + carry.after]
         got.append(unwrap_carried(ext, carry)[carry.kept(len(ext))])
     np.testing.assert_array_equal(np.concatenate(got), want)
+
+
+@pytest.mark.parametrize("mode", ["classical", "attitude_replay"])
+@pytest.mark.parametrize("gaps", [False, True])
+@pytest.mark.parametrize("block", [1000, 1 << 16])
+def test_rows_are_the_blocks_at_those_rows_and_nothing_after_them_is_cued(mode, gaps, block):
+    """``CueBlocks(rows=)`` (the scale search's trials, issue 28) gives each block's cue at its rows among
+    those asked for, bit for bit the full cue's rows there (the same filters run; only the demand is made
+    at fewer samples), through pieces of long segments, whole segments, gaps and a segment too short to
+    cue; blocks after the last row are not cued (the cue is causal)."""
+    flight = rough_flight(7, 6000, gaps)
+    params = dataclasses.replace(load_cueing(), mode=mode)
+    rng = np.random.default_rng(3)
+    rows = np.sort(rng.choice(4000, 300, replace=False))  # none in the last 2000 samples
+    full = list(CueBlocks(flight, params, home=HOME, cg_platform=CG, block=block))
+    cb = CueBlocks(flight, params, home=HOME, cg_platform=CG, block=block, rows=rows)
+    sub = list(cb)
+    assert len(sub) <= len(full)
+    if block == 1000:
+        assert len(sub) < len(full) and cb.cued < len(flight)
+    got = {name: [] for name in (*DEMAND, *CHANNELS)}
+    for (sl, whole), (sl2, part) in zip(full, sub):
+        assert sl == sl2
+        mine = rows[(rows >= sl.start) & (rows < sl.stop)] - sl.start
+        assert len(part.demand) == mine.size
+        for name in DEMAND:
+            np.testing.assert_array_equal(getattr(part.demand, name), getattr(whole.demand, name)[mine], err_msg=name)
+            got[name].append(getattr(part.demand, name))
+        for name in CHANNELS:
+            np.testing.assert_array_equal(getattr(part, name), getattr(whole, name)[mine], err_msg=name)
+    assert sum(len(a) for a in got["p_base"]) == rows.size

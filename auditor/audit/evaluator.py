@@ -182,6 +182,8 @@ class Evaluator:
             with self.recorder.stage(CUEING):
                 item = next(it, None)
             if item is None:
+                if self.recorder.runs and blocks.rows is not None:
+                    self.recorder.runs[-1][1] = blocks.cued  # it ended after the last row asked for
                 return
             yield item
 
