@@ -307,7 +307,9 @@ def dynamics(  # noqa: C901
             x[3] -= uy * oz - uz * oy
             x[4] -= uz * ox - ux * oz
             x[5] -= ux * oy - uy * ox
-        M6[:, :] = A
+        for r in range(6):  # not M6[:, :] = A: a slice assignment compiles numba's shape-error message, ~7 s
+            for j in range(6):
+                M6[r, j] = A[r, j]
         ok = lu_solve(M6, x)
         c = 0.0
         if mode == 1:
