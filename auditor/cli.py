@@ -5,9 +5,13 @@
   :class:`~auditor.status.ExitStatus`;
 - the work is each module's ``run(args) -> ExitStatus``, which raises.
 
-Command modules keep heavy imports (the readers, scipy, pandas, rerun)
-inside ``run`` so that ``auditor --help`` starts fast (see
-:mod:`auditor.commands`).
+A command's module is imported only when that command runs (or its own
+``--help`` is asked for): :data:`COMMANDS` holds each command's name and
+one-line help, so ``auditor --version`` and ``auditor --help`` import no
+command module, and ``auditor check ...`` builds check's parser alone (the
+other commands get a bare parser with their one-line help). Within a
+command module, heavy imports (the readers, the model, scipy, pandas,
+rerun) stay inside ``run`` (see :mod:`auditor.commands`).
 """
 
 import time
@@ -15,39 +19,42 @@ import time
 T_START = time.perf_counter()  # the first auditor code to run: start-up is counted from here
 
 import argparse  # noqa: E402
+import importlib  # noqa: E402
 import sys  # noqa: E402
 import traceback  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from auditor import __version__, commands  # noqa: E402
-from auditor.commands import (  # noqa: E402
-    batch,
-    check,
-    cue,
-    cueing,
-    demand,
-    emulate,
-    envelope,
-    export,
-    inspect,
-    platform,
-    replay,
-    serve,
-    sine,
-    submit,
-    tune,
-    view,
-)
 from auditor.core.errors import AuditorError  # noqa: E402
 from auditor.outputs import PipeSafe  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
-# One module per command (or command group), in the order --help lists them.
-COMMANDS = (
-    check, batch, tune, serve, submit, replay, emulate, view, inspect, export, cue, cueing, platform, demand, sine,
-    envelope,
-)  # fmt: skip
+#: Every command, in the order --help lists them: its name (its module is ``auditor.commands.NAME``,
+#: whose ``add_parser`` defines it) and the one-line help ``auditor --help`` shows, which must be the
+#: one its ``add_parser`` gives (tests/test_startup.py holds them equal).
+COMMANDS: tuple[tuple[str, str], ...] = (
+    ("check", "audit a flight log against a platform: exit 0 pass, 1 fail, 2 could not audit"),
+    ("batch", "audit every log x platform x cueing into a results table: exit 0 all pass, 1 any not"),
+    ("tune", "tune the classical washout for flights: the best fidelity that passes every limit at scale 1"),
+    ("serve", "run the audit service: upload a log over HTTP or the web page, get a verdict, reports, a recording"),
+    ("submit", "audit a log on an `auditor serve` service; with --wait, its summary and exit code are check's"),
+    ("replay", "stream an audited demand to a motion platform in real time (audits first; refuses what fails)"),
+    ("emulate", "a motion platform on UDP that checks every set-point it receives (to rehearse replay)"),
+    ("view", "open a recording written by `check --rrd` in the Rerun viewer, at the worst violation"),
+    ("inspect", "duration, vehicles, message counts and rates, chosen sources, gaps and warnings of a log"),
+    ("export", "write the flight series of a log as CSV (t,roll,pitch,yaw,p,q,r,fx,fy,fz)"),
+    ("cue", "motion cueing: flight log or CSV -> platform demand (TRAJ.csv)"),
+    ("cueing", "cueing parameters (show)"),
+    ("platform", "show a platform description"),
+    ("demand", "leg lengths, speeds and forces for a platform trajectory (TRAJ CSV)"),
+    ("sine", "per-leg peaks of one sinusoidal DOF (paper Eq 18) and where each limit binds"),
+    (
+        "envelope",
+        "largest sinusoid amplitude per DOF and frequency the platform can follow (Eq 18), "
+        "or the heaviest payload against frequency (Eq 17)",
+    ),
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -57,8 +64,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(ExitStatus.ERROR, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full argument parser, one sub-command per entry of COMMANDS."""
+def build_parser(full: frozenset[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser: one sub-command per entry of :data:`COMMANDS`.
+
+    ``full`` names the commands whose own parser (their module's
+    ``add_parser``, which imports the module) is built; the others get a
+    bare parser that has only their one-line help, enough for
+    ``auditor --help`` and for a usage error naming every command. None:
+    every command in full (the documentation test walks them all).
+    """
     parser = _Parser(
         prog="auditor",
         description="Audit a flight log against a Stewart motion platform's limits.",
@@ -68,12 +82,28 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--traceback", action="store_true", help=TRACEBACK_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for module in COMMANDS:
-        module.add_parser(sub)
+    for name, help_ in COMMANDS:
+        if full is None or name in full:
+            importlib.import_module(f"auditor.commands.{name}").add_parser(sub)
+        else:
+            sub.add_parser(name, help=help_)
     for p in _subparsers(parser):
         # also after the sub-command; SUPPRESS keeps a value given before it
         p.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS, help=TRACEBACK_HELP)
     return parser
+
+
+def chosen_command(argv: list[str]) -> str | None:
+    """The command ``argv`` runs: its first word that is not a top-level option, or None if that
+    names no command (argparse then says so)."""
+    names = {name for name, _ in COMMANDS}
+    for i, word in enumerate(argv):
+        if word == "--":
+            word = argv[i + 1] if i + 1 < len(argv) else ""
+        elif word.startswith("-") and word != "-":
+            continue  # the top-level options take no value: the next word may be the command
+        return word if word in names else None
+    return None
 
 
 TRACEBACK_HELP = "on an error, print the Python traceback too (for a bug report)"
@@ -99,11 +129,15 @@ def main(argv=None) -> int:
     finishes they are printed once each, one line apiece, as
     ``auditor: warning: ...``.
     """
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    command = chosen_command(words)
+    parser = build_parser(frozenset(() if command is None else (command,)))
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(words)
     except SystemExit as e:  # --help (0) or a usage error (2)
         return int(e.code or 0)
+    if not hasattr(args, "run"):  # argparse found a command chosen_command did not: every parser in full
+        args = build_parser().parse_args(words)
     show_tb = bool(getattr(args, "traceback", False))
     commands.set_stage(None)
     stdout, sys.stdout = sys.stdout, PipeSafe(sys.stdout)  # `| head` ends the printing, not the command

@@ -3,15 +3,17 @@
 Also the stage a command is at (:func:`set_stage`), so that an
 out-of-memory line can say what was being done.
 
-Every command module is imported to build the parser, so whatever one
-imports at its top every command pays, ``auditor --help`` included (about
-0.8 s; numpy and the platform model, which ``sine --dof`` lists, are part
-of it). Imports stay inside ``run`` only for what adds measurably to that,
-each marked "lazy" (``python -X importtime``, on top of the model, on a
-shared 2-core VM): the log readers (``auditor.logs``, +0.2 s), pandas
-(``auditor.platform.trajio``, +1.1 s), the cueing (``cueing``: numba for its kernels, +0.5 s;
-it no longer imports scipy.signal, which cost +4 s) and
-rerun (``reports.recording``, +2.8 s).
+The command line imports a command's module only when that command runs
+or its own ``--help`` is asked for (:data:`auditor.cli.COMMANDS` holds every
+command's one-line help), so ``auditor --version`` and ``auditor --help``
+import none of them and no numpy. Within a module, imports stay inside
+``run`` for what adds measurably to that command's ``--help`` and usage
+errors, each marked "lazy" (``python -X importtime``, on a shared 2-core
+VM): the log readers (``auditor.logs``, +0.2 s), pandas
+(``auditor.platform.trajio``, +1.1 s), the cueing (``cueing``: numba for its
+kernels, +0.5 s; it no longer imports scipy.signal, which cost +4 s),
+rerun (``reports.recording``, +2.8 s), and for ``check`` the model and the
+envelope (numpy, +0.2 s).
 """
 
 _stage: list = [None]
