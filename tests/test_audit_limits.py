@@ -67,12 +67,10 @@ def test_runs_merge_short_gaps_only():
 
 
 def test_singular_forces_count_as_unbounded(platform):
-    import dataclasses
-
     from auditor.platform.config import symmetric_joints
 
     b, p = symmetric_joints(0.25, [0, 120, 240], 110, 0.2, [60, 180, 300], 10)
-    radial = dataclasses.replace(platform, base_joints=b, platform_joints=p)
+    radial = platform.replace_unchecked(base_joints=b, platform_joints=p)  # singular: no file may describe it
     loads = inverse_dynamics(radial, PlatformDemand.static([0.0, 0.02], platform.home[:3], [0, 0, 0]))
     values = lim.checked_values(radial, loads)
     assert np.all(np.isinf(values["force"]))

@@ -246,7 +246,7 @@ def test_condition_number_and_singular_pose(platform):
     from auditor.platform.config import symmetric_joints
 
     b, p = symmetric_joints(0.25, [0, 120, 240], 110, 0.2, [60, 180, 300], 10)
-    radial = dataclasses.replace(platform, base_joints=b, platform_joints=p)
+    radial = platform.replace_unchecked(base_joints=b, platform_joints=p)  # singular: no file may describe it
     bad = inverse_dynamics(radial, PlatformDemand.static([0.0, 1.0], platform.home[:3], [0, 0, 0]))
     assert np.all(np.isnan(bad.force)) and np.all(bad.condition > 1e12)
 

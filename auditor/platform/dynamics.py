@@ -415,8 +415,7 @@ def payload_capacity(platform, demand, model: str = "paper", max_force: float | 
     """
     fmax = platform.actuator.max_force if max_force is None else max_force
     kin = demand if isinstance(demand, LegKinematics) else inverse_kinematics(platform, demand)
-    empty = dataclasses.replace(platform, payload=dataclasses.replace(platform.payload, mass=0.0))
-    F0 = inverse_dynamics(empty, kin, model, condition=False).force
+    F0 = inverse_dynamics(platform.unloaded, kin, model, condition=False).force
     A, _ = structure_matrices(platform, kin)
     unit_force, _ = platform_wrench(platform, kin, mass=1.0)
     b1 = np.concatenate([unit_force, np.zeros_like(unit_force)], axis=-1)

@@ -35,7 +35,6 @@ from zero. Where the grid finds a larger amplitude that passes again,
 """
 
 import csv
-import dataclasses
 import io
 from dataclasses import dataclass
 
@@ -657,8 +656,7 @@ def payload_curve(
     nf, p = len(omega), len(phase)
     demand = sine_demands(platform, np.full(nf, DOFS.index(dof)), np.full(nf, float(amplitude)), omega, phase, about)
     kin = inverse_kinematics(platform, demand)
-    empty = dataclasses.replace(platform, payload=dataclasses.replace(platform.payload, mass=0.0))
-    F0 = inverse_dynamics(empty, kin, model, condition=False).force
+    F0 = inverse_dynamics(platform.unloaded, kin, model, condition=False).force
     A, _ = structure_matrices(platform, kin)
     unit_force, _ = platform_wrench(platform, kin, mass=1.0)
     F1 = _solve(A, np.concatenate([unit_force, np.zeros_like(unit_force)], axis=-1))
