@@ -1,8 +1,12 @@
 """Cueing parameters: frozen dataclasses read from TOML.
 
 Defaults live as dataclass field defaults (no global dict). A TOML file
-overrides any subset; unknown keys, wrong types and impossible values raise
-:class:`~auditor.core.errors.ConfigError` naming the dotted key. Units are in the
+overrides any subset. Every class checks itself on construction
+(``__post_init__``), from a file or from code (``dataclasses.replace``): wrong
+types and impossible values raise :class:`~auditor.core.errors.ConfigError`
+naming the dotted key (``tilt.angle_limit_deg``), so a file and a constructor
+give the same line; the reader (:func:`params_from_dict`) only refuses unknown
+keys and tables and calls the constructors. Units are in the
 key names (``_hz``, ``_deg``, ``_deg_s``, ``_m_s2``, ``_m``); inside the code
 everything is SI (use the properties, e.g. ``TiltParams.rate_limit``).
 
@@ -20,7 +24,8 @@ presets in ``cueing/presets`` are.
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 from auditor.core.errors import ConfigError
 from auditor.core.tomlfiles import read_named_toml, shipped
@@ -52,283 +57,8 @@ def _number(value, key: str, *, minimum=None, strict=False, maximum=None) -> flo
     return check_number(value, key, minimum=minimum, strict=strict, maximum=maximum, bound=ABSURD)
 
 
-@dataclass(frozen=True)
-class ReferenceParams:
-    """Where the cue is taken on the vehicle.
-
-    Attributes
-    ----------
-    offset_body_m : tuple of 3 float
-        Cueing reference point relative to the IMU, vehicle body frame
-        (x forward, y right, z down), m. The specific force is moved there
-        (``f + alpha x r + omega x (omega x r)``); body rates are the same at
-        every point of a rigid body. Default (0, 0, 0): the flight controller
-        sits at the payload CG, the platform's rotation point.
-    """
-
-    offset_body_m: tuple = (0.0, 0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class ScaleParams:
-    """Per-channel cue gains (dimensionless); ``--scale K`` multiplies all.
-
-    Attributes
-    ----------
-    specific_force : tuple of 3 float
-        Gains on the specific-force deviation from 1 g (body x, y, z). The
-        1-g part itself is not scaled: gravity is not a motion cue.
-    body_rate : tuple of 3 float
-        Gains on the body rates (p, q, r).
-    attitude : tuple of 3 float
-        Gains on roll, pitch and yaw in ``attitude_replay`` mode.
-    """
-
-    specific_force: tuple = (0.5, 0.5, 0.5)
-    body_rate: tuple = (0.5, 0.5, 0.5)
-    attitude: tuple = (0.5, 0.5, 0.5)
-
-
-@dataclass(frozen=True)
-class LimitParams:
-    """Smooth limiters on the scaled cues.
-
-    The limiter is the identity up to ``linear_fraction * limit`` and bends
-    smoothly (tanh, continuous slope and curvature) towards ``limit`` above,
-    which it never reaches.
-
-    Attributes
-    ----------
-    specific_force_m_s2 : tuple of 3 float
-        Limit on the scaled specific-force deviation, body x, y, z, m/s^2.
-    body_rate_deg_s : tuple of 3 float
-        Limit on the scaled body rates p, q, r, deg/s.
-    linear_fraction : float
-        Fraction of the limit below which the limiter is exactly linear, in
-        (0, 1).
-    """
-
-    specific_force_m_s2: tuple = (4.0, 4.0, 4.0)
-    body_rate_deg_s: tuple = (60.0, 60.0, 60.0)
-    linear_fraction: float = 0.5
-
-
-@dataclass(frozen=True)
-class TranslationParams:
-    """Translational channel: third-order high-pass per base axis x, y, z.
-
-    ``s^2 / (s^2 + 2 z w s + w^2) * s / (s + w_b)``, then integrated twice.
-
-    Attributes
-    ----------
-    hp_cutoff_hz : tuple of 3 float
-        Natural frequency ``w / 2 pi`` of the second-order stage, Hz (> 0).
-    hp_damping : tuple of 3 float
-        Its damping ratio (> 0).
-    return_cutoff_hz : tuple of 3 float
-        Break frequency ``w_b / 2 pi`` of the first-order return-to-zero
-        stage, Hz (> 0: a sustained acceleration must leave no offset).
-    """
-
-    hp_cutoff_hz: tuple = (0.4, 0.4, 0.4)
-    hp_damping: tuple = (1.0, 1.0, 1.0)
-    return_cutoff_hz: tuple = (0.04, 0.04, 0.04)
-
-
-@dataclass(frozen=True)
-class TiltParams:
-    """Tilt coordination: low-passed specific force sustained by gravity.
-
-    Attributes
-    ----------
-    enabled : bool
-        False turns tilt coordination off (classical mode only).
-    lp_cutoff_hz : float
-        Natural frequency of the second-order low-pass, Hz.
-    lp_damping : float
-        Its damping ratio.
-    rate_limit_deg_s : float
-        Tilt-rate limit, deg/s (kept below the vestibular threshold, about
-        3 deg/s, so the tilt is felt as acceleration, not rotation).
-    angle_limit_deg : float
-        Tilt-angle limit, deg (< 90).
-    """
-
-    enabled: bool = True
-    lp_cutoff_hz: float = 0.8
-    lp_damping: float = 1.0
-    rate_limit_deg_s: float = 3.0
-    angle_limit_deg: float = 10.0
-
-    @property
-    def rate_limit(self) -> float:
-        """Tilt-rate limit, rad/s."""
-        return math.radians(self.rate_limit_deg_s)
-
-    @property
-    def angle_limit(self) -> float:
-        """Tilt-angle limit, rad."""
-        return math.radians(self.angle_limit_deg)
-
-
-@dataclass(frozen=True)
-class RotationParams:
-    """Rotational channel: high-passed Euler rates, integrated to angles.
-
-    Attributes
-    ----------
-    order : int
-        1 (``s / (s + w)``) or 2 (``s^2 / (s^2 + 2 z w s + w^2)``).
-    hp_cutoff_hz : tuple of 3 float
-        Cut-off per Euler axis (roll, pitch, yaw), Hz (> 0: the angle must
-        wash out).
-    hp_damping : tuple of 3 float
-        Damping ratios, used when ``order = 2``.
-    """
-
-    order: int = 2
-    hp_cutoff_hz: tuple = (0.16, 0.16, 0.16)
-    hp_damping: tuple = (1.0, 1.0, 1.0)
-
-
-@dataclass(frozen=True)
-class ReplayParams:
-    """Attitude-replay mode: the platform follows the scaled attitude.
-
-    Attributes
-    ----------
-    hp_cutoff_hz : tuple of 3 float
-        High-pass on roll, pitch, yaw, Hz; 0 passes the axis through
-        (the platform holds it). Yaw is high-passed by default: a heading
-        change is unbounded and a platform holds only a few degrees.
-    hp_order : int
-        1 or 2.
-    hp_damping : tuple of 3 float
-        Damping ratios for ``hp_order = 2``.
-    angle_limit_deg : tuple of 3 float
-        Smooth limit on each replayed angle, deg (< 90).
-    """
-
-    hp_cutoff_hz: tuple = (0.0, 0.0, 0.05)
-    hp_order: int = 1
-    hp_damping: tuple = (1.0, 1.0, 1.0)
-    angle_limit_deg: tuple = (15.0, 15.0, 15.0)
-
-
-@dataclass(frozen=True)
-class CueingParams:
-    """All cueing parameters; see each section's class for units.
-
-    Attributes
-    ----------
-    mode : str
-        ``"classical"`` (Reid & Nahon washout) or ``"attitude_replay"``.
-    name, source, notes : str
-        Name of the tuning, the publication its values come from, and
-        which value comes from where.
-    reference, scale, limits, translation, tilt, rotation, replay
-        The sections of the TOML file, same names.
-    """
-
-    mode: str = "classical"
-    name: str = "auditor default (small HITL platform)"
-    source: str = "auditor's own tuning for the embedded platform; not a published tuning"
-    notes: str = ""
-    reference: ReferenceParams = field(default_factory=ReferenceParams)
-    scale: ScaleParams = field(default_factory=ScaleParams)
-    limits: LimitParams = field(default_factory=LimitParams)
-    translation: TranslationParams = field(default_factory=TranslationParams)
-    tilt: TiltParams = field(default_factory=TiltParams)
-    rotation: RotationParams = field(default_factory=RotationParams)
-    replay: ReplayParams = field(default_factory=ReplayParams)
-
-    def scaled(self, k_translation: float, k_rotation: float | None = None) -> "CueingParams":
-        """The same tuning with its cue gains multiplied: the one way to scale a cue.
-
-        Parameters
-        ----------
-        k_translation : float
-            Multiplies the specific-force (translational and tilt) gains; with
-            no ``k_rotation``, every gain (``--scale``, > 0).
-        k_rotation : float, optional
-            Multiplies the body-rate and attitude (rotational) gains. Given,
-            each factor may be 0 (that channel off), as the audit's
-            per-channel scale search needs.
-        """
-        if k_rotation is None:
-            k_translation = k_rotation = _number(k_translation, "--scale", minimum=0.0, strict=True, maximum=MAX_SCALE)
-        else:
-            k_translation = _number(k_translation, "k_translation", minimum=0.0, maximum=MAX_SCALE)
-            k_rotation = _number(k_rotation, "k_rotation", minimum=0.0, maximum=MAX_SCALE)
-        s = self.scale
-        return dataclasses.replace(
-            self,
-            scale=ScaleParams(
-                specific_force=tuple(k_translation * g for g in s.specific_force),
-                body_rate=tuple(k_rotation * g for g in s.body_rate),
-                attitude=tuple(k_rotation * g for g in s.attitude),
-            ),
-        )
-
-    def to_dict(self) -> dict:
-        """Plain nested dict with the TOML file's keys and units."""
-        return dataclasses.asdict(self)
-
-
-# --- reading ---------------------------------------------------------------
-
-# Per field: (kind, options) where kind is "axes", "number", "int", "bool".
 _POSITIVE: dict[str, object] = {"minimum": 0.0, "strict": True}
 _NONNEG: dict[str, object] = {"minimum": 0.0}
-#: Each section: its dataclass, and each key's kind (see :data:`_CONVERTERS`) and options.
-_SCHEMA: dict[str, tuple[type, dict[str, tuple[str, dict[str, object]]]]] = {
-    "reference": (ReferenceParams, {"offset_body_m": ("axes", {})}),
-    "scale": (ScaleParams, {k: ("axes", _NONNEG) for k in ("specific_force", "body_rate", "attitude")}),
-    "limits": (
-        LimitParams,
-        {
-            "specific_force_m_s2": ("axes", _POSITIVE),
-            "body_rate_deg_s": ("axes", _POSITIVE),
-            "linear_fraction": ("fraction", {}),
-        },
-    ),
-    "translation": (
-        TranslationParams,
-        {
-            "hp_cutoff_hz": ("axes", _POSITIVE),
-            "hp_damping": ("axes", _POSITIVE),
-            "return_cutoff_hz": ("axes", _POSITIVE),
-        },
-    ),
-    "tilt": (
-        TiltParams,
-        {
-            "enabled": ("bool", {}),
-            "lp_cutoff_hz": ("number", _POSITIVE),
-            "lp_damping": ("number", _POSITIVE),
-            "rate_limit_deg_s": ("number", _POSITIVE),
-            "angle_limit_deg": ("angle", {}),
-        },
-    ),
-    "rotation": (
-        RotationParams,
-        {
-            "order": ("order", {}),
-            "hp_cutoff_hz": ("axes", _POSITIVE),
-            "hp_damping": ("axes", _POSITIVE),
-        },
-    ),
-    "replay": (
-        ReplayParams,
-        {
-            "hp_cutoff_hz": ("axes", _NONNEG),
-            "hp_order": ("order", {}),
-            "hp_damping": ("axes", _POSITIVE),
-            "angle_limit_deg": ("angles", {}),
-        },
-    ),
-}
-_TOP = ("mode", "name", "source", "notes")
 
 
 def _fraction(value, key: str) -> float:
@@ -364,7 +94,7 @@ def _order(value, key: str) -> int:
     return int(value)
 
 
-#: The converter of each kind of value in :data:`_SCHEMA`: ``(value, key, **opts) -> value``.
+#: The converter of each kind of value in a section's ``FIELDS``: ``(value, key, **opts) -> value``.
 _CONVERTERS: dict[str, Callable[..., object]] = {
     "axes": _axes,
     "number": _number,
@@ -376,12 +106,365 @@ _CONVERTERS: dict[str, Callable[..., object]] = {
 }
 
 
-def _convert(kind: str, opts: dict, value, key: str):
-    return _CONVERTERS[kind](value, key, **opts)
+def _valid(cls: type, values: dict):
+    """An instance of ``cls`` from values known to be valid, not checked again."""
+    out = object.__new__(cls)
+    for k, v in values.items():
+        object.__setattr__(out, k, v)
+    return out
+
+
+def _checked(obj) -> None:
+    """Check and normalise (numbers to floats, one number to three axes) every field of a section,
+    as ``obj.FIELDS`` says, naming each ``TABLE.key``."""
+    for key, (kind, opts) in obj.FIELDS.items():
+        object.__setattr__(obj, key, _CONVERTERS[kind](getattr(obj, key), f"{obj.TABLE}.{key}", **opts))
+
+
+@dataclass(frozen=True)
+class ReferenceParams:
+    """Where the cue is taken on the vehicle.
+
+    Attributes
+    ----------
+    offset_body_m : tuple of 3 float
+        Cueing reference point relative to the IMU, vehicle body frame
+        (x forward, y right, z down), m. The specific force is moved there
+        (``f + alpha x r + omega x (omega x r)``); body rates are the same at
+        every point of a rigid body. Default (0, 0, 0): the flight controller
+        sits at the payload CG, the platform's rotation point.
+    """
+
+    offset_body_m: tuple = (0.0, 0.0, 0.0)
+
+    #: The TOML table, which the messages name (``reference.key``).
+    TABLE: ClassVar[str] = "reference"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {"offset_body_m": ("axes", {})}
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class ScaleParams:
+    """Per-channel cue gains (dimensionless); ``--scale K`` multiplies all.
+
+    Attributes
+    ----------
+    specific_force : tuple of 3 float
+        Gains on the specific-force deviation from 1 g (body x, y, z). The
+        1-g part itself is not scaled: gravity is not a motion cue.
+    body_rate : tuple of 3 float
+        Gains on the body rates (p, q, r).
+    attitude : tuple of 3 float
+        Gains on roll, pitch and yaw in ``attitude_replay`` mode.
+    """
+
+    specific_force: tuple = (0.5, 0.5, 0.5)
+    body_rate: tuple = (0.5, 0.5, 0.5)
+    attitude: tuple = (0.5, 0.5, 0.5)
+
+    #: The TOML table, which the messages name (``scale.key``).
+    TABLE: ClassVar[str] = "scale"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        k: ("axes", _NONNEG) for k in ("specific_force", "body_rate", "attitude")
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class LimitParams:
+    """Smooth limiters on the scaled cues.
+
+    The limiter is the identity up to ``linear_fraction * limit`` and bends
+    smoothly (tanh, continuous slope and curvature) towards ``limit`` above,
+    which it never reaches.
+
+    Attributes
+    ----------
+    specific_force_m_s2 : tuple of 3 float
+        Limit on the scaled specific-force deviation, body x, y, z, m/s^2.
+    body_rate_deg_s : tuple of 3 float
+        Limit on the scaled body rates p, q, r, deg/s.
+    linear_fraction : float
+        Fraction of the limit below which the limiter is exactly linear, in
+        (0, 1).
+    """
+
+    specific_force_m_s2: tuple = (4.0, 4.0, 4.0)
+    body_rate_deg_s: tuple = (60.0, 60.0, 60.0)
+    linear_fraction: float = 0.5
+
+    #: The TOML table, which the messages name (``limits.key``).
+    TABLE: ClassVar[str] = "limits"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        "specific_force_m_s2": ("axes", _POSITIVE),
+        "body_rate_deg_s": ("axes", _POSITIVE),
+        "linear_fraction": ("fraction", {}),
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class TranslationParams:
+    """Translational channel: third-order high-pass per base axis x, y, z.
+
+    ``s^2 / (s^2 + 2 z w s + w^2) * s / (s + w_b)``, then integrated twice.
+
+    Attributes
+    ----------
+    hp_cutoff_hz : tuple of 3 float
+        Natural frequency ``w / 2 pi`` of the second-order stage, Hz (> 0).
+    hp_damping : tuple of 3 float
+        Its damping ratio (> 0).
+    return_cutoff_hz : tuple of 3 float
+        Break frequency ``w_b / 2 pi`` of the first-order return-to-zero
+        stage, Hz (> 0: a sustained acceleration must leave no offset).
+    """
+
+    hp_cutoff_hz: tuple = (0.4, 0.4, 0.4)
+    hp_damping: tuple = (1.0, 1.0, 1.0)
+    return_cutoff_hz: tuple = (0.04, 0.04, 0.04)
+
+    #: The TOML table, which the messages name (``translation.key``).
+    TABLE: ClassVar[str] = "translation"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        k: ("axes", _POSITIVE) for k in ("hp_cutoff_hz", "hp_damping", "return_cutoff_hz")
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class TiltParams:
+    """Tilt coordination: low-passed specific force sustained by gravity.
+
+    Attributes
+    ----------
+    enabled : bool
+        False turns tilt coordination off (classical mode only).
+    lp_cutoff_hz : float
+        Natural frequency of the second-order low-pass, Hz.
+    lp_damping : float
+        Its damping ratio.
+    rate_limit_deg_s : float
+        Tilt-rate limit, deg/s (kept below the vestibular threshold, about
+        3 deg/s, so the tilt is felt as acceleration, not rotation).
+    angle_limit_deg : float
+        Tilt-angle limit, deg (< 90).
+    """
+
+    enabled: bool = True
+    lp_cutoff_hz: float = 0.8
+    lp_damping: float = 1.0
+    rate_limit_deg_s: float = 3.0
+    angle_limit_deg: float = 10.0
+
+    #: The TOML table, which the messages name (``tilt.key``).
+    TABLE: ClassVar[str] = "tilt"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        "enabled": ("bool", {}),
+        "lp_cutoff_hz": ("number", _POSITIVE),
+        "lp_damping": ("number", _POSITIVE),
+        "rate_limit_deg_s": ("number", _POSITIVE),
+        "angle_limit_deg": ("angle", {}),
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+    @property
+    def rate_limit(self) -> float:
+        """Tilt-rate limit, rad/s."""
+        return math.radians(self.rate_limit_deg_s)
+
+    @property
+    def angle_limit(self) -> float:
+        """Tilt-angle limit, rad."""
+        return math.radians(self.angle_limit_deg)
+
+
+@dataclass(frozen=True)
+class RotationParams:
+    """Rotational channel: high-passed Euler rates, integrated to angles.
+
+    Attributes
+    ----------
+    order : int
+        1 (``s / (s + w)``) or 2 (``s^2 / (s^2 + 2 z w s + w^2)``).
+    hp_cutoff_hz : tuple of 3 float
+        Cut-off per Euler axis (roll, pitch, yaw), Hz (> 0: the angle must
+        wash out).
+    hp_damping : tuple of 3 float
+        Damping ratios, used when ``order = 2``.
+    """
+
+    order: int = 2
+    hp_cutoff_hz: tuple = (0.16, 0.16, 0.16)
+    hp_damping: tuple = (1.0, 1.0, 1.0)
+
+    #: The TOML table, which the messages name (``rotation.key``).
+    TABLE: ClassVar[str] = "rotation"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        "order": ("order", {}),
+        "hp_cutoff_hz": ("axes", _POSITIVE),
+        "hp_damping": ("axes", _POSITIVE),
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class ReplayParams:
+    """Attitude-replay mode: the platform follows the scaled attitude.
+
+    Attributes
+    ----------
+    hp_cutoff_hz : tuple of 3 float
+        High-pass on roll, pitch, yaw, Hz; 0 passes the axis through
+        (the platform holds it). Yaw is high-passed by default: a heading
+        change is unbounded and a platform holds only a few degrees.
+    hp_order : int
+        1 or 2.
+    hp_damping : tuple of 3 float
+        Damping ratios for ``hp_order = 2``.
+    angle_limit_deg : tuple of 3 float
+        Smooth limit on each replayed angle, deg (< 90).
+    """
+
+    hp_cutoff_hz: tuple = (0.0, 0.0, 0.05)
+    hp_order: int = 1
+    hp_damping: tuple = (1.0, 1.0, 1.0)
+    angle_limit_deg: tuple = (15.0, 15.0, 15.0)
+
+    #: The TOML table, which the messages name (``replay.key``).
+    TABLE: ClassVar[str] = "replay"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        "hp_cutoff_hz": ("axes", _NONNEG),
+        "hp_order": ("order", {}),
+        "hp_damping": ("axes", _POSITIVE),
+        "angle_limit_deg": ("angles", {}),
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+
+
+@dataclass(frozen=True)
+class CueingParams:
+    """All cueing parameters; see each section's class for units.
+
+    Attributes
+    ----------
+    mode : str
+        ``"classical"`` (Reid & Nahon washout) or ``"attitude_replay"``.
+    name, source, notes : str
+        Name of the tuning, the publication its values come from, and
+        which value comes from where.
+    reference, scale, limits, translation, tilt, rotation, replay
+        The sections of the TOML file, same names.
+
+    Raises
+    ------
+    ConfigError
+        On construction of it or of a section, for a value out of its range,
+        naming the dotted key (``translation.hp_cutoff_hz``).
+    """
+
+    mode: str = "classical"
+    name: str = "auditor default (small HITL platform)"
+    source: str = "auditor's own tuning for the embedded platform; not a published tuning"
+    notes: str = ""
+    reference: ReferenceParams = field(default_factory=ReferenceParams)
+    scale: ScaleParams = field(default_factory=ScaleParams)
+    limits: LimitParams = field(default_factory=LimitParams)
+    translation: TranslationParams = field(default_factory=TranslationParams)
+    tilt: TiltParams = field(default_factory=TiltParams)
+    rotation: RotationParams = field(default_factory=RotationParams)
+    replay: ReplayParams = field(default_factory=ReplayParams)
+
+    #: The sections, each a table of the file checked by its own class.
+    SECTIONS: ClassVar[dict[str, type]] = {
+        "reference": ReferenceParams,
+        "scale": ScaleParams,
+        "limits": LimitParams,
+        "translation": TranslationParams,
+        "tilt": TiltParams,
+        "rotation": RotationParams,
+        "replay": ReplayParams,
+    }
+    #: The top-level keys, strings.
+    TEXT: ClassVar[tuple[str, ...]] = ("mode", "name", "source", "notes")
+
+    def __post_init__(self) -> None:
+        """The strings and the mode; each section was checked when it was made (so a
+        ``dataclasses.replace`` of one section checks only that one)."""
+        for key in self.TEXT:
+            value = getattr(self, key)
+            if not isinstance(value, str):
+                raise ConfigError(f"expected a string, got {value!r}, for `{key}`")
+        if self.mode not in MODES:
+            raise ConfigError(f"expected one of {', '.join(MODES)}, got {self.mode!r}, for `mode`")
+        for name, cls in self.SECTIONS.items():
+            value = getattr(self, name)
+            if not isinstance(value, cls):
+                raise ConfigError(f"expected a {cls.__name__}, got {type(value).__name__}, for `{name}`")
+
+    def scaled(self, k_translation: float, k_rotation: float | None = None) -> "CueingParams":
+        """The same tuning with its cue gains multiplied: the one way to scale a cue.
+
+        Parameters
+        ----------
+        k_translation : float
+            Multiplies the specific-force (translational and tilt) gains; with
+            no ``k_rotation``, every gain (``--scale``, > 0).
+        k_rotation : float, optional
+            Multiplies the body-rate and attitude (rotational) gains. Given,
+            each factor may be 0 (that channel off), as the audit's
+            per-channel scale search needs.
+        """
+        if k_rotation is None:
+            k_translation = k_rotation = _number(k_translation, "--scale", minimum=0.0, strict=True, maximum=MAX_SCALE)
+        else:
+            k_translation = _number(k_translation, "k_translation", minimum=0.0, maximum=MAX_SCALE)
+            k_rotation = _number(k_rotation, "k_rotation", minimum=0.0, maximum=MAX_SCALE)
+        s = self.scale
+        gains = {
+            "specific_force": tuple(k_translation * g for g in s.specific_force),
+            "body_rate": tuple(k_rotation * g for g in s.body_rate),
+            "attitude": tuple(k_rotation * g for g in s.attitude),
+        }
+        # Checked gains times a checked factor: finite and >= 0, only the size is left to check
+        # (this runs on every trial of the scale search, so the rest is not checked again).
+        if max(max(v) for v in gains.values()) > ABSURD:
+            ScaleParams(**gains)  # raises, naming the gain
+        return _valid(
+            CueingParams, {f.name: getattr(self, f.name) for f in fields(self)} | {"scale": _valid(ScaleParams, gains)}
+        )
+
+    def to_dict(self) -> dict:
+        """Plain nested dict with the TOML file's keys and units."""
+        return dataclasses.asdict(self)
+
+
+# --- reading ---------------------------------------------------------------
 
 
 def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:
-    """Build :class:`CueingParams` from a parsed TOML table.
+    """Build :class:`CueingParams` from a parsed TOML table (the constructors check the values).
 
     Missing keys keep their defaults; unknown keys are errors.
 
@@ -390,35 +473,24 @@ def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:
     ConfigError
         Naming the dotted key and ``where``.
     """
-    known = set(_TOP) | set(_SCHEMA)
+    sections = CueingParams.SECTIONS
+    known = set(CueingParams.TEXT) | set(sections)
     for key in data:
         if key not in known:
             raise ConfigError(f"unknown key `{key}` in {where} (known: {', '.join(sorted(known))})")
-    top = {}
-    for key in _TOP:
-        if key in data:
-            if not isinstance(data[key], str):
-                raise ConfigError(f"expected a string, got {data[key]!r}, for `{key}` in {where}")
-            top[key] = data[key]
-    if "mode" in top and top["mode"] not in MODES:
-        raise ConfigError(f"expected one of {', '.join(MODES)}, got {top['mode']!r}, for `mode` in {where}")
-    sections = {}
-    for name, (cls, fields) in _SCHEMA.items():
+    for name, cls in sections.items():
         table = data.get(name, {})
         if not isinstance(table, dict):
             raise ConfigError(f"expected a table [{name}], got {table!r}, for `{name}` in {where}")
-        values = {}
-        for key, value in table.items():
-            dotted = f"{name}.{key}"
-            if key not in fields:
-                raise ConfigError(f"unknown key `{dotted}` in {where} (known in [{name}]: {', '.join(fields)})")
-            kind, opts = fields[key]
-            try:
-                values[key] = _convert(kind, opts, value, dotted)
-            except ConfigError as e:
-                raise ConfigError(f"{e} in {where}") from None
-        sections[name] = cls(**values)
-    return CueingParams(**top, **sections)
+        keys = [f.name for f in fields(cls)]
+        for key in table:
+            if key not in keys:
+                raise ConfigError(f"unknown key `{name}.{key}` in {where} (known in [{name}]: {', '.join(keys)})")
+    try:
+        made = {name: cls(**data.get(name, {})) for name, cls in sections.items()}
+        return CueingParams(**{k: data[k] for k in CueingParams.TEXT if k in data}, **made)
+    except ConfigError as e:
+        raise ConfigError(f"{e} in {where}") from None
 
 
 def presets() -> list[str]:
