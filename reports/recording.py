@@ -41,6 +41,7 @@ across one, and the ``/flight/gaps`` entry at its start says it is not
 audited.
 """
 
+import functools
 import os
 import shlex
 import shutil
@@ -53,6 +54,7 @@ from pathlib import Path
 os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "one line on stderr"
 
 import numpy as np  # noqa: E402
+import pyarrow as pa  # noqa: E402
 import rerun as rr  # noqa: E402
 
 from auditor.audit.result import LIMIT_UNITS, AuditResult, Verdict  # noqa: E402
@@ -160,13 +162,13 @@ def leg_colours(utilisation) -> np.ndarray:
     return rgb.round().astype(np.uint8)
 
 
-def leg_utilisation(result) -> np.ndarray:
-    """Largest utilisation of every per-leg limit, shape (n, 6).
+def leg_utilisation(result, idx=None) -> np.ndarray:
+    """Largest utilisation of every per-leg limit, shape (n, 6), or (m, 6) at samples ``idx``.
 
     The per-leg utilisation series of the result (stroke, speed, force, the
     joint angles when checked), their maximum per sample and leg.
     """
-    per_leg = [v for v in result.series.utilisation.values() if v.ndim == 2]
+    per_leg = [v if idx is None else np.asarray(v)[idx] for v in result.series.utilisation.values() if v.ndim == 2]
     return np.max(np.stack(per_leg), axis=0)
 
 
@@ -249,6 +251,9 @@ def _send_all(rec, result, display_rate_hz):
     log_name = str(info.get("log", {}).get("name", ""))
     t_focus, _, _ = bp.focus(result)
     shown = display_indices(t, display_rate_hz, keep=[v.t_peak for v in result.violations])
+    # the report's fidelity section, once: the whole report (every violation and event) is not needed
+    held = getattr(result, "fidelity", None)
+    fidelity = held.to_dict() if held is not None else None
 
     verdict = Verdict(result.verdict).value
     rec.send_recording_name(f"{log_name}: {verdict.upper()}" if log_name else verdict.upper())
@@ -270,7 +275,7 @@ def _send_all(rec, result, display_rate_hz):
             display_rate_hz=float(display_rate_hz),
             auditor_version=str(info.get("auditor_version", "")),
             **({"gaps": len(result.gaps)} if getattr(result, "gaps", ()) else {}),
-            **_fidelity_properties(result),
+            **_fidelity_properties(fidelity),
         ),
     )
 
@@ -335,17 +340,19 @@ def _send_all(rec, result, display_rate_hz):
     )
     rec.send_columns(f"{bp.UTILISATION}/limit", indexes=span, columns=rr.Scalars.columns(scalars=const))
 
-    _send_fidelity(rec, result, time, span, const)
+    _send_fidelity(rec, result, fidelity, time, span, const)
     _send_text_logs(rec, result)
     _send_world(rec, result, shown)
 
 
-def _fidelity_properties(result) -> dict:
-    """The fidelity's headline numbers as recording properties (none without a fidelity)."""
-    held = getattr(result, "fidelity", None)
-    if held is None:
+def _fidelity_properties(fidelity: dict | None) -> dict:
+    """The fidelity's headline numbers as recording properties (none without a fidelity).
+
+    ``fidelity`` is the report's ``fidelity`` section (``AuditFidelity.to_dict()``), or None.
+    """
+    if fidelity is None:
         return {}
-    d = result.to_dict().get("fidelity") or {}
+    d = fidelity
     felt = d.get("cues_felt_pct")
     return {
         "perception": str((d.get("perception") or {}).get("name", "")),
@@ -355,11 +362,13 @@ def _fidelity_properties(result) -> dict:
     }
 
 
-def _send_fidelity(rec, result, time, span, const) -> None:
-    """Per channel, the perceived vehicle and platform (full rate) and the threshold band (two edges)."""
+def _send_fidelity(rec, result, d, time, span, const) -> None:
+    """Per channel, the perceived vehicle and platform (full rate) and the threshold band (two edges).
+
+    ``d`` is the report's ``fidelity`` section (``AuditFidelity.to_dict()``).
+    """
     if not bp.has_perceived(result):
         return
-    d = result.to_dict()["fidelity"]
     chans = fid.channels(d)
     vehicle = np.asarray(result.fidelity.perceived_vehicle, dtype=float)
     platform = np.asarray(result.fidelity.perceived_platform, dtype=float)
@@ -407,12 +416,18 @@ def violation_markers(result, limit: str, shown) -> dict:
     """
     t = np.asarray(result.t_s, dtype=float)
     over = np.asarray(result.series.utilisation[limit]) > 1.0
+    ends: dict[int, list] = {}  # leg -> its intervals' first, peak and last times
+    for v in result.violations:
+        if v.limit == limit and v.leg is not None:
+            ends.setdefault(v.leg, []).extend((v.t_start, v.t_peak, v.t_end))
+    candidate = np.zeros(t.size, dtype=bool)
     out = {}
     for leg in np.flatnonzero(over.any(axis=0)):
-        vs = [v for v in result.violations if v.limit == limit and v.leg == leg + 1]
-        ends = np.searchsorted(t, [x for v in vs for x in (v.t_start, v.t_peak, v.t_end)]).clip(0, t.size - 1)
-        k = np.union1d(shown[over[shown, leg]], ends)
-        out[int(leg) + 1] = k[over[k, leg]]
+        # (shown or an interval's end) and over the limit, as a mask: sorted and unique
+        candidate[:] = False
+        candidate[shown] = True
+        candidate[np.searchsorted(t, ends.get(int(leg) + 1, [])).clip(0, t.size - 1)] = True
+        out[int(leg) + 1] = np.flatnonzero(candidate & over[:, leg])
     return out
 
 
@@ -421,7 +436,7 @@ def _send_text_logs(rec, result):
     if vs:
         rec.send_columns(
             bp.VIOLATION_LOG,
-            indexes=[rr.TimeColumn(bp.TIMELINE, duration=[v.t_peak for v in vs])],
+            indexes=[_times(v.t_peak for v in vs)],
             columns=rr.TextLog.columns(
                 text=[violation_text(v) for v in vs], level=[severity(v.utilisation) for v in vs]
             ),
@@ -430,16 +445,27 @@ def _send_text_logs(rec, result):
     if ev:
         rec.send_columns(
             bp.EVENT_LOG,
-            indexes=[rr.TimeColumn(bp.TIMELINE, duration=[e["t_start"] for e in ev])],
+            indexes=[_times(e["t_start"] for e in ev)],
             columns=rr.TextLog.columns(text=[event_text(e) for e in ev], level=["INFO"] * len(ev)),
         )
     gaps = getattr(result, "gaps", ())
     if gaps:
         rec.send_columns(
             bp.GAP_LOG,
-            indexes=[rr.TimeColumn(bp.TIMELINE, duration=[a for a, _ in gaps])],
+            indexes=[_times(a for a, _ in gaps)],
             columns=rr.TextLog.columns(text=[gap_text(a, b) for a, b in gaps], level=["WARN"] * len(gaps)),
         )
+
+
+def _times(t_s) -> rr.TimeColumn:
+    """A ``flight_time`` column of these times (s), as rerun makes one from a list of floats.
+
+    Rerun turns a list into ns one float at a time, ``round(1e9 * t)``; this
+    does the same for the whole array (``np.rint`` rounds half to even, as
+    ``round``), so a text log's entries sit on the same ns as before.
+    """
+    ns = np.rint(np.fromiter(t_s, dtype=float) * 1e9).astype(np.int64)
+    return rr.TimeColumn(bp.TIMELINE, duration=ns.astype("timedelta64[ns]"))
 
 
 def violation_text(v) -> str:
@@ -486,6 +512,34 @@ def platform_joints_base(result, idx) -> np.ndarray:
     return np.einsum("mij,kj->mki", R, r) + np.asarray(_kept(s.p_base, "p_base"), dtype=float)[idx][:, None, :]
 
 
+def line_strips(points) -> pa.Array:
+    """Line strips of equal length as rerun's ``LineStrip3D`` arrow array.
+
+    Parameters
+    ----------
+    points : ndarray, shape (k, p, 3)
+        k strips of p points each, m in B; stored as float32, as rerun does.
+
+    Returns
+    -------
+    pyarrow.Array
+        The array ``rr.LineStrips3D.columns(strips=points)`` builds, offsets
+        made in one numpy call: rerun 0.41's converter loops over the strips
+        in Python (0.4 s for an hour's 3D view at 10 Hz).
+    """
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    k, p = pts.shape[:2]
+    kind = _strip_type()
+    xyz = pa.FixedSizeListArray.from_arrays(pa.array(pts.reshape(-1)), type=kind.value_type)
+    return pa.ListArray.from_arrays(pa.array(np.arange(k + 1, dtype=np.int32) * p), xyz, type=kind)
+
+
+@functools.cache
+def _strip_type() -> pa.DataType:
+    """The arrow type rerun gives a batch of ``LineStrip3D`` (a strip of float32 points)."""
+    return rr.components.LineStrip3DBatch(np.zeros((1, 2, 3), dtype=np.float32)).as_arrow_array().type
+
+
 def _send_world(rec, result, idx):
     t = np.asarray(result.t_s, dtype=float)
     base = np.asarray(result.info["platform"]["base_joints"], dtype=np.float32)  # (6, 3) in B
@@ -503,10 +557,10 @@ def _send_world(rec, result, idx):
     rec.send_columns(
         f"{bp.WORLD}/plate",
         indexes=time,
-        columns=rr.LineStrips3D.columns(strips=plate).partition(np.ones(m, dtype=int)),
+        columns=rr.LineStrips3D.columns(strips=line_strips(plate)).partition(np.ones(m, dtype=int)),
     )
     segments = np.stack([np.broadcast_to(base, top.shape), top], axis=2)  # (m, 6, 2, 3)
-    u = leg_utilisation(result)[idx]
+    u = leg_utilisation(result, idx)
     radii = np.where(u > 1.0, OVER_LIMIT_RADIUS, LEG_RADIUS).astype(np.float32)
     rec.log(
         f"{bp.WORLD}/legs",
@@ -518,7 +572,7 @@ def _send_world(rec, result, idx):
         f"{bp.WORLD}/legs",
         indexes=time,
         columns=rr.LineStrips3D.columns(
-            strips=segments.reshape(m * 6, 2, 3),
+            strips=line_strips(segments.reshape(m * 6, 2, 3)),
             colors=leg_colours(u).reshape(m * 6, 3),
             radii=radii.reshape(-1),
         ).partition(lengths),

@@ -336,3 +336,69 @@ def test_blueprint_has_the_perceived_view_only_with_perceived_series(result):
         result, fidelity=dataclasses.replace(result.fidelity, perceived_vehicle=None, perceived_platform=None)
     )
     assert not [o for o in origins(bare) if o.startswith("/fidelity")]
+
+
+# --- the write path's own conversions, against rerun's and the former code's ---
+
+
+def test_line_strips_are_the_array_rerun_builds():
+    """``line_strips`` builds the 3D view's strips with numpy offsets; the reference is rerun's own
+    converter (``LineStrip3DBatch`` of the float32 points, which loops over the strips in Python).
+    Equal arrays of equal type: rerun then takes ours as it is (``BaseBatch`` keeps an array of its
+    own type), so the recording holds the same cells."""
+    rng = np.random.default_rng(28)
+    for k, p in ((1, 2), (5, 7), (1000, 2), (333, 7)):
+        points = rng.normal(scale=0.3, size=(k, p, 3))  # float64 in, float32 stored (rerun's Vec3D)
+        ours = recording.line_strips(points)
+        theirs = rr.components.LineStrip3DBatch(points.astype(np.float32)).as_arrow_array()
+        assert ours.type == theirs.type == rr.components.LineStrip3DBatch._ARROW_DATATYPE
+        assert ours.equals(theirs), (k, p)
+        assert rr.components.LineStrip3DBatch(ours).as_arrow_array() is ours
+    assert np.array_equal(
+        np.array(recording.line_strips(np.float32([[[1, 2, 3], [4, 5, 6]]])).to_pylist()), [[[1, 2, 3], [4, 5, 6]]]
+    )
+
+
+def test_text_log_times_are_the_ns_rerun_makes_of_a_list():
+    """``_times`` turns the text logs' times into ns for the whole array; rerun's reference, for a list
+    of floats, is ``round(1e9 * t)`` one value at a time. Halves of a ns (rounded to even by both),
+    an hour's worth of seconds and values just either side of a ns are the edge cases."""
+    rng = np.random.default_rng(3)
+    ts = [0.0, 0.5e-9, 1.5e-9, 2.5e-9, 3600.123456789, 3599.9999999995, 1e-9 - 1e-18, 12.34]
+    ts += list(rng.uniform(0, 36_000, 2000))
+    ours = recording._times(iter(ts)).as_arrow_array()
+    theirs = rr.TimeColumn(bp.TIMELINE, duration=ts).as_arrow_array()
+    assert ours.type == theirs.type
+    assert ours.equals(theirs)
+    assert recording._times(iter([])).as_arrow_array().equals(rr.TimeColumn(bp.TIMELINE, duration=[]).as_arrow_array())
+
+
+def _markers_before(result, limit, shown):
+    """The markers as the recording chose them before issue 28 (``np.union1d`` per leg): the
+    reference for :func:`recording.violation_markers`' mask."""
+    t = np.asarray(result.t_s, dtype=float)
+    over = np.asarray(result.series.utilisation[limit]) > 1.0
+    out = {}
+    for leg in np.flatnonzero(over.any(axis=0)):
+        vs = [v for v in result.violations if v.limit == limit and v.leg == leg + 1]
+        ends = np.searchsorted(t, [x for v in vs for x in (v.t_start, v.t_peak, v.t_end)]).clip(0, t.size - 1)
+        k = np.union1d(shown[over[shown, leg]], ends)
+        out[int(leg) + 1] = k[over[k, leg]]
+    return out
+
+
+@pytest.mark.parametrize("rate", [0.5, recording.DISPLAY_RATE_HZ, 1000.0])
+def test_violation_markers_are_the_former_choice(result, rate):
+    shown = recording.display_indices(result.t_s, rate, [v.t_peak for v in result.violations])
+    for limit in bp.LEG_PLOTS:
+        ours, before = recording.violation_markers(result, limit, shown), _markers_before(result, limit, shown)
+        assert ours.keys() == before.keys()
+        for leg in ours:
+            assert ours[leg].dtype == before[leg].dtype
+            np.testing.assert_array_equal(ours[leg], before[leg], err_msg=f"{limit} leg {leg}")
+    assert any(recording.violation_markers(result, limit, shown) for limit in bp.LEG_PLOTS)  # the sample fails
+
+
+def test_leg_utilisation_at_the_shown_samples(result):
+    idx = recording.display_indices(result.t_s, recording.DISPLAY_RATE_HZ)
+    np.testing.assert_array_equal(recording.leg_utilisation(result, idx), recording.leg_utilisation(result)[idx])
