@@ -141,12 +141,15 @@ def audit(
     del platform_in
     if suggest:
         with rec.stage("suggested scale (total)"):
-            suggested = suggest_scale(ev, scale, main_margins)
+            suggested, platform_at = suggest_scale(ev, scale, main_margins, head)
         if suggested.overall is None:
             warnings += suggested.notes
     else:
-        suggested = SuggestedScale(None, status="not_searched")
-    at_suggested, at_scale = _at_suggested(ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params)
+        suggested, platform_at = SuggestedScale(None, status="not_searched"), None
+    at_suggested, at_scale = _at_suggested(
+        ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params, platform_at
+    )
+    del platform_at
     fidelity = AuditFidelity(
         felt_params,
         head,
@@ -177,11 +180,13 @@ def audit(
     )
 
 
-def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived, scale: float, suggested, head, params):
-    """``(fidelity, scale)`` at the suggested scale: one cue run more at that
-    scale and the perception model on its platform motion (no platform model
-    run); the audit's own when the suggested scale is the one audited,
-    ``(None, None)`` when there is none. ``vehicle``: its channels
+def _at_suggested(
+    ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived, scale: float, suggested, head, params, platform
+):
+    """``(fidelity, scale)`` at the suggested scale: the perception model on the platform motion of
+    the search's verifying run at that scale (``platform``), or, when it kept none (a second search),
+    of one cue run more; the audit's own when the suggested scale is the one audited, ``(None,
+    None)`` when there is none. ``vehicle``: its channels
     (:func:`~auditor.audit.fidelity.vehicle_columns`); its perceived motion,
     which no scale changes, is reused when the audit kept it."""
     if suggested is None:
@@ -189,9 +194,10 @@ def _at_suggested(ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived,
     if suggested == scale:
         return felt.fidelity, float(suggested)
     rec = ev.recorder
-    ev.label = "the fidelity at the suggested scale"
-    demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
-    platform = platform_input(demands, len(flight), head, rec)
+    if platform is None:
+        ev.label = "the fidelity at the suggested scale"
+        demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
+        platform = platform_input(demands, len(flight), head, rec)
     with rec.stage(FIDELITY):
         at = score(flight, vehicle, platform, params, felt_vehicle=felt.vehicle)
     return at.fidelity, float(suggested)

@@ -32,14 +32,16 @@ channel alone.
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.audit.evaluator import Evaluator, Margins
+from auditor.audit.evaluator import FIDELITY, Evaluator, Margins
+from auditor.audit.fidelity import platform_part
 from auditor.audit.limits import worst_utilisation
 from auditor.audit.result import SuggestedScale
+from auditor.core._chunks import Rows
 
 __all__ = [
     "CHANNEL_GRID",
@@ -89,11 +91,16 @@ class Search:
         True when k is None because the lowest scale searched,
         ``(1 + TOLERANCE) * K_MIN``, fails while the flight passes with no
         cue (``w_zero <= 1``); False when even no cue fails.
+    platform_input : ndarray, shape (n, 6), optional
+        The platform's perception channels at k
+        (:func:`~auditor.audit.fidelity.platform_input`), from the run that
+        verified k, when the search was asked to keep them; None otherwise.
     """
 
     k: float | None
     runs: int
     floor: bool = False
+    platform_input: NDArray | None = field(default=None, compare=False, repr=False)
 
 
 def _grid_k(j: int, tolerance: float) -> float:
@@ -280,6 +287,7 @@ class _Runs:
 
     def __init__(self, ev: Evaluator, pair: Pair, start: NDArray, whole: bool = False):
         self.ev, self.pair, self.whole = ev, pair, whole
+        self.platform_input: NDArray | None = None
         self.pinned = np.zeros(0, dtype=np.int64)
         self.samples = np.unique(start)
 
@@ -299,13 +307,20 @@ class _Runs:
             self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
         return w
 
-    def verify(self, k: float) -> NDArray:
+    def verify(self, k: float, head_point: NDArray | None = None) -> NDArray:
         """One run at ``k`` on every sample: the samples that fail there (none: k passes on the
-        whole flight). They are pinned to the candidates of any later call."""
+        whole flight). They are pinned to the candidates of any later call. ``head_point`` (m, in
+        P): keep the platform's perception channels of this run (:attr:`platform_input`), for
+        the fidelity at the answer without a cue run of its own."""
         ev = self.ev
         failing = []
+        felt = Rows(len(ev.flight)) if head_point is not None else None
         for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False)):
             failing.append(sl.start + np.flatnonzero(ev.margins(cue.demand).utilisation > 1.0))
+            if felt is not None and head_point is not None:
+                with ev.recorder.stage(FIDELITY):
+                    felt.put(platform_part(cue.demand, head_point), sl)
+        self.platform_input = felt.result() if felt is not None else None
         bad = np.concatenate(failing)
         self.pinned = np.union1d(self.pinned, bad)
         self.samples = np.union1d(self.samples, bad)
@@ -348,6 +363,7 @@ def _search(
     start: NDArray,
     grid: int = GRID,
     whole: bool = False,
+    head_point: NDArray | None = None,
 ) -> Search:
     """:func:`search_scale` on the pipeline from the candidates ``start``,
     its runs counted on the evaluator's recorder as ``scale search: name``.
@@ -357,20 +373,25 @@ def _search(
     candidates fails there, the search runs again as before issue 28
     (``whole``: every provisional pass decided on the whole flight), from
     the candidates and every sample seen to fail, so the answer is always
-    decided on the whole flight."""
+    decided on the whole flight. ``head_point``: keep the platform's
+    perception channels of the verifying run (:attr:`Search.platform_input`;
+    None after a second search, whose answer no single run verified)."""
     ev.label = f"scale search: {name}"
     runs = _Runs(ev, pair, start, whole=whole)
     found = search_scale(runs, w_full, w_zero, grid=grid)
     total = found.runs
+    kept = None
     if not whole and found.k is not None and found.k < 1.0:
         total += 1
-        if runs.verify(found.k).size:
+        if runs.verify(found.k, head_point).size:
             ev.recorder.say(f"scale search ({name}): k = {found.k:.4g} fails outside the candidates; searching again")
             again = search_scale(_Runs(ev, pair, runs.samples, whole=True), w_full, w_zero, grid=grid)
             found, total = again, total + again.runs
+        else:
+            kept = runs.platform_input
     ev.label = "the audit"
     ev.recorder.count(f"scale search: {name}", total)
-    return Search(found.k, total, found.floor)
+    return Search(found.k, total, found.floor, kept)
 
 
 def _both(k: float) -> tuple[float, float]:
@@ -390,8 +411,12 @@ def _lowest(grid: int) -> str:
     return f"{(1 + TOLERANCE) ** (1 - grid):.2g}"
 
 
-def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None) -> SuggestedScale:
-    """Overall, translational-only and rotational-only scales (see module doc).
+def suggest_scale(
+    ev: Evaluator, base_scale: float, main_margins: Margins | None, head_point: NDArray | None = None
+) -> tuple[SuggestedScale, NDArray | None]:
+    """Overall, translational-only and rotational-only scales (see module doc), and, with
+    ``head_point`` (m, in P), the platform's perception channels at the overall scale when the run
+    that verified it kept them (:attr:`Search.platform_input`; else None).
 
     Scales are absolute: a value to pass to ``--scale``, whatever
     ``base_scale`` this run used (``main_margins``, that run's
@@ -409,7 +434,7 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
             f"no cue scale passes: the platform exceeds its {worst} limit at home, with no motion "
             f"({float(np.max(home_values[worst])):.4g} against {ev.limits[worst].value:.4g})"
         )
-        return SuggestedScale(None, None, None, 0, tuple(notes), status="fails_at_home")
+        return SuggestedScale(None, None, None, 0, tuple(notes), status="fails_at_home"), None
     if base_scale == 1.0 and main_margins is not None:
         w_full, excess_1 = float(main_margins.utilisation.max()), main_margins.excess
     else:
@@ -417,7 +442,7 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
         ev.recorder.count("scale search: full scale", 1)
         w_full, excess_1 = at_1.worst, at_1.excess
     cand = candidates(excess_1, FRACTION_FROM_FULL)
-    overall = _search(ev, _both, "overall", w_full, w_home, cand)
+    overall = _search(ev, _both, "overall", w_full, w_home, cand, head_point=head_point)
     if overall.k is None:
         notes.append(
             f"no cue scale passes down to {_lowest(GRID)}, the lowest searched"
@@ -433,4 +458,5 @@ def suggest_scale(ev: Evaluator, base_scale: float, main_margins: Margins | None
                 down = f" (not even at {_lowest(CHANNEL_GRID)}, the lowest scale searched)" if found.floor else ""
                 notes.append(f"scaling the {what} cues alone cannot pass{down}")
     status = "found" if overall.k is not None else "none_above_floor" if overall.floor else "fails_at_home"
-    return SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
+    found = SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
+    return found, overall.platform_input
