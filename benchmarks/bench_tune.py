@@ -137,8 +137,11 @@ def _tune(logs: list[Path], out: Path, budget_s: float | None, seed: int) -> tup
     return code, wall
 
 
-def corpus_tables(budget_s: float | None, seed: int, minutes: float, tmp: Path) -> None:
-    """Tuned per flight, and held out (tuned on the others), on the corpus's flights."""
+def corpus_tables(
+    budget_s: float | None, seed: int, minutes: float, tmp: Path, only=None, tables=("per", "held")
+) -> None:
+    """Tuned per flight, and held out (tuned on the others), on the corpus's flights (``only``: the
+    per-flight rows of these alone; the held-out table always tunes on every other flight)."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import corpus
 
@@ -169,6 +172,8 @@ def corpus_tables(budget_s: float | None, seed: int, minutes: float, tmp: Path) 
     print(head)
     per = []
     for name, log in logs.items():
+        if "per" not in tables or (only and name not in only):
+            continue
         out = tmp / f"{name}.toml"
         code, wall = _tune([log], out, budget_s, seed)
         per.append(row(name, out, code, wall))
@@ -176,6 +181,8 @@ def corpus_tables(budget_s: float | None, seed: int, minutes: float, tmp: Path) 
     print(head)
     held = []
     for name in logs:
+        if "held" not in tables or (only and name not in only):
+            continue
         out = tmp / f"without_{name}.toml"
         code, wall = _tune([p for k, p in logs.items() if k != name], out, budget_s, seed)
         held.append(row(name, out, code, wall))
@@ -201,11 +208,14 @@ def main(argv=None) -> int:
     ap.add_argument("--platform", metavar="P.toml", help="platform file (default: the embedded Table 1)")
     ap.add_argument("--growth", action="store_true", help="also time one evaluation against length and flights")
     ap.add_argument("--corpus", action="store_true", help="tune per flight and held out on the corpus, not the sample")
+    ap.add_argument("--flight", action="append", help="with --corpus: only these flights' rows (repeatable)")
+    ap.add_argument("--table", choices=("per", "held"), help="with --corpus: only this table (default both)")
     ap.add_argument("--minutes", type=float, default=4.0, help="length of the corpus flights with --corpus (default 4)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         if args.corpus:
-            corpus_tables(args.budget_s, args.seed, args.minutes, Path(d))
+            tables = ("per", "held") if args.table is None else (args.table,)
+            corpus_tables(args.budget_s, args.seed, args.minutes, Path(d), args.flight, tables)
             return 0
         ok = targets(args.budget_s, args.seed, Path(d), args.platform)
         if args.growth:
