@@ -30,9 +30,12 @@ The walk is vectorised rather than byte-by-byte:
    pymavlink does) and viewed through a structured dtype built from
    pymavlink's definitions (:mod:`auditor.logs.mavlink_dialect`).
 
-Steps 1 and 2 run compiled (numba, :mod:`auditor.logs._fast`) for files of
-:data:`COMPILED_FROM_BYTES` or more, with the same result; the vectorised
-code stays the reference the tests compare them with.
+Steps 1 to 4 run compiled (numba, :mod:`auditor.logs._fast`) for files of
+:data:`COMPILED_FROM_BYTES` or more, with the same result: the candidates
+of a block are found and checked byte by byte, the chain check and the
+fields of the accepted frames take one pass each, and the payloads of all
+the messages decoded are gathered in one pass in file order. The
+vectorised code stays the reference the tests compare them with.
 
 Bytes outside accepted records are counted as skipped, never hidden.
 Records chained to their neighbours are counted too: a file whose valid
@@ -196,13 +199,15 @@ CRC_BUDGET = 3
 #: The shortest frame (a MAVLink 1 header, no payload, CRC), bytes.
 MIN_FRAME = 8
 
-#: From this file size on, frames are found and checked by the compiled kernels
-#: (:mod:`auditor.logs._fast`). They check 44 MB in 0.2 s of CPU where the
-#: vectorised path takes 1.5 s, but numba's start-up in a fresh process (its
-#: import and its first call, even of a cached kernel) costs about 1.4 s of CPU
-#: on the 2-core VM of the benchmarks: the compiled walk pays from about an
-#: hour and a half of telemetry on (benchmarks/bench_logs.py measures both).
-COMPILED_FROM_BYTES = 64 << 20
+#: From this file size on, frames are found, checked and decoded by the compiled
+#: kernels (:mod:`auditor.logs._fast`). They read 44 MB in about 0.25 s of CPU
+#: where the vectorised path takes 1.3 s, but numba's start-up in a fresh process
+#: (its import and its first calls, even of cached kernels) costs about 1.1 s of
+#: CPU on the 2-core VM of the benchmarks: a fresh ``read_flight`` of the one-hour
+#: tilt flight (44.7 MB) took 1.4-1.7 s compiled and 1.5-2.0 s in numpy, so the
+#: kernels pay from about 40 MiB (an hour of telemetry) on; ``check`` loads numba
+#: for the model from 150,000 samples anyway (benchmarks/bench_logs.py measures both).
+COMPILED_FROM_BYTES = 40 << 20
 
 #: Once numba is loaded in the process (a batch worker, another stage's
 #: kernels), its start-up is paid: the compiled walk pays from this size on.
