@@ -414,16 +414,36 @@ def _emulate(*options):
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-@pytest.mark.parametrize("option, value, message", [
-    ("--engage-s", "-1", "--engage-s -1: between 0 and 3600 s"),
-    ("--park-s", "1e9", "--park-s 1e+09: between 0 and 3600 s"),
-    ("--max-accel", "0", "--max-accel 0: a number > 0"),
-    ("--tau-s", "-0.1", "--tau-s -0.1: a number > 0"),
+@pytest.mark.parametrize("argv, message", [
+    (["emulate", "--engage-s", "-1"], "argument --engage-s: expected a duration in s in [0, 3600], got -1"),
+    (["emulate", "--park-s", "1e9"], "argument --park-s: expected a duration in s in [0, 3600], got 1e9"),
+    (["emulate", "--idle-s", "inf"], "argument --idle-s: expected a finite number, got 'inf'"),
+    (["emulate", "--max-accel", "0"], "argument --max-accel: expected an acceleration in m/s^2 in (0, 1e+06], got 0"),
+    (["emulate", "--tau-s", "0"], "argument --tau-s: expected a time constant in s in (0, 60], got 0"),
+    (["emulate", "--tau-s", "-0.1"], "argument --tau-s: expected a time constant in s in (0, 60], got -0.1"),
+    (["emulate", "--rate", "0.5"], "argument --rate: expected a frame rate in Hz in [1, 1000], got 0.5"),
+    (["replay", "LOG", "--to", "csv://x", "--rate", "nan"], "argument --rate: expected a finite number, got 'nan'"),
+    (["replay", "LOG", "--to", "csv://x", "--max-late-ms", "0"], "argument --max-late-ms: expected a lateness"),
+    (["replay", "LOG", "--to", "csv://x", "--feedback-timeout-s", "-1"], "argument --feedback-timeout-s: expected"),
+    (["replay", "LOG", "--to", "csv://x", "--engage-timeout-s", "1e5"], "argument --engage-timeout-s: expected"),
+    (["replay", "LOG", "--to", "csv://x", "--park-timeout-s", "nan"], "argument --park-timeout-s: expected a finite"),
+    (["replay", "LOG", "--to", "csv://x", "--feedback-tolerance", "nan", "1"], "argument --feedback-tolerance"),
+    (["replay", "LOG", "--to", "csv://x", "--feedback-tolerance", "0.1", "0"], "argument --feedback-tolerance"),
+    (["submit", "LOG", "--server", "http://x", "--scale", "nan"], "argument --scale: expected a finite number"),
+    (["submit", "LOG", "--server", "http://x", "--scale", "0"], "argument --scale: expected a cue scale"),
+    (["submit", "LOG", "--server", "http://x", "--timeout", "0"], "argument --timeout: expected a time in s"),
 ])  # fmt: skip
-def test_bad_emulator_options_are_one_line_and_exit_2(option, value, message):
-    proc = _emulate("--listen", "127.0.0.1:0", option, value)
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 2 and message in stderr and "Traceback" not in stderr, stderr
+def test_bad_numeric_options_of_emulate_replay_and_submit_are_one_line_and_exit_2(capsys, argv, message):
+    """Every numeric option of emulate, replay and submit goes through the shared bounded types
+    (auditor.commands.options): refused as the line is parsed, before any file or socket is opened.
+    Before, ``emulate --tau-s 1e-300`` ran and ``submit --scale nan`` and ``replay --feedback-tolerance
+    nan 1`` were accepted."""
+    from auditor.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_a_rehearsal_that_faults_the_emulator_fails_loudly(tmp_path):

@@ -5,9 +5,16 @@ import signal
 import sys
 import threading
 
+from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
 from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
+
+#: The numeric options, checked as the line is parsed (one line, exit 2).
+FRAME_RATE = bounded(1.0, 1000.0, "a frame rate in Hz")
+TAU = bounded(0.0, 60.0, "a time constant in s", open_low=True)
+DURATION = bounded(0.0, 3600.0, "a duration in s")
+ACCEL = bounded(0.0, 1e6, "an acceleration in m/s^2", open_low=True)
 
 
 def add_parser(sub):
@@ -30,16 +37,18 @@ def add_parser(sub):
     p.add_argument("--listen", default="127.0.0.1:9991", metavar="HOST:PORT", help="address (default 127.0.0.1:9991)")
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--protocol", default="moog6dof", help="moog6dof or udp-json (default moog6dof)")
-    p.add_argument("--rate", type=float, metavar="HZ", help="the sender's frame rate (default: the protocol's)")
-    p.add_argument("--tau-s", type=float, default=0.05, metavar="S", help="actuator time constant (default 0.05)")
+    p.add_argument("--rate", type=FRAME_RATE, metavar="HZ",
+                   help="the sender's frame rate, 1 to 1000 Hz (default: the protocol's)")  # fmt: skip
+    p.add_argument("--tau-s", type=TAU, default=0.05, metavar="S",
+                   help="actuator time constant, > 0 to 60 s (default 0.05)")  # fmt: skip
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
-    p.add_argument("--engage-s", type=float, default=3.0, metavar="S",
+    p.add_argument("--engage-s", type=DURATION, default=3.0, metavar="S",
                    help="how long an engage takes, in STANDBY (default 3)")  # fmt: skip
-    p.add_argument("--park-s", type=float, default=3.0, metavar="S",
+    p.add_argument("--park-s", type=DURATION, default=3.0, metavar="S",
                    help="how long a park takes, in PARKING (default 3)")  # fmt: skip
-    p.add_argument("--max-accel", type=float, metavar="M/S2",
+    p.add_argument("--max-accel", type=ACCEL, metavar="M/S2",
                    help="each actuator's acceleration limit, m/s^2 (default: none)")  # fmt: skip
-    p.add_argument("--idle-s", type=float, metavar="S", help="stop after this long without a packet")
+    p.add_argument("--idle-s", type=DURATION, metavar="S", help="stop after this long without a packet, 0 to 3600 s")
     p.add_argument("--keep-going", action="store_true", help="do not stop at the first park")
     p.add_argument("--json", metavar="F", help="write the summary as JSON (- for stdout)")
     p.set_defaults(run=run)

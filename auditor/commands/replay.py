@@ -3,9 +3,16 @@
 import json
 import sys
 
+from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
 from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
+
+#: The numeric options, checked as the line is parsed (one line, exit 2).
+FRAME_RATE = bounded(1.0, 1000.0, "a frame rate in Hz")
+LATE_MS = bounded(0.0, 60_000.0, "a lateness in ms", open_low=True)
+TIMEOUT = bounded(0.0, 3600.0, "a time in s", open_low=True)
+TOLERANCE = bounded(0.0, 10.0, "a tolerance (m, then rad)", open_low=True)
 
 
 def add_parser(sub):
@@ -30,16 +37,17 @@ def add_parser(sub):
     p.add_argument("--cueing", metavar="C.toml|PRESET", help="cueing file or preset (default: built-in tuning)")
     p.add_argument("--scale", default="1", metavar="K|suggested", help="cue scale, or the suggested one (default 1)")
     p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
-    p.add_argument("--rate", type=float, metavar="HZ", help="frames per second, 1 to 1000 (default: the protocol's)")
-    p.add_argument("--max-late-ms", type=float, default=100.0, metavar="MS",
+    p.add_argument("--rate", type=FRAME_RATE, metavar="HZ",
+                   help="frames per second, 1 to 1000 (default: the protocol's)")  # fmt: skip
+    p.add_argument("--max-late-ms", type=LATE_MS, default=100.0, metavar="MS",
                    help="a frame later than this stops the replay (default 100)")  # fmt: skip
-    p.add_argument("--feedback-timeout-s", type=float, default=1.0, metavar="S",
+    p.add_argument("--feedback-timeout-s", type=TIMEOUT, default=1.0, metavar="S",
                    help="a platform that answers, silent this long, stops the replay (default 1)")  # fmt: skip
-    p.add_argument("--engage-timeout-s", type=float, default=30.0, metavar="S",
+    p.add_argument("--engage-timeout-s", type=TIMEOUT, default=30.0, metavar="S",
                    help="a platform that answers must report engaged within this (default 30)")  # fmt: skip
-    p.add_argument("--park-timeout-s", type=float, default=30.0, metavar="S",
+    p.add_argument("--park-timeout-s", type=TIMEOUT, default=30.0, metavar="S",
                    help="a moog6dof base must report idle within this of PARK (default 30)")  # fmt: skip
-    p.add_argument("--feedback-tolerance", type=float, nargs=2, default=(0.05, 0.1), metavar=("M", "RAD"),
+    p.add_argument("--feedback-tolerance", type=TOLERANCE, nargs=2, default=(0.05, 0.1), metavar=("M", "RAD"),
                    help="feedback this far from the pose sent stops the replay (default 0.05 m 0.1 rad)")  # fmt: skip
     p.add_argument("--no-feedback", action="store_true", help="do not wait for or watch the platform's answers")
     p.add_argument("--dry-run", action="store_true", help="audit and plan, print the plan, send nothing")

@@ -4,6 +4,7 @@ import os
 import sys
 from pathlib import Path
 
+from auditor.commands import options
 from auditor.core.errors import AuditorError, ConfigError
 from auditor.status import ExitStatus
 
@@ -32,11 +33,12 @@ def add_parser(sub):
         metavar="NAME|FILE",
         help="a perception set's name, or a perception TOML to upload (default: bruschetta-benson)",
     )
-    p.add_argument("--scale", type=float, default=1.0, metavar="K", help="cue scale (default 1)")
+    p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=("paper", "exact"), default="paper")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
     p.add_argument("--key-file", metavar="F", help="file holding the API key (default: $AUDITOR_API_KEY)")
-    p.add_argument("--timeout", type=float, default=600.0, metavar="S", help="seconds to wait in all (default 600)")
+    p.add_argument("--timeout", type=options.bounded(0.0, 86400.0, "a time in s", open_low=True), default=600.0,
+                   metavar="S", help="seconds to wait in all, up to 86400 (default 600)")  # fmt: skip
     p.set_defaults(run=run)
 
 
