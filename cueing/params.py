@@ -25,13 +25,15 @@ import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
 from auditor.core.errors import ConfigError
 from auditor.core.tomlfiles import read_named_toml, shipped
 from auditor.core.validate import check_number
 
 MODES = ("classical", "attitude_replay")
+
+_T = TypeVar("_T")
 
 #: No cueing value is larger than this in any unit the file uses (Hz, deg,
 #: deg/s, m/s^2, m, gains): beyond it arithmetic only overflows.
@@ -106,9 +108,9 @@ _CONVERTERS: dict[str, Callable[..., object]] = {
 }
 
 
-def _valid(cls: type, values: dict):
+def _valid(cls: type[_T], values: dict) -> _T:
     """An instance of ``cls`` from values known to be valid, not checked again."""
-    out = object.__new__(cls)
+    out = cls.__new__(cls)
     for k, v in values.items():
         object.__setattr__(out, k, v)
     return out
