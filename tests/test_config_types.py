@@ -78,9 +78,9 @@ PLATFORM = [
     ("home", [0.0, 0.0, -0.45, 0.0, 0.0, np.radians(400.0)], "`home.yaw_deg` = 400 is beyond any real platform"),
     ("home", [0.0, 0.0, -0.7, 0.0, 0.0, 0.0], "[home] leg 1 is 0.7"),  # legs 0.7 m > the 0.6 m stroke end
     ("payload", {"mass": 4.0}, "`payload` must be a Payload, got dict"),
-    ("actuator", None, "`actuator` must be a Actuator, got NoneType"),
+    ("actuator", None, "`actuator` must be an Actuator, got NoneType"),
     ("limits", AuditLimits(stroke_margin=0.2), "`limits.stroke_margin` (0.2 m) leaves no usable stroke"),
-    ("limits", {}, "`limits` must be a AuditLimits, got dict"),
+    ("limits", {}, "`limits` must be an AuditLimits, got dict"),
     ("gravity", -9.8, "`gravity` must be >= 0"),
     ("name", 3, "`name` must be a string, got 3"),
     ("source", b"x", "`source` must be a string"),

@@ -361,7 +361,8 @@ class Platform:
         for k, cls in self.PARTS:
             v = getattr(self, k)
             if not isinstance(v, cls):
-                raise ConfigError(f"`{k}` must be a {cls.__name__}, got {type(v).__name__}")
+                article = "an" if cls.__name__[0] in "AEIOU" else "a"
+                raise ConfigError(f"`{k}` must be {article} {cls.__name__}, got {type(v).__name__}")
         for k in ("name", "source"):
             if not isinstance(getattr(self, k), str):
                 raise ConfigError(f"`{k}` must be a string, got {getattr(self, k)!r}")
