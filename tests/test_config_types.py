@@ -341,3 +341,20 @@ def test_pickling_keeps_arrays_read_only():
     assert back.home_condition == pf.home_condition
     p = load_cueing("attitude-replay")
     assert pickle.loads(pickle.dumps(p)) == p
+
+
+def test_home_values_follow_the_fields_they_depend_on():
+    """The home check's values are shared between platforms of the same joints, home and CG, and
+    only those: each platform's equal the model run on it afresh (inverse_kinematics and Eq 15)."""
+    from auditor.platform.kinematics import inverse_kinematics, structure_matrices
+
+    lower = dataclasses.replace(PF, home=[0.0, 0.0, -0.5, 0.0, 0.0, 0.0])
+    high_cg = dataclasses.replace(PF, payload=Payload(4.0, [0.09, 0.09, 0.18], [0.0, 0.0, -0.3]))
+    twin = dataclasses.replace(PF, name="twin")
+    for pf in (PF, lower, high_cg, twin):
+        kin = inverse_kinematics(pf, pf.home_demand)
+        np.testing.assert_array_equal(pf.home_kinematics.length, kin.length)
+        np.testing.assert_array_equal(pf.home_structure, structure_matrices(pf, kin)[0][0])
+    assert lower.home_kinematics.length[0, 0] > PF.home_kinematics.length[0, 0]
+    assert not np.array_equal(high_cg.home_structure, PF.home_structure)
+    assert twin.home_kinematics is PF.home_kinematics and not twin.home_structure.flags.writeable

@@ -53,6 +53,10 @@ ABSURD = 1e12
 HEAVE_ZERO_M = 1.0
 #: The largest condition number of Eq 15's matrix at home: above, the home pose is singular.
 SINGULAR_CONDITION = 1e8
+#: The home values of the platforms made last (:meth:`Platform._home_values`), by their
+#: joints, home pose and CG (the bytes of the read-only arrays); the oldest is dropped first.
+_HOME: dict[tuple[bytes, ...], tuple] = {}
+_HOME_SIZE = 64
 
 
 def _number(value: object, name: str, *, minimum=None, strict=False, maximum=None, bound=ABSURD) -> float:
@@ -387,6 +391,7 @@ class Platform:
         a, m = self.actuator, self.limits.stroke_margin
         if 2 * m >= a.max_length - a.min_length:
             raise ConfigError(f"`limits.stroke_margin` ({m} m) leaves no usable stroke")
+        self._home_values()
         L = self.home_kinematics.length[0]
         bad = np.flatnonzero((a.min_length + m > L) | (a.max_length - m < L))
         if bad.size:
@@ -402,6 +407,21 @@ class Platform:
                 f"[joints] the home pose is singular (condition number {cond:.3g} of Eq 15's matrix): "
                 "the legs cannot hold the platform in every direction"
             )
+
+    def _home_values(self) -> None:
+        """Fill the home caches (:attr:`home_kinematics`, :attr:`home_structure`,
+        :attr:`home_singular_values`), from :data:`_HOME` when a platform of the same joints,
+        home pose and CG was made before: ``dataclasses.replace`` of any other field, as the tests
+        and the tools do often, then costs the fields' checks only, not a model run."""
+        key = (self.base_joints.tobytes(), self.platform_joints.tobytes(), self.home.tobytes(),
+               self.payload.cg.tobytes())  # fmt: skip
+        known = _HOME.get(key)
+        if known is None:
+            known = _HOME[key] = (self.home_kinematics, self.home_structure, self.home_singular_values)
+            if len(_HOME) > _HOME_SIZE:
+                _HOME.pop(next(iter(_HOME)))
+        # what the cached properties would store: the same (read-only) values
+        vars(self).update(zip(("home_kinematics", "home_structure", "home_singular_values"), known))
 
     def __getstate__(self) -> dict:
         """Pickled, the fields only: what is cached is made again where it is needed."""
