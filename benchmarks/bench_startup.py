@@ -16,6 +16,12 @@ The flight is a corpus flight (``benchmarks/corpus.py``, one hour by
 default, cached under ``$TMPDIR/auditor_corpus``) or any log given with
 ``--log``.
 
+``--kernels``: where the first run's compilation goes. One ``check`` on an
+empty cache, in a child that times every compilation of the project's
+kernels (``numba``'s ``Dispatcher.compile``, CPU time, each top-level call
+with the kernels it calls and the numba overloads they pull in) and prints
+them with their signatures.
+
 ``--tree DIR`` (repeatable) times another checkout too, in the same run:
 its root goes first on ``PYTHONPATH``.
 
@@ -23,6 +29,7 @@ its root goes first on ``PYTHONPATH``.
     python benchmarks/bench_startup.py --tree /tmp/old --tree .
     python benchmarks/bench_startup.py --first-run          # cruise, one hour, 3 pairs
     python benchmarks/bench_startup.py --first-run --flight tilt --pairs 2
+    python benchmarks/bench_startup.py --kernels            # compile time by kernel, one first run
 """
 
 import argparse
@@ -133,22 +140,73 @@ def first_run(trees: list[Path | None], log: Path, pairs: int) -> None:
         print(f"{'':<28}{'ratio':<8}{fw / ww:>8.2f}{fc / wc:>8.2f}   target <= {FIRST_RUN_TARGET:g} (wall): {verdict}")
 
 
+#: The child of ``--kernels``: the command line with each top-level kernel compilation timed.
+KERNEL_PROBE = """
+import sys, time, atexit
+import numba.core.dispatcher as d
+compile_, depth, rows = d.Dispatcher.compile, [0], {}
+def timed(self, sig):
+    top = depth[0] == 0
+    depth[0] += 1
+    c0 = time.process_time()
+    try:
+        return compile_(self, sig)
+    finally:
+        depth[0] -= 1
+        if top:
+            key = (self.py_func.__module__ + "." + self.py_func.__name__, str(sig))
+            rows[key] = rows.get(key, 0.0) + time.process_time() - c0
+d.Dispatcher.compile = timed
+@atexit.register
+def show():
+    print(f"KERNELS {sum(rows.values()):.2f} s of CPU compiling, {len(rows)} kernel signatures", file=sys.stderr)
+    for (name, sig), cpu in sorted(rows.items(), key=lambda kv: -kv[1]):
+        print(f"KERNELS {cpu:6.2f}  {name}  {sig}", file=sys.stderr)
+from auditor.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def kernels(trees: list[Path | None], log: Path) -> None:
+    """One first run per tree on an empty cache, each kernel's compilation timed (CPU)."""
+    for tree in trees:
+        cache = Path(tempfile.mkdtemp(prefix="auditor_numba_"))
+        try:
+            with tempfile.TemporaryDirectory() as tmp:
+                argv = ["check", str(log), "--json", f"{tmp}/r.json", "-q"]
+                env = tree_env(tree, NUMBA_CACHE_DIR=str(cache))
+                cmd = [sys.executable, "-c", KERNEL_PROBE, *argv]
+                p = subprocess.run(cmd, env=env, cwd=tree_dir(tree), capture_output=True, text=True)
+        finally:
+            shutil.rmtree(cache, ignore_errors=True)
+        print(f"{tree or '(this checkout)'}: first run of check {log.name}, compilation by kernel (CPU s)")
+        lines = [line.removeprefix("KERNELS ") for line in p.stderr.splitlines() if line.startswith("KERNELS ")]
+        if not lines:
+            sys.exit(f"bench_startup: the probe printed nothing:\n{p.stderr}")
+        for line in lines:
+            print("  " + (line if len(line) < 200 else line[:197] + "..."))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=15, help="start-up: runs of each command (default 15)")
     ap.add_argument("--first-run", action="store_true", help="time the first check on an empty numba cache")
-    ap.add_argument("--flight", default="cruise", choices=corpus.FLIGHTS, help="--first-run: corpus flight")
+    ap.add_argument("--kernels", action="store_true", help="the first run's compile time, kernel by kernel")
+    ap.add_argument("--flight", default="cruise", choices=corpus.FLIGHTS, help="--first-run, --kernels: corpus flight")
     ap.add_argument("--minutes", type=float, default=60.0, help="--first-run: corpus flight length (default 60)")
     ap.add_argument("--log", type=Path, help="--first-run: this log instead of a corpus flight")
     ap.add_argument("--pairs", type=int, default=3, help="--first-run: first/warm pairs (default 3)")
     ap.add_argument("--tree", type=Path, action="append", help="a checkout to time (repeatable; default this one)")
     args = ap.parse_args()
     trees: list[Path | None] = [t.resolve() for t in args.tree] if args.tree else [None]
-    if args.first_run:
+    if args.first_run or args.kernels:
         log = args.log or corpus.flight_path(args.flight, args.minutes)
         if log is None:
             sys.exit(f"bench_startup: no {args.flight} flight here")
-        first_run(trees, log, args.pairs)
+        if args.kernels:
+            kernels(trees, log)
+        if args.first_run:
+            first_run(trees, log, args.pairs)
     else:
         startup(trees, args.runs)
 

@@ -41,7 +41,7 @@ COMPILED_MIN_SAMPLES = 64
 
 #: Flights of at least this many samples (50 min at 50 Hz) are audited with
 #: the compiled kernels. Loading them costs ~1 s (numba's import and the
-#: cached machine code; a first compilation ~20 s, once per install), the
+#: cached machine code; a first compilation ~7 s of CPU, once per install), the
 #: numpy path ~0.3-0.5 s per 100,000 samples and pipeline run: a short flight
 #: never loads them (numba also adds ~60-90 MB of RSS), a long one repays
 #: them. Both paths give the same numbers to round-off (the tests hold them
