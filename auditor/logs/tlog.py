@@ -200,9 +200,9 @@ CRC_BUDGET = 3
 MIN_FRAME = 8
 
 #: From this file size on, frames are found, checked and decoded by the compiled
-#: kernels (:mod:`auditor.logs._fast`). They read 44 MB in about 0.25 s of CPU
-#: where the vectorised path takes 1.3 s, but numba's start-up in a fresh process
-#: (its import and its first calls, even of cached kernels) costs about 1.1 s of
+#: kernels (:mod:`auditor.logs._fast`). They read 44 MB in about 0.24 s of CPU
+#: where the vectorised path takes 0.95 s, but numba's start-up in a fresh process
+#: (its import and its first calls, even of cached kernels) costs 0.7-1.2 s of
 #: CPU on the 2-core VM of the benchmarks: a fresh ``read_flight`` of the one-hour
 #: tilt flight (44.7 MB) took 1.4-1.7 s compiled and 1.5-2.0 s in numpy, so the
 #: kernels pay from about 40 MiB (an hour of telemetry) on; ``check`` loads numba
