@@ -266,10 +266,10 @@ def classical_washout(
     if carry is not None and layout is not None:
         raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
-        res = per_segment(
+        whole = per_segment(
             classical_washout, "classical", flight, params, home=home, cg_platform=c, record_events=record_events, fs=fs
         )
-        return res if rows is None else at_rows(res, rows)
+        return whole if rows is None else at_rows(whole, rows)
     fs = sample_rate(flight) if fs is None else fs
     check_cutoffs(
         fs,
@@ -396,7 +396,7 @@ def attitude_replay(
     if carry is not None and layout is not None:
         raise ValueError("a block to cue on from a carried state lies within one segment")
     if isinstance(layout, str):  # "short": some segment too short to cue
-        res = per_segment(
+        whole = per_segment(
             attitude_replay,
             "attitude_replay",
             flight,
@@ -406,7 +406,7 @@ def attitude_replay(
             record_events=record_events,
             fs=fs,
         )
-        return res if rows is None else at_rows(res, rows)
+        return whole if rows is None else at_rows(whole, rows)
     fs = sample_rate(flight) if fs is None else fs
     rp = params.replay
     check_cutoffs(

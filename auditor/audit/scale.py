@@ -458,5 +458,5 @@ def suggest_scale(
                 down = f" (not even at {_lowest(CHANNEL_GRID)}, the lowest scale searched)" if found.floor else ""
                 notes.append(f"scaling the {what} cues alone cannot pass{down}")
     status = "found" if overall.k is not None else "none_above_floor" if overall.floor else "fails_at_home"
-    found = SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
-    return found, overall.platform_input
+    answer = SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
+    return answer, overall.platform_input
