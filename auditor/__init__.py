@@ -23,6 +23,9 @@ def check(
 ):
     """Read a flight log and audit it: :func:`auditor.audit.audit` on a path.
 
+    :func:`auditor.run.run_check` with a :class:`~auditor.run.RunConfig` of
+    these arguments; its result, the Python warnings it recorded issued again.
+
     Parameters
     ----------
     log : str, Path or FlightSeries
@@ -49,28 +52,9 @@ def check(
     """
     # Imported here, not at the top: every `import auditor.<module>` runs this file first,
     # and `import cueing` or `import auditor.core` must not load the log readers and the model.
-    import hashlib
-    from pathlib import Path
+    from auditor.run import RunConfig, run_check
 
-    from auditor.audit import Recorder, audit
-    from auditor.core.series import FlightSeries
-    from auditor.logs import read_flight
-    from auditor.platform import Platform, load_platform
-    from cueing import CueingParams, load_cueing
-    from perception import PerceptionParams, load_perception
-
-    rec = recorder if recorder is not None else Recorder()
-    pf = platform if isinstance(platform, Platform) else load_platform(platform)
-    params = cueing if isinstance(cueing, CueingParams) else load_cueing(cueing)
-    felt = perception if isinstance(perception, PerceptionParams) else load_perception(perception)
-    options["perception"] = felt
-    if isinstance(log, FlightSeries):
-        return audit(log, pf, params, recorder=rec, **options)
-    with rec.stage("reading the log", announce="reading the log"):
-        flight = read_flight(log, system=system, component=component)
-    path = Path(log)
-    sha256 = None
-    if path.is_file():
-        with open(path, "rb") as fh:  # in blocks: a long log is not read into memory a second time
-            sha256 = hashlib.file_digest(fh, "sha256").hexdigest()
-    return audit(flight, pf, params, recorder=rec, log_name=str(log), log_sha256=sha256, **options)
+    config = RunConfig(platform, cueing, perception, system=system, component=component, **options)
+    outcome = run_check(log, config, recorder=recorder)
+    outcome.rewarn()  # run_check recorded them; the caller's filters decide, as for any call
+    return outcome.result

@@ -26,7 +26,7 @@ import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from auditor import __version__, commands  # noqa: E402
-from auditor.core.errors import AuditorError  # noqa: E402
+from auditor.failures import classify  # noqa: E402
 from auditor.outputs import PipeSafe  # noqa: E402
 from auditor.status import ExitStatus  # noqa: E402
 
@@ -155,59 +155,24 @@ def main(argv=None) -> int:
 
 
 def _run(args, show_tb: bool) -> tuple[int, str | None]:
-    """Run the command: (exit status, the one error line or None)."""
+    """Run the command: (exit status, the one error line or None). The line is
+    :func:`auditor.failures.classify`'s, as batch rows and service jobs report it."""
     try:
         return int(args.run(args)), None
     except KeyboardInterrupt:
         return 130, "auditor: interrupted"
-    except MemoryError as e:
-        _traceback(show_tb)
-        return int(ExitStatus.ERROR), f"auditor: error: {_out_of_memory(args, e)}"
     except Exception as e:
         _traceback(show_tb)
-        line = _error_line(e)
-        if line is not None:
-            return int(ExitStatus.ERROR), line
-        return int(ExitStatus.INTERNAL), _internal_line(e, show_tb)
+        stage = commands.current_stage() or f"running `{args.command}`"
+        status, line = classify(e, name=_input_name(args), stage=stage)
+        if status == ExitStatus.ERROR:
+            return int(status), f"auditor: error: {line}"
+        return int(status), f"auditor: {line}" + ("" if show_tb else " (--traceback for details)")
 
 
-def _error_line(e: Exception) -> str | None:
-    """The one line for an input or option error; None for a bug."""
-    if isinstance(e, AuditorError):
-        return f"auditor: error: {_first_line(e)}"
-    if isinstance(e, UnicodeDecodeError):  # a binary file where text was expected
-        return f"auditor: error: an input is not UTF-8 text ({e.reason} at byte {e.start})"
-    if isinstance(e, OSError):
-        name = e.filename if e.filename not in (None, "") else None
-        where = f"{name}: " if name is not None else ""
-        if isinstance(e, FileNotFoundError):
-            return f"auditor: error: {where}no such file"
-        if isinstance(e, IsADirectoryError):
-            return f"auditor: error: {where}is a directory, not a file"
-        if isinstance(e, PermissionError):
-            return f"auditor: error: {where}permission denied"
-        return f"auditor: error: {where}{e.strerror or e}"
-    return None
-
-
-def _internal_line(e: BaseException, show_tb: bool) -> str:
-    msg = _first_line(e)
-    what = f"{type(e).__name__}: {msg}" if msg else type(e).__name__
-    hint = "" if show_tb else " (--traceback for details)"
-    return f"auditor: internal error: {what}{hint}"
-
-
-def _first_line(e: BaseException) -> str:
-    lines = str(e).strip().splitlines()
-    return lines[0].strip() if lines else ""
-
-
-def _out_of_memory(args, e: MemoryError) -> str:
-    """``LOG: out of memory while STAGE (numpy's message)``."""
-    name = next((getattr(args, k) for k in ("log", "input", "traj") if getattr(args, k, None)), None)
-    stage = commands.current_stage() or f"running `{args.command}`"
-    msg = _first_line(e)
-    return (f"{name}: " if name else "") + f"out of memory while {stage}" + (f" ({msg})" if msg else "")
+def _input_name(args) -> str | None:
+    """The input file a command was given (an out-of-memory line starts with it)."""
+    return next((str(getattr(args, k)) for k in ("log", "input", "traj") if getattr(args, k, None)), None)
 
 
 def _traceback(show: bool) -> None:

@@ -264,9 +264,9 @@ def test_inspect_of_a_good_file_has_no_refusal(log, capsys):
 def test_batch_internal_error_row_exits_3(log, tmp_path, capsys, monkeypatch):
     import pandas as pd
 
-    import auditor.batch.job
+    import auditor.run
 
-    monkeypatch.setattr(auditor.batch.job, "audit", _boom)
+    monkeypatch.setattr(auditor.run, "audit", _boom)
     out = tmp_path / "r.csv"
     assert main(["batch", str(log), "--out", str(out), "--workers", "1", "--no-suggest", "-q"]) == 3
     t = pd.read_csv(out, keep_default_na=False)

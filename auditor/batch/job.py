@@ -6,17 +6,16 @@ returning a plain dict, one row of the results table.
 """
 
 import builtins
-import hashlib
 import json
 import math
 import time
-import warnings
 
 from auditor import __version__
-from auditor.audit import audit
 from auditor.audit.result import LIMIT_NAMES
-from auditor.core.errors import AuditorError
-from auditor.logs import read_flight
+from auditor.core.recorder import Recorder
+from auditor.failures import classify
+from auditor.run import LastStage, RunConfig, run_check
+from auditor.status import ExitStatus
 from reports._fidelity import worst_channel
 
 #: ``error_type`` of a row whose worker died.
@@ -164,53 +163,30 @@ def run_job(job) -> dict:
     row : dict
         The outcome columns of :data:`auditor.batch.table.COLUMNS`
         (``verdict`` "pass", "fail" or "error") plus ``log``, ``log_sha256``
-        and ``config_hash`` of the job. A log that cannot be audited
-        (:class:`~auditor.core.errors.AuditorError`, an OS error) gives
-        ``error_type`` and ``error``; so does an unexpected exception, which
-        is a bug in auditor: its ``error_type`` is :data:`INTERNAL_ERROR`
-        and its message names the exception. A log
-        whose bytes changed since the batch was planned is an error too,
-        since the row's key would not describe what was audited.
+        and ``config_hash`` of the job. A log that cannot be audited gives
+        ``error_type`` (the exception's class) and ``error``, the line
+        :func:`auditor.failures.classify` gives it (``check``'s, without
+        its ``auditor: error:``); so does an unexpected exception, which is
+        a bug in auditor: its ``error_type`` is :data:`INTERNAL_ERROR` and its
+        message names the exception. A log whose bytes changed since the
+        batch was planned is an error too (``LogChanged``), since the row's
+        key would not describe what was audited.
     """
     t0 = time.perf_counter()
     key = {"log": job.log, "log_sha256": job.log_sha256, "config_hash": job.config.hash}
+    stages = LastStage()
     try:
-        with open(job.log, "rb") as fh:
-            sha = hashlib.file_digest(fh, "sha256").hexdigest()
-        if sha != job.log_sha256:
-            changed = f"{job.log}: the file changed during the batch"
-            return {**key, **error_row("LogChanged", changed)}
         c = job.config
-        # Python warnings (numpy's RuntimeWarning) join the row's warnings, as
-        # `check` prints them; a worker process never writes them to stderr.
-        with warnings.catch_warnings(record=True) as caught:
-            flight = read_flight(job.log)
-            result = audit(
-                flight,
-                c.platform,
-                c.cueing,
-                perception=c.perception,
-                scale=c.scale,
-                model=c.model,
-                suggest=c.suggest,
-                series=False,  # a row reads no per-sample series
-                log_name=str(job.log),
-                log_sha256=sha,
-            )
-        report = result.to_dict()
-        extra = [f"{w.category.__name__}: {str(w.message).strip()}" for w in caught]
-        report["warnings"] = list(report["warnings"]) + [w for w in dict.fromkeys(extra) if w]
+        config = RunConfig(c.platform, c.cueing, c.perception, scale=c.scale, model=c.model, suggest=c.suggest,
+                           series=False)  # a row reads no per-sample series  # fmt: skip
+        outcome = run_check(job.log, config, recorder=Recorder(stages), sha256=job.log_sha256)
+        report = outcome.result.to_dict()
+        # Python warnings (numpy's RuntimeWarning) join the row's warnings, as `check` prints
+        # them; a worker process never writes them to stderr
+        report["warnings"] = list(report["warnings"]) + outcome.warning_lines()
         row = outcome_columns(report)
-    except AuditorError as e:
-        row = error_row(type(e).__name__, str(e))
-    except OSError as e:
-        row = error_row(type(e).__name__, f"{e.filename or job.log}: {e.strerror or e}")
-    except MemoryError as e:  # the log asks for more than this worker has: the log's row, as check's exit 2
-        detail = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        row = error_row("MemoryError", f"{job.log}: out of memory" + (f" ({detail})" if detail else ""))
-    except Exception as e:  # a bug: keep the batch going, say so in the row
-        msg = str(e).strip().splitlines()[0] if str(e).strip() else ""
-        what = f"{type(e).__name__}: {msg}" if msg else type(e).__name__
-        row = error_row(INTERNAL_ERROR, f"internal error auditing {job.log} (please report): {what}")
+    except Exception as e:  # a bad log is its row; a bug too (exit 3), and the batch goes on
+        status, line = classify(e, name=job.log, stage=stages.stage)
+        row = error_row(INTERNAL_ERROR if status == ExitStatus.INTERNAL else type(e).__name__, line)
     row["audit_s"] = time.perf_counter() - t0
     return {**key, **row}

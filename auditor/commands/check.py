@@ -10,7 +10,7 @@ from pathlib import Path
 import auditor
 from auditor.cli import T_START
 from auditor.commands import options, set_stage
-from auditor.core.errors import FilterDesignError, OutputError
+from auditor.core.errors import OutputError
 from auditor.core.recorder import ProgressLine, Recorder, Update
 from auditor.outputs import Output, OutputSet
 from auditor.status import ExitStatus
@@ -153,8 +153,6 @@ def _audit(args, platform, params, felt, recorder: Recorder, stages: _Stages):
             # only the HTML plots, the recording and the envelope read per-sample series
             series=bool(args.html or args.rrd or args.view or args.envelope),
         )
-    except FilterDesignError as e:  # the log's sample rate is what the filters cannot take
-        raise FilterDesignError(f"{args.log}: {e}") from None
     finally:
         stages.close()
 

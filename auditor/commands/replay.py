@@ -57,7 +57,6 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    import auditor
     import reports
     from auditor.platform import load_platform
     from auditor.replay.link import open_link, parse_target
@@ -81,10 +80,8 @@ def run(args) -> ExitStatus:
     with OutputSet() as out:  # checked before the audit and before the link opens; written at the end
         js = out.add(args.json, "--json") if args.json else None
         rrd = out.add(args.rrd, "--rrd") if args.rrd else None
-        scale = _scale(args, platform, params)
-        result = auditor.check(args.log, platform, params, scale=scale, model=args.model, suggest=False)
-        if not result.passed:  # the scale search only now, for the hint
-            result = auditor.check(args.log, platform, params, scale=scale, model=args.model, suggest=True)
+        scale, result = _audit(args, platform, params)
+        if not result.passed:
             print(reports.to_text(result), file=out.human)
             s = result.suggested_scale.overall
             hint = f"; it passes at --scale {s:.4g} (or --scale suggested)" if s else ""
@@ -134,21 +131,41 @@ def run(args) -> ExitStatus:
     return ExitStatus.PASS
 
 
-def _scale(args, platform, params) -> float:
-    import auditor
+def _audit(args, platform, params):
+    """The audit replay acts on: (the scale it sends at, the result there). A failing result
+    carries its suggested scale (the search runs only then, for the hint). The log is read once:
+    each audit after the first takes the flight the first read."""
+    from auditor.run import Outcome, RunConfig, run_check  # the readers and the model: not for --help
+
+    def audit(source, scale: float, suggest: bool, sha256: str | None = None) -> Outcome:
+        outcome = run_check(source, RunConfig(platform, params, scale=scale, model=args.model, suggest=suggest),
+                            sha256=sha256)  # fmt: skip
+        outcome.rewarn()  # printed by the command line when the command finishes, as check's
+        return outcome
 
     if args.scale == "suggested":
-        found = auditor.check(args.log, platform, params, scale=1.0, model=args.model, suggest=True)
-        k = found.suggested_scale.overall
+        found = audit(args.log, 1.0, suggest=True)
+        k = found.result.suggested_scale.overall
         if k is None:
             raise ConfigError("--scale suggested: no cue scale in (0, 1] passes for this log and platform")
-        return min(float(k), 1.0)
+        scale = min(float(k), 1.0)
+        outcome = audit(found.flight, scale, suggest=False, sha256=found.sha256)
+    else:
+        scale = _scale(args.scale)
+        outcome = audit(args.log, scale, suggest=False)
+    if outcome.result.passed:
+        return scale, outcome.result
+    return scale, audit(outcome.flight, scale, suggest=True, sha256=outcome.sha256).result
+
+
+def _scale(text: str) -> float:
+    """``--scale K``, a number > 0 (``suggested`` is the audit's own search, in :func:`run`)."""
     try:
-        k = float(args.scale)
+        k = float(text)
     except ValueError:
-        raise ConfigError(f"--scale {args.scale}: a number > 0 or 'suggested'") from None
+        raise ConfigError(f"--scale {text}: a number > 0 or 'suggested'") from None
     if not k > 0:
-        raise ConfigError(f"--scale {args.scale}: a number > 0 or 'suggested'")
+        raise ConfigError(f"--scale {text}: a number > 0 or 'suggested'")
     return k
 
 

@@ -102,7 +102,7 @@ def _worker_main(conn, limits: Limits) -> None:
             outcome = {"error": _over_time(limits), "exit_code": 2}
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
-        if outcome.get("error") == "out of memory during the audit" and limits.memory_mb > 0:
+        if outcome.get("error_type") == "MemoryError" and limits.memory_mb > 0:
             outcome["error"] = f"the audit went over the service's memory limit of {limits.memory_mb:g} MB a job"
         if (
             "limit of" in outcome.get("error", "")

@@ -44,46 +44,46 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
     -------
     dict
         ``{"verdict": "pass"|"fail", "exit_code": 0|1}``, or ``{"error":
-        message, "exit_code": 2|3}``.
+        line, "exit_code": 2|3, "error_type": the exception's class}``, the
+        line and code :func:`auditor.failures.classify` gives (``check``'s).
     """
     import dataclasses
     import json
 
     import reports
-    from auditor.audit import audit
-    from auditor.core.errors import AuditorError
-    from auditor.logs import read_flight
+    from auditor.core.recorder import Recorder
+    from auditor.failures import classify
     from auditor.platform import load_platform
-    from cueing import load_cueing
+    from auditor.run import LastStage, RunConfig, run_check
     from perception import load_perception
 
     # the reports and errors name the log as the client did; only server-chosen names touch the disk
     name = str(config.get("log_name") or Path(log_path).name)
     out, path = Path(out_dir), Path(log_path)
+    stages = LastStage()
     try:
         out.mkdir(parents=True, exist_ok=True)
         path = _with_extension(path, name, out)
-        platform, cueing = load_platform(config.get("platform")), load_cueing(config.get("cueing"))
+        platform = load_platform(config.get("platform"))
         if config.get("platform") and config.get("platform_label"):  # its name on the service, not its blob's path
             platform = dataclasses.replace(platform, source=str(config["platform_label"]))
         perception = load_perception(config.get("perception"))
         if config.get("perception_sha256") and perception.name == str(config.get("perception")):
             # an uploaded file without a name of its own: named by its label, never by the blob's path
             perception = dataclasses.replace(perception, name=str(config.get("perception_label")))
-        flight = dataclasses.replace(read_flight(path), name=name)
         artifacts = config.get("phase") == "artifacts"
-        result = audit(
-            flight,
+        run = RunConfig(
             platform,
-            cueing,
-            perception=perception,
+            config.get("cueing"),
+            perception,
             scale=float(config.get("scale", 1.0)),
             model=config.get("model", "paper"),
             suggest=bool(config.get("suggest", True)),
-            log_name=name,
-            log_sha256=config.get("log_sha256"),
             series=artifacts,  # only the plots and the recording read the per-sample series
         )
+        outcome = run_check(path, run, recorder=Recorder(stages), name=name, sha256=config.get("log_sha256"))
+        outcome.rewarn()  # to the service's own stderr, as any warning of a worker
+        result = outcome.result
         if not artifacts:
             reports.write_reports(result, **{k: out / file for k, file in REPORTS.items()})
             summary = headline(json.loads((out / REPORTS["json"]).read_text()))
@@ -95,17 +95,14 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
             from reports.recording import write_recording
 
             write_recording(result, out / RECORDING, activate=True)  # opened in the web viewer (see its doc)
-    except (AuditorError, OSError, UnicodeDecodeError) as e:
-        line = str(e).splitlines()[0] if str(e) else type(e).__name__
-        for server_name in dict.fromkeys((path.name, Path(log_path).name)):  # the link's, the blob's
+    except Exception as e:  # a log or option check refuses (2), or a bug (3): the job says so, the service goes on
+        status, line = classify(e, name=name, stage=stages.stage)
+        # the link's and the blob's paths, then names (a reader's message names the file it opened)
+        for server_name in dict.fromkeys((str(path), str(log_path), path.name, Path(log_path).name)):
             line = line.replace(server_name, name)
-        return {"error": line, "exit_code": 2}
-    except MemoryError:
-        return {"error": "out of memory during the audit", "exit_code": 2}
-    except Exception as e:  # a bug in auditor: the job says so, the service goes on
-        return {"error": f"internal error: {type(e).__name__}: {e}", "exit_code": 3}
-    outcome = {"verdict": result.verdict.value, "exit_code": 0 if result.passed else 1}
-    return outcome if artifacts else {**outcome, "summary": summary}
+        return {"error": line, "exit_code": int(status), "error_type": type(e).__name__}
+    done = {"verdict": result.verdict.value, "exit_code": 0 if result.passed else 1}
+    return done if artifacts else {**done, "summary": summary}
 
 
 def headline(report: dict) -> dict:
