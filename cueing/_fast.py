@@ -70,7 +70,10 @@ def rotated(rpy: NDArray, v: NDArray, chunk: int = CHUNK) -> NDArray:
 # imported here only, by the washout that uses both kernels.
 
 
-@numba.njit(cache=True, nogil=True)
+# _tilt_stretch and _first_above are inline="always": _tilt_drive takes their bodies into its own IR
+# instead of compiling them as functions of their own (and _first_above once per literal `strict`):
+# about 0.4 s less CPU of a first compilation, the same arithmetic bit for bit.
+@numba.njit(cache=True, nogil=True, inline="always")
 def _tilt_stretch(u, x, xd, ra, aa, start, last, mn, hh, r, amax, quiet):  # pragma: no cover - compiled
     m00, m01, m10, m11, n0, n1 = mn[0], mn[1], mn[2], mn[3], mn[4], mn[5]
     xk, xdk = x[start], xd[start]
@@ -175,7 +178,7 @@ def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDAr
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _first_above(a, v, strict):  # pragma: no cover - compiled
     # np.searchsorted(a, v, "right" if strict else "left"); numba's own takes seconds to compile
     lo, hi = 0, a.size
