@@ -274,10 +274,10 @@ def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path):
 @pytest.mark.parametrize("options, words", [
     (["--to", "tcp://x:1"], "expected PROTOCOL://HOST:PORT"),
     (["--to", "moog6dof://host-only"], "expected moog6dof://HOST:PORT"),
-    (["--to", "csv://f.csv", "--rate", "5000"], "between 1 and 1000 Hz"),
+    (["--to", "csv://f.csv", "--rate", "5000"], "argument --rate: expected a frame rate in Hz in [1, 1000], got 5000"),
     (["--to", "csv://f.csv", "--scale", "big"], "a number > 0 or 'suggested'"),
-    (["--to", "csv://f.csv", "--park-timeout-s", "0"], "--park-timeout-s 0: a number > 0"),
-    (["--to", "csv://f.csv", "--engage-timeout-s", "-1"], "--engage-timeout-s -1: a number > 0"),
+    (["--to", "csv://f.csv", "--park-timeout-s", "0"], "--park-timeout-s: expected a time in s in (0, 3600], got 0"),
+    (["--to", "csv://f.csv", "--engage-timeout-s", "-1"], "--engage-timeout-s: expected a time in s in (0, 3600]"),
 ])  # fmt: skip
 def test_bad_options_are_one_line_and_exit_2(short_log, tmp_path, monkeypatch, capsys, options, words):
     """In-process (the command line's own main): each is refused before the audit and before any packet."""
