@@ -142,20 +142,20 @@ def first_run(trees: list[Path | None], log: Path, pairs: int) -> None:
 
 #: The child of ``--kernels``: the command line with each top-level kernel compilation timed.
 KERNEL_PROBE = """
-import sys, time, atexit
+import sys, time, atexit, threading
 import numba.core.dispatcher as d
-compile_, depth, rows = d.Dispatcher.compile, [0], {}
-def timed(self, sig):
-    top = depth[0] == 0
-    depth[0] += 1
-    c0 = time.process_time()
+compile_, local, rows = d.Dispatcher.compile, threading.local(), {}
+def timed(self, sig):  # the model compiles from its worker threads: nesting is counted per thread
+    depth = getattr(local, "depth", 0)
+    local.depth = depth + 1
+    c0 = time.thread_time()
     try:
         return compile_(self, sig)
     finally:
-        depth[0] -= 1
-        if top:
+        local.depth = depth
+        if depth == 0:
             key = (self.py_func.__module__ + "." + self.py_func.__name__, str(sig))
-            rows[key] = rows.get(key, 0.0) + time.process_time() - c0
+            rows[key] = rows.get(key, 0.0) + time.thread_time() - c0
 d.Dispatcher.compile = timed
 @atexit.register
 def show():
