@@ -159,7 +159,9 @@ def corpus_tables(
             print(f"  {name:<11}{'no cueing':>10}{'':>10}{'':>10}{thr_d or float('nan'):>10.3f}{'':>8}{wall:>7.0f}")
             return name, False, None
         t = _check(logs[name], tmp, "--cueing", str(tuned))
-        thr_t = t["fidelity"]["total_thr"]
+        # at scale 1 when it passes there (its suggested scale), else at its suggested scale
+        at = t["fidelity"] if t["verdict"] == "pass" else (t["fidelity"].get("at_suggested") or {})
+        thr_t = at.get("total_thr", float("nan"))
         ratio = thr_t / thr_d if thr_d else None
         print(
             f"  {name:<11}{t['verdict']:>10}{_worst(t):>10.3f}"
@@ -168,6 +170,8 @@ def corpus_tables(
         return name, t["verdict"] == "pass", ratio
 
     head = f"  {'flight':<11}{'verdict':>10}{'worst u':>10}{'tuned thr':>10}{'default':>10}{'ratio':>8}{'wall s':>7}"
+    print("(total_thr: the tuned cueing's at scale 1 where it passes there, else at its suggested scale; the")
+    print(" default's at its suggested scale; verdict and worst utilisation at scale 1)")
     print(f"\ntuned per flight ({minutes:g} min each; default at its suggested scale; target ratio <= 0.7)")
     print(head)
     per = []

@@ -243,3 +243,29 @@ def test_bad_paths_exit_2_in_one_line(capsys, logs, tmp_path):
         assert code == 2, (argv, err)
         assert len(err.strip().splitlines()) == 1 and match in err, (argv, err)
     assert logs[0].stat().st_size > 0
+
+
+def test_a_winner_that_fails_in_full_is_scaled_down_to_pass(logs):
+    """When every candidate the search kept fails the full audit (a peak between the cheap
+    evaluation's samples), the best is scaled down to the largest scale at which it passes in full
+    (the audit's own suggested scale) rather than thrown away for a seed cueing: the result passes
+    at scale 1, and is the audit of that candidate at that scale, bit for bit."""
+    from auditor.audit import audit
+    from auditor.core.recorder import Recorder
+    from auditor.tuning.search import _checked_in_full
+
+    flight = read_flight(str(logs[0]))
+    pf, felt, start = load_platform(None), perception.load_perception(), cueing.load_cueing()
+    ks = knobs(start, rotation_threshold_deg_s(felt))
+    x = vector_of(start, ks)
+    at_1 = audit(flight, pf, params_at(x, start, ks), suggest=True, series=False, perception=felt)
+    assert not at_1.passed and at_1.suggested_scale.overall is not None  # the candidate fails at scale 1
+    k = at_1.suggested_scale.overall
+    params, checks, source, tried = _checked_in_full([tuple(x)], [flight], pf, start, ks, felt, (), Recorder())
+    assert source == "scaled" and tried == 2 and checks[0].passed
+    want = audit(flight, pf, params_at(x, start, ks), scale=k, suggest=False, series=False, perception=felt)
+    assert checks[0].total_thr == want.fidelity.fidelity.total_thr
+    assert params == params_at(x, start, ks).scaled(k, k)
+    # with a seed that passes and scores worse (a quarter of the scale), the scaled candidate still wins
+    worse = start.scaled(k / 4, k / 4)
+    assert _checked_in_full([tuple(x)], [flight], pf, start, ks, felt, (worse,), Recorder())[2] == "scaled"

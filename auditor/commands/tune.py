@@ -253,7 +253,8 @@ def _summary(result, rows, args) -> str:
     tuned = max(c.total_thr for cue, _, c in rows if cue == "tuned")
     where = {
         "search": "the search's best passing candidate",
-        "seed": "a seed cueing (no search candidate passed in full)",
+        "scaled": "the search's best candidates failed in full: one scaled down to pass",
+        "seed": "a seed cueing (no search candidate passed in full, nor did better scaled down)",
     }
     text = (
         f"tune: wrote {args.out}: passes every flight at scale 1, largest total_thr {tuned:.3f}; "

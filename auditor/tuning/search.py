@@ -33,13 +33,16 @@ from scipy.stats import qmc
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform
-from auditor.tuning.checks import FlightCheck, at_scale
+from auditor.tuning.checks import FlightCheck, at_scale, at_suggested
 from auditor.tuning.objective import Evaluation, cases, energy, evaluate
 from auditor.tuning.space import Knob, clip_to_bounds, knobs, params_at, vector_of
 from cueing import CueingParams
 from perception import PerceptionParams
 
 __all__ = ["FULL_CHECKS", "Tuned", "population_size", "rotation_threshold_deg_s", "tune"]
+
+#: The best candidates that, when none passes in full as it is, are scaled down to pass.
+SCALED_CHECKS = 2
 
 #: Passing candidates of the search kept for the full check, best first.
 FULL_CHECKS = 6
@@ -71,8 +74,10 @@ class Tuned:
         The result's full audit at scale 1, one per flight (empty without a result).
     source : str
         ``"search"`` (the search's best passing candidate, or the next
-        best when the best failed in full), ``"seed"`` (a seed cueing: no
-        candidate of the search passed in full) or ``"none"``.
+        best when the best failed in full), ``"scaled"`` (none passed in
+        full: one of the best, its gains scaled down to the largest scale
+        at which it passes every flight in full), ``"seed"`` (a seed
+        cueing, when it beat those) or ``"none"``.
     cheap : Evaluation or None
         The cheap evaluation of the result, when it came from the search.
     generations, evaluations : int
@@ -206,6 +211,20 @@ def tune(
     if stopped[0] == "generations" and gens[0] < generations and res.success:
         stopped[0] = "converged"
     ranked = [x for _, _, x in sorted(kept, key=lambda it: (-it[0], it[1]))]
+    params, checks, source, tried = _checked_in_full(ranked, flights, platform, start, ks, perception, seeds, rec)
+    cheap = evaluate(params, cs, perception) if source == "search" and params is not None else None
+    return Tuned(params, checks, source, cheap, gens[0], count[0], stopped[0], tried, ks)
+
+
+def _checked_in_full(ranked, flights, platform, start, ks, perception, seeds, rec):
+    """The result on the full audit: ``(params or None, checks, source, candidates audited)``.
+
+    The search's passing candidates in order (``ranked``, best first) until one passes every flight
+    at scale 1 in full ("search"). If none does (a peak between the cheap evaluation's samples), the
+    best :data:`SCALED_CHECKS` of them scaled down to the largest scale at which each passes every
+    flight in full ("scaled"), and the seed cueings ("seed"): the lowest largest total_thr of those
+    that pass every flight at scale 1.
+    """
     tried = 0
     for x in ranked:
         params = params_at(np.array(x), start, ks)
@@ -213,12 +232,27 @@ def tune(
         rec.say(f"tuning: checking candidate {tried} on the full pipeline")
         checks = tuple(at_scale(f, platform, params, perception) for f in flights)
         if all(c.passed for c in checks):
-            cheap = evaluate(params, cs, perception)
-            return Tuned(params, checks, "search", cheap, gens[0], count[0], stopped[0], tried, ks)
+            return params, checks, "search", tried
+    passing: list[tuple[float, int, CueingParams, tuple, str]] = []
+    for i, x in enumerate(ranked[:SCALED_CHECKS]):
+        params = params_at(np.array(x), start, ks)
+        rec.say(f"tuning: scaling candidate {i + 1} down to pass in full")
+        found = [at_suggested(f, platform, params, perception).scale for f in flights]
+        if any(k is None for k in found):
+            continue
+        k = min(k for k in found if k is not None)
+        scaled = params.scaled(k, k)
+        tried += 1
+        checks = tuple(at_scale(f, platform, scaled, perception) for f in flights)
+        if all(c.passed for c in checks):
+            passing.append((max(c.total_thr or 0.0 for c in checks), len(passing), scaled, checks, "scaled"))
     for p in seeds:
         params = clip_to_bounds(p, ks)
         tried += 1
         checks = tuple(at_scale(f, platform, params, perception) for f in flights)
         if all(c.passed for c in checks):
-            return Tuned(params, checks, "seed", None, gens[0], count[0], stopped[0], tried, ks)
-    return Tuned(None, (), "none", None, gens[0], count[0], stopped[0], tried, ks)
+            passing.append((max(c.total_thr or 0.0 for c in checks), len(passing), params, checks, "seed"))
+    if not passing:
+        return None, (), "none", tried
+    _, _, params, checks, source = min(passing, key=lambda it: (it[0], it[1]))
+    return params, checks, source, tried
