@@ -7,7 +7,7 @@ of Yomchinda's paper) -> limits and verdict (:func:`auditor.audit.audit`)
 used alone.
 """
 
-__version__ = "0.1.0"
+from auditor.version import __version__ as __version__
 
 
 def check(

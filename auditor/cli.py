@@ -14,10 +14,6 @@ command module, heavy imports (the readers, the model, scipy, pandas,
 rerun) stay inside ``run`` (see :mod:`auditor.commands`).
 """
 
-import time
-
-T_START = time.perf_counter()  # the first auditor code to run: start-up is counted from here
-
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import sys  # noqa: E402
@@ -25,10 +21,12 @@ import traceback  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from auditor import __version__, commands  # noqa: E402
+from auditor import commands  # noqa: E402
 from auditor.failures import classify  # noqa: E402
 from auditor.outputs import PipeSafe  # noqa: E402
+from auditor.startup import T_START  # noqa: F401  (the first auditor code to run: start-up is counted from here)
 from auditor.status import ExitStatus  # noqa: E402
+from auditor.version import __version__  # noqa: E402
 
 #: Every command, in the order --help lists them: its name (its module is ``auditor.commands.NAME``,
 #: whose ``add_parser`` defines it) and the one-line help ``auditor --help`` shows, which must be the

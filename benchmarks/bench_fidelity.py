@@ -6,8 +6,10 @@
 Each run is ``auditor check LOG --json F -q --profile`` in a process of its own (imports count). The
 fidelity's share is read from the profile: its own stage, "fidelity (perception model)" (the
 perception filters and metrics at the scale audited and at the suggested scale, and the platform's
-channels from each cue block's demand), plus the one cue run at the suggested scale it adds (the
-"cueing" stage over its pipeline runs). That is set against the rest of the run's total (the
+channels from each cue block's demand). The platform's motion at the suggested scale comes from the
+scale search's verifying run at that scale, which the search needs anyway; only when a second search
+ran (its answer verified by no single run) does the fidelity cue once more, and then that run's
+share of the "cueing" stage is added. That is set against the rest of the run's total (the
 target: at most 10 %). The perception filters are designed and run without scipy.signal
 (``auditor.core.filter_design`` and the compiled ``sosfilt``, as the washout's are), so the
 stage pays no import.
@@ -54,7 +56,10 @@ def one_run(log: Path) -> dict:
     runs = int(re.search(r"(\d+) pipeline runs?\)", prof)[1])
     total = _stage(prof, "total")
     fid = _stage(prof, STAGE)
-    cue_run = _stage(prof, "cueing") / runs
+    # the fidelity's own cue run at the suggested scale, listed among the runs only when the search's
+    # verifying run could not give it the platform's motion (a second search)
+    own = len(re.findall(r"^\s+\d+ the fidelity at the suggested scale\s", prof, re.M))
+    cue_run = own * _stage(prof, "cueing") / runs
     return {"total": total, "fidelity": fid, "extra_cue": cue_run, "share": (fid + cue_run) / (total - fid - cue_run)}
 
 

@@ -16,7 +16,7 @@ linear response and the free-response recurrence (:func:`tilt_drive`,
 samples, 10-25 ms a call on a one-hour 50 Hz flight; ``prange`` is not
 used (not measured to pay back its compile time). The filters' direct form
 II transposed, shared with the perception model, is
-:func:`auditor.core._sosfilt.sosfilt`.
+:func:`auditor.core.sosfilter.sosfilt`.
 """
 
 import os

@@ -5,7 +5,7 @@ Every linear channel of the washout is a continuous transfer function
 discretised once with the bilinear (Tustin) transform and kept as ``sos``
 (:mod:`auditor.core.filter_design`: scipy.signal's design steps in numpy, so a check
 need not import scipy.signal); :func:`apply` runs it over time-first data
-with the compiled ``sosfilt`` of :mod:`auditor.core._sosfilt` (scipy's recursion,
+with the compiled ``sosfilt`` of :mod:`auditor.core.sosfilter` (scipy's recursion,
 bit for bit).
 
 Why the bilinear transform: applied to a chain ``H(s)``, ``H(s)/s``,
@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core import filter_design as design
-from auditor.core._sosfilt import sosfilt
 from auditor.core.errors import FilterDesignError
+from auditor.core.sosfilter import sosfilt
 from cueing.carry import Carry
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this

@@ -30,7 +30,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.core._sosfilt import sosfilt
+from auditor.core.sosfilter import sosfilt
 from cueing import _fast, filters
 from cueing.carry import Carry
 from cueing.layout import Layout

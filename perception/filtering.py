@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core import filter_design
-from auditor.core._sosfilt import sosfilt
 from auditor.core.errors import ShapeError
+from auditor.core.sosfilter import sosfilt
 from auditor.core.validate import check_array, check_times, uniform_rate
 from perception.models import Zpk, discrete
 

@@ -9,7 +9,7 @@ platform's motion is felt at too, the same way.
 
 from collections.abc import Mapping
 
-from reports import _format as f
+from reports import formatting as f
 
 #: Channel key -> (label, display unit, factor from SI to the display unit).
 CHANNELS = {

@@ -14,8 +14,8 @@ which a limit is exceeded (a row may exceed several).
 import math
 
 from auditor.audit.result import LIMIT_NAMES
-from reports import _fidelity as fid
-from reports import _format as f
+from reports import fidelity as fid
+from reports import formatting as f
 from reports import html as _h
 from reports.markdown import _code, esc
 

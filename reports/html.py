@@ -18,8 +18,8 @@ import base64
 import html as _html
 from collections.abc import Mapping
 
-from reports import _fidelity as fid
-from reports import _format as f
+from reports import fidelity as fid
+from reports import formatting as f
 
 #: Violations listed in the HTML table (worst first); the rest are counted.
 MAX_VIOLATIONS = 500

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from reports._format import report_dict
+from reports.formatting import report_dict
 
 
 def to_json(result, *, indent: int | None = 2) -> str:

@@ -12,7 +12,7 @@ import re
 import xml.etree.ElementTree as ET
 
 from reports import _felt as felt
-from reports import _format as f
+from reports import formatting as f
 
 # Characters XML 1.0 cannot hold, even escaped.
 _BAD_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")

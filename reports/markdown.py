@@ -7,7 +7,7 @@ warnings. Long listings are capped so the summary stays far below the
 """
 
 from reports import _felt as felt
-from reports import _format as f
+from reports import formatting as f
 
 _ICON = {"pass": "\u2705", "fail": "\u274c"}
 

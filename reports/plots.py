@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from reports import _fidelity as fid
+from reports import fidelity as fid
 
 #: Points per line after decimation (two per bucket: its min and its max).
 MAX_POINTS = 4000

@@ -60,8 +60,8 @@ import rerun as rr  # noqa: E402
 from auditor.audit.result import LIMIT_UNITS, AuditResult, Verdict  # noqa: E402
 from auditor.core import frames  # noqa: E402
 from auditor.outputs import Output, OutputSet  # noqa: E402
-from reports import _fidelity as fid  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
+from reports import fidelity as fid  # noqa: E402
 
 #: Rate of the 3D view, Hz. The scalar series keep the full rate (50 Hz).
 #: One 3D frame costs about as much as one sample of all scalar series, so

@@ -7,7 +7,7 @@ in a terminal, a CI log and an email.
 import textwrap
 
 from reports import _felt as felt
-from reports import _format as f
+from reports import formatting as f
 
 #: Longest line the summary writes.
 WIDTH = 100

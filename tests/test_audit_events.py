@@ -7,7 +7,7 @@ import pytest
 from auditor import check
 from auditor.audit.events import event_warning, merged_events
 from cueing import CueEvent
-from reports import _format as f
+from reports import formatting as f
 
 SAMPLE = "samples/flight.tlog"
 

@@ -323,7 +323,7 @@ def test_every_format_names_the_gap(gap_result):
 
 def test_text_caps_the_gap_listing_to_one_line():
     gaps = [{"t_start": 1000.0 * i, "t_end": 1000.0 * i + 12.5, "duration_s": 12.5} for i in range(1, 8)]
-    from reports import _format as f
+    from reports import formatting as f
 
     line = f.gap_summary(gaps)
     assert line.startswith("7 not audited (87.5 s): 1000.000-1012.500 s, 2000.000-2012.500 s, ... and 5 more")

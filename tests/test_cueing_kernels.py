@@ -2,7 +2,7 @@
 
 References: ``scipy.signal``'s ``tf2zpk``/``bilinear_zpk``/``zpk2sos``/
 ``sosfilt_zi`` for :mod:`auditor.core.filter_design`, and ``scipy.signal.sosfilt``
-for the compiled ``auditor.core._sosfilt.sosfilt``; both are held to them bit for bit. Last,
+for the compiled ``auditor.core.sosfilter.sosfilt``; both are held to them bit for bit. Last,
 ``auditor check`` of the sample flight must not import scipy.signal at all.
 """
 

@@ -37,8 +37,8 @@ def _loaded(target: str) -> list[str]:
 
 def _within(module: str, allowed: tuple[str, ...]) -> bool:
     """Whether ``module`` is one of ``allowed``, inside one, or a package holding one (its __init__
-    runs on the way); ``auditor`` itself always is."""
-    return module == "auditor" or any(
+    runs on the way); ``auditor`` itself always is, with its version (its __init__ imports it)."""
+    return module in ("auditor", "auditor.version") or any(
         module == a or module.startswith(a + ".") or a.startswith(module + ".") for a in allowed
     )
 

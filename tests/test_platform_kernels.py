@@ -1,6 +1,6 @@
 """The fast kernels against their plain references, and the results' promises.
 
-``auditor.platform._fast``, ``auditor.core._chunks.about_point`` and
+``auditor.platform._fast``, ``auditor.core.chunks.about_point`` and
 ``cueing._fast`` hold the speed machinery; beside each stays a plain numpy
 reference of the same equations (written to be read against the paper).
 The kernels must equal them to 1e-12 relative, on random and edge inputs,
@@ -17,7 +17,7 @@ import pytest
 from _motion import random_motion
 
 import cueing
-from auditor.core import _chunks, frames
+from auditor.core import chunks, frames
 from auditor.core.demand import PlatformDemand, _about_point_reference, demand_about_point
 from auditor.core.errors import ShapeError
 from auditor.platform import _compiled as _compiled_kernels
@@ -76,7 +76,7 @@ def _demands(platform):
     rng = np.random.default_rng(7)
     small, _ = random_motion(rng, np.linspace(0, 10, 300), platform.home, 0.05, 0.3, 5)
     large, _ = random_motion(rng, np.linspace(0, 10, 300), platform.home, 0.1, 1.2, 20)
-    long, _ = random_motion(rng, np.linspace(0, 100, _chunks.CHUNK + 123), platform.home, 0.05, 0.3, 5)
+    long, _ = random_motion(rng, np.linspace(0, 100, chunks.CHUNK + 123), platform.home, 0.05, 0.3, 5)
     return {
         "small": small,
         "large angles": large,
@@ -231,7 +231,7 @@ def test_rows_are_read_only_and_refuse_disorder(platform):
     assert not any(getattr(copy, f).flags.writeable for f in PlatformDemand.__dataclass_fields__)
 
 
-@pytest.mark.parametrize("n", [1, 3000, _chunks.CHUNK * 2 + 5])
+@pytest.mark.parametrize("n", [1, 3000, chunks.CHUNK * 2 + 5])
 def test_result_layout_is_the_documented_one_at_every_length(platform, n):
     d, _ = random_motion(np.random.default_rng(n), np.linspace(0, n / 100, n), platform.home)
     loads = inverse_dynamics(platform, d)
@@ -268,7 +268,8 @@ def test_cueing_does_not_load_the_model_or_use_its_chunking():
     assert run.returncode == 0, run.stdout + run.stderr
     # its pointwise chunks are its own (cueing._fast), not the model's map_chunks
     for path in Path(cueing.__file__).parent.glob("*.py"):
-        assert "_chunks" not in path.read_text(), path.name
+        text = path.read_text()
+        assert "core.chunks" not in text and "import chunks" not in text and "map_chunks" not in text, path.name
 
 
 def test_numba_loads_only_when_asked_for():

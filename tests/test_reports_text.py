@@ -6,7 +6,7 @@ import re
 import pytest
 from _reports import WARNINGS
 
-from reports import _format as fmt
+from reports import formatting as fmt
 from reports import to_json, to_markdown, to_text
 from reports.markdown import esc
 

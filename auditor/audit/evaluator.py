@@ -10,13 +10,12 @@ from numpy.typing import NDArray
 from auditor.audit import limits as lim
 from auditor.audit.attribution import CHANNELS
 from auditor.audit.fidelity import STAGE, platform_part
-from auditor.core._chunks import Rows, map_chunks
+from auditor.core.chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
-from auditor.platform import Platform, inverse_dynamics
-from auditor.platform._fast import COMPILED_FROM_SAMPLES
+from auditor.platform import COMPILED_FROM_SAMPLES, Platform, inverse_dynamics
 from cueing import CueingParams, CueResult
 from cueing.blocks import BLOCK, CueBlocks
 

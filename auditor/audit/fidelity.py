@@ -23,7 +23,7 @@ import perception
 import perception.filtering
 import perception.metrics
 from auditor.audit.result import AuditFidelity
-from auditor.core._chunks import Rows
+from auditor.core.chunks import Rows
 from auditor.core.demand import PlatformDemand
 from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries

@@ -12,7 +12,6 @@ from collections.abc import Callable, Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor import __version__
 from auditor.audit import limits as lim
 from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_at, windows
 from auditor.audit.evaluator import FIDELITY, Evaluator
@@ -27,6 +26,7 @@ from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from auditor.platform.dynamics import check_model
+from auditor.version import __version__
 from cueing import CueingParams
 from perception import PerceptionParams, load_perception
 

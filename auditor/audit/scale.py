@@ -41,7 +41,7 @@ from auditor.audit.evaluator import FIDELITY, Evaluator, Margins
 from auditor.audit.fidelity import platform_part
 from auditor.audit.limits import worst_utilisation
 from auditor.audit.result import SuggestedScale
-from auditor.core._chunks import Rows
+from auditor.core.chunks import Rows
 
 __all__ = [
     "CHANNEL_GRID",

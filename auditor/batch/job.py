@@ -10,13 +10,13 @@ import json
 import math
 import time
 
-from auditor import __version__
 from auditor.audit.result import LIMIT_NAMES
 from auditor.core.recorder import Recorder
 from auditor.failures import classify
 from auditor.run import LastStage, RunConfig, run_check
 from auditor.status import ExitStatus
-from reports._fidelity import worst_channel
+from auditor.version import __version__
+from reports.fidelity import worst_channel
 
 #: ``error_type`` of a row whose worker died.
 WORKER_ERROR = "WorkerError"
@@ -129,7 +129,7 @@ def fidelity_columns(fidelity: dict | None) -> dict:
     """The fidelity columns of a row, from a report's ``fidelity`` (None: NaN and "").
 
     ``total_thr`` and ``cues_felt_pct`` (%) at the audited scale, the
-    worst channel (:func:`reports._fidelity.worst_channel`) and its ``rms_error_thr``, and
+    worst channel (:func:`reports.fidelity.worst_channel`) and its ``rms_error_thr``, and
     ``total_thr`` and ``cues_felt_pct`` at the suggested scale (NaN when
     there is none).
     """

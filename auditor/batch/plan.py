@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from auditor import __version__
 from auditor.core.errors import ConfigError
 from auditor.platform import load_platform
 from auditor.platform.dynamics import check_model
+from auditor.version import __version__
 from cueing import load_cueing
 from perception import load_perception
 

@@ -8,11 +8,11 @@ import time
 from pathlib import Path
 
 import auditor
-from auditor.cli import T_START
 from auditor.commands import options, set_stage
 from auditor.core.errors import OutputError
 from auditor.core.recorder import ProgressLine, Recorder, Update
 from auditor.outputs import Output, OutputSet
+from auditor.startup import T_START
 from auditor.status import ExitStatus
 
 #: Keys of the reports :func:`reports.write_reports` writes.

@@ -6,13 +6,13 @@ import os
 import sys
 from pathlib import Path
 
-from auditor import __version__
 from auditor.commands import options, set_stage
 from auditor.commands.cueing import to_toml
 from auditor.core.errors import ConfigError, FilterDesignError, OutputError
 from auditor.core.recorder import ProgressLine, Recorder
 from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
+from auditor.version import __version__
 
 #: ``--budget-s`` default and range, s.
 BUDGET_S = 90.0

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from auditor.core import _chunks, frames
+from auditor.core import chunks, frames
 from auditor.core.errors import ShapeError
 from auditor.core.validate import check_array, check_times, frozen
 
@@ -127,7 +127,7 @@ def demand_about_point(point_demand: PlatformDemand, c_platform: ArrayLike) -> P
     c = check_array(c_platform, "c_platform", (3,))
     d = point_demand
     # pointwise in time: in cache-sized chunks, on all cores, like the model
-    p, v, a = _chunks.about_point(d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base, c)
+    p, v, a = chunks.about_point(d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base, c)
     n = len(d)
     new = {k: check_array(x, k, (n, 3)) for k, x in (("p_base", p), ("v_base", v), ("a_base", a))}
     return PlatformDemand._valid(t_s=d.t_s, rpy=d.rpy, rpy_rate=d.rpy_rate, rpy_acc=d.rpy_acc, **new)
@@ -135,7 +135,7 @@ def demand_about_point(point_demand: PlatformDemand, c_platform: ArrayLike) -> P
 
 def _about_point_reference(d: PlatformDemand, c: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """:func:`demand_about_point`'s p, v, a written plainly: the oracle of its
-    chunked kernel (``auditor.core._chunks.about_point``) in the tests.
+    chunked kernel (``auditor.core.chunks.about_point``) in the tests.
 
     With ``rc = R c`` (Eq 2), ``omega = R omega_P`` and ``alpha = R alpha_P``
     in B (Eqs 8 and its derivative)::

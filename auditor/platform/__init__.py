@@ -11,6 +11,7 @@
 """
 
 from auditor.core.demand import PlatformDemand, demand_about_point
+from auditor.platform._fast import COMPILED_FROM_SAMPLES
 from auditor.platform.config import Actuator, Payload, Platform, load_platform
 from auditor.platform.dynamics import (
     ActuatorLoads,
@@ -27,6 +28,7 @@ from auditor.platform.kinematics import (
 )
 
 __all__ = [
+    "COMPILED_FROM_SAMPLES",
     "Actuator",
     "ActuatorLoads",
     "LegKinematics",

@@ -14,7 +14,7 @@ busy.
 
 Array conventions: per-leg inputs and outputs are C-contiguous (n, 6)
 arrays, one per component (the layout of
-:data:`~auditor.core._chunks.COMPONENT_MAJOR` fields: ``x[..., k]`` of a
+:data:`~auditor.core.chunks.COMPONENT_MAJOR` fields: ``x[..., k]`` of a
 component-major (n, 6, 3) array); per-sample vectors are (n, 3), rotation
 matrices (n, 3, 3), all in the frames of
 :class:`~auditor.platform.kinematics.LegKinematics`.

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core import frames
-from auditor.core._chunks import COMPONENT_MAJOR, map_chunks
+from auditor.core.chunks import COMPONENT_MAJOR, map_chunks
 
 __all__ = ["COMPONENT_MAJOR", "map_chunks"]
 

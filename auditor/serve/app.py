@@ -172,6 +172,8 @@ def create_app(data_dir, config: ServeConfig | None = None, *, scheduler: str | 
         app.add_api_route(f"/api/{kind}s/{{name}}", _getter(kind), methods=["GET"], name=f"get_{kind}")
     app.add_api_route("/healthz", healthz, methods=["GET"])
     app.add_api_route("/metrics", metrics, methods=["GET"], response_class=PlainTextResponse)
+    # the pages reach the API's caller, upload and cookie through the app, not by importing this module
+    app.state.caller, app.state.accept_upload, app.state.cookie = caller, accept_upload, COOKIE
     add_pages(app)
     app.add_exception_handler(AuditorError, _refused)
     app.add_middleware(_BodyCap, max_bytes=cap + (1 << 20))  # the multipart framing on top of the file

@@ -24,10 +24,10 @@ from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse, Response
 from fastapi.templating import Jinja2Templates
 
-from auditor import __version__
 from auditor.core.errors import AuditorError
 from auditor.serve.store import STATUSES
 from auditor.serve.worker import HTML, RECORDING, REPORTS
+from auditor.version import __version__
 from cueing import presets
 from perception import perception_sets
 
@@ -50,10 +50,8 @@ def add_pages(app: FastAPI) -> None:
 
 def _reader(request: Request):
     """The caller if it may read; else a redirect to the login page (the page's 401)."""
-    from auditor.serve.app import caller
-
     try:
-        who = caller(request)
+        who = request.app.state.caller(request)
     except HTTPException:
         return None
     return who if "read" in who.scopes else None
@@ -100,8 +98,7 @@ def index(request: Request, verdict: str = "", status: str = "", platform: str =
 
 async def upload(request: Request):
     """The upload form's target: queue the audit, then its page."""
-    from auditor.serve.app import accept_upload, caller
-
+    caller, accept_upload = request.app.state.caller, request.app.state.accept_upload
     try:
         who = caller(request)
     except HTTPException:
@@ -180,14 +177,13 @@ def login_page(request: Request, next: str = "/", error: str = ""):
 
 async def login(request: Request) -> Response:
     """Keep the given API key in an HttpOnly cookie, if it is one."""
-    from auditor.serve.app import COOKIE
-
+    cookie = request.app.state.cookie
     form = await request.form(max_files=0, max_fields=2)
     secret, target = str(form.get("key") or ""), _local(str(form.get("next") or "/"))
     if request.app.state.config.key_for(secret) is None:
         return login_page(request, target, "that is not a key of this service")
     out = RedirectResponse(target, status_code=303)
-    out.set_cookie(COOKIE, secret, httponly=True, samesite="strict", secure=request.url.scheme == "https")
+    out.set_cookie(cookie, secret, httponly=True, samesite="strict", secure=request.url.scheme == "https")
     return out
 
 
@@ -198,7 +194,7 @@ def _local(target: str) -> str:
 
 def _summary(report: dict) -> list[str]:
     """The verdict and the suggested scale in the words of ``check``'s summary."""
-    from reports._format import count_by_limit, scale_sentence, verdict
+    from reports.formatting import count_by_limit, scale_sentence, verdict
 
     counts = count_by_limit(report.get("violations") or [])
     found = ", ".join(f"{n} {name}" for name, n in counts.items())
@@ -213,8 +209,8 @@ def _summary(report: dict) -> list[str]:
 
 def _fidelity_line(fid: dict) -> str:
     """The fidelity at the scale audited (and at the suggested one) in one sentence, from the report's numbers."""
-    from reports._fidelity import worst_channel
-    from reports._format import scale
+    from reports.fidelity import worst_channel
+    from reports.formatting import scale
 
     def felt(x) -> str:
         return "no cue to feel" if x is None else f"{x:.0f} % of the flight's cues felt"

@@ -110,7 +110,7 @@ def headline(report: dict) -> dict:
     most, as a fraction of itself: over 1 it is exceeded), the suggested scale, and the fidelity at
     the scale audited (``total_thr``, ``cues_felt_pct`` and the worst channel, as ``batch``'s columns;
     None where the report has no fidelity)."""
-    from reports._fidelity import worst_channel
+    from reports.fidelity import worst_channel
 
     limits = report.get("limits") or {}
     worst = max(limits, key=lambda k: limits[k].get("utilisation") or 0.0, default=None)
