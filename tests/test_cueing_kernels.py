@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from auditor.core import _sosfilt as _fast
+from auditor.core import sosfilter as _fast
 from auditor.core import filter_design as design
 from cueing import filters, load_cueing, presets
 from cueing.classical import replay_filter, rotational_filter, translational_filters
