@@ -77,6 +77,11 @@ class Corpus:
     def data(self) -> bytes:
         return self.prefix + b"".join(self.records)
 
+    def write(self, path):
+        """The clean file at ``path``; returns ``path``."""
+        path.write_bytes(self.data())
+        return path
+
     def boundaries(self) -> np.ndarray:
         """Offsets where a record (or the prefix) ends, 0 included."""
         lens = np.array([len(self.prefix)] + [len(r) for r in self.records], dtype=np.int64)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from auditor.core import sosfilter as _fast
 from auditor.core import filter_design as design
+from auditor.core import sosfilter as _fast
 from cueing import filters, load_cueing, presets
 from cueing.classical import replay_filter, rotational_filter, translational_filters
 

@@ -39,18 +39,12 @@ HOME = np.asarray(PLATFORM.home, dtype=float)
 @pytest.fixture(scope="module")
 def tiny_log(tmp_path_factory):
     """The first 1.5 s of the sample: for what needs a replay but not a long one (about 6 s with the ramps)."""
-    c = H.tlog_corpus(1.5)
-    path = tmp_path_factory.mktemp("replay") / "tiny.tlog"
-    path.write_bytes(c.prefix + b"".join(c.records))
-    return path
+    return H.tlog_corpus(1.5).write(tmp_path_factory.mktemp("replay") / "tiny.tlog")
 
 
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory):
-    c = H.tlog_corpus(4.0)
-    path = tmp_path_factory.mktemp("replay") / "short.tlog"
-    path.write_bytes(c.prefix + b"".join(c.records))
-    return path
+    return H.tlog_corpus(4.0).write(tmp_path_factory.mktemp("replay") / "short.tlog")
 
 
 def _replay(log, to, *options, **kw):

@@ -42,18 +42,12 @@ STAGE = "reading the log"  # where every driven failure happens: the reader rais
 @pytest.fixture(scope="module")
 def csv_log(tmp_path_factory):
     """The sample's first 4 s as an export CSV: quick to audit."""
-    c = H.csv_corpus(4.0)
-    path = tmp_path_factory.mktemp("runcheck") / "flight.csv"
-    path.write_bytes(c.prefix + b"".join(c.records))
-    return path
+    return H.csv_corpus(4.0).write(tmp_path_factory.mktemp("runcheck") / "flight.csv")
 
 
 @pytest.fixture(scope="module")
 def tlog(tmp_path_factory):
-    c = H.tlog_corpus(4.0)
-    path = tmp_path_factory.mktemp("runcheck") / "short.tlog"
-    path.write_bytes(c.prefix + b"".join(c.records))
-    return path
+    return H.tlog_corpus(4.0).write(tmp_path_factory.mktemp("runcheck") / "short.tlog")
 
 
 # (id, a fresh exception naming ``log``, the status, the line classify gives, by hand)
