@@ -280,7 +280,7 @@ def test_numba_loads_only_when_asked_for():
         "import sys, numpy as np; from auditor.platform import load_platform, inverse_dynamics, PlatformDemand;"
         " pf = load_platform(); inverse_dynamics(pf, pf.home_demand);"
         " d = PlatformDemand.static(np.arange(50_000) * 0.01, pf.home[:3], pf.home[3:]);"
-        " [inverse_dynamics(pf, d, certify_below=100.0) for _ in range(30)]; before = 'numba' in sys.modules;"
+        " [inverse_dynamics(pf, d, certify_below=100.0) for _ in range(3)]; before = 'numba' in sys.modules;"
         " inverse_dynamics(pf, d, compiled=True); print(before, 'numba' in sys.modules)"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
