@@ -15,17 +15,30 @@ A run's stage timings and progress go through :class:`~auditor.core.recorder.Rec
 
 from typing import TYPE_CHECKING
 
-from auditor.audit.result import AuditResult, AuditSeries, LimitSummary, SuggestedScale, Verdict, Violation
+from auditor.audit.result import (
+    AuditResult,
+    AuditSeries,
+    Channel,
+    LimitName,
+    LimitSummary,
+    ScaleStatus,
+    SuggestedScale,
+    Verdict,
+    Violation,
+)
 from auditor.core.limits import Limit
 from auditor.core.recorder import ProgressLine, Recorder, Update
 
 __all__ = [
     "AuditResult",
     "AuditSeries",
+    "Channel",
     "Limit",
+    "LimitName",
     "LimitSummary",
     "ProgressLine",
     "Recorder",
+    "ScaleStatus",
     "SuggestedScale",
     "Update",
     "Verdict",

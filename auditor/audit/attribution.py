@@ -24,9 +24,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit.limits import checked_values
+from auditor.audit.result import Channel
 from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics, inverse_kinematics
 
-CHANNELS = ("translation", "tilt", "rotation")
+#: The cue channels, in the report's order of ``channel_shares``.
+CHANNELS = tuple(Channel)
 
 ATTRIBUTION_ROWS = 8192
 """Violations whose model is evaluated at once (the rows are independent: any size gives the same
@@ -192,8 +194,8 @@ def _demand_without(platform, t_w, parts, removed, centre) -> PlatformDemand:
     home = np.asarray(platform.home)
     c_home = platform.point_at_home(c)
     shape = t_w.shape + (3,)
-    pos = c_home + (np.zeros(shape) if removed == "translation" else parts["translation"])
-    rpy = home[3:] + sum(parts[k] for k in ("tilt", "rotation") if k != removed)
+    pos = c_home + (np.zeros(shape) if removed == Channel.TRANSLATION else parts[Channel.TRANSLATION])
+    rpy = home[3:] + sum(parts[k] for k in (Channel.TILT, Channel.ROTATION) if k != removed)
     dt = t_w[:, 1:2, None] - t_w[:, 0:1, None]  # the time base is uniform
     rate = [np.gradient(x, axis=1, edge_order=2) / dt for x in (pos, rpy)]
     acc = [np.gradient(x, axis=1, edge_order=2) / dt for x in rate]

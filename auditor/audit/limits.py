@@ -17,7 +17,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.audit.result import LimitSummary, Violation
+from auditor.audit.result import LimitName, LimitSummary, Violation
 from auditor.core.limits import Limit, platform_limits, utilisations
 from auditor.core.runs import intervals, run_maxima
 
@@ -202,8 +202,9 @@ class Findings:
             hit = np.flatnonzero(x == top[group])
             peak = at[hit[np.searchsorted(group[hit], np.arange(lo.size))]]
             limit_value = self.limits[name].value
+            limit = LimitName(name)
             out += [
-                Violation(limit=name, leg=leg, t_start=t0, t_end=t1, t_peak=tp, peak=xp, limit_value=limit_value)
+                Violation(limit=limit, leg=leg, t_start=t0, t_end=t1, t_peak=tp, peak=xp, limit_value=limit_value)
                 for t0, t1, tp, xp in zip(t[first[lo]].tolist(), t[last[hi]].tolist(), t[peak].tolist(), top.tolist())
             ]
         return sorted(out, key=lambda x: (x.t_start, x.limit, x.leg or 0))

@@ -18,7 +18,7 @@ from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
 from auditor.audit.fidelity import AuditFidelity, Perceived, head_point, platform_input, score, vehicle_columns
-from auditor.audit.result import AuditResult, AuditSeries, SuggestedScale, Verdict
+from auditor.audit.result import AuditResult, AuditSeries, LimitName, ScaleStatus, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
 from auditor.core.limits import utilisations
@@ -112,7 +112,7 @@ def audit(
         kept = _series(flight, run.series, utilisations(run.series["values"], limits)) if run.series else AuditSeries()
         main_margins = run.margins
         # condition numbers are compared only for singularity violations
-        exact = any(v.limit == "singularity" for v in violations)
+        exact = any(v.limit is LimitName.SINGULARITY for v in violations)
         kept_channels = run.channels  # None for a long flight: cued again at the violations' peaks
         channels_at: Callable = functools.partial(ev.channels_at, scale, scale, kept=kept_channels)
         stroke_k = _worst_sample(summaries.get("stroke"), t)
@@ -145,7 +145,7 @@ def audit(
         if suggested.overall is None:
             warnings += suggested.notes
     else:
-        suggested, platform_at = SuggestedScale(None, status="not_searched"), None
+        suggested, platform_at = SuggestedScale(None, status=ScaleStatus.NOT_SEARCHED), None
     at_suggested, at_scale = _at_suggested(
         ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params, platform_at
     )

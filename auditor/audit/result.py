@@ -8,7 +8,7 @@ JSON report (schema ``auditor.report/1``).
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from enum import StrEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +27,10 @@ __all__ = [
     "AuditFidelity",
     "AuditResult",
     "AuditSeries",
+    "Channel",
+    "LimitName",
     "LimitSummary",
+    "ScaleStatus",
     "SuggestedScale",
     "Verdict",
     "Violation",
@@ -35,12 +38,63 @@ __all__ = [
 
 SCHEMA = "auditor.report/1"
 
+_E = TypeVar("_E", bound=StrEnum)
+
 
 class Verdict(StrEnum):
     """The outcome of an audit; its value is the JSON report's ``verdict``."""
 
     PASS = "pass"
     FAIL = "fail"
+
+
+class LimitName(StrEnum):
+    """A limit's name, :attr:`Violation.limit`; its value is the JSON report's
+    ``limit`` (:data:`~auditor.core.limits.LIMIT_NAMES`, in report order)."""
+
+    STROKE = "stroke"
+    SPEED = "speed"
+    FORCE = "force"
+    SINGULARITY = "singularity"
+    BASE_JOINT_ANGLE = "base_joint_angle"
+    PLATFORM_JOINT_ANGLE = "platform_joint_angle"
+
+
+class Channel(StrEnum):
+    """A cue channel of the classical washout (docs/cueing.md), the one a
+    violation is blamed on: :attr:`Violation.channel`, the keys of its
+    ``channel_shares``; its value is the JSON report's ``channel``."""
+
+    TRANSLATION = "translation"
+    TILT = "tilt"
+    ROTATION = "rotation"
+
+
+class ScaleStatus(StrEnum):
+    """:attr:`SuggestedScale.status`; its value is the JSON report's
+    ``suggested_scale.status``.
+
+    FOUND: ``overall`` is a scale (1 when the cue passes at full scale);
+    NOT_SEARCHED: the search was not run (``--no-suggest``); FAILS_AT_HOME: no
+    scale can pass, since the platform exceeds a limit at home with no motion;
+    NONE_ABOVE_FLOOR: none passes down to the lowest scale searched.
+    """
+
+    FOUND = "found"
+    NOT_SEARCHED = "not_searched"
+    FAILS_AT_HOME = "fails_at_home"
+    NONE_ABOVE_FLOOR = "none_above_floor"
+
+
+def _member(kind: type[_E], value: str, name: str) -> _E:
+    """``kind(value)``, or a :class:`ShapeError` (a ValueError) naming the field and the values allowed."""
+    if type(value) is kind:  # the producers' case, and a violation is made twice (attribution)
+        return value
+    try:
+        return kind(value)
+    except ValueError:
+        allowed = ", ".join(repr(m.value) for m in kind)
+        raise ShapeError(f"expected one of {allowed}, got {value!r}, for `{name}`") from None
 
 
 @dataclass(frozen=True)
@@ -103,9 +157,14 @@ class LimitSummary:
 class Violation:
     """One interval where one limit is exceeded on one leg.
 
+    Checked when made: ``limit``, ``channel`` and the keys of
+    ``channel_shares`` may be given as their strings and are converted; any
+    other value raises :class:`~auditor.core.errors.ShapeError` (a
+    ValueError) naming the field and the values allowed.
+
     Attributes
     ----------
-    limit : str
+    limit : LimitName
     leg : int or None
         1-based (None for singularity).
     t_start, t_end : float
@@ -113,31 +172,42 @@ class Violation:
     t_peak, peak : float
         Time and value of the largest excess in the interval.
     limit_value : float
-    channel : str or None
-        The cue channel that drives it ("translation", "tilt", "rotation"),
-        None when no channel can be blamed (e.g. the limit fails at home).
-    channel_shares : dict
-        Channel -> fraction of the excursion it accounts for (see
+    channel : Channel or None
+        The cue channel that drives it (translation, tilt, rotation), None
+        when no channel can be blamed (e.g. the limit fails at home).
+    channel_shares : dict of Channel to float
+        Fraction of the excursion each channel accounts for (see
         :mod:`auditor.audit.attribution`).
     """
 
-    limit: str
+    limit: LimitName
     leg: int | None
     t_start: float
     t_end: float
     t_peak: float
     peak: float
     limit_value: float
-    channel: str | None = None
+    channel: Channel | None = None
     channel_shares: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "limit", _member(LimitName, self.limit, "Violation.limit"))
+        if self.channel is not None:
+            set_(self, "channel", _member(Channel, self.channel, "Violation.channel"))
+        shares = self.channel_shares
+        if not all(type(k) is Channel for k in shares):
+            shares = {_member(Channel, k, "Violation.channel_shares"): v for k, v in shares.items()}
+            set_(self, "channel_shares", shares)
 
     @property
     def utilisation(self) -> float:
         return self.peak / self.limit_value
 
     def to_dict(self) -> dict:
+        """The report's record of it; the enums as their plain strings."""
         return {
-            "limit": self.limit,
+            "limit": self.limit.value,
             "leg": self.leg,
             "t_start": self.t_start,
             "t_end": self.t_end,
@@ -145,16 +215,13 @@ class Violation:
             "peak": _num(self.peak),
             "limit_value": _num(self.limit_value),
             "utilisation": _num(self.utilisation),
-            "channel": self.channel,
-            "channel_shares": self.channel_shares,
+            "channel": None if self.channel is None else self.channel.value,
+            "channel_shares": {k.value: v for k, v in self.channel_shares.items()},
         }
 
 
-#: What :attr:`SuggestedScale.status` can be: a scale was found (``overall`` is
-#: one, 1 when the cue passes at full scale); the search was not run
-#: (``--no-suggest``); no scale can pass, since the platform exceeds a limit at
-#: home with no motion; or none passes down to the lowest scale searched.
-SCALE_STATUSES = ("found", "not_searched", "fails_at_home", "none_above_floor")
+#: What :attr:`SuggestedScale.status` can be, as strings (:class:`ScaleStatus`).
+SCALE_STATUSES = tuple(s.value for s in ScaleStatus)
 
 
 @dataclass(frozen=True)
@@ -164,8 +231,10 @@ class SuggestedScale:
     ``overall`` multiplies every cue gain (pass it to ``--scale``);
     ``translational`` only the specific-force gains and ``rotational`` only
     the body-rate (and attitude) gains, the other channel at full scale. Any
-    may be None; ``notes`` says why, and ``status`` tells the cases of a
-    None ``overall`` apart (:data:`SCALE_STATUSES`).
+    may be None; ``notes`` says why, and ``status``, a :class:`ScaleStatus`
+    (its string is accepted and converted, any other value raises
+    :class:`~auditor.core.errors.ShapeError`), tells the cases of a None
+    ``overall`` apart.
     """
 
     overall: float | None
@@ -173,11 +242,14 @@ class SuggestedScale:
     rotational: float | None = None
     evaluations: int = 0
     notes: tuple = ()
-    status: str = "found"
+    status: ScaleStatus = ScaleStatus.FOUND
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "status", _member(ScaleStatus, self.status, "SuggestedScale.status"))
 
     def to_dict(self) -> dict:
         return {
-            "status": self.status,
+            "status": self.status.value,
             "overall": self.overall,
             "translational": self.translational,
             "rotational": self.rotational,

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from auditor.audit.evaluator import FIDELITY, Evaluator, Margins
 from auditor.audit.fidelity import platform_part
 from auditor.audit.limits import worst_utilisation
-from auditor.audit.result import SuggestedScale
+from auditor.audit.result import ScaleStatus, SuggestedScale
 from auditor.core.chunks import Rows
 
 __all__ = [
@@ -434,7 +434,7 @@ def suggest_scale(
             f"no cue scale passes: the platform exceeds its {worst} limit at home, with no motion "
             f"({float(np.max(home_values[worst])):.4g} against {ev.limits[worst].value:.4g})"
         )
-        return SuggestedScale(None, None, None, 0, tuple(notes), status="fails_at_home"), None
+        return SuggestedScale(None, None, None, 0, tuple(notes), status=ScaleStatus.FAILS_AT_HOME), None
     if base_scale == 1.0 and main_margins is not None:
         w_full, excess_1 = float(main_margins.utilisation.max()), main_margins.excess
     else:
@@ -457,6 +457,9 @@ def suggest_scale(
             if found.k is None:
                 down = f" (not even at {_lowest(CHANNEL_GRID)}, the lowest scale searched)" if found.floor else ""
                 notes.append(f"scaling the {what} cues alone cannot pass{down}")
-    status = "found" if overall.k is not None else "none_above_floor" if overall.floor else "fails_at_home"
+    if overall.k is not None:
+        status = ScaleStatus.FOUND
+    else:
+        status = ScaleStatus.NONE_ABOVE_FLOOR if overall.floor else ScaleStatus.FAILS_AT_HOME
     answer = SuggestedScale(overall.k, trans.k, rot.k, ev.runs - runs0, tuple(notes), status=status)
     return answer, overall.platform_input
