@@ -157,14 +157,12 @@ def test_rows_are_the_blocks_at_those_rows_and_nothing_after_them_is_cued(mode, 
     assert len(sub) <= len(full)
     if block == 1000:
         assert len(sub) < len(full) and cb.cued < len(flight)
-    got = {name: [] for name in (*DEMAND, *CHANNELS)}
     for (sl, whole), (sl2, part) in zip(full, sub):
         assert sl == sl2
         mine = rows[(rows >= sl.start) & (rows < sl.stop)] - sl.start
         assert len(part.demand) == mine.size
         for name in DEMAND:
             np.testing.assert_array_equal(getattr(part.demand, name), getattr(whole.demand, name)[mine], err_msg=name)
-            got[name].append(getattr(part.demand, name))
         for name in CHANNELS:
             np.testing.assert_array_equal(getattr(part, name), getattr(whole, name)[mine], err_msg=name)
-    assert sum(len(a) for a in got["p_base"]) == rows.size
+    assert sum(len(part.demand) for _, part in sub) == rows.size

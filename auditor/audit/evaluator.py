@@ -142,8 +142,6 @@ class Evaluator:
         self.block = BLOCK if block is None else block
         #: pipeline runs (cues of the whole flight) so far
         self.runs = 0
-        #: what the next runs are for, in the recorder's list of runs (``check --profile``)
-        self.label = "the audit"
         #: the model in compiled kernels: on long flights, where they repay loading them (the same numbers to
         #: round-off; decided by the flight alone, so an input gives the same report in every process)
         self.compiled = len(flight) >= COMPILED_FROM_SAMPLES
@@ -152,10 +150,16 @@ class Evaluator:
         self._home_util = {k: limits[k].utilisation(float(np.max(v))) for k, v in self.home_values.items()}
 
     def cue_blocks(
-        self, k_translation: float, k_rotation: float, record_events: bool = True, rows: NDArray | None = None
+        self,
+        k_translation: float,
+        k_rotation: float,
+        record_events: bool = True,
+        rows: NDArray | None = None,
+        label: str = "the audit",
     ) -> CueBlocks:
         """The cue of the whole flight with the channels' gains scaled
-        (:meth:`CueingParams.scaled`), block by block: one pipeline run.
+        (:meth:`CueingParams.scaled`), block by block: one pipeline run,
+        listed as ``label`` among the recorder's runs (``check --profile``).
         ``rows`` (increasing sample indices): each block's demand at its rows
         among these only (``CueBlocks(rows=)``), for a run that needs the
         model there alone. Iterate :meth:`timed` of it, so the cueing is timed."""
@@ -163,7 +167,7 @@ class Evaluator:
         pf = self.platform
         self.runs += 1
         self.recorder.say(f"cue and model, run {self.runs}")
-        self.recorder.run(self.label, len(self.flight))
+        self.recorder.run(label, len(self.flight))
         return CueBlocks(
             self.flight,
             scaled,
@@ -324,10 +328,10 @@ class Evaluator:
             raise ValueError("margins of no limit")
         return Margins(util, excess)
 
-    def worst(self, k_translation: float, k_rotation: float) -> Trial:
-        """The :class:`Trial` at these scales, on every sample (one pipeline run)."""
+    def worst(self, k_translation: float, k_rotation: float, label: str = "the audit") -> Trial:
+        """The :class:`Trial` at these scales, on every sample (one pipeline run, listed as ``label``)."""
         rows = Rows(len(self.flight))
-        for sl, cue in self.timed(self.cue_blocks(k_translation, k_rotation, record_events=False)):
+        for sl, cue in self.timed(self.cue_blocks(k_translation, k_rotation, record_events=False, label=label)):
             m = self.margins(cue.demand)
             rows.put({"utilisation": m.utilisation, "excess": m.excess}, sl)
         j = rows.result()

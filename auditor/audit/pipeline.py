@@ -195,8 +195,9 @@ def _at_suggested(
         return felt.fidelity, float(suggested)
     rec = ev.recorder
     if platform is None:
-        ev.label = "the fidelity at the suggested scale"
-        demands = ((sl, cue.demand) for sl, cue in ev.timed(ev.cue_blocks(suggested, suggested, record_events=False)))
+        label = "the fidelity at the suggested scale"
+        blocks = ev.cue_blocks(suggested, suggested, record_events=False, label=label)
+        demands = ((sl, cue.demand) for sl, cue in ev.timed(blocks))
         platform = platform_input(demands, len(flight), head, rec)
     with rec.stage(FIDELITY):
         at = score(flight, vehicle, platform, params, felt_vehicle=felt.vehicle)

@@ -285,8 +285,8 @@ class _Runs:
     every value it returns is decided on the whole flight.
     """
 
-    def __init__(self, ev: Evaluator, pair: Pair, start: NDArray, whole: bool = False):
-        self.ev, self.pair, self.whole = ev, pair, whole
+    def __init__(self, ev: Evaluator, pair: Pair, start: NDArray, whole: bool = False, label: str = "scale search"):
+        self.ev, self.pair, self.whole, self.label = ev, pair, whole, label
         self.platform_input: NDArray | None = None
         self.pinned = np.zeros(0, dtype=np.int64)
         self.samples = np.unique(start)
@@ -297,7 +297,7 @@ class _Runs:
         ev, idx = self.ev, self.samples
         got = [
             ev.margins(cue.demand) if len(cue.demand) else _NO_MARGINS
-            for _, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False, rows=idx))
+            for _, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False, rows=idx, label=self.label))
         ]
         util = np.concatenate([m.utilisation for m in got])
         excess = np.concatenate([m.excess for m in got])
@@ -315,7 +315,7 @@ class _Runs:
         ev = self.ev
         failing = []
         felt = Rows(len(ev.flight)) if head_point is not None else None
-        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False)):
+        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False, label=self.label)):
             failing.append(sl.start + np.flatnonzero(ev.margins(cue.demand).utilisation > 1.0))
             if felt is not None and head_point is not None:
                 with ev.recorder.stage(FIDELITY):
@@ -331,7 +331,7 @@ class _Runs:
         idx = self.samples
         got, rest = [], []  # margins of the candidates, and of the other samples while none has failed
         failed = False
-        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False)):
+        for sl, cue in ev.timed(ev.cue_blocks(*self.pair(k), record_events=False, label=self.label)):
             lo, hi = np.searchsorted(idx, [sl.start, sl.stop])
             m = ev.margins(cue.demand.rows(idx[lo:hi] - sl.start)) if hi > lo else _NO_MARGINS
             got.append(m)
@@ -376,8 +376,8 @@ def _search(
     decided on the whole flight. ``head_point``: keep the platform's
     perception channels of the verifying run (:attr:`Search.platform_input`;
     None after a second search, whose answer no single run verified)."""
-    ev.label = f"scale search: {name}"
-    runs = _Runs(ev, pair, start, whole=whole)
+    label = f"scale search: {name}"
+    runs = _Runs(ev, pair, start, whole=whole, label=label)
     found = search_scale(runs, w_full, w_zero, grid=grid)
     total = found.runs
     kept = None
@@ -385,12 +385,11 @@ def _search(
         total += 1
         if runs.verify(found.k, head_point).size:
             ev.recorder.say(f"scale search ({name}): k = {found.k:.4g} fails outside the candidates; searching again")
-            again = search_scale(_Runs(ev, pair, runs.samples, whole=True), w_full, w_zero, grid=grid)
+            again = search_scale(_Runs(ev, pair, runs.samples, True, label), w_full, w_zero, grid=grid)
             found, total = again, total + again.runs
         else:
             kept = runs.platform_input
-    ev.label = "the audit"
-    ev.recorder.count(f"scale search: {name}", total)
+    ev.recorder.count(label, total)
     return Search(found.k, total, found.floor, kept)
 
 
@@ -438,7 +437,7 @@ def suggest_scale(
     if base_scale == 1.0 and main_margins is not None:
         w_full, excess_1 = float(main_margins.utilisation.max()), main_margins.excess
     else:
-        at_1 = ev.worst(1.0, 1.0)
+        at_1 = ev.worst(1.0, 1.0, "scale search: full scale")
         ev.recorder.count("scale search: full scale", 1)
         w_full, excess_1 = at_1.worst, at_1.excess
     cand = candidates(excess_1, FRACTION_FROM_FULL)
