@@ -5,6 +5,7 @@ from pathlib import Path
 
 from auditor.commands import options
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
 from auditor.core.recorder import ProgressLine, Recorder
 from auditor.outputs import OutputSet, check_output_path, is_step_summary
 from auditor.status import ExitStatus
@@ -67,7 +68,7 @@ def add_parser(sub):
     )
     p.add_argument("--force", action="store_true", help="audit every combination again")
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search (several times faster)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
     p.set_defaults(run=run)

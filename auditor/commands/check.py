@@ -10,6 +10,7 @@ from pathlib import Path
 import auditor
 from auditor.commands import options, set_stage
 from auditor.core.errors import OutputError
+from auditor.core.models import MODELS
 from auditor.core.recorder import ProgressLine, Recorder, Update
 from auditor.outputs import Output, OutputSet
 from auditor.startup import T_START
@@ -41,7 +42,7 @@ def add_parser(sub):
         help="perception set (name or TOML file) the fidelity is scored with (default: bruschetta-benson)",
     )
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--json", metavar="F", help="write the JSON report (schema auditor.report/1)")
     p.add_argument("--markdown", metavar="F", help="write a Markdown report (fits a CI job summary)")
     p.add_argument("--html", metavar="F", help="write a self-contained HTML report with plots")

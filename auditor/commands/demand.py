@@ -5,6 +5,7 @@ import sys
 import numpy as np
 
 from auditor.commands import set_stage
+from auditor.core.models import MODELS
 from auditor.outputs import OutputSet
 from auditor.platform import inverse_dynamics, load_platform
 from auditor.status import ExitStatus
@@ -19,7 +20,7 @@ def add_parser(sub):
     p.add_argument("traj", metavar="TRAJ.csv", help="t,x,y,z,roll,pitch,yaw [+ derivative columns]")
     p.add_argument("--out", required=True, metavar="LEGS.csv", help="t, L1..L6, Ldot1..Ldot6, F1..F6, cond")
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.set_defaults(run=run)
 
 

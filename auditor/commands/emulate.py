@@ -7,6 +7,7 @@ import threading
 
 from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
 from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
 
@@ -41,7 +42,7 @@ def add_parser(sub):
                    help="the sender's frame rate, 1 to 1000 Hz (default: the protocol's)")  # fmt: skip
     p.add_argument("--tau-s", type=TAU, default=0.05, metavar="S",
                    help="actuator time constant, > 0 to 60 s (default 0.05)")  # fmt: skip
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--engage-s", type=DURATION, default=3.0, metavar="S",
                    help="how long an engage takes, in STANDBY (default 3)")  # fmt: skip
     p.add_argument("--park-s", type=DURATION, default=3.0, metavar="S",

@@ -11,6 +11,7 @@ import numpy as np
 from auditor.commands import options
 from auditor.commands.sine import parse_quantity
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
 from auditor.outputs import Output, OutputSet
 from auditor.platform import Platform, envelope_plot, load_platform
 from auditor.platform.envelope import (
@@ -63,7 +64,7 @@ def add_parser(sub):
         metavar="N",
         help=f"log-spaced frequencies, 1 to {options.MAX_POINTS} (default 50)",
     )
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--about", metavar="X,Y,Z", help="rotation point in P, m (default: payload CG)")
     p.add_argument("--payload", metavar="DOF", help="instead: heaviest payload against frequency for this DOF")
     p.add_argument("--amplitude", metavar="A1", help="with --payload: amplitude, m or rad, or 5cm, 10deg")

@@ -5,6 +5,7 @@ import sys
 
 from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
 from auditor.outputs import OutputSet
 from auditor.status import ExitStatus
 
@@ -36,7 +37,7 @@ def add_parser(sub):
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--cueing", metavar="C.toml|PRESET", help="cueing file or preset (default: built-in tuning)")
     p.add_argument("--scale", default="1", metavar="K|suggested", help="cue scale, or the suggested one (default 1)")
-    p.add_argument("--model", choices=("paper", "exact"), default="paper", help="dynamics model (default: paper)")
+    p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--rate", type=FRAME_RATE, metavar="HZ",
                    help="frames per second, 1 to 1000 (default: the protocol's)")  # fmt: skip
     p.add_argument("--max-late-ms", type=LATE_MS, default=100.0, metavar="MS",

@@ -6,6 +6,7 @@ import numpy as np
 
 from auditor.commands import options
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
 from auditor.outputs import OutputSet
 from auditor.platform import load_platform
 from auditor.platform.sine import DOFS, plot_sine, sine_analysis
@@ -45,7 +46,7 @@ def add_parser(sub):
         help=f"rad/s, 0 < W <= {options.MAX_OMEGA_RAD_S:g}",
     )
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
-    p.add_argument("--model", choices=("paper", "exact"), default="paper")
+    p.add_argument("--model", choices=MODELS, default="paper")
     p.add_argument("--about", metavar="X,Y,Z", help="rotation point in P, m (default: payload CG)")
     p.add_argument("--plot", metavar="FILE", help="draw length, speed and force over the cycle (PNG, SVG, PDF)")
     p.set_defaults(run=run)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from auditor.commands import options
 from auditor.core.errors import AuditorError, ConfigError
+from auditor.core.models import MODELS
 from auditor.status import ExitStatus
 
 
@@ -34,7 +35,7 @@ def add_parser(sub):
         help="a perception set's name, or a perception TOML to upload (default: bruschetta-benson)",
     )
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
-    p.add_argument("--model", choices=("paper", "exact"), default="paper")
+    p.add_argument("--model", choices=MODELS, default="paper")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
     p.add_argument("--key-file", metavar="F", help="file holding the API key (default: $AUDITOR_API_KEY)")
     p.add_argument("--timeout", type=options.bounded(0.0, 86400.0, "a time in s", open_low=True), default=600.0,

@@ -41,11 +41,10 @@ from numpy.typing import NDArray
 
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS  # the model's names, defined below every layer for --help
 from auditor.platform import _fast
 from auditor.platform import kinematics as _kin
 from auditor.platform.kinematics import LegKinematics, inverse_kinematics, structure_matrices
-
-MODELS = ("paper", "exact")
 
 #: Above this condition number Eq 15 is treated as singular: in double
 #: precision the forces could be wrong in their fifth digit or worse, so they
