@@ -43,7 +43,7 @@ def table() -> str:
 if __name__ == "__main__":
     print(table())
     if "--plot" in sys.argv:
-        from auditor.platform.envelope_plot import plot_envelope
+        from reports.envelope_plot import plot_envelope
 
         out = Path(__file__).parent / "img" / "envelope_table1.png"
         out.parent.mkdir(exist_ok=True)

@@ -16,6 +16,7 @@ from auditor.platform.envelope import (
     sine_demands,
 )
 from auditor.platform.sine import sine_analysis, sine_demand
+from reports.envelope import envelope_csv, envelope_to_dict, payload_csv, payload_to_dict
 
 FREQS = np.array([0.01, 0.02, 0.3, 2.0, 8.0])  # Hz: stroke-, speed- and high-frequency cells
 
@@ -161,13 +162,13 @@ def test_rotation_point_changes_the_envelope(platform):
 
 
 def test_table_outputs(env):
-    d = env.to_dict()
+    d = envelope_to_dict(env)
     assert d["schema"] == "auditor.envelope/1" and list(d["dofs"]) == list(DOFS)
     assert len(d["dofs"]["roll"]["amplitude"]) == len(FREQS) and d["dofs"]["roll"]["unit"] == "rad"
     import json
 
     json.dumps(d)
-    rows = env.to_csv().splitlines()
+    rows = envelope_csv(env).splitlines()
     assert rows[0].startswith("dof,frequency_hz,omega_rad_s,amplitude,unit,binding,leg")
     assert len(rows) == 1 + 6 * len(FREQS)
     assert rows[1].split(",")[0] == "surge"
@@ -225,6 +226,6 @@ def test_payload_falls_with_frequency_and_flags_kinematics(platform):
     m = curve.mass[np.isfinite(curve.mass)]
     assert m[0] > 20 and np.all(np.diff(m) < 1e-9 * m[:-1])
     assert curve.kinematic_ok[0] and not curve.kinematic_ok[-1]  # speed fails fast
-    d = curve.to_dict()
+    d = payload_to_dict(curve)
     assert d["schema"] == "auditor.payload/1" and len(d["mass_kg"]) == 12
-    assert curve.to_csv().splitlines()[0].startswith("frequency_hz,omega_rad_s,mass_kg")
+    assert payload_csv(curve).splitlines()[0].startswith("frequency_hz,omega_rad_s,mass_kg")

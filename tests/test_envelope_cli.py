@@ -17,6 +17,7 @@ from auditor.platform.envelope import (
     sinusoid_amplitudes,
 )
 from auditor.platform.sine import sine_demand
+from reports.envelope import flight_envelope_summary
 
 SAMPLE = Path(__file__).parents[1] / "samples" / "flight.tlog"
 
@@ -160,7 +161,7 @@ def test_a_sinusoid_twice_the_envelope_is_flagged_at_its_frequency(platform):
     i = spec.dofs.index("pitch")
     assert spec.ratio[i, 2] == pytest.approx(2.0, rel=1e-6)
     assert list(np.nonzero(spec.exceeds.any(axis=0))[0]) == [2]
-    assert "pitch 0.5-0.5 Hz" in spec.summary()
+    assert "pitch 0.5-0.5 Hz" in flight_envelope_summary(spec)
 
 
 def test_payload_verdict_passes_a_motion_the_payload_can_make(capsys):

@@ -13,7 +13,7 @@ from auditor.commands.sine import parse_quantity
 from auditor.core.errors import ConfigError
 from auditor.core.models import MODELS
 from auditor.outputs import Output, OutputSet
-from auditor.platform import Platform, envelope_plot, load_platform
+from auditor.platform import Platform, load_platform
 from auditor.platform.envelope import (
     Envelope,
     PayloadCurve,
@@ -25,6 +25,8 @@ from auditor.platform.envelope import (
     unit_of,
 )
 from auditor.status import ExitStatus
+from reports import envelope as tables
+from reports import envelope_plot
 
 PLOT_SUFFIXES = (".png", ".svg", ".pdf")
 
@@ -111,18 +113,27 @@ def _run(args, f_hz, files) -> ExitStatus:
         failed = False  # an envelope is a capability, not a pass or fail: `sine` gives one at a point
         if not args.quiet:
             _print_envelope(result)
+    _write(result, pf, files)
+    return ExitStatus.FAIL if failed else ExitStatus.PASS
+
+
+def _write(result: Envelope | PayloadCurve, pf: Platform, files) -> None:
+    """Write the table (CSV, JSON) and the plot that ``files`` asks for, to their temporary names."""
     if "csv" in files:
         with files["csv"].writing() as tmp:
-            result.write_csv(tmp)
+            if isinstance(result, PayloadCurve):
+                tables.write_payload_csv(result, tmp)
+            else:
+                tables.write_envelope_csv(result, tmp)
     if "json" in files:
-        files["json"].write_text(json.dumps(result.to_dict(), indent=1) + "\n")
+        d = tables.payload_to_dict(result) if isinstance(result, PayloadCurve) else tables.envelope_to_dict(result)
+        files["json"].write_text(json.dumps(d, indent=1) + "\n")
     if "plot" in files:
         with files["plot"].writing() as tmp:
             if isinstance(result, PayloadCurve):
                 envelope_plot.plot_payload(result, tmp, platform=pf.name or pf.source)
             else:
                 envelope_plot.plot_envelope(result, tmp)
-    return ExitStatus.FAIL if failed else ExitStatus.PASS
 
 
 def _payload_verdict(curve, pf) -> bool:
@@ -221,12 +232,12 @@ def write_flight_envelope(result, platform, model: str, path) -> str:
         with o.writing() as tmp:
             if is_json:
                 with open(tmp, "w") as f:
-                    json.dump(spec.to_dict(), f, indent=1)
+                    json.dump(tables.flight_envelope_to_dict(spec), f, indent=1)
                     f.write("\n")
             else:
                 envelope_plot.plot_flight_spectrum(spec, tmp)
         own.commit()
-    return f"envelope: {spec.summary()} ({o.target})"
+    return f"envelope: {tables.flight_envelope_summary(spec)} ({o.target})"
 
 
 def check_envelope_path(path) -> None:

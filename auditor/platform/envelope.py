@@ -6,6 +6,9 @@ point of the platform, the payload CG by default, the paper's Fig 6) at
 which every leg stays inside its stroke, speed and force limits over the
 whole cycle; and which limit stops it.
 
+The results are frozen dataclasses of arrays. Their files are the reports':
+JSON and CSV in :mod:`reports.envelope`, plots in :mod:`reports.envelope_plot`.
+
 Method
 ------
 Along one cycle (phase ``phi = omega t``) leg speeds are ``omega dL/dphi``
@@ -34,8 +37,6 @@ from zero. Where the grid finds a larger amplitude that passes again,
 :attr:`Envelope.feasible_above` says so, rather than hiding it.
 """
 
-import csv
-import io
 from dataclasses import dataclass
 
 import numpy as np
@@ -54,9 +55,6 @@ from auditor.platform.dynamics import (
 )
 from auditor.platform.kinematics import inverse_kinematics, structure_matrices
 from auditor.platform.sine import DOFS
-
-SCHEMA = "auditor.envelope/1"
-PAYLOAD_SCHEMA = "auditor.payload/1"
 
 #: The limits the envelope holds a motion against (:func:`~auditor.core.limits.actuator_limits`),
 #: in the order of :attr:`Envelope.utilisation`'s last axis.
@@ -283,74 +281,6 @@ class Envelope:
         """The envelope amplitude of one DOF, shape (f,), m or rad."""
         return self.amplitude[self.dofs.index(dof)]
 
-    def to_dict(self) -> dict:
-        """JSON-ready dict, schema ``auditor.envelope/1``; SI units."""
-        return {
-            "schema": SCHEMA,
-            "platform": self.platform,
-            "model": self.model,
-            "about": self.about.tolist(),
-            "phases_per_half_cycle": self.phases,
-            "rtol": self.rtol,
-            "frequency_hz": self.frequency_hz.tolist(),
-            "omega_rad_s": self.omega.tolist(),
-            "dofs": {
-                dof: {
-                    "unit": unit_of(dof),
-                    "amplitude": self.amplitude[i].tolist(),
-                    "binding": self.binding[i].tolist(),
-                    "leg": self.leg[i].tolist(),
-                    "utilisation": {name: self.utilisation[i, :, j].tolist() for j, name in enumerate(LIMITS)},
-                    "feasible_above": self.feasible_above[i].tolist(),
-                }
-                for i, dof in enumerate(self.dofs)
-            },
-        }
-
-    def to_csv(self) -> str:
-        """One row per (DOF, frequency); amplitude in m or rad, ``unit`` says which."""
-        out = io.StringIO()
-        w = csv.writer(out, lineterminator="\n")
-        w.writerow(
-            [
-                "dof",
-                "frequency_hz",
-                "omega_rad_s",
-                "amplitude",
-                "unit",
-                "binding",
-                "leg",
-                "stroke_utilisation",
-                "speed_utilisation",
-                "force_utilisation",
-                "feasible_above",
-            ]
-        )
-        for i, dof in enumerate(self.dofs):
-            for j in range(len(self.omega)):
-                u = self.utilisation[i, j]
-                w.writerow(
-                    [
-                        dof,
-                        f"{self.frequency_hz[j]:.6g}",
-                        f"{self.omega[j]:.6g}",
-                        f"{self.amplitude[i, j]:.6g}",
-                        unit_of(dof),
-                        self.binding[i, j],
-                        int(self.leg[i, j]),
-                        f"{u[0]:.6f}",
-                        f"{u[1]:.6f}",
-                        f"{u[2]:.6f}",
-                        int(self.feasible_above[i, j]),
-                    ]
-                )
-        return out.getvalue()
-
-    def write_csv(self, path) -> None:
-        """Write :meth:`to_csv` to ``path``."""
-        with open(path, "w", newline="") as f:
-            f.write(self.to_csv())
-
 
 def envelope(
     platform,
@@ -569,51 +499,6 @@ class PayloadCurve:
     kinematic_ok: NDArray
     model: str
 
-    def to_dict(self) -> dict:
-        """JSON-ready dict, schema ``auditor.payload/1``; SI units, null for none."""
-
-        def clean(a):
-            return [None if not np.isfinite(v) else float(v) for v in a]
-
-        return {
-            "schema": PAYLOAD_SCHEMA,
-            "dof": self.dof,
-            "unit": unit_of(self.dof),
-            "amplitude": self.amplitude,
-            "model": self.model,
-            "frequency_hz": self.frequency_hz.tolist(),
-            "omega_rad_s": self.omega.tolist(),
-            "mass_kg": clean(self.mass),
-            "leg": self.leg.tolist(),
-            "phase_rad": clean(self.phase),
-            "force_n": clean(self.force),
-            "kinematic_ok": self.kinematic_ok.tolist(),
-        }
-
-    def to_csv(self) -> str:
-        """One row per frequency: ``frequency_hz,omega_rad_s,mass_kg,leg,phase_deg,force_n,kinematic_ok``."""
-        out = io.StringIO()
-        w = csv.writer(out, lineterminator="\n")
-        w.writerow(["frequency_hz", "omega_rad_s", "mass_kg", "leg", "phase_deg", "force_n", "kinematic_ok"])
-        for j in range(len(self.omega)):
-            w.writerow(
-                [
-                    f"{self.frequency_hz[j]:.6g}",
-                    f"{self.omega[j]:.6g}",
-                    "" if np.isnan(self.mass[j]) else f"{self.mass[j]:.6g}",
-                    int(self.leg[j]),
-                    "" if np.isnan(self.phase[j]) else f"{np.rad2deg(self.phase[j]):.2f}",
-                    "" if np.isnan(self.force[j]) else f"{self.force[j]:g}",
-                    int(self.kinematic_ok[j]),
-                ]
-            )
-        return out.getvalue()
-
-    def write_csv(self, path) -> None:
-        """Write :meth:`to_csv` to ``path``."""
-        with open(path, "w", newline="") as f:
-            f.write(self.to_csv())
-
 
 def payload_curve(
     platform, dof: str, amplitude: float, frequency_hz=None, *, model: str = "paper", about=None, phases: int = 181
@@ -815,47 +700,6 @@ class FlightSpectrum:
     ratio: NDArray
     exceeds: NDArray
     spans: NDArray
-
-    def summary(self) -> str:
-        """One line: where the demand exceeds the envelope."""
-        parts = []
-        for i, dof in enumerate(self.dofs):
-            bad = np.nonzero(self.exceeds[i])[0]
-            if bad.size:
-                f = self.frequency_hz[bad]
-                parts.append(f"{dof} {f.min():.3g}-{f.max():.3g} Hz (x{np.nanmax(self.ratio[i]):.3g})")
-        if not parts:
-            return "the flight's demand stays inside the platform's envelope at every frequency"
-        return "the flight's demand exceeds the platform's envelope in " + ", ".join(parts)
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict, schema ``auditor.flight-envelope/1``; SI units, null where not measured."""
-
-        def clean(a):
-            return [None if not np.isfinite(v) else float(v) for v in a]
-
-        env = self.envelope
-        return {
-            "schema": "auditor.flight-envelope/1",
-            "measure": "largest local sinusoid amplitude (Hann-weighted demodulation over spans of "
-            "`cycles` periods, local mean removed) of the platform demand's deviation "
-            "from home; translations of the rotation point",
-            "cycles": float(np.max(self.spans)) if self.spans.size else 0.0,
-            "spans": self.spans.tolist(),
-            "frequency_hz": self.frequency_hz.tolist(),
-            "summary": self.summary(),
-            "envelope": env.to_dict(),
-            "dofs": {
-                dof: {
-                    "unit": unit_of(dof),
-                    "demand": clean(self.demand[i]),
-                    "envelope": env.amplitude[i].tolist(),
-                    "ratio": clean(self.ratio[i]),
-                    "exceeds": self.exceeds[i].tolist(),
-                }
-                for i, dof in enumerate(self.dofs)
-            },
-        }
 
 
 def flight_spectrum(

@@ -1,5 +1,7 @@
 """Plots of the envelope, the payload curve and a flight held against the envelope.
 
+They draw the model's results (:mod:`auditor.platform.envelope`) as they are:
+``auditor envelope --plot F`` and ``auditor check --envelope F.png``.
 matplotlib (Agg backend) is imported inside each function, so importing
 this module costs nothing. Every function writes one file (PNG, SVG, PDF:
 matplotlib picks the format from the suffix).
