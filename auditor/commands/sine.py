@@ -9,8 +9,9 @@ from auditor.core.errors import ConfigError
 from auditor.core.models import MODELS
 from auditor.outputs import OutputSet
 from auditor.platform import load_platform
-from auditor.platform.sine import DOFS, plot_sine, sine_analysis
+from auditor.platform.sine import DOFS, sine_analysis
 from auditor.status import ExitStatus
+from reports.sine_plot import plot_sine
 
 _UNITS = {"": 1.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "rad": 1.0, "deg": 3.141592653589793 / 180}
 
