@@ -10,7 +10,7 @@ from _motion import random_motion
 from auditor import __version__
 from auditor.cli import main
 from auditor.platform import inverse_dynamics, load_platform
-from auditor.platform.trajio import POSE, write_demand_csv
+from auditor.trajio import POSE, write_demand_csv
 
 
 def test_platform_show_json_has_the_contract_keys(capsys):

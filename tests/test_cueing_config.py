@@ -100,7 +100,7 @@ def test_cue_command_writes_traj(main, monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(auditor.logs, "read_flight", lambda path: _flight(), raising=False)
     out = tmp_path / "traj.csv"
     assert main(["cue", "flight.csv", "--out", str(out), "--scale", "0.5"]) == 0
-    from auditor.platform.trajio import read_demand_csv
+    from auditor.trajio import read_demand_csv
 
     demand, warnings = read_demand_csv(out)
     assert warnings == [] and len(demand) == 500  # every derivative column is there

@@ -10,7 +10,7 @@ import none of them and no numpy. Within a module, imports stay inside
 ``run`` for what adds measurably to that command's ``--help`` and usage
 errors, each marked "lazy" (``python -X importtime``, on a shared 2-core
 VM): the log readers (``auditor.logs``, +0.2 s), pandas
-(``auditor.platform.trajio``, +1.1 s), the cueing (``cueing``: numba for its
+(``auditor.trajio``, +1.1 s), the cueing (``cueing``: numba for its
 kernels, +0.5 s; it no longer imports scipy.signal, which cost +4 s),
 rerun (``reports.recording``, +2.8 s), and for ``check`` the model and the
 envelope (numpy, +0.2 s).

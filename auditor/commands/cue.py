@@ -43,7 +43,7 @@ def run(args) -> ExitStatus:
     # lazy (scipy.signal, the readers, pandas): see auditor.commands
     import cueing
     from auditor.logs import read_flight
-    from auditor.platform.trajio import write_demand_csv
+    from auditor.trajio import write_demand_csv
 
     with OutputSet() as out:
         traj = out.add(args.out, "--out")

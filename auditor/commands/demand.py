@@ -25,7 +25,7 @@ def add_parser(sub):
 
 
 def run(args) -> ExitStatus:
-    from auditor.platform.trajio import read_demand_csv, write_legs_csv  # lazy: pandas, see auditor.commands
+    from auditor.trajio import read_demand_csv, write_legs_csv  # lazy: pandas, see auditor.commands
 
     with OutputSet() as out:
         legs = out.add(args.out, "--out")

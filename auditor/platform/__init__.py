@@ -7,7 +7,12 @@
   forward kinematics (the pose from the six leg lengths);
 - :mod:`~auditor.platform.dynamics`: inverse dynamics, Eqs 11-17;
 - :mod:`~auditor.platform.sine`: the paper's sinusoid analysis, Eq 18;
-- :mod:`~auditor.platform.trajio`: the TRAJ and LEGS CSV formats.
+- :mod:`~auditor.platform.envelope`: the performance envelope over a frequency grid
+  (Eq 18) and the heaviest payload against frequency (Eq 17).
+
+The model takes and returns arrays and frozen dataclasses; it writes no file. Its files are the
+edges': the TRAJ and LEGS CSV formats in :mod:`auditor.trajio`, the envelope's JSON and CSV in
+:mod:`reports.envelope`, the plots in :mod:`reports.envelope_plot` and :mod:`reports.sine_plot`.
 """
 
 from auditor.core.demand import PlatformDemand, demand_about_point

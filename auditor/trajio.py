@@ -8,13 +8,23 @@ computed by second-order differences of the one above it, with a warning.
 
 LEGS: ``t, L1..L6, Ldot1..Ldot6, F1..F6`` (m, m/s, N; F positive pushes the
 platform away from the base) and ``cond`` (Eq 15's condition number).
+
+These are the files of ``auditor cue`` and ``auditor demand``, so they sit at the edge, beside
+:mod:`auditor.outputs`, not in the model: the model takes and returns arrays
+(:class:`~auditor.core.demand.PlatformDemand`, ``ActuatorLoads``) and reads or writes no file.
+This module uses core and the model's types only, and nothing below the commands imports it.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
+import pandas as pd  # at the top: only `cue` and `demand` import this module, and they do so lazily
 
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import LogFormatError
+
+if TYPE_CHECKING:
+    from auditor.platform.dynamics import ActuatorLoads
 
 POSE = ["x", "y", "z", "roll", "pitch", "yaw"]
 VEL = ["vx", "vy", "vz", "roll_rate", "pitch_rate", "yaw_rate"]
@@ -100,8 +110,18 @@ def _read_numeric_csv(path, required, kind) -> pd.DataFrame:
     return df.astype(float)
 
 
-def write_legs_csv(path, t_s, loads) -> None:
-    """Write LEGS CSV: t, L1..L6, Ldot1..Ldot6, F1..F6, cond."""
+def write_legs_csv(path, t_s, loads: "ActuatorLoads") -> None:
+    """Write LEGS CSV: t, L1..L6, Ldot1..Ldot6, F1..F6, cond.
+
+    Parameters
+    ----------
+    path : str or path-like
+    t_s : ndarray, shape (n,)
+        Time, s.
+    loads : ActuatorLoads
+        Of the same n samples: leg length (m) and speed (m/s), actuator force (N), and Eq 15's
+        condition number when it was computed (else no ``cond`` column).
+    """
     kin = loads.kinematics
     cols = {"t": t_s}
     for prefix, arr in (("L", kin.length), ("Ldot", kin.speed), ("F", loads.force)):
