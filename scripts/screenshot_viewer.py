@@ -29,7 +29,8 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
 
     from auditor import check
-    from reports.recording import screenshot, write_recording
+    from auditor.commands.view import screenshot
+    from reports.recording import write_recording
 
     result = check(args.log, suggest=False)
     with tempfile.TemporaryDirectory() as tmp:

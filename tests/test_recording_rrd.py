@@ -12,6 +12,7 @@ import pytest
 rr = pytest.importorskip("rerun")
 
 from auditor.cli import main  # noqa: E402
+from auditor.commands import view  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
 from reports import recording  # noqa: E402
 
@@ -209,7 +210,7 @@ def test_blueprint_focus_is_the_worst_violation(result):
 
 def test_rrd_verify_accepts_the_file(rrd):
     proc = subprocess.run(
-        [recording.viewer_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
+        [view.viewer_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 0, proc.stderr
 
@@ -224,10 +225,10 @@ def test_helpers():
     assert tuple(rgb[0, 3]) == tuple(rgb[0, 4]) == recording.OVER_LIMIT_RGB
     assert tuple(rgb[0, 5]) == (128, 128, 128)
     assert [recording.severity(u) for u in (1.01, 1.5, 3.0)] == ["WARN", "ERROR", "CRITICAL"]
-    assert recording.has_display({"DISPLAY": ":0"}, "linux")
-    assert recording.has_display({"WAYLAND_DISPLAY": "wayland-0"}, "linux")
-    assert not recording.has_display({}, "linux")
-    assert recording.has_display({}, "darwin")
+    assert view.has_display({"DISPLAY": ":0"}, "linux")
+    assert view.has_display({"WAYLAND_DISPLAY": "wayland-0"}, "linux")
+    assert not view.has_display({}, "linux")
+    assert view.has_display({}, "darwin")
 
 
 def test_cli_check_rrd_and_view_without_display(tmp_path, monkeypatch, capsys):
