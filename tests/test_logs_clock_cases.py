@@ -6,7 +6,7 @@ the vehicle made it. The motion is known in closed form (:func:`motion`),
 so the truth of every series sample is the motion at the wall time it
 stands for. With the boots placed by the receive clock, the series' time
 is the wall time shifted by one constant: the wall time of a series
-sample is ``t_s + clock["t0_s"] - BOOT0_S`` (``BOOT0_S`` the first boot's
+sample is ``t_s + clock.t0_s - BOOT0_S`` (``BOOT0_S`` the first boot's
 clock at wall time 0), in every boot. Each test asserts that every channel
 (roll, the body rates, the specific force) equals the motion there, within
 what one sample of the motion and the encoding (1 mG) allow, and that the
@@ -114,7 +114,7 @@ def _assert_sits(s, wall_of=None, quants=(1e-6, 1e-3, 0.02)):
     """Every channel of ``s`` equals :func:`motion` at the wall time of its sample (see the module docstring),
     within the motion's change over one sample and the encoding's step ``quants`` (rad, rad/s, m/s^2);
     shifted by five samples, they do not."""
-    w = s.t_s + s.clock["t0_s"] - BOOT0_S if wall_of is None else wall_of(s)
+    w = s.t_s + s.clock.t0_s - BOOT0_S if wall_of is None else wall_of(s)
     step = 1.0 / RATE
     for shift, should in ((0.0, True), (5 * step, False)):
         want = motion(w + shift)
@@ -151,19 +151,19 @@ def test_reboot_of_any_step_is_found_placed_by_the_receive_clock_and_not_faithfu
     boot0 = 0.5  # boot time at wall 0
     p = _write(tmp_path / "reboot.tlog", _frames(w, ms, ms * 1000))
     s = read_flight(p)
-    assert s.clock["resets"] == 1
-    _assert_sits(s, lambda s: s.t_s + s.clock["t0_s"] - boot0)
-    ((t_last, length),) = s.clock["gap_list"]
+    assert s.clock.resets == 1
+    _assert_sits(s, lambda s: s.t_s + s.clock.t0_s - boot0)
+    ((t_last, length),) = s.clock.gap_list
     assert length == pytest.approx(silence, abs=0.005)  # the silence, by the receive clock
-    assert t_last + s.clock["t0_s"] - boot0 == pytest.approx(old_end - boot0, abs=1e-6)
-    boots = s.clock["boots"]
-    assert [b["boot"] for b in boots] == [1, 2]
-    assert boots[1]["t_start_s"] == pytest.approx(t_last + length, abs=1e-6)
-    assert boots[0]["t_end_s"] == pytest.approx(t_last, abs=1e-6)
-    ev = boots[1]["evidence"]
-    assert ev["lag_jump_s"] == pytest.approx(lag_jump, abs=0.01)
-    assert ev["step_s"] == pytest.approx(new_start - old_end, abs=0.001)
-    assert boots[1]["placed_by"] == "receive clock"
+    assert t_last + s.clock.t0_s - boot0 == pytest.approx(old_end - boot0, abs=1e-6)
+    boots = s.clock.boots
+    assert [b.boot for b in boots] == [1, 2]
+    assert boots[1].t_start_s == pytest.approx(t_last + length, abs=1e-6)
+    assert boots[0].t_end_s == pytest.approx(t_last, abs=1e-6)
+    ev = boots[1].evidence
+    assert ev.lag_jump_s == pytest.approx(lag_jump, abs=0.01)
+    assert ev.step_s == pytest.approx(new_start - old_end, abs=0.001)
+    assert boots[1].placed_by == "receive clock"
     assert not s.faithful
     d = _report(s)
     assert d["faithful"] is False and "1 reboot" in d["not_faithful"]
@@ -173,7 +173,7 @@ def test_reboot_of_any_step_is_found_placed_by_the_receive_clock_and_not_faithfu
     ins = inspect_log(p)
     assert ins.to_dict()["clock"]["boots"] == d["boots"]  # inspect shows the same boots, with their evidence
     text = ins.format_text()
-    assert f"boot 2: from t = {boots[1]['t_start_s']:.3f} s" in text and "lag jump 3.5 s" in text
+    assert f"boot 2: from t = {boots[1].t_start_s:.3f} s" in text and "lag jump 3.5 s" in text
     assert "a reboot" in text  # the series split's cause
     res = check(s, suggest=False)
     assert "(reboot)" in to_text(res) and "placed by the receive clock (lag jump 3.5 s" in to_text(res)
@@ -186,8 +186,8 @@ def test_a_receive_clock_that_stands_still_gives_warnings_that_agree(tmp_path):
     was placed from the receive clock (one rover log said both)."""
     w, ms = _reboot(6.0, 3.0, 5.5)
     s = read_flight(_write(tmp_path / "still.tlog", _frames(w, ms, ms * 1000, rx_rate=0.0)))
-    assert s.clock["resets"] == 1 and s.clock["boots"][1]["placed_by"] == "one interval after the previous boot"
-    assert s.clock["boots"][1]["evidence"]["signs"] == ["step back"]
+    assert s.clock.resets == 1 and s.clock.boots[1].placed_by == "one interval after the previous boot"
+    assert s.clock.boots[1].evidence.signs == ("step back",)
     said = " ".join(s.warnings)
     assert "boots placed without it" in said and "from the receive clock" not in said
     assert "one interval after the previous boot" in said
@@ -198,7 +198,7 @@ def test_a_dropout_is_not_a_reboot(tmp_path):
     w = _wall(silent=(15.0, 18.0))
     ms = np.round((w + BOOT0_S) * 1000).astype(np.int64)
     s = read_flight(_write(tmp_path / "drop.tlog", _frames(w, ms, ms * 1000)))
-    assert s.clock["resets"] == 0 and len(s.clock["boots"]) == 1
+    assert s.clock.resets == 0 and len(s.clock.boots) == 1
     _assert_sits(s)
     d = _report(s)
     assert [g["cause"] for g in d["gaps"]] == ["no_samples"]
@@ -216,9 +216,9 @@ def test_a_wrap_inside_a_dropout_is_unwrapped_by_the_receive_clock(tmp_path):
     boot0 = WRAP_S - 12.0
     ms = np.round((w + boot0) * 1000).astype(np.int64)
     s = read_flight(_write(tmp_path / "wrapgap.tlog", _frames(w, ms, ms * 1000)))
-    assert s.clock["resets"] == 0 and s.clock["wraps"] == 1
-    _assert_sits(s, lambda s: s.t_s + s.clock["t0_s"] - boot0)
-    ((t_last, length),) = s.clock["gap_list"]
+    assert s.clock.resets == 0 and s.clock.wraps == 1
+    _assert_sits(s, lambda s: s.t_s + s.clock.t0_s - boot0)
+    ((t_last, length),) = s.clock.gap_list
     assert length == pytest.approx(3.0, abs=1e-6)
     assert [g["cause"] for g in _report(s)["gaps"]] == ["no_samples"]
 
@@ -234,9 +234,9 @@ def test_a_uint32_ms_wrap_is_unwrapped_nothing_lost(tmp_path, imu):
     ms = np.round((w + boot0) * 1000).astype(np.int64)
     imu_t = ms * 1000 if imu == "RAW_IMU" else ms
     s = read_flight(_write(tmp_path / "wrap.tlog", _frames(w, ms, imu_t, imu=imu)))
-    assert s.clock["resets"] == 0 and s.clock["wraps"] >= 1
+    assert s.clock.resets == 0 and s.clock.wraps >= 1
     assert len(s.segments) == 1 and s.t_s[-1] == pytest.approx(DURATION_S - 0.02 - 0.0, abs=0.021)
-    _assert_sits(s, lambda s: s.t_s + s.clock["t0_s"] - boot0)
+    _assert_sits(s, lambda s: s.t_s + s.clock.t0_s - boot0)
     assert s.faithful
     d = _report(s)
     assert d["faithful"] is True and "gaps" not in d
@@ -257,10 +257,10 @@ def test_a_late_packet_after_a_dropout_is_dropped_the_valid_ones_kept(tmp_path):
     late = _frames(late_w, np.round((late_w + BOOT0_S) * 1000), np.round((late_w + BOOT0_S) * 1e6),
                    rx_wall=np.array([16.52 + LATENCY_S + 0.005]))  # fmt: skip
     s = read_flight(_write(tmp_path / "late.tlog", recs + [r for r in late if len(r[1]) > 20]))
-    assert s.clock["resets"] == 0 and s.clock["outliers"] == 0 and s.clock["stale"] >= 1
+    assert s.clock.resets == 0 and s.clock.outliers == 0 and s.clock.stale >= 1
     _assert_sits(s)
-    ((t_last, length),) = s.clock["gap_list"]
-    assert t_last + length + s.clock["t0_s"] - BOOT0_S == pytest.approx(16.5, abs=1e-6)  # first valid one kept
+    ((t_last, length),) = s.clock.gap_list
+    assert t_last + length + s.clock.t0_s - BOOT0_S == pytest.approx(16.5, abs=1e-6)  # first valid one kept
 
 
 # -- case 4: a SITL receive clock at 1/25 of real time, a stale burst in a 4 Hz stream
@@ -278,11 +278,11 @@ def test_a_slow_receive_clock_and_a_stale_burst_at_4_hz_are_no_reboot(tmp_path):
     burst = _frames(burst_w, np.round((burst_w + BOOT0_S) * 1000), np.round((burst_w + BOOT0_S) * 1e6),
                     rx_rate=1 / 25, rx_wall=8.5 + LATENCY_S + 0.001 + 0.0005 * np.arange(12))  # fmt: skip
     s = read_flight(_write(tmp_path / "sitl.tlog", recs + burst))
-    assert s.clock["resets"] == 0 and len(s.clock["boots"]) == 1
-    assert s.t_s[0] + s.clock["t0_s"] - BOOT0_S == pytest.approx(0.0, abs=1e-6)  # the first 8.5 s are there
+    assert s.clock.resets == 0 and len(s.clock.boots) == 1
+    assert s.t_s[0] + s.clock.t0_s - BOOT0_S == pytest.approx(0.0, abs=1e-6)  # the first 8.5 s are there
     assert s.t_s[-1] == pytest.approx(DURATION_S - 0.25, abs=0.021)
-    assert s.clock["stale"] == 12
-    wall = s.t_s + s.clock["t0_s"] - BOOT0_S
+    assert s.clock.stale == 12
+    wall = s.t_s + s.clock.t0_s - BOOT0_S
     # linear interpolation of a 4 Hz source: each sample lies between the motion at the two source samples
     # around it (plus the encoding's 1 mG); a series shifted by two source intervals does not
     lo = np.floor(wall * rate + 1e-9) / rate
@@ -346,18 +346,18 @@ def test_without_a_receive_clock_a_step_back_of_any_size_is_a_reboot(tmp_path, f
     us = ms * 1000
     p = (_dataflash if fmt == "bin" else _ulog)(tmp_path / f"reboot.{fmt}", w, us)
     s = read_flight(p)
-    assert s.clock["resets"] == 1
-    b1, b2 = s.clock["boots"]
-    assert b2["evidence"]["signs"] == ["step back"] and b2["evidence"]["step_s"] == pytest.approx(-0.5, abs=1e-3)
-    assert b2["evidence"]["lag_jump_s"] is None
-    assert b2["placed_by"] == "one interval after the previous boot"
-    assert 0.02 <= b2["t_start_s"] - b1["t_end_s"] <= 0.02 + 2 / RATE  # one interval, and the 50 Hz grid
+    assert s.clock.resets == 1
+    b1, b2 = s.clock.boots
+    assert b2.evidence.signs == ("step back",) and b2.evidence.step_s == pytest.approx(-0.5, abs=1e-3)
+    assert b2.evidence.lag_jump_s is None
+    assert b2.placed_by == "one interval after the previous boot"
+    assert 0.02 <= b2.t_start_s - b1.t_end_s <= 0.02 + 2 / RATE  # one interval, and the 50 Hz grid
     second = w > 5.51
 
     def wall_of(s):
-        c = s.t_s + s.clock["t0_s"]
-        later = s.t_s >= b2["t_start_s"] - 1e-9
-        return np.where(later, c - s.clock["boot_offsets_s"][1] - 5.5 + w[second][0], c - 0.5)
+        c = s.t_s + s.clock.t0_s
+        later = s.t_s >= b2.t_start_s - 1e-9
+        return np.where(later, c - s.clock.boot_offsets_s[1] - 5.5 + w[second][0], c - 0.5)
 
     _assert_sits(s, wall_of, quants=(2e-4, 1e-6, 1e-5) if fmt == "bin" else (1e-6, 1e-6, 1e-5))
     d = _report(s)
@@ -369,8 +369,8 @@ def test_without_a_receive_clock_a_forward_step_is_a_pause_not_a_reboot(tmp_path
     sign of the reboot in a DataFlash log; it reads as a 0.5 s pause in the logging, bridged, one boot."""
     w, ms = _reboot(3.0, 4.0, 3.5)
     s = read_flight(_dataflash(tmp_path / "fwd.bin", w, ms * 1000))
-    assert s.clock["resets"] == 0 and len(s.clock["boots"]) == 1
-    assert [g[2] for g in s.clock["quantity_gaps"] if g[0] == "attitude"] == [pytest.approx(0.5, abs=1e-3)]
+    assert s.clock.resets == 0 and len(s.clock.boots) == 1
+    assert [g[2] for g in s.clock.quantity_gaps if g[0] == "attitude"] == [pytest.approx(0.5, abs=1e-3)]
 
 
 def test_without_a_receive_clock_a_late_sample_after_a_dropout_keeps_the_valid_ones(tmp_path):
@@ -382,9 +382,9 @@ def test_without_a_receive_clock_a_late_sample_after_a_dropout_keeps_the_valid_o
     i = int(np.searchsorted(w, 16.53))
     w, us = np.insert(w, i, 15.0), np.insert(us, i, int((15.0 + BOOT0_S) * 1e6))
     s = read_flight(_dataflash(tmp_path / "late.bin", w, us))
-    assert s.clock["resets"] == 0 and s.clock["outliers"] == 0 and s.clock["stale"] == 2  # ATT and IMU
-    ((t_last, length),) = s.clock["gap_list"]
-    assert t_last + length + s.clock["t0_s"] - BOOT0_S == pytest.approx(16.5, abs=1e-3)
+    assert s.clock.resets == 0 and s.clock.outliers == 0 and s.clock.stale == 2  # ATT and IMU
+    ((t_last, length),) = s.clock.gap_list
+    assert t_last + length + s.clock.t0_s - BOOT0_S == pytest.approx(16.5, abs=1e-3)
     _assert_sits(s, quants=(2e-4, 1e-6, 1e-5))
 
 

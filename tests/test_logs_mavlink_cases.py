@@ -169,7 +169,7 @@ def test_clock_reset_steps_and_duplicates(tmp_path):
     p = tmp_path / "reset.tlog"
     write(p, flight(n=n, boot_ms=ms))
     s = read_flight(p)
-    assert s.clock["resets"] >= 1 and s.clock["duplicates"] >= 1 and s.clock["steps_back"] >= 1
+    assert s.clock.resets >= 1 and s.clock.duplicates >= 1 and s.clock.steps_back >= 1
     assert np.all(np.diff(s.t_s) > 0)
     assert s.t_s[-1] == pytest.approx((n - 1) / 50 - 0.02, abs=0.1)  # segments end to end
     assert any("reset" in w for w in s.warnings)
@@ -184,7 +184,7 @@ def test_gap_and_low_rate_are_reported(tmp_path):
     assert s.native_rate_hz["attitude"] == pytest.approx(2.0)
     assert any("too slow for a faithful audit" in w for w in s.warnings)
     assert any("gap" in w and "5 s" in w for w in s.warnings)
-    assert s.clock["gaps"] >= 1
+    assert s.clock.gaps >= 1
 
 
 def test_crcs_of_frames_of_every_length_at_once_equal_pymavlink():

@@ -123,8 +123,8 @@ def test_a_record_no_sensor_can_produce_is_dropped_and_the_series_is_the_log_wit
     said = [w for w in s.warnings if WARNING in w]
     assert len(said) == 1, s.warnings
     assert [w for w in s.warnings if WARNING not in w] == list(r.warnings)
-    assert s.clock["implausible"] == {q: int(q in carried) for q in QUANTITIES}
-    assert r.clock["implausible"] == dict.fromkeys(QUANTITIES, 0)
+    assert s.clock.implausible == {q: int(q in carried) for q in QUANTITIES}
+    assert r.clock.implausible == dict.fromkeys(QUANTITIES, 0)
     names = {"attitude": "attitude", "rates": "body rates", "specific_force": "specific force"}
     assert all(names[q] in said[0] for q in carried) and "1 sample of" in said[0]
 
@@ -178,7 +178,7 @@ def test_a_hole_within_the_bridge_limit_is_bridged_and_the_audit_stays_faithful(
     """0.8 s of damaged ATTITUDE (40 frames at 50 Hz): a hole of 0.82 s, under streams.MAX_BRIDGE_S (1 s)."""
     bad, ref, n = _tlog_window(tmp_path, 20.0, 0.8)
     s, r = read_flight(bad), read_flight(ref)
-    assert n == 40 and s.clock["implausible"] == {"attitude": 40, "rates": 40, "specific_force": 0}
+    assert n == 40 and s.clock.implausible == {"attitude": 40, "rates": 40, "specific_force": 0}
     assert s.faithful and s.segments == r.segments == ((0, len(s)),)
     np.testing.assert_array_equal(s.rpy, r.rpy)
     np.testing.assert_array_equal(s.omega_body, r.omega_body)
@@ -192,7 +192,7 @@ def test_a_hole_longer_than_the_bridge_limit_makes_the_audit_not_faithful(tmp_pa
     bad, ref, n = _tlog_window(tmp_path, 20.0, 1.5)
     s = read_flight(bad)
     assert n == 75 and not s.faithful and len(s.segments) == 2
-    ((t_last, length),) = s.clock["gap_list"]
+    ((t_last, length),) = s.clock.gap_list
     assert length > MAX_BRIDGE_S and abs(length - 1.52) < 0.03
     assert abs(t_last - 20.0) < 0.05  # the last sample before the hole: the frame stamped just before 20 s
     d = _report(bad)
@@ -232,7 +232,7 @@ def test_a_csv_yaw_of_many_turns_is_sound(tmp_path):
     np.savetxt(p, np.column_stack((t, vals)), delimiter=",", header="t,roll,pitch,yaw,p,q,r,fx,fy,fz",
                comments="", fmt="%.12g")  # fmt: skip
     s = read_flight(p)
-    assert s.clock["implausible"]["attitude"] == 0 and not any(WARNING in w for w in s.warnings)
+    assert s.clock.implausible["attitude"] == 0 and not any(WARNING in w for w in s.warnings)
     np.testing.assert_allclose(s.rpy[:, 2], yaw, rtol=0, atol=1e-9)
     span = 59.98
     lim = PLAUSIBLE["angle"] + PLAUSIBLE["rate"] * span

@@ -25,8 +25,8 @@ RATE = 50.0
 
 def _vehicle_time(s, sc: Scenario):
     """(boot, vehicle time) of every series sample, from the series' own clock."""
-    c = s.t_s + s.clock["t0_s"]
-    offs = s.clock["boot_offsets_s"]
+    c = s.t_s + s.clock.t0_s
+    offs = s.clock.boot_offsets_s
     if sc.reboot_at is None:
         return np.zeros(c.shape, int), c
     boot = (c > BOOT1_S + sc.reboot_at).astype(int)
@@ -65,8 +65,8 @@ def test_tlog_series_equals_truth_at_the_same_vehicle_time(tmp_path, sc):
     p = write_tlog(tmp_path / "hostile.tlog", tlog_records(sc))
     s = read_flight(p)
     _assert_truth(s, sc)
-    assert s.clock["resets"] == (0 if sc.reboot_at is None else 1)
-    assert s.clock["stale"] == 3 and s.clock["outliers"] == 1
+    assert s.clock.resets == (0 if sc.reboot_at is None else 1)
+    assert s.clock.stale == 3 and s.clock.outliers == 1
     assert s.t_s[-1] < sc.duration  # the absurd stamp did not stretch the flight
 
 
@@ -74,7 +74,7 @@ def test_tlog_reboot_is_one_gap_of_the_real_length(tmp_path):
     sc = Scenario()
     s = read_flight(write_tlog(tmp_path / "h.tlog", tlog_records(sc)))
     assert len(s.segments) == 2
-    ((t_last, length),) = s.clock["gap_list"]
+    ((t_last, length),) = s.clock.gap_list
     assert length == pytest.approx(sc.reboot_s, abs=0.05)  # silence of the reboot, by the receive clock
     assert t_last == pytest.approx(sc.reboot_at - sc.imu_from, abs=0.05)  # the series starts with the IMU
     a, b = s.segments[1]
@@ -88,7 +88,7 @@ def test_dataflash_series_equals_truth(tmp_path):
     p.write_bytes(bin_bytes(sc))
     s = read_flight(p)
     _assert_truth(s, sc)
-    assert s.clock["resets"] == 1 and s.clock["stale"] == 3 and s.clock["outliers"] == 1
+    assert s.clock.resets == 1 and s.clock.stale == 3 and s.clock.outliers == 1
     assert s.t_s[-1] < sc.duration  # not 1e8 s
 
 
@@ -177,20 +177,20 @@ def test_a_block_of_records_logged_twice_is_stale_not_a_reboot(where):
     i = 0 if where == "before" else int(np.flatnonzero(t >= 3.0)[0])
     order = np.concatenate((np.arange(i), np.flatnonzero(block), np.arange(i, t.size)))
     s = assemble_series(_streams(t[order], np.sin(t)[order]), name="x", rate_hz=RATE)
-    assert s.clock["resets"] == 0 and s.clock["stale"] == int(block.sum())
+    assert s.clock.resets == 0 and s.clock.stale == int(block.sum())
     assert s.t_s[-1] == pytest.approx(9.98, abs=0.021) and len(s.segments) == 1
     np.testing.assert_allclose(s.rpy[:, 0], np.sin(s.t_s), atol=1e-3)
     roll = np.sin(t)[order]
     roll[i : i + block.sum()] += 0.1  # not a copy: a new boot whose clock restarts at 1 s
     s = assemble_series(_streams(t[order], roll), name="x", rate_hz=RATE)
-    assert s.clock["resets"] == 1
+    assert s.clock.resets == 1
 
 
 def test_short_gaps_are_bridged_long_ones_split_the_series():
     t = np.concatenate((np.arange(0, 10, 0.02), np.arange(10.5, 20, 0.02), np.arange(28.0, 40, 0.02)))
     s = assemble_series(_streams(t), name="x", rate_hz=RATE)
     assert len(s.segments) == 2  # the 0.5 s gap bridged, the 8 s one not
-    ((t_last, length),) = s.clock["gap_list"]
+    ((t_last, length),) = s.clock.gap_list
     assert t_last == pytest.approx(19.98, abs=0.02) and length == pytest.approx(28.0 - 19.98, abs=0.02)
     assert len(s) == pytest.approx((19.98 + 12) * RATE, abs=3)  # nothing allocated for the gap
     a, b = s.segments[1]
@@ -228,8 +228,8 @@ def test_streams_covering_part_of_the_log_are_not_shifted():
     st["specific_force"] = Stream(ti, f, "F", receive_s=1.7e9 + 1.3 * ti)  # a receive clock at 1.3 s/s
     st["attitude"] = Stream(t, st["attitude"].values, "A", receive_s=1.7e9 + 1.3 * t, clock_field="A.t")
     s = assemble_series(st, name="x", rate_hz=RATE)
-    np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock["t0_s"]), atol=1e-3)
-    np.testing.assert_allclose(s.rpy[:, 0], np.sin(s.t_s + s.clock["t0_s"]), atol=1e-3)
+    np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock.t0_s), atol=1e-3)
+    np.testing.assert_allclose(s.rpy[:, 0], np.sin(s.t_s + s.clock.t0_s), atol=1e-3)
 
 
 def test_csv_round_trip_keeps_segments(tmp_path):
@@ -254,7 +254,7 @@ def _shared(name):
 def test_motorfail_bin_keeps_its_roll_and_splits_at_the_pause():
     s = read_flight(_shared("copter_real_motorfail_ac321.BIN"))
     assert len(s.segments) == 2
-    (gap,) = s.clock["gap_list"]
+    (gap,) = s.clock.gap_list
     assert gap[1] == pytest.approx(8.1, abs=0.2)
     assert np.degrees(np.abs(s.rpy[:, 0]).max()) > 100  # the 108 deg roll of the failure
 
@@ -274,9 +274,9 @@ def test_ubc_tlog_with_a_reboot_spliced_in(tmp_path):
     span = recs[-1][0] - recs[0][0] + 7_000_000  # 7 s of silence for the reboot
     p = write_tlog(tmp_path / "twice.tlog", recs + [(st + span, fr) for st, fr in recs])
     s = read_flight(p)
-    assert s.clock["resets"] == 1
-    off = s.clock["boot_offsets_s"][1]
-    c = s.t_s + s.clock["t0_s"]
+    assert s.clock.resets == 1
+    off = s.clock.boot_offsets_s[1]
+    c = s.t_s + s.clock.t0_s
     first = c < off
     second = ~first & (c - off > c[0]) & (c - off < c[first][-1])
     for x in (s.rpy[:, 0], s.f_body[:, 2]):
@@ -303,7 +303,7 @@ def test_shuffled_csv_is_sorted_with_a_warning(tmp_path):
     rng = np.random.default_rng(1)
     p = _csv(tmp_path / "shuffled.csv", t[rng.permutation(t.size)])
     s = read_flight(p)
-    assert len(s) == t.size and s.clock["resets"] == 0
+    assert len(s) == t.size and s.clock.resets == 0
     assert s.t_s[-1] == pytest.approx(19.98)
     np.testing.assert_allclose(s.rpy[:, 0], 0.1 * np.sin(s.t_s), atol=1e-9)
     assert any("sorted by t" in w for w in s.warnings)
@@ -336,7 +336,7 @@ def test_a_receive_clock_that_stands_still_is_not_used():
     st["rates"] = Stream(t, st["rates"].values, "W", receive_s=0 * t + 1.7e9)
     st["specific_force"] = Stream(ti, np.column_stack((np.sin(ti), 0 * ti, 0 * ti - 9.8)), "F", receive_s=0 * ti)
     s = assemble_series(st, name="x", rate_hz=RATE)
-    np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock["t0_s"]), atol=1e-3)
+    np.testing.assert_allclose(s.f_body[:, 0], np.sin(s.t_s + s.clock.t0_s), atol=1e-3)
     assert any("receive clock does not follow" in w for w in s.warnings)
 
 
@@ -365,4 +365,4 @@ def test_flipped_bytes_in_a_dataflash_log_keep_its_duration():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # NaN casts in the reader's decode
             s = read_flight(p)
-    assert s.t_s[-1] < 150 and len(s) < 8000 and s.clock["resets"] == 0
+    assert s.t_s[-1] < 150 and len(s) < 8000 and s.clock.resets == 0

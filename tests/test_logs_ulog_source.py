@@ -87,7 +87,7 @@ def test_sitl_rates_take_the_250_hz_sensor_combined(tmp_path):
     s = read_flight(p)
     assert _topic_of(s, "specific_force") == "sensor_combined" and _topic_of(s, "rates") == "sensor_combined"
     assert s.native_rate_hz["specific_force"] == pytest.approx(250.0, rel=1e-3)
-    t = s.t_s + (s.clock["t0_s"] - T0_US * 1e-6)
+    t = s.t_s + (s.clock.t0_s - T0_US * 1e-6)
     w, f = _signal("sensor_combined", t)
     np.testing.assert_allclose(s.f_body, f, atol=2e-4)  # a box average over 5 samples of a 1 rad/s sine
     np.testing.assert_allclose(s.omega_body, w, atol=2e-4)
@@ -105,7 +105,7 @@ def test_the_1_2_sample_rule_decides_specific_force(tmp_path, n_filtered, n_comb
     assert _pyulog_counts(p) == counts
     s = read_flight(p)
     assert _topic_of(s, "specific_force") == used
-    t = s.t_s + (s.clock["t0_s"] - T0_US * 1e-6)
+    t = s.t_s + (s.clock.t0_s - T0_US * 1e-6)
     np.testing.assert_allclose(s.f_body[:, 0], _signal(used, t)[1][:, 0], atol=2e-3)
     assert _topic_of(s, "rates") == "vehicle_angular_velocity"  # 1000 > 1.2 x n_combined in every case
 

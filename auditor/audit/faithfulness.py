@@ -6,7 +6,7 @@ platform would have to follow. It is not when:
 - a quantity's source is slower than
   :data:`auditor.core.series.MIN_FAITHFUL_RATE_HZ` (motion above half its
   rate, which drives actuator speed and force, is not in the log);
-- the vehicle rebooted (``clock["resets"]``: the flight is two flights, and
+- the vehicle rebooted (``clock.resets``: the flight is two flights, and
   the platform would have had to stop and start again between them);
 - the log has gaps too long to bridge (what happened in them is unseen);
 - the audited data lasts less than :data:`MIN_FAITHFUL_DURATION_S` (the
@@ -33,7 +33,7 @@ def not_faithful(flight: FlightSeries) -> tuple[str, ...]:
     reasons = [
         f"{q} {hz:.3g} Hz" for q, hz in flight.native_rate_hz.items() if 0 < hz < MIN_FAITHFUL_RATE_HZ
     ]  # fmt: skip
-    resets = int(flight.clock.get("resets", 0) or 0)
+    resets = flight.clock.resets
     if resets:
         reasons.append(f"{resets} reboot{'s' * (resets != 1)}")
     gaps = flight.gaps

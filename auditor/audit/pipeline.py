@@ -174,8 +174,8 @@ def audit(
         series=kept,
         gaps=flight.gaps,
         not_faithful=not_faithful(flight),
-        gap_causes=tuple(flight.clock.get("gap_causes", ())),
-        boots=tuple(flight.clock.get("boots", ())),
+        gap_causes=tuple(c.to_dict() for c in flight.clock.gap_causes or ()),
+        boots=tuple(b.to_dict() for b in flight.clock.boots or ()),
         fidelity=fidelity,
     )
 

@@ -452,10 +452,10 @@ class AuditResult:
         :mod:`auditor.audit.faithfulness`); empty when it is faithful.
     gap_causes : tuple of dict
         Per gap, why it is there (``cause``, ``quantities``: the
-        ``FlightSeries.clock["gap_causes"]`` of the log readers); empty when
+        ``FlightSeries.clock.gap_causes`` of the log readers, as dicts); empty when
         the flight does not say.
     boots : tuple of dict
-        The vehicle's boots (``FlightSeries.clock["boots"]``: ``boot``,
+        The vehicle's boots (``FlightSeries.clock.boots`` as dicts: ``boot``,
         ``t_start_s``, ``t_end_s``, ``placed_by``, ``evidence``); empty when
         the flight does not say.
     fidelity : AuditFidelity or None

@@ -12,8 +12,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
-from auditor.core.series import FlightSeries
-from auditor.logs.sanity import Dropped, implausible_warnings, plausible_records, plausible_unwrapped, with_counts
+from auditor.core.series import Clock, FlightSeries
+from auditor.logs.sanity import (
+    Dropped,
+    implausible_counts,
+    implausible_warnings,
+    plausible_records,
+    plausible_unwrapped,
+)
 from auditor.logs.streams import Stream, assemble_series
 
 COLUMNS = ("t", "roll", "pitch", "yaw", "p", "q", "r", "fx", "fy", "fz")
@@ -123,7 +129,7 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
     given twice is refused). A CSV is a table, not a vehicle clock: rows out
     of time order are sorted by ``t`` with a warning, and rows with a
     repeated time are dropped with a warning. Rows holding a value no sensor
-    can produce are dropped first, counted (``clock["implausible"]``) and
+    can produce are dropped first, counted (``clock.implausible``) and
     warned of (:func:`_screen`), so the file reads as it would without them
     (a uniform CSV that loses a row is resampled). A CSV on a uniform time base is
     kept as it is unless ``rate_hz`` is given; otherwise it is resampled
@@ -166,17 +172,17 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
     f = np.column_stack([col[c] for c in ("fx", "fy", "fz")])
     uniform = np.all(d > 0) and np.ptp(d) <= 1e-6 * np.mean(d)
     if uniform and rate_hz is None:
-        return with_counts(FlightSeries(
+        # already on one uniform time base: no clock cleaning, so no wraps, boots or gap causes to report
+        return FlightSeries(
             t_s=t - t[0], rpy=rpy, omega_body=w, f_body=f, name=p.name, warnings=tuple(warns),
             sources={q: f"CSV columns {c}" for q, c in (("attitude", "roll,pitch,yaw"), ("rates", "p,q,r"),
                                                           ("specific_force", "fx,fy,fz"), ("time", "t"))},
             native_rate_hz={q: float(1 / np.mean(d)) for q in ("attitude", "rates", "specific_force")},
-            clock={"field": "t", "t0_s": float(t[0]), "resets": 0, "steps_back": 0, "duplicates": 0, "stale": 0,
-                   "outliers": 0, "gaps": 0, "gap_list": [], "quantity_gaps": [], "boot_offsets_s": [0.0]},
-        ), by_q)  # fmt: skip
+            clock=Clock(field="t", t0_s=float(t[0]), implausible=implausible_counts(by_q)),
+        )  # fmt: skip
     streams = {
         "attitude": Stream(t, rpy, "CSV columns roll,pitch,yaw (rad)", clock_field="t"),
         "rates": Stream(t, w, "CSV columns p,q,r (rad/s)", clock_field="t"),
         "specific_force": Stream(t, f, "CSV columns fx,fy,fz (m/s^2)", clock_field="t"),
     }
-    return with_counts(assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns), by_q)
+    return assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns, implausible=implausible_counts(by_q))

@@ -33,10 +33,10 @@ from auditor.logs.records import coverage, greedy_records, overlaps_earlier
 from auditor.logs.sanity import (
     Dropped,
     as_float64,
+    implausible_counts,
     implausible_refusal,
     implausible_warnings,
     plausible_records,
-    with_counts,
 )
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick
@@ -438,4 +438,6 @@ def read_dataflash_series(path, *, rate_hz=None):
     dropped: dict = {}
     streams = dataflash_streams(log, dropped)
     warns = damage_warnings(log) + implausible_warnings(dropped)
-    return with_counts(assemble_series(streams, name=log.name, rate_hz=rate_hz, warnings=warns), dropped)
+    return assemble_series(
+        streams, name=log.name, rate_hz=rate_hz, warnings=warns, implausible=implausible_counts(dropped)
+    )

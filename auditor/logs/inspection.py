@@ -46,9 +46,10 @@ class LogInspection:
         ``quantity``, ``t_s`` (start, in series time), ``length_s``,
         ``bridged`` (False: too long, the series is split there).
     clock : dict
-        As ``FlightSeries.clock``: clock field, resets of the vehicle
-        (counted once, not per quantity), steps back, duplicates, stale
-        samples, outliers (once per clock), gaps, ``gap_list``.
+        ``FlightSeries.clock`` as :meth:`~auditor.core.series.Clock.to_dict`
+        gives it: clock field, resets of the vehicle (counted once, not per
+        quantity), steps back, duplicates, stale samples, outliers (once per
+        clock), gaps, ``gap_list``, the boots and causes of the gaps.
     skipped_bytes, skipped_regions : int
         Bytes outside any valid record, and in how many runs.
     warnings : list of str
@@ -299,7 +300,7 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
     if fmt == "csv":
         inv["messages"] = [{"name": "rows", "count": len(series), "rate_hz": series.native_rate_hz["attitude"]}]
     gaps = [{"quantity": q, "t_s": t, "length_s": length, "bridged": bridged}
-            for q, t, length, bridged in series.clock.get("quantity_gaps", [])]  # fmt: skip
+            for q, t, length, bridged in series.clock.quantity_gaps]  # fmt: skip
     warns += [w for w in series.warnings if w not in warns]
     return LogInspection(
         path=str(p), format=fmt, size_bytes=p.stat().st_size,
@@ -307,5 +308,5 @@ def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspec
         vehicles=inv["vehicles"], messages=inv["messages"], gaps=gaps,
         skipped_bytes=inv["skipped_bytes"], skipped_regions=inv["skipped_regions"],
         warnings=warns, error=error, sources=dict(series.sources), native_rate_hz=dict(series.native_rate_hz),
-        faithful=series.faithful, clock=dict(series.clock),
+        faithful=series.faithful, clock=series.clock.to_dict(),
     )  # fmt: skip

@@ -10,7 +10,7 @@ flight reads from that record: when one of them is not finite or beyond
 :data:`PLAUSIBLE`, the whole record is dropped, for every quantity it
 carries (ATTITUDE's roll and its roll rate go together). What was dropped is
 counted per quantity (:func:`implausible_counts`, kept as ``FlightSeries.clock
-["implausible"]``) and said in one warning (:func:`implausible_warnings`). A dropped
+.implausible``) and said in one warning (:func:`implausible_warnings`). A dropped
 record leaves a hole like a lost frame: bridged when short, a gap that makes
 the audit not faithful when longer than the bridge limit.
 """
@@ -169,9 +169,3 @@ def _n(n: int, thing: str) -> str:
 
 def _and(names: list[str]) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
-
-
-def with_counts(series, dropped: dict[str, Dropped]):
-    """``series`` with ``clock["implausible"]`` set to :func:`implausible_counts` of ``dropped`` (the same object)."""
-    series.clock["implausible"] = implausible_counts(dropped)
-    return series

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
-from auditor.core.series import MIN_FAITHFUL_RATE_HZ, FlightSeries
+from auditor.core.series import MIN_FAITHFUL_RATE_HZ, Boot, BootEvidence, Clock, FlightSeries, Gap, GapCause
 from auditor.logs.timebase import (
     RESET_S,
     CleanClock,
@@ -526,7 +526,7 @@ def _gap_warnings(q: str, tq: NDArray, split_s: float, warns: list) -> list:
 
 
 def assemble_series(
-    streams: dict, *, name: str, rate_hz: float | None = None, warnings=(), extra_sources=None
+    streams: dict, *, name: str, rate_hz: float | None = None, warnings=(), extra_sources=None, implausible=None
 ) -> FlightSeries:
     """Clean, align and resample the three streams into a FlightSeries.
 
@@ -542,18 +542,21 @@ def assemble_series(
         Reader warnings to carry (skipped bytes, chosen vehicle, ...).
     extra_sources : dict, optional
         More entries for ``sources`` (e.g. ``"vehicle"``).
+    implausible : dict, optional
+        Quantity -> samples the reader dropped as physically implausible
+        (:func:`auditor.logs.sanity.implausible_counts`), for ``clock``.
 
     Returns
     -------
     FlightSeries
         With ``segments`` (one per stretch between gaps too long to bridge)
-        and in ``clock``: ``"boots"``, ``"gap_causes"``, ``"wraps"`` (see
-        :attr:`auditor.core.series.FlightSeries.clock`), ``"resets"`` (per vehicle), ``"steps_back"``,
-        ``"duplicates"``, ``"stale"``, ``"outliers"`` (per clock), ``"gaps"``
-        (count of gaps of any quantity), ``"gap_list"`` (``(t_start_s,
+        and a :class:`~auditor.core.series.Clock` with every field filled:
+        ``boots``, ``gap_causes``, ``wraps``, ``resets`` (per vehicle),
+        ``steps_back``, ``duplicates``, ``stale``, ``outliers`` (per clock),
+        ``gaps`` (count of gaps of any quantity), ``gap_list`` (``(t_start_s,
         length_s)`` of each gap between segments, in series time: ``t_start_s``
-        is the last sample before it), ``"quantity_gaps"`` (``(quantity,
-        t_start_s, length_s, bridged)``), ``"boot_offsets_s"``, ``"t0_s"``.
+        is the last sample before it), ``quantity_gaps`` (``(quantity,
+        t_start_s, length_s, bridged)``), ``boot_offsets_s``, ``t0_s``.
 
     Raises
     ------
@@ -604,7 +607,7 @@ def assemble_series(
                          "and are not in the series")  # fmt: skip
         faithful &= _rate_warnings(q, rates[q], rate, warns)
         qgaps += _gap_warnings(q, tq, split[q], warns)
-    gap_list = [(float(t_out[a - 1]), float(t_out[a] - t_out[a - 1])) for a, _ in segments[1:]]
+    gap_list = [Gap(float(t_out[a - 1]), float(t_out[a] - t_out[a - 1])) for a, _ in segments[1:]]
     boot_list = _boots(cleaned, ct, [b - t0 for b in boot_starts], t_out)
     faithful &= boots == 1  # a reboot: the platform would have had to stop and start again
     if gap_list:
@@ -619,10 +622,10 @@ def assemble_series(
     for i in range(0, n_out, 1 << 16):  # in blocks: the complex temporaries stay small
         b = rpy[i : i + (1 << 16), :2]
         b[:] = np.angle(np.exp(1j * b))
-    clock = {"field": ref.clock_field, "t0_s": float(t0), "resets": boots - 1, **_clock_counts(cleaned),
-             "gaps": len(qgaps), "gap_list": gap_list, "gap_causes": _gap_causes(gap_list, boot_list, qgaps),
-             "quantity_gaps": qgaps, "boot_offsets_s": [float(x) for x in boot_offsets],
-             "boots": boot_list}  # fmt: skip
+    clock = Clock(field=ref.clock_field, t0_s=float(t0), resets=boots - 1, **_clock_counts(cleaned),
+                  gaps=len(qgaps), gap_list=tuple(gap_list), gap_causes=_gap_causes(gap_list, boot_list, qgaps),
+                  quantity_gaps=tuple(qgaps), boot_offsets_s=tuple(float(x) for x in boot_offsets),
+                  boots=boot_list, implausible=implausible)  # fmt: skip
     sources = {q: streams[q].source for q in QUANTITIES}
     sources["time"] = f"{ref.clock_field} (vehicle clock), resampled to {rate:g} Hz"
     if extra_sources:
@@ -657,7 +660,7 @@ def _reboot_warning(ct: CommonTime) -> str:
             f"quantity, {how}; a reboot makes the audit not faithful")  # fmt: skip
 
 
-def _boots(cleaned: dict, ct: CommonTime, starts: list, t_out: NDArray) -> list[dict]:
+def _boots(cleaned: dict, ct: CommonTime, starts: list, t_out: NDArray) -> tuple[Boot, ...]:
     """The boots of the vehicle as series data: ``boot`` (1, 2, ... as the warnings number them),
     ``t_start_s`` and ``t_end_s`` (its first and last series sample, s; None when none of its samples is
     in the series), ``placed_by`` and ``evidence`` (:attr:`auditor.logs.timebase.CleanClock.evidence`
@@ -672,24 +675,24 @@ def _boots(cleaned: dict, ct: CommonTime, starts: list, t_out: NDArray) -> list[
         i0 = int(np.searchsorted(t_out, lo - 1e-9, side="left"))
         i1 = int(np.searchsorted(t_out, hi - 1e-9, side="left"))
         inside = i1 > i0
-        out.append({"boot": g + 1, "t_start_s": float(t_out[i0]) if inside else None,
-                    "t_end_s": float(t_out[i1 - 1]) if inside else None,
-                    "placed_by": ct.placed_by[g] if g < len(ct.placed_by) else "log start",
-                    "evidence": dict(ev)})  # fmt: skip
-    return out
+        out.append(Boot(boot=g + 1, t_start_s=float(t_out[i0]) if inside else None,
+                        t_end_s=float(t_out[i1 - 1]) if inside else None,
+                        placed_by=ct.placed_by[g] if g < len(ct.placed_by) else "log start",
+                        evidence=BootEvidence(**ev) if ev else None))  # fmt: skip
+    return tuple(out)
 
 
-def _gap_causes(gap_list: list, boots: list, qgaps: list) -> list[dict]:
+def _gap_causes(gap_list: list, boots: tuple[Boot, ...], qgaps: list) -> tuple[GapCause, ...]:
     """Why each gap between segments is there: ``cause`` ``"reboot"`` (a boot starts after it) or
     ``"no_samples"`` (the link or the logging stopped), and ``quantities``, those without a sample in it."""
-    starts = [b["t_start_s"] for b in boots[1:] if b["t_start_s"] is not None]
+    starts = [b.t_start_s for b in boots[1:] if b.t_start_s is not None]
     out = []
     for a, length in gap_list:
         b = a + length
         missing = sorted({q for q, t, ln, bridged in qgaps if not bridged and t < b - 1e-9 and t + ln > a + 1e-9})
         cause = "reboot" if any(a < s <= b + 1e-9 for s in starts) else "no_samples"
-        out.append({"cause": cause, "quantities": [q for q in QUANTITIES if q in missing]})
-    return out
+        out.append(GapCause(cause, tuple(q for q in QUANTITIES if q in missing)))
+    return tuple(out)
 
 
 def rpy_from_quaternions(q: NDArray) -> NDArray:

@@ -3,7 +3,7 @@
 from auditor.core.errors import LogFormatError
 from auditor.core.memory import release_freed
 from auditor.core.series import FlightSeries
-from auditor.logs.sanity import implausible_warnings, with_counts
+from auditor.logs.sanity import implausible_counts, implausible_warnings
 from auditor.logs.streams import assemble_series
 from auditor.logs.tlog import ScanStats, TlogFrames, read_tlog_columns, read_tlog_frames
 from auditor.logs.tlog_series import FIELDS, choose_source, source_streams
@@ -86,5 +86,6 @@ def read_tlog_series(path, *, system=None, component=None, rate_hz=None) -> Flig
         rate_hz=rate_hz,
         warnings=damage_warnings(stats) + implausible_warnings(dropped),
         extra_sources={"vehicle": f"system {sysid} component {compid} ({why})"},
+        implausible=implausible_counts(dropped),
     )
-    return with_counts(series, dropped)
+    return series

@@ -27,10 +27,10 @@ from auditor.core.errors import LogFormatError
 from auditor.logs.sanity import (
     Dropped,
     as_float64,
+    implausible_counts,
     implausible_refusal,
     implausible_warnings,
     plausible_records,
-    with_counts,
 )
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick, rpy_from_quaternions
@@ -260,4 +260,6 @@ def read_ulog_series(path, *, rate_hz=None):
     dropped: dict = {}
     streams = ulog_streams(ulog, p.name, dropped)
     warns = damage_warnings(ulog) + implausible_warnings(dropped)
-    return with_counts(assemble_series(streams, name=p.name, rate_hz=rate_hz, warnings=warns), dropped)
+    return assemble_series(
+        streams, name=p.name, rate_hz=rate_hz, warnings=warns, implausible=implausible_counts(dropped)
+    )
