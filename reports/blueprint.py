@@ -118,8 +118,7 @@ def _plot(
 def _leg_ranges(result) -> dict[str, tuple[float, float] | None]:
     """The y range of each leg plot: the limits with room around them (the speed limit of
     0.02 m/s vanished on an axis fitted to 0.4 m/s peaks; the force plot had one tick)."""
-    platform = (getattr(result, "info", None) or {}).get("platform") or {}
-    a = platform.get("actuator") or {}
+    a = result.info.actuator
     out: dict[str, tuple[float, float] | None] = dict.fromkeys(LEG_PLOTS)
     try:
         lo, hi = float(a["min_length"]), float(a["max_length"])

@@ -1,17 +1,29 @@
 """Formatting shared by every report: numbers, units, ordering, caps.
 
-Every renderer reads the report dict (:meth:`AuditResult.to_dict`, the JSON
-contract) rather than the result object, so all formats show the same
-numbers and a saved JSON report can be re-rendered. Nothing here computes
-a new quantity: it orders, counts and formats what the result holds.
+Every renderer reads the typed result (:class:`~auditor.audit.result.AuditResult`);
+a saved JSON report is read back with :meth:`AuditResult.from_dict` (validated
+by the schema) and renders the same. Every number a renderer shows is one the
+JSON report holds: :func:`reported` turns a non-finite value into the null
+the report writes ("inf" in the tables). Nothing here computes a new
+quantity: it orders, counts and formats what the result holds.
 """
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from decimal import ROUND_FLOOR, Decimal
+from enum import Enum
 
-from auditor.audit.result import LIMIT_NAMES, LIMIT_UNITS
+from auditor.audit.result import (
+    LIMIT_NAMES,
+    LIMIT_UNITS,
+    OLDER_REPORT_DEFAULTS,
+    AuditResult,
+    LimitSummary,
+    ScaleStatus,
+    SuggestedScale,
+    Violation,
+)
 
 #: Violations listed in full in the text and Markdown reports; the rest
 #: are counted.
@@ -45,8 +57,8 @@ _ASCII = {
 }
 
 
-def report_dict(result) -> dict:
-    """The report dict of an audit result, or a copy of a report dict.
+def result_of(result) -> AuditResult:
+    """The typed result a renderer reads: an audit's result, or a report dict read back.
 
     Parameters
     ----------
@@ -56,59 +68,73 @@ def report_dict(result) -> dict:
 
     Returns
     -------
-    report : dict
-        Schema ``auditor.report/1``.
+    AuditResult
+        ``result`` itself, or :meth:`AuditResult.from_dict` of the dict.
 
     Raises
     ------
+    auditor.core.errors.ShapeError
+        A dict that is not an ``auditor.report/1`` report (its schema, and
+        the checks of the result's parts).
     TypeError
         If ``result`` is neither.
     """
-    if hasattr(result, "to_dict"):
-        return result.to_dict()
+    if isinstance(result, AuditResult):
+        return result
     if isinstance(result, Mapping):
-        return dict(result)
+        return AuditResult.from_dict(result)
     raise TypeError(f"expected an AuditResult or a report dict, got {type(result).__name__}")
 
 
-def ordered_limits(report: Mapping) -> list[tuple[str, dict]]:
-    """The report's limits in :data:`LIMIT_NAMES` order, unknown ones last."""
-    limits = report.get("limits", {})
-    known = [(k, limits[k]) for k in LIMIT_NAMES if k in limits]
-    return known + [(k, v) for k, v in limits.items() if k not in LIMIT_NAMES]
+def reported(x: float) -> float | None:
+    """A value as the JSON report holds it: a non-finite one is null (unbounded), shown as "inf"."""
+    x = float(x)
+    return x if math.isfinite(x) else None
 
 
-def limit_names_with_violations(report: Mapping) -> list[str]:
+def ordered_limits(result: AuditResult) -> list[tuple[str, LimitSummary]]:
+    """The result's limit summaries in :data:`LIMIT_NAMES` order."""
+    return [(k, result.limits[k]) for k in LIMIT_NAMES if k in result.limits]
+
+
+def limit_names_with_violations(result: AuditResult) -> list[str]:
     """Every limit that is summarised or violated, in report order."""
-    names = [k for k, _ in ordered_limits(report)]
-    for v in report.get("violations", []):
-        if v["limit"] not in names:
-            names.append(v["limit"])
+    names = [k for k, _ in ordered_limits(result)]
+    for v in result.violations:
+        if v.limit.value not in names:
+            names.append(v.limit.value)
     return names
 
 
-def count_by_limit(items, key="limit") -> dict[str, int]:
-    """How many items there are per value of ``key``, in first-seen order."""
+def count_by_limit(items: Iterable, key: str = "limit") -> dict[str, int]:
+    """How many items there are per value of ``key``, in first-seen order.
+
+    ``items`` are records (a violation, an event: the attribute ``key``) or
+    report dicts (the key ``key``, as a service's page reads them); an enum
+    counts under its string.
+    """
     counts: dict[str, int] = {}
     for it in items:
-        counts[it[key]] = counts.get(it[key], 0) + 1
+        k = it[key] if isinstance(it, Mapping) else getattr(it, key)
+        k = k.value if isinstance(k, Enum) else k
+        counts[k] = counts.get(k, 0) + 1
     return counts
 
 
-def _severity(v: Mapping) -> float:
-    u = v.get("utilisation")
-    return math.inf if u is None else float(u)
+def _severity(v: Violation) -> float:
+    u = reported(v.utilisation)
+    return math.inf if u is None else u
 
 
-def worst_first(violations) -> list[dict]:
+def worst_first(violations: Iterable[Violation]) -> list[Violation]:
     """Violations by utilisation, largest first (unbounded first of all).
 
     Ties keep time order, so the listing is stable.
     """
-    return sorted(violations, key=lambda v: (-_severity(v), v.get("t_start", 0.0)))
+    return sorted(violations, key=lambda v: (-_severity(v), v.t_start))
 
 
-def each_limit_first(violations, by: tuple[str, ...] = ("limit",)) -> list[dict]:
+def each_limit_first(violations: Iterable[Violation], by: tuple[str, ...] = ("limit",)) -> list[Violation]:
     """The worst violation of each limit (or of each value of the keys ``by``) first, worst
     of them first, then the rest, worst first.
 
@@ -119,7 +145,7 @@ def each_limit_first(violations, by: tuple[str, ...] = ("limit",)) -> list[dict]
     seen: set = set()
     heads = []
     for i, v in enumerate(ranked):
-        key = tuple(v.get(k) for k in by)
+        key = tuple(getattr(v, k) for k in by)
         if key not in seen:
             seen.add(key)
             heads.append(i)
@@ -161,11 +187,9 @@ def quantity(x, unit: str, digits: int = 4) -> str:
     return f"{s} {unit}" if unit else s
 
 
-def unit_of(name: str, summary: Mapping | None = None) -> str:
+def unit_of(name: str, summary: LimitSummary | None = None) -> str:
     """The unit of a limit: the summary's own, else :data:`LIMIT_UNITS`."""
-    if summary is not None and "unit" in summary:
-        return summary["unit"]
-    return LIMIT_UNITS.get(name, "")
+    return summary.spec.unit if summary is not None else LIMIT_UNITS[name]
 
 
 def percent(u) -> str:
@@ -234,88 +258,95 @@ class ScaleSentence:
     channels: list[tuple[str, str]]
 
 
-def stroke_note(r: Mapping) -> str | None:
+def stroke_note(result: AuditResult) -> str | None:
     """What the stroke row's numbers are: an excursion, and the leg length it means."""
-    s = (r.get("limits") or {}).get("stroke")
-    if not isinstance(s, Mapping) or s.get("worst") is None:
+    s = result.limits.get("stroke")  # summarised unless a result made in Python leaves it out
+    if s is None or reported(s.worst) is None:
         return None
-    platform = r.get("platform")
-    act = (platform.get("actuator") or {}) if isinstance(platform, Mapping) else {}
-    text = f"stroke is the excursion from mid-stroke: worst {num(s['worst'])} m"
-    if s.get("leg_length") is not None:
-        text += f", leg {s.get('leg')} at {num(s['leg_length'])} m long"
+    act = result.info.actuator
+    text = f"stroke is the excursion from mid-stroke: worst {num(s.worst)} m"
+    if s.leg_length is not None:
+        text += f", leg {s.leg} at {num(s.leg_length)} m long"
     if "min_length" in act and "max_length" in act:
         lo, hi = float(act["min_length"]), float(act["max_length"])
         text += f" (legs {num(lo)}..{num(hi)} m, mid-stroke {num(0.5 * (lo + hi))} m)"
-    return text + f", against {num(s.get('limit'))} m"
+    return text + f", against {num(reported(s.limit))} m"
 
 
-def verdict(r: Mapping) -> str:
+def verdict(result: AuditResult | Mapping) -> str:
     """The verdict as the first line shows it: ``PASS``, ``FAIL``, or with why the audit
-    may not have seen the flight, ``PASS (not faithful: attitude 9.8 Hz, 0.36 s of data)``."""
-    word = str(r.get("verdict", "?")).upper()
-    reasons = r.get("not_faithful") or []
+    may not have seen the flight, ``PASS (not faithful: attitude 9.8 Hz, 0.36 s of data)``.
+
+    A report dict is read as it is (a service's page shows a stored report's verdict without
+    reading the whole report back)."""
+    if isinstance(result, Mapping):
+        word = str(result["verdict"]).upper()
+        reasons = result.get("not_faithful", OLDER_REPORT_DEFAULTS["not_faithful"])
+    else:
+        word, reasons = result.verdict.value.upper(), result.not_faithful
     return f"{word} (not faithful: {', '.join(map(str, reasons))})" if reasons else word
 
 
-def scale_sentence(suggested: Mapping) -> ScaleSentence:
-    """The suggested-scale sentence of a report's ``suggested_scale`` record."""
-    k = suggested.get("overall")
-    status = suggested.get("status")  # absent in reports written before it was added
-    if status == "not_searched":
+def scale_sentence(suggested: SuggestedScale | Mapping) -> ScaleSentence:
+    """The suggested-scale sentence of a result's suggested scale (or a report's ``suggested_scale``
+    record, :meth:`SuggestedScale.from_dict`)."""
+    if isinstance(suggested, Mapping):
+        suggested = SuggestedScale.from_dict(suggested)
+    k = suggested.overall
+    status = suggested.status  # None: a report written before it was added
+    if status is ScaleStatus.NOT_SEARCHED:
         value, meaning, option = "not searched", "the search was not run (--no-suggest)", None
     elif k is None:
         why = {
-            "fails_at_home": ": the platform exceeds a limit at home, with no motion",
-            "none_above_floor": ", down to the lowest scale searched",
-        }.get(status or "", "")
+            ScaleStatus.FAILS_AT_HOME: ": the platform exceeds a limit at home, with no motion",
+            ScaleStatus.NONE_ABOVE_FLOOR: ", down to the lowest scale searched",
+        }.get(status, "") if status is not None else ""  # fmt: skip
         value, meaning, option = "none", "no cue scale in (0, 1] passes" + why, None
     elif float(k) >= 1.0:
         value, meaning, option = "1", "the cue passes at full scale", None
     else:
         value = scale(k)
         meaning, option = "for a run that passes", f"--scale {value}"
-    names = ("translational", "rotational")
-    channels = [(name, scale(suggested[name])) for name in names if suggested.get(name) is not None]
+    pairs = (("translational", suggested.translational), ("rotational", suggested.rotational))
+    channels = [(name, scale(x)) for name, x in pairs if x is not None]
     return ScaleSentence(value, meaning, option, channels)
 
 
-def status(name: str, summary: Mapping, counts: Mapping) -> str:
-    """ "FAIL" if the limit has violations or a utilisation above 1, else "ok"."""
-    u = summary.get("utilisation", 0.0)
-    over = u is None or float(u) > 1.0
+def status(name: str, summary: LimitSummary, counts: Mapping[str, int]) -> str:
+    """ "FAIL" if the limit has violations or a utilisation above 1 (or unbounded), else "ok"."""
+    u = reported(summary.utilisation)
+    over = u is None or u > 1.0
     return "FAIL" if counts.get(name, 0) or over else "ok"
 
 
-def channel(v: Mapping) -> str:
+def channel(v: Violation) -> str:
     """The cue channel blamed for a violation, "-" if none."""
-    return v.get("channel") or "-"
+    return "-" if v.channel is None else v.channel.value
 
 
-def source_line(report: Mapping) -> list[tuple[str, str]]:
+def source_line(result: AuditResult) -> list[tuple[str, str]]:
     """(label, value) pairs naming what was audited, for report headers."""
     out = []
-    for key in ("log", "platform", "cueing"):
-        block = report.get(key)
-        if isinstance(block, Mapping):
-            name = block.get("name") or block.get("source") or block.get("path")
-            src = block.get("source") or block.get("path")
+    info = result.info
+    for key, rec in (("log", info.log), ("platform", info.platform), ("cueing", info.cueing)):
+        if rec is not None:
+            path = rec.details.get("path")  # a free-form key of the record, in no schema
+            name = rec.name or rec.source or path
+            src = rec.source or path
             if name and src and src != name:
                 out.append((key, f"{name} ({src})"))
             elif name:
                 out.append((key, str(name)))
-    out.append(("model", str(report.get("model", "-"))))
-    if "scale" in report:
-        out.append(("cue scale", num(report["scale"], 6)))
-    out.append(("samples", str(report.get("samples", "-"))))
-    if report.get("duration_s") is not None:
-        out.append(("duration", f"{float(report['duration_s']):.3f} s"))
-    if report.get("gaps"):
-        out.append(("gaps", gap_summary(report["gaps"])))
-    if len(report.get("boots") or ()) > 1:
-        out.append(("boots", boot_summary(report["boots"])))
-    if report.get("auditor_version"):
-        out.append(("auditor", str(report["auditor_version"])))
+    out.append(("model", str(result.model)))
+    out.append(("cue scale", num(result.scale, 6)))
+    out.append(("samples", str(result.samples)))
+    out.append(("duration", f"{result.duration_s:.3f} s"))
+    if result.gaps:
+        out.append(("gaps", gap_summary(result.gap_dicts())))
+    if len(result.boots) > 1:
+        out.append(("boots", boot_summary(result.boots)))
+    if info.auditor_version:
+        out.append(("auditor", str(info.auditor_version)))
     return out
 
 
@@ -324,16 +355,20 @@ GAPS_LISTED = 2
 
 
 def gap_span(g: Mapping) -> str:
-    """ "12.300-45.600 s": one gap's times, and "(reboot)" after them when a reboot made it."""
-    return f"{seconds(g.get('t_start'))}-{seconds(g.get('t_end'))} s" + (" (reboot)" * (g.get("cause") == "reboot"))
+    """ "12.300-45.600 s": one gap's times (:meth:`AuditResult.gap_dicts`), and "(reboot)" after
+    them when a reboot made it."""
+    return f"{seconds(g['t_start'])}-{seconds(g['t_end'])} s" + (" (reboot)" * (g.get("cause") == "reboot"))
 
 
 def gap_cause(g: Mapping) -> str:
-    """ "reboot", "no samples of attitude, rates", or "-" for a report that does not say."""
-    if g.get("cause") == "reboot":
+    """ "reboot", "no samples of attitude, rates", or "-" for a gap whose flight does not say (``cause``
+    and ``quantities`` are optional)."""
+    cause = g.get("cause")
+    if cause == "reboot":
         return "reboot"
-    if g.get("cause") == "no_samples":
-        return "no samples" + (f" of {', '.join(g['quantities'])}" if g.get("quantities") else "")
+    if cause == "no_samples":
+        quantities = g.get("quantities")
+        return "no samples" + (f" of {', '.join(quantities)}" if quantities else "")
     return "-"
 
 
@@ -350,13 +385,14 @@ def boot_summary(boots) -> str:
     with what placed it ("2: boot 2 at 8.480 s, placed by the receive clock (lag jump 3.5 s, step back 0.5 s)")."""
     parts = []
     for b in list(boots)[1:]:
-        ev = b.get("evidence") or {}
-        signs = [f"lag jump {ev['lag_jump_s']:.3g} s" if x == "lag jump" and ev.get("lag_jump_s") is not None
-                 else f"step back {-ev['step_s']:.3g} s" if x == "step back" and ev.get("step_s") is not None
-                 else x for x in ev.get("signs", [])]  # fmt: skip
-        at = f"at {seconds(b.get('t_start_s'))} s" if b.get("t_start_s") is not None else "(no sample audited)"
-        how = PLACED.get(str(b.get("placed_by")), f"placed by {b.get('placed_by')}")
-        parts.append(f"boot {b.get('boot')} {at}, {how}" + (f" ({', '.join(signs)})" if signs else ""))
+        ev = b["evidence"]  # its keys are optional: a first boot's is empty
+        lag, step = ev.get("lag_jump_s"), ev.get("step_s")
+        signs = [f"lag jump {lag:.3g} s" if x == "lag jump" and lag is not None
+                 else f"step back {-step:.3g} s" if x == "step back" and step is not None
+                 else x for x in ev.get("signs", ())]  # fmt: skip
+        at = f"at {seconds(b['t_start_s'])} s" if b["t_start_s"] is not None else "(no sample audited)"
+        how = PLACED.get(str(b["placed_by"]), f"placed by {b['placed_by']}")
+        parts.append(f"boot {b['boot']} {at}, {how}" + (f" ({', '.join(signs)})" if signs else ""))
     return f"{len(boots)}: " + "; ".join(parts)
 
 
@@ -368,10 +404,15 @@ def gap_summary(gaps, listed: int = GAPS_LISTED) -> str:
     ("... and 4 more"), so the line fits the text summary's 100 columns.
     """
     gaps = list(gaps)
-    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    total = gap_total(gaps)
     shown, rest = capped(gaps, listed)
     spans = ", ".join(gap_span(g) for g in shown) + (f", ... and {len(rest)} more" if rest else "")
     return f"{len(gaps)} not audited ({total:.1f} s): {spans}"
+
+
+def gap_total(gaps) -> float:
+    """The time in all the gaps (:meth:`AuditResult.gap_dicts`), s."""
+    return sum(float(g["duration_s"]) for g in gaps)
 
 
 #: What a gap means for the audit, one sentence every format shows beside the gaps.
@@ -387,7 +428,7 @@ GAP_HEADERS = ["start [s]", "end [s]", "duration [s]", "cause"]
 
 def gap_row(g: Mapping) -> list[str]:
     """One gap as table cells (GAP_HEADERS)."""
-    return [seconds(g.get("t_start")), seconds(g.get("t_end")), seconds(g.get("duration_s")), gap_cause(g)]
+    return [seconds(g["t_start"]), seconds(g["t_end"]), seconds(g["duration_s"]), gap_cause(g)]
 
 
 def to_ascii(text: str) -> str:
@@ -402,26 +443,31 @@ VIOLATION_HEADERS = ["limit", "leg", "start [s]", "end [s]", "peak at [s]", "pea
 EVENT_HEADERS = ["kind", "channel", "start [s]", "end [s]", "peak", "limit", "cue"]
 
 
-def violation_row(v: Mapping) -> list[str]:
+def violation_row(v: Violation) -> list[str]:
     """One violation as the cells every table format shows (VIOLATION_HEADERS)."""
-    unit = unit_of(v["limit"])
+    unit = unit_of(v.limit)
     return [
-        v["limit"],
-        leg(v.get("leg")),
-        seconds(v.get("t_start")),
-        seconds(v.get("t_end")),
-        seconds(v.get("t_peak")),
-        quantity(v.get("peak"), unit),
-        quantity(v.get("limit_value"), unit),
-        percent(v.get("utilisation")),
+        v.limit.value,
+        leg(v.leg),
+        seconds(v.t_start),
+        seconds(v.t_end),
+        seconds(v.t_peak),
+        quantity(reported(v.peak), unit),
+        quantity(reported(v.limit_value), unit),
+        percent(reported(v.utilisation)),
         channel(v),
     ]
+
+
+def events_in_time(events: Iterable[Mapping]) -> list[Mapping]:
+    """The cue events (the report's records: ``kind``, ``channel``, ``t_start``, ...) in time order."""
+    return sorted(events, key=lambda e: e["t_start"])
 
 
 def event_unit(e: Mapping) -> tuple[float, str]:
     """(factor, unit) a cue event's peak and limit are shown in: angles in deg, rates in
     deg/s, specific force in m/s^2 (the report's values are SI: rad, rad/s, m/s^2)."""
-    kind, channel = str(e.get("kind", "")), str(e.get("channel", ""))
+    kind, channel = str(e["kind"]), str(e["channel"])
     if channel.startswith("specific_force"):
         return 1.0, "m/s\u00b2"
     if channel.startswith("body_rate") or kind == "tilt_rate":
@@ -440,12 +486,12 @@ def event_action(e: Mapping) -> str:
 def event_row(e: Mapping) -> list[str]:
     """One cue event as table cells (EVENT_HEADERS), in deg, deg/s or m/s^2 with the unit."""
     k, unit = event_unit(e)
-    peak, limit = e.get("peak"), e.get("limit")
+    peak, limit = e["peak"], e["limit"]
     return [
-        e.get("kind", "?"),
-        e.get("channel", "?"),
-        seconds(e.get("t_start")),
-        seconds(e.get("t_end")),
+        e["kind"],
+        e["channel"],
+        seconds(e["t_start"]),
+        seconds(e["t_end"]),
         quantity(None if peak is None else k * float(peak), unit),
         quantity(None if limit is None else k * float(limit), unit),
         event_action(e),

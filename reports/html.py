@@ -16,10 +16,14 @@ piece of text from the result is escaped with :func:`html.escape`.
 
 import base64
 import html as _html
-from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
+from auditor.audit.result import SCHEMA, AuditFidelity, AuditResult, SuggestedScale
 from reports import fidelity as fid
 from reports import formatting as f
+
+if TYPE_CHECKING:
+    from perception import Fidelity
 
 #: Violations listed in the HTML table (worst first); the rest are counted.
 MAX_VIOLATIONS = 500
@@ -66,8 +70,9 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
     Parameters
     ----------
     result : AuditResult or Mapping
-        The audit. A report dict gives the tables only: the plots need the
-        result's series.
+        The audit. A report dict (read back with
+        :meth:`AuditResult.from_dict`, validated by the schema) gives the
+        tables only: the plots need the result's series.
     max_violations : int, optional
         Violations listed (worst first); the rest are counted per limit.
     plots : bool, optional
@@ -85,37 +90,36 @@ def to_html(result, *, max_violations: int = MAX_VIOLATIONS, plots: bool = True,
         ``figures``; each figure
         is a ``<figure>`` holding one ``<img>`` with a data URI.
     """
-    r = f.report_dict(result)
-    verdict = str(r.get("verdict", "?"))
-    counts = f.count_by_limit(r.get("violations", []))
-    log_record = r.get("log")
-    log = log_record if isinstance(log_record, Mapping) else {}
+    r = f.result_of(result)
+    verdict = r.verdict.value
+    counts = f.count_by_limit(r.violations)
+    log = r.info.log
     title = f"auditor check: {f.verdict(r)}"
-    if log.get("name"):
-        title += f" \u2013 {log['name']}"
+    if log is not None and log.name:
+        title += f" \u2013 {log.name}"
 
-    figs = _plots(result, plots, max_points)
+    figs = _plots(r, plots, max_points)
     over = figs.pop("utilisation", None)
     body = [
         f'<header id="verdict" class="{_e(verdict)}"><h1>{_e(title)}</h1>'
-        f"<p>{_e(_headline(r, counts))}</p>{_scale_line(r.get('suggested_scale') or {})}"
-        f"{_fidelity_line(r.get('fidelity'))}</header>"
+        f"<p>{_e(_headline(r, counts))}</p>{_scale_line(r.suggested_scale)}"
+        f"{_fidelity_line(r.fidelity)}</header>"
     ]
-    body.append(_overview(result, r, over))
+    body.append(_overview(r, over))
     body.append(_section("run", "Run", _kv(f.source_line(r))))
-    body.append(_warnings(r.get("warnings", [])))
-    body.append(_figures(result, plots, figs))
+    body.append(_warnings(r.warnings))
+    body.append(_figures(r, plots, figs))
     body.append(_folded("limits", "Limits", _limits(r, counts), open_=True))
-    if r.get("fidelity"):
-        body.append(_folded("fidelity", "Fidelity: what the pilot still feels", _fidelity(r["fidelity"]), open_=True))
-    body.append(_folded("scale", "Suggested scale", _scale(r.get("suggested_scale") or {})))
-    n_v = len(r.get("violations", []))
+    if r.fidelity is not None:
+        body.append(_folded("fidelity", "Fidelity: what the pilot still feels", _fidelity(r.fidelity), open_=True))
+    body.append(_folded("scale", "Suggested scale", _scale(r.suggested_scale)))
+    n_v = len(r.violations)
     body.append(_folded("violations", f"Violations ({n_v})", _violations(r, max_violations)))
-    n_e = len(r.get("events", []))
-    body.append(_folded("events", f"Cue events ({n_e})", _events(r.get("events", []))))
-    if r.get("gaps"):
-        body.append(_folded("gaps", "Gaps in the log (not audited)", _gaps(r["gaps"]), open_=True))
-    body.append(f"<footer>Schema {_e(r.get('schema', ''))} \u00b7 auditor {_e(r.get('auditor_version', ''))}</footer>")
+    n_e = len(r.events)
+    body.append(_folded("events", f"Cue events ({n_e})", _events(r.events)))
+    if r.gaps:
+        body.append(_folded("gaps", "Gaps in the log (not audited)", _gaps(r.gap_dicts()), open_=True))
+    body.append(f"<footer>Schema {_e(SCHEMA)} \u00b7 auditor {_e(r.info.auditor_version)}</footer>")
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'
         '<meta name="viewport" content="width=device-width, initial-scale=1">\n'
@@ -141,7 +145,7 @@ def _folded(key, title, content, open_=False) -> str:
     )
 
 
-def _scale_line(s) -> str:
+def _scale_line(s: SuggestedScale) -> str:
     """The suggested scale in one sentence, for the header."""
     sentence = f.scale_sentence(s)
     if sentence.option is None:
@@ -158,20 +162,21 @@ def _felt(pct) -> str:
     return "no cue to feel" if pct is None else f"{pct:.0f} % of the flight's cues felt"
 
 
-def _fidelity_line(fidelity) -> str:
+def _fidelity_line(fidelity: AuditFidelity | None) -> str:
     """The fidelity in one sentence, for the header ("" when the report has none)."""
-    if not fidelity:
+    if fidelity is None:
         return ""
-    text = f"Fidelity at this scale: {_felt(fidelity.get('cues_felt_pct'))}, total_thr {fidelity['total_thr']:.2f}"
-    at = fidelity.get("at_suggested")
-    if at:
-        text += f"; at the suggested {f.scale(at['scale'])}: {_felt(at.get('cues_felt_pct'))}, "
-        text += f"total_thr {at['total_thr']:.2f}"
+    here = fidelity.fidelity
+    text = f"Fidelity at this scale: {_felt(here.cues_felt_pct)}, total_thr {here.total_thr:.2f}"
+    at = fidelity.at_suggested
+    if at is not None:
+        text += f"; at the suggested {f.scale(fidelity.suggested_scale)}: {_felt(at.cues_felt_pct)}, "
+        text += f"total_thr {at.total_thr:.2f}"
     worst = fid.worst_channel(fidelity)
     if worst:
-        c = fid.channels(fidelity)[worst]
-        text += f"; worst: {fid.label(worst)} ({c['rms_error_thr']:.2f} x threshold rms"
-        text += f", cue missed {c['missing_cue_pct']:.0f} % of the time)"
+        c = fid.channels(here)[worst]
+        text += f"; worst: {fid.label(worst)} ({c.rms_error_thr:.2f} x threshold rms"
+        text += f", cue missed {c.missing_cue_pct:.0f} % of the time)"
     return f'<p class="fidelity">{_e(text)}.</p>'
 
 
@@ -189,44 +194,43 @@ _FIDELITY_COLUMNS = (
 )
 
 
-def _fidelity_table(table_id: str, fidelity) -> str:
+def _fidelity_table(table_id: str, part: "Fidelity") -> str:
     rows = []
-    for key, c in fid.channels(fidelity).items():
+    for key, c in fid.channels(part).items():
         _, unit, k = fid.CHANNELS[key]
         cells = [fid.label(key), unit]
         for _, name, scaled in _FIDELITY_COLUMNS:
-            x = c.get(name)
+            x = getattr(c, name)
             cells.append("-" if x is None else f.num(x * k if scaled else x))
         rows.append(cells)
-    rows.append(["all six", "", "", "", f.num(fidelity.get("total_thr")), "", "", "", "", "",
-                 "-" if fidelity.get("cues_felt_pct") is None else f.num(fidelity["cues_felt_pct"])])  # fmt: skip
+    rows.append(["all six", "", "", "", f.num(part.total_thr), "", "", "", "", "",
+                 "-" if part.cues_felt_pct is None else f.num(part.cues_felt_pct)])  # fmt: skip
     headers = ["channel", "unit", *(h for h, _, _ in _FIDELITY_COLUMNS)]
     return _table(table_id, headers, rows, set(range(2, len(headers))))
 
 
-def _fidelity(fidelity) -> str:
+def _fidelity(fidelity: AuditFidelity) -> str:
     """The fidelity tables: at the scale audited, and at the suggested scale when there is one."""
-    perception = fidelity.get("perception") or {}
-    head = fidelity.get("head_point") or []
+    head = fidelity.head_point
     out = (
         f"<p>The flight's and the platform's motion through the same vestibular model, perception set "
-        f"<strong>{_e(perception.get('name', '?'))}</strong>, the pilot's head at "
+        f"<strong>{_e(fidelity.params.name)}</strong>, the pilot's head at "
         f"({', '.join(f.num(x) for x in head)}) m in P. The error is perceived vehicle minus perceived platform; "
         "total_thr (last row) is the mean of the six rms error / thr (0 is a perfect cue; above 1 the error is "
         "felt on average), and cues felt the share of the flight's perceptible cue samples the platform cues "
         "perceptibly with the same sign.</p>"
     )
-    out += "<h3>At the scale audited</h3>" + _fidelity_table("fidelity-table", fidelity)
-    at = fidelity.get("at_suggested")
-    if at:
-        out += f"<h3>At the suggested scale {_e(f.scale(at['scale']))}</h3>"
+    out += "<h3>At the scale audited</h3>" + _fidelity_table("fidelity-table", fidelity.fidelity)
+    at = fidelity.at_suggested
+    if at is not None:
+        out += f"<h3>At the suggested scale {_e(f.scale(fidelity.suggested_scale))}</h3>"
         out += _fidelity_table("fidelity-suggested-table", at)
     else:
         out += "<p>No suggested scale: no fidelity at a suggested scale.</p>"
     return out
 
 
-def _overview(result, r, figure_html) -> str:
+def _overview(result: AuditResult, figure_html) -> str:
     """The first screen below the header: utilisation over time and the legs x limits grid."""
     parts = [figure_html] if figure_html else []
     grid = _grid(result)
@@ -237,13 +241,12 @@ def _overview(result, r, figure_html) -> str:
     return '<section id="overview">\n' + "\n".join(parts) + "\n</section>"
 
 
-def _grid(result) -> str:
+def _grid(result: AuditResult) -> str:
     """Worst utilisation of each leg under each per-leg limit, coloured, and the platform-wide ones."""
-    series = getattr(result, "series", None)
-    util = getattr(series, "utilisation", None) or {}
+    util = result.series.utilisation
     if not util:
         return ""
-    import numpy as np  # here: a report from a dict needs none of it
+    import numpy as np  # here: a report without series needs none of it
 
     per_leg = {k: np.asarray(v, dtype=float) for k, v in util.items() if np.ndim(v) == 2}
     whole = {k: np.asarray(v, dtype=float) for k, v in util.items() if np.ndim(v) == 1}
@@ -274,9 +277,9 @@ def _grid(result) -> str:
     )
 
 
-def _headline(r, counts) -> str:
+def _headline(r: AuditResult, counts) -> str:
     if not counts:
-        return "Every limit holds." if r.get("verdict") == "pass" else "No violations listed."
+        return "Every limit holds." if r.passed else "No violations listed."
     n = sum(counts.values())
     per = ", ".join(f"{k} {c}" for k, c in counts.items())
     return f"{n} violation{'s' * (n != 1)} ({per})."
@@ -316,11 +319,11 @@ def _limits(r, counts) -> str:
             [
                 k,
                 st,
-                f.quantity(s.get("worst"), unit),
-                f.quantity(s.get("limit"), unit),
-                f.percent(s.get("utilisation")),
-                f.leg(s.get("leg")),
-                f.seconds(s.get("t")),
+                f.quantity(f.reported(s.worst), unit),
+                f.quantity(f.reported(s.limit), unit),
+                f.percent(f.reported(s.utilisation)),
+                f.leg(s.leg),
+                f.seconds(s.t),
                 counts.get(k, 0),
             ]
         )
@@ -336,7 +339,7 @@ def _limits(r, counts) -> str:
 
 
 def _gaps(gaps) -> str:
-    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    total = f.gap_total(gaps)
     shown, rest = f.capped(gaps, f.MAX_GAPS)
     out = f"<p>{len(gaps)} gap{'s' * (len(gaps) != 1)}, {total:.1f} s in all. {_e(f.GAP_NOTE)}</p>"
     out += _table("gaps-table", f.GAP_HEADERS, [f.gap_row(g) for g in shown], {0, 1, 2})
@@ -345,29 +348,27 @@ def _gaps(gaps) -> str:
     return out
 
 
-def _scale(s) -> str:
+def _scale(s: SuggestedScale) -> str:
     sentence = f.scale_sentence(s)
     value = _e(sentence.value.capitalize())  # "None" starts the paragraph
     if sentence.option is None:
         text = f"<p><strong>{value}</strong>: {_e(sentence.meaning)}.</p>"
     else:
         text = f"<p><strong>{value}</strong>: pass <code>{_e(sentence.option)}</code> {_e(sentence.meaning)}.</p>"
-    pairs = [(name, f.scale(s.get(name))) for name in ("translational", "rotational") if name in s]
-    if "evaluations" in s:
-        pairs.append(("evaluations", s["evaluations"]))
-    notes = "".join(f"<li>{_e(n)}</li>" for n in s.get("notes", []))
+    pairs: list = [("translational", f.scale(s.translational)), ("rotational", f.scale(s.rotational))]
+    pairs.append(("evaluations", s.evaluations))
+    notes = "".join(f"<li>{_e(n)}</li>" for n in s.notes)
     return text + _kv(pairs) + (f"<ul>{notes}</ul>" if notes else "")
 
 
-def _violations(r, cap) -> str:
-    vs = f.each_limit_first(r.get("violations", []), by=("limit", "leg"))
+def _violations(r: AuditResult, cap) -> str:
+    vs = f.each_limit_first(r.violations, by=("limit", "leg"))
     if not vs:
         return "<p>No violations.</p>"
     shown, rest = f.capped(vs, cap)
     rows = []
     for v in shown:
-        shares = v.get("channel_shares") or {}
-        share = ", ".join(f"{c} {f.percent(x)}" for c, x in shares.items())
+        share = ", ".join(f"{c.value} {f.percent(x)}" for c, x in v.channel_shares.items())
         rows.append(f.violation_row(v) + [share or "-"])
     out = f"<p>{len(vs)} interval{'s' * (len(vs) != 1)}: the worst of each limit and leg first, then worst first.</p>"
     out += _table(
@@ -384,14 +385,13 @@ def _violations(r, cap) -> str:
 def _events(events) -> str:
     if not events:
         return "<p>The cue was never limited.</p>"
-    ev = sorted(events, key=lambda e: e.get("t_start", 0.0))
-    rows = [f.event_row(e) for e in ev]
+    rows = [f.event_row(e) for e in f.events_in_time(events)]
     return _table("events-table", f.EVENT_HEADERS, rows, {2, 3, 4, 5})
 
 
-def _plots(result, plots, max_points) -> dict:
+def _plots(result: AuditResult, plots, max_points) -> dict:
     """Each figure's ``<figure>`` HTML, by key, in report order (empty without series or plots)."""
-    if not plots or not hasattr(result, "series") or not hasattr(result, "t_s"):
+    if not plots or result.from_report:
         return {}
     from reports import plots as p  # matplotlib: about 0.4 s, only for a report with plots
 
@@ -407,10 +407,10 @@ def _plots(result, plots, max_points) -> dict:
     return out
 
 
-def _figures(result, plots, figs: dict) -> str:
+def _figures(result: AuditResult, plots, figs: dict) -> str:
     if not plots:
         return ""
-    if not hasattr(result, "series") or not hasattr(result, "t_s"):
+    if result.from_report:
         return _section(
             "figures",
             "Plots",

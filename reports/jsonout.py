@@ -6,7 +6,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from reports.formatting import report_dict
+from auditor.audit.result import AuditResult
+from reports.formatting import result_of
 
 
 def to_json(result, *, indent: int | None = 2) -> str:
@@ -15,7 +16,9 @@ def to_json(result, *, indent: int | None = 2) -> str:
     Parameters
     ----------
     result : AuditResult or Mapping
-        The audit, or its report dict.
+        The audit, or its report dict: checked as
+        :meth:`AuditResult.from_dict` reads it (the schema, then each part),
+        and written as it is (an older report keeps its keys, and gains none).
     indent : int or None, optional
         Indentation; None writes one line.
 
@@ -35,7 +38,11 @@ def to_json(result, *, indent: int | None = 2) -> str:
     --------
     reports.load_schema : the JSON Schema the text validates against.
     """
-    data = jsonable(report_dict(result))
+    if isinstance(result, AuditResult):
+        data = jsonable(result.to_dict())
+    else:
+        result_of(result)  # a dict that is not a report raises here, not in the JSON
+        data = jsonable(result)
     if indent is None:
         return _one_line(data) + "\n"
     return _indented(data, indent, 0) + "\n"

@@ -6,6 +6,7 @@ warnings. Long listings are capped so the summary stays far below the
 1 MiB a job summary may hold.
 """
 
+from auditor.audit.result import AuditResult, SuggestedScale
 from reports import _felt as felt
 from reports import formatting as f
 
@@ -18,7 +19,8 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     Parameters
     ----------
     result : AuditResult or Mapping
-        The audit, or its report dict.
+        The audit, or its report dict (read back with
+        :meth:`AuditResult.from_dict`, validated by the schema).
     max_violations : int, optional
         Violations listed (worst first); the rest are counted per limit.
     max_events : int, optional
@@ -33,17 +35,17 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
         header is ``| limit | worst | limit | utilisation | leg | t [s] |``
         and each limit is one row, in report order.
     """
-    r = f.report_dict(result)
-    verdict = str(r.get("verdict", "?"))
-    violations = r.get("violations", [])
+    r = f.result_of(result)
+    verdict = r.verdict.value
+    violations = r.violations
     counts = f.count_by_limit(violations)
     limits = f.ordered_limits(r)
 
-    faith = f" (not faithful: {esc(', '.join(map(str, r['not_faithful'])))})" if r.get("not_faithful") else ""
-    out = [f"## {_ICON.get(verdict, '')} auditor check: **{verdict.upper()}**{faith}".replace("  ", " "), ""]
+    faith = f" (not faithful: {esc(', '.join(map(str, r.not_faithful)))})" if r.not_faithful else ""
+    out = [f"## {_ICON[verdict]} auditor check: **{verdict.upper()}**{faith}".replace("  ", " "), ""]
     meta = [f"{k}: {_code(v) if k in ('log', 'platform', 'cueing') else esc(v)}" for k, v in f.source_line(r)]
     out += [" \u00b7 ".join(meta), ""]
-    out += _gaps(r.get("gaps") or [], max_gaps)
+    out += _gaps(r.gap_dicts(), max_gaps)
 
     out += [
         "### Limits",
@@ -53,18 +55,18 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     ]
     for k, s in limits:
         unit = f.unit_of(k, s)
-        util = f.percent(s.get("utilisation"))
+        util = f.percent(f.reported(s.utilisation))
         if f.status(k, s, counts) == "FAIL":
             util = f"**{util}** \u274c"
         out.append(
             _row(
                 [
                     k,
-                    f.quantity(s.get("worst"), unit),
-                    f.quantity(s.get("limit"), unit),
+                    f.quantity(f.reported(s.worst), unit),
+                    f.quantity(f.reported(s.limit), unit),
                     util,
-                    f.leg(s.get("leg")),
-                    f.seconds(s.get("t")),
+                    f.leg(s.leg),
+                    f.seconds(s.t),
                 ]
             )
         )
@@ -89,10 +91,10 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
     else:
         out += ["No violations.", ""]
 
-    out += ["### Suggested scale", ""] + _scale(r.get("suggested_scale") or {}) + [""]
+    out += ["### Suggested scale", ""] + _scale(r.suggested_scale) + [""]
     out += _fidelity(r)
 
-    events = sorted(r.get("events", []), key=lambda e: e.get("t_start", 0.0))
+    events = f.events_in_time(r.events)
     if events:
         shown, rest = f.capped(events, max_events)
         out += [
@@ -106,7 +108,7 @@ def to_markdown(result, *, max_violations: int = 20, max_events: int = f.MAX_EVE
             out += ["", f"_{esc(f.rest_note(rest, 'events', key='kind'))}_"]
         out += ["", "</details>", ""]
 
-    warnings = r.get("warnings", [])
+    warnings = r.warnings
     out += ["### Warnings", ""]
     out += [f"- \u26a0\ufe0f {esc(str(w))}" for w in warnings] if warnings else ["None."]
     return "\n".join(out) + "\n"
@@ -117,7 +119,7 @@ def _gaps(gaps: list, cap: int) -> list[str]:
     if not gaps:
         return []
     shown, rest = f.capped(gaps, cap)
-    total = sum(float(g.get("duration_s") or 0.0) for g in gaps)
+    total = f.gap_total(gaps)
     out = [
         f"**Not audited: {len(gaps)} gap{'s' * (len(gaps) != 1)} in the log** ({total:.1f} s). {esc(f.GAP_NOTE)}",
         "",
@@ -130,19 +132,18 @@ def _gaps(gaps: list, cap: int) -> list[str]:
     return out + [""]
 
 
-def _fidelity(r: dict) -> list[str]:
+def _fidelity(r: AuditResult) -> list[str]:
     """The fidelity section: the sentence, what it means, and a table per scale (none in an older report)."""
-    fid = r.get("fidelity")
-    if not fid:
+    fid = r.fidelity
+    if fid is None:
         return []
-    out = ["### Fidelity", "", esc(felt.sentence(fid, r.get("scale"))) + ".", "", f"_{esc(felt.meaning(fid))}._", ""]
-    parts = [(f"At the scale audited, {f.scale(r.get('scale'))}", fid)]
-    if fid.get("at_suggested"):
-        parts.append((f"At the suggested scale, {f.scale(fid['at_suggested'].get('scale'))}", fid["at_suggested"]))
+    out = ["### Fidelity", "", esc(felt.sentence(fid, r.scale)) + ".", "", f"_{esc(felt.meaning(fid))}._", ""]
+    parts = [(f"At the scale audited, {f.scale(r.scale)}", fid.fidelity)]
+    if fid.at_suggested is not None:
+        parts.append((f"At the suggested scale, {f.scale(fid.suggested_scale)}", fid.at_suggested))
     for title, part in parts:
         out += [
-            f"{title}: mean RMS error / threshold {f.num(part.get('total_thr'), 3)}, "
-            f"cues felt {felt.pct(part.get('cues_felt_pct'))}",
+            f"{title}: mean RMS error / threshold {f.num(part.total_thr, 3)}, cues felt {felt.pct(part.cues_felt_pct)}",
             "",
         ]
         out += ["| " + " | ".join(felt.HEADERS) + " |", "|:---|" + "---:|" * (len(felt.HEADERS) - 1)]
@@ -151,7 +152,7 @@ def _fidelity(r: dict) -> list[str]:
     return out
 
 
-def _scale(s: dict) -> list[str]:
+def _scale(s: SuggestedScale) -> list[str]:
     sentence = f.scale_sentence(s)
     if sentence.option is None:
         lines = [f"**{sentence.value}**: {sentence.meaning}."]
@@ -160,7 +161,7 @@ def _scale(s: dict) -> list[str]:
     parts = [f"{name} {k}" for name, k in sentence.channels]
     if parts:
         lines.append(f"One channel alone: {', '.join(parts)}.")
-    lines += [f"- {esc(str(n))}" for n in s.get("notes", [])]
+    lines += [f"- {esc(str(n))}" for n in s.notes]
     return lines
 
 

@@ -12,7 +12,6 @@ pyplot: no global state, no GUI backend, safe in threads and in CI.
 """
 
 import io
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,8 +106,8 @@ def figures(result, *, max_points: int = MAX_POINTS) -> list[Plot]:
     Parameters
     ----------
     result : AuditResult
-        Its ``t_s``, ``series``, ``to_dict()`` (limits, violations, events)
-        and ``info["platform"]["actuator"]`` are read. A missing series
+        Its ``t_s``, ``series``, ``limits``, ``violations``, ``events``,
+        ``fidelity`` and ``info.actuator`` are read. A missing series
         leaves its figure out; a missing limit leaves its line out.
     max_points : int, optional
         Points per line after :func:`decimate`.
@@ -137,7 +136,7 @@ def png(fig: Figure, dpi: int = 96) -> bytes:
 
 
 class _Context:
-    """What every figure reads: time, series, the report dict, the actuator."""
+    """What every figure reads: time, series, the summaries, violations and events, the actuator."""
 
     def __init__(self, result, max_points):
         self.t = np.asarray(result.t_s, dtype=float)
@@ -146,33 +145,29 @@ class _Context:
         self.series = {k: np.asarray(v, dtype=float) for k, v in series.arrays().items() if _usable(v, n)}
         #: limit name -> utilisation over time, in report order
         self.utilisation = {k: np.asarray(v, dtype=float) for k, v in series.utilisation.items() if _usable(v, n)}
-        self.report = result.to_dict()
-        platform = (result.info or {}).get("platform") or {}
-        act = platform.get("actuator") if isinstance(platform, Mapping) else None
-        self.actuator = act if isinstance(act, Mapping) else {}
+        self.actuator = result.info.actuator
         self.max_points = max_points
-        self.limits = self.report.get("limits", {})
+        self.limits = result.limits
         #: limit name -> the Limit the audit used (its bounds are the plotted limit lines)
-        self.specs = {k: s.spec for k, s in getattr(result, "limits", {}).items() if hasattr(s, "spec")}
-        self.violations = self.report.get("violations", [])
-        self.events = self.report.get("events", [])
-        #: the report's fidelity and the perceived signals behind it, (n, 6) each, or None
-        self.fidelity = self.report.get("fidelity") or {}
-        held = getattr(result, "fidelity", None)
+        self.specs = {k: s.spec for k, s in result.limits.items()}
+        self.violations = result.violations
+        self.events = result.events
+        #: the result's fidelity and the perceived signals behind it, (n, 6) each, or None
+        self.fidelity = result.fidelity
+        held = result.fidelity
         perceived = [getattr(held, k, None) for k in ("perceived_vehicle", "perceived_platform")]
         ok = all(a is not None and _usable(a, n) and np.ndim(a) == 2 and np.shape(a)[1] == 6 for a in perceived)
         self.perceived = tuple(np.asarray(a, dtype=float) for a in perceived) if ok else None
         #: first sample time after each gap in the log (lines break there)
-        self.gap_ends = np.array([b for _, b in getattr(result, "gaps", ())], dtype=float)
+        self.gap_ends = np.array([b for _, b in result.gaps], dtype=float)
         span = float(self.t[-1] - self.t[0]) if self.t.size > 1 else 1.0
         self.min_width = span / 1000.0  # shaded intervals stay visible
 
     def limit(self, name, actuator_key=None):
         """The limit value held against ``name``: the summary's, else the actuator's."""
-        s = self.limits.get(name)
-        if isinstance(s, Mapping) and s.get("limit") is not None:
-            return float(s["limit"])
-        v = self.actuator.get(actuator_key) if actuator_key else None
+        if name in self.limits and np.isfinite(self.limits[name].limit):
+            return float(self.limits[name].limit)
+        v = self.actuator.get(actuator_key) if actuator_key else None  # the actuator's record may lack it
         return float(v) if v is not None else None
 
     def line(self, ax, y, **kw):
@@ -220,7 +215,7 @@ class _Context:
         return Patch(facecolor=colour, alpha=0.3, label=label)
 
     def violation_spans(self, name):
-        return [(v["t_start"], v["t_end"]) for v in self.violations if v.get("limit") == name]
+        return [(v.t_start, v.t_end) for v in self.violations if v.limit == name]
 
 
 def _usable(v, n):
@@ -397,7 +392,7 @@ def _utilisation(ctx):
         unbounded |= bool(np.any(np.isposinf(u)))
     handles = list(ax.get_lines())
     handles.append(ax.axhline(100.0, color=_VIOLATION, ls="--", lw=1.0, label="limit (100%)"))
-    spans = [(v["t_start"], v["t_end"]) for v in ctx.violations]
+    spans = [(v.t_start, v.t_end) for v in ctx.violations]
     patch = ctx.shade(ax, spans, _VIOLATION, "any violation")
     if patch is not None:
         handles.append(patch)
@@ -429,7 +424,7 @@ _AXIS_OF = {"roll": 0, "pitch": 1, "yaw": 2, "x": 0, "y": 1, "z": 2, "p": 0, "q"
 def _event_spans(ctx, prefixes, row):
     out = []
     for e in ctx.events:
-        ch = str(e.get("channel", ""))
+        ch = str(e["channel"])
         if any(ch.startswith(p) for p in prefixes) and _AXIS_OF.get(ch.rsplit("_", 1)[-1]) == row:
             out.append((e["t_start"], e["t_end"]))
     return out
@@ -496,8 +491,10 @@ def _translational_cue(ctx):
 
 def _perceived(ctx):
     """Per channel, the perceived vehicle against the perceived platform, with the threshold band."""
-    chans = fid.channels(ctx.fidelity)
-    if ctx.perceived is None or list(chans)[:6] != list(fid.CHANNELS):
+    if ctx.fidelity is None or ctx.perceived is None:
+        return None
+    chans = fid.channels(ctx.fidelity.fidelity)
+    if list(chans)[:6] != list(fid.CHANNELS):
         return None
     vehicle, platform = ctx.perceived
     fig, axes = _figure(3, 2, height=6.6)
@@ -506,7 +503,7 @@ def _perceived(ctx):
         ax = axes[j % 3, j // 3]
         name, unit, k = fid.CHANNELS[key]
         c = chans[key]
-        centre, thr = fid.rest_value(ctx.fidelity, key), float(c["threshold"])
+        centre, thr = fid.rest_value(ctx.fidelity, key), float(c.threshold)
         band = ax.axhspan((centre - thr) * k, (centre + thr) * k, color="#999999", alpha=0.25, lw=0,
                           label="below the perception threshold")  # fmt: skip
         ctx.line(ax, vehicle[:, j] * k, color="#1f77b4", label="perceived vehicle")
@@ -514,14 +511,14 @@ def _perceived(ctx):
         handles.update({h.get_label(): h for h in ax.get_lines()})
         handles[band.get_label()] = band
         ax.set_ylabel(f"{key} [{unit}]")
-        ax.set_title(f"{name}: {c['rms_error_thr']:.2f} x threshold rms", fontsize="small", loc="left")
+        ax.set_title(f"{name}: {c.rms_error_thr:.2f} x threshold rms", fontsize="small", loc="left")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     _finish(fig, axes[-1, 1], list(handles.values()))
     caption = (
         "Perceived motion at the scale audited: the flight's and the platform's motion through the same "
         "vestibular model (canals on the body rates, left, deg/s; otoliths on the specific force, right, m/s^2), "
-        f"perception set {ctx.fidelity.get('perception', {}).get('name', '?')}. Grey band: within the perception "
+        f"perception set {ctx.fidelity.params.name}. Grey band: within the perception "
         "threshold of what the model perceives at rest (0, and on f_z the otolith gain times -g), where a cue "
         "is not felt. Each title gives the channel's RMS perceived error over its threshold (rms_error_thr)."
     )

@@ -51,8 +51,9 @@ import numpy as np  # noqa: E402
 import pyarrow as pa  # noqa: E402
 import rerun as rr  # noqa: E402
 
-from auditor.audit.result import LIMIT_UNITS, AuditResult, Verdict  # noqa: E402
+from auditor.audit.result import LIMIT_UNITS, AuditFidelity, AuditResult, Record, Verdict  # noqa: E402
 from auditor.core import frames  # noqa: E402
+from auditor.core.errors import ShapeError  # noqa: E402
 from auditor.outputs import Output, OutputSet  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
 from reports import fidelity as fid  # noqa: E402
@@ -242,12 +243,10 @@ def _send_all(rec, result, display_rate_hz):
     const = np.ones(ends.size)
     s = result.series
     info = result.info
-    log_name = str(info.get("log", {}).get("name", ""))
+    log_name = (info.log.name if info.log is not None else None) or ""
     t_focus, _, _ = bp.focus(result)
     shown = display_indices(t, display_rate_hz, keep=[v.t_peak for v in result.violations])
-    # the report's fidelity section, once: the whole report (every violation and event) is not needed
-    held = getattr(result, "fidelity", None)
-    fidelity = held.to_dict() if held is not None else None
+    fidelity = result.fidelity
 
     verdict = Verdict(result.verdict).value
     rec.send_recording_name(f"{log_name}: {verdict.upper()}" if log_name else verdict.upper())
@@ -255,7 +254,7 @@ def _send_all(rec, result, display_rate_hz):
         "audit",
         rr.AnyValues(
             verdict=verdict,
-            platform=str(info["platform"].get("name", "")),
+            platform=_platform(result).name or "",
             log=log_name,
             model=result.model,
             scale=float(result.scale),
@@ -267,8 +266,8 @@ def _send_all(rec, result, display_rate_hz):
             else float(result.suggested_scale.overall),
             focus_t_s=float(t_focus),
             display_rate_hz=float(display_rate_hz),
-            auditor_version=str(info.get("auditor_version", "")),
-            **({"gaps": len(result.gaps)} if getattr(result, "gaps", ()) else {}),
+            auditor_version=info.auditor_version or "",
+            **({"gaps": len(result.gaps)} if result.gaps else {}),
             **_fidelity_properties(fidelity),
         ),
     )
@@ -339,31 +338,31 @@ def _send_all(rec, result, display_rate_hz):
     _send_world(rec, result, shown)
 
 
-def _fidelity_properties(fidelity: dict | None) -> dict:
-    """The fidelity's headline numbers as recording properties (none without a fidelity).
+def _platform(result: AuditResult) -> Record:
+    """The platform the result records (its joints draw the world view)."""
+    if result.info.platform is None:
+        raise ShapeError("a recording needs the platform the audit used, and the result records none (info.platform)")
+    return result.info.platform
 
-    ``fidelity`` is the report's ``fidelity`` section (``AuditFidelity.to_dict()``), or None.
-    """
+
+def _fidelity_properties(fidelity: AuditFidelity | None) -> dict:
+    """The fidelity's headline numbers as recording properties (none without a fidelity)."""
     if fidelity is None:
         return {}
-    d = fidelity
-    felt = d.get("cues_felt_pct")
+    felt = fidelity.fidelity.cues_felt_pct
     return {
-        "perception": str((d.get("perception") or {}).get("name", "")),
-        "total_thr": float(d["total_thr"]),
+        "perception": fidelity.params.name,
+        "total_thr": float(fidelity.fidelity.total_thr),
         "cues_felt_pct": float("nan") if felt is None else float(felt),
-        "worst_channel": fid.worst_channel(d),
+        "worst_channel": fid.worst_channel(fidelity),
     }
 
 
-def _send_fidelity(rec, result, d, time, span, const) -> None:
-    """Per channel, the perceived vehicle and platform (full rate) and the threshold band (two edges).
-
-    ``d`` is the report's ``fidelity`` section (``AuditFidelity.to_dict()``).
-    """
-    if not bp.has_perceived(result):
+def _send_fidelity(rec, result, d: AuditFidelity | None, time, span, const) -> None:
+    """Per channel, the perceived vehicle and platform (full rate) and the threshold band (two edges)."""
+    if d is None or not bp.has_perceived(result):
         return
-    chans = fid.channels(d)
+    chans = fid.channels(d.fidelity)
     vehicle = np.asarray(result.fidelity.perceived_vehicle, dtype=float)
     platform = np.asarray(result.fidelity.perceived_platform, dtype=float)
     for j, key in enumerate(bp.FIDELITY_CHANNELS):
@@ -372,7 +371,7 @@ def _send_fidelity(rec, result, d, time, span, const) -> None:
         for name, values, colour in (("vehicle", vehicle, VEHICLE_RGB), ("platform", platform, PLATFORM_RGB)):
             rec.log(f"{entity}/{name}", rr.SeriesLines(names=[f"perceived {name}"], colors=[colour]), static=True)
             rec.send_columns(f"{entity}/{name}", indexes=time, columns=rr.Scalars.columns(scalars=values[:, j] * k))
-        centre, thr = fid.rest_value(d, key), float(chans[key]["threshold"])
+        centre, thr = fid.rest_value(d, key), float(chans[key].threshold)
         rec.log(
             f"{entity}/threshold",
             rr.SeriesLines(names=["threshold -", "threshold +"], colors=[THRESHOLD_RGB] * 2, widths=[1.5, 1.5]),
@@ -464,7 +463,7 @@ def _times(t_s) -> rr.TimeColumn:
 
 def violation_text(v) -> str:
     """One line per violation interval, as the text log shows it."""
-    unit = LIMIT_UNITS.get(v.limit, "")
+    unit = LIMIT_UNITS[v.limit]
     who = f"leg {v.leg}" if v.leg is not None else "platform"
     why = f"; driven by {v.channel}" if v.channel else ""
     return (
@@ -483,10 +482,8 @@ def gap_text(t_last: float, t_next: float) -> str:
 
 def event_text(e: dict) -> str:
     """One line per cue clipping event."""
-    return (
-        f"{e.get('kind')} on {e.get('channel')}: peak {e.get('peak', float('nan')):.4g} "
-        f"against {e.get('limit', float('nan')):.4g}, {e['t_start']:.2f}-{e.get('t_end', e['t_start']):.2f} s"
-    )
+    peak, limit = (float("nan") if e[k] is None else e[k] for k in ("peak", "limit"))
+    return f"{e['kind']} on {e['channel']}: peak {peak:.4g} against {limit:.4g}, {e['t_start']:.2f}-{e['t_end']:.2f} s"
 
 
 def platform_joints_base(result, idx) -> np.ndarray:
@@ -502,7 +499,7 @@ def platform_joints_base(result, idx) -> np.ndarray:
         return np.asarray(s.platform_joints_base, dtype=float)[idx]
     rpy = np.asarray(_kept(s.rpy_platform, "rpy_platform"), dtype=float)[idx]
     R = frames.matrices_from_rpy(rpy)
-    r = np.asarray(result.info["platform"]["platform_joints"], dtype=float)  # (6, 3) in P
+    r = np.asarray(_platform(result).details["platform_joints"], dtype=float)  # (6, 3) in P
     return np.einsum("mij,kj->mki", R, r) + np.asarray(_kept(s.p_base, "p_base"), dtype=float)[idx][:, None, :]
 
 
@@ -536,7 +533,7 @@ def _strip_type() -> pa.DataType:
 
 def _send_world(rec, result, idx):
     t = np.asarray(result.t_s, dtype=float)
-    base = np.asarray(result.info["platform"]["base_joints"], dtype=np.float32)  # (6, 3) in B
+    base = np.asarray(_platform(result).details["base_joints"], dtype=np.float32)  # (6, 3) in B
     rec.log(bp.WORLD, rr.ViewCoordinates.FRD, static=True)  # B: x forward, y right, z down
     rec.log(
         f"{bp.WORLD}/base", rr.LineStrips3D([np.r_[base, base[:1]]], colors=[(90, 90, 90)], radii=[0.004]), static=True

@@ -6,6 +6,7 @@ in a terminal, a CI log and an email.
 
 import textwrap
 
+from auditor.audit.result import SuggestedScale
 from reports import _felt as felt
 from reports import formatting as f
 
@@ -19,7 +20,8 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
     Parameters
     ----------
     result : AuditResult or Mapping
-        The audit, or its report dict.
+        The audit, or its report dict (read back with
+        :meth:`AuditResult.from_dict`, validated by the schema).
     max_violations : int, optional
         Violations listed (worst first); the rest are counted per limit.
     max_events : int, optional
@@ -31,17 +33,16 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
         Plain ASCII, lines of at most :data:`WIDTH` characters, ending in a
         newline.
     """
-    r = f.report_dict(result)
-    counts = f.count_by_limit(r.get("violations", []))
+    r = f.result_of(result)
+    counts = f.count_by_limit(r.violations)
     limits = f.ordered_limits(r)
     failed = [k for k, s in limits if f.status(k, s, counts) == "FAIL"]
-    n_viol = len(r.get("violations", []))
+    n_viol = len(r.violations)
 
-    verdict = str(r.get("verdict", "?")).upper()
     head = f"auditor check: {f.verdict(r)}"
     if failed:
         head += f" - {', '.join(failed)} exceeded, {n_viol} violation{'s' * (n_viol != 1)}"
-    elif verdict == "PASS":
+    elif r.passed:
         head += " - every limit holds"
     lines = [head]
     pairs = f.source_line(r)
@@ -53,11 +54,11 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
         [
             k,
             f.status(k, s, counts),
-            f.quantity(s.get("worst"), f.unit_of(k, s)),
-            f.quantity(s.get("limit"), f.unit_of(k, s)),
-            f.percent(s.get("utilisation")),
-            f.leg(s.get("leg")),
-            f.seconds(s.get("t")),
+            f.quantity(f.reported(s.worst), f.unit_of(k, s)),
+            f.quantity(f.reported(s.limit), f.unit_of(k, s)),
+            f.percent(f.reported(s.utilisation)),
+            f.leg(s.leg),
+            f.seconds(s.t),
             str(counts.get(k, 0)),
         ]
         for k, s in limits
@@ -69,7 +70,7 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
     if note:
         lines += textwrap.wrap(note, WIDTH, initial_indent="  ", subsequent_indent="  ")
 
-    violations = f.each_limit_first(r.get("violations", []))
+    violations = f.each_limit_first(r.violations)
     if violations:
         shown, rest = f.capped(violations, max_violations)
         lines += ["", f"Violations ({n_viol}: the worst of each limit, then worst first)"]
@@ -78,15 +79,15 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
         if rest:
             lines.append("  " + f.rest_note(rest))
 
-    lines += [""] + _scale_lines(r.get("suggested_scale") or {})
+    lines += [""] + _scale_lines(r.suggested_scale)
 
-    fid = r.get("fidelity")
-    if fid:
+    fid = r.fidelity
+    if fid is not None:
         lines.append("")
-        lines += textwrap.wrap(felt.sentence(fid, r.get("scale")), WIDTH, subsequent_indent="  ")
+        lines += textwrap.wrap(felt.sentence(fid, r.scale), WIDTH, subsequent_indent="  ")
         lines += textwrap.wrap(felt.meaning(fid), WIDTH, initial_indent="  ", subsequent_indent="  ")
 
-    events = sorted(r.get("events", []), key=lambda e: e.get("t_start", 0.0))
+    events = f.events_in_time(r.events)
     if events:
         shown, rest = f.capped(events, max_events)
         lines += ["", f"Cue events ({len(events)})"]
@@ -96,7 +97,7 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
             lines.append("  " + f.rest_note(rest, "events", key="kind"))
         lines.append("  cue: held at its limit, or bent below it by a soft limiter's knee")
 
-    warnings = r.get("warnings", [])
+    warnings = r.warnings
     lines += ["", f"Warnings ({len(warnings)})" if warnings else "Warnings: none"]
     for w in warnings:
         lines += textwrap.wrap(
@@ -107,7 +108,7 @@ def to_text(result, *, max_violations: int = f.MAX_VIOLATIONS, max_events: int =
     return "\n".join(out) + "\n"
 
 
-def _scale_lines(s: dict) -> list[str]:
+def _scale_lines(s: SuggestedScale) -> list[str]:
     """The suggested-scale paragraph."""
     sentence = f.scale_sentence(s)
     if sentence.option is None:
@@ -118,12 +119,12 @@ def _scale_lines(s: dict) -> list[str]:
     out = [line]
     if parts:
         out.append("  one channel alone: " + ", ".join(parts))
-    if s.get("evaluations"):
-        n = s["evaluations"]
+    if s.evaluations:
+        n = s.evaluations
         out.append(
             f"  found in {n} run{'s' * (n != 1)} of the cueing over the whole flight (and the model where it can bind)"
         )
-    for note in s.get("notes", []):
+    for note in s.notes:
         out += textwrap.wrap(str(note), WIDTH, initial_indent="  - ", subsequent_indent="    ")
     return out
 

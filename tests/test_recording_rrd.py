@@ -11,6 +11,7 @@ import pytest
 
 rr = pytest.importorskip("rerun")
 
+from auditor.audit.result import AuditInfo  # noqa: E402
 from auditor.cli import main  # noqa: E402
 from auditor.commands import view  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
@@ -117,8 +118,8 @@ def test_series_are_the_results_numbers(store, result):
 
 
 def test_limit_lines_are_the_platforms_limits(store, result):
-    a = result.info["platform"]["actuator"]
-    margin = result.info["platform"]["limits"]["stroke_margin"]
+    a = result.info.actuator
+    margin = result.info.platform.details["limits"]["stroke_margin"]
     expected = {
         "/platform/leg_length/limits": (a["min_length"] + margin, a["max_length"] - margin),
         "/platform/leg_speed/limits": (-a["max_speed"], a["max_speed"]),
@@ -170,7 +171,7 @@ def test_3d_view_at_display_rate_with_violation_peaks(store, result):
     np.testing.assert_allclose(t, result.t_s[idx], atol=1e-9)
     assert len(t) < result.samples / 3
     legs = np.array(strips[0], dtype=float)  # 6 legs of 2 points, in B
-    np.testing.assert_allclose(legs[:, 0], result.info["platform"]["base_joints"], atol=1e-6)
+    np.testing.assert_allclose(legs[:, 0], result.info.platform.details["base_joints"], atol=1e-6)
     # the result holds no joints (144 B a sample): the recording recomputes them from the pose it shows, and
     # the legs it draws have the model's lengths
     for k in (0, len(idx) // 2, len(idx) - 1):
@@ -189,8 +190,8 @@ def test_3d_view_at_display_rate_with_violation_peaks(store, result):
 def test_properties_and_blueprint(rrd, store, result):
     props = recording.read_properties(rrd)
     assert props["verdict"] == result.verdict
-    assert props["platform"] == result.info["platform"]["name"]
-    assert props["log"] == result.info["log"]["name"] == "flight.tlog"
+    assert props["platform"] == result.info.platform.name
+    assert props["log"] == result.info.log.name == "flight.tlog"
     assert props["focus_t_s"] == pytest.approx(bp.focus(result)[0])
     reader = rr.chunk.RrdReader(rrd)
     (blueprint,) = reader.blueprints()
@@ -277,10 +278,8 @@ def test_leg_plots_open_on_their_limits():
     assert r["force"][0] < -90.0 and r["force"][1] > 90.0
     assert r["stroke"][0] < 0.3 and r["stroke"][1] > 0.6
 
-    class Bare:
-        info: dict = {}
-
-    assert _leg_ranges(Bare()) == {"stroke": None, "speed": None, "force": None}
+    bare = dataclasses.replace(res, info=AuditInfo())
+    assert _leg_ranges(bare) == {"stroke": None, "speed": None, "force": None}
 
 
 def test_perceived_motion_is_the_results_and_the_band_its_threshold(store, result, rrd):

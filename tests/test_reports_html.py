@@ -10,7 +10,7 @@ import pytest
 from _reports import WARNINGS, make_result
 
 import reports
-from auditor.audit.result import AuditSeries
+from auditor.audit.result import AuditSeries, Record
 from auditor.core.errors import ShapeError
 from reports import plots, to_html, to_json
 
@@ -143,8 +143,7 @@ def test_series_of_the_wrong_length_are_refused():
 
 def test_html_without_platform_or_series():
     r = make_result(failing=False, warnings=())
-    info = {k: v for k, v in r.info.items() if k != "platform"}
-    r = dataclasses.replace(r, info=info, series=AuditSeries())
+    r = dataclasses.replace(r, info=dataclasses.replace(r.info, platform=None), series=AuditSeries())
     doc = _parse(to_html(r))
     assert doc.images == []
     assert "No plots: the result holds no series." in "".join(doc.text)
@@ -205,7 +204,8 @@ def test_write_reports(tmp_path, failing):
 
 def test_write_reports_writes_nothing_if_a_render_fails(tmp_path):
     r = make_result(failing=False)
-    r.info["log"] = {"name": {1, 2}}  # not JSON: the JSON renderer raises
+    log = Record("flight.tlog", details={"sources": {1, 2}})  # not JSON: the JSON renderer raises
+    r = dataclasses.replace(r, info=dataclasses.replace(r.info, log=log))
     with pytest.raises(TypeError):
         reports.write_reports(r, markdown=tmp_path / "a.md", json=tmp_path / "a.json")
     assert list(tmp_path.iterdir()) == []

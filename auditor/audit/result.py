@@ -5,15 +5,20 @@ everything the reports show, and :meth:`AuditResult.to_dict` is exactly the
 JSON report (schema ``auditor.report/1``).
 """
 
+import functools
+import importlib.util
+import json
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from enum import StrEnum
-from typing import TYPE_CHECKING, TypeVar
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from auditor.core.errors import ShapeError
+from auditor.core.errors import AuditorError, ShapeError
 from auditor.core.limits import LIMIT_NAMES, LIMIT_UNITS, Limit
 from auditor.core.validate import check_times, frozen
 
@@ -24,12 +29,15 @@ __all__ = [
     "LIMIT_NAMES",
     "LIMIT_UNITS",
     "SCHEMA",
+    "OLDER_REPORT_DEFAULTS",
     "AuditFidelity",
+    "AuditInfo",
     "AuditResult",
     "AuditSeries",
     "Channel",
     "LimitName",
     "LimitSummary",
+    "Record",
     "ScaleStatus",
     "SuggestedScale",
     "Verdict",
@@ -152,6 +160,23 @@ class LimitSummary:
             **({"leg_length": self.leg_length} if self.leg_length is not None else {}),
         }
 
+    @classmethod
+    def from_dict(cls, name: str, d: Mapping) -> "LimitSummary":
+        """The summary of limit ``name`` from its report record (:meth:`to_dict`).
+
+        A null ``worst`` or ``limit`` is unbounded (inf). The report does not
+        hold the limit's bounds (the plotted lines): they are (-inf, inf).
+
+        Raises
+        ------
+        ShapeError
+            If the record's ``utilisation`` is not ``worst / limit``.
+        """
+        spec = Limit(name, _unbounded(d["limit"]), (-math.inf, math.inf), d["unit"])
+        out = cls(spec, _unbounded(d["worst"]), d["leg"], d["t"], _optional(d, "leg_length", "limits.*."))
+        _agrees(d["utilisation"], out.utilisation, f"limits.{name}.utilisation", "worst / limit")
+        return out
+
 
 @dataclass(frozen=True)
 class Violation:
@@ -219,6 +244,23 @@ class Violation:
             "channel_shares": {k.value: v for k, v in self.channel_shares.items()},
         }
 
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Violation":
+        """A violation from its report record (:meth:`to_dict`); a null ``peak`` or ``limit_value`` is
+        unbounded (inf).
+
+        Raises
+        ------
+        ShapeError
+            If the record's ``utilisation`` is not ``peak / limit_value``.
+        """
+        out = cls(
+            d["limit"], d["leg"], d["t_start"], d["t_end"], d["t_peak"], _unbounded(d["peak"]),
+            _unbounded(d["limit_value"]), d["channel"], dict(d["channel_shares"]),
+        )  # fmt: skip
+        _agrees(d["utilisation"], out.utilisation, "violations[].utilisation", "peak / limit_value")
+        return out
+
 
 #: What :attr:`SuggestedScale.status` can be, as strings (:class:`ScaleStatus`).
 SCALE_STATUSES = tuple(s.value for s in ScaleStatus)
@@ -234,7 +276,8 @@ class SuggestedScale:
     may be None; ``notes`` says why, and ``status``, a :class:`ScaleStatus`
     (its string is accepted and converted, any other value raises
     :class:`~auditor.core.errors.ShapeError`), tells the cases of a None
-    ``overall`` apart.
+    ``overall`` apart. ``status`` is None only for a result read back from a
+    report written before it was added (:meth:`from_dict`), which does not say.
     """
 
     overall: float | None
@@ -242,14 +285,22 @@ class SuggestedScale:
     rotational: float | None = None
     evaluations: int = 0
     notes: tuple = ()
-    status: ScaleStatus = ScaleStatus.FOUND
+    status: ScaleStatus | None = ScaleStatus.FOUND
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "status", _member(ScaleStatus, self.status, "SuggestedScale.status"))
+        if self.status is not None:
+            object.__setattr__(self, "status", _member(ScaleStatus, self.status, "SuggestedScale.status"))
+        object.__setattr__(self, "notes", tuple(self.notes))
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "SuggestedScale":
+        """The suggested scale from the report's ``suggested_scale`` record (:meth:`to_dict`)."""
+        return cls(d["overall"], d["translational"], d["rotational"], d["evaluations"], tuple(d["notes"]),
+                   _optional(d, "status", "suggested_scale."))  # fmt: skip
 
     def to_dict(self) -> dict:
         return {
-            "status": self.status.value,
+            **({"status": self.status.value} if self.status is not None else {}),
             "overall": self.overall,
             "translational": self.translational,
             "rotational": self.rotational,
@@ -410,6 +461,140 @@ class AuditFidelity:
             "at_suggested": at,
         }
 
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "AuditFidelity":
+        """The fidelity from the report's ``fidelity`` record (:meth:`to_dict`); no perceived series (a
+        report holds none).
+
+        Raises
+        ------
+        ConfigError
+            If ``perception`` is not a perception set (:func:`perception.params_from_dict`).
+        """
+        from perception.params import params_from_dict  # the model's types, only for a report read back
+
+        params = params_from_dict(dict(d["perception"]), "the report's fidelity.perception")
+        at = d["at_suggested"]
+        return cls(params, d["head_point"], _fidelity_of(d), None if at is None else _fidelity_of(at),
+                   None if at is None else at["scale"])  # fmt: skip
+
+
+def _fidelity_of(d: Mapping) -> "Fidelity":
+    """A :class:`perception.Fidelity` from its report record: ``channels``, ``total_thr``, ``cues_felt_pct``."""
+    from perception.metrics import ChannelFidelity, Fidelity
+
+    channels = tuple((k, ChannelFidelity(**c)) for k, c in d["channels"].items())
+    return Fidelity(channels, d["total_thr"], d["cues_felt_pct"])
+
+
+@dataclass(frozen=True)
+class Record:
+    """One thing an audit used, as its report records it: the log, the platform or the cueing.
+
+    Attributes
+    ----------
+    name : str or None
+        The record's ``name`` (a log's file name, a platform's or a cueing's
+        name); None when it has none.
+    source : str or None
+        Where it came from (a file, "embedded default", a preset); None when
+        the record does not say (a log's record: its file is its name).
+    details : dict
+        Every other key of the record, JSON-ready, in order: a log's
+        ``sources``, ``sha256`` and ``sample_rate_hz``; the platform's
+        ``platform show --json`` keys (``actuator``, ``base_joints``, ...);
+        the cueing's ``mode``.
+    """
+
+    name: str | None = None
+    source: str | None = None
+    details: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for key in ("name", "source"):
+            v = getattr(self, key)
+            if v is not None and not isinstance(v, str):
+                raise ShapeError(f"expected a string or None, got {type(v).__name__}, for `Record.{key}`")
+        clash = [k for k in self.details if k in ("name", "source")]
+        if clash:
+            raise ShapeError(f"`Record.details` holds {clash[0]!r}, a field of its own")
+        object.__setattr__(self, "details", dict(self.details))
+
+    def to_dict(self) -> dict:
+        """The report's record: ``name`` and ``source`` (where set), then the details."""
+        head = {k: v for k, v in (("name", self.name), ("source", self.source)) if v is not None}
+        return {**head, **self.details}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "Record":
+        """The record of a report's ``log``, ``platform`` or ``cueing`` object."""
+        return cls(d.get("name"), d.get("source"), {k: v for k, v in d.items() if k not in ("name", "source")})
+
+
+#: The report keys :class:`AuditInfo` writes, in report order.
+INFO_KEYS = ("log", "platform", "cueing", "auditor_version")
+
+
+@dataclass(frozen=True)
+class AuditInfo:
+    """What an audit used: the report's ``log``, ``platform``, ``cueing`` and
+    ``auditor_version`` (docs/reports.md). It writes those keys only, so it
+    cannot overwrite another key of the report (a plain dict could, before).
+
+    Attributes
+    ----------
+    log, platform, cueing : Record or None
+        None when the result does not record it (a result made in Python).
+    auditor_version : str or None
+        The version that audited.
+    """
+
+    log: Record | None = None
+    platform: Record | None = None
+    cueing: Record | None = None
+    auditor_version: str | None = None
+
+    def __post_init__(self) -> None:
+        for key in INFO_KEYS[:3]:
+            v = getattr(self, key)
+            if isinstance(v, Mapping):
+                object.__setattr__(self, key, Record.from_dict(v))
+            elif v is not None and not isinstance(v, Record):
+                raise ShapeError(f"expected a Record, a mapping or None, got {type(v).__name__}, for `info.{key}`")
+        version = self.auditor_version
+        if version is not None and not isinstance(version, str):
+            raise ShapeError(f"expected a string, got {type(version).__name__}, for `info.auditor_version`")
+
+    @property
+    def actuator(self) -> Mapping[str, Any]:
+        """The platform's ``actuator`` record (``min_length``, ``max_length``, ``max_speed``, ``max_force``,
+        ...: ``platform show --json``); empty when the result does not record it."""
+        act = self.platform.details.get("actuator") if self.platform is not None else None
+        return act if isinstance(act, Mapping) else {}
+
+    def to_dict(self) -> dict:
+        """The report's keys of it, those that are set, in :data:`INFO_KEYS` order."""
+        out: dict = {}
+        for key in INFO_KEYS:
+            v = getattr(self, key)
+            if v is not None:
+                out[key] = v.to_dict() if isinstance(v, Record) else v
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> "AuditInfo":
+        """From a mapping of :data:`INFO_KEYS` (a report, or a producer's record of what it used).
+
+        Raises
+        ------
+        ShapeError
+            For any other key: it would overwrite the report's own.
+        """
+        other = [k for k in d if k not in INFO_KEYS]
+        if other:
+            raise ShapeError(f"expected only {', '.join(INFO_KEYS)} in `info`, got {other[0]!r}")
+        return cls(*(d.get(k) for k in INFO_KEYS))
+
 
 @dataclass(frozen=True, eq=False)
 class AuditResult:
@@ -432,8 +617,10 @@ class AuditResult:
     violations : tuple of Violation
     suggested_scale : SuggestedScale
     warnings : tuple of str
-    info : dict
-        The log, platform and cueing this audit used (JSON-ready).
+    info : AuditInfo
+        The log, platform and cueing this audit used, and the auditor's
+        version (a mapping of those keys is accepted and converted; any other
+        key raises :class:`~auditor.core.errors.ShapeError`).
     events : tuple of dict
         Cueing events (limiter active, tilt-rate or tilt-angle limit).
     t_s : ndarray, shape (n,)
@@ -462,6 +649,10 @@ class AuditResult:
         What the pilot would still feel of the flight's motion on the
         platform (:mod:`auditor.audit.fidelity`), at the scale audited and at
         the suggested scale; None when not scored.
+    report_span : (int, float) or None
+        ``(samples, duration_s)`` of a result read back from its JSON report
+        (:meth:`from_dict`), which holds no sample times: ``t_s`` is then
+        empty and the series too. None for an audit's own result.
     """
 
     verdict: Verdict
@@ -471,7 +662,7 @@ class AuditResult:
     violations: tuple
     suggested_scale: SuggestedScale
     warnings: tuple
-    info: Mapping
+    info: AuditInfo
     events: tuple
     t_s: NDArray[np.float64]
     series: AuditSeries = field(default_factory=AuditSeries)
@@ -480,6 +671,7 @@ class AuditResult:
     gap_causes: tuple = ()
     boots: tuple = ()
     fidelity: AuditFidelity | None = None
+    report_span: tuple[int, float] | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -496,7 +688,13 @@ class AuditResult:
             raise ShapeError(f"expected an AuditFidelity or None, got {type(self.fidelity).__name__}, for `fidelity`")
         if not isinstance(self.series, AuditSeries):
             raise ShapeError(f"expected an AuditSeries, got {type(self.series).__name__}, for `series`")
+        if isinstance(self.info, Mapping):
+            object.__setattr__(self, "info", AuditInfo.from_dict(self.info))
+        elif not isinstance(self.info, AuditInfo):
+            raise ShapeError(f"expected an AuditInfo or a mapping, got {type(self.info).__name__}, for `info`")
         t = check_times(self.t_s, "t_s")
+        if self.report_span is not None:
+            object.__setattr__(self, "report_span", _checked_span(self.report_span, t.shape[0]))
         self.series.check_length(t.shape[0])
         for name in ("perceived_vehicle", "perceived_platform"):
             v = getattr(self.fidelity, name, None)
@@ -509,7 +707,6 @@ class AuditResult:
         set_(self, "verdict", verdict)
         set_(self, "scale", float(self.scale))
         set_(self, "limits", dict(self.limits))
-        set_(self, "info", dict(self.info))
         set_(self, "t_s", t if not t.flags.writeable else frozen(t))
         for name in ("violations", "warnings", "events", "gaps", "not_faithful", "gap_causes", "boots"):
             set_(self, name, tuple(getattr(self, name)))
@@ -524,11 +721,20 @@ class AuditResult:
         return not self.not_faithful
 
     @property
+    def from_report(self) -> bool:
+        """Whether the result was read back from a JSON report (:meth:`from_dict`): no series, no times."""
+        return self.report_span is not None
+
+    @property
     def samples(self) -> int:
+        if self.report_span is not None:
+            return self.report_span[0]
         return int(self.t_s.shape[0])
 
     @property
     def duration_s(self) -> float:
+        if self.report_span is not None:
+            return self.report_span[1]
         return float(self.t_s[-1] - self.t_s[0]) if self.samples else 0.0
 
     def gap_dicts(self) -> list:
@@ -557,8 +763,148 @@ class AuditResult:
             "warnings": list(self.warnings),
             "events": list(self.events),
             **({"fidelity": self.fidelity.to_dict()} if self.fidelity is not None else {}),
-            **self.info,
+            **self.info.to_dict(),
         }
+
+    @classmethod
+    def from_dict(cls, report: Mapping) -> "AuditResult":
+        """The result of a JSON report (:meth:`to_dict`, ``auditor.report/1``), for the renderers.
+
+        The report is validated by the schema first (``reports/schema/report-1.schema.json``), then
+        each part is constructed and checked as an audit's own is. A key written after a report was
+        saved gets its default of :data:`OLDER_REPORT_DEFAULTS`; keys the schema does not name are
+        left out. The result holds no series and no sample times (:attr:`from_report`).
+        ``AuditResult.from_dict(r.to_dict()).to_dict() == r.to_dict()``.
+
+        Raises
+        ------
+        ShapeError
+            A report the schema refuses (the message names the first place), or parts that
+            disagree (a verdict against its violations, a utilisation that is not worst / limit,
+            ``faithful`` against ``not_faithful``).
+        ConfigError
+            A limit or a perception set that cannot be (a limit of 0).
+        """
+        check_report(report)
+        not_faithful = tuple(_optional(report, "not_faithful"))
+        if "faithful" in report and report["faithful"] != (not not_faithful):
+            raise ShapeError(f"`faithful` is {report['faithful']}, but `not_faithful` is {list(not_faithful)}")
+        gaps = _optional(report, "gaps")
+        fidelity = _optional(report, "fidelity")
+        return cls(
+            verdict=report["verdict"],
+            model=report["model"],
+            scale=report["scale"],
+            limits={k: LimitSummary.from_dict(k, v) for k, v in report["limits"].items()},
+            violations=tuple(Violation.from_dict(v) for v in report["violations"]),
+            suggested_scale=SuggestedScale.from_dict(report["suggested_scale"]),
+            warnings=tuple(report["warnings"]),
+            info=AuditInfo(*(_optional(report, k) for k in INFO_KEYS)),
+            events=tuple(dict(e) for e in report["events"]),
+            t_s=np.empty(0),
+            gaps=tuple((g["t_start"], g["t_end"]) for g in gaps),
+            not_faithful=not_faithful,
+            gap_causes=tuple({k: v for k, v in g.items() if k not in ("t_start", "t_end", "duration_s")} for g in gaps),
+            boots=tuple(dict(b) for b in _optional(report, "boots")),
+            fidelity=None if fidelity is None else AuditFidelity.from_dict(fidelity),
+            report_span=(report["samples"], report["duration_s"]),
+        )
+
+
+#: What :meth:`AuditResult.from_dict` reads for a key a report lacks (``"limits.*.leg_length"``: a
+#: key of every limit's record): the keys added to ``auditor.report/1`` after it was first written,
+#: and those a report holds only when it has them. ``faithful`` is not here: it is read from
+#: ``not_faithful`` (and checked against it when present). An event's ``held`` and a gap's
+#: ``cause`` and ``quantities`` stay absent (those records are kept as they are).
+OLDER_REPORT_DEFAULTS: Mapping[str, Any] = {
+    "not_faithful": (),  # before it: faithful, as the renderers showed such a report
+    "gaps": (),  # written only when the log has some
+    "boots": (),  # written only when the flight says
+    "fidelity": None,  # not scored
+    "log": None,
+    "platform": None,
+    "cueing": None,
+    "auditor_version": None,
+    "suggested_scale.status": None,  # unknown: a null overall's notes say why
+    "limits.*.leg_length": None,
+}
+
+
+def _checked_span(span, n_times: int) -> tuple[int, float]:
+    """``AuditResult.report_span``: ``(samples, duration_s)``, both >= 0, and no times beside it."""
+    n, duration = span
+    if n_times or not (type(n) is int and n >= 0 and math.isfinite(duration) and duration >= 0):
+        raise ShapeError(f"expected (samples >= 0, duration_s >= 0) and no t_s, got {span!r}, for `report_span`")
+    return n, float(duration)
+
+
+def _optional(d: Mapping, key: str, where: str = ""):
+    """``d[key]``, or its default in :data:`OLDER_REPORT_DEFAULTS` (``where`` is the record's place)."""
+    return d[key] if key in d else OLDER_REPORT_DEFAULTS[where + key]
+
+
+@functools.cache
+def _report_validator():
+    """The ``jsonschema`` validator of ``auditor.report/1``. The schema is package data of ``reports``
+    (beside the other outputs' schemas), found without importing that package, which sits above this one."""
+    import jsonschema  # type: ignore[import-untyped]
+
+    spec = importlib.util.find_spec("reports")
+    if spec is None or not spec.submodule_search_locations:
+        raise AuditorError("the report schema is not installed: the `reports` package is missing")
+    path = Path(next(iter(spec.submodule_search_locations))) / "schema" / "report-1.schema.json"
+    schema = json.loads(path.read_text(encoding="utf-8"))
+    return jsonschema.Draft202012Validator(_inlined(schema, schema.get("$defs", {})))
+
+
+def _inlined(x, defs: Mapping):
+    """The schema with each ``{"$ref": "#/$defs/name"}`` replaced by its definition (the report schema's
+    refs are local and not recursive): the same schema, validated twice as fast as by resolving each
+    ref for each of a long flight's thousands of violations and events."""
+    if isinstance(x, list):
+        return [_inlined(v, defs) for v in x]
+    if not isinstance(x, dict):
+        return x
+    rest = {k: _inlined(v, defs) for k, v in x.items() if k not in ("$ref", "$defs")}
+    if "$ref" not in x:
+        return rest
+    target = _inlined(defs[x["$ref"].removeprefix("#/$defs/")], defs)
+    return {"allOf": [target], **rest} if rest else target
+
+
+def check_report(report) -> None:
+    """Raise :class:`ShapeError` unless ``report`` is an ``auditor.report/1`` report (its JSON Schema).
+
+    The message is one line: the first error jsonschema finds most relevant and the place of it
+    (``violations[3].limit``), its value cut to 80 characters.
+    """
+    import jsonschema
+
+    if not isinstance(report, Mapping):
+        raise ShapeError(f"expected an {SCHEMA} report (a JSON object), got {type(report).__name__}")
+    error = jsonschema.exceptions.best_match(_report_validator().iter_errors(report))
+    if error is None:
+        return
+    where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in error.absolute_path).lstrip(".")
+    value = repr(error.instance)
+    value = value if len(value) <= 80 else value[:77] + "..."
+    what = error.message if len(error.message) <= 160 else f"{error.validator} failed on {value}"
+    raise ShapeError(f"not an {SCHEMA} report: {what}" + (f", at `{where}`" if where else ""))
+
+
+def _unbounded(x) -> float:
+    """A report's number, a null being unbounded (inf)."""
+    return math.inf if x is None else float(x)
+
+
+def _agrees(stored, computed: float, where: str, what: str) -> None:
+    """Raise :class:`ShapeError` unless a report's ``stored`` value is ``computed`` as the report writes it."""
+    want = _num(computed)
+    same = stored is None and want is None
+    if stored is not None and want is not None:
+        same = math.isclose(float(stored), want, rel_tol=1e-12, abs_tol=0.0)
+    if not same:
+        raise ShapeError(f"`{where}` is {stored!r}, not {what} = {want!r}")
 
 
 def _num(x: float):
