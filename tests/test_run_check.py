@@ -32,6 +32,7 @@ from auditor.cli import main
 from auditor.core.errors import ConfigError, FilterDesignError, LogFormatError, OutputError, ShapeError
 from auditor.failures import classify
 from auditor.run import LogChanged, RunConfig, run_check
+from auditor.serve.job import JobConfig, Task
 from auditor.serve.worker import run_audit
 from auditor.status import ExitStatus
 
@@ -142,7 +143,7 @@ def test_the_cli_batch_and_serve_report_one_failure_alike(which, csv_log, tmp_pa
 
     blob = tmp_path / "stored"  # a service's blob: named by the store, the client's name is the log's
     blob.write_bytes(csv_log.read_bytes())
-    job = run_audit(str(blob), str(tmp_path / "out"), {"log_name": log, "log_sha256": sha, "suggest": False})
+    job = run_audit(str(blob), str(tmp_path / "out"), Task(JobConfig(suggest=False), log, sha))
     assert job == {"error": line, "exit_code": status, "error_type": exc_type}
 
 
@@ -157,7 +158,7 @@ def test_ctrl_c_stops_the_cli_a_batch_job_and_a_service_job(csv_log, tmp_path, m
     with pytest.raises(KeyboardInterrupt):
         run_job(Job(str(csv_log), hashlib.sha256(csv_log.read_bytes()).hexdigest(), config))
     with pytest.raises(KeyboardInterrupt):
-        run_audit(str(csv_log), str(tmp_path / "out"), {"suggest": False})
+        run_audit(str(csv_log), str(tmp_path / "out"), Task(JobConfig(suggest=False)))
 
 
 def test_a_real_missing_file_is_one_line_in_all_three(tmp_path, capsys):
@@ -168,7 +169,7 @@ def test_a_real_missing_file_is_one_line_in_all_three(tmp_path, capsys):
     (config,) = load_configs([None], [None], suggest=False)
     row = run_job(Job(gone, "0" * 64, config))
     assert (row["error_type"], row["error"]) == ("FileNotFoundError", f"{gone}: no such file")
-    job = run_audit(gone, str(tmp_path / "out"), {"log_name": "gone.tlog"})
+    job = run_audit(gone, str(tmp_path / "out"), Task(log_name="gone.tlog"))
     assert job["exit_code"] == 2 and job["error_type"] == "FileNotFoundError"
     assert job["error"].endswith("gone.tlog: no such file") and "\n" not in job["error"]
 

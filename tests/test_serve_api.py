@@ -246,7 +246,7 @@ def test_perception_by_name_or_upload_scores_the_fidelity_check_gives(client):
     job = r.json()
     got = job["report"]["fidelity"]
     assert got == want
-    assert client.app.state.store.get(job["id"]).config["perception_label"] == "chalmers-benson"
+    assert client.app.state.store.get(job["id"]).config.perception.label == "chalmers-benson"
     default = _upload(client, SAMPLE.read_bytes(), suggest="false").json()
     assert default["id"] != job["id"]  # another set, another audit
     assert default["report"]["fidelity"]["total_thr"] != got["total_thr"]

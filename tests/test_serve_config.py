@@ -55,8 +55,8 @@ def test_the_file_is_read_with_paths_relative_to_it(lab):
     [
         ("[servce]\nworkers = 2\n", "unknown table [servce]"),
         ("[service]\nworkrs = 2\n", "unknown key 'workrs' in [service]"),
-        ("[service]\nworkers = 0\n", "workers must be an integer in [1, 256]"),
-        ("[limits]\njob_time_s = -1\n", "job_time_s must be a number"),
+        ("[service]\nworkers = 0\n", "`service.workers` must be >= 1, got 0"),
+        ("[limits]\njob_time_s = -1\n", "`limits.job_time_s` must be >= 0, got -1"),
         ("[limits]\njob_memory_mb = 200\n", "job_memory_mb must be 0 (no limit) or at least 256"),
         ('[platforms]\n"../x" = "a.toml"\n', "a name is letters"),
         ('[keys.ci]\nsha256 = "abc"\nscopes = ["write"]\n', "sha256 must be the key's SHA-256"),

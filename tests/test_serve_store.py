@@ -1,13 +1,15 @@
 """The audit service's store: jobs survive a restart, a dead worker gets one retry, the same log
 and configuration is one job, uploads are capped and only server-chosen names reach the disk."""
 
+import dataclasses
 import hashlib
 
 import pytest
 
+from auditor.serve.job import JobConfig
 from auditor.serve.store import MAX_ATTEMPTS, JobStore, UploadTooLarge
 
-CONFIG = {"platform": "table1", "scale": 1.0}
+CONFIG = JobConfig()
 
 
 @pytest.fixture
@@ -39,7 +41,7 @@ def test_the_same_log_and_configuration_is_one_job(store):
     assert created and token and job.status == "queued" and job.log_name == "../../flight.tlog"
     again, token2, created2 = store.submit(sha, "renamed.tlog", CONFIG, "c1")
     assert again.id == job.id and not created2 and token2 is None
-    other, _, created3 = store.submit(sha, "flight.tlog", {**CONFIG, "scale": 0.5}, "c2")
+    other, _, created3 = store.submit(sha, "flight.tlog", dataclasses.replace(CONFIG, scale=0.5), "c2")
     assert created3 and other.id != job.id
     assert all(p.name == sha for p in store.blobs.iterdir())  # the client's name never became a path
 

@@ -72,7 +72,7 @@ def test_a_refused_upload_shows_the_reason_on_the_page(client):
     page = client.get(f"/audits/{job_id}").text
     assert 'id="refusal"' in page and "junk.tlog: no valid MAVLink frame" in page
     bad = _upload_form(client, SAMPLE.read_bytes(), scale="-1")
-    assert bad.status_code == 400 and 'id="refusal"' in bad.text and "--scale must be a number &gt; 0" in bad.text
+    assert bad.status_code == 400 and 'id="refusal"' in bad.text and "`scale` must be &gt; 0, got -1" in bad.text
 
 
 def test_the_recording_opens_in_the_web_viewer_the_service_serves(client):

@@ -50,8 +50,10 @@ from starlette.datastructures import UploadFile
 
 from auditor.batch.plan import load_configs
 from auditor.core.errors import AuditorError, ConfigError
+from auditor.core.models import MODELS
 from auditor.platform.config import platform_from_dict
 from auditor.serve.config import NAME, SCOPES, ServeConfig
+from auditor.serve.job import ConfigFile, JobConfig, JobStatus
 from auditor.serve.runner import Runner
 from auditor.serve.store import DURATION_BUCKETS, JobStore
 from auditor.serve.upload import SmallFile, StoredLog, read_form
@@ -230,7 +232,7 @@ async def submit(request: Request, who: Writer, wait: bool = False, timeout: flo
         body["delete_token"] = token  # only the first upload of a log and configuration holds one
     else:
         body["deduplicated"] = True
-    done = job.status in ("done", "error")
+    done = job.status in (JobStatus.DONE, JobStatus.ERROR)
     if done and job.exit_code == 2:  # a log check refuses: 400, with check's one line
         return JSONResponse(body, status_code=400)
     return JSONResponse(body, status_code=200 if done else 202)
@@ -251,25 +253,21 @@ async def accept_upload(request: Request, who: Caller):
     return job, token, created
 
 
-def _resolve_form(store: JobStore, form: dict) -> tuple[dict, str, str]:
-    """The job's stored configuration, its platform label and its dedup key, from the form; 400 on
-    anything wrong, with one line."""
+def _resolve_form(store: JobStore, form: dict) -> tuple[JobConfig, str, str]:
+    """The job's configuration, its platform label and its dedup key, from the form; 400 on
+    anything wrong, with one line (a ConfigError of :class:`JobConfig` is answered 400 by :func:`_refused`)."""
     try:
         scale = float(form.get("scale") or 1.0)
     except ValueError:
         raise HTTPException(400, f"scale must be a number > 0, got {form.get('scale')!r}") from None
-    model = str(form.get("model") or "paper")
-    suggest = _flag(form, "suggest")
-    platform = _resolve_toml(store, "platform", form.get("platform"))
-    cueing = _resolve_toml(store, "cueing", form.get("cueing"))
-    perception = _resolve_toml(store, "perception", form.get("perception"))
-    entries = (("platform", platform), ("cueing", cueing), ("perception", perception))
-    paths = [store.config_path(x["sha256"]) if x["sha256"] else x["load"] for _, x in entries]
-    (resolved,) = load_configs([paths[0]], [paths[1]], model=model, scale=scale, suggest=suggest, perception=paths[2])
-    job_config = {f"{kind}{suffix}": entry[field] for kind, entry in entries
-                  for suffix, field in (("", "load"), ("_sha256", "sha256"), ("_label", "label"))}  # fmt: skip
-    job_config.update(scale=scale, model=model, suggest=suggest)
-    return job_config, platform["label"], resolved.hash
+    # checked before any uploaded TOML is stored
+    checked = JobConfig(scale=scale, model=str(form.get("model") or MODELS[0]), suggest=_flag(form, "suggest"))
+    files = {kind: _resolve_toml(store, kind, form.get(kind)) for kind in ("platform", "cueing", "perception")}
+    config = replace(checked, **files).located(store.config_path)
+    sources = [f.source for f in (config.platform, config.cueing, config.perception)]
+    (resolved,) = load_configs([sources[0]], [sources[1]], model=config.model, scale=config.scale,
+                               suggest=config.suggest, perception=sources[2])  # fmt: skip
+    return config, config.platform.label, resolved.hash
 
 
 def _flag(form, name: str) -> bool:
@@ -284,22 +282,21 @@ def _flag(form, name: str) -> bool:
     raise HTTPException(400, f"{name} must be true or false, got {value!r}")
 
 
-def _resolve_toml(store: JobStore, kind: str, value) -> dict:
-    """A form's ``platform``, ``cueing`` or ``perception``: ``{"load", "sha256", "label"}``, where
-    ``load`` is what the worker loads when there is no stored TOML (None: the default; a cueing
-    preset's or a perception set's name)."""
+def _resolve_toml(store: JobStore, kind: str, value) -> ConfigFile:
+    """A form's ``platform``, ``cueing`` or ``perception``: a stored TOML (uploaded or registered), a
+    built-in by name (a cueing preset, a perception set), or the default."""
     if value is None or value == "":
-        return {"load": None, "sha256": None, "label": "default"}
+        return ConfigFile()
     if isinstance(value, SmallFile):
         sha = _store_toml(store, kind, value.data, f"upload:{value.filename or kind}")
-        return {"load": None, "sha256": sha, "label": f"upload:{sha[:12]}"}
+        return ConfigFile(sha256=sha, label=f"upload:{sha[:12]}")
     name = str(value)
     known = store.lookup(kind, name)
     if known is not None:
-        return {"load": None, "sha256": known, "label": name}
+        return ConfigFile(sha256=known, label=name)
     builtin = _builtin(kind)
     if name in builtin:
-        return {"load": name, "sha256": None, "label": name}
+        return ConfigFile(load=name, label=name)
     known = ", ".join([r["name"] for r in store.registered(kind)] + builtin) or "none"
     raise HTTPException(400, f"no registered {kind} named {name!r} (registered: {known}; or upload a TOML file)")
 
@@ -354,7 +351,7 @@ async def get_file(request: Request, job_id: str, name: str, who: Reader, wait: 
     store = request.app.state.store
     job = _job_or_404(store, job_id)
     path = request.app.state.runner.results_dir(job.id) / name
-    if job.status != "done":
+    if job.status != JobStatus.DONE:
         raise HTTPException(404, f"audit {job.id} has no {name} (status {job.status})")
     if name in (HTML, RECORDING) and not path.is_file():
         job = store.request_artifacts(job.id)
@@ -363,9 +360,9 @@ async def get_file(request: Request, job_id: str, name: str, who: Reader, wait: 
             job = await _wait_for(request, job_id, request.app.state.config.wait_s, drawn=True)
         if job is None:
             raise HTTPException(404, f"no audit {job_id}")
-        if job.artifacts == "error":
+        if job.artifacts == JobStatus.ERROR:
             raise HTTPException(503, f"audit {job.id}: its {name} could not be drawn: {job.artifacts_error}")
-        if job.artifacts != "done" or not path.is_file():
+        if job.artifacts != JobStatus.DONE or not path.is_file():
             return JSONResponse({"id": job.id, "status": "drawing", "detail": f"{name} is being drawn"},
                                 status_code=202, headers={"Retry-After": "2"})  # fmt: skip
     if not path.is_file():
@@ -538,7 +535,7 @@ def _links(job_id: str) -> dict:
 def _status(job, runner) -> dict:
     report = None
     path = runner.results_dir(job.id) / REPORTS["json"]
-    if job.status == "done" and path.is_file():
+    if job.status == JobStatus.DONE and path.is_file():
         report = json.loads(path.read_text())
     keys = ("id", "status", "error", "exit_code", "verdict", "log_name", "log_sha256", "platform", "created",
             "finished", "seconds", "attempts")  # fmt: skip
@@ -588,7 +585,9 @@ async def _wait_for(request: Request, job_id: str, wait_s: float, drawn: bool = 
     end = loop.time() + wait_s
 
     def pending(job) -> bool:
-        return job.artifacts in ("queued", "running") if drawn else job.status not in ("done", "error")
+        if drawn:
+            return job.artifacts in (JobStatus.QUEUED, JobStatus.RUNNING)
+        return job.status not in (JobStatus.DONE, JobStatus.ERROR)
 
     while True:
         event = waiters.register(job_id)  # before the look, so that no change falls between the two
@@ -615,7 +614,7 @@ _SUBMIT_DOC = _multipart(["log"], {
     "cueing": {"description": "a registered cueing's name, a preset, or a cueing TOML file"},
     "perception": {"description": "a perception set's name (default bruschetta-benson), or a perception TOML file"},
     "scale": {"type": "number", "default": 1.0, "description": "cue scale, > 0"},
-    "model": {"type": "string", "enum": ["paper", "exact"], "default": "paper"},
+    "model": {"type": "string", "enum": list(MODELS), "default": MODELS[0]},
     "suggest": {"type": "boolean", "default": True, "description": "search the largest safe scale"},
 })  # fmt: skip
 

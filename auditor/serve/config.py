@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from auditor.core.errors import ConfigError
+from auditor.core.validate import check_number
 from auditor.serve.pool import Limits
 
 #: What each scope grants: write includes read, admin includes both.
@@ -118,7 +119,7 @@ def _config(data: dict, here: Path) -> ServeConfig:
                 raise ConfigError(f"unknown key {key!r} in [{name}] (known: {', '.join(sorted(allowed))})")
     service, limits = data.get("service", {}), data.get("limits", {})
     return ServeConfig(
-        max_upload_mb=_number(service, "max_upload_mb", 512.0, "service", lo=0.0, hi=1 << 20, open_lo=True),
+        max_upload_mb=_number(service, "max_upload_mb", 512.0, "service", lo=0.0, hi=1 << 20, strict=True),
         workers=int(_number(service, "workers", 2, "service", lo=1, hi=256, integer=True)),
         wait_s=_number(service, "wait_s", 60.0, "service", lo=0.0, hi=3600.0),
         limits=Limits(
@@ -141,13 +142,14 @@ def _memory(limits: dict) -> float:
     return value
 
 
-def _number(table, key, default, where, *, lo, hi, open_lo=False, integer=False):
+def _number(table: dict, key: str, default: float, where: str, *, lo: float, hi: float, strict: bool = False,
+            integer: bool = False) -> float:  # fmt: skip
+    """``[where] key`` of the file (``default`` when absent), by :func:`~auditor.core.validate.check_number`
+    (named ``where.key``), in [lo, hi] ((lo, hi] when ``strict``); ``integer``: a TOML integer too."""
     value = table.get(key, default)
-    ok_type = isinstance(value, int) if integer else isinstance(value, int | float)
-    if isinstance(value, bool) or not ok_type or not (lo < value if open_lo else lo <= value) or value > hi:
-        kind = "an integer" if integer else "a number"
-        raise ConfigError(f"[{where}] {key} must be {kind} in {'(' if open_lo else '['}{lo:g}, {hi:g}], got {value!r}")
-    return value
+    if integer and (isinstance(value, bool) or not isinstance(value, int)):
+        raise ConfigError(f"`{where}.{key}` must be an integer, got {value!r}")
+    return check_number(value, f"{where}.{key}", minimum=lo, strict=strict, maximum=hi)
 
 
 def _files(table: dict, where: str, here: Path) -> dict:

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from multiprocessing.connection import wait as wait_any
 
 from auditor.batch.execute import pool_context
+from auditor.serve.job import Phase, Task
 
 #: Seconds a worker is given past the time limit to stop by itself before it is killed.
 GRACE_S = 10.0
@@ -91,24 +92,20 @@ def _worker_main(conn, limits: Limits) -> None:
 
     while True:
         try:
-            job_id, log, out_dir, config = conn.recv()
+            job_id, log, out_dir, task = conn.recv()
         except (EOFError, OSError):
             return
         try:
             if limits.time_s > 0:
                 signal.setitimer(signal.ITIMER_REAL, limits.time_s)
-            outcome = run_audit(log, out_dir, config)
+            outcome = run_audit(log, out_dir, task)
         except _JobTimeLimit:
             outcome = {"error": _over_time(limits), "exit_code": 2}
         finally:
             signal.setitimer(signal.ITIMER_REAL, 0)
         if outcome.get("error_type") == "MemoryError" and limits.memory_mb > 0:
             outcome["error"] = f"the audit went over the service's memory limit of {limits.memory_mb:g} MB a job"
-        if (
-            "limit of" in outcome.get("error", "")
-            or outcome.get("exit_code") == 3
-            or config.get("phase") == "artifacts"
-        ):
+        if "limit of" in outcome.get("error", "") or outcome.get("exit_code") == 3 or task.phase == Phase.ARTIFACTS:
             # Replaced after: an audit stopped at a limit or by a bug (it may leave threads or locks
             # behind), and a drawing, since every Rerun recording stream a process opens keeps its
             # threads to the end of the process (rerun issue 2116: about 25 MB of address space each).
@@ -195,11 +192,11 @@ class ProcessPool:
     def running(self) -> list[str]:
         return [s.job_id for s in self._slots if s.job_id is not None]
 
-    def submit(self, job_id: str, log: str, out_dir: str, config: dict) -> None:
+    def submit(self, job_id: str, log: str, out_dir: str, task: Task) -> None:
         slot = next(s for s in self._slots if s.job_id is None)
         slot.job_id, slot.started = job_id, time.monotonic()
         with contextlib.suppress(OSError):  # a dead worker: wait() finds its process gone and reports the job
-            slot.conn.send((job_id, log, out_dir, config))
+            slot.conn.send((job_id, log, out_dir, task))
 
     def wake(self) -> None:
         with contextlib.suppress(OSError):  # a wake already pending (BlockingIOError), or the pool stopped
@@ -293,10 +290,10 @@ class DaskPool:
     def running(self) -> list[str]:
         return list(self._futures)
 
-    def submit(self, job_id: str, log: str, out_dir: str, config: dict) -> None:
+    def submit(self, job_id: str, log: str, out_dir: str, task: Task) -> None:
         from auditor.serve.worker import run_audit
 
-        fut = self._client.submit(run_audit, log, out_dir, config, pure=False, key=f"audit-{job_id}")
+        fut = self._client.submit(run_audit, log, out_dir, task, pure=False, key=f"audit-{job_id}")
         self._futures[job_id] = (fut, time.monotonic())
         fut.add_done_callback(lambda f, j=job_id: self._done.put(j))
 

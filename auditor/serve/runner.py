@@ -15,6 +15,7 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
+from auditor.serve.job import Phase, Task
 from auditor.serve.pool import Limits, new_pool
 from auditor.serve.store import JobStore
 
@@ -45,7 +46,7 @@ class Runner:
     ):
         self.store, self.poll_s = store, poll_s
         self.pool = new_pool(workers, scheduler, limits)
-        self._phase: dict[str, str] = {}  # the phase each running job is in (see auditor.serve.worker)
+        self._phase: dict[str, Phase] = {}  # the phase each running job is in (see auditor.serve.worker)
         #: Called with a job's id from the runner's thread each time the runner records its outcome.
         self.listeners: list[Callable[[str], None]] = []
         self._stop = threading.Event()
@@ -71,7 +72,7 @@ class Runner:
         self.pool.wake()
         self._thread.join()
         for job_id in self.pool.stop():
-            if self._phase.get(job_id) == "artifacts":
+            if self._phase.get(job_id) == Phase.ARTIFACTS:
                 self.store.artifacts_done(job_id, "the service stopped while it drew them; ask again")
             else:
                 self.store.requeue(job_id)
@@ -88,17 +89,18 @@ class Runner:
         """Hand queued jobs to free workers, then record what the pool reports."""
         while self.pool.free() > 0:
             # drawings first: someone has the page open and waits; then the queue of verdicts
-            phase, job = "artifacts", self.store.claim_artifacts()
+            phase, job = Phase.ARTIFACTS, self.store.claim_artifacts()
             if job is None:
-                phase, job = "verdict", self.store.claim()
+                phase, job = Phase.VERDICT, self.store.claim()
             if job is None:
                 break
-            config = {**job.config, "log_name": job.log_name, "log_sha256": job.log_sha256, "phase": phase}
+            # the stored platform, cueing and perception TOMLs (by hash), as the paths the worker reads
+            task = Task(job.config.located(self.store.config_path), job.log_name, job.log_sha256, phase)
             log = str(self.store.blob_path(job.log_sha256))
             self._phase[job.id] = phase
-            self.pool.submit(job.id, log, str(self.results_dir(job.id)), self._paths(config))
+            self.pool.submit(job.id, log, str(self.results_dir(job.id)), task)
         for event in self.pool.wait(self.poll_s):
-            if self._phase.pop(event.job_id, "verdict") == "artifacts":
+            if self._phase.pop(event.job_id, Phase.VERDICT) == Phase.ARTIFACTS:
                 error = event.reason if event.outcome is None else event.outcome.get("error")
                 self.store.artifacts_done(event.job_id, error)
             elif event.outcome is None:
@@ -110,12 +112,3 @@ class Runner:
                 self.store.finish(event.job_id, out["verdict"], out["exit_code"], event.seconds, out.get("summary"))
             for listener in self.listeners:
                 listener(event.job_id)
-
-    def _paths(self, config: dict) -> dict:
-        """The job's stored platform, cueing and perception TOMLs (by hash) as the paths the worker reads."""
-        out = dict(config)
-        for key in ("platform", "cueing", "perception"):
-            sha = config.get(f"{key}_sha256")
-            if sha:
-                out[key] = str(self.store.config_path(sha))
-        return out

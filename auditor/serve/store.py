@@ -36,11 +36,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from auditor.serve.job import JobConfig, JobStatus
+
 #: A job is tried at most this many times: a worker that dies during an audit (killed, out of
 #: memory) gets its job retried once, then the job is an error with the reason.
 MAX_ATTEMPTS = 2
 
-STATUSES = ("queued", "running", "done", "error")
+#: The job states (:class:`~auditor.serve.job.JobStatus`), in the order the list and ``/metrics`` show them.
+STATUSES = tuple(s.value for s in JobStatus)
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -80,8 +83,9 @@ CREATE TABLE IF NOT EXISTS registry (
 #: folder, the store adds them.
 _ADDED = {"seconds": "REAL", "submitted_by": "TEXT", "artifacts": "TEXT", "artifacts_error": "TEXT", "summary": "TEXT"}
 
-#: States of a job's drawn files (the HTML report and the recording), drawn when first asked for.
-ARTIFACT_STATES = (None, "queued", "running", "done", "error")
+#: States of a job's drawn files (the HTML report and the recording), drawn when first asked for:
+#: None until someone asks, then a job's four.
+ARTIFACT_STATES = (None, *JobStatus)
 
 #: Upper bounds (s) of the audit-duration histogram of ``/metrics``.
 DURATION_BUCKETS = (0.5, 1, 2, 5, 10, 30, 60, 120, 300, 600)
@@ -97,11 +101,11 @@ class Job:
 
     id: str
     created: float
-    status: str
+    status: JobStatus
     log_sha256: str
     log_name: str
     config_hash: str
-    config: dict
+    config: JobConfig
     platform: str
     verdict: str | None
     exit_code: int | None
@@ -110,13 +114,16 @@ class Job:
     finished: float | None
     seconds: float | None = None
     submitted_by: str | None = None
-    artifacts: str | None = None
+    artifacts: JobStatus | None = None
     artifacts_error: str | None = None
     summary: dict | None = None
 
     def to_dict(self) -> dict:
-        """JSON-ready, without the delete token's hash."""
-        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+        """JSON-ready, without the delete token's hash (``config`` in its stored form, the states as strings)."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out["status"] = self.status.value
+        out["artifacts"] = None if self.artifacts is None else self.artifacts.value
+        return {**out, "config": self.config.to_dict()}
 
 
 class JobStore:
@@ -223,7 +230,13 @@ class JobStore:
     # --- jobs ----------------------------------------------------------------
 
     def submit(
-        self, log_sha256: str, log_name: str, config: dict, config_hash: str, platform: str = "", by: str | None = None
+        self,
+        log_sha256: str,
+        log_name: str,
+        config: JobConfig,
+        config_hash: str,
+        platform: str = "",
+        by: str | None = None,
     ):
         """A job for this log and configuration: ``(job, delete_token, created)``.
 
@@ -237,7 +250,7 @@ class JobStore:
             cur = self._db.execute(
                 "INSERT OR IGNORE INTO jobs (id, created, status, log_sha256, log_name, config_hash, config, "
                 "platform, delete_token_sha256, submitted_by) VALUES (?, ?, 'queued', ?, ?, ?, ?, ?, ?, ?)",
-                (job_id, time.time(), log_sha256, str(log_name), config_hash, json.dumps(config), platform,
+                (job_id, time.time(), log_sha256, str(log_name), config_hash, json.dumps(config.to_dict()), platform,
                  _sha(token), by),
             )  # fmt: skip
             created = cur.rowcount == 1
@@ -290,19 +303,20 @@ class JobStore:
 
     def artifacts_done(self, job_id: str, error: str | None = None) -> None:
         """Record the drawing's end: done, or an error that says why (asking again retries it)."""
-        self._set(job_id, artifacts="error" if error else "done", artifacts_error=error)
+        self._set(job_id, artifacts=JobStatus.ERROR if error else JobStatus.DONE, artifacts_error=error)
 
     def finish(
         self, job_id: str, verdict: str, exit_code: int, seconds: float | None = None, summary: dict | None = None
     ) -> None:
         """Record a finished audit (``verdict`` "pass" or "fail", the exit code ``check`` gives, how
         long it ran in its worker, and the list's summary of its report)."""
-        self._set(job_id, status="done", verdict=verdict, exit_code=int(exit_code), error=None, seconds=seconds,
+        self._set(job_id, status=JobStatus.DONE, verdict=verdict, exit_code=int(exit_code), error=None, seconds=seconds,
                   summary=None if summary is None else json.dumps(summary))  # fmt: skip
 
     def fail(self, job_id: str, error: str, exit_code: int = 2, seconds: float | None = None) -> None:
         """Record an audit that could not be made (a refused log or a limit: exit 2; a bug: 3)."""
-        self._set(job_id, status="error", verdict=None, exit_code=int(exit_code), error=str(error), seconds=seconds)
+        self._set(job_id, status=JobStatus.ERROR, verdict=None, exit_code=int(exit_code), error=str(error),
+                  seconds=seconds)  # fmt: skip
 
     def requeue(self, job_id: str) -> None:
         """A running job the service stopped: back in the queue, the attempt not counted."""
@@ -321,7 +335,7 @@ class JobStore:
         if job.attempts >= MAX_ATTEMPTS:
             self.fail(job_id, f"the worker died {job.attempts} times during this audit; last: {reason}", 3)
         else:
-            self._set(job_id, status="queued", finished=None)
+            self._set(job_id, status=JobStatus.QUEUED, finished=None)
         return self.get(job_id)  # type: ignore[return-value]
 
     def sweep(self, older_than_s: float = 3600.0) -> int:
@@ -412,7 +426,7 @@ class JobStore:
         return True
 
     def _set(self, job_id: str, **fields) -> None:
-        if fields.get("status") in ("done", "error"):
+        if fields.get("status") in (JobStatus.DONE, JobStatus.ERROR):
             fields["finished"] = time.time()
         cols = ", ".join(f"{k} = ?" for k in fields)
         with self._lock:
@@ -461,6 +475,8 @@ def _sha(token: str) -> str:
 def _job(row) -> Job:
     d = dict(row)
     d.pop("delete_token_sha256")
-    d["config"] = json.loads(d["config"])
+    d["config"] = JobConfig.from_dict(json.loads(d["config"]))
     d["summary"] = json.loads(d["summary"]) if d.get("summary") else None
+    d["status"] = JobStatus(d["status"])
+    d["artifacts"] = JobStatus(d["artifacts"]) if d.get("artifacts") else None
     return Job(**d)

@@ -25,6 +25,7 @@ from fastapi.responses import FileResponse, HTMLResponse, RedirectResponse, Resp
 from fastapi.templating import Jinja2Templates
 
 from auditor.core.errors import AuditorError
+from auditor.serve.job import JobStatus
 from auditor.serve.store import STATUSES
 from auditor.serve.worker import HTML, RECORDING, REPORTS
 from auditor.version import __version__
@@ -123,7 +124,7 @@ def audit_page(request: Request, job_id: str):
         raise HTTPException(404, f"no audit {job_id}")
     folder = runner.results_dir(job.id)
     report = None
-    if job.status == "done" and (folder / REPORTS["json"]).is_file():
+    if job.status == JobStatus.DONE and (folder / REPORTS["json"]).is_file():
         report = json.loads((folder / REPORTS["json"]).read_text())
     return TEMPLATES.TemplateResponse(
         request,
@@ -134,7 +135,7 @@ def audit_page(request: Request, job_id: str):
             "summary": _summary(report) if report else [],
             "files": [REPORTS["markdown"], REPORTS["junit"]] if report else [],
             "drawn": {HTML: (folder / HTML).is_file(), RECORDING: (folder / RECORDING).is_file()},
-            "pending": job.status in ("queued", "running"),
+            "pending": job.status in (JobStatus.QUEUED, JobStatus.RUNNING),
             "version": __version__,
         },
     )

@@ -18,6 +18,8 @@ with its one-line message (exit 2), a bug an internal error (exit 3).
 
 from pathlib import Path
 
+from auditor.serve.job import Phase, Task
+
 #: The report files of a finished job, in its result folder (the verdict phase's).
 REPORTS = {"json": "report.json", "markdown": "report.md", "junit": "junit.xml"}
 
@@ -25,8 +27,8 @@ REPORTS = {"json": "report.json", "markdown": "report.md", "junit": "junit.xml"}
 HTML, RECORDING = "report.html", "recording.rrd"
 
 
-def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
-    """Audit ``log_path`` with ``config`` and write the reports into ``out_dir``.
+def run_audit(log_path: str, out_dir: str, task: Task) -> dict:
+    """Audit ``log_path`` as ``task`` says and write the reports into ``out_dir``.
 
     Parameters
     ----------
@@ -34,11 +36,9 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
         The stored log (a blob).
     out_dir : str
         The job's result folder (created).
-    config : dict
-        ``platform``, ``cueing`` and ``perception`` (a file path, a preset's
-        or perception set's name, or None for the defaults), ``scale``, ``model``, ``suggest``, ``log_name`` (what
-        the reports call the log), and ``phase`` ("verdict", the default,
-        or "artifacts").
+    task : Task
+        The job's configuration (its stored TOMLs located), what the reports
+        call the log, its SHA-256 and the phase.
 
     Returns
     -------
@@ -58,30 +58,31 @@ def run_audit(log_path: str, out_dir: str, config: dict) -> dict:
     from perception import load_perception
 
     # the reports and errors name the log as the client did; only server-chosen names touch the disk
-    name = str(config.get("log_name") or Path(log_path).name)
+    config = task.config
+    name = task.log_name or Path(log_path).name
     out, path = Path(out_dir), Path(log_path)
     stages = LastStage()
     try:
         out.mkdir(parents=True, exist_ok=True)
         path = _with_extension(path, name, out)
-        platform = load_platform(config.get("platform"))
-        if config.get("platform") and config.get("platform_label"):  # its name on the service, not its blob's path
-            platform = dataclasses.replace(platform, source=str(config["platform_label"]))
-        perception = load_perception(config.get("perception"))
-        if config.get("perception_sha256") and perception.name == str(config.get("perception")):
+        platform = load_platform(config.platform.source)
+        if config.platform.source is not None:  # its name on the service, not its blob's path
+            platform = dataclasses.replace(platform, source=config.platform.label)
+        perception = load_perception(config.perception.source)
+        if config.perception.sha256 is not None and perception.name == config.perception.source:
             # an uploaded file without a name of its own: named by its label, never by the blob's path
-            perception = dataclasses.replace(perception, name=str(config.get("perception_label")))
-        artifacts = config.get("phase") == "artifacts"
+            perception = dataclasses.replace(perception, name=config.perception.label)
+        artifacts = task.phase == Phase.ARTIFACTS
         run = RunConfig(
             platform,
-            config.get("cueing"),
+            config.cueing.source,
             perception,
-            scale=float(config.get("scale", 1.0)),
-            model=config.get("model", "paper"),
-            suggest=bool(config.get("suggest", True)),
+            scale=config.scale,
+            model=config.model,
+            suggest=config.suggest,
             series=artifacts,  # only the plots and the recording read the per-sample series
         )
-        outcome = run_check(path, run, recorder=Recorder(stages), name=name, sha256=config.get("log_sha256"))
+        outcome = run_check(path, run, recorder=Recorder(stages), name=name, sha256=task.log_sha256)
         outcome.rewarn()  # to the service's own stderr, as any warning of a worker
         result = outcome.result
         if not artifacts:
