@@ -20,7 +20,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import DTypeLike, NDArray
 
 from auditor.core import frames
 
@@ -96,7 +96,7 @@ def _has_layout(a: NDArray, component_major: bool) -> bool:
     return a.strides == tuple(reversed(want)) + (step,) or a.size == 0
 
 
-def _empty(shape: tuple, dtype, component_major: bool) -> NDArray:
+def _empty(shape: tuple, dtype: DTypeLike, component_major: bool) -> NDArray:
     if component_major:
         return np.moveaxis(np.empty((shape[-1],) + shape[:-1], dtype=dtype), 0, -1)
     return np.empty(shape, dtype=dtype)
@@ -135,7 +135,7 @@ def _allocate(template: Any, n: int, component_major: bool) -> tuple[Callable[[]
     if dataclasses.is_dataclass(template) and not isinstance(template, type):
         subs = {name: _allocate(getattr(template, name), n, cm) for name, cm in _layouts(type(template))}
 
-        def fill_fields(part, sl):
+        def fill_fields(part: Any, sl: slice) -> None:
             for name, (_, f) in subs.items():
                 f(getattr(part, name), sl)
 
@@ -144,7 +144,7 @@ def _allocate(template: Any, n: int, component_major: bool) -> tuple[Callable[[]
     if isinstance(template, dict):
         items = {k: _allocate(v, n, False) for k, v in template.items()}
 
-        def fill_items(part, sl):
+        def fill_items(part: Any, sl: slice) -> None:
             for k, (_, f) in items.items():
                 f(part[k], sl)
 
@@ -152,7 +152,7 @@ def _allocate(template: Any, n: int, component_major: bool) -> tuple[Callable[[]
     if isinstance(template, np.ndarray) and template.ndim >= 1:
         arr = _empty((n,) + template.shape[1:], template.dtype, component_major)
 
-        def fill_rows(part, sl):
+        def fill_rows(part: Any, sl: slice) -> None:
             arr[sl] = part
 
         return (lambda: arr), fill_rows

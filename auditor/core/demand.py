@@ -90,7 +90,7 @@ class PlatformDemand:
         return out
 
     @classmethod
-    def static(cls, t_s, p_base, rpy) -> "PlatformDemand":
+    def static(cls, t_s: ArrayLike, p_base: ArrayLike, rpy: ArrayLike) -> "PlatformDemand":
         """A demand with zero velocity and acceleration at the given poses."""
         t = np.asarray(t_s, dtype=float)
         p = np.broadcast_to(np.asarray(p_base, dtype=float), (t.shape[0], 3))

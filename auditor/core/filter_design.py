@@ -14,29 +14,32 @@ on disk: there is nothing to invalidate, and the in-process caches of
 :mod:`cueing.filters` keep a warm process from redesigning.
 """
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 #: Relative tolerance for a root to count as real, or two as a conjugate pair (scipy's).
 _TOL = 100 * np.finfo(float).eps
 
 
-def tf2zpk(b, a) -> tuple[NDArray, NDArray, float]:
+def tf2zpk(b: ArrayLike, a: ArrayLike) -> tuple[NDArray, NDArray, float]:
     """Zeros, poles and gain of ``b(s) / a(s)`` (coefficients highest power first).
 
     Leading numerator coefficients at most 1e-14 (after dividing by
     ``a[0]``) are dropped, as scipy does.
     """
-    a = np.trim_zeros(np.atleast_1d(np.asarray(a, dtype=float)), "f")
-    b = np.atleast_1d(np.asarray(b, dtype=float))
-    b, a = b / a[0], a / a[0]
+    den = np.trim_zeros(np.atleast_1d(np.asarray(a, dtype=float)), "f")
+    num = np.atleast_1d(np.asarray(b, dtype=float))
+    num, den = num / den[0], den / den[0]
     lead = 0
-    while lead < b.size - 1 and abs(b[lead]) <= 1e-14:
+    while lead < num.size - 1 and abs(num[lead]) <= 1e-14:
         lead += 1
-    b = b[lead:]
-    k = float(b[0])
-    b = b / b[0]
-    return np.roots(b), np.roots(a), k
+    num = num[lead:]
+    k = float(num[0])
+    num = num / num[0]
+    return np.roots(num), np.roots(den), k
 
 
 def bilinear_zpk(z: NDArray, p: NDArray, k: float, fs: float) -> tuple[NDArray, NDArray, float]:
@@ -78,7 +81,7 @@ def _cplxreal(z: NDArray) -> tuple[NDArray, NDArray]:
     return (zp + zn.conj()) / 2, zr
 
 
-def _nearest(fro: NDArray, to, which: str) -> int:
+def _nearest(fro: NDArray, to: complex | np.number, which: str) -> int:
     """Index in ``fro`` of the root nearest ``to`` ("real", "complex" or "any")."""
     order = np.argsort(np.abs(fro - to))
     if which == "any":
@@ -89,7 +92,7 @@ def _nearest(fro: NDArray, to, which: str) -> int:
     return int(order[np.nonzero(mask)[0][0]])
 
 
-def _section(z, p) -> NDArray:
+def _section(z: Sequence[Any], p: Sequence[Any]) -> NDArray:
     """One section ``b0 b1 b2 a0 a1 a2`` with unit gain from up to two zeros and poles."""
     sos = np.zeros(6)
     b, a = np.atleast_1d(np.poly(np.asarray(z))), np.atleast_1d(np.poly(np.asarray(p)))
@@ -105,7 +108,7 @@ def _take(roots: NDArray, i: int) -> tuple[np.inexact, NDArray]:
 def _pair(z: NDArray, p: NDArray, si: int, sos: NDArray) -> tuple[NDArray, NDArray]:
     """Section ``si`` from the pole nearest the unit circle and the zeros nearest it."""
 
-    def worst(q):
+    def worst(q: NDArray) -> int:
         return int(np.argmin(np.abs(1 - np.abs(q))))
 
     p1, p = _take(p, worst(p))

@@ -12,10 +12,11 @@ free page to the system, so the peak that follows starts from what is in use.
 import ctypes
 import ctypes.util
 import functools
+from typing import Any
 
 
 @functools.cache
-def _malloc_trim():
+def _malloc_trim() -> Any:
     """glibc's ``malloc_trim``, or None where the C library has none (musl, macOS, Windows)."""
     name = ctypes.util.find_library("c")
     try:

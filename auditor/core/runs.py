@@ -5,11 +5,13 @@ intervals (:mod:`auditor.audit.limits`); everything is vectorised over the
 runs, so a flight with thousands of them costs a few numpy calls.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 
-def intervals(mask: NDArray, breaks=None) -> NDArray:
+def intervals(mask: NDArray, breaks: Sequence[int] | NDArray | None = None) -> NDArray:
     """Runs of True in a boolean mask as ``(start, stop)`` index pairs.
 
     Parameters

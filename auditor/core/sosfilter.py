@@ -9,13 +9,15 @@ would otherwise pay for this one recursion. Used by the washout
 that feed it are :mod:`auditor.core.filter_design`.
 """
 
+from typing import Literal, overload
+
 import numba
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 
 @numba.njit(cache=True, nogil=True)
-def _sosfilt_rows(sos, x, zi):  # pragma: no cover - compiled; tested against scipy
+def _sosfilt_rows(sos: NDArray, x: NDArray, zi: NDArray) -> None:  # pragma: no cover - compiled; tested against scipy
     n, k = x.shape
     m = sos.shape[0]
     for i in range(n):
@@ -29,7 +31,21 @@ def _sosfilt_rows(sos, x, zi):  # pragma: no cover - compiled; tested against sc
             x[i, j] = xc
 
 
-def sosfilt(sos: NDArray, x: NDArray, zi: NDArray | None = None, *, final: bool = False):
+@overload
+def sosfilt(sos: ArrayLike, x: ArrayLike, zi: ArrayLike | None = None, *, final: Literal[False] = False) -> NDArray: ...
+@overload
+def sosfilt(
+    sos: ArrayLike, x: ArrayLike, zi: ArrayLike | None = None, *, final: Literal[True]
+) -> tuple[NDArray, NDArray]: ...
+@overload
+def sosfilt(
+    sos: ArrayLike, x: ArrayLike, zi: ArrayLike | None = None, *, final: bool = False
+) -> NDArray | tuple[NDArray, NDArray]: ...
+
+
+def sosfilt(
+    sos: ArrayLike, x: ArrayLike, zi: ArrayLike | None = None, *, final: bool = False
+) -> NDArray | tuple[NDArray, NDArray]:
     """Second-order sections along axis 0, direct form II transposed.
 
     The same recursion, in the same order of operations, as

@@ -8,6 +8,7 @@ line; an ``OSError`` of reading a path (a missing file, a folder) is left to
 the caller, which names it in its own words.
 """
 
+import os
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -22,7 +23,13 @@ def shipped(package: str, folder: str) -> list[str]:
 
 
 def read_named_toml(
-    name_or_path, package: str, folder: str, kind: str, item: str, items: str, label: str | None = None
+    name_or_path: str | os.PathLike[str],
+    package: str,
+    folder: str,
+    kind: str,
+    item: str,
+    items: str,
+    label: str | None = None,
 ) -> tuple[dict, str]:
     """The data of a shipped TOML file by name, or of a TOML file by path, and where it came from.
 

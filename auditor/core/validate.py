@@ -7,12 +7,12 @@ variable was wrong without a traceback.
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.errors import ConfigError, ShapeError
 
 
-def check_array(x, name: str, shape: tuple) -> NDArray[np.float64]:
+def check_array(x: ArrayLike, name: str, shape: tuple) -> NDArray[np.float64]:
     """Return ``x`` as a finite float64 array of the given shape.
 
     Parameters
@@ -46,7 +46,7 @@ def frozen(a: NDArray) -> NDArray:
     return v
 
 
-def check_times(t, name: str = "t_s") -> NDArray[np.float64]:
+def check_times(t: ArrayLike, name: str = "t_s") -> NDArray[np.float64]:
     """Return ``t`` as a finite, strictly increasing (n,) float64 array."""
     t = check_array(t, name, (None,))
     if t.shape[0] and np.any(np.diff(t) <= 0):
@@ -54,7 +54,7 @@ def check_times(t, name: str = "t_s") -> NDArray[np.float64]:
     return t
 
 
-def uniform_rate(t_s: NDArray, segment_starts=(), name: str = "t_s") -> float:
+def uniform_rate(t_s: NDArray, segment_starts: ArrayLike = (), name: str = "t_s") -> float:
     """The uniform sample rate of ``t_s`` (s) within its segments, Hz.
 
     ``segment_starts`` are the first samples of the segments after the first

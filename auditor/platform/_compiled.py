@@ -24,13 +24,33 @@ import math
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 #: Largest number of one-sided Jacobi sweeps (from the home basis they converge in 3-4).
 _MAX_SWEEPS = 40
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def kinematics(rpy, rate, acc, p, v, a, r, b, L, Ld, Ldd, s, w, al, rho, R, om_p, al_p):  # noqa: C901
+def kinematics(  # noqa: C901
+    rpy: NDArray,
+    rate: NDArray,
+    acc: NDArray,
+    p: NDArray,
+    v: NDArray,
+    a: NDArray,
+    r: NDArray,
+    b: NDArray,
+    L: NDArray,
+    Ld: NDArray,
+    Ldd: NDArray,
+    s: NDArray,
+    w: NDArray,
+    al: NDArray,
+    rho: NDArray,
+    R: NDArray,
+    om_p: NDArray,
+    al_p: NDArray,
+) -> None:
     """Eqs 1-10 (see :mod:`auditor.platform.kinematics`) into the outputs.
 
     Parameters
@@ -107,7 +127,7 @@ def kinematics(rpy, rate, acc, p, v, a, r, b, L, Ld, Ldd, s, w, al, rho, R, om_p
 # of a first compilation, and the exact-condition path ~15 % faster; the same arithmetic, bit for
 # bit). dynamics calls condition from one place, so it is inlined once.
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def lu_solve(A, x):
+def lu_solve(A: NDArray, x: NDArray) -> bool:
     """Solve ``A y = x`` for one 6x6 ``A`` in place (Gaussian elimination with
     partial pivoting; ``A`` is overwritten). False if a pivot is exactly 0."""
     n = A.shape[0]
@@ -138,7 +158,7 @@ def lu_solve(A, x):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _sweep(B):
+def _sweep(B: NDArray) -> float:
     """One cyclic sweep of one-sided Jacobi rotations over the column pairs of
     ``B`` (in place); returns the largest |cos| between two columns it met."""
     n = B.shape[1]
@@ -166,7 +186,7 @@ def _sweep(B):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def condition(A, V0, B):
+def condition(A: NDArray, V0: NDArray, B: NDArray) -> float:
     """2-norm condition number of one 6x6 ``A``: sigma_max / sigma_min, ``inf`` if singular.
 
     One-sided (Hestenes) Jacobi SVD of ``B = A V0``, ``V0`` orthogonal (the
@@ -207,7 +227,7 @@ def condition(A, V0, B):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def condition_numbers(A, V0, out):
+def condition_numbers(A: NDArray, V0: NDArray, out: NDArray) -> None:
     """:func:`condition` of each matrix of ``A`` (n, 6, 6) into ``out`` (n,)."""
     B = np.empty((6, 6))
     for i in range(A.shape[0]):
@@ -216,8 +236,30 @@ def condition_numbers(A, V0, out):
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def dynamics(  # noqa: C901
-    L, Ld, Ldd, s, w, al, rho, R, om_p, al_p, a_base, act, pay, inertia, g, A0, V0, sv0, mode, limit, F_a, F_j, cond
-):
+    L: NDArray,
+    Ld: NDArray,
+    Ldd: NDArray,
+    s: NDArray,
+    w: NDArray,
+    al: NDArray,
+    rho: NDArray,
+    R: NDArray,
+    om_p: NDArray,
+    al_p: NDArray,
+    a_base: NDArray,
+    act: NDArray,
+    pay: NDArray,
+    inertia: NDArray,
+    g: NDArray,
+    A0: NDArray,
+    V0: NDArray,
+    sv0: NDArray,
+    mode: int,
+    limit: NDArray,
+    F_a: NDArray,
+    F_j: NDArray,
+    cond: NDArray,
+) -> None:
     """Eqs 11-15 per sample (see :mod:`auditor.platform.dynamics`) into the outputs.
 
     Parameters

@@ -19,6 +19,7 @@ constructors.
 """
 
 import math
+import os
 import tomllib
 from dataclasses import MISSING, dataclass, field, fields
 from functools import cached_property
@@ -27,7 +28,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
@@ -59,7 +60,15 @@ _HOME: dict[tuple[bytes, ...], tuple] = {}
 _HOME_SIZE = 64
 
 
-def _number(value: object, name: str, *, minimum=None, strict=False, maximum=None, bound=ABSURD) -> float:
+def _number(
+    value: object,
+    name: str,
+    *,
+    minimum: float | None = None,
+    strict: bool = False,
+    maximum: float | None = None,
+    bound: float = ABSURD,
+) -> float:
     """:func:`~auditor.core.validate.check_number` with this module's wording ("beyond any real platform")."""
     return check_number(
         value, name, minimum=minimum, strict=strict, maximum=maximum, bound=bound, beyond="any real platform"
@@ -303,12 +312,15 @@ class Platform:
         Home pose (x, y, z, roll, pitch, yaw) of P in B, m and rad; z < 0
         (the platform sits above the base).
     payload : Payload
+        The moving body the legs carry: mass, inertia and CG in P.
     actuator : Actuator
+        The six identical legs' geometry, masses and limits.
     limits : AuditLimits
         Stroke margin, singularity bound and joint-angle limits.
     gravity : float
         Magnitude, m/s^2 (>= 0); gravity in B is (0, 0, +gravity).
     name : str
+        Its name, as the file's ``name`` gives it (may be empty).
     source : str
         The file it came from, or "embedded default".
     replay_clamp : ndarray, shape (6,), optional
@@ -502,7 +514,7 @@ class Platform:
         home = self.home_condition
         return 10.0 * home, f"10 x the condition number at home, {home:.4g}; set limits.max_condition to change it"
 
-    def point_at_home(self, c_platform) -> NDArray[np.float64]:
+    def point_at_home(self, c_platform: ArrayLike) -> NDArray[np.float64]:
         """Where a point of P (e.g. the payload CG, m) is in B at the home pose, m."""
         return point_in_base(self.home, c_platform)
 
@@ -537,7 +549,7 @@ class Platform:
         } | _optional_dict(self.replay_clamp, self.replay_heave_zero_m, self.head_point)
 
 
-def _optional_dict(clamp, heave_zero_m: float, head_point) -> dict:
+def _optional_dict(clamp: NDArray | None, heave_zero_m: float, head_point: NDArray | None) -> dict:
     """The optional keys of :meth:`Platform.to_dict`: ``replay``, absent when the file set nothing in
     ``[replay]``, and ``head_point``, absent when the file does not set it."""
     out: dict = {}
@@ -595,7 +607,12 @@ def _check_distinct(joints: NDArray, name: str) -> None:
 
 
 def symmetric_joints(
-    base_radius, base_azimuths_deg, base_pair_deg, plat_radius, plat_azimuths_deg, plat_pair_deg
+    base_radius: float,
+    base_azimuths_deg: ArrayLike,
+    base_pair_deg: float,
+    plat_radius: float,
+    plat_azimuths_deg: ArrayLike,
+    plat_pair_deg: float,
 ) -> tuple[NDArray, NDArray]:
     """Joint coordinates of a platform with three joint pairs per circle.
 
@@ -611,7 +628,7 @@ def symmetric_joints(
         In B and in P respectively, m.
     """
 
-    def ring(centres, pair):
+    def ring(centres: ArrayLike, pair: float) -> NDArray:
         return np.deg2rad(np.concatenate([np.asarray(centres) + s * pair / 2 for s in (+1, -1)]))
 
     az_b = ring(base_azimuths_deg, base_pair_deg)
@@ -629,7 +646,7 @@ def symmetric_joints(
         )
     az_p = az_p[match]
 
-    def xyz(radius, az):
+    def xyz(radius: float, az: NDArray) -> NDArray:
         return np.stack([radius * np.cos(az), radius * np.sin(az), np.zeros(6)], axis=1)
 
     return xyz(base_radius, az_b), xyz(plat_radius, az_p)
@@ -651,7 +668,7 @@ _HOME_KEYS = {"x", "y", "z", "height", "roll_deg", "pitch_deg", "yaw_deg"}
 _REPLAY_KEYS = {"max_offset_m", "max_offset_rad", "heave_zero_m"}
 
 
-def load_platform(path=None) -> Platform:
+def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     """Read a platform file, or the embedded Table 1 default.
 
     Parameters
@@ -662,6 +679,8 @@ def load_platform(path=None) -> Platform:
     Returns
     -------
     platform : Platform
+        The platform the file describes, checked on construction; its
+        ``source`` is the path, or "embedded default".
 
     Raises
     ------
@@ -728,7 +747,7 @@ def _table(data: dict, cls: Any) -> dict:
     return t
 
 
-def _replay(t) -> dict:
+def _replay(t: object) -> dict:
     """``[replay]``: the clamps ``max_offset_m`` (x, y, z) and ``max_offset_rad`` (roll, pitch, yaw),
     both or neither, joined into ``replay_clamp``; ``heave_zero_m`` as ``replay_heave_zero_m``."""
     if not isinstance(t, dict):
@@ -755,7 +774,7 @@ def _no_unknown(table: dict, allowed: set, prefix: str) -> None:
         raise ConfigError(f"unknown key `{unknown[0]}`{where}; expected one of: {', '.join(sorted(allowed))}")
 
 
-def _read(table: dict, key: str, prefix: str, default=None, **limits) -> float:
+def _read(table: dict, key: str, prefix: str, default: float | None = None, **limits: Any) -> float:
     """``table[key]`` (or ``default``) as a finite number (see :func:`_number`); names ``prefix.key``."""
     full = f"{prefix}.{key}"
     if key not in table:

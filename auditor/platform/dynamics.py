@@ -44,6 +44,7 @@ from auditor.core.errors import ConfigError
 from auditor.core.models import MODELS  # the model's names, defined below every layer for --help
 from auditor.platform import _fast
 from auditor.platform import kinematics as _kin
+from auditor.platform.config import Platform
 from auditor.platform.kinematics import LegKinematics, inverse_kinematics, structure_matrices
 
 #: Above this condition number Eq 15 is treated as singular: in double
@@ -71,6 +72,7 @@ class ActuatorLoads:
     model : str
         "paper" or "exact".
     kinematics : LegKinematics
+        The motion the forces are for (computed from the demand, or as given).
     """
 
     force: NDArray
@@ -87,7 +89,7 @@ def check_model(model: str) -> str:
     return model
 
 
-def leg_reactions(platform, kin: LegKinematics, model: str = "paper") -> tuple[NDArray, NDArray]:
+def leg_reactions(platform: Platform, kin: LegKinematics, model: str = "paper") -> tuple[NDArray, NDArray]:
     """What each leg adds to the platform force besides ``F_a s`` (Eqs 11-12).
 
     Returns
@@ -105,7 +107,7 @@ def leg_reactions(platform, kin: LegKinematics, model: str = "paper") -> tuple[N
     return _fast.leg_reactions(platform, kin, model == "exact")
 
 
-def platform_wrench(platform, kin: LegKinematics, mass: float | None = None) -> tuple[NDArray, NDArray]:
+def platform_wrench(platform: Platform, kin: LegKinematics, mass: float | None = None) -> tuple[NDArray, NDArray]:
     """Force and moment the legs must apply to the payload (Eqs 13-14).
 
     Returns
@@ -132,7 +134,7 @@ def _solve(A: NDArray, b: NDArray) -> NDArray:
 
 
 def inverse_dynamics(
-    platform,
+    platform: Platform,
     demand: PlatformDemand | LegKinematics,
     model: str = "paper",
     *,
@@ -145,6 +147,7 @@ def inverse_dynamics(
     Parameters
     ----------
     platform : Platform
+        Geometry, actuator and payload (:class:`~auditor.platform.config.Platform`).
     demand : PlatformDemand or LegKinematics
         The motion, n samples; kinematics are computed if not given.
     model : {"paper", "exact"}
@@ -170,6 +173,8 @@ def inverse_dynamics(
     Returns
     -------
     ActuatorLoads
+        Forces ``force`` (n, 6), N, joint forces and condition numbers per
+        sample, with the kinematics they were computed from.
 
     Examples
     --------
@@ -221,7 +226,9 @@ def _slice(kin: LegKinematics, sl: slice) -> LegKinematics:
     return LegKinematics(**{f.name: getattr(kin, f.name)[sl] for f in dataclasses.fields(kin)})
 
 
-def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition, compiled: bool = False) -> ActuatorLoads:
+def _dynamics(
+    platform: Platform, kin: LegKinematics, model: str, condition: _Condition, compiled: bool = False
+) -> ActuatorLoads:
     """:func:`inverse_dynamics` on one chunk: compiled or numpy (see
     :func:`auditor.platform._fast.compiled`)."""
     jit = _fast.compiled(kin.length.shape[0], compiled)
@@ -248,7 +255,7 @@ def _dynamics(platform, kin: LegKinematics, model: str, condition: _Condition, c
     return ActuatorLoads(F_a, joint_force, cond, model, kin)
 
 
-def reference_forces(platform, kin: LegKinematics, model: str = "paper") -> NDArray:
+def reference_forces(platform: Platform, kin: LegKinematics, model: str = "paper") -> NDArray:
     """Actuator forces of Eq 15 written plainly, to be read against the paper.
 
     The oracle of the fast kernels in the tests (no singularity handling).
@@ -293,7 +300,7 @@ def reference_forces(platform, kin: LegKinematics, model: str = "paper") -> NDAr
     return np.linalg.solve(A, b[..., None])[..., 0]
 
 
-def condition_bounds(platform, kin: LegKinematics) -> NDArray:
+def condition_bounds(platform: Platform, kin: LegKinematics) -> NDArray:
     """Upper bounds on Eq 15's condition number, without an SVD per sample.
 
     With A0 the matrix at home and d = ||A - A0||_F (which bounds the
@@ -307,11 +314,13 @@ def condition_bounds(platform, kin: LegKinematics) -> NDArray:
     Returns
     -------
     bound : ndarray, shape (n,)
+        An upper bound on each sample's 2-norm condition number (``inf``
+        where d >= sigma_min0).
     """
     return _weyl_bound(structure_matrices(platform, kin)[0], platform.home_structure, *platform.home_singular_values)
 
 
-def _weyl_bound(A, A0, s_max, s_min):
+def _weyl_bound(A: NDArray, A0: NDArray, s_max: float, s_min: float) -> NDArray:
     """:func:`condition_bounds` for the matrices ``A`` (n, 6, 6)."""
     diff = (A - A0).reshape(A.shape[0], -1)
     d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
@@ -319,14 +328,16 @@ def _weyl_bound(A, A0, s_max, s_min):
         return np.where(d < s_min, (s_max + d) / (s_min - d), np.inf)
 
 
-def _exact_condition(A):
+def _exact_condition(A: NDArray) -> NDArray:
     """2-norm condition numbers of the matrices ``A`` (n, 6, 6); ``inf`` if singular."""
     cond = np.linalg.cond(A)
     cond[~np.isfinite(cond)] = np.inf
     return cond
 
 
-def eq17_payload(platform, demand, leg: int, force: float, model: str = "paper") -> tuple[NDArray, NDArray]:
+def eq17_payload(
+    platform: Platform, demand: PlatformDemand | LegKinematics, leg: int, force: float | NDArray, model: str = "paper"
+) -> tuple[NDArray, NDArray]:
     """Payload mass that makes one leg's force equal ``force`` (Eq 17).
 
     Eq 15 rearranged with the payload mass and the other five actuator
@@ -336,12 +347,15 @@ def eq17_payload(platform, demand, leg: int, force: float, model: str = "paper")
     Parameters
     ----------
     platform : Platform
+        Geometry, actuator and payload; the payload's mass is the unknown.
     demand : PlatformDemand or LegKinematics
+        The motion, n samples; kinematics are computed if not given.
     leg : int
         0-based leg index.
     force : float or ndarray, shape (n,)
         The prescribed actuator force of that leg, N (e.g. +-max_force).
     model : {"paper", "exact"}
+        The dynamic model (module docstring).
 
     Returns
     -------
@@ -391,7 +405,9 @@ class PayloadCapacity:
     reason: str = ""
 
 
-def payload_capacity(platform, demand, model: str = "paper", max_force: float | None = None) -> PayloadCapacity:
+def payload_capacity(
+    platform: Platform, demand: PlatformDemand | LegKinematics, model: str = "paper", max_force: float | None = None
+) -> PayloadCapacity:
     """Largest payload mass for which a motion meets the force limit.
 
     Actuator forces are affine in the payload mass m (the CG and inertia held
@@ -403,14 +419,20 @@ def payload_capacity(platform, demand, model: str = "paper", max_force: float | 
     Parameters
     ----------
     platform : Platform
+        Geometry, actuator and payload; the payload's CG and inertia are
+        held, its mass is the unknown.
     demand : PlatformDemand or LegKinematics
+        The motion, n samples; kinematics are computed if not given.
     model : {"paper", "exact"}
+        The dynamic model (module docstring).
     max_force : float, optional
         Force limit, N; default the actuator's ``max_force``.
 
     Returns
     -------
     PayloadCapacity
+        The largest mass (kg), and the leg, sample and force that bind at
+        it; or no mass, with the reason.
     """
     fmax = platform.actuator.max_force if max_force is None else max_force
     kin = demand if isinstance(demand, LegKinematics) else inverse_kinematics(platform, demand)
