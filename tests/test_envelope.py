@@ -229,3 +229,32 @@ def test_payload_falls_with_frequency_and_flags_kinematics(platform):
     d = payload_to_dict(curve)
     assert d["schema"] == "auditor.payload/1" and len(d["mass_kg"]) == 12
     assert payload_csv(curve).splitlines()[0].startswith("frequency_hz,omega_rad_s,mass_kg")
+
+
+def test_csv_and_json_read_back_to_the_result(env, platform):
+    """The files of ``reports.envelope`` hold the model's arrays: read back by the standard library
+    (``csv.DictReader``, ``json.loads``), the envelope's CSV gives every amplitude to its 6
+    significant digits (relative error <= 5e-6) and every utilisation to 6 decimals, and the
+    payload curve's NaN (no mass carries a 5 cm surge at 8 Hz and above) is an empty cell and a
+    JSON null, never the string "nan"."""
+    import csv
+    import io
+    import json
+
+    rows = list(csv.DictReader(io.StringIO(envelope_csv(env))))
+    got = np.array([float(r["amplitude"]) for r in rows]).reshape(env.amplitude.shape)
+    np.testing.assert_allclose(got, env.amplitude, rtol=5e-6, atol=1e-300)
+    u = np.array([[float(r[f"{k}_utilisation"]) for k in ("stroke", "speed", "force")] for r in rows])
+    np.testing.assert_allclose(u.reshape(env.utilisation.shape), env.utilisation, rtol=0, atol=5e-7)
+    assert [r["binding"] for r in rows] == env.binding.ravel().tolist()
+    assert [int(r["leg"]) for r in rows] == env.leg.ravel().tolist()
+    d = json.loads(json.dumps(envelope_to_dict(env)))
+    assert d["dofs"]["pitch"]["amplitude"] == env.curve("pitch").tolist()
+
+    curve = payload_curve(platform, "surge", 0.05, [0.05, 8.0, 10.0])
+    assert np.isfinite(curve.mass[0]) and np.isnan(curve.mass[1:]).all()
+    cells = list(csv.DictReader(io.StringIO(payload_csv(curve))))
+    assert float(cells[0]["mass_kg"]) == pytest.approx(curve.mass[0], rel=5e-6)
+    assert [c["mass_kg"] for c in cells[1:]] == ["", ""] and [c["leg"] for c in cells[1:]] == ["0", "0"]
+    p = json.loads(json.dumps(payload_to_dict(curve)))
+    assert p["mass_kg"][1:] == [None, None] and p["force_n"][1:] == [None, None]
