@@ -84,16 +84,35 @@ def _frozen_map(value: object, name: str, check: Callable[[Any, str], Any]) -> M
 
 
 class Gap(NamedTuple):
-    """A gap between two segments, in series time: ``t_start_s`` is the last sample before it, s;
-    ``length_s`` how long it is, s (to the first sample after it)."""
+    """A gap between two segments, in series time.
+
+    Parameters
+    ----------
+    t_start_s : float
+        The last sample before it, s of ``t_s``.
+    length_s : float
+        How long it is, to the first sample after it, s.
+    """
 
     t_start_s: float
     length_s: float
 
 
 class QuantityGap(NamedTuple):
-    """A gap in one quantity's samples, in series time (s), and whether it was bridged (by linear
-    interpolation; False: too long, the series is split there)."""
+    """A gap in one quantity's samples, in series time, and whether it was bridged.
+
+    Parameters
+    ----------
+    quantity : str
+        ``"attitude"``, ``"rates"`` or ``"specific_force"``.
+    t_start_s : float
+        Where it starts, s of ``t_s``.
+    length_s : float
+        How long it is, s.
+    bridged : bool
+        True: bridged by linear interpolation; False: too long, the series
+        is split there.
+    """
 
     quantity: str
     t_start_s: float
@@ -296,11 +315,15 @@ class Clock:
                              f"{len(self.gap_causes)}, for `clock.gap_causes`")  # fmt: skip
 
     def to_dict(self) -> dict:
-        """The clock as plain data, the keys in field order, an optional field left out when None.
+        """The clock as plain data: the ``clock`` of ``inspect --json``.
 
-        ``gap_list`` and ``quantity_gaps`` are lists of tuples, the boots and
-        causes dicts (:meth:`Boot.to_dict`, :meth:`GapCause.to_dict`): the
-        ``clock`` of ``inspect --json``.
+        Returns
+        -------
+        dict
+            The fields by name, in field order, an optional field left out
+            when None; ``gap_list`` and ``quantity_gaps`` as lists of tuples,
+            the boots and causes as dicts (:meth:`Boot.to_dict`,
+            :meth:`GapCause.to_dict`), ``implausible`` as a dict.
         """
         out: dict = {"field": self.field, "t0_s": self.t0_s, "resets": self.resets, "steps_back": self.steps_back,
                      "duplicates": self.duplicates, "stale": self.stale, "outliers": self.outliers}  # fmt: skip
