@@ -74,7 +74,20 @@ def rotated(rpy: NDArray, v: NDArray, chunk: int = CHUNK) -> NDArray:
 # instead of compiling them as functions of their own (and _first_above once per literal `strict`):
 # about 0.4 s less CPU of a first compilation, the same arithmetic bit for bit.
 @numba.njit(cache=True, nogil=True, inline="always")
-def _tilt_stretch(u, x, xd, ra, aa, start, last, mn, hh, r, amax, quiet):  # pragma: no cover - compiled
+def _tilt_stretch(  # pragma: no cover - compiled
+    u: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    start: int,
+    last: int,
+    mn: NDArray,
+    hh: float,
+    r: float,
+    amax: float,
+    quiet: int,
+) -> int:
     m00, m01, m10, m11, n0, n1 = mn[0], mn[1], mn[2], mn[3], mn[4], mn[5]
     xk, xdk = x[start], xd[start]
     k = start
@@ -113,7 +126,21 @@ def _tilt_stretch(u, x, xd, ra, aa, start, last, mn, hh, r, amax, quiet):  # pra
     return k - start
 
 
-def tilt_stretch(u, x, xd, ra, aa, start: int, last: int, M, N, h: float, r: float, amax: float, quiet: int) -> int:
+def tilt_stretch(
+    u: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    start: int,
+    last: int,
+    M: NDArray,
+    N: NDArray,
+    h: float,
+    r: float,
+    amax: float,
+    quiet: int,
+) -> int:
     """The clamped trapezoid steps of the tilt low-pass, in place.
 
     From the state ``(x[start], xd[start])`` steps
@@ -152,7 +179,7 @@ def tilt_stretch(u, x, xd, ra, aa, start: int, last: int, M, N, h: float, r: flo
 
 
 @numba.njit(cache=True, nogil=True)
-def _recurrence2(y0, y1, a1, a2, out):  # pragma: no cover - compiled
+def _recurrence2(y0: float, y1: float, a1: float, a2: float, out: NDArray) -> None:  # pragma: no cover - compiled
     z0 = -(a1 * y1 + a2 * y0)
     z1 = -(a2 * y1)
     for i in range(out.shape[0]):
@@ -179,7 +206,7 @@ def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDAr
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _first_above(a, v, strict):  # pragma: no cover - compiled
+def _first_above(a: NDArray, v: float, strict: bool) -> int:  # pragma: no cover - compiled
     # np.searchsorted(a, v, "right" if strict else "left"); numba's own takes seconds to compile
     lo, hi = 0, a.size
     while lo < hi:
@@ -193,8 +220,23 @@ def _first_above(a, v, strict):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def _tilt_drive(
-    ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, mn, hh, r, amax, quiet
-):  # pragma: no cover - compiled
+    ue: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    x_lin: NDArray,
+    xd_lin: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    viol_idx: NDArray,
+    seg_start: NDArray,
+    seg_stop: NDArray,
+    powers: NDArray,
+    mn: NDArray,
+    hh: float,
+    r: float,
+    amax: float,
+    quiet: int,
+) -> int:  # pragma: no cover - compiled
     window = powers.shape[0]
     steps = 0
     pos = viol_idx[0] - 1
@@ -231,7 +273,25 @@ def _tilt_drive(
     return steps
 
 
-def tilt_drive(ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, M, N, h, r, amax, quiet) -> int:
+def tilt_drive(
+    ue: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    x_lin: NDArray,
+    xd_lin: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    viol_idx: NDArray,
+    seg_start: NDArray,
+    seg_stop: NDArray,
+    powers: NDArray,
+    M: NDArray,
+    N: NDArray,
+    h: float,
+    r: float,
+    amax: float,
+    quiet: int,
+) -> int:
     """The limited stretches of the tilt low-pass and their linear continuations, in place.
 
     Compiled :func:`cueing.tilt.drive_reference` (same arguments, same

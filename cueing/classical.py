@@ -34,7 +34,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.frames import euler_rates_from_body_rates, point_in_base
@@ -61,7 +61,9 @@ _PQR = "pqr"
 _RPY = ("roll", "pitch", "yaw")
 
 
-def translational_filters(params: CueingParams, axis: int):
+def translational_filters(
+    params: CueingParams, axis: int
+) -> tuple[filters.ContinuousFilter, filters.ContinuousFilter, filters.ContinuousFilter]:
     """Position, velocity and acceleration filters of one base axis.
 
     Returns
@@ -90,7 +92,9 @@ def replay_filter(params: CueingParams, axis: int) -> filters.ContinuousFilter:
     return filters.highpass2(rp.hp_cutoff_hz[axis], rp.hp_damping[axis])
 
 
-def _translation(params, a_in, fs, layout, carry):
+def _translation(
+    params: CueingParams, a_in: NDArray, fs: float, layout: Layout | None, carry: Carry | None
+) -> tuple[NDArray, ...]:
     """Run the three translational filters per axis; returns p, v, a (n, 3)."""
     designs = [translational_filters(params, i) for i in range(3)]
     return tuple(
@@ -101,7 +105,7 @@ def _translation(params, a_in, fs, layout, carry):
     )
 
 
-def _layout(flight: FlightSeries):
+def _layout(flight: FlightSeries) -> Layout | str | None:
     """The flight's segments as a :class:`Layout`, None for one segment, or
     "short" when some segment is too short to cue (:func:`per_segment` holds it)."""
     if len(flight.segments) == 1:
@@ -110,7 +114,7 @@ def _layout(flight: FlightSeries):
     return "short" if np.any(layout.lengths < MIN_SEGMENT_SAMPLES) else layout
 
 
-def _first(x, layout, carry=None, key=""):
+def _first(x: NDArray, layout: Layout | None, carry: Carry | None = None, key: str = "") -> NDArray:
     """Each sample's segment's first row of ``x`` (the first row, for one
     segment; the first block's first row, carried, for a later block)."""
     if layout is not None:
@@ -120,7 +124,15 @@ def _first(x, layout, carry=None, key=""):
     return carry.states.setdefault(key, x[0].copy())
 
 
-def _scaled_specific_force(flight, params, fs, events, layout, keep, t):
+def _scaled_specific_force(
+    flight: FlightSeries,
+    params: CueingParams,
+    fs: float,
+    events: EventLog,
+    layout: Layout | None,
+    keep: slice,
+    t: NDArray,
+) -> NDArray:
     """Steps 1-2 for the specific force: f_s (n, 3), body frame, at the rows ``keep``."""
     f_ref = moved_specific_force(flight, params.reference.offset_body_m, fs, layout)[keep]
     f_1g = np.array([0.0, 0.0, -G])
@@ -210,8 +222,8 @@ def classical_washout(
     flight: FlightSeries,
     params: CueingParams,
     *,
-    home,
-    cg_platform,
+    home: ArrayLike,
+    cg_platform: ArrayLike,
     record_events: bool = True,
     carry: Carry | None = None,
     fs: float | None = None,
@@ -254,6 +266,9 @@ def classical_washout(
     Returns
     -------
     CueResult
+        The demand of P in B (its origin, from the motion of the reference
+        point ``cg_platform``), the three channels' positions, the cue
+        events and the tilt limiter's loop steps.
 
     Notes
     -----
@@ -367,8 +382,8 @@ def attitude_replay(
     flight: FlightSeries,
     params: CueingParams,
     *,
-    home,
-    cg_platform,
+    home: ArrayLike,
+    cg_platform: ArrayLike,
     record_events: bool = True,
     carry: Carry | None = None,
     fs: float | None = None,
@@ -388,8 +403,42 @@ def attitude_replay(
     scaled, limited and washed out by the translational high-pass. No tilt
     coordination.
 
-    Parameters and returns as :func:`classical_washout`; a flight with gaps
-    is replayed segment by segment in the same way.
+    A flight with gaps is replayed segment by segment, as
+    :func:`classical_washout` cues it.
+
+    Parameters
+    ----------
+    flight : FlightSeries
+        Uniformly sampled attitude (rad), body rates (rad/s) and specific
+        force (m/s^2, body frame).
+    params : CueingParams
+        Already scaled (see :meth:`CueingParams.scaled`); ``replay`` sets
+        the attitude's high-passes and angle limits.
+    home : array_like, shape (6,)
+        Home pose of P in B: x, y, z (m), roll, pitch, yaw (rad).
+    cg_platform : array_like, shape (3,)
+        Cueing reference point in P coordinates, m.
+    record_events : bool
+        False: skip the cue events (``events`` is empty), for runs that only
+        need the demand.
+    carry : cueing.carry.Carry, optional
+        ``flight`` is a block of one segment of a longer flight, with context
+        samples around it: replay the block on from the state ``carry``
+        holds and leave its state there for the next, as
+        :func:`classical_washout` does.
+    fs : float, optional
+        The sample rate, Hz, of the longer flight a block is of; default
+        measured from ``flight``.
+    rows : ndarray of int, optional
+        Increasing indices into the result's samples: the result at these
+        samples only (the filters still run over every sample).
+
+    Returns
+    -------
+    CueResult
+        The demand of P in B (its origin, from the motion of the reference
+        point ``cg_platform``), the translation and the rotation channels'
+        positions (the tilt channel is zero) and the cue events.
     """
     home, c = check_pose_inputs(home, cg_platform)
     layout = _layout(flight)

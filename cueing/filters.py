@@ -25,8 +25,10 @@ The transfer functions (``w = 2 pi f``, ``z`` damping):
   high-pass and the first-order "return-to-zero" stage ``s / (s + w_b)``.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -35,6 +37,7 @@ from auditor.core import filter_design as design
 from auditor.core.errors import FilterDesignError
 from auditor.core.sosfilter import sosfilt
 from cueing.carry import Carry
+from cueing.layout import Layout
 
 #: Smallest distance of a discrete pole from z = 1. A pole closer than this
 #: (a cut-off below about 1.6e-7 of the sample rate: 0.16 Hz at 1 GHz)
@@ -60,7 +63,7 @@ class ContinuousFilter:
     a: tuple
     name: str = field(default="", compare=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         b = np.trim_zeros(np.atleast_1d(np.asarray(self.b, dtype=float)), "f")
         a = np.trim_zeros(np.atleast_1d(np.asarray(self.a, dtype=float)), "f")
         if b.size == 0:
@@ -220,7 +223,9 @@ def _unit_step_zi(sos_bytes: bytes, sections: int) -> NDArray:
     return zi
 
 
-def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry: Carry | None = None, key: str = "") -> NDArray:
+def apply(
+    sos: NDArray, x: NDArray, *, steady: bool, layout: Layout | None = None, carry: Carry | None = None, key: str = ""
+) -> NDArray:
     """Filter time-first data along axis 0.
 
     Parameters
@@ -263,7 +268,13 @@ def apply(sos: NDArray, x: NDArray, *, steady: bool, layout=None, carry: Carry |
     return y
 
 
-def _start(sos: NDArray, x: NDArray, steady: bool, final: bool):
+@overload
+def _start(sos: NDArray, x: NDArray, steady: bool, final: Literal[False]) -> NDArray: ...
+@overload
+def _start(sos: NDArray, x: NDArray, steady: bool, final: Literal[True]) -> tuple[NDArray, NDArray]: ...
+
+
+def _start(sos: NDArray, x: NDArray, steady: bool, final: bool) -> NDArray | tuple[NDArray, NDArray]:
     """``sosfilt`` started at rest or in the steady state of ``x[0]`` (:func:`apply`)."""
     if not steady or x.shape[0] == 0:
         return sosfilt(sos, x, final=final)
@@ -279,7 +290,7 @@ def _start(sos: NDArray, x: NDArray, steady: bool, final: bool):
     return sosfilt(sos, x, zi, final=final)
 
 
-def _apply_segments(sos, x, steady, layout):
+def _apply_segments(sos: NDArray, x: NDArray, steady: bool, layout: Layout) -> NDArray:
     n = x.shape[0]
     flat = x.reshape(n, -1)
     out = np.empty_like(flat)
@@ -293,7 +304,13 @@ def _apply_segments(sos, x, steady, layout):
 
 
 def apply_per_column(
-    sos_list, x: NDArray, *, steady: bool, layout=None, carry: Carry | None = None, key: str = ""
+    sos_list: Sequence[NDArray],
+    x: NDArray,
+    *,
+    steady: bool,
+    layout: Layout | None = None,
+    carry: Carry | None = None,
+    key: str = "",
 ) -> NDArray:
     """Filter column ``i`` of ``x`` by ``sos_list[i]``, as :func:`apply` does.
 

@@ -18,12 +18,13 @@ module does the segment-aware pieces for every segment at once:
 Nothing here imports the rest of :mod:`cueing`.
 """
 
+from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from cueing.carry import CONTEXT
+from cueing.carry import CONTEXT, Carry
 
 
 class Layout:
@@ -47,7 +48,7 @@ class Layout:
         events and violations must end).
     """
 
-    def __init__(self, segments, n: int):
+    def __init__(self, segments: Sequence[tuple[int, int]] | NDArray, n: int) -> None:
         seg = np.asarray(segments if len(segments) else ((0, n),), dtype=np.int64).reshape(-1, 2)
         self.n = int(n)
         self.starts, self.stops = seg[:, 0].copy(), seg[:, 1].copy()
@@ -145,7 +146,7 @@ def unwrap(p: NDArray, layout: Layout | None = None) -> NDArray:
     return out
 
 
-def unwrap_carried(p: NDArray, carry) -> NDArray:
+def unwrap_carried(p: NDArray, carry: Carry) -> NDArray:
     """:func:`unwrap` of a block of one segment, with ``carry`` (a
     :class:`cueing.carry.Carry`): ``np.unwrap``'s arithmetic, its running
     correction started from the one carried for the block's first sample

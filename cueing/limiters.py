@@ -1,14 +1,17 @@
 """The smooth limiter and cueing events (where a cue was clipped)."""
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.runs import intervals, run_maxima
 
 
-def soft_limit(x: NDArray, limit, linear_fraction: float):
+def soft_limit(
+    x: ArrayLike, limit: float | ArrayLike, linear_fraction: float
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Smooth limiter: linear up to a knee, then a tanh bend to ``limit``.
 
     ``y = x`` for ``|x| <= k``, ``k = linear_fraction * limit``; above,
@@ -92,7 +95,15 @@ class CueEvent:
         }
 
 
-def events_from_mask(kind, channel, t_s, mask, value, limit, breaks=None) -> list[CueEvent]:
+def events_from_mask(
+    kind: str,
+    channel: str,
+    t_s: ArrayLike,
+    mask: NDArray,
+    value: ArrayLike,
+    limit: float,
+    breaks: Sequence[int] | NDArray | None = None,
+) -> list[CueEvent]:
     """One :class:`CueEvent` per run of True in ``mask`` (none spans a break).
 
     Parameters
@@ -129,12 +140,12 @@ class EventLog:
     first sample of each segment after a gap, where every event ends.
     """
 
-    def __init__(self, enabled: bool = True, breaks=None):
+    def __init__(self, enabled: bool = True, breaks: Sequence[int] | NDArray | None = None) -> None:
         self.enabled = enabled
         self.breaks = breaks
         self.events: list[CueEvent] = []
 
-    def add(self, kind, channel, t_s, mask, value, limit) -> None:
+    def add(self, kind: str, channel: str, t_s: ArrayLike, mask: NDArray, value: ArrayLike, limit: float) -> None:
         """Add one event per run of True in ``mask`` (see :func:`events_from_mask`)."""
         if self.enabled:
             self.events += events_from_mask(kind, channel, t_s, mask, value, limit, self.breaks)

@@ -10,7 +10,7 @@ from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError, ShapeError
 from auditor.core.series import FlightSeries
 from auditor.core.validate import check_array, frozen, uniform_rate
-from cueing.layout import gradient
+from cueing.layout import Layout, gradient
 
 G = 9.80665  #: standard gravity, m/s^2
 G_BASE = np.array([0.0, 0.0, G])  #: gravity in the base frame B (z down)
@@ -42,6 +42,8 @@ class CueResult:
     loop_steps : int
         Samples that went through the sequential tilt-rate limiter loop.
     warnings : tuple of str
+        What the cueing could not do as asked, one line each (e.g. segments
+        between gaps too short to cue, held at home).
     segments : tuple of (int, int)
         The flight's segments (:attr:`FlightSeries.segments`), each cued on
         its own; empty means one.
@@ -57,7 +59,7 @@ class CueResult:
     warnings: tuple = ()
     segments: tuple = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         n = len(self.demand)
         for name in ("translation", "tilt", "rotation"):
             object.__setattr__(self, name, frozen(check_array(getattr(self, name), name, (n, 3))))
@@ -88,7 +90,7 @@ def sample_rate(flight: FlightSeries) -> float:
     return uniform_rate(t, [a for a, _ in flight.segments[1:]])
 
 
-def check_pose_inputs(home, cg_platform):
+def check_pose_inputs(home: ArrayLike, cg_platform: ArrayLike) -> tuple[NDArray, NDArray]:
     """Validate ``home`` (6,) and ``cg_platform`` (3,); return them as arrays."""
     return check_array(home, "home", (6,)), check_array(cg_platform, "cg_platform", (3,))
 
@@ -118,7 +120,9 @@ def check_cutoffs(fs: float, cutoffs: dict) -> None:
             )
 
 
-def moved_specific_force(flight: FlightSeries, offset_body: ArrayLike, fs: float, layout=None) -> NDArray:
+def moved_specific_force(
+    flight: FlightSeries, offset_body: ArrayLike, fs: float, layout: Layout | None = None
+) -> NDArray:
     """Specific force at a point ``offset_body`` from the IMU, body frame.
 
     ``f_ref = f + alpha x r + omega x (omega x r)`` (rigid body), with

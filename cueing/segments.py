@@ -23,11 +23,15 @@ ramp); that motion depends on the replay rig, not on the flight, and is not
 part of the cue or of the audit.
 """
 
+from collections.abc import Callable
+
 import numpy as np
+from numpy.typing import NDArray
 
 from auditor.core.demand import PlatformDemand
 from auditor.core.series import FlightSeries
 from cueing.layout import Layout
+from cueing.params import CueingParams
 from cueing.result import CueResult, sample_rate
 
 #: A segment with fewer samples cannot be differentiated (second-order
@@ -59,7 +63,15 @@ def segment_of(flight: FlightSeries, start: int, stop: int, segments: tuple = ()
 
 
 def per_segment(
-    cue_all, mode: str, flight: FlightSeries, params, *, home, cg_platform, record_events: bool, fs=None
+    cue_all: Callable[..., CueResult],
+    mode: str,
+    flight: FlightSeries,
+    params: CueingParams,
+    *,
+    home: NDArray,
+    cg_platform: NDArray,
+    record_events: bool,
+    fs: float | None = None,
 ) -> CueResult:
     """Hold the segments too short to cue at home; cue the others with ``cue_all``.
 

@@ -80,7 +80,7 @@ class LimitedLowpass:
     loop_steps: int
 
 
-def trapezoid_matrices(fs: float, omega: float, damping: float):
+def trapezoid_matrices(fs: float, omega: float, damping: float) -> tuple[NDArray, NDArray]:
     """Trapezoidal-rule step of the second-order low-pass.
 
     ``x[k+1] = M x[k] + N (u[k] + u[k+1])`` with ``x = (theta, theta')``;
@@ -118,7 +118,21 @@ def _free_response(M: NDArray, e0: NDArray, length: int) -> NDArray:
     return out
 
 
-def stretch_reference(u, x, xd, ra, aa, start, last, M, N, h, r, amax, quiet) -> int:
+def stretch_reference(
+    u: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    start: int,
+    last: int,
+    M: NDArray,
+    N: NDArray,
+    h: float,
+    r: float,
+    amax: float,
+    quiet: int,
+) -> int:
     """:func:`cueing._fast.tilt_stretch` as plain Python: the reference the
     compiled loop is held to (bit for bit) and the benchmark's "before".
 
@@ -155,7 +169,23 @@ def stretch_reference(u, x, xd, ra, aa, start, last, M, N, h, r, amax, quiet) ->
 
 
 def drive_reference(
-    ue, x, xd, x_lin, xd_lin, ra, aa, viol_idx, seg_start, seg_stop, powers, M, N, h, rate_limit, angle_limit, quiet
+    ue: NDArray,
+    x: NDArray,
+    xd: NDArray,
+    x_lin: NDArray,
+    xd_lin: NDArray,
+    ra: NDArray,
+    aa: NDArray,
+    viol_idx: NDArray,
+    seg_start: NDArray,
+    seg_stop: NDArray,
+    powers: NDArray,
+    M: NDArray,
+    N: NDArray,
+    h: float,
+    rate_limit: float,
+    angle_limit: float,
+    quiet: int,
 ) -> int:
     """:func:`cueing._fast.tilt_drive` in numpy and Python: the reference the
     compiled driver is held to (bit for bit) and the benchmark's "before".
@@ -217,7 +247,7 @@ def limited_lowpass2(
     damping: float,
     rate_limit: float,
     angle_limit: float,
-    layout=None,
+    layout: Layout | None = None,
     carry: Carry | None = None,
     key: str = "tilt",
 ) -> LimitedLowpass:
