@@ -7,6 +7,10 @@ replay takes its 4 s plus two ramps of about 2.25 s in real time. Real-time test
 sent and received (sequence numbers, poses, states), never that a frame arrived on time: on a
 loaded machine a frame may be skipped, and is counted. The junctions are tested in-process in
 tests/test_replay_junctions.py.
+
+A replay runs in a process of its own where the process is the point: the rehearsal of two
+processes, SIGINT, and a platform that falls silent while a replay runs; the others call the
+command line's main in this process.
 """
 
 import json
@@ -50,6 +54,17 @@ def short_log(tmp_path_factory):
 def _replay(log, to, *options, **kw):
     cmd = [sys.executable, "-m", "auditor", "replay", str(log), "--to", to, *options]
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _main(capsys, *argv: str) -> tuple[int, str, str]:
+    """``auditor ARGV`` in this process (the command line's own main), where the process boundary is not
+    what is tested: exit status, stdout, stderr."""
+    from auditor.cli import main
+
+    capsys.readouterr()
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
 
 
 def _emulator(protocol, until_park=True, **kw):
@@ -224,24 +239,24 @@ def test_an_interruption_at_a_random_moment_sends_the_planned_stop(short_log, tm
     assert planned.worst <= 1.0 and sent["stop_utilisation"] == pytest.approx(planned.worst, abs=1e-4), seed
 
 
-def test_a_failing_audit_sends_nothing(short_log):
+def test_a_failing_audit_sends_nothing(short_log, capsys):
     emu = Emulator(PLATFORM, "moog6dof", "127.0.0.1", 0)
-    proc = _replay(short_log, f"moog6dof://127.0.0.1:{emu.address[1]}", "--scale", "1")
-    stdout, stderr = proc.communicate(timeout=120)
+    status, stdout, stderr = _main(capsys, "replay", str(short_log), "--to", f"moog6dof://127.0.0.1:{emu.address[1]}",
+                                   "--scale", "1")  # fmt: skip
     emu.serve(until_park=False, idle_s=0.5)
     s = emu.summary()
     emu.close()
-    assert proc.returncode == 1 and "refused: the audit fails" in stderr and "--scale suggested" in stderr
+    assert status == 1 and "refused: the audit fails" in stderr and "--scale suggested" in stderr
     assert stdout.startswith("auditor check: FAIL")
     assert s["frames"] == s["engage"] == s["park"] == s["invalid"] == 0
 
 
-def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path):
+def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path, capsys, monkeypatch):
     frames = tmp_path / "frames.csv"
     out = tmp_path / "replay.json"
-    proc = _replay(tiny_log, f"csv://{frames}", "--scale", "suggested", "--rate", "100", "--json", str(out), *PATIENT)
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, stderr
+    status, _, stderr = _main(capsys, "replay", str(tiny_log), "--to", f"csv://{frames}", "--scale", "suggested",
+                              "--rate", "100", "--json", str(out), *PATIENT)  # fmt: skip
+    assert status == 0, stderr
     body = json.loads(out.read_text())
     lines = frames.read_text().splitlines()
     assert lines[0] == "seq,kind,t,x,y,z,roll,pitch,yaw"
@@ -252,17 +267,17 @@ def test_a_csv_sink_and_a_dry_run(tiny_log, tmp_path):
     n, sent = body["plan"]["frames"], body["sent"]
     assert seq == sorted(set(seq)) and set(seq) <= set(range(1, n + 1))
     assert len(seq) == sent["frames_sent"] == n - sent["timing"]["skipped"]
-    dry = subprocess.run([sys.executable, "-m", "auditor", "replay", str(tiny_log), "--to", "moog6dof://127.0.0.1:9",
-                          "--scale", "suggested", "--dry-run"], cwd=ROOT, capture_output=True, text=True)  # fmt: skip
-    assert dry.returncode == 0 and "dry run" in dry.stdout and "nothing sent" in dry.stdout
-    dry_json = subprocess.run([sys.executable, "-m", "auditor", "replay", str(tiny_log), "--to", "csv://x.csv",
-                               "--scale", "suggested", "--dry-run", "--json", "-"], cwd=tmp_path, capture_output=True,
-                              text=True)  # fmt: skip
+    status, stdout, _ = _main(capsys, "replay", str(tiny_log), "--to", "moog6dof://127.0.0.1:9", "--scale",
+                              "suggested", "--dry-run")  # fmt: skip
+    assert status == 0 and "dry run" in stdout and "nothing sent" in stdout
+    monkeypatch.chdir(tmp_path)
+    status, stdout, stderr = _main(capsys, "replay", str(tiny_log), "--to", "csv://x.csv", "--scale", "suggested",
+                                   "--dry-run", "--json", "-")  # fmt: skip
     from reports import schema_validator
 
-    body = json.loads(dry_json.stdout[dry_json.stdout.index("{") :])
+    body = json.loads(stdout[stdout.index("{") :])
     schema_validator("auditor.replay/1").validate(body)
-    assert body["sent"] is None and not (tmp_path / "x.csv").exists() and "dry run" in dry_json.stderr
+    assert status == 0 and body["sent"] is None and not (tmp_path / "x.csv").exists() and "dry run" in stderr
 
 
 @pytest.mark.parametrize("options, words", [
@@ -290,20 +305,19 @@ def _clamped_platform(tmp_path, m, rad):
     return path
 
 
-def test_the_platform_files_clamps_refuse_frames_beyond_them_before_anything_is_sent(short_log, tmp_path):
+def test_the_platform_files_clamps_refuse_frames_beyond_them_before_anything_is_sent(short_log, tmp_path, capsys):
     """[replay] clamps are the last line of defence; frames that would need one are refused at plan
     time (exit 2), so a clamp that acts while sending is a bug (exit 3)."""
     from auditor.replay.plan import clamped
 
     tight = _clamped_platform(tmp_path, "[0.001, 0.001, 0.001]", "[0.001, 0.001, 0.001]")
     emu = Emulator(PLATFORM, "moog6dof", "127.0.0.1", 0)
-    proc = _replay(short_log, f"moog6dof://127.0.0.1:{emu.address[1]}", "--scale", "suggested", "--platform",
-                   str(tight))  # fmt: skip
-    _, stderr = proc.communicate(timeout=120)
+    status, _, stderr = _main(capsys, "replay", str(short_log), "--to", f"moog6dof://127.0.0.1:{emu.address[1]}",
+                              "--scale", "suggested", "--platform", str(tight))  # fmt: skip
     emu.serve(until_park=False, idle_s=0.5)
     frames = emu.summary()["frames"]
     emu.close()
-    assert proc.returncode == 2 and "beyond the platform file's [replay] clamp on" in stderr, stderr
+    assert status == 2 and "beyond the platform file's [replay] clamp on" in stderr, stderr
     assert frames == 0
     pf = load_platform(tight)
     inside, acted = clamped(pf, HOME + 0.0005)
@@ -315,7 +329,7 @@ def test_the_platform_files_clamps_refuse_frames_beyond_them_before_anything_is_
         load_platform(_clamped_platform(tmp_path, "[0.1, 0.0, 0.1]", "[0.1, 0.1, 0.1]"))
 
 
-def test_a_platform_that_never_answers_gets_no_flight_and_one_that_falls_silent_is_ramped_home(short_log):
+def test_a_platform_that_never_answers_gets_no_flight_and_one_that_falls_silent_is_ramped_home(short_log, capsys):
     """moog6dof answers every command: no answer to DOF_MODE, repeated each period, refuses the flight
     (exit 2, one line naming the state: none) and a single PARK follows; an emulator that goes away
     mid-flight stops the replay once its feedback is older than the timeout."""
@@ -324,8 +338,8 @@ def test_a_platform_that_never_answers_gets_no_flight_and_one_that_falls_silent_
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as mute:  # bound, never answering
         mute.bind(("127.0.0.1", 0))
         port = mute.getsockname()[1]
-        proc = _replay(short_log, f"moog6dof://127.0.0.1:{port}", "--scale", "suggested", "--engage-timeout-s", "1")
-        _, stderr = proc.communicate(timeout=120)
+        status, _, stderr = _main(capsys, "replay", str(short_log), "--to", f"moog6dof://127.0.0.1:{port}",
+                                  "--scale", "suggested", "--engage-timeout-s", "1")  # fmt: skip
         mute.settimeout(0.5)
         got = []
         try:
@@ -333,7 +347,7 @@ def test_a_platform_that_never_answers_gets_no_flight_and_one_that_falls_silent_
                 got.append(struct.unpack(">I", mute.recv(64)[:4])[0])
         except TimeoutError:
             pass
-    assert proc.returncode == 2, stderr
+    assert status == 2, stderr
     assert "did not answer in DOF mode within 1 s (last state reported: no answer)" in stderr, stderr
     assert len(stderr.strip().splitlines()) == 1, stderr
     assert got[-1] == 210 and set(got[:-1]) == {170} and len(got) > 2  # DOF_MODE repeated, then one PARK
