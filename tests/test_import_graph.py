@@ -8,7 +8,8 @@ level or inside a function, as an edge of the project's module graph. Then:
 - each module belongs to a package with a rule, and imports only the packages its rule allows;
 - no module imports another package's private module (a name starting with ``_``): a module other
   packages use is public;
-- the graph has no cycle, deferred imports included;
+- the graph has no cycle, deferred imports included (an import under ``if TYPE_CHECKING:`` never runs, so
+  it makes no cycle; it still keeps to the layers);
 - the model and the stages under the audit hold data: they import no file format (csv, io, pandas,
   matplotlib, pyarrow), write no file and start no process; the reports start no process (the
   viewer is the ``view`` command's).
@@ -53,7 +54,8 @@ RULES = {
     "auditor.failures": (*CORE, "auditor.status"),
     "auditor.audit": (*MODEL, "cueing", "perception", "auditor.version"),
     "auditor.tuning": (*MODEL, "auditor.audit", "cueing", "perception"),
-    # the audit's result; and the model's envelope and sine results, whose files and plots the reports draw
+    # the audit's result (and perception's Fidelity types, which it holds); the model's envelope and sine
+    # results, whose files and plots the reports draw
     "reports": (
         *CORE,
         "auditor.audit",
@@ -61,6 +63,7 @@ RULES = {
         "auditor.version",
         "auditor.platform.envelope",
         "auditor.platform.sine",
+        "perception",
     ),
     "auditor.run": (*MODEL, "auditor.audit", "auditor.logs", "cueing", "perception"),
     "auditor.replay": (*MODEL, "auditor.audit"),
@@ -131,11 +134,29 @@ def _imported(module: str, node: ast.AST) -> list[str]:
 TREES = {module: ast.parse(path.read_text(encoding="utf-8")) for module, path in MODULES.items()}
 
 
-def _graph() -> dict[str, set[str]]:
-    return {module: {d for node in ast.walk(tree) for d in _imported(module, node)} for module, tree in TREES.items()}
+def _type_checking_only(tree: ast.AST) -> set[int]:
+    """The ids of the nodes inside ``if TYPE_CHECKING:`` blocks: imports for annotations, never run."""
+    guarded = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in {
+            getattr(node.test, "id", None),
+            getattr(node.test, "attr", None),
+        }:
+            guarded |= {id(n) for stmt in node.body for n in ast.walk(stmt)}
+    return guarded
+
+
+def _graph(*, runtime: bool = False) -> dict[str, set[str]]:
+    """Module -> the project modules it imports; ``runtime``: only the imports that run."""
+    edges = {}
+    for module, tree in TREES.items():
+        skip = _type_checking_only(tree) if runtime else set()
+        edges[module] = {d for node in ast.walk(tree) if id(node) not in skip for d in _imported(module, node)}
+    return edges
 
 
 GRAPH = _graph()
+RUNTIME_GRAPH = _graph(runtime=True)
 
 
 def package(module: str) -> str:
@@ -212,7 +233,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 
 def test_no_module_cycles_deferred_imports_included():
-    assert _cycles(GRAPH) == []
+    assert _cycles(RUNTIME_GRAPH) == []
 
 
 @pytest.mark.parametrize(
@@ -363,3 +384,12 @@ def test_a_module_rule_allows_that_module_only():
     assert not _allowed("auditor.platform.dynamics", RULES["reports"])
     assert not _allowed("auditor.platform", RULES["reports"])
     assert _allowed("auditor.platform.dynamics", RULES["auditor.commands"])
+
+
+def test_an_annotation_import_keeps_to_the_layers_but_makes_no_cycle():
+    """An import under ``if TYPE_CHECKING:`` is an edge of the layer check (auditor.trajio names the
+    model's ActuatorLoads that way) and not of the cycle check, since it never runs."""
+    assert "auditor.platform.dynamics" in GRAPH["auditor.trajio"]
+    assert "auditor.platform.dynamics" not in RUNTIME_GRAPH["auditor.trajio"]
+    tree = ast.parse("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import a\nimport b\n")
+    assert len(_type_checking_only(tree)) == 2  # the import and its alias, not ``import b``
