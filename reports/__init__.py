@@ -1,9 +1,11 @@
 """Renderers of an audit result: terminal, JSON, Markdown, HTML, JUnit XML.
 
-Reports consume an :class:`~auditor.audit.result.AuditResult` (or its report
-dict, :meth:`~auditor.audit.result.AuditResult.to_dict`) and compute nothing
-new: every number they show is one the result holds. All formats carry the
-audit's warnings.
+Reports consume an :class:`~auditor.audit.result.AuditResult`, or a report
+dict (:meth:`~auditor.audit.result.AuditResult.to_dict`, a JSON report read
+back), which they read back with
+:meth:`~auditor.audit.result.AuditResult.from_dict` (validated by the schema),
+and compute nothing new: every number they show is one the result holds. All
+formats carry the audit's warnings.
 
 =====================  ==================================================
 :func:`to_text`        terminal summary, plain ASCII, 100 columns
