@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from auditor.audit.pipeline import audit
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     # `audit` loads the cueing and the model; the reports import this package
     # for the result types alone, so it is loaded on first use (PEP 562).
     if name == "audit":

@@ -19,13 +19,15 @@ is attributed to none.
 """
 
 import dataclasses
+from collections.abc import Callable, Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.audit.limits import checked_values
-from auditor.audit.result import Channel
-from auditor.platform import PlatformDemand, demand_about_point, inverse_dynamics, inverse_kinematics
+from auditor.audit.result import Channel, Violation
+from auditor.platform import Platform, PlatformDemand, demand_about_point, inverse_dynamics, inverse_kinematics
+from cueing import CueResult
 
 #: The cue channels, in the report's order of ``channel_shares``.
 CHANNELS = tuple(Channel)
@@ -34,26 +36,45 @@ ATTRIBUTION_ROWS = 8192
 """Violations whose model is evaluated at once (the rows are independent: any size gives the same
 values); bounds the attribution's memory on a flight with very many violations."""
 
+#: The cue channels at given samples: ``channels_at(idx)`` -> each channel there, ``idx.shape + (3,)``.
+ChannelsAt = Callable[[NDArray], dict[Channel, NDArray]]
 
-def attribute(platform, cue, model, violations, window: int = 2, certify_below: float | None = None) -> list:
+
+def attribute(
+    platform: Platform,
+    cue: CueResult,
+    model: str,
+    violations: Sequence[Violation],
+    window: int = 2,
+    certify_below: float | None = None,
+) -> list[Violation]:
     """Return the violations with ``channel`` and ``channel_shares`` filled in.
 
     Parameters
     ----------
     platform : Platform
+        The platform the violations are of.
     cue : cueing.CueResult
         Its ``translation`` (n, 3, m, B), ``tilt`` and ``rotation`` (n, 3,
         rad) contributions, ``demand.t_s`` and ``segments``: the differences
         stay inside the peak's segment; a violation in a segment shorter
         than ``2 * window + 1`` samples is left unattributed.
     model : str
+        The dynamic model, "paper" or "exact".
     violations : list of Violation
+        The audit's violations, each with its ``t_peak`` (s), ``limit`` and ``leg``.
     window : int
         Samples either side of the peak used for the differences.
     certify_below : float, optional
         Condition numbers certified against this singularity limit rather
         than computed exactly (see :func:`~auditor.platform.inverse_dynamics`),
         enough when no violation is a singularity one; None computes them.
+
+    Returns
+    -------
+    list of Violation
+        The same violations in the same order; ``channel`` the one with the
+        largest share, None where no channel makes the quantity worse.
     """
     channels = {c: np.asarray(getattr(cue, c)) for c in CHANNELS}
     return attribute_at(
@@ -69,8 +90,15 @@ def attribute(platform, cue, model, violations, window: int = 2, certify_below: 
 
 
 def attribute_at(
-    platform, t_s, segments, channels_at, model, violations, window: int = 2, certify_below: float | None = None
-) -> list:
+    platform: Platform,
+    t_s: ArrayLike,
+    segments: Sequence[tuple[int, int]],
+    channels_at: ChannelsAt,
+    model: str,
+    violations: Sequence[Violation],
+    window: int = 2,
+    certify_below: float | None = None,
+) -> list[Violation]:
     """:func:`attribute` with the cue's channels given only where they are
     needed: ``channels_at(idx)``, for an int array ``idx`` of samples of
     any shape, returns each channel (:data:`CHANNELS`) at them, shape
@@ -121,7 +149,9 @@ def attribute_at(
     return out
 
 
-def windows(t_s, segments, samples, window: int = 2) -> tuple[NDArray, NDArray, NDArray]:
+def windows(
+    t_s: ArrayLike, segments: Sequence[tuple[int, int]], samples: ArrayLike, window: int = 2
+) -> tuple[NDArray, NDArray, NDArray]:
     """The ``2 * window + 1`` samples around each of ``samples``, inside its segment.
 
     Returns ``(fits, idx, centre)``: which of ``samples`` have a window (their segment is long
@@ -143,12 +173,12 @@ class SharedChannels:
     this makes it one. The first call fetches ``extra`` too; a later call for exactly
     ``extra`` is answered from it."""
 
-    def __init__(self, channels_at, extra: NDArray):
+    def __init__(self, channels_at: ChannelsAt, extra: NDArray) -> None:
         self.channels_at = channels_at
         self.extra = np.asarray(extra, dtype=np.int64)
-        self._extra_part: dict | None = None
+        self._extra_part: dict[Channel, NDArray] | None = None
 
-    def __call__(self, idx):
+    def __call__(self, idx: ArrayLike) -> dict[Channel, NDArray]:
         idx = np.asarray(idx, dtype=np.int64)
         if self._extra_part is not None and idx.shape == self.extra.shape and np.array_equal(idx, self.extra):
             return self._extra_part
@@ -158,7 +188,14 @@ class SharedChannels:
         return {c: a[:m].reshape(idx.shape + (3,)) for c, a in both.items()}
 
 
-def leg_lengths_at(platform, t_s, segments, channels_at, samples, window: int = 2) -> NDArray:
+def leg_lengths_at(
+    platform: Platform,
+    t_s: ArrayLike,
+    segments: Sequence[tuple[int, int]],
+    channels_at: ChannelsAt,
+    samples: ArrayLike,
+    window: int = 2,
+) -> NDArray:
     """Every leg's length (m), shape (m, 6), at the flight samples ``samples``, from the cue
     channels there (``channels_at`` as in :func:`attribute_at`): the pose the audit checked,
     built as the attribution builds it. NaN for a sample in a segment too short for its window."""
@@ -187,7 +224,9 @@ def _picks(values: dict, limit: NDArray, leg: NDArray) -> NDArray:
     return out
 
 
-def _demand_without(platform, t_w, parts, removed, centre) -> PlatformDemand:
+def _demand_without(
+    platform: Platform, t_w: NDArray, parts: dict[Channel, NDArray], removed: Channel | None, centre: NDArray
+) -> PlatformDemand:
     """The demand at the window centres with one channel removed; ``t_w``
     (m, w) the windows' times, ``parts`` each channel there (m, w, 3)."""
     c = np.asarray(platform.payload.cg)
@@ -201,7 +240,7 @@ def _demand_without(platform, t_w, parts, removed, centre) -> PlatformDemand:
     acc = [np.gradient(x, axis=1, edge_order=2) / dt for x in rate]
     rows = np.arange(t_w.shape[0])
 
-    def at(x):
+    def at(x: NDArray) -> NDArray:
         return x[rows, centre]
 
     # One sample per violation; the times only need to increase.

@@ -12,7 +12,7 @@ allowed to be, so 1.0 is at the limit and above 1 is a violation.
   and the base normal (up, -z of B) or the platform normal (down, +z of P).
 """
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from auditor.audit.result import LimitName, LimitSummary, Violation
 from auditor.core.limits import Limit, platform_limits, utilisations
 from auditor.core.runs import intervals, run_maxima
+from auditor.platform import ActuatorLoads, Platform
 
 __all__ = [
     "MERGE_GAP_S",
@@ -41,12 +42,12 @@ MERGE_GAP_S = 0.1
 _NO_BREAKS = np.zeros(0, dtype=np.int64)
 
 
-def home_condition(platform) -> float:
+def home_condition(platform: Platform) -> float:
     """Eq 15's condition number at the home pose."""
     return platform.home_condition
 
 
-def limit_values(platform) -> dict[str, Limit]:
+def limit_values(platform: Platform) -> dict[str, Limit]:
     """What each checked quantity is held against (:class:`~auditor.core.limits.Limit`).
 
     The singularity limit is the platform file's ``max_condition``, else 10
@@ -55,7 +56,7 @@ def limit_values(platform) -> dict[str, Limit]:
     return platform_limits(platform, platform.max_condition[0])
 
 
-def checked_values(platform, loads) -> dict:
+def checked_values(platform: Platform, loads: ActuatorLoads) -> dict[str, NDArray]:
     """The quantity each limit checks, per sample (and leg).
 
     Returns
@@ -99,7 +100,7 @@ def violation_intervals(
     values: Mapping[str, NDArray],
     limits: Mapping[str, Limit],
     merge_gap_s: float = MERGE_GAP_S,
-    segments=None,
+    segments: Sequence[tuple[int, int]] | None = None,
 ) -> list[Violation]:
     """Merged intervals where each limit is exceeded, per leg.
 
@@ -149,7 +150,11 @@ class Findings:
     """
 
     def __init__(
-        self, t_s: NDArray, limits: Mapping[str, Limit], merge_gap_s: float = MERGE_GAP_S, segments=None
+        self,
+        t_s: NDArray,
+        limits: Mapping[str, Limit],
+        merge_gap_s: float = MERGE_GAP_S,
+        segments: Sequence[tuple[int, int]] | None = None,
     ) -> None:
         self.t = np.asarray(t_s, dtype=float)
         self.limits, self.merge_gap_s = limits, merge_gap_s

@@ -87,20 +87,28 @@ class Limit:
         return checked / self.value
 
 
+# What the limits read of a platform (auditor.platform.config's frozen types, which this layer cannot
+# import), read-only as those types' fields are.
 class _Actuator(Protocol):
-    min_length: float
-    max_length: float
-    max_speed: float
-    max_force: float
-
+    @property
+    def min_length(self) -> float: ...
+    @property
+    def max_length(self) -> float: ...
+    @property
+    def max_speed(self) -> float: ...
+    @property
+    def max_force(self) -> float: ...
     @property
     def half_stroke(self) -> float: ...
 
 
 class _AuditLimits(Protocol):
-    stroke_margin: float
-    base_joint_max_deg: float | None
-    platform_joint_max_deg: float | None
+    @property
+    def stroke_margin(self) -> float: ...
+    @property
+    def base_joint_max_deg(self) -> float | None: ...
+    @property
+    def platform_joint_max_deg(self) -> float | None: ...
 
 
 class _Platform(Protocol):
