@@ -22,6 +22,7 @@ Frames and units as in docs/model.md: x forward, y right, z down; rates in
 rad/s, specific force in m/s^2 (at rest (0, 0, -9.80665)).
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,7 @@ class Scored:
         Perceived signals on the series' samples, :data:`CHANNELS` order
         (rad/s, m/s^2).
     fidelity : Fidelity
+        The platform's perceived motion scored against the vehicle's.
     """
 
     vehicle: NDArray
@@ -72,12 +74,29 @@ class Scored:
 
 def rest_perceived(params: PerceptionParams) -> NDArray:
     """What the model perceives at rest, level (six channels): zero but on fz,
-    the otolith's DC gain times the rest specific force -9.80665 m/s^2."""
+    the otolith's DC gain times the rest specific force -9.80665 m/s^2.
+
+    Parameters
+    ----------
+    params : PerceptionParams
+        The set whose models perceive.
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        :data:`CHANNELS` order: rad/s for the rates, m/s^2 for fx, fy, fz.
+    """
     rest_input = np.array([0.0, 0.0, 0.0, 0.0, 0.0, -G])
     return np.array([m.dc_gain() for m in channel_models(params)]) * rest_input
 
 
-def score(t_s: ArrayLike, vehicle: ArrayLike, platform: ArrayLike, params: PerceptionParams, segments=()) -> Scored:
+def score(
+    t_s: ArrayLike,
+    vehicle: ArrayLike,
+    platform: ArrayLike,
+    params: PerceptionParams,
+    segments: Sequence[tuple[int, int]] = (),
+) -> Scored:
     """Perceive both motions and score the platform's against the vehicle's.
 
     Parameters
@@ -95,6 +114,8 @@ def score(t_s: ArrayLike, vehicle: ArrayLike, platform: ArrayLike, params: Perce
     Returns
     -------
     Scored
+        Both perceived signals (n, 6) and the fidelity of the platform's to
+        the vehicle's.
     """
     both = np.stack([np.asarray(vehicle, dtype=float), np.asarray(platform, dtype=float)], axis=2)
     out = perceive(t_s, both, channel_models(params), segments)

@@ -47,6 +47,30 @@ class ChannelFidelity:
     """The fidelity of one channel; units are the channel's (rad/s or m/s^2), SI.
 
     See the module docstring for each definition.
+
+    Attributes
+    ----------
+    rms_error : float
+        ``sqrt(mean(e^2))`` of the perceived error ``e = v - p``, the channel's unit.
+    threshold : float
+        The channel's perception threshold ``thr``, the channel's unit.
+    rms_error_thr : float
+        ``rms_error / thr`` (dimensionless).
+    peak_error : float
+        ``max |e|``, the channel's unit.
+    correlation : float or None
+        Pearson's correlation of ``v`` and ``p``; None where either is
+        constant (no cue at all).
+    error_above_thr_pct : float
+        Samples with ``|e| > thr``, %.
+    false_cue_pct : float
+        Samples whose cue is felt on the platform but not in flight, or the
+        wrong way, %.
+    missing_cue_pct : float
+        Samples whose cue is felt in flight but not on the platform, %.
+    cues_felt_pct : float or None
+        Of the samples with a cue in flight, those felt on the platform the
+        same way, %; None when the flight has no cue on the channel.
     """
 
     rms_error: float
@@ -124,6 +148,8 @@ def fidelity(perceived_vehicle: ArrayLike, perceived_platform: ArrayLike, thresh
     Returns
     -------
     Fidelity
+        Each channel's :class:`ChannelFidelity`, and the six together
+        (``total_thr``, ``cues_felt_pct``).
     """
     v = check_array(perceived_vehicle, "perceived_vehicle", (None, 6))
     p = check_array(perceived_platform, "perceived_platform", (v.shape[0], 6))

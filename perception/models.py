@@ -63,7 +63,19 @@ def otolith(gain: float, tau_a_s: float, tau_l_s: float, tau_s_s: float) -> Zpk:
 
 
 def channel_models(params: PerceptionParams) -> tuple[Zpk, ...]:
-    """The six continuous models, in :data:`CHANNELS` order."""
+    """The six continuous models, in :data:`CHANNELS` order.
+
+    Parameters
+    ----------
+    params : PerceptionParams
+        Its canal (roll, pitch, yaw rate) and otolith (fx, fy, fz) sections.
+
+    Returns
+    -------
+    tuple of Zpk
+        Three canal models (input rad/s) and three otolith models (input
+        m/s^2), s in rad/s.
+    """
     c, o = params.canal, params.otolith
     rates = tuple(canal(c.tau_l_s[i], c.tau_a_s[i], c.tau_s_s[i]) for i in range(3))
     forces = tuple(otolith(o.gain[i], o.tau_a_s[i], o.tau_l_s[i], o.tau_s_s[i]) for i in range(3))

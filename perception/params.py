@@ -18,6 +18,7 @@ second-order canal (no third pole).
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 
 from auditor.core.errors import ConfigError
@@ -132,8 +133,12 @@ class PerceptionParams:
     ----------
     name, notes : str
         What the set is, and what a reader should know about its sources.
-    canal, otolith, thresholds
-        The sections of the TOML file, same names.
+    canal : CanalParams
+        ``[canal]``: the semicircular canals' time constants, s.
+    otolith : OtolithParams
+        ``[otolith]``: the otoliths' gain and time constants, s.
+    thresholds : ThresholdParams
+        ``[thresholds]``: what is felt, deg/s and m/s^2.
     """
 
     name: str
@@ -240,6 +245,20 @@ def _section(name: str, table, where: str):
 def params_from_dict(data: dict, where: str = "perception file") -> PerceptionParams:
     """Build :class:`PerceptionParams` from a parsed TOML table.
 
+    Parameters
+    ----------
+    data : dict
+        The file's tables: ``name``, ``notes``, ``[canal]``, ``[otolith]``,
+        ``[thresholds]``; each value a number, a list of three (roll, pitch,
+        yaw or x, y, z) or ``{value, source, read}``.
+    where : str
+        What the data came from, for the messages (a path or a set's name).
+
+    Returns
+    -------
+    PerceptionParams
+        The set, each value checked against its bounds, with its citations.
+
     Raises
     ------
     ConfigError
@@ -264,11 +283,17 @@ def params_from_dict(data: dict, where: str = "perception file") -> PerceptionPa
 
 
 def perception_sets() -> list[str]:
-    """Names of the sets shipped in ``perception/sets`` (file stems)."""
+    """Names of the sets shipped in ``perception/sets`` (file stems).
+
+    Returns
+    -------
+    list of str
+        Sorted; each a name :func:`load_perception` takes.
+    """
     return shipped("perception", "sets")
 
 
-def load_perception(name_or_path=None) -> PerceptionParams:
+def load_perception(name_or_path: str | os.PathLike[str] | None = None) -> PerceptionParams:
     """A perception set: the default, a shipped set by name, or a TOML file.
 
     Parameters
@@ -276,6 +301,11 @@ def load_perception(name_or_path=None) -> PerceptionParams:
     name_or_path : str or Path, optional
         None: :data:`DEFAULT_SET`. The name of a shipped set (see
         :func:`perception_sets`), or a path to a TOML file.
+
+    Returns
+    -------
+    PerceptionParams
+        The set, its values checked (:func:`params_from_dict`).
 
     Raises
     ------

@@ -17,7 +17,13 @@ from auditor.core.errors import ConfigError
 
 
 def default_workers() -> int:
-    """Cores this process may use (the CPU affinity where the OS has one)."""
+    """Cores this process may use (the CPU affinity where the OS has one).
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
     try:
         return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -36,6 +42,7 @@ def execute(
     Parameters
     ----------
     jobs : sequence of Job
+        The audits to run, each a log against a configuration.
     workers : int, optional
         Local processes (default :func:`default_workers`); 1 runs the jobs
         one after another in this process. Not used with ``scheduler``.

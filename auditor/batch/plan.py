@@ -40,10 +40,15 @@ class Config:
     platform_label, cueing_label : str
         What the user named (a path, a preset, or ``"default"``).
     platform : Platform
+        The platform the label names, read.
     cueing : CueingParams
+        The cueing the label names, read.
     model : str
+        The dynamic model, "paper" or "exact".
     scale : float
+        The scale factor applied to the cue (1: full scale).
     suggest : bool
+        Whether the audit searches for the largest scale that passes.
     hash : str
         :func:`config_hash` of all the above but the labels.
     perception_label : str
@@ -77,6 +82,7 @@ class Job:
     log_sha256 : str
         sha256 of the log's bytes when the batch was planned.
     config : Config
+        The platform x cueing configuration it is audited with.
     """
 
     log: str
@@ -195,7 +201,9 @@ def config_hash(platform, cueing, model: str, scale: float, suggest: bool, perce
     cueing : CueingParams
         Hashed as :meth:`CueingParams.to_dict`.
     model : str
+        The dynamic model, "paper" or "exact".
     scale : float
+        The scale factor applied to the cue.
     suggest : bool
         A row audited without the scale search lacks the suggested scale.
     perception : PerceptionParams, optional
@@ -240,8 +248,12 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True, 
         Platform files; None is the embedded Table 1 platform.
     cueings : sequence of str, Path or None
         Cueing files or preset names; None is the built-in tuning.
-    model, scale, suggest
-        As for :func:`auditor.audit.audit`.
+    model : {"paper", "exact"}
+        The dynamic model (:func:`auditor.audit.audit`).
+    scale : float
+        The scale factor applied to the cue, > 0.
+    suggest : bool
+        Whether each audit searches for the largest scale that passes.
     perception : str, Path or None
         A perception set's name or TOML file (``--perception``), the same
         for every configuration; None is the default set.

@@ -59,6 +59,10 @@ class BatchRun:
     dropped : int
         Rows of the earlier table for scenarios not in this batch.
     n_logs, n_configs : int
+        Log files found, and platform x cueing configurations they were
+        audited with.
+    counts : dict of str to int
+        This batch's audits by verdict: ``"pass"``, ``"fail"``, ``"error"``.
     """
 
     table: object
@@ -85,6 +89,16 @@ def batch_status(table) -> ExitStatus:
     (nothing could be audited, as ``auditor check`` exits 2 on a bad log);
     FAIL otherwise: some row fails, or some log could not be audited, so
     the library is not fully vetted.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A results table (:data:`~auditor.batch.table.COLUMNS`).
+
+    Returns
+    -------
+    ExitStatus
+        What ``auditor batch`` exits with for it.
     """
     if len(table) and (table["error_type"] == INTERNAL_ERROR).any():
         return ExitStatus.INTERNAL
@@ -128,8 +142,12 @@ def run_batch(
     out : str or Path, optional
         The results table (.parquet or .csv). Read first for resumption,
         then rewritten; None keeps the table in memory only.
-    model, scale, suggest
-        As for :func:`auditor.audit.audit`, for every audit.
+    model : {"paper", "exact"}
+        The dynamic model of every audit (:func:`auditor.audit.audit`).
+    scale : float
+        The scale factor every audit applies to the cue (1: full scale).
+    suggest : bool
+        Whether every audit searches for the largest scale that passes.
     perception : str or Path, optional
         The perception set (a shipped set's name or a TOML file) every
         audit's fidelity is scored with; default the default set.
@@ -153,6 +171,8 @@ def run_batch(
     Returns
     -------
     BatchRun
+        The results table (this batch's rows and the reused ones) and the
+        counts of what was audited, reused and dropped.
 
     Raises
     ------

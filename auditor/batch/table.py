@@ -88,6 +88,7 @@ def frame(rows):
     Returns
     -------
     pandas.DataFrame
+        One row per row given, :data:`COLUMNS` in order with their dtypes.
     """
     import pandas as pd  # about 1 s: a worker process, which never needs it, does not load it
 
@@ -133,6 +134,11 @@ def table_format(path) -> str:
 def read_table(path):
     """Read a results table written by :func:`write_table`.
 
+    Parameters
+    ----------
+    path : str or Path
+        A .parquet or .csv results table.
+
     Returns
     -------
     pandas.DataFrame or None
@@ -174,6 +180,15 @@ def read_table(path):
 
 def write_table(df, path, option: str = "--out") -> None:
     """Write the table atomically, as Parquet or CSV by the file's extension.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A results table (:func:`frame`).
+    path : str or Path
+        Where to write it: .parquet or .csv.
+    option : str
+        The command-line option that named ``path``, for the messages.
 
     Raises
     ------

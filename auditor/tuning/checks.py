@@ -7,7 +7,7 @@ the search's cheap evaluation.
 
 from dataclasses import dataclass
 
-from auditor.audit import audit
+from auditor.audit import AuditResult, audit
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from cueing import CueingParams
@@ -42,14 +42,33 @@ class FlightCheck:
     cues_felt_pct: float | None
 
 
-def _worst(result) -> float:
+def _worst(result: AuditResult) -> float:
     return max((s.utilisation for s in result.limits.values()), default=0.0)
 
 
 def at_scale(
     flight: FlightSeries, platform: Platform, params: CueingParams, perception: PerceptionParams, scale: float = 1.0
 ) -> FlightCheck:
-    """The full audit of ``params`` at ``scale`` (no suggested-scale search)."""
+    """The full audit of ``params`` at ``scale`` (no suggested-scale search).
+
+    Parameters
+    ----------
+    flight : FlightSeries
+        The flight to audit.
+    platform : Platform
+        The platform it is audited on.
+    params : CueingParams
+        The cueing under test.
+    perception : PerceptionParams
+        The perception set the fidelity is scored with.
+    scale : float
+        The cue scale to audit at (1: full scale).
+
+    Returns
+    -------
+    FlightCheck
+        The verdict, worst utilisation and fidelity at ``scale``.
+    """
     r = audit(flight, platform, params, scale=scale, suggest=False, series=False, perception=perception)
     fid = r.fidelity.fidelity if r.fidelity is not None else None
     return FlightCheck(
@@ -65,7 +84,25 @@ def at_suggested(
     flight: FlightSeries, platform: Platform, params: CueingParams, perception: PerceptionParams
 ) -> FlightCheck:
     """``params`` at its suggested scale: the audit's search finds the scale,
-    then the audit at that scale gives its worst utilisation and fidelity."""
+    then the audit at that scale gives its worst utilisation and fidelity.
+
+    Parameters
+    ----------
+    flight : FlightSeries
+        The flight to audit.
+    platform : Platform
+        The platform it is audited on.
+    params : CueingParams
+        The cueing under test.
+    perception : PerceptionParams
+        The perception set the fidelity is scored with.
+
+    Returns
+    -------
+    FlightCheck
+        As :func:`at_scale` gives it at the suggested scale; every number None
+        when no scale passes.
+    """
     r = audit(flight, platform, params, suggest=True, series=False, perception=perception)
     k = r.suggested_scale.overall
     if k is None:

@@ -57,7 +57,18 @@ def population_size(n_knobs: int) -> int:
 
 
 def rotation_threshold_deg_s(perception: PerceptionParams) -> float:
-    """The smaller roll and pitch rate threshold, deg/s: the tilt rate stays below it."""
+    """The smaller roll and pitch rate threshold, deg/s: the tilt rate stays below it.
+
+    Parameters
+    ----------
+    perception : PerceptionParams
+        Its ``thresholds.rate_deg_s`` (roll, pitch, yaw), deg/s.
+
+    Returns
+    -------
+    float
+        ``min(roll, pitch)`` of the rate thresholds, deg/s.
+    """
     return float(min(perception.thresholds.rate_deg_s[:2]))
 
 
@@ -87,6 +98,7 @@ class Tuned:
     full_checked : int
         Candidates audited in full before one passed.
     knobs : tuple of Knob
+        The numbers searched (:func:`~auditor.tuning.space.knobs`).
     """
 
     params: CueingParams | None
@@ -130,7 +142,9 @@ def tune(
     Parameters
     ----------
     flights : list of FlightSeries
+        The flights the result must pass, each at scale 1.
     platform : Platform
+        The platform they are audited on.
     start : CueingParams
         The classical washout whose other values the result keeps; its
         tuned values, clipped into the knobs' bounds, are the first member
@@ -147,12 +161,18 @@ def tune(
         Cueings that pass (the start and the presets at their suggested
         scales): members of the first generation, and the fall-back.
     model : {"paper", "exact"}
+        The dynamic model of every audit.
     recorder : Recorder, optional
         Told the progress after each generation.
+    clock : callable
+        Seconds of a monotonic clock (``time.monotonic``), that ``budget_s``
+        is measured on; the tests give a fake one.
 
     Returns
     -------
     Tuned
+        The tuned cueing and its full audit per flight, or none, with what
+        the search did.
     """
     rec = recorder if recorder is not None else Recorder()
     ks = knobs(start, rotation_threshold_deg_s(perception))

@@ -109,6 +109,14 @@ def knobs(start: CueingParams, rotation_threshold_deg_s: float) -> tuple[Knob, .
     ConfigError
         ``start`` is not a classical washout, or the threshold is not above
         the lowest tilt rate searched.
+
+    Returns
+    -------
+    tuple of Knob
+        The scale gains, the translational and rotational high-passes, and
+        with tilt coordination its cut-off, damping, rate limit (at most
+        ``rotation_threshold_deg_s``) and angle limit; per axis where the
+        key is.
     """
     if start.mode != "classical":
         raise ConfigError(f"tune tunes the classical washout; the start cueing's mode is {start.mode!r}")
