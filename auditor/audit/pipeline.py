@@ -18,7 +18,7 @@ from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
 from auditor.audit.fidelity import AuditFidelity, Perceived, head_point, platform_input, score, vehicle_columns
-from auditor.audit.result import AuditResult, AuditSeries, LimitName, ScaleStatus, SuggestedScale, Verdict
+from auditor.audit.result import AuditInfo, AuditResult, AuditSeries, LimitName, ScaleStatus, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
 from auditor.core.limits import utilisations
@@ -168,7 +168,7 @@ def audit(
         violations=tuple(violations),
         suggested_scale=suggested,
         warnings=tuple(warnings),
-        info=_info(flight, platform, cueing, log_name, log_sha256),
+        info=AuditInfo.from_dict(_info(flight, platform, cueing, log_name, log_sha256)),
         events=tuple(events),
         t_s=t,
         series=kept,
