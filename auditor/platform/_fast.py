@@ -26,13 +26,17 @@ numbers in every process.
 """
 
 from types import ModuleType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core import frames
 from auditor.core.chunks import COMPONENT_MAJOR, map_chunks
+
+if TYPE_CHECKING:  # the names only, for the signatures: both modules import this one
+    from auditor.platform.config import Platform
+    from auditor.platform.kinematics import LegKinematics
 
 __all__ = ["COMPONENT_MAJOR", "map_chunks"]
 
@@ -93,7 +97,16 @@ def dot(a: Vec, b: Vec) -> NDArray:
 # --- inverse kinematics, Eqs 1-10 ---------------------------------------------------
 
 
-def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base, compiled_: bool = False) -> dict[str, NDArray]:
+def kinematics(
+    platform: "Platform",
+    rpy: NDArray,
+    rpy_rate: NDArray,
+    rpy_acc: NDArray,
+    p_base: NDArray,
+    v_base: NDArray,
+    a_base: NDArray,
+    compiled_: bool = False,
+) -> dict[str, NDArray]:
     """The fields of :class:`~auditor.platform.kinematics.LegKinematics` for one
     chunk of a demand (arrays (n, 3)); vectors (n, 6, 3) component-major;
     ``compiled_``: in the compiled kernel (see :func:`compiled`)."""
@@ -110,7 +123,19 @@ def kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base, compile
     return _kinematics_fields(L, Ld, Ldd, s, w, al, rho, R, om_p, al_p, a_base)
 
 
-def _kinematics_fields(L, L_dot, L_ddot, s_buf, w_buf, al_buf, rho_buf, R, omega_p, alpha_p, a_base) -> dict:
+def _kinematics_fields(
+    L: NDArray,
+    L_dot: NDArray,
+    L_ddot: NDArray,
+    s_buf: NDArray,
+    w_buf: NDArray,
+    al_buf: NDArray,
+    rho_buf: NDArray,
+    R: NDArray,
+    omega_p: NDArray,
+    alpha_p: NDArray,
+    a_base: NDArray,
+) -> dict[str, NDArray]:
     """:class:`~auditor.platform.kinematics.LegKinematics`'s fields from either path's outputs; the
     (3, n, 6) buffers are returned as (n, 6, 3) component-major views."""
     return {
@@ -128,7 +153,15 @@ def _kinematics_fields(L, L_dot, L_ddot, s_buf, w_buf, al_buf, rho_buf, R, omega
     }
 
 
-def _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) -> dict[str, NDArray]:
+def _numpy_kinematics(
+    platform: "Platform",
+    rpy: NDArray,
+    rpy_rate: NDArray,
+    rpy_acc: NDArray,
+    p_base: NDArray,
+    v_base: NDArray,
+    a_base: NDArray,
+) -> dict[str, NDArray]:
     """:func:`kinematics` in numpy, on component arrays."""
     trig = frames.EulerTrig(rpy)
     R = frames.matrices_from_rpy(trig)
@@ -172,7 +205,7 @@ def _numpy_kinematics(platform, rpy, rpy_rate, rpy_acc, p_base, v_base, a_base) 
     return _kinematics_fields(L, L_dot, L_ddot, s_buf, w_buf, al_buf, rho_buf, R, omega_p, alpha_p, a_base)
 
 
-def structure_matrices(cg: NDArray, kin) -> tuple[NDArray, NDArray]:
+def structure_matrices(cg: NDArray, kin: "LegKinematics") -> tuple[NDArray, NDArray]:
     """Eq 15's matrix ``[s; u x s]`` and the moment arms u (see
     :func:`auditor.platform.kinematics.structure_matrices`)."""
     c_base = columns(kin.R_platform2base @ cg)
@@ -185,7 +218,7 @@ def structure_matrices(cg: NDArray, kin) -> tuple[NDArray, NDArray]:
 # --- inverse dynamics, Eqs 11-15 ------------------------------------------------------
 
 
-def leg_reactions(platform, kin, exact: bool) -> tuple[NDArray, NDArray]:
+def leg_reactions(platform: "Platform", kin: "LegKinematics", exact: bool) -> tuple[NDArray, NDArray]:
     """``k`` (n, 6) and ``F_T`` (n, 6, 3) of Eqs 11-12 (see
     :func:`auditor.platform.dynamics.leg_reactions`)."""
     act = platform.actuator
@@ -208,7 +241,7 @@ def leg_reactions(platform, kin, exact: bool) -> tuple[NDArray, NDArray]:
     return k, F_T
 
 
-def leg_sums(kin, k: NDArray, F_T: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:
+def leg_sums(kin: "LegKinematics", k: NDArray, F_T: NDArray, u: NDArray) -> tuple[NDArray, NDArray]:
     """Sum over legs of ``k s + F_T`` and of its moment ``u x (k s + F_T)``, (n, 3) each."""
     s, ft = components(kin.axis), components(F_T)
     other = (k * s[0] + ft[0], k * s[1] + ft[1], k * s[2] + ft[2])
@@ -216,7 +249,7 @@ def leg_sums(kin, k: NDArray, F_T: NDArray, u: NDArray) -> tuple[NDArray, NDArra
     return (np.stack([c.sum(axis=1) for c in other], axis=1), np.stack([c.sum(axis=1) for c in moment], axis=1))
 
 
-def platform_wrench(platform, kin, mass: float) -> tuple[NDArray, NDArray]:
+def platform_wrench(platform: "Platform", kin: "LegKinematics", mass: float) -> tuple[NDArray, NDArray]:
     """Force ``m (a_cg - g)`` and moment about the CG the legs apply to the
     payload, (n, 3) each in B (Eqs 13-14; see
     :func:`auditor.platform.dynamics.platform_wrench`)."""
@@ -243,7 +276,7 @@ CONDITION_NONE, CONDITION_EXACT, CONDITION_CERTIFIED = 0, 1, 2
 
 
 def compiled_dynamics(
-    jit: ModuleType, platform, kin, exact: bool, mode: int, limits: tuple[float, float]
+    jit: ModuleType, platform: "Platform", kin: "LegKinematics", exact: bool, mode: int, limits: tuple[float, float]
 ) -> tuple[NDArray, NDArray, NDArray | None]:
     """Forces (n, 6), joint forces (n, 6, 3) component-major and condition
     numbers (n,) or None of one chunk, by the compiled kernel (see

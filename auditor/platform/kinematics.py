@@ -23,13 +23,17 @@ Jacobian :func:`leg_jacobian`.
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core import frames
 from auditor.core.demand import PlatformDemand
 from auditor.platform import _fast
+
+if TYPE_CHECKING:  # the name only, for the signatures: auditor.platform.config imports this module
+    from auditor.platform.config import Platform
 
 
 @dataclass(frozen=True)
@@ -51,6 +55,7 @@ class LegKinematics:
     rho_base : ndarray, shape (n, 6, 3)
         Platform joints relative to P's origin, ``R r_i``, in B, m.
     R_platform2base : ndarray, shape (n, 3, 3)
+        Rotation matrix of P's axes to B's (``v_B = R v_P``), Eq 2.
     omega_platform, alpha_platform : ndarray, shape (n, 3)
         Platform angular velocity (rad/s) and acceleration (rad/s^2) in P
         axes (the paper's ``omega_P^P``, Eq 7).
@@ -71,7 +76,7 @@ class LegKinematics:
     a_base: NDArray
 
 
-def inverse_kinematics(platform, demand: PlatformDemand, *, compiled: bool = False) -> LegKinematics:
+def inverse_kinematics(platform: "Platform", demand: PlatformDemand, *, compiled: bool = False) -> LegKinematics:
     """Leg lengths, rates and angular motion for a pose trajectory.
 
     Parameters
@@ -101,14 +106,14 @@ def inverse_kinematics(platform, demand: PlatformDemand, *, compiled: bool = Fal
     return _fast.map_chunks(lambda sl: _chunk(platform, demand.rows(sl), compiled), len(demand))
 
 
-def _chunk(platform, d: PlatformDemand, compiled: bool = False) -> LegKinematics:
+def _chunk(platform: "Platform", d: PlatformDemand, compiled: bool = False) -> LegKinematics:
     """:func:`inverse_kinematics` on one chunk (the kernel is :func:`auditor.platform._fast.kinematics`)."""
     return LegKinematics(
         **_fast.kinematics(platform, d.rpy, d.rpy_rate, d.rpy_acc, d.p_base, d.v_base, d.a_base, compiled)
     )
 
 
-def reference_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
+def reference_kinematics(platform: "Platform", demand: PlatformDemand) -> LegKinematics:
     """:func:`inverse_kinematics` written plainly, to be read against the paper.
 
     The oracle of the fast kernel in the tests; the equations are those of
@@ -146,13 +151,15 @@ def reference_kinematics(platform, demand: PlatformDemand) -> LegKinematics:
     )
 
 
-def structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
+def structure_matrices(platform: "Platform", kin: LegKinematics) -> tuple[NDArray, NDArray]:
     """Eq 15's matrix ``[s; u x s]`` per sample, with moment arms about the CG.
 
     Parameters
     ----------
     platform : Platform
+        Its payload's CG ``c`` (m, in P) is the moments' origin.
     kin : LegKinematics
+        The legs' axes ``s`` and joint arms ``rho = R r`` (in B), n samples.
 
     Returns
     -------
@@ -166,7 +173,7 @@ def structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
     return _fast.structure_matrices(platform.payload.cg, kin)
 
 
-def reference_structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray, NDArray]:
+def reference_structure_matrices(platform: "Platform", kin: LegKinematics) -> tuple[NDArray, NDArray]:
     """:func:`structure_matrices` written plainly (the kernel's oracle)."""
     u = kin.rho_base - (kin.R_platform2base @ platform.payload.cg)[:, None, :]
     A = np.concatenate([kin.axis, np.cross(u, kin.axis)], axis=-1).transpose(0, 2, 1)
@@ -176,7 +183,7 @@ def reference_structure_matrices(platform, kin: LegKinematics) -> tuple[NDArray,
 # --- forward kinematics ---------------------------------------------------------
 
 
-def _legs(platform, pose) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+def _legs(platform: "Platform", pose: ArrayLike) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Lengths (n, 6), unit axes s (n, 6, 3), joint arms rho = R r (n, 6, 3) and R (n, 3, 3) at ``pose``."""
     pose = np.asarray(pose, dtype=float).reshape(-1, 6)
     R = frames.matrices_from_rpy(pose[:, 3:])
@@ -186,12 +193,13 @@ def _legs(platform, pose) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     return L, leg / L[..., None], rho, R
 
 
-def leg_lengths(platform, pose) -> NDArray:
+def leg_lengths(platform: "Platform", pose: ArrayLike) -> NDArray:
     """The six actuator lengths (m) at each pose, Eq 1.
 
     Parameters
     ----------
     platform : Platform
+        Joints ``base_joints`` (6, 3) in B and ``platform_joints`` (6, 3) in P, m.
     pose : array_like, shape (6,) or (n, 6)
         x, y, z (m) of P's origin in B and roll, pitch, yaw (rad, ZYX) of P in B.
 
@@ -206,7 +214,7 @@ def leg_lengths(platform, pose) -> NDArray:
     return _legs(platform, pose)[0]
 
 
-def leg_jacobian(platform, pose) -> NDArray:
+def leg_jacobian(platform: "Platform", pose: ArrayLike) -> NDArray:
     """``d L_i / d pose_j`` at each pose: the analytic leg Jacobian, shape (n, 6, 6).
 
     Row i is leg i; columns are x, y, z (m/m) and roll, pitch, yaw (m/rad),
@@ -227,6 +235,19 @@ def leg_jacobian(platform, pose) -> NDArray:
 
     Singular where the legs' Plücker lines are dependent (Eq 15's matrix is
     singular there too); the tests hold it to finite differences.
+
+    Parameters
+    ----------
+    platform : Platform
+        Joints ``base_joints`` (6, 3) in B and ``platform_joints`` (6, 3) in P, m.
+    pose : array_like, shape (6,) or (n, 6)
+        x, y, z (m) of P's origin in B and roll, pitch, yaw (rad, ZYX) of P in B.
+
+    Returns
+    -------
+    ndarray, shape (n, 6, 6)
+        ``J[:, i, j] = d L_i / d pose_j``: m/m for x, y, z, m/rad for roll,
+        pitch, yaw (n = 1 for one pose).
     """
     _, s, rho, _ = _legs(platform, pose)
     return _jacobian(np.asarray(pose, dtype=float).reshape(-1, 6), s, rho)
@@ -242,12 +263,15 @@ def _jacobian(pose: NDArray, s: NDArray, rho: NDArray) -> NDArray:
     return np.concatenate([s, np.einsum("nki,nij->nkj", arm, E)], axis=-1)
 
 
-def pose_from_lengths(platform, lengths, guess, iterations: int = 20, tol_m: float = 1e-12) -> NDArray:
+def pose_from_lengths(
+    platform: "Platform", lengths: ArrayLike, guess: ArrayLike, iterations: int = 20, tol_m: float = 1e-12
+) -> NDArray:
     """Forward kinematics: the pose whose six legs have ``lengths``, by Newton's method from ``guess``.
 
     Parameters
     ----------
     platform : Platform
+        Joints ``base_joints`` (6, 3) in B and ``platform_joints`` (6, 3) in P, m.
     lengths : array_like, shape (6,)
         Actuator lengths, m.
     guess : array_like, shape (6,)
