@@ -51,6 +51,20 @@ def write_recording(result, path, **kwargs):
     """The Rerun recording; see :func:`reports.recording.write_recording`.
 
     Imported on first use, so the other formats never load rerun.
+
+    Parameters
+    ----------
+    result : AuditResult
+        The audit, with its series (a report read back has none).
+    path : str, path-like or auditor.outputs.Output
+        The ``.rrd`` file to write.
+    **kwargs
+        Passed on to :func:`reports.recording.write_recording`.
+
+    Returns
+    -------
+    path : Path
+        The recording written.
     """
     from reports.recording import write_recording as _write  # rerun: about 0.3 s, only for a recording
 
@@ -58,7 +72,13 @@ def write_recording(result, path, **kwargs):
 
 
 def schema_path() -> Path:
-    """Path of the JSON Schema of ``auditor.report/1`` (package data)."""
+    """Path of the JSON Schema of ``auditor.report/1`` (package data).
+
+    Returns
+    -------
+    Path
+        ``reports/schema/report-1.schema.json`` where the package is installed.
+    """
     return _schema_file("auditor.report/1")
 
 
@@ -77,6 +97,11 @@ SCHEMAS = {
 
 def load_schema(name: str = "auditor.report/1") -> dict:
     """The JSON Schema (draft 2020-12) of an auditor JSON output (:data:`SCHEMAS`).
+
+    Parameters
+    ----------
+    name : str, optional
+        The output's schema name, a key of :data:`SCHEMAS`.
 
     Returns
     -------

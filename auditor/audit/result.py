@@ -190,6 +190,7 @@ class Violation:
     Attributes
     ----------
     limit : LimitName
+        The limit exceeded.
     leg : int or None
         1-based (None for singularity).
     t_start, t_end : float
@@ -197,6 +198,7 @@ class Violation:
     t_peak, peak : float
         Time and value of the largest excess in the interval.
     limit_value : float
+        What ``peak`` is held against, in the limit's unit (inf: unbounded).
     channel : Channel or None
         The cue channel that drives it (translation, tilt, rotation), None
         when no channel can be blamed (e.g. the limit fails at home).
@@ -278,6 +280,20 @@ class SuggestedScale:
     :class:`~auditor.core.errors.ShapeError`), tells the cases of a None
     ``overall`` apart. ``status`` is None only for a result read back from a
     report written before it was added (:meth:`from_dict`), which does not say.
+
+    Attributes
+    ----------
+    overall : float or None
+        The scale of every cue gain, in (0, 1]; None when none passes or
+        none was searched.
+    translational, rotational : float or None
+        The same, one channel scaled alone, the other at full scale.
+    evaluations : int
+        Runs of the pipeline the search took.
+    notes : tuple of str
+        What the search found (why a scale is None).
+    status : ScaleStatus or None
+        Which case ``overall`` is (None: a report that does not say).
     """
 
     overall: float | None
@@ -610,13 +626,17 @@ class AuditResult:
     verdict : Verdict
         PASS or FAIL (``"pass"``/``"fail"`` are accepted and converted).
     model : str
+        The dynamics model, ``"paper"`` or ``"exact"``.
     scale : float
         The cue scale this run used.
     limits : dict
         Limit name -> :class:`LimitSummary`.
     violations : tuple of Violation
+        Every interval where one limit is exceeded on one leg, in time order.
     suggested_scale : SuggestedScale
+        The largest cue scales that pass.
     warnings : tuple of str
+        What makes the audit less trustworthy (low rates, clock jumps, ...).
     info : AuditInfo
         The log, platform and cueing this audit used, and the auditor's
         version (a mapping of those keys is accepted and converted; any other
@@ -624,6 +644,8 @@ class AuditResult:
     events : tuple of dict
         Cueing events (limiter active, tilt-rate or tilt-angle limit).
     t_s : ndarray, shape (n,)
+        The time of each sample audited, s (empty for a result read back
+        from a report: :attr:`report_span`).
     series : AuditSeries
         The per-sample series for reports and recordings (its fields None
         when the audit was asked for none: ``series=False``; reports
