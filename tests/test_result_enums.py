@@ -124,6 +124,7 @@ def test_the_report_schema_lists_exactly_the_members():
     assert defs["limitName"]["enum"] == [m.value for m in LimitName]
     assert defs["violation"]["properties"]["limit"] == {"$ref": "#/$defs/limitName"}
     assert defs["violation"]["properties"]["channel"]["enum"] == [*(m.value for m in Channel), None]
+    assert defs["violation"]["properties"]["channel_shares"]["propertyNames"]["enum"] == [m.value for m in Channel]
     assert defs["suggestedScale"]["properties"]["status"]["enum"] == [m.value for m in ScaleStatus]
 
 
@@ -139,7 +140,7 @@ def test_no_schema_lists_part_of_an_enum():
                 if got & want:
                     assert got == want, f"{path.name}: {sorted(got)} against {sorted(want)}"
                     seen += 1
-    assert seen == 3
+    assert seen == 4  # limitName, a violation's channel and its channel_shares' keys, the scale's status
 
 
 def test_the_reports_doc_names_every_channel_and_status():
