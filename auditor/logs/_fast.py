@@ -34,7 +34,9 @@ SIGNATURE_LEN = 13
 
 
 @numba.njit(cache=True, nogil=True)
-def _crc(pad, first, span, extra, tables):  # pragma: no cover - compiled
+def _crc(
+    pad: NDArray, first: int | np.integer, span: int | np.integer, extra: int | np.integer, tables: NDArray
+) -> int:  # pragma: no cover - compiled
     # Slicing by 8: the CRC is linear, so 8 bytes advance the state by one
     # look-up per byte in tables[k] (a byte followed by k zero bytes), all
     # independent, instead of 8 look-ups each waiting for the previous one.
@@ -59,7 +61,7 @@ def _crc(pad, first, span, extra, tables):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _marks(pad, lo, hi, out):  # pragma: no cover - compiled
+def _marks(pad: NDArray, lo: int, hi: int, out: NDArray) -> int:  # pragma: no cover - compiled
     # Offsets (from lo) of the 0xFE / 0xFD bytes of [lo, hi), eight bytes per
     # step: a word holds a byte equal to c when (x - 0x01..) & ~x & 0x80.. is
     # not zero for x = word ^ c..; only such words are looked at byte by byte.
@@ -84,7 +86,17 @@ def _marks(pad, lo, hi, out):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _block_candidates(pad, size, lo, hi, budget, pos_of_id, extras, tables, out):  # pragma: no cover - compiled
+def _block_candidates(
+    pad: NDArray,
+    size: int,
+    lo: int,
+    hi: int,
+    budget: int,
+    pos_of_id: NDArray,
+    extras: NDArray,
+    tables: NDArray,
+    out: NDArray,
+) -> int:  # pragma: no cover - compiled
     n_marks = _marks(pad, lo, hi, out)
     if n_marks * 8 > budget:
         return -1
@@ -159,7 +171,9 @@ def block_candidates(
 
 
 @numba.njit(cache=True, nogil=True)
-def _frame_crcs(data, first, span, extra, tables, out):  # pragma: no cover - compiled
+def _frame_crcs(
+    data: NDArray, first: NDArray, span: NDArray, extra: NDArray, tables: NDArray, out: NDArray
+) -> None:  # pragma: no cover - compiled
     for j in range(first.shape[0]):
         out[j] = _crc(data, first[j], span[j], extra[j], tables)
 
@@ -196,7 +210,7 @@ def slice_tables(byte_table: NDArray[np.uint16]) -> NDArray[np.int32]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _gather(data, pstart, plen, buf):  # pragma: no cover - compiled
+def _gather(data: NDArray, pstart: NDArray, plen: NDArray, buf: NDArray) -> None:  # pragma: no cover - compiled
     width = buf.shape[1]
     for j in range(pstart.shape[0]):
         s = pstart[j]
@@ -215,7 +229,22 @@ def gather_payloads(
 
 
 @numba.njit(cache=True, nogil=True)
-def _headers(pad, at, size, ids, lookup, is2, plen, hdr, msgid, signed, total, pos, known, fits):  # pragma: no cover
+def _headers(
+    pad: NDArray,
+    at: NDArray,
+    size: int,
+    ids: NDArray,
+    lookup: NDArray,
+    is2: NDArray,
+    plen: NDArray,
+    hdr: NDArray,
+    msgid: NDArray,
+    signed: NDArray,
+    total: NDArray,
+    pos: NDArray,
+    known: NDArray,
+    fits: NDArray,
+) -> None:  # pragma: no cover
     for j in range(at.shape[0]):
         a = at[j]
         v2 = pad[a] == V2
@@ -263,7 +292,7 @@ def id_lookup(ids: NDArray[np.int64]) -> NDArray[np.int64]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _chain(pad, size, at, total, out):  # pragma: no cover - compiled
+def _chain(pad: NDArray, size: int, at: NDArray, total: NDArray, out: NDArray) -> int:  # pragma: no cover - compiled
     prev_end = np.int64(0)
     n = at.shape[0]
     for i in range(n):  # records are their stamp and their frame
@@ -310,7 +339,16 @@ def unchained(pad: NDArray[np.uint8], size: int, at: NDArray[np.int64], total: N
 
 
 @numba.njit(cache=True, nogil=True)
-def _frame_fields(pad, at, is2, stamp, version, seq, sysid, compid):  # pragma: no cover - compiled
+def _frame_fields(
+    pad: NDArray,
+    at: NDArray,
+    is2: NDArray,
+    stamp: NDArray,
+    version: NDArray,
+    seq: NDArray,
+    sysid: NDArray,
+    compid: NDArray,
+) -> None:  # pragma: no cover - compiled
     eight = np.uint64(8)
     for j in range(at.shape[0]):
         a = at[j]
@@ -338,7 +376,9 @@ def frame_fields(pad: NDArray[np.uint8], at: NDArray[np.int64], is2: NDArray[np.
 
 
 @numba.njit(cache=True, nogil=True)
-def _records_in(rec_s, rec_e, size, lo, hi, res):  # pragma: no cover - compiled
+def _records_in(
+    rec_s: NDArray, rec_e: NDArray, size: int, lo: int, hi: int, res: NDArray
+) -> None:  # pragma: no cover - compiled
     n = rec_s.shape[0]
     covered, between, count, chained = 0, 0, 0, 0
     first_cs, last_ce = np.int64(0), np.int64(0)
@@ -395,7 +435,9 @@ def records_in(rec_s: NDArray[np.int64], rec_e: NDArray[np.int64], size: int, lo
 
 
 @numba.njit(cache=True, nogil=True)
-def _by_id(data, start, hdr, plen, msgid, slot, width):  # pragma: no cover - compiled
+def _by_id(
+    data: NDArray, start: NDArray, hdr: NDArray, plen: NDArray, msgid: NDArray, slot: NDArray, width: NDArray
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:  # pragma: no cover - compiled
     top = slot.shape[0] - 1
     m = width.shape[0]
     starts = np.zeros(m + 1, np.int64)

@@ -61,7 +61,7 @@ def crc_bytes(buf: bytes, crc: int = 0xFFFF) -> int:
 def frame_crcs(
     data: NDArray[np.uint8],
     first: NDArray[np.int64],
-    span,
+    span: NDArray[np.int64],
     extra: NDArray[np.uint8],
 ) -> NDArray[np.uint16]:
     """CRCs of many frames at once.

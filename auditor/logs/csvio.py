@@ -5,6 +5,7 @@ attitude in rad (ZYX, body w.r.t. NED), body rates in rad/s, specific force
 in m/s^2 (body frame), one header line, comma-separated, no index column.
 """
 
+import os
 import warnings
 from pathlib import Path
 
@@ -36,7 +37,7 @@ MAX_RATE_HZ = 10_000.0
 in seconds (ms, us) or the file is not a flight (a step of 1e-9 s)."""
 
 
-def write_csv(series: FlightSeries, path) -> Path:
+def write_csv(series: FlightSeries, path: str | os.PathLike[str]) -> Path:
     """Write a FlightSeries in the export format.
 
     Values are written with 12 significant digits (1e-12 relative; far
@@ -45,7 +46,10 @@ def write_csv(series: FlightSeries, path) -> Path:
     Parameters
     ----------
     series : FlightSeries
+        The flight: time (s), attitude (rad), body rates (rad/s) and
+        specific force (m/s^2, body frame).
     path : str or Path
+        The CSV file to write (overwritten if it exists).
 
     Returns
     -------
@@ -122,7 +126,7 @@ def _screen(p: Path, table: NDArray[np.float64], header: list[str]) -> tuple[NDA
     return (table[good] if n_bad else table), Dropped("CSV", n_bad, table.shape[0], "row")
 
 
-def read_csv(path, *, rate_hz=None) -> FlightSeries:
+def read_csv(path: str | os.PathLike[str], *, rate_hz: float | None = None) -> FlightSeries:
     """Read a CSV in the export format into a FlightSeries.
 
     Columns are found by name (order free, extra columns ignored; a name
@@ -134,6 +138,20 @@ def read_csv(path, *, rate_hz=None) -> FlightSeries:
     (a uniform CSV that loses a row is resampled). A CSV on a uniform time base is
     kept as it is unless ``rate_hz`` is given; otherwise it is resampled
     (default 50 Hz), and gaps split it into segments as for any log.
+
+    Parameters
+    ----------
+    path : str or Path
+        A CSV in the export format (:func:`write_csv`'s columns, ``t`` in s).
+    rate_hz : float, optional
+        Resample to this rate, Hz; default: a uniform file as it is, any
+        other at 50 Hz.
+
+    Returns
+    -------
+    FlightSeries
+        On the file's (or the resampled) time base, with ``sources`` naming
+        the file's columns.
 
     Raises
     ------

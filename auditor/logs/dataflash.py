@@ -29,6 +29,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.logs.records import coverage, greedy_records, overlaps_earlier
 from auditor.logs.sanity import (
     Dropped,
@@ -98,7 +99,7 @@ class DataflashLog:
     skipped_regions: int = 0
     warnings: tuple = field(default_factory=tuple)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return self.start.shape[0]
 
     def by_name(self, name: str) -> DataflashFormat | None:
@@ -295,7 +296,7 @@ def decode(log: DataflashLog, name: str) -> dict[str, NDArray]:
     return out
 
 
-def read_dataflash(path) -> DataflashLog:
+def read_dataflash(path: str | os.PathLike[str]) -> DataflashLog:
     """Read a .bin file's records.
 
     Raises
@@ -318,7 +319,7 @@ def read_dataflash(path) -> DataflashLog:
     return log
 
 
-def _clock(cols: dict, name: str):
+def _clock(cols: dict, name: str) -> tuple[NDArray | None, str]:
     if "TimeUS" in cols:
         return cols["TimeUS"].astype(np.float64) * 1e-6, f"{name}.TimeUS"
     if "TimeMS" in cols:
@@ -376,7 +377,7 @@ def _records(log: DataflashLog, name: str) -> _Records | None:
     return _Records(name, t, clock, values, "I" in cols, Dropped(name, n_bad, good.shape[0]))
 
 
-def _stream(rec: _Records | None, group: tuple):
+def _stream(rec: _Records | None, group: tuple) -> tuple[tuple[Stream, Dropped], int] | None:
     """``((Stream, Dropped), samples)`` of one field group of ``rec`` for :func:`pick`, or None."""
     if rec is None or group[0] not in rec.values or rec.t.shape[0] < 2:
         return None
@@ -432,7 +433,7 @@ def dataflash_streams(log: DataflashLog, dropped: dict | None = None) -> dict:
     return out
 
 
-def read_dataflash_series(path, *, rate_hz=None):
+def read_dataflash_series(path: str | os.PathLike[str], *, rate_hz: float | None = None) -> FlightSeries:
     """The FlightSeries of a DataFlash log (see :func:`auditor.logs.read_flight`)."""
     log = read_dataflash(path)
     dropped: dict = {}

@@ -1,5 +1,6 @@
 """Any flight log in, one FlightSeries out: the format is sniffed, then its reader runs."""
 
+import os
 from pathlib import Path
 
 from auditor.core.errors import LogFormatError
@@ -11,7 +12,13 @@ from auditor.logs.tlog_reader import read_tlog_series
 from auditor.logs.ulog import read_ulog_series
 
 
-def read_flight(path, *, system=None, component=None, rate_hz=None) -> FlightSeries:
+def read_flight(
+    path: str | os.PathLike[str],
+    *,
+    system: int | None = None,
+    component: int | None = None,
+    rate_hz: float | None = None,
+) -> FlightSeries:
     """Read a flight log into a FlightSeries on a uniform time base.
 
     Parameters

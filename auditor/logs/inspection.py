@@ -1,6 +1,7 @@
 """What a log holds: the result behind ``auditor inspect``."""
 
 import contextlib
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -25,6 +26,7 @@ class LogInspection:
     path, format : str
         File and its format (``tlog``, ``dataflash``, ``ulog``, ``csv``).
     size_bytes : int
+        The file's size, bytes.
     duration_s : float
         Span of the flight series (or of the log's clock when no series
         could be built), s.
@@ -53,6 +55,8 @@ class LogInspection:
     skipped_bytes, skipped_regions : int
         Bytes outside any valid record, and in how many runs.
     warnings : list of str
+        What the reader and the series had to say: damage skipped, sources
+        dropped, gaps, one line each.
     error : str or None
         Why no flight series can be built from this log, if it cannot.
     """
@@ -187,7 +191,7 @@ def _rate(t: np.ndarray) -> float | None:
     return round(rate, 3) if rate > 0 else None
 
 
-def _tlog_inventory(path, system, component):
+def _tlog_inventory(path: str | os.PathLike[str], system: int | None, component: int | None) -> dict:
     frames = tlog_reader.open_tlog(path)
     chosen = None
     with contextlib.suppress(LogFormatError):  # no autopilot to choose: list the vehicles anyway
@@ -217,7 +221,7 @@ def _tlog_inventory(path, system, component):
                 warnings=tlog_reader.damage_warnings(frames), span=span)  # fmt: skip
 
 
-def _dataflash_inventory(path):
+def _dataflash_inventory(path: str | os.PathLike[str]) -> dict:
     log = dataflash.read_dataflash(path)
     msgs = []
     u, counts = np.unique(log.type, return_counts=True)
@@ -242,7 +246,7 @@ def _dataflash_inventory(path):
                 skipped_regions=log.skipped_regions, warnings=dataflash.damage_warnings(log), span=span)  # fmt: skip
 
 
-def _ulog_inventory(path):
+def _ulog_inventory(path: str | os.PathLike[str]) -> dict:
     log = ulog.open_ulog(path, None)
     msgs = []
     for d in sorted(log.data_list, key=lambda d: (d.name, d.multi_id)):
@@ -253,12 +257,19 @@ def _ulog_inventory(path):
                 warnings=ulog.damage_warnings(log), span=span)  # fmt: skip
 
 
-def inspect_log(path, *, system=None, component=None, rate_hz=None) -> LogInspection:
+def inspect_log(
+    path: str | os.PathLike[str],
+    *,
+    system: int | None = None,
+    component: int | None = None,
+    rate_hz: float | None = None,
+) -> LogInspection:
     """Summarise a log: vehicles, message counts and rates, sources, damage.
 
     Parameters
     ----------
     path : str or Path
+        A .tlog, .bin/.BIN, .ulg or .csv file (the content decides).
     system, component : int, optional
         As for :func:`auditor.logs.read_flight` (tlog only).
     rate_hz : float, optional

@@ -15,8 +15,10 @@ environment switch (a global read at import time by ``mavutil``).
 import re
 from dataclasses import dataclass
 from functools import cache
+from types import ModuleType
 
 import numpy as np
+from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
 
@@ -109,7 +111,7 @@ def _dtype_from_struct(fmt: str, names: list[str]) -> np.dtype:
 
 
 @cache
-def dialect():
+def dialect() -> ModuleType:
     """pymavlink's MAVLink 2 ardupilotmega dialect module (imported once)."""
     from pymavlink.dialects.v20 import ardupilotmega  # here: 0.2 s of start-up (measured), only for a MAVLink log
 
@@ -137,7 +139,7 @@ def layouts() -> dict[int, MessageLayout]:
 
 
 @cache
-def id_tables():
+def id_tables() -> tuple[NDArray[np.int64], NDArray[np.uint8], NDArray[np.int64]]:
     """Sorted known ids and, aligned with them, CRC extras and payload sizes."""
     lay = layouts()
     ids = np.array(sorted(lay), dtype=np.int64)

@@ -11,13 +11,23 @@ DATAFLASH_FMT = b"\xa3\x95\x80"
 EXTENSIONS = {".tlog": "tlog", ".bin": "dataflash", ".ulg": "ulog", ".csv": "csv"}
 
 
-def detect_format(path) -> str:
+def detect_format(path: str | os.PathLike[str]) -> str:
     """Format of a log file: ``"tlog"``, ``"dataflash"``, ``"ulog"`` or ``"csv"``.
 
     ULog and DataFlash files are recognised by their magic bytes (a
     DataFlash log starts with a FMT record), CSV by its ``t,`` header,
     anything else by its extension, and a file with none of these is tried
     as a tlog (whose reader fails clearly when it holds no frames).
+
+    Parameters
+    ----------
+    path : str or Path
+        The log file (its first bytes are read).
+
+    Returns
+    -------
+    str
+        ``"tlog"``, ``"dataflash"``, ``"ulog"`` or ``"csv"``.
 
     Raises
     ------
@@ -48,7 +58,7 @@ def detect_format(path) -> str:
     return "tlog"
 
 
-def require_regular(path, st: os.stat_result) -> None:
+def require_regular(path: str | os.PathLike[str], st: os.stat_result) -> None:
     """Refuse anything but a regular file.
 
     A log is read whole and more than once (its format is sniffed first), so

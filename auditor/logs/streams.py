@@ -31,7 +31,9 @@ does what is common to all formats:
    result, roll and pitch are wrapped back to (-pi, pi].
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -128,7 +130,14 @@ def median_rate_hz(t_s: NDArray) -> float:
     return float(1.0 / np.median(d)) if d.size else 0.0
 
 
-def resample(t_src: NDArray, x_src: NDArray, t_out: NDArray, rate_hz: float, src_rate_hz=None, out=None) -> NDArray:
+def resample(
+    t_src: NDArray,
+    x_src: NDArray,
+    t_out: NDArray,
+    rate_hz: float,
+    src_rate_hz: float | None = None,
+    out: NDArray | None = None,
+) -> NDArray:
     """Values on a uniform grid: box average or linear interpolation.
 
     Parameters
@@ -303,7 +312,9 @@ def _unwrapped_clock(s: Stream, q: str, t: NDArray, r: NDArray | None, done: lis
     return hit[1]
 
 
-def _without_repeats(t: NDArray, v: NDArray, r: NDArray | None, r_detect: NDArray | None, c: CleanClock):
+def _without_repeats(
+    t: NDArray, v: NDArray, r: NDArray | None, r_detect: NDArray | None, c: CleanClock
+) -> tuple[NDArray, NDArray, NDArray | None, CleanClock, int]:
     """A clock with resets, without the records repeated bit for bit when that removes resets.
 
     A block of records logged twice steps back into the time it covered, and one longer than the stale
@@ -448,7 +459,7 @@ def _align_other_base(cleaned: dict, q: str, T_ref: NDArray, starts: list, name:
     return np.concatenate(T), np.concatenate(vals)
 
 
-def _coverage(T: NDArray, split_s: float, cuts=()) -> list:
+def _coverage(T: NDArray, split_s: float, cuts: Sequence[float] = ()) -> list[tuple[float, float]]:
     """Closed intervals a quantity covers without a gap longer than ``split_s`` or a boot start in ``cuts``."""
     gap = np.diff(T) > split_s
     for c in cuts:
@@ -459,7 +470,9 @@ def _coverage(T: NDArray, split_s: float, cuts=()) -> list:
     return list(zip(T[starts].tolist(), T[stops].tolist()))
 
 
-def _stretches(placed: dict, split: dict, boot_starts: list, rate: float, name: str, warns: list):
+def _stretches(
+    placed: dict, split: dict, boot_starts: list, rate: float, name: str, warns: list
+) -> tuple[list[tuple[float, float]], list[int]]:
     """The stretches every quantity covers without a gap, each long enough to audit.
 
     Returns ``(cover, lengths)``: ``(start_s, stop_s)`` of each stretch, on
@@ -526,7 +539,13 @@ def _gap_warnings(q: str, tq: NDArray, split_s: float, warns: list) -> list:
 
 
 def assemble_series(
-    streams: dict, *, name: str, rate_hz: float | None = None, warnings=(), extra_sources=None, implausible=None
+    streams: dict,
+    *,
+    name: str,
+    rate_hz: float | None = None,
+    warnings: Sequence[str] = (),
+    extra_sources: dict | None = None,
+    implausible: dict | None = None,
 ) -> FlightSeries:
     """Clean, align and resample the three streams into a FlightSeries.
 
@@ -620,8 +639,8 @@ def assemble_series(
         )
     rpy = out["attitude"]  # resampled unwrapped: wrap roll and pitch back to (-pi, pi]
     for i in range(0, n_out, 1 << 16):  # in blocks: the complex temporaries stay small
-        b = rpy[i : i + (1 << 16), :2]
-        b[:] = np.angle(np.exp(1j * b))
+        block = rpy[i : i + (1 << 16), :2]
+        block[:] = np.angle(np.exp(1j * block))
     clock = Clock(field=ref.clock_field, t0_s=float(t0), resets=boots - 1, **_clock_counts(cleaned),
                   gaps=len(qgaps), gap_list=tuple(gap_list), gap_causes=_gap_causes(gap_list, boot_list, qgaps),
                   quantity_gaps=tuple(qgaps), boot_offsets_s=tuple(float(x) for x in boot_offsets),
@@ -717,7 +736,7 @@ def rpy_from_quaternions(q: NDArray) -> NDArray:
     return np.column_stack((roll, pitch, yaw))
 
 
-def pick(candidates: list, min_ratio: float = 1.2):
+def pick(candidates: list[tuple[Any, int]], min_ratio: float = 1.2) -> Any:
     """The preferred candidate, unless a later one has clearly more samples.
 
     Parameters
@@ -727,6 +746,13 @@ def pick(candidates: list, min_ratio: float = 1.2):
     min_ratio : float
         A later candidate wins when it has more than ``min_ratio`` times the
         samples of the current choice.
+
+    Returns
+    -------
+    object
+        The chosen candidate's first item (a Stream, or a reader's tuple
+        holding one); None when there is none, which the readers rule out
+        before they ask.
     """
     best = None
     for c in candidates:

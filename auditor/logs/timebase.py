@@ -57,7 +57,7 @@ receive time, and only then.
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.errors import LogFormatError
 
@@ -198,7 +198,9 @@ def _outliers(t: NDArray, reset_s: float) -> NDArray[np.bool_]:
     return out
 
 
-def unwrap_counter(t_s, period_s: float, receive_s=None, reset_s: float = RESET_S) -> tuple[NDArray, int]:
+def unwrap_counter(
+    t_s: ArrayLike, period_s: float, receive_s: ArrayLike | None = None, reset_s: float = RESET_S
+) -> tuple[NDArray, int]:
     """A wrapping counter's time made continuous: ``period_s`` added after each wrap.
 
     A wrap is a step back of more than half the period after which the
@@ -248,7 +250,7 @@ def lag_threshold(lag: NDArray) -> float:
     return max(LAG_JUMP_MIN_S, JITTER_FACTOR * jitter)
 
 
-def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
+def clean_clock(t_s: ArrayLike, receive_s: ArrayLike | None = None, reset_s: float = RESET_S) -> CleanClock:
     """Classify the samples of one stream's vehicle clock.
 
     Parameters
@@ -306,7 +308,9 @@ def clean_clock(t_s, receive_s=None, reset_s: float = RESET_S) -> CleanClock:
     return CleanClock(keep, boot, len(starts) - 2, back, dup, stale, n_out + late_out, t, r, tuple(evidence))
 
 
-def _walk(tt: NDArray, lags: "_Lag | None", events: list, rises: dict, reset_s: float, rate: float):
+def _walk(
+    tt: NDArray, lags: "_Lag | None", events: list, rises: dict, reset_s: float, rate: float
+) -> tuple[NDArray, list[int], list[dict], int, int]:
     """The steps back ``events`` and the lag's rises ``rises`` of a clock without outliers, in order:
     which samples are stale, where each boot starts and why.
 
@@ -359,7 +363,7 @@ def _walk(tt: NDArray, lags: "_Lag | None", events: list, rises: dict, reset_s: 
     return drop, starts, evidence, stale, late_out
 
 
-def _base(tt: NDArray, run_max: float, scanned: int, k: int, reset_s: float):
+def _base(tt: NDArray, run_max: float, scanned: int, k: int, reset_s: float) -> tuple[int, float, NDArray, float]:
     """The boot's latest time before sample ``k``, without the last few samples when they stand above it
     (a spike the vectorised pass missed because the sample after it is damaged too).
 
@@ -541,7 +545,7 @@ class CommonTime:
     placed_by: tuple = ()
 
 
-def _edges(t, r, n_edge=_EDGE):
+def _edges(t: NDArray, r: NDArray, n_edge: int = _EDGE) -> tuple[float, float]:
     """Receive minus vehicle time, median over the first and the last n_edge samples."""
     return float(np.median(r[:n_edge] - t[:n_edge])), float(np.median(r[-n_edge:] - t[-n_edge:]))
 
@@ -758,7 +762,7 @@ def different_base(t_a: NDArray, t_b: NDArray) -> bool:
     return abs(float(np.median(t_a) - np.median(t_b))) > max(BASE_FACTOR * span, BASE_MIN_S)
 
 
-def align_by_receive(t_ref, r_ref, t, r) -> float | None:
+def align_by_receive(t_ref: NDArray, r_ref: NDArray, t: NDArray, r: NDArray) -> float | None:
     """Offset to add to ``t`` to put it on ``t_ref``'s base, through the receive clock.
 
     Each sample is matched with the reference's time at the same receive

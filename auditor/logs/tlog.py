@@ -42,6 +42,7 @@ Records chained to their neighbours are counted too: a file whose valid
 frames are all isolated holds chance CRC matches, not a log.
 """
 
+import io
 import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -183,7 +184,7 @@ class ScanStats(WalkCounts):
         return self.frames
 
 
-def _u8(a):
+def _u8(a: NDArray) -> NDArray[np.int64]:
     return a.astype(np.int64)
 
 
@@ -257,7 +258,9 @@ def _crc_ok(pad: NDArray[np.uint8], h: _Headers, k: NDArray[np.int64]) -> NDArra
     return frame_crcs(pad, at + 1, hdr - 1 + plen, extras[h.pos[k]]) == sent
 
 
-def _scan_block(pad: NDArray[np.uint8], size: int, lo: int, hi: int, fast: ModuleType | None = None):
+def _scan_block(
+    pad: NDArray[np.uint8], size: int, lo: int, hi: int, fast: ModuleType | None = None
+) -> tuple[NDArray[np.int64], int]:
     """CRC-valid frames whose magic byte lies in ``[lo, hi)``.
 
     ``fast``, the compiled kernels' module (:mod:`auditor.logs._fast`),
@@ -714,7 +717,7 @@ def message_names(frames: TlogFrames) -> NDArray:
     return names[inv]
 
 
-def read_tlog_frames(path, *, compiled: bool | None = None) -> TlogFrames:
+def read_tlog_frames(path: str | os.PathLike[str], *, compiled: bool | None = None) -> TlogFrames:
     """Read a .tlog file and return its accepted frames.
 
     ``compiled`` is passed to :func:`scan_tlog`.
@@ -783,7 +786,11 @@ def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy:
 
 
 def read_tlog_columns(
-    path, fields: dict[str, tuple[str, ...]], *, compiled: bool | None = None, window: int | None = None
+    path: str | os.PathLike[str],
+    fields: dict[str, tuple[str, ...]],
+    *,
+    compiled: bool | None = None,
+    window: int | None = None,
 ) -> tuple[ScanStats, Columns]:
     """The walk's counts and the columns ``fields`` asks for, of every source.
 
@@ -826,7 +833,7 @@ def read_tlog_columns(
 
 
 def _read_windows(
-    fh, name: str, size: int, fields: dict, compiled: bool | None, window: int
+    fh: io.BufferedReader, name: str, size: int, fields: dict, compiled: bool | None, window: int
 ) -> tuple[ScanStats, Columns]:
     """:func:`read_tlog_columns` of a large file, window by window."""
     fast = _fast_module(size, compiled)

@@ -1,5 +1,7 @@
 """read_flight for MAVLink telemetry logs (.tlog)."""
 
+import os
+
 from auditor.core.errors import LogFormatError
 from auditor.core.memory import release_freed
 from auditor.core.series import FlightSeries
@@ -31,7 +33,7 @@ def damage_warnings(frames: TlogFrames | ScanStats) -> list[str]:
     return out
 
 
-def open_tlog(path) -> TlogFrames:
+def open_tlog(path: str | os.PathLike[str]) -> TlogFrames:
     """Read a tlog's frames; fail when there are none (:func:`check_walk`)."""
     frames = read_tlog_frames(path)
     check_walk(frames)
@@ -66,7 +68,13 @@ def check_walk(frames: TlogFrames | ScanStats) -> None:
         )
 
 
-def read_tlog_series(path, *, system=None, component=None, rate_hz=None) -> FlightSeries:
+def read_tlog_series(
+    path: str | os.PathLike[str],
+    *,
+    system: int | None = None,
+    component: int | None = None,
+    rate_hz: float | None = None,
+) -> FlightSeries:
     """The FlightSeries of one vehicle of a tlog (see :func:`auditor.logs.read_flight`).
 
     Only the columns the flight reads are decoded (:data:`FIELDS`), and a

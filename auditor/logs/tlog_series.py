@@ -14,10 +14,11 @@ Units come from pymavlink's ``fieldunits_by_name`` (mG, mrad/s, rad/s, ms,
 us, ...) through :func:`auditor.logs.mavlink_dialect.si_factor`.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from auditor.core.errors import LogFormatError
 from auditor.logs.mavlink_dialect import dialect, ids_by_name, layouts, si_factor
@@ -85,7 +86,7 @@ def _per_key_last(keys: np.ndarray, of: np.ndarray) -> np.ndarray:
     return np.where(u[pos] == keys, of.shape[0] - 1 - first_rev[pos], -1)
 
 
-def _keys(sysid, compid) -> np.ndarray:
+def _keys(sysid: ArrayLike, compid: ArrayLike) -> np.ndarray:
     return np.asarray(sysid).astype(np.int64) * 256 + np.asarray(compid)
 
 
@@ -108,17 +109,19 @@ def _vehicles(sources: dict, hb: dict) -> list[Vehicle]:
     return out
 
 
-def _columns(frames: TlogFrames, names) -> Columns:
+def _columns(frames: TlogFrames, names: Iterable[str]) -> Columns:
     """The :data:`FIELDS` of the messages ``names``, from every source."""
     return {n: decode_fields(frames, n, FIELDS[n]) for n in names}
 
 
-def choose_vehicle(frames: TlogFrames, system=None, component=None) -> tuple[int, int, str]:
+def choose_vehicle(frames: TlogFrames, system: int | None = None, component: int | None = None) -> tuple[int, int, str]:
     """The (system, component) to read, and why it was chosen (:func:`choose_source` of the frames)."""
     return choose_source(frames.stats(), _columns(frames, ("HEARTBEAT", *ATTITUDE_MSGS)), system, component)
 
 
-def choose_source(stats: ScanStats, cols: Columns, system=None, component=None) -> tuple[int, int, str]:
+def choose_source(
+    stats: ScanStats, cols: Columns, system: int | None = None, component: int | None = None
+) -> tuple[int, int, str]:
     """The (system, component) to read, and why it was chosen.
 
     The autopilot is the pair whose HEARTBEAT names a real autopilot
@@ -178,7 +181,7 @@ def _clocks(cols: dict, name: str) -> tuple[np.ndarray, str, np.ndarray]:
     return t, field, cols["_stamp_us"].astype(np.float64) * 1e-6
 
 
-def _vec(cols: dict, name: str, fields, dimensionless: bool = False) -> np.ndarray:
+def _vec(cols: dict, name: str, fields: Sequence[str], dimensionless: bool = False) -> np.ndarray:
     """The fields as columns (n, k) in SI; ``dimensionless`` fields (a quaternion's, whose unit the
     dialect leaves empty) are taken as they are."""
     lay = layouts()[ids_by_name()[name]]
@@ -189,7 +192,9 @@ def _vec(cols: dict, name: str, fields, dimensionless: bool = False) -> np.ndarr
     return out
 
 
-def _stream(cols, name, fields, what, clocks=None):
+def _stream(
+    cols: dict, name: str, fields: Sequence[str], what: str, clocks: tuple[np.ndarray, str, np.ndarray] | None = None
+) -> Stream:
     t, clock_field, receive = _clocks(cols, name) if clocks is None else clocks
     return Stream(
         t_s=t,
@@ -311,20 +316,22 @@ def source_streams(cols: Columns, name: str, system: int, component: int, droppe
     return out
 
 
-def _attitude(mine: dict, msg: str, clocks=None) -> Stream:
+def _attitude(mine: dict, msg: str, clocks: tuple[np.ndarray, str, np.ndarray] | None = None) -> Stream:
     if msg == "ATTITUDE":
         return _stream(mine[msg], msg, ("roll", "pitch", "yaw"), "rad", clocks)
     s = _stream(mine[msg], msg, ("q1", "q2", "q3", "q4"), "quaternion w,x,y,z", clocks)
     return Stream(s.t_s, rpy_from_quaternions(s.values), s.source, s.receive_s, s.clock_field, s.clock_wrap_s)
 
 
-def _rates(mine: dict, msg: str, clocks=None, kind: str = "rates") -> Stream:
+def _rates(
+    mine: dict, msg: str, clocks: tuple[np.ndarray, str, np.ndarray] | None = None, kind: str = "rates"
+) -> Stream:
     if kind == "rates":
         return _stream(mine[msg], msg, _RPY_RATES, "rad/s", clocks)
     unit = layouts()[ids_by_name()[msg]].units["xgyro"]
     return _stream(mine[msg], msg, ("xgyro", "ygyro", "zgyro"), "gyro, " + unit, clocks)
 
 
-def _force(mine: dict, msg: str, clocks=None) -> Stream:
+def _force(mine: dict, msg: str, clocks: tuple[np.ndarray, str, np.ndarray] | None = None) -> Stream:
     unit = layouts()[ids_by_name()[msg]].units["xacc"]
     return _stream(mine[msg], msg, ("xacc", "yacc", "zacc"), "accelerometer, " + unit, clocks)

@@ -19,11 +19,15 @@ import contextlib
 import io
 import os
 import re
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, BinaryIO
 
 import numpy as np
+from numpy.typing import NDArray
 
 from auditor.core.errors import LogFormatError
+from auditor.core.series import FlightSeries
 from auditor.logs.sanity import (
     Dropped,
     as_float64,
@@ -34,6 +38,9 @@ from auditor.logs.sanity import (
 )
 from auditor.logs.sniff import require_regular
 from auditor.logs.streams import Stream, assemble_series, pick, rpy_from_quaternions
+
+if TYPE_CHECKING:  # the name only: pyulog costs 0.4 s of start-up, imported where a .ulg is read
+    from pyulog import ULog
 
 TOPICS = ["vehicle_attitude", "vehicle_angular_velocity", "vehicle_acceleration", "sensor_combined"]
 
@@ -49,13 +56,13 @@ class _ReadTracker(io.RawIOBase):
     between two messages or inside one.
     """
 
-    def __init__(self, fh):
+    def __init__(self, fh: BinaryIO) -> None:
         self._fh = fh
         self.pos = 0
-        self.last = None  # (offset, wanted, got) of the last read
-        self.cut = None  # offset of the record the file ends inside, once seen
+        self.last: tuple[int, int | None, int] | None = None  # (offset, wanted, got) of the last read
+        self.cut: int | None = None  # offset of the record the file ends inside, once seen
 
-    def read(self, n=-1):
+    def read(self, n: int = -1) -> bytes:
         b = self._fh.read(n)
         at, got = self.pos, len(b)
         if n is not None and 0 <= got < n and self.cut is None:
@@ -66,20 +73,20 @@ class _ReadTracker(io.RawIOBase):
         self.pos += got
         return b
 
-    def seek(self, offset, whence=0):
+    def seek(self, offset: int, whence: int = 0) -> int:
         self.pos = self._fh.seek(offset, whence)
         return self.pos
 
-    def tell(self):
+    def tell(self) -> int:
         return self.pos
 
-    def readable(self):
+    def readable(self) -> bool:
         return True
 
-    def seekable(self):
+    def seekable(self) -> bool:
         return True
 
-    def close(self):  # pyulog closes its handle; the caller owns this one
+    def close(self) -> None:  # pyulog closes its handle; the caller owns this one
         pass
 
 
@@ -99,7 +106,7 @@ def _pyulog_notes(text: str) -> list[str]:
     return out
 
 
-def open_ulog(path, topics=TOPICS):
+def open_ulog(path: str | os.PathLike[str], topics: Sequence[str] | None = TOPICS) -> "ULog":
     """Parse a ULog with pyulog (only ``topics``; None for all).
 
     What pyulog prints on damage is captured (so ``inspect --json`` stays
@@ -141,7 +148,7 @@ def open_ulog(path, topics=TOPICS):
     return ulog
 
 
-def _topic(ulog, name):
+def _topic(ulog: "ULog", name: str) -> dict[str, NDArray] | None:
     for d in ulog.data_list:
         if d.name == name and d.multi_id == 0:
             return d.data
@@ -164,7 +171,7 @@ READS = {
 }
 
 
-def _records(ulog, topic: str):
+def _records(ulog: "ULog", topic: str) -> tuple[NDArray, dict[tuple, NDArray], Dropped] | None:
     """``(t_s, {fields: values}, Dropped)`` of a topic's sound samples (instance 0), or None.
 
     A sample is dropped whole when any value the flight reads from it is
@@ -188,7 +195,9 @@ def _records(ulog, topic: str):
     return t, values, Dropped(topic, n_bad, good.shape[0])
 
 
-def _stream(recs: dict, topic: str, group: tuple, convert=None):
+def _stream(
+    recs: dict, topic: str, group: tuple, convert: Callable[[NDArray], NDArray] | None = None
+) -> tuple[tuple[Stream, Dropped], int] | None:
     """``((Stream, Dropped), samples)`` of one field group of a topic, for :func:`pick`; None without it."""
     r = recs[topic]
     if r is None or group[0] not in r[1] or r[0].shape[0] < 2:
@@ -200,7 +209,7 @@ def _stream(recs: dict, topic: str, group: tuple, convert=None):
     return (s, dropped), t.shape[0]
 
 
-def ulog_streams(ulog, name: str, dropped: dict | None = None) -> dict:
+def ulog_streams(ulog: "ULog", name: str, dropped: dict | None = None) -> dict:
     """The attitude, rate and specific-force streams of a parsed ULog.
 
     Each quantity's sources are taken in the order of the module docstring;
@@ -239,7 +248,7 @@ def ulog_streams(ulog, name: str, dropped: dict | None = None) -> dict:
     return out
 
 
-def damage_warnings(ulog) -> list[str]:
+def damage_warnings(ulog: "ULog") -> list[str]:
     """pyulog's own notes on damage: what it printed, a cut end, the logger's dropouts."""
     out = list(getattr(ulog, "_auditor_notes", []))
     if getattr(ulog, "file_corruption", False) or getattr(ulog, "_file_corrupt", False):
@@ -253,7 +262,7 @@ def damage_warnings(ulog) -> list[str]:
     return out
 
 
-def read_ulog_series(path, *, rate_hz=None):
+def read_ulog_series(path: str | os.PathLike[str], *, rate_hz: float | None = None) -> FlightSeries:
     """The FlightSeries of a ULog (see :func:`auditor.logs.read_flight`)."""
     p = Path(path)
     ulog = open_ulog(p)
