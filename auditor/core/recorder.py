@@ -126,6 +126,9 @@ class ProgressLine:
         Default ``sys.stderr``.
     quiet_s : float
         Seconds of silence at the start.
+    clock : callable
+        Seconds of a monotonic clock (``time.monotonic``) the elapsed time,
+        the quiet start and the rate are measured on; the tests give a fake one.
     """
 
     WIDTH = 24

@@ -37,16 +37,19 @@ from zero. Where the grid finds a larger amplitude that passes again,
 :attr:`Envelope.feasible_above` says so, rather than hiding it.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.errors import ConfigError
 from auditor.core.frames import matrices_from_rpy
 from auditor.core.limits import ACTUATOR_LIMITS, actuator_limits
+from auditor.platform.config import Platform
 from auditor.platform.dynamics import (
     _solve,
     check_model,
@@ -81,7 +84,7 @@ def unit_of(dof: str) -> str:
     return "rad" if _is_rotation(dof) else "m"
 
 
-def check_dofs(dofs) -> tuple[str, ...]:
+def check_dofs(dofs: str | Sequence[str] | None) -> tuple[str, ...]:
     """Return ``dofs`` as a tuple of DOF names in :data:`~auditor.platform.sine.DOFS`."""
     if dofs is None or dofs == "all":
         return DOFS
@@ -115,7 +118,12 @@ def half_cycle_phases(phases: int = 181) -> NDArray:
 
 
 def sine_demands(
-    platform, dof_index: NDArray, amplitude: NDArray, omega: NDArray, phase: NDArray, about=None
+    platform: Platform,
+    dof_index: ArrayLike,
+    amplitude: ArrayLike,
+    omega: ArrayLike,
+    phase: NDArray,
+    about: ArrayLike | None = None,
 ) -> PlatformDemand:
     """Many Eq 18 cycles stacked into one demand, one cycle per row.
 
@@ -157,14 +165,16 @@ def sine_demands(
     return demand_about_point(point, c)
 
 
-def _limits(platform) -> NDArray:
+def _limits(platform: Platform) -> NDArray:
     """What stroke excursion, speed and force are held against, shape (3,): the
     :class:`~auditor.core.limits.Limit` values ``auditor check`` uses, in :data:`LIMITS` order."""
     limits = actuator_limits(platform)
     return np.array([limits[name].value for name in LIMITS])
 
 
-def _parts(platform, dof_index, amplitude, phase, about, model):
+def _parts(
+    platform: Platform, dof_index: NDArray, amplitude: NDArray, phase: NDArray, about: ArrayLike | None, model: str
+) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """Per cycle: stroke utilisation, max |dL/dphi| and F0, F2 of each (phase, leg).
 
     Returns stroke (m,), dldphi (m,) in m/rad, F0 and F2 (m, p, 6) in N and
@@ -189,7 +199,13 @@ def _parts(platform, dof_index, amplitude, phase, about, model):
 
 
 def cycle_utilisation(
-    platform, dof_index, amplitude, omega, phase, about=None, model: str = "paper"
+    platform: Platform,
+    dof_index: Sequence[int] | NDArray,
+    amplitude: Sequence[float] | NDArray,
+    omega: Sequence[float] | NDArray,
+    phase: NDArray,
+    about: ArrayLike | None = None,
+    model: str = "paper",
 ) -> tuple[NDArray, NDArray]:
     """Each limit's worst utilisation over cycles, evaluated directly.
 
@@ -283,12 +299,12 @@ class Envelope:
 
 
 def envelope(
-    platform,
-    dofs=None,
-    frequency_hz=None,
+    platform: Platform,
+    dofs: str | Sequence[str] | None = None,
+    frequency_hz: ArrayLike | None = None,
     *,
     model: str = "paper",
-    about=None,
+    about: ArrayLike | None = None,
     phases: int = 181,
     rtol: float = 1e-3,
     max_iterations: int = 40,
@@ -501,7 +517,14 @@ class PayloadCurve:
 
 
 def payload_curve(
-    platform, dof: str, amplitude: float, frequency_hz=None, *, model: str = "paper", about=None, phases: int = 181
+    platform: Platform,
+    dof: str,
+    amplitude: float,
+    frequency_hz: ArrayLike | None = None,
+    *,
+    model: str = "paper",
+    about: ArrayLike | None = None,
+    phases: int = 181,
 ) -> PayloadCurve:
     """Heaviest payload (Eq 17) that meets the force limit, per frequency.
 
@@ -577,7 +600,7 @@ def payload_curve(
 # ---- holding a flight against the envelope -----------------------------------------------
 
 
-def pose_deviations(platform, p_base, rpy, about=None) -> NDArray:
+def pose_deviations(platform: Platform, p_base: ArrayLike, rpy: ArrayLike, about: ArrayLike | None = None) -> NDArray:
     """A platform trajectory as Eq 18's six DOFs: deviation from home, shape (n, 6).
 
     Translations are those of the rotation point (the payload CG by
@@ -609,7 +632,9 @@ def pose_deviations(platform, p_base, rpy, about=None) -> NDArray:
     return np.concatenate([c_b - c_home, r - home[3:]], axis=1)
 
 
-def sinusoid_amplitudes(t_s, x, frequency_hz, cycles: int = 4) -> tuple[NDArray, NDArray]:
+def sinusoid_amplitudes(
+    t_s: ArrayLike, x: ArrayLike, frequency_hz: ArrayLike, cycles: int = 4
+) -> tuple[NDArray, NDArray]:
     """Largest local sinusoid amplitude per frequency, comparable to Eq 18's A1.
 
     At each frequency f the signal is fitted, over every span of ``cycles``
@@ -703,7 +728,14 @@ class FlightSpectrum:
 
 
 def flight_spectrum(
-    platform, t_s, p_base, rpy, env: Envelope | None = None, *, cycles: int = 4, **envelope_options
+    platform: Platform,
+    t_s: ArrayLike,
+    p_base: ArrayLike,
+    rpy: ArrayLike,
+    env: Envelope | None = None,
+    *,
+    cycles: int = 4,
+    **envelope_options: Any,
 ) -> FlightSpectrum:
     """Hold a platform demand against the envelope, per DOF and frequency.
 

@@ -15,17 +15,24 @@ each limit is first reached in closed form, on the sampled cycle.
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.demand import PlatformDemand, demand_about_point
 from auditor.core.errors import ConfigError
+from auditor.platform.config import Platform
 from auditor.platform.dynamics import inverse_dynamics
 
 DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 
 def sine_demand(
-    platform, dof: str, amplitude: float, omega: float, offset: float = 0.0, about=None, samples: int = 721
+    platform: Platform,
+    dof: str,
+    amplitude: float,
+    omega: float,
+    offset: float = 0.0,
+    about: ArrayLike | None = None,
+    samples: int = 721,
 ) -> PlatformDemand:
     """One cycle of Eq 18 in one DOF, about the home pose.
 
@@ -113,12 +120,12 @@ class SineAnalysis:
 
 
 def sine_analysis(
-    platform,
+    platform: Platform,
     dof: str,
     amplitude: float,
     omega: float,
     offset: float = 0.0,
-    about=None,
+    about: ArrayLike | None = None,
     model: str = "paper",
     samples: int = 3601,
 ) -> SineAnalysis:
