@@ -225,7 +225,7 @@ def _usable(v, n):
 
 def _merged(intervals, min_width):
     """Union of (start, end) intervals, each widened to ``min_width``."""
-    spans = []
+    spans: list[list[float]] = []
     for a, b in sorted((float(a), float(b)) for a, b in intervals):
         if b - a < min_width:
             mid = 0.5 * (a + b)

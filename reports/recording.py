@@ -44,6 +44,7 @@ audited.
 import functools
 import os
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("RUST_LOG", "off")  # rerun's own log lines would break "one line on stderr"
 
@@ -249,6 +250,7 @@ def _send_all(rec, result, display_rate_hz):
     fidelity = result.fidelity
 
     verdict = Verdict(result.verdict).value
+    gaps: dict[str, Any] = {"gaps": len(result.gaps)} if result.gaps else {}
     rec.send_recording_name(f"{log_name}: {verdict.upper()}" if log_name else verdict.upper())
     rec.send_property(
         "audit",
@@ -267,7 +269,7 @@ def _send_all(rec, result, display_rate_hz):
             focus_t_s=float(t_focus),
             display_rate_hz=float(display_rate_hz),
             auditor_version=info.auditor_version or "",
-            **({"gaps": len(result.gaps)} if result.gaps else {}),
+            **gaps,
             **_fidelity_properties(fidelity),
         ),
     )
