@@ -70,8 +70,8 @@ def run(args) -> ExitStatus:
         if value is not None and not (0.0 <= value <= 3600.0):
             raise ConfigError(f"{name} {value:g}: between 0 and 3600 s")
     host, sep, port = args.listen.rpartition(":")
-    if not sep or not port.isdigit():
-        raise ConfigError(f"--listen {args.listen}: expected HOST:PORT")
+    if not sep or not port.isdigit() or int(port) > 65535:
+        raise ConfigError(f"--listen {args.listen}: expected HOST:PORT (a port 0 to 65535)")
     platform = load_platform(args.platform)
     out = OutputSet()
     js = out.add(args.json, "--json") if args.json else None  # checked before it listens

@@ -1,8 +1,10 @@
 """``auditor replay LOG --to PROTOCOL://HOST:PORT``: send an audited demand to a motion platform."""
 
+import argparse
 import json
 import sys
 
+from auditor.commands import options
 from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
 from auditor.core.models import MODELS
@@ -14,6 +16,19 @@ FRAME_RATE = bounded(1.0, 1000.0, "a frame rate in Hz")
 LATE_MS = bounded(0.0, 60_000.0, "a lateness in ms", open_low=True)
 TIMEOUT = bounded(0.0, 3600.0, "a time in s", open_low=True)
 TOLERANCE = bounded(0.0, 10.0, "a tolerance (m, then rad)", open_low=True)
+
+
+def scale_or_suggested(text: str) -> float | str:
+    """``--scale K|suggested``: the shared cue scale (:func:`auditor.commands.options.scale`), or the
+    audit's own search."""
+    if text == "suggested":
+        return text
+    try:
+        return options.scale(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number > 0 or 'suggested' (a cue scale K, 0 < K <= {options.MAX_SCALE:g}), got {text}"
+        ) from None
 
 
 def add_parser(sub):
@@ -36,7 +51,8 @@ def add_parser(sub):
     )
     p.add_argument("--platform", metavar="P.toml", help="platform file (default: embedded Table 1)")
     p.add_argument("--cueing", metavar="C.toml|PRESET", help="cueing file or preset (default: built-in tuning)")
-    p.add_argument("--scale", default="1", metavar="K|suggested", help="cue scale, or the suggested one (default 1)")
+    p.add_argument("--scale", type=scale_or_suggested, default=1.0, metavar="K|suggested",
+                   help=f"cue scale, 0 < K <= {options.MAX_SCALE:g}, or the suggested one (default 1)")  # fmt: skip
     p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--rate", type=FRAME_RATE, metavar="HZ",
                    help="frames per second, 1 to 1000 (default: the protocol's)")  # fmt: skip
@@ -152,22 +168,11 @@ def _audit(args, platform, params):
         scale = min(float(k), 1.0)
         outcome = audit(found.flight, scale, suggest=False, sha256=found.sha256)
     else:
-        scale = _scale(args.scale)
+        scale = float(args.scale)
         outcome = audit(args.log, scale, suggest=False)
     if outcome.result.passed:
         return scale, outcome.result
     return scale, audit(outcome.flight, scale, suggest=True, sha256=outcome.sha256).result
-
-
-def _scale(text: str) -> float:
-    """``--scale K``, a number > 0 (``suggested`` is the audit's own search, in :func:`run`)."""
-    try:
-        k = float(text)
-    except ValueError:
-        raise ConfigError(f"--scale {text}: a number > 0 or 'suggested'") from None
-    if not k > 0:
-        raise ConfigError(f"--scale {text}: a number > 0 or 'suggested'")
-    return k
 
 
 def _how_it_ended(outcome: dict) -> str:

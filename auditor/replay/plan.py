@@ -20,8 +20,9 @@ as the platform will see them: a frame the model does not pass is never sent
 interrupted after any frame.
 """
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,8 +30,9 @@ from scipy.interpolate import CubicSpline
 
 from auditor.audit import limits as lim
 from auditor.core.demand import PlatformDemand
-from auditor.core.errors import AuditorError
+from auditor.core.errors import AuditorError, ShapeError
 from auditor.core.limits import utilisations
+from auditor.core.validate import check_array, check_number, check_times, frozen
 from auditor.platform import inverse_dynamics
 
 #: A ramp's worst utilisation of any limit may be at most this.
@@ -49,7 +51,7 @@ class NotReplayable(AuditorError):
 
 @dataclass(frozen=True)
 class Frames:
-    """The frames to send, one a period of the replay rate.
+    """The frames to send, one a period of the replay rate; checked when made, read-only.
 
     Attributes
     ----------
@@ -61,11 +63,19 @@ class Frames:
         :data:`RAMP_IN`, :data:`FLIGHT`, :data:`RAMP_OUT`.
     rate_hz : float
     ramp_in_s, ramp_out_s : float
-    utilisation : dict
+    utilisation : mapping
         Limit name -> the worst utilisation over the frames as sent (one-sided differences).
     max_step : ndarray, shape (6,)
         Per axis, the largest one-frame velocity change between consecutive
         frames of the flight (m/s, rad/s): what a stop's brake keeps within.
+
+    Raises
+    ------
+    ShapeError
+        Times not finite and strictly increasing, poses not (n, 6) finite,
+        phases not (n,) of the four, a step not (6,) finite and >= 0.
+    ConfigError
+        A rate, ramp or utilisation that is not a finite number in range.
     """
 
     t_s: NDArray[np.float64]
@@ -74,8 +84,29 @@ class Frames:
     rate_hz: float
     ramp_in_s: float
     ramp_out_s: float
-    utilisation: dict
+    utilisation: Mapping[str, float]
     max_step: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
+
+    def __post_init__(self) -> None:
+        t = check_times(self.t_s, "Frames.t_s")
+        n = t.shape[0]
+        pose = check_array(self.pose, "Frames.pose", (n, 6))
+        phase = np.asarray(self.phase)
+        if phase.shape != (n,) or not np.isin(phase, (RAMP_IN, FLIGHT, RAMP_OUT, STOP)).all():
+            raise ShapeError(f"expected ({n},) phases of RAMP_IN, FLIGHT, RAMP_OUT, STOP, for `Frames.phase`")
+        step = check_array(self.max_step, "Frames.max_step", (6,))
+        if np.any(step < 0):
+            raise ShapeError("expected velocity steps >= 0, for `Frames.max_step`")
+        set_ = object.__setattr__
+        set_(self, "t_s", frozen(t))
+        set_(self, "pose", frozen(pose))
+        set_(self, "phase", frozen(phase.astype(np.int8)))
+        set_(self, "max_step", frozen(step))
+        set_(self, "rate_hz", check_number(self.rate_hz, "Frames.rate_hz", minimum=0.0, strict=True))
+        for name in ("ramp_in_s", "ramp_out_s"):
+            set_(self, name, check_number(getattr(self, name), f"Frames.{name}", minimum=0.0))
+        used = {str(k): check_number(v, f"Frames.utilisation[{k}]", minimum=0.0) for k, v in self.utilisation.items()}
+        set_(self, "utilisation", MappingProxyType(used))
 
     def __len__(self) -> int:
         return self.t_s.shape[0]

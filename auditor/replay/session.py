@@ -24,16 +24,26 @@
   one the plan checked), unless the stop came from a stall longer than a
   period, when they start one period from now. Their skipped frames and
   lateness count with the flight's.
+
+What happened is a :class:`ReplayOutcome` (frozen, its arrays read-only);
+its :meth:`~ReplayOutcome.to_dict` is the ``sent`` of ``auditor replay
+--json`` (schema ``auditor.replay/1``).
 """
 
 import signal
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
+from auditor.core.errors import ConfigError
+from auditor.core.models import MODELS
+from auditor.core.validate import check_array, check_number, frozen
 from auditor.replay.clock import Sent, send
 from auditor.replay.plan import AXES, Frames, clamped, stop_after
 from auditor.replay.protocols import Feedback, Packet
@@ -43,7 +53,8 @@ from auditor.replay.protocols import Feedback, Packet
 class Options:
     """How a session watches the platform (the ``auditor replay`` options of the same names).
 
-    Times in s; ``feedback_tolerance`` is (m on x, y, z; rad on the angles).
+    Times in s, each > 0; ``feedback_tolerance`` is (m on x, y, z; rad on the angles), each > 0.
+    Checked when made (ConfigError naming the field).
     """
 
     max_late_s: float = 0.1
@@ -54,10 +65,23 @@ class Options:
     feedback: bool = True
     model: str = "paper"
 
+    def __post_init__(self) -> None:
+        for name in ("max_late_s", "feedback_timeout_s", "engage_timeout_s", "park_timeout_s"):
+            object.__setattr__(self, name, check_number(getattr(self, name), name, minimum=0.0, strict=True))
+        tolerance = tuple(self.feedback_tolerance)
+        if len(tolerance) != 2:
+            raise ConfigError(f"`feedback_tolerance` must be (m, rad), got {self.feedback_tolerance!r}")
+        tolerance = tuple(check_number(v, "feedback_tolerance", minimum=0.0, strict=True) for v in tolerance)
+        object.__setattr__(self, "feedback_tolerance", tolerance)
+        if not isinstance(self.feedback, bool):
+            raise ConfigError(f"`feedback` must be true or false, got {self.feedback!r}")
+        if self.model not in MODELS:
+            raise ConfigError(f"`model` must be one of {', '.join(MODELS)}, got {self.model!r}")
 
-@dataclass
-class Outcome:
-    """What a session did (:meth:`to_dict` is ``auditor.replay/1``'s ``sent``).
+
+@dataclass(frozen=True)
+class ReplayOutcome:
+    """What a session did: frozen, its arrays read-only (:meth:`to_dict` is ``auditor.replay/1``'s ``sent``).
 
     Attributes
     ----------
@@ -76,9 +100,9 @@ class Outcome:
         The last state the platform reported (None: it never answered, or is not watched).
     engage_s, park_s : float or None
         From the first ENGAGE to "engaged", from the first PARK to "idle" (handshake only).
-    sent_t, sent_pose : ndarray
+    sent_t, sent_pose : ndarray, shapes (k,) and (k, 6)
         Each frame sent (plan and stop), its time on the replay's timeline (s) and pose.
-    feedback : list of (float, ndarray)
+    feedback : tuple of (float, ndarray)
         The poses the platform reported during the flight, at the time of the frame last sent.
     """
 
@@ -87,26 +111,37 @@ class Outcome:
     stop_ramp_frames: int = 0
     stop_utilisation: float | None = None
     clamped_frames: int = 0
-    timing: dict = field(default_factory=lambda: Sent().stats(1.0))
+    timing: Mapping = field(default_factory=lambda: Sent().stats(1.0))
     last_state: str | None = None
     engage_s: float | None = None
     park_s: float | None = None
-    sent_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    sent_pose: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
-    feedback: list = field(default_factory=list)
+    sent_t: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    sent_pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 6)))
+    feedback: tuple = ()
+
+    def __post_init__(self) -> None:
+        t = check_array(self.sent_t, "ReplayOutcome.sent_t", (None,))
+        pose = check_array(self.sent_pose, "ReplayOutcome.sent_pose", (t.size, 6))
+        object.__setattr__(self, "sent_t", frozen(t))
+        object.__setattr__(self, "sent_pose", frozen(pose))
+        object.__setattr__(self, "timing", MappingProxyType(dict(self.timing)))
+        object.__setattr__(self, "feedback", tuple((float(t_s), frozen(np.asarray(pose, dtype=float)))
+                                                   for t_s, pose in self.feedback))  # fmt: skip
 
     def to_dict(self) -> dict:
+        """The JSON of ``sent`` (times in s to 4 decimals)."""
+
         def num(x):
             return None if x is None else round(float(x), 4)
 
         return {"frames_sent": self.frames_sent, "stopped": self.stopped, "stop_ramp_frames": self.stop_ramp_frames,
                 "stop_utilisation": num(self.stop_utilisation), "clamped_frames": self.clamped_frames,
-                "timing": self.timing, "last_state": self.last_state, "engage_s": num(self.engage_s),
+                "timing": dict(self.timing), "last_state": self.last_state, "engage_s": num(self.engage_s),
                 "park_s": num(self.park_s)}  # fmt: skip
 
 
 def run_session(link, proto, frames: Frames, platform, options: Options = Options(),
-                stop: threading.Event | None = None) -> Outcome:  # fmt: skip
+                stop: threading.Event | None = None) -> ReplayOutcome:  # fmt: skip
     """Engage, send ``frames``, stop if the watchdog says so, park (see the module doc).
 
     ``stop`` (default: a new event) is set by SIGINT and SIGTERM while the
@@ -118,39 +153,40 @@ def run_session(link, proto, frames: Frames, platform, options: Options = Option
         return _session(link, proto, frames, platform, options, stop)
 
 
-def _session(link, proto, frames: Frames, platform, opt: Options, stop: threading.Event) -> Outcome:
+def _session(link, proto, frames: Frames, platform, opt: Options, stop: threading.Event) -> ReplayOutcome:
     rate, home, t0 = frames.rate_hz, np.asarray(platform.home, dtype=float), float(frames.t_s[0])
     watch = None
     if proto.has_feedback and opt.feedback:
         watch = Watch(proto, opt.feedback_timeout_s, opt.feedback_tolerance, proto.feedback_required)
     hand = getattr(proto, "handshake", False) and watch is not None
-    out = Outcome()
-    ok, why, seq, out.engage_s = _engage(link, proto, hand, watch, opt, rate, home, t0, stop)
+    ok, why, seq, engage_s = _engage(link, proto, hand, watch, opt, rate, home, t0, stop)
     if not ok:
         # a base that never answered gets one PARK (nobody is there to wait for)
         answered = hand and watch is not None and watch.last_state is not None
-        out.park_s, park_why, seq = _park(link, proto, answered, watch, opt, rate, seq, home, t0)
-        out.stopped = why + (f"; {park_why}" if park_why else "")
-        out.last_state = watch.last_state if watch is not None else None
-        return out
+        park_s, park_why, seq = _park(link, proto, answered, watch, opt, rate, seq, home, t0)
+        return ReplayOutcome(stopped=why + (f"; {park_why}" if park_why else ""), engage_s=engage_s, park_s=park_s,
+                             last_state=watch.last_state if watch is not None else None)  # fmt: skip
 
     clamp = _Clamp(platform)
     sent = send(link, proto, frames.t_s, frames.pose, rate, seq=seq, stop=stop, max_late_s=opt.max_late_s,
                 check=None if watch is None else watch.check, clamp=clamp)  # fmt: skip
-    out.frames_sent, out.stopped = sent.sent, sent.stopped
-    out.sent_t, out.sent_pose = frames.t_s[sent.indices], frames.pose[sent.indices]
-    seq, t_end = sent.seq, float(frames.t_s[-1])
+    frames_sent, stopped = sent.sent, sent.stopped  # the flight's (the stop's frames are added to ``sent``)
+    ramp = _StopSent(sent.seq, float(frames.t_s[-1]))
     try:
         if sent.stopped:
-            seq, t_end = _stop(link, proto, frames, platform, opt, sent, clamp, out)
+            ramp = _stop(link, proto, frames, platform, opt, sent, clamp)
     finally:  # park even after an error in the stop (which is then raised: exit 3)
-        out.park_s, park_why, seq = _park(link, proto, hand, watch, opt, rate, seq, home, t_end)
+        park_s, park_why, _ = _park(link, proto, hand, watch, opt, rate, ramp.seq, home, ramp.t_end)
     if park_why:
-        out.stopped += ("; " if out.stopped else "") + park_why
-    out.clamped_frames, out.timing = sent.clamped, sent.stats(1.0 / rate)
-    if watch is not None:
-        out.last_state, out.feedback = watch.last_state, watch.feedback
-    return out
+        stopped += ("; " if stopped else "") + park_why
+    return ReplayOutcome(
+        frames_sent=frames_sent, stopped=stopped, stop_ramp_frames=ramp.frames, stop_utilisation=ramp.utilisation,
+        clamped_frames=sent.clamped, timing=sent.stats(1.0 / rate),
+        last_state=None if watch is None else watch.last_state, engage_s=engage_s, park_s=park_s,
+        sent_t=np.concatenate([frames.t_s[sent.indices], ramp.t_s]),
+        sent_pose=np.concatenate([frames.pose[sent.indices], ramp.pose]),
+        feedback=() if watch is None else tuple(watch.feedback),
+    )  # fmt: skip
 
 
 def _engage(link, proto, hand: bool, watch, opt: Options, rate: float, home, t0: float, stop):
@@ -185,13 +221,24 @@ def _engage(link, proto, hand: bool, watch, opt: Options, rate: float, home, t0:
     return True, "", seq, watch.first_sent_to_done
 
 
-def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp, out: Outcome) -> tuple[int, float]:
-    """Send the stop after the last frame sent; its counts go into ``sent`` and ``out``. (next seq, its last time)."""
+class _StopSent(NamedTuple):
+    """What a stop sent: the next sequence number, the time of its last frame on the replay's timeline
+    (s), the worst utilisation of its plan (None: no stop), and its frames sent, their times and poses."""
+
+    seq: int
+    t_end: float
+    utilisation: float | None = None
+    frames: int = 0
+    t_s: NDArray = np.zeros(0)
+    pose: NDArray = np.zeros((0, 6))
+
+
+def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp) -> _StopSent:
+    """Send the stop after the last frame sent; its skipped frames, lateness and clamps go into ``sent``."""
     period = 1.0 / frames.rate_hz
     plan = stop_after(platform, frames, sent.last, opt.model)
-    out.stop_utilisation = plan.worst
     if not len(plan):
-        return sent.seq, float(frames.t_s[-1])
+        return _StopSent(sent.seq, float(frames.t_s[-1]), plan.worst)
     last = max(sent.last, 0)
     t_back = float(frames.t_s[last]) + (1 + np.arange(len(plan), dtype=float)) * period
     slot = sent.start + (last + 1) * period
@@ -200,10 +247,8 @@ def _stop(link, proto, frames: Frames, platform, opt: Options, sent: Sent, clamp
     ramped = send(link, proto, t_back, plan.pose, frames.rate_hz, seq=sent.seq, max_late_s=10.0, clamp=clamp,
                   start=start)  # fmt: skip
     sent.add(ramped)
-    out.stop_ramp_frames = ramped.sent
-    out.sent_t = np.concatenate([out.sent_t, t_back[ramped.indices]])
-    out.sent_pose = np.concatenate([out.sent_pose, plan.pose[ramped.indices]])
-    return ramped.seq, float(t_back[-1])
+    return _StopSent(ramped.seq, float(t_back[-1]), plan.worst, ramped.sent, t_back[ramped.indices],
+                     plan.pose[ramped.indices])  # fmt: skip
 
 
 def _park(link, proto, hand: bool, watch, opt: Options, rate: float, seq: int, home, t_s: float):

@@ -19,6 +19,7 @@ platform, with the platform file's ``[replay]`` settings.
 """
 
 import importlib
+import math
 import pkgutil
 from dataclasses import dataclass, field
 
@@ -26,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.errors import ConfigError
+from auditor.core.validate import check_array, frozen
 
 #: What a packet asks for: DOF mode (a protocol without a mode command sends nothing for it),
 #: engage, a set-point, park.
@@ -37,7 +39,12 @@ STATES = ("idle", "standby", "engaged", "parking", "fault", "disabled", "inhibit
 
 @dataclass(frozen=True)
 class Packet:
-    """One set-point or command.
+    """One set-point or command, checked when made (read-only).
+
+    A decoder's bytes that make no valid packet (a kind not in :data:`KINDS`,
+    a negative counter, a pose not six finite numbers) raise a ``ValueError``
+    (:class:`~auditor.core.errors.ConfigError` or ``ShapeError``), which the
+    emulator counts as unreadable.
 
     Attributes
     ----------
@@ -56,10 +63,21 @@ class Packet:
     pose: NDArray[np.float64] = field(default_factory=lambda: np.zeros(6))
     t_s: float = 0.0
 
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ConfigError(f"`kind` of a packet must be one of {', '.join(KINDS)}, got {self.kind!r}")
+        if isinstance(self.seq, bool) or not isinstance(self.seq, int | np.integer) or self.seq < 0:
+            raise ConfigError(f"`seq` of a packet must be an integer >= 0, got {self.seq!r}")
+        object.__setattr__(self, "seq", int(self.seq))
+        object.__setattr__(self, "pose", frozen(check_array(self.pose, "Packet.pose", (6,))))
+        object.__setattr__(self, "t_s", _finite(self.t_s, "Packet.t_s"))
+
 
 @dataclass(frozen=True)
 class Feedback:
-    """What a platform reports back.
+    """What a platform reports back, checked when made (read-only): a decoder turns what makes no
+    valid feedback (a pose not six finite numbers) into None, never into a pose that no tolerance
+    can catch.
 
     Attributes
     ----------
@@ -77,6 +95,27 @@ class Feedback:
     pose: NDArray[np.float64]
     faults: int = 0
     dof_mode: bool = False
+
+    def __post_init__(self) -> None:
+        if self.state not in STATES:
+            raise ConfigError(f"`state` of feedback must be one of {', '.join(STATES)}, got {self.state!r}")
+        object.__setattr__(self, "pose", frozen(check_array(self.pose, "Feedback.pose", (6,))))
+        if isinstance(self.faults, bool) or not isinstance(self.faults, int | np.integer) or self.faults < 0:
+            raise ConfigError(f"`faults` of feedback must be an integer >= 0, got {self.faults!r}")
+        object.__setattr__(self, "faults", int(self.faults))
+        if not isinstance(self.dof_mode, bool | np.bool_):
+            raise ConfigError(f"`dof_mode` of feedback must be true or false, got {self.dof_mode!r}")
+        object.__setattr__(self, "dof_mode", bool(self.dof_mode))
+
+
+def _finite(value, name: str) -> float:
+    """``value`` as a finite float (numpy scalars included); ConfigError naming ``name`` else."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ConfigError(f"`{name}` must be a finite number, got {value!r}")
+    f = float(value)
+    if not math.isfinite(f):
+        raise ConfigError(f"`{name}` must be a finite number, got {value!r}")
+    return f
 
 
 class Protocol:

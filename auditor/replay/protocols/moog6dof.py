@@ -85,7 +85,10 @@ class Moog6Dof(Protocol):
         if len(data) != RESPONSE.size:
             return None
         faults, _io, state, *dofs, _spare = RESPONSE.unpack(data)
-        return Feedback(STATES.get(state & 0x0F, "unknown"), self._pose(*dofs), faults, bool(state & DOF_MODE_BIT))
+        try:
+            return Feedback(STATES.get(state & 0x0F, "unknown"), self._pose(*dofs), faults, bool(state & DOF_MODE_BIT))
+        except ValueError:  # a pose that is not six finite numbers: no feedback (the watchdog counts the silence)
+            return None
 
 
 PROTOCOL = Moog6Dof

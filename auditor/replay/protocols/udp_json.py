@@ -18,7 +18,7 @@ import json
 
 import numpy as np
 
-from auditor.replay.protocols import KINDS, Feedback, Packet, Protocol
+from auditor.replay.protocols import KINDS, STATES, Feedback, Packet, Protocol
 
 
 class UdpJson(Protocol):
@@ -53,9 +53,10 @@ class UdpJson(Protocol):
             body = json.loads(data)
             if body.get("proto") != "auditor-feedback/1":
                 return None
-            return Feedback(str(body["state"]), np.asarray(body["pose"], dtype=float).reshape(6),
+            state = str(body["state"])  # a state no platform reports is "unknown": it stops a flight as before
+            return Feedback(state if state in STATES else "unknown", np.asarray(body["pose"], dtype=float).reshape(6),
                             int(body.get("faults", 0)))  # fmt: skip
-        except (KeyError, TypeError, ValueError, UnicodeDecodeError):
+        except (KeyError, TypeError, ValueError, UnicodeDecodeError):  # a pose of NaN or infinity included
             return None
 
 
