@@ -42,7 +42,7 @@ def check(
     recorder : auditor.audit.Recorder, optional
         Told each stage ("reading the log" first) and keeps their times.
     **options
-        ``scale``, ``model``, ``suggest``, ``series``: see
+        ``scale``, ``model``, ``suggest``, ``series``, ``with_optimal``: see
         :func:`~auditor.audit.audit`.
 
     Returns

@@ -62,6 +62,9 @@ class RunConfig:
     series : bool
         Keep the per-sample series (HTML plots, the recording, the envelope,
         replay's frames); False keeps none, the verdict is the same.
+    with_optimal : bool
+        Also score the optimal cueing, the reference (``fidelity.optimal``;
+        ``--with-optimal``, docs/optimal.md).
     system, component : int or None
         The MAVLink source (0 to 255) to read from a tlog with several.
 
@@ -90,6 +93,7 @@ class RunConfig:
     series: bool
     system: int | None
     component: int | None
+    with_optimal: bool
 
     def __init__(
         self,
@@ -103,12 +107,13 @@ class RunConfig:
         series: bool = True,
         system: int | None = None,
         component: int | None = None,
+        with_optimal: bool = False,
     ):
         # the options first, then the files: a typo costs no file read
         if isinstance(scale, bool) or not isinstance(scale, int | float) or not 0 < scale < float("inf"):
             raise ConfigError(f"--scale must be a number > 0, got {scale!r}")  # audit()'s own message
         check_model(model)
-        for flag, switch in (("suggest", suggest), ("series", series)):
+        for flag, switch in (("suggest", suggest), ("series", series), ("with_optimal", with_optimal)):
             if not isinstance(switch, bool):
                 raise ConfigError(f"`{flag}` must be True or False, got {switch!r}")
         for flag, ident in (("system", system), ("component", component)):
@@ -124,6 +129,7 @@ class RunConfig:
             "series": series,
             "system": system,
             "component": component,
+            "with_optimal": with_optimal,
         }
         for key, value in resolved.items():
             object.__setattr__(self, key, value)
@@ -261,6 +267,7 @@ def _run_check(flight_or_path, config: RunConfig, rec: Recorder, name: str | Non
             recorder=rec,
             log_name=log_name,
             log_sha256=digest,
+            with_optimal=config.with_optimal,
         )
     return Outcome(result, flight, flight.name or log_name, digest, tuple(caught))
 

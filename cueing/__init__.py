@@ -18,9 +18,10 @@ y right, z down; the base frame B has gravity (0, 0, +9.80665) m/s^2.
 
 import numpy as np
 
+from auditor.core.errors import ConfigError
 from cueing.classical import attitude_replay, classical_washout
 from cueing.limiters import CueEvent
-from cueing.params import CueingParams, load_cueing, params_from_dict, presets
+from cueing.params import OPTIMAL_NEEDS_MODEL, CueingParams, load_cueing, params_from_dict, presets
 from cueing.result import CueResult
 
 __all__ = [
@@ -47,7 +48,10 @@ def washout(
     """Cue a flight series into a platform demand.
 
     Runs the classical washout or the attitude replay, as ``params.mode``
-    says, with every cue gain multiplied by ``scale``.
+    says, with every cue gain multiplied by ``scale``. The optimal cueing
+    (``mode = "optimal"``) needs the platform's model and is made by
+    :func:`auditor.audit.optimal.optimal_cue` instead: here it raises
+    ``ConfigError``.
 
     Parameters
     ----------
@@ -99,6 +103,8 @@ def washout(
         params = params.scaled(scale)
     home = np.asarray(home, dtype=float)
     cg = np.asarray(cg_platform, dtype=float)
+    if params.mode == "optimal":
+        raise ConfigError(OPTIMAL_NEEDS_MODEL)
     if params.mode == "attitude_replay":
         return attitude_replay(flight, params, home=home, cg_platform=cg, record_events=record_events)
     return classical_washout(flight, params, home=home, cg_platform=cg, record_events=record_events)

@@ -24,9 +24,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from auditor.core.errors import ConfigError
 from cueing.carry import CONTEXT, Carry
 from cueing.classical import at_rows, attitude_replay, classical_washout
 from cueing.limiters import CueEvent
+from cueing.params import OPTIMAL_NEEDS_MODEL
 from cueing.result import CueResult, sample_rate
 from cueing.segments import per_segment, segment_of
 
@@ -124,6 +126,8 @@ class CueBlocks:
 
     def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
         flight = self.flight
+        if self.params.mode == "optimal":
+            raise ConfigError(OPTIMAL_NEEDS_MODEL)
         cue = attitude_replay if self.params.mode == "attitude_replay" else classical_washout
         # every block's filters are the flight's design, as if it were cued whole
         fs = sample_rate(flight) if len(self.plan) > 1 else None

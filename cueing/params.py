@@ -31,7 +31,16 @@ from auditor.core.errors import ConfigError
 from auditor.core.tomlfiles import read_named_toml, shipped
 from auditor.core.validate import check_number
 
-MODES = ("classical", "attitude_replay")
+MODES = ("classical", "attitude_replay", "optimal")
+
+#: Why the washout refuses ``mode = "optimal"``: that cue is solved with the platform's model, a layer
+#: above the cueing (:mod:`auditor.audit.optimal`).
+OPTIMAL_NEEDS_MODEL = (
+    'mode "optimal" is solved with the platform model: use auditor.audit.optimal.optimal_cue (the commands do)'
+)
+
+#: The QP solvers the optimal cueing can use (docs/optimal.md).
+SOLVERS = ("osqp",)
 
 _T = TypeVar("_T")
 
@@ -90,6 +99,12 @@ def _bool(value, key: str) -> bool:
     return value
 
 
+def _solver(value, key: str) -> str:
+    if value not in SOLVERS:
+        raise ConfigError(f"expected one of {', '.join(SOLVERS)}, got {value!r}, for `{key}`")
+    return str(value)
+
+
 def _order(value, key: str) -> int:
     if isinstance(value, bool) or value not in (1, 2):
         raise ConfigError(f"expected 1 or 2, got {value!r}, for `{key}`")
@@ -105,6 +120,7 @@ _CONVERTERS: dict[str, Callable[..., object]] = {
     "angles": _angles,
     "bool": _bool,
     "order": _order,
+    "solver": _solver,
 }
 
 
@@ -366,17 +382,110 @@ class ReplayParams:
 
 
 @dataclass(frozen=True)
+class OptimalParams:
+    """Optimal cueing (``mode = "optimal"``): a receding-horizon QP over the flight (docs/optimal.md).
+
+    Attributes
+    ----------
+    horizon_s : float
+        Preview of each solve, s: the future of the flight it sees.
+    resolve_s : float
+        Re-solve interval, s: each solve keeps this much of its solution (a whole number of knots).
+    knot_s : float
+        Step of the coarse grid the motion is solved on, s (piecewise-constant jerk per step).
+    margin : float
+        Fraction of each leg limit (stroke excursion, speed, force) the solve may use, in (0, 1): the
+        room left for the linearisation's error, checked afterwards by the full model.
+    position_weight : float
+        Weight of P's displacement from home, per m^2 per knot (the perceived error costs 1 per
+        threshold^2 per knot and channel).
+    angle_weight : float
+        Weight of P's Euler angles from home, per rad^2 per knot.
+    velocity_weight : float
+        Weight of P's velocity (m/s and rad/s), per (unit/s)^2 per knot.
+    jerk_weight : float
+        Weight of the jerk (m/s^3, rad/s^3), per (unit/s^3)^2 per knot: keeps the problem well posed.
+    solver : str
+        The QP solver: ``"osqp"``.
+    tolerance : float
+        The solver's absolute and relative tolerance.
+    """
+
+    horizon_s: float = 3.0
+    resolve_s: float = 0.5
+    knot_s: float = 0.1
+    margin: float = 0.95
+    position_weight: float = 1.0
+    angle_weight: float = 1.0
+    velocity_weight: float = 0.1
+    jerk_weight: float = 1e-6
+    solver: str = "osqp"
+    tolerance: float = 1e-5
+
+    #: The TOML table, which the messages name (``optimal.key``).
+    TABLE: ClassVar[str] = "optimal"
+    #: Each field's kind (a converter of :data:`_CONVERTERS`) and its options.
+    FIELDS: ClassVar[dict[str, tuple[str, dict]]] = {
+        "horizon_s": ("number", _POSITIVE),
+        "resolve_s": ("number", _POSITIVE),
+        "knot_s": ("number", _POSITIVE),
+        "margin": ("fraction", {}),
+        "position_weight": ("number", _NONNEG),
+        "angle_weight": ("number", _NONNEG),
+        "velocity_weight": ("number", _NONNEG),
+        "jerk_weight": ("number", _POSITIVE),
+        "solver": ("solver", {}),
+        "tolerance": ("number", {"minimum": 0.0, "strict": True, "maximum": 0.1}),
+    }
+
+    def __post_init__(self) -> None:
+        _checked(self)
+        k = self.knot_s
+        if self.resolve_s > self.horizon_s:
+            raise ConfigError(
+                f"expected a re-solve interval within the horizon {self.horizon_s:g} s, got {self.resolve_s:g}, "
+                "for `optimal.resolve_s`"
+            )
+        for key in ("resolve_s", "horizon_s"):
+            steps = getattr(self, key) / k
+            if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+                raise ConfigError(
+                    f"expected a whole number of knots of {k:g} s, got {getattr(self, key):g}, for `optimal.{key}`"
+                )
+        if round(self.horizon_s / k) < 4:
+            raise ConfigError(
+                f"expected at least 4 knots in the horizon, got {self.horizon_s / k:.0f}, for `optimal.horizon_s`"
+            )
+        if round(self.horizon_s / k) > 400:
+            raise ConfigError(
+                f"expected at most 400 knots in the horizon, got {self.horizon_s / k:.0f}, for `optimal.horizon_s`"
+            )
+
+    @property
+    def knots(self) -> int:
+        """Knot steps in the horizon."""
+        return int(round(self.horizon_s / self.knot_s))
+
+    @property
+    def kept(self) -> int:
+        """Knot steps each solve keeps."""
+        return int(round(self.resolve_s / self.knot_s))
+
+
+@dataclass(frozen=True)
 class CueingParams:
     """All cueing parameters; see each section's class for units.
 
     Attributes
     ----------
     mode : str
-        ``"classical"`` (Reid & Nahon washout) or ``"attitude_replay"``.
+        ``"classical"`` (Reid & Nahon washout), ``"attitude_replay"`` or ``"optimal"`` (a
+        receding-horizon optimal control of the perceived error, made with the platform model:
+        :mod:`auditor.audit.optimal`).
     name, source, notes : str
         Name of the tuning, the publication its values come from, and
         which value comes from where.
-    reference, scale, limits, translation, tilt, rotation, replay
+    reference, scale, limits, translation, tilt, rotation, replay, optimal
         The sections of the TOML file, same names.
 
     Raises
@@ -397,6 +506,7 @@ class CueingParams:
     tilt: TiltParams = field(default_factory=TiltParams)
     rotation: RotationParams = field(default_factory=RotationParams)
     replay: ReplayParams = field(default_factory=ReplayParams)
+    optimal: OptimalParams = field(default_factory=OptimalParams)
 
     #: The sections, each a table of the file checked by its own class.
     SECTIONS: ClassVar[dict[str, type]] = {
@@ -407,6 +517,7 @@ class CueingParams:
         "tilt": TiltParams,
         "rotation": RotationParams,
         "replay": ReplayParams,
+        "optimal": OptimalParams,
     }
     #: The top-level keys, strings.
     TEXT: ClassVar[tuple[str, ...]] = ("mode", "name", "source", "notes")

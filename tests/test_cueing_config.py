@@ -39,7 +39,7 @@ def test_defaults_and_presets_load():
         ({"tilt": {"enabled": 1}}, "tilt.enabled"),
         ({"limits": {"linear_fraction": 1.0}}, "limits.linear_fraction"),
         ({"scale": {"body_rate": [1.0, 2.0]}}, "scale.body_rate"),
-        ({"mode": "optimal"}, "mode"),
+        ({"mode": "predictive"}, "mode"),
     ],
 )
 def test_bad_values_name_the_key(data, key):

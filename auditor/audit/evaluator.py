@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from auditor.audit import limits as lim
 from auditor.audit.attribution import CHANNELS
 from auditor.audit.fidelity import STAGE, platform_part
+from auditor.audit.optimal import PrecomputedBlocks
 from auditor.core.chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
@@ -124,6 +125,10 @@ class Evaluator:
         Times each cue and model run (:data:`CUEING`, :data:`MODEL`).
     block : int, optional
         Samples per cue block (default :data:`cueing.blocks.BLOCK`).
+    cue : CueResult, optional
+        A cue already made and checked (the optimal cueing,
+        :mod:`auditor.audit.optimal`): handed out block by block instead of
+        cueing, at the one scale it was made for.
     """
 
     def __init__(
@@ -135,8 +140,10 @@ class Evaluator:
         limits: Mapping[str, Limit],
         recorder: Recorder,
         block: int | None = None,
+        cue: CueResult | None = None,
     ):
         self.flight, self.platform, self.params, self.model = flight, platform, params, model
+        self.cue = cue
         self.limits = limits
         self.recorder = recorder
         self.block = BLOCK if block is None else block
@@ -168,6 +175,8 @@ class Evaluator:
         self.runs += 1
         self.recorder.say(f"cue and model, run {self.runs}")
         self.recorder.run(label, len(self.flight))
+        if self.cue is not None:
+            return PrecomputedBlocks(self.cue, self.block, rows)  # type: ignore[return-value]  # same protocol
         return CueBlocks(
             self.flight,
             scaled,
@@ -284,6 +293,8 @@ class Evaluator:
         cue was not kept (timed as :data:`CUEING`; not a pipeline run)."""
         if kept is not None:
             return {c: kept[c][idx] for c in CHANNELS}
+        if self.cue is not None:
+            return {c: getattr(self.cue, c)[idx] for c in CHANNELS}
         flat = np.asarray(idx, dtype=np.int64).ravel()
         out = {c: np.empty((flat.size, 3)) for c in CHANNELS}
         scaled = self.params.scaled(k_translation, k_rotation)

@@ -17,7 +17,16 @@ from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_
 from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
-from auditor.audit.fidelity import AuditFidelity, Perceived, head_point, platform_input, score, vehicle_columns
+from auditor.audit.fidelity import (
+    AuditFidelity,
+    Perceived,
+    head_point,
+    platform_input,
+    platform_part,
+    score,
+    vehicle_columns,
+)
+from auditor.audit.optimal import OptimalInfo, optimal_cue
 from auditor.audit.result import AuditInfo, AuditResult, AuditSeries, LimitName, ScaleStatus, SuggestedScale, Verdict
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
@@ -27,10 +36,13 @@ from auditor.core.series import FlightSeries
 from auditor.platform import Platform
 from auditor.platform.dynamics import check_model
 from auditor.version import __version__
-from cueing import CueingParams
+from cueing import CueingParams, load_cueing
 from perception import PerceptionParams, load_perception
 
 __all__ = ["audit"]
+
+#: The recorder stage the optimal cueing's solve is timed as (``check --profile``).
+OPTIMAL_STAGE = "optimal cueing (solve and full-model check)"
 
 
 def audit(
@@ -46,6 +58,7 @@ def audit(
     log_name: str | None = None,
     log_sha256: str | None = None,
     perception: PerceptionParams | None = None,
+    with_optimal: bool = False,
 ) -> AuditResult:
     """Audit a flight against a platform: what ``auditor check`` reports.
 
@@ -78,6 +91,11 @@ def audit(
     perception : PerceptionParams, optional
         The perception set the cue's fidelity is scored with
         (:func:`perception.load_perception`); default the default set.
+    with_optimal : bool
+        Also score the optimal cueing on the same flight, platform, scale
+        and perception set (the ``optimal`` preset, with this cueing's
+        reference point; this cueing itself when its mode is "optimal"):
+        ``fidelity.optimal``, the reference (``check --with-optimal``).
 
     Returns
     -------
@@ -89,6 +107,11 @@ def audit(
     A flight with gaps (several ``segments``) is audited segment by
     segment: each is cued from rest, no violation interval spans a gap, and
     ``result.gaps`` lists the gaps, time that is not audited.
+
+    For ``mode = "optimal"`` the demand is solved first
+    (:func:`auditor.audit.optimal.optimal_cue`, checked on the full model
+    there) at the scale given, then audited as any cue; the scale search
+    is skipped (the demand passes at the scale given).
     """
     check_model(model)
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
@@ -97,7 +120,12 @@ def audit(
     felt_params = perception if perception is not None else load_perception()
     head = head_point(platform)
     limits = lim.limit_values(platform)
-    ev = Evaluator(flight, platform, cueing, model, limits, rec)
+    optimal = None
+    if cueing.mode == "optimal":
+        with rec.stage(OPTIMAL_STAGE, announce="optimal cueing"):
+            optimal = optimal_cue(flight, platform, cueing, scale=scale, model=model, felt=felt_params, head_point=head)
+        suggest = False
+    ev = Evaluator(flight, platform, cueing, model, limits, rec, cue=None if optimal is None else optimal.result)
     rec.say(f"cueing and model: {len(flight)} samples")
     # the search needs only each sample's margins (16 B) from this run; the
     # checked values (152 B a sample) are kept only for the series
@@ -150,6 +178,11 @@ def audit(
         ev, flight, vehicle, felt, scale, suggested.overall, head, felt_params, platform_at
     )
     del platform_at
+    reference, reference_solver = None, None
+    if with_optimal:
+        reference, reference_solver = _optimal_reference(
+            flight, platform, cueing, optimal, scale, model, felt_params, head, vehicle, felt, rec
+        )
     fidelity = AuditFidelity(
         felt_params,
         head,
@@ -158,6 +191,8 @@ def audit(
         at_scale,
         perceived_vehicle=felt.vehicle,
         perceived_platform=felt.platform,
+        optimal=reference,
+        optimal_solver=reference_solver,
     )
     del felt, vehicle
     return AuditResult(
@@ -168,7 +203,9 @@ def audit(
         violations=tuple(violations),
         suggested_scale=suggested,
         warnings=tuple(warnings),
-        info=AuditInfo.from_dict(_info(flight, platform, cueing, log_name, log_sha256)),
+        info=AuditInfo.from_dict(
+            _info(flight, platform, cueing, log_name, log_sha256, None if optimal is None else optimal.info)
+        ),
         events=tuple(events),
         t_s=t,
         series=kept,
@@ -178,6 +215,20 @@ def audit(
         boots=tuple(b.to_dict() for b in flight.clock.boots or ()),
         fidelity=fidelity,
     )
+
+
+def _optimal_reference(flight, platform, cueing, optimal, scale, model, felt_params, head, vehicle, felt, rec):
+    """``(fidelity, solver record)`` of the optimal cueing on this audit's flight, platform, scale and
+    perception set: this audit's own optimal cue, or one solved with the ``optimal`` preset and this
+    cueing's reference point."""
+    if optimal is None:
+        params = dataclasses.replace(load_cueing("optimal"), reference=cueing.reference)
+        with rec.stage(OPTIMAL_STAGE, announce="the optimal reference"):
+            optimal = optimal_cue(flight, platform, params, scale=scale, model=model, felt=felt_params, head_point=head)
+    with rec.stage(FIDELITY):
+        p_in = platform_part(optimal.result.demand, head)
+        at = score(flight, vehicle, p_in, felt_params, felt_vehicle=felt.vehicle)
+    return at.fidelity, optimal.info.to_dict()
 
 
 def _at_suggested(
@@ -248,7 +299,12 @@ def _series(flight: FlightSeries, run: Mapping, util: Mapping[str, NDArray]) -> 
 
 
 def _info(
-    flight: FlightSeries, platform: Platform, params: CueingParams, log_name: str | None, log_sha256: str | None
+    flight: FlightSeries,
+    platform: Platform,
+    params: CueingParams,
+    log_name: str | None,
+    log_sha256: str | None,
+    optimal: OptimalInfo | None = None,
 ) -> dict:
     """The report's record of what was audited, with what."""
     log: dict = {"name": flight.name or log_name or "", "sources": dict(flight.sources)}
@@ -261,9 +317,12 @@ def _info(
         span = t[-1] - t[0] - sum(b - a for a, b in flight.gaps)
         if steps > 0 and span > 0:
             log["sample_rate_hz"] = float(steps / span)
+    cue: dict = {"name": params.name, "source": params.source, "mode": params.mode}
+    if optimal is not None:
+        cue["optimal"] = optimal.to_dict()
     return {
         "log": log,
         "platform": platform.to_dict(),
-        "cueing": {"name": params.name, "source": params.source, "mode": params.mode},
+        "cueing": cue,
         "auditor_version": __version__,
     }

@@ -441,6 +441,12 @@ class AuditFidelity:
         The perceived signals at the scale audited, in
         :data:`perception.CHANNELS` order (rad/s, m/s^2); kept only when the
         audit keeps its series (the plots show them).
+    optimal : perception.Fidelity or None
+        ``check --with-optimal``: the optimal cueing's fidelity on the same
+        flight, platform, scale and perception set (the reference, "best
+        found"); None when not asked for.
+    optimal_solver : dict or None
+        How that optimal cue was solved (:meth:`auditor.audit.optimal.OptimalInfo.to_dict`).
     """
 
     params: "PerceptionParams"
@@ -450,6 +456,8 @@ class AuditFidelity:
     suggested_scale: float | None = None
     perceived_vehicle: NDArray | None = None
     perceived_platform: NDArray | None = None
+    optimal: "Fidelity | None" = None
+    optimal_solver: dict | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "head_point", frozen(np.array(self.head_point, dtype=float)))
@@ -466,16 +474,21 @@ class AuditFidelity:
     def to_dict(self) -> dict:
         """The report's ``fidelity`` key (docs/reports.md): ``perception``,
         ``head_point``, ``channels``, ``total_thr``, ``cues_felt_pct``,
-        ``at_suggested`` (with its ``scale``, or null)."""
+        ``at_suggested`` (with its ``scale``, or null) and, with
+        ``--with-optimal``, ``optimal`` (its ``solver`` record beside the
+        same keys)."""
         at = None
         if self.at_suggested is not None:
             at = {"scale": self.suggested_scale, **self.at_suggested.to_dict()}
-        return {
+        out = {
             "perception": self.params.to_dict(),
             "head_point": [float(x) for x in self.head_point],
             **self.fidelity.to_dict(),
             "at_suggested": at,
         }
+        if self.optimal is not None:
+            out["optimal"] = {**self.optimal.to_dict(), "solver": dict(self.optimal_solver or {})}
+        return out
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "AuditFidelity":
@@ -490,9 +503,11 @@ class AuditFidelity:
         from perception.params import params_from_dict  # the model's types, only for a report read back
 
         params = params_from_dict(dict(d["perception"]), "the report's fidelity.perception")
-        at = d["at_suggested"]
+        at, opt = d["at_suggested"], d.get("optimal")
         return cls(params, d["head_point"], _fidelity_of(d), None if at is None else _fidelity_of(at),
-                   None if at is None else at["scale"])  # fmt: skip
+                   None if at is None else at["scale"],
+                   optimal=None if opt is None else _fidelity_of(opt),
+                   optimal_solver=None if opt is None else dict(opt["solver"]))  # fmt: skip
 
 
 def _fidelity_of(d: Mapping) -> "Fidelity":

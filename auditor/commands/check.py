@@ -61,6 +61,12 @@ def add_parser(sub):
     )
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
     p.add_argument(
+        "--with-optimal",
+        action="store_true",
+        help="also solve the optimal cueing (preset `optimal`) on this flight and platform and report its "
+        "fidelity beside the audited cue's (fidelity.optimal: the best cue found, a reference; docs/optimal.md)",
+    )
+    p.add_argument(
         "--strict",
         action="store_true",
         help="exit 1 when the audit is not faithful (a source below 10 Hz, a reboot, gaps in the log, under "
@@ -148,6 +154,7 @@ def _audit(args, platform, params, felt, recorder: Recorder, stages: _Stages):
             scale=args.scale,
             model=args.model,
             suggest=not args.no_suggest,
+            with_optimal=args.with_optimal,
             system=args.system,
             component=args.component,
             recorder=recorder,

@@ -48,14 +48,14 @@ def run(args) -> ExitStatus:
     with OutputSet() as out:
         traj = out.add(args.out, "--out")
         params = cueing.load_cueing(args.cueing)
-        if args.scale != 1.0:
+        if args.scale != 1.0 and params.mode != "optimal":
             params = params.scaled(args.scale)
         platform = load_platform(args.platform)
         set_stage("reading the flight")
         flight = read_flight(args.input)
         set_stage("cueing")
         try:
-            result = cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
+            result = _cue(flight, params, platform, args.scale)
         except FilterDesignError as e:  # the input's sample rate is what the filters cannot take
             raise FilterDesignError(f"{args.input}: {e}") from None
         set_stage("writing the demand")
@@ -68,3 +68,15 @@ def run(args) -> ExitStatus:
         f"({params.name}), scale {args.scale:g}; cue clipped: {summary}"
     )
     return ExitStatus.PASS
+
+
+def _cue(flight, params, platform, scale: float):
+    """The washout's cue, or for ``mode = "optimal"`` the optimal cue at ``scale`` (solved with the
+    platform's model and checked on it: :func:`auditor.audit.optimal.optimal_cue`)."""
+    import cueing  # see run
+
+    if params.mode != "optimal":
+        return cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
+    from auditor.audit.optimal import optimal_cue  # the model, perception and osqp: only for this mode
+
+    return optimal_cue(flight, platform, params, scale=scale).result

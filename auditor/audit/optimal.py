@@ -1,0 +1,625 @@
+"""Optimal cueing: the best cue found for this rig and this flight (``mode = "optimal"``, docs/optimal.md).
+
+A recorded flight is known from its first sample to its last, so the cue can be chosen with the future
+in view: a receding-horizon optimal control of the perceived motion, with the platform's own limits as
+constraints. It is "best found", not a bound: each window's problem is linearised about the last
+solution, and nothing proves the whole flight's optimum.
+
+Per segment of the flight (each from rest at home, as the washout restarts at a gap):
+
+1. The target: the vehicle's six perception channels (body rates, and the specific force at the cueing
+   reference point), the specific force's deviation from 1 g and the rates times ``--scale``, averaged
+   over each knot step of ``optimal.knot_s`` (the coarse grid the motion is solved on).
+2. Every ``optimal.resolve_s``, a QP over the next ``optimal.horizon_s`` (:mod:`~auditor.audit.optimal_qp`):
+   the decision is the jerk of P's pose (six degrees of freedom, offsets from home) per knot step; the
+   cost the sum over knots and channels of the squared perceived error divided by the channel's
+   threshold (the fidelity's perception set and head point), plus small weights pulling the pose and
+   velocity to neutral; the constraints every leg's length, speed and force within ``optimal.margin`` of
+   its limit, P's roll and pitch rates under their rotation thresholds where the vehicle's own perceived
+   rate is under threshold (tilt coordination unnoticed), and rest at the horizon's end (so the last
+   solution, shifted and held at rest, is a feasible start for the next window). The legs' quantities
+   and the platform's channels are linearised about the last solution by central differences of the
+   full model (:func:`auditor.platform.inverse_dynamics`, :func:`perception.platform_channels`).
+3. The first ``resolve_s`` of each solution is kept; the kept motion is the exact cubic of its jerks,
+   sampled on the flight's clock with its velocity and acceleration.
+4. The motion each window keeps is checked on the full model (every limit, at the flight's samples it
+   covers) before the next window starts from it. Where it crosses a limit, that window is linearised
+   again about its own solution and solved with a margin :data:`SHRINK` times smaller, up to
+   :data:`MAX_SHRINKS` times; then the cue is refused (:class:`OptimalCueError`). The whole demand is
+   checked once more at the end. No demand leaves this module unchecked.
+
+The windows are solved one after another (each starts from the state the last one kept): that loop is
+inherently sequential. osqp is single-threaded, so the same inputs give the same demand bit for bit.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
+import perception
+from auditor.audit import limits as lim
+from auditor.audit.optimal_qp import (
+    KNOT_STATE,
+    WindowQP,
+    knot_maps,
+    markov,
+    mid_maps,
+    spline_at,
+    steady_state,
+    toeplitz_lower,
+)
+from auditor.core.demand import PlatformDemand
+from auditor.core.errors import ConfigError
+from auditor.core.frames import point_in_base
+from auditor.core.series import FlightSeries
+from auditor.platform import Platform, inverse_dynamics
+from cueing import CueingParams, CueResult
+from cueing.classical import at_rows
+from cueing.params import OptimalParams
+from perception.models import discrete
+from perception.params import PerceptionParams
+
+__all__ = ["MAX_SHRINKS", "SHRINK", "OptimalCue", "OptimalCueError", "OptimalInfo", "PrecomputedBlocks", "optimal_cue"]
+
+G = 9.80665
+#: A segment that crosses a limit on the full model is solved again with its margin times this.
+SHRINK = 0.8
+#: How many times a segment's margin may shrink before the cue is refused.
+MAX_SHRINKS = 4
+#: Central-difference step of the linearisation, in the state's units (m, rad, per s, per s^2).
+FD_STEP = 1e-6
+#: The perception channels' rest input: no rotation, 1 g (z down).
+REST_INPUT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, -G])
+#: Constraint rows per knot: 18 leg quantities, 2 tilt rates, and the 6 leg speeds at the middle of the
+#: step before it (a spline's velocity is quadratic between knots: its peak can lie between them).
+ROWS = 26
+#: A row enters a window's QP when its value at the guess is over this fraction of its cap.
+SCREEN = 0.5
+#: Rounds of adding the rows a solution crossed before the window is given up.
+MAX_ROUNDS = 6
+#: osqp's statuses this module accepts as a solution.
+ACCEPTED = ("solved",)
+
+
+class OptimalCueError(ConfigError):
+    """The optimal cueing found no demand that passes: the solver failed, or the full model found a
+    violation after every shrink of the margin. Exit 2: these settings cannot cue this flight."""
+
+
+@dataclass(frozen=True)
+class OptimalInfo:
+    """What the report records of an optimal cue.
+
+    Attributes
+    ----------
+    solver, solver_version : str
+    horizon_s, resolve_s, knot_s : float
+        The ``[optimal]`` settings used.
+    margin : float
+        The smallest fraction of the limits any segment was solved with (``optimal.margin``, or less
+        after a shrink).
+    objective : float
+        The cost reached, per knot: the squared threshold-normalised perceived error summed over the six
+        channels, plus the neutral weights' terms, on the knot grid, of the motion kept (its true
+        channels, not the linearised ones).
+    solves, iterations, shrinks : int
+        QP solves, osqp iterations summed over them, and segments solved again with a smaller margin.
+    """
+
+    solver: str
+    solver_version: str
+    horizon_s: float
+    resolve_s: float
+    knot_s: float
+    margin: float
+    objective: float
+    solves: int
+    iterations: int
+    shrinks: int
+
+    def to_dict(self) -> dict:
+        """The report's ``cueing.optimal``."""
+        return {
+            "solver": self.solver,
+            "solver_version": self.solver_version,
+            "horizon_s": self.horizon_s,
+            "resolve_s": self.resolve_s,
+            "knot_s": self.knot_s,
+            "margin": self.margin,
+            "objective": self.objective,
+            "solves": self.solves,
+            "iterations": self.iterations,
+            "shrinks": self.shrinks,
+            "kind": "best found (receding horizon, linearised): not a bound",
+        }
+
+
+@dataclass(frozen=True)
+class OptimalCue:
+    """An optimal cue checked on the full model: its :class:`~cueing.CueResult` and its :class:`OptimalInfo`."""
+
+    result: CueResult
+    info: OptimalInfo
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """What every window of a flight shares: the platform, the model, the limits, the filters."""
+
+    platform: Platform
+    model: str
+    head: NDArray
+    op: OptimalParams
+    sos: tuple  # the six channels' filters at the knot rate
+    thr: NDArray  # (6,) thresholds, SI
+    rest: NDArray  # (6,) what the model perceives at rest
+    bounds: NDArray  # (18,) each leg quantity's limit: stroke excursion, speed, force
+    mid: float
+    W: NDArray  # (3, N, N + 3) :func:`knot_maps`
+    Wm: NDArray  # (3, N, N + 3) :func:`mid_maps`
+    jerk: NDArray  # (N, N + 3) each knot step's jerk on the window's control points
+
+
+@dataclass
+class _Segment:
+    """One segment's solution: the spline's control points (K + 3, 6; row i is c_{i-1}), and the tally."""
+
+    C: NDArray
+    objective: float
+    solves: int
+    iterations: int
+    shrinks: int
+    margin: float
+
+
+def optimal_cue(
+    flight: FlightSeries,
+    platform: Platform,
+    params: CueingParams,
+    *,
+    scale: float = 1.0,
+    model: str = "paper",
+    felt: PerceptionParams | None = None,
+    head_point: NDArray | None = None,
+) -> OptimalCue:
+    """The optimal cue of a flight for a platform, checked on the full model.
+
+    Parameters
+    ----------
+    flight : FlightSeries
+    platform : Platform
+    params : CueingParams
+        Its ``optimal`` table and ``reference.offset_body_m`` are used (the mode need not be "optimal":
+        ``check --with-optimal`` solves the reference of another cueing's audit).
+    scale : float
+        Multiplies the vehicle's motion (rates, and the specific force's deviation from 1 g) before the
+        optimisation, > 0.
+    model : {"paper", "exact"}
+    felt : PerceptionParams, optional
+        The perception set of the cost; default the default set.
+    head_point : ndarray, shape (3,), optional
+        Where the platform's specific force is felt, m in P; default the payload CG.
+
+    Returns
+    -------
+    OptimalCue
+
+    Raises
+    ------
+    OptimalCueError
+        The solver failed on some window, or the full model finds a limit crossed after every shrink.
+    """
+    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+        raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
+    # small dense algebra: one BLAS thread is faster, and its sums' order (so every bit of the demand)
+    # does not depend on how many threads the machine offers
+    with threadpool_limits(limits=1):
+        return _optimal_cue(flight, platform, params, scale, model, felt, head_point)
+
+
+def _optimal_cue(flight, platform, params, scale, model, felt, head_point) -> OptimalCue:
+    felt = felt if felt is not None else perception.load_perception()
+    head = np.asarray(platform.payload.cg if head_point is None else head_point, dtype=float)
+    target = _target(flight, params, scale)
+    op = params.optimal
+    prob = _problem(platform, model, head, op, felt)
+    limits = lim.limit_values(platform)
+    n = len(flight)
+    segs = list(flight.segments) or [(0, n)]
+    demand_parts, kept, shrinks = [], [], 0
+    for a, b in segs:
+        t = np.asarray(flight.t_s[a:b])
+        seg = _solve_segment(t, target[a:b], prob, limits)
+        part = _sampled(t, seg.C, prob)
+        # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
+        worst = _worst_utilisation(platform, part, model, limits)
+        if worst > 1.0:
+            raise OptimalCueError(
+                f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) in the segment at "
+                f"{t[0]:.2f}-{t[-1]:.2f} s: try a smaller optimal.knot_s"
+            )
+        demand_parts.append(part)
+        kept.append(seg)
+        shrinks += seg.shrinks
+    result = _result(flight, demand_parts, platform)
+    knots = sum(s.C.shape[0] - 2 for s in kept)
+    info = OptimalInfo(
+        solver=op.solver,
+        solver_version=WindowQP.version(),
+        horizon_s=op.horizon_s,
+        resolve_s=op.resolve_s,
+        knot_s=op.knot_s,
+        margin=float(min(s.margin for s in kept)),
+        objective=float(sum(s.objective for s in kept) / max(knots, 1)),
+        solves=sum(s.solves for s in kept),
+        iterations=sum(s.iterations for s in kept),
+        shrinks=shrinks,
+    )
+    return OptimalCue(result, info)
+
+
+def _target(flight: FlightSeries, params: CueingParams, scale: float) -> NDArray:
+    """The vehicle's six channels at the reference point, scaled about rest (n, 6)."""
+    from auditor.audit.fidelity import vehicle_input  # fidelity imports the result types; no cycle at load
+
+    v = np.array(vehicle_input(flight, params), dtype=float)
+    return REST_INPUT + scale * (v - REST_INPUT)
+
+
+def _problem(platform: Platform, model: str, head: NDArray, op: OptimalParams, felt: PerceptionParams) -> _Problem:
+    fs = 1.0 / op.knot_s
+    sos = tuple(discrete(m, fs) for m in perception.channel_models(felt))
+    limits = lim.limit_values(platform)
+    bounds = np.repeat([limits["stroke"].value, limits["speed"].value, limits["force"].value], 6)
+    N, dt = op.knots, op.knot_s
+    jerk = np.zeros((N, N + 3))
+    for k in range(N):
+        jerk[k, k : k + 4] = np.array([-1.0, 3.0, -3.0, 1.0]) / dt**3
+    return _Problem(
+        platform,
+        model,
+        head,
+        op,
+        sos,
+        np.asarray(felt.thresholds.si, dtype=float),
+        perception.rest_perceived(felt),
+        bounds,
+        float(platform.actuator.mid_length),
+        knot_maps(dt, N),
+        mid_maps(dt, N),
+        jerk,
+    )
+
+
+def _knot_means(t: NDArray, x: NDArray, tau: NDArray, dt: float) -> NDArray:
+    """Each column of ``x`` (samples at ``t``) averaged over the knot cell ``[tau - dt/2, tau + dt/2]``
+    (within the segment): the target on the coarse grid, without aliasing what the grid cannot hold."""
+    if t.shape[0] == 1:
+        return np.repeat(x[:1], tau.shape[0], axis=0)
+    steps = np.diff(t)[:, None]
+    integral = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(0.5 * steps * (x[1:] + x[:-1]), axis=0)])
+    lo, hi = np.clip(tau - dt / 2, t[0], t[-1]), np.clip(tau + dt / 2, t[0], t[-1])
+    width = hi - lo
+    at_lo = np.stack([np.interp(lo, t, integral[:, j]) for j in range(x.shape[1])], axis=1)
+    at_hi = np.stack([np.interp(hi, t, integral[:, j]) for j in range(x.shape[1])], axis=1)
+    point = np.stack([np.interp(tau, t, x[:, j]) for j in range(x.shape[1])], axis=1)
+    w = width[:, None]
+    return np.where(w > 1e-12, (at_hi - at_lo) / np.where(w > 1e-12, w, 1.0), point)
+
+
+def _filter(sos: NDArray, x: NDArray, zi: NDArray) -> tuple[NDArray, NDArray]:
+    from auditor.core.sosfilter import sosfilt
+
+    y, zf = sosfilt(sos, x[:, None], zi[:, :, None], final=True)
+    return y[:, 0], zf[:, :, 0]
+
+
+def _perceived(prob: _Problem, x: NDArray) -> NDArray:
+    """Each channel of ``x`` (K, 6) through its knot-rate filter, from the steady state of its first row."""
+    return np.stack([_filter(s, x[:, j], steady_state(s, x[0, j]))[0] for j, s in enumerate(prob.sos)], axis=1)
+
+
+def _outputs(prob: _Problem, S: NDArray) -> NDArray:
+    """The leg quantities and the platform's channels of states ``S`` (m, 18; q, qd, qdd of the six
+    degrees of freedom from home): (m, 24) = leg length from mid, leg speed, force (6 each), then the
+    six perception channels."""
+    home = np.asarray(prob.platform.home, dtype=float)
+    m = S.shape[0]
+    d = PlatformDemand(
+        np.arange(m, dtype=float),
+        home[:3] + S[:, 0:3],
+        home[3:] + S[:, 3:6],
+        S[:, 6:9],
+        S[:, 9:12],
+        S[:, 12:15],
+        S[:, 15:18],
+    )
+    loads = inverse_dynamics(prob.platform, d, prob.model, condition=False)
+    kin = loads.kinematics
+    ch = perception.platform_channels(d.rpy, d.rpy_rate, d.rpy_acc, d.a_base, prob.head)
+    return np.concatenate([kin.length - prob.mid, kin.speed, loads.force, ch], axis=1)
+
+
+def _linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
+    """The outputs at ``S`` (N, 18) and their Jacobian (N, 24, 18) by central differences of the full model."""
+    n = S.shape[0]
+    h = FD_STEP
+    eye = np.eye(18) * h
+    batch = np.concatenate([S[:, None, :], S[:, None, :] + eye[None], S[:, None, :] - eye[None]], axis=1)
+    out = _outputs(prob, batch.reshape(-1, 18)).reshape(n, 37, 24)
+    if not np.all(np.isfinite(out)):
+        raise OptimalCueError("the optimal cue's linearisation met a singular pose of the platform")
+    D = (out[:, 1:19] - out[:, 19:37]) / (2 * h)
+    return out[:, 0], D.transpose(0, 2, 1)
+
+
+def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits) -> _Segment:
+    """One segment from rest at home, window by window (the receding horizon).
+
+    ``C`` holds the spline's control points, row ``i`` = ``c_{i-1}``; those not solved yet repeat the
+    last solved one (rest at the last pose): the reference the next window is linearised about. The
+    motion each window keeps is checked on the full model at the flight's samples it covers; where it
+    crosses a limit, the window is linearised again about that solution and solved with its margin
+    :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times.
+    """
+    op = prob.op
+    dt, N, r = op.knot_s, op.knots, op.kept
+    K = max(1, math.ceil((t[-1] - t[0]) / dt - 1e-9))
+    tau = t[0] + dt * np.arange(K + 1 + N)
+    V = _knot_means(t, target, tau, dt)
+    Pv = _perceived(prob, V)
+    T = [toeplitz_lower(markov(s, N)) for s in prob.sos]
+    # the platform's filter states before the first knot's input, and that input: rest
+    zi = [steady_state(s, REST_INPUT[j]) for j, s in enumerate(prob.sos)]
+    y0 = REST_INPUT.copy()
+    C = np.zeros((K + N + 4, 6))
+    qp = WindowQP(6 * N, op.tolerance)
+    solves = iterations = shrinks = 0
+    smallest = op.margin
+    b = 0
+    while b < K:
+        kc = min(r, K - b)
+        rows = np.flatnonzero((t >= tau[b] - 1e-9) & ((t < tau[b + kc] - 1e-9) | (b + kc == K)))
+        margin = op.margin
+        for attempt in range(MAX_SHRINKS + 1):
+            warm = C[b + 3 : b + N + 3].T.ravel()
+            z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm)
+            solves, iterations = solves + 1, iterations + it
+            C[b + 3 : b + N + 3] = z.reshape(6, N).T
+            C[b + N + 3 :] = C[b + N + 2]
+            if rows.size == 0:
+                break
+            worst = _worst_utilisation(prob.platform, _sampled(t[rows], C, prob, t0=t[0]), prob.model, limits)
+            if worst <= 1.0:
+                break
+            if attempt == MAX_SHRINKS:
+                raise OptimalCueError(
+                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) at "
+                    f"{t[rows[0]]:.2f}-{t[rows[-1]]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
+                )
+            margin *= SHRINK
+            shrinks += 1
+        smallest = min(smallest, margin)
+        y = _outputs(prob, _knot_states(C, dt, b + 1, b + kc + 1).reshape(kc, 18))[:, 18:]
+        inputs = np.concatenate([y0[None], y[:-1]], axis=0)
+        zi = [_filter(s, inputs[:, j], zi[j])[1] for j, s in enumerate(prob.sos)]
+        y0 = y[-1]
+        b += kc
+    C = C[: K + 3]
+    return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest)
+
+
+def _screened(qp: WindowQP, P, q, rows, mid, cap, terminal, warm):
+    """Solve with the rows that may bind: those over :data:`SCREEN` of their cap at the guess ``warm``
+    (the last solution, shifted), and any row the solution then crosses, added until none does (each
+    round solves again from the last solution). Rows in utilisation units: ``-cap <= rows z + mid <= cap``.
+    The rest-at-the-end rows (``terminal z = 0``) are always in."""
+    z = warm
+    value = rows @ z + mid
+    active = np.isfinite(cap) & (np.abs(value) > SCREEN * cap)
+    zero = np.zeros(terminal.shape[0])
+    iterations = 0
+    for _ in range(MAX_ROUNDS):
+        A = np.concatenate([rows[active], terminal], axis=0)
+        res = qp.solve(
+            P,
+            q,
+            A,
+            np.concatenate([-cap[active] - mid[active], zero]),
+            np.concatenate([cap[active] - mid[active], zero]),
+            z,
+        )
+        iterations += res.iterations
+        if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
+            return res
+        value = rows @ res.z + mid
+        crossed = ~active & (np.abs(value) > cap * (1.0 + 1e-6))
+        if not crossed.any():
+            res.iterations = iterations
+            return res
+        active |= crossed | (np.isfinite(cap) & (np.abs(value) > SCREEN * cap))
+        z = res.z
+    res.status = f"rows still crossed after {MAX_ROUNDS} rounds of screening"
+    return res
+
+
+def _knot_states(C: NDArray, dt: float, a: int, b: int) -> NDArray:
+    """The spline's state (pose, velocity, acceleration) at knots ``a..b-1``, (b - a, 3, 6)."""
+    idx = np.arange(a, b)[:, None] + np.arange(3)[None, :]  # c_{k-1}, c_k, c_{k+1}: rows k, k+1, k+2
+    scale = np.array([1.0, 1.0 / dt, 1.0 / dt**2])
+    return np.einsum("oi,kid->kod", KNOT_STATE * scale[:, None], C[idx])
+
+
+def _terminal(N: int) -> NDArray:
+    """Rest at the horizon's end, (12, 6 N): ``c_{N-1} = c_N = c_{N+1}`` for each degree of freedom."""
+    out = np.zeros((2, 6, 6, N))
+    for d in range(6):
+        out[0, d, d, N - 3], out[0, d, d, N - 2] = 1.0, -1.0
+        out[1, d, d, N - 1], out[1, d, d, N - 2] = 1.0, -1.0
+    return out.reshape(12, 6 * N)
+
+
+def _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm) -> tuple[NDArray, int]:
+    """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and osqp's
+    iterations. Every row is scaled to its limit (a utilisation), so osqp sees rows of one size."""
+    op = prob.op
+    N = op.knots
+    W = prob.W
+    fixed = C[b : b + 3]  # c_{b-1}, c_b, c_{b+1}: the state at knot b, kept
+    dt = op.knot_s
+    # the knots b+1..b+N and the middles of the steps before them: their states with the variables at 0,
+    # the reference (the last solution), and the linear map of the variables
+    c = np.einsum("okf,fd->kod", W[:, :, :3], fixed).reshape(N, 18)
+    cm = np.einsum("okf,fd->kod", prob.Wm[:, :, :3], fixed).reshape(N, 18)
+    steps = np.arange(b, b + N)
+    mids = np.stack(spline_at(C, dt, np.full(N, 0.5), steps), axis=1).reshape(N, 18)
+    S = _knot_states(C, dt, b + 1, b + N + 1).reshape(N, 18)
+    Q0, D = _linearised(prob, np.concatenate([S, mids], axis=0))
+    Qc = Q0[:N] + np.einsum("krs,ks->kr", D[:N], c - S)
+    Qm = Q0[N:, 6:12] + np.einsum("krs,ks->kr", D[N:, 6:12], cm - mids)
+    # A[k, r, d, j] = sum_o D[k, r, o, d] M[o, k, j], as one batched product
+    M = W[:, :, 3:]
+    A = (D[:N].reshape(N, 24, 3, 6).transpose(0, 1, 3, 2) @ M.transpose(1, 0, 2)[:, None]).reshape(N, 24, 6 * N)
+    Mm = prob.Wm[:, :, 3:]
+    Am = (D[N:, 6:12].reshape(N, 6, 3, 6).transpose(0, 1, 3, 2) @ Mm.transpose(1, 0, 2)[:, None]).reshape(N, 6, 6 * N)
+    # cost: the perceived error, per channel over the threshold
+    P = np.zeros((6 * N, 6 * N))
+    q = np.zeros(6 * N)
+    for j in range(6):
+        s = prob.sos[j]
+        free = _filter(s, np.concatenate([[y0[j]], np.zeros(N)]), zi[j])[0][1:]
+        e_b = Pv[b + 1 : b + N + 1, j] - free - T[j] @ Qc[:, 18 + j]
+        E = T[j] @ A[:, 18 + j, :]
+        w = 1.0 / prob.thr[j] ** 2
+        P += 2 * w * E.T @ E
+        q -= 2 * w * E.T @ e_b
+    # neutral: pose and velocity to home, and a little jerk; each degree's block on its own points
+    weights = np.array([op.position_weight] * 3 + [op.angle_weight] * 3)
+    jf, jv = prob.jerk[:, :3], prob.jerk[:, 3:]
+    for d in range(6):
+        sl = slice(d * N, (d + 1) * N)
+        for o, wo in ((0, weights[d]), (1, op.velocity_weight)):
+            P[sl, sl] += 2 * wo * M[o].T @ M[o]
+            q[sl] += 2 * wo * M[o].T @ c[:, o * 6 + d]
+        P[sl, sl] += 2 * op.jerk_weight * jv.T @ jv
+        q[sl] += 2 * op.jerk_weight * jv.T @ (jf @ fixed[:, d])
+    # constraints: legs within the margin, tilt rates unnoticed, rest at the end; rows over their limits
+    quiet = np.abs(Pv[b + 1 : b + N + 1, :2] - prob.rest[:2]) < prob.thr[:2]
+    tilt = np.where(quiet, margin, np.inf)
+    unit = np.concatenate([prob.bounds, prob.thr[:2], prob.bounds[6:12]])
+    rows = (np.concatenate([A[:, :20, :], Am], axis=1) / unit[None, :, None]).reshape(N * ROWS, 6 * N)
+    mid = (np.concatenate([Qc[:, :20], Qm], axis=1) / unit).ravel()
+    legs = np.full((N, 18), margin)
+    cap = np.concatenate([legs, tilt, legs[:, :6]], axis=1).ravel()
+    P = 0.5 * (P + P.T)
+    res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
+    if res.status not in ACCEPTED:
+        # the tilt rates' rows are the ones a fast vehicle rotation can leave unreachable: retry without
+        cap = np.concatenate([legs, np.full((N, 2), np.inf), legs[:, :6]], axis=1).ravel()
+        res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
+    if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
+        raise OptimalCueError(f"the optimal cue's solver ({op.solver}) failed at t = knot {b}: {res.status}")
+    return res.z, res.iterations
+
+
+def _objective(prob: _Problem, C: NDArray, Pv: NDArray) -> float:
+    """The cost of the kept motion on the knot grid, with its true channels (summed over knots)."""
+    K1 = Pv.shape[0]
+    dt = prob.op.knot_s
+    states = _knot_states(C, dt, 0, K1)
+    y = _outputs(prob, states.reshape(K1, 18))[:, 18:]
+    # the platform starts at rest: its filters' state is rest's, as the windows' was
+    p = np.stack([_filter(s, y[:, j], steady_state(s, REST_INPUT[j]))[0] for j, s in enumerate(prob.sos)], axis=1)
+    err = float(np.sum(((Pv - p) / prob.thr) ** 2))
+    op = prob.op
+    w = np.array([op.position_weight] * 3 + [op.angle_weight] * 3)
+    neutral = float(np.sum(w * states[:, 0] ** 2) + op.velocity_weight * np.sum(states[:, 1] ** 2))
+    jerk = np.diff(C, n=3, axis=0) / dt**3
+    return err + neutral + op.jerk_weight * float(np.sum(jerk**2))
+
+
+def _sampled(t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None) -> PlatformDemand:
+    """The motion at times ``t`` (s, within the segment that starts at ``t0``, default ``t[0]``): the
+    spline of control points ``C``, with its own derivatives."""
+    dt = prob.op.knot_s
+    K = C.shape[0] - 3
+    x = (t - (t[0] if t0 is None else t0)) / dt
+    k = np.clip(np.floor(x + 1e-9).astype(np.int64), 0, K - 1)
+    q, qd, qdd = spline_at(C, dt, x - k, k)
+    home = np.asarray(prob.platform.home, dtype=float)
+    return PlatformDemand(t, home[:3] + q[:, :3], home[3:] + q[:, 3:], qd[:, :3], qd[:, 3:], qdd[:, :3], qdd[:, 3:])
+
+
+def _worst_utilisation(platform: Platform, demand: PlatformDemand, model: str, limits) -> float:
+    """The largest utilisation of any limit, leg and sample on the full model (the audit's own checks)."""
+    from auditor.core.chunks import map_chunks
+
+    def chunk(sl: slice) -> dict:
+        loads = inverse_dynamics(platform, demand.rows(sl), model, condition=True)
+        util = lim.utilisations(lim.checked_values(platform, loads), limits)
+        worst = np.max([u if u.ndim == 1 else u.max(axis=1) for u in util.values()], axis=0)
+        return {"worst": worst}
+
+    worst = map_chunks(chunk, len(demand))["worst"]
+    return float(np.max(worst)) if np.all(np.isfinite(worst)) else math.inf
+
+
+def _result(flight: FlightSeries, parts: list[PlatformDemand], platform: Platform) -> CueResult:
+    """The segments' demands joined into one :class:`CueResult`: the translation is the cueing point's
+    displacement from its home position, the rotation P's Euler angles from home, no tilt channel."""
+    names = ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc")
+    joined = {k: np.concatenate([getattr(p, k) for p in parts], axis=0) for k in names}
+    demand = PlatformDemand(np.asarray(flight.t_s), **joined)
+    home = np.asarray(platform.home, dtype=float)
+    cg = np.asarray(platform.payload.cg, dtype=float)
+    c_home = point_in_base(home, cg)
+    poses = np.concatenate([demand.p_base, demand.rpy], axis=1)
+    c_now = _points(poses, cg)
+    return CueResult(
+        demand=demand,
+        events=(),
+        translation=c_now - c_home,
+        tilt=np.zeros((len(demand), 3)),
+        rotation=demand.rpy - home[3:],
+        mode="optimal",
+        segments=tuple(flight.segments) if len(flight.segments) > 1 else (),
+    )
+
+
+def _points(poses: NDArray, c: NDArray) -> NDArray:
+    """``p + R(rpy) c`` per pose (n, 6): where the point c of P is, in B."""
+    from auditor.core import frames
+
+    (rc,) = frames.rotate(frames.euler_trig(poses[:, 3:]), np.broadcast_to(c, (poses.shape[0], 3)))
+    return poses[:, :3] + rc
+
+
+class PrecomputedBlocks:
+    """A cue already made, handed out as :class:`cueing.blocks.CueBlocks` hands out the washout's:
+    iterate for ``(rows, CueResult)``, block by block; ``rows`` as there (the demand at those samples only).
+
+    The audit's :class:`~auditor.audit.evaluator.Evaluator` uses it for the optimal cue, which is solved
+    once, before the audit, and checked on the full model.
+    """
+
+    def __init__(self, cue: CueResult, block: int, rows: NDArray | None = None):
+        self.cue, self.block = cue, block
+        self.rows = None if rows is None else np.asarray(rows, dtype=np.int64)
+        self.events: tuple = cue.events
+        self.warnings: tuple = cue.warnings
+        self.loop_steps = 0
+        self.cued = 0
+
+    def __iter__(self):
+        n = len(self.cue.demand)
+        for a in range(0, n, self.block):
+            b = min(n, a + self.block)
+            rows = np.arange(a, b) if self.rows is None else self.rows[(self.rows >= a) & (self.rows < b)]
+            if self.rows is not None and (self.rows.size == 0 or a > self.rows[-1]):
+                break
+            part = at_rows(self.cue, rows)
+            self.cued += b - a
+            yield slice(a, b), part

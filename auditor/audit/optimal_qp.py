@@ -1,0 +1,203 @@
+"""The optimal cueing's algebra: the horizon's motion, the perceived error on the knots, one window's QP.
+
+Plain functions of arrays, no platform and no flight (:mod:`auditor.audit.optimal` feeds them).
+
+- **The motion** of each of P's six degrees of freedom (x, y, z in m, roll, pitch, yaw in rad, offsets
+  from home) is a uniform cubic B-spline on knot steps of ``dt``: at knot k, from its control points
+  ``c_{k-1}, c_k, c_{k+1}``::
+
+      q_k   = (c_{k-1} + 4 c_k + c_{k+1}) / 6
+      qd_k  = (c_{k+1} - c_{k-1}) / (2 dt)
+      qdd_k = (c_{k-1} - 2 c_k + c_{k+1}) / dt^2
+
+  so pose, velocity and acceleration at every knot are linear in the control points, three of them each
+  (:func:`knot_maps`: sparse, well scaled rows), the jerk is constant per step, and between knots the
+  motion is the spline itself (:func:`spline_at`): the demand's derivatives are the pose's own, not
+  differences. Rest is three equal control points.
+- **The perceived error** on the knots: each channel's vestibular model discretised at the knot rate
+  (bilinear, as :mod:`perception.models` does at the filter rate). Its output is the response to the
+  state carried from the knots already kept plus the impulse response (:func:`markov`) times the inputs
+  the window chooses, so it is linear in the jerks where the platform's channels are.
+- **One window's QP** (:class:`WindowQP`): minimise ``1/2 z'Pz + q'z`` subject to ``l <= Az <= u``
+  with osqp, warm-started from the last window's solution.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from auditor.core import filter_design
+from auditor.core.sosfilter import sosfilt
+
+__all__ = [
+    "KNOT_STATE",
+    "MID_STATE",
+    "mid_maps",
+    "WindowQP",
+    "knot_maps",
+    "markov",
+    "spline_at",
+    "steady_state",
+    "toeplitz_lower",
+]
+
+
+#: A uniform cubic B-spline's state at a knot from its three control points ``c_{k-1}, c_k, c_{k+1}``:
+#: pose, velocity (times dt) and acceleration (times dt^2).
+KNOT_STATE = np.array([[1.0, 4.0, 1.0], [-0.5, 0.0, 0.5], [1.0, -2.0, 1.0]]) / np.array([[6.0], [1.0], [1.0]])
+
+
+def knot_maps(dt: float, n: int) -> NDArray:
+    """The state at knots ``1..n`` of one degree of freedom as a matrix on the local control points.
+
+    Returns
+    -------
+    W : ndarray, shape (3, n, n + 3)
+        ``state_k[o] = W[o, k - 1] @ c`` with ``c`` the control points ``c_{-1} .. c_{n+1}`` (the first
+        three fixed by the state at knot 0, the others the window's variables); o = pose, velocity,
+        acceleration. Each row has three non-zeros: the spline is local.
+    """
+    W = np.zeros((3, n, n + 3))
+    scale = np.array([1.0, 1.0 / dt, 1.0 / dt**2])[:, None]
+    for k in range(1, n + 1):  # n knots (tens): the window's own matrix, once per flight
+        W[:, k - 1, k : k + 3] = KNOT_STATE * scale
+    return W
+
+
+#: The same at the middle of a knot step, from its four control points ``c_{k-1} .. c_{k+2}``.
+MID_STATE = np.array([[1.0, 23.0, 23.0, 1.0], [-6.0, -30.0, 30.0, 6.0], [24.0, -24.0, -24.0, 24.0]]) / 48.0
+
+
+def mid_maps(dt: float, n: int) -> NDArray:
+    """The state at the middle of knot steps ``1..n`` (between knots k - 1 and k) on the local control
+    points ``c_{-1} .. c_{n+1}``, as :func:`knot_maps`: (3, n, n + 3), four non-zeros a row."""
+    W = np.zeros((3, n, n + 3))
+    scale = np.array([1.0, 1.0 / dt, 1.0 / dt**2])[:, None]
+    for k in range(1, n + 1):  # n knots: once per flight
+        W[:, k - 1, k - 1 : k + 3] = MID_STATE * scale
+    return W
+
+
+def spline_at(c: NDArray, dt: float, s: NDArray, k: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Pose, velocity and acceleration of a uniform cubic B-spline at fractions ``s`` of knot step ``k``.
+
+    Parameters
+    ----------
+    c : ndarray, shape (K + 3, d)
+        Control points ``c_{-1} .. c_{K+1}`` (row ``i`` is ``c_{i-1}``).
+    dt : float
+        Knot step, s.
+    s : ndarray, shape (m,)
+        Fraction of the step, ``[0, 1]``.
+    k : ndarray of int, shape (m,)
+        Each time's knot step, ``0..K-1``: the segment from knot k to k + 1, on ``c_{k-1} .. c_{k+2}``.
+
+    Returns
+    -------
+    q, qd, qdd : ndarray, shape (m, d)
+        In the units of ``c``, per s and per s^2: the spline's own derivatives, not differences.
+    """
+    s1 = s[:, None]
+    b = [(1 - s1) ** 3 / 6, (3 * s1**3 - 6 * s1**2 + 4) / 6, (-3 * s1**3 + 3 * s1**2 + 3 * s1 + 1) / 6, s1**3 / 6]
+    db = [-((1 - s1) ** 2) / 2, (3 * s1**2 - 4 * s1) / 2, (-3 * s1**2 + 2 * s1 + 1) / 2, s1**2 / 2]
+    ddb = [1 - s1, 3 * s1 - 2, 1 - 3 * s1, s1]
+    pts = [c[k + i] for i in range(4)]
+    q = sum(bi * p for bi, p in zip(b, pts))
+    qd = sum(bi * p for bi, p in zip(db, pts)) / dt
+    qdd = sum(bi * p for bi, p in zip(ddb, pts)) / dt**2
+    return q, qd, qdd
+
+
+def markov(sos: NDArray, n: int) -> NDArray:
+    """The impulse response ``h_0..h_{n-1}`` of a discrete filter in second-order sections."""
+    impulse = np.zeros((n, 1))
+    impulse[0] = 1.0
+    return sosfilt(sos, impulse, np.zeros((sos.shape[0], 2, 1)))[:, 0]
+
+
+def steady_state(sos: NDArray, value: float) -> NDArray:
+    """The sections' state, (sections, 2), after ``value`` held for ever."""
+    return filter_design.sosfilt_zi(sos) * value
+
+
+def toeplitz_lower(h: NDArray) -> NDArray:
+    """``T[k, j] = h[k - j]`` for ``j <= k``, else 0: a causal filter's response as a matrix."""
+    n = h.shape[0]
+    d = np.arange(n)[:, None] - np.arange(n)[None, :]
+    return np.where(d >= 0, h[np.clip(d, 0, n - 1)], 0.0)
+
+
+@dataclass
+class Solved:
+    """One window's solution: the control points ``z`` (6 n, degree-of-freedom major), osqp's status text, its
+    objective (``1/2 z'Pz + q'z``, without the constant) and its iterations."""
+
+    z: NDArray
+    status: str
+    objective: float
+    iterations: int
+
+
+class WindowQP:
+    """The QP of one window, solved with osqp.
+
+    The cost's Hessian is badly conditioned in the control points (the specific force is their second
+    difference over ``dt^2``, weighted by one over a threshold squared: condition numbers of 1e7), which
+    costs ADMM thousands of iterations. So the problem is solved in ``w = R z`` with ``P = R'R``
+    (Cholesky): the Hessian is the identity, the constraint matrix ``A R^-1`` is dense but well scaled,
+    and osqp converges in a few hundred iterations; ``z = R^-1 w``, and the objective is the same. The
+    rows passed are the ones that may bind (the caller screens the others and checks them after), so the
+    dense KKT system stays small; each solve starts from the caller's guess (the last window's
+    solution, shifted).
+
+    Parameters
+    ----------
+    n_vars : int
+    tolerance : float
+        osqp's ``eps_abs`` and ``eps_rel`` (on the transformed problem).
+    """
+
+    def __init__(self, n_vars: int, tolerance: float):
+        import osqp  # the QP solver, loaded only by the optimal cueing
+
+        self._osqp = osqp
+        self.n = n_vars
+        self._eye = sp.identity(n_vars, format="csc")
+        self.tolerance = tolerance
+
+    def solve(self, P: NDArray, q: NDArray, A: NDArray, lo: NDArray, hi: NDArray, warm: NDArray | None) -> Solved:
+        """Minimise ``1/2 z'Pz + q'z`` with ``lo <= Az <= hi`` (``P`` symmetric positive definite, dense;
+        ``A`` dense). Returns the solution whatever osqp's status: the caller judges it."""
+        lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
+        R = np.linalg.cholesky(P).T  # P = R'R
+        Ri = np.linalg.solve(R, np.eye(self.n))
+        A2, q2 = A @ Ri, Ri.T @ q
+        rows, cols = np.nonzero(np.ones(A2.shape, dtype=bool))
+        solver = self._osqp.OSQP()
+        solver.setup(
+            self._eye,
+            q2,
+            sp.csc_matrix((A2[rows, cols], (rows, cols)), shape=A2.shape),
+            lo,
+            hi,
+            verbose=False,
+            eps_abs=self.tolerance,
+            eps_rel=self.tolerance,
+            polishing=True,
+            max_iter=20000,
+        )
+        if warm is not None:
+            solver.warm_start(x=R @ warm)
+        res = solver.solve(raise_error=False)
+        w = res.x if res.x is not None else np.full(self.n, np.nan)
+        z = Ri @ np.asarray(w, dtype=float)
+        return Solved(z, str(res.info.status), float(res.info.obj_val), int(res.info.iter))
+
+    @staticmethod
+    def version() -> str:
+        """osqp's version."""
+        import osqp
+
+        return str(osqp.__version__)
