@@ -2,6 +2,7 @@
 
 - :mod:`~auditor.core.errors`: the error family (each maps to an exit code);
 - :mod:`~auditor.core.validate`: array checks and read-only copies;
+- :mod:`~auditor.core.models`: the dynamics models' names (``--model``);
 - :mod:`~auditor.core.frames`: frames, Euler angles and their rates;
 - :mod:`~auditor.core.runs`: runs of a boolean mask (intervals, maxima);
 - :mod:`~auditor.core.series`: :class:`FlightSeries`, a flight on one time base;

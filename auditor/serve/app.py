@@ -262,8 +262,9 @@ def _resolve_form(store: JobStore, form: dict) -> tuple[JobConfig, str, str]:
         raise HTTPException(400, f"scale must be a number > 0, got {form.get('scale')!r}") from None
     # checked before any uploaded TOML is stored
     checked = JobConfig(scale=scale, model=str(form.get("model") or MODELS[0]), suggest=_flag(form, "suggest"))
-    files = {kind: _resolve_toml(store, kind, form.get(kind)) for kind in ("platform", "cueing", "perception")}
-    config = replace(checked, **files).located(store.config_path)
+    kinds = ("platform", "cueing", "perception")
+    platform, cueing, perception = (_resolve_toml(store, kind, form.get(kind)) for kind in kinds)
+    config = replace(checked, platform=platform, cueing=cueing, perception=perception).located(store.config_path)
     sources = [f.source for f in (config.platform, config.cueing, config.perception)]
     (resolved,) = load_configs([sources[0]], [sources[1]], model=config.model, scale=config.scale,
                                suggest=config.suggest, perception=sources[2])  # fmt: skip

@@ -153,21 +153,22 @@ class JobConfig:
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"a job's configuration has no key {unknown[0]!r} (keys: {', '.join(sorted(known))})")
-        files = {
-            kind: ConfigFile(data.get(kind), data.get(f"{kind}_sha256"), data.get(f"{kind}_label") or "default")
+        platform, cueing, perception = (
+            ConfigFile(data.get(kind), data.get(f"{kind}_sha256"), data.get(f"{kind}_label") or "default")
             for kind in KINDS
-        }
+        )
         rest = {k: data[k] for k in ("scale", "model", "suggest") if k in data}
-        return cls(**files, **rest)
+        return cls(platform, cueing, perception, **rest)
 
     def located(self, path_of: Callable[[str], Path]) -> "JobConfig":
         """This configuration with each stored TOML's ``path``: ``path_of(sha256)`` (the store's
         :meth:`~auditor.serve.store.JobStore.config_path`)."""
-        files = {}
-        for kind in KINDS:
-            f = getattr(self, kind)
-            files[kind] = f if f.sha256 is None else dataclasses.replace(f, path=str(path_of(f.sha256)))
-        return dataclasses.replace(self, **files)
+
+        def located(f: ConfigFile) -> ConfigFile:
+            return f if f.sha256 is None else dataclasses.replace(f, path=str(path_of(f.sha256)))
+
+        return dataclasses.replace(self, platform=located(self.platform), cueing=located(self.cueing),
+                                   perception=located(self.perception))  # fmt: skip
 
 
 @dataclass(frozen=True)
