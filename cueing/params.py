@@ -23,9 +23,10 @@ presets in ``cueing/presets`` are.
 
 import dataclasses
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 from auditor.core.errors import ConfigError
 from auditor.core.tomlfiles import read_named_toml, shipped
@@ -52,7 +53,9 @@ ABSURD = 1e6
 MAX_SCALE = 1000.0
 
 
-def _axes(value, key: str, *, minimum=None, strict=False, maximum=None) -> tuple:
+def _axes(
+    value: object, key: str, *, minimum: float | None = None, strict: bool = False, maximum: float | None = None
+) -> tuple:
     """A 3-tuple of floats from a number or a list of three numbers."""
     if isinstance(value, bool):
         raise ConfigError(f"expected a number or a list of 3 numbers, got {value!r}, for `{key}`")
@@ -63,7 +66,9 @@ def _axes(value, key: str, *, minimum=None, strict=False, maximum=None) -> tuple
     return tuple(_number(v, key, minimum=minimum, strict=strict, maximum=maximum) for v in value)
 
 
-def _number(value, key: str, *, minimum=None, strict=False, maximum=None) -> float:
+def _number(
+    value: object, key: str, *, minimum: float | None = None, strict: bool = False, maximum: float | None = None
+) -> float:
     """A finite number of sane size (``|x| <= ABSURD``) within the given limits."""
     return check_number(value, key, minimum=minimum, strict=strict, maximum=maximum, bound=ABSURD)
 
@@ -72,40 +77,40 @@ _POSITIVE: dict[str, object] = {"minimum": 0.0, "strict": True}
 _NONNEG: dict[str, object] = {"minimum": 0.0}
 
 
-def _fraction(value, key: str) -> float:
+def _fraction(value: object, key: str) -> float:
     v = _number(value, key, minimum=0.0, strict=True)
     if v >= 1.0:
         raise ConfigError(f"expected a value in (0, 1), got {v:g}, for `{key}`")
     return v
 
 
-def _angle(value, key: str) -> float:
+def _angle(value: object, key: str) -> float:
     v = _number(value, key, minimum=0.0, strict=True)
     if v >= 90.0:
         raise ConfigError(f"expected an angle in (0, 90) deg, got {v:g}, for `{key}`")
     return v
 
 
-def _angles(value, key: str) -> tuple:
+def _angles(value: object, key: str) -> tuple:
     vs = _axes(value, key, minimum=0.0, strict=True)
     if max(vs) >= 90.0:
         raise ConfigError(f"expected angles in (0, 90) deg, got {list(vs)}, for `{key}`")
     return vs
 
 
-def _bool(value, key: str) -> bool:
+def _bool(value: object, key: str) -> bool:
     if not isinstance(value, bool):
         raise ConfigError(f"expected true or false, got {value!r}, for `{key}`")
     return value
 
 
-def _solver(value, key: str) -> str:
+def _solver(value: object, key: str) -> str:
     if value not in SOLVERS:
         raise ConfigError(f"expected one of {', '.join(SOLVERS)}, got {value!r}, for `{key}`")
     return str(value)
 
 
-def _order(value, key: str) -> int:
+def _order(value: object, key: str) -> int:
     if isinstance(value, bool) or value not in (1, 2):
         raise ConfigError(f"expected 1 or 2, got {value!r}, for `{key}`")
     return int(value)
@@ -132,7 +137,7 @@ def _valid(cls: type[_T], values: dict) -> _T:
     return out
 
 
-def _checked(obj) -> None:
+def _checked(obj: Any) -> None:
     """Check and normalise (numbers to floats, one number to three axes) every field of a section,
     as ``obj.FIELDS`` says, naming each ``TABLE.key``."""
     for key, (kind, opts) in obj.FIELDS.items():
@@ -485,8 +490,24 @@ class CueingParams:
     name, source, notes : str
         Name of the tuning, the publication its values come from, and
         which value comes from where.
-    reference, scale, limits, translation, tilt, rotation, replay, optimal
-        The sections of the TOML file, same names.
+    reference : ReferenceParams
+        ``[reference]``: the cueing reference point, body frame.
+    scale : ScaleParams
+        ``[scale]``: the gains on specific force, body rates and attitude.
+    limits : LimitParams
+        ``[limits]``: the smooth limiters' bounds and their linear part.
+    translation : TranslationParams
+        ``[translation]``: the translational high-passes, per axis of B.
+    tilt : TiltParams
+        ``[tilt]``: tilt coordination (on or off), its low-pass and its rate
+        and angle limits.
+    rotation : RotationParams
+        ``[rotation]``: the rotational high-passes, per Euler axis.
+    replay : ReplayParams
+        ``[replay]``: attitude replay's high-passes and angle limits.
+    optimal : OptimalParams
+        ``[optimal]``: the optimal cueing's horizon, weights, margin on the
+        limits and solver.
 
     Raises
     ------
@@ -581,6 +602,19 @@ def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:
 
     Missing keys keep their defaults; unknown keys are errors.
 
+    Parameters
+    ----------
+    data : dict
+        The file's top-level keys (``mode``, ``name``, ``source``, ``notes``)
+        and section tables (:attr:`CueingParams.SECTIONS`).
+    where : str
+        What the data came from, for the messages (a path or a preset's name).
+
+    Returns
+    -------
+    CueingParams
+        Every section made by its own checked constructor.
+
     Raises
     ------
     ConfigError
@@ -607,11 +641,17 @@ def params_from_dict(data: dict, where: str = "cueing file") -> CueingParams:
 
 
 def presets() -> list[str]:
-    """Names of the presets shipped in ``cueing/presets`` (file stems)."""
+    """Names of the presets shipped in ``cueing/presets`` (file stems).
+
+    Returns
+    -------
+    list of str
+        Sorted; each a name :func:`load_cueing` takes.
+    """
     return shipped("cueing", "presets")
 
 
-def load_cueing(path=None) -> CueingParams:
+def load_cueing(path: str | os.PathLike[str] | None = None) -> CueingParams:
     """The cueing parameters: defaults, a TOML file, or a preset.
 
     Parameters
@@ -623,6 +663,7 @@ def load_cueing(path=None) -> CueingParams:
     Returns
     -------
     CueingParams
+        The defaults, or the file's or preset's values over them, checked.
 
     Raises
     ------
