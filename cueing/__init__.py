@@ -17,8 +17,10 @@ y right, z down; the base frame B has gravity (0, 0, +9.80665) m/s^2.
 """
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from auditor.core.errors import ConfigError
+from auditor.core.series import FlightSeries
 from cueing.classical import attitude_replay, classical_washout
 from cueing.limiters import CueEvent
 from cueing.params import OPTIMAL_NEEDS_MODEL, CueingParams, load_cueing, params_from_dict, presets
@@ -43,7 +45,13 @@ DEFAULT_CG_PLATFORM = (0.0, 0.0, -0.05)
 
 
 def washout(
-    flight, params, *, home=DEFAULT_HOME, cg_platform=DEFAULT_CG_PLATFORM, scale=1.0, record_events=True
+    flight: FlightSeries,
+    params: CueingParams,
+    *,
+    home: ArrayLike = DEFAULT_HOME,
+    cg_platform: ArrayLike = DEFAULT_CG_PLATFORM,
+    scale: float = 1.0,
+    record_events: bool = True,
 ) -> CueResult:
     """Cue a flight series into a platform demand.
 

@@ -19,16 +19,18 @@ the flight's length:
 A flight of one block is cued exactly as :func:`cueing.washout` cues it.
 """
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from auditor.core.errors import ConfigError
+from auditor.core.series import FlightSeries
 from cueing.carry import CONTEXT, Carry
 from cueing.classical import at_rows, attitude_replay, classical_washout
 from cueing.limiters import CueEvent
-from cueing.params import OPTIMAL_NEEDS_MODEL
+from cueing.params import OPTIMAL_NEEDS_MODEL, CueingParams
 from cueing.result import CueResult, sample_rate
 from cueing.segments import per_segment, segment_of
 
@@ -50,7 +52,7 @@ class Block(NamedTuple):
     piece: int
 
 
-def plan_blocks(segments, n: int, block: int = BLOCK) -> list[Block]:
+def plan_blocks(segments: Sequence[tuple[int, int]], n: int, block: int = BLOCK) -> list[Block]:
     """The blocks a flight of ``n`` samples with these ``segments`` is cued in.
 
     Parameters
@@ -112,7 +114,17 @@ class CueBlocks:
     yields :func:`cueing.washout`'s result for it.
     """
 
-    def __init__(self, flight, params, *, home, cg_platform, record_events: bool = True, block: int = BLOCK, rows=None):
+    def __init__(
+        self,
+        flight: FlightSeries,
+        params: CueingParams,
+        *,
+        home: ArrayLike,
+        cg_platform: ArrayLike,
+        record_events: bool = True,
+        block: int = BLOCK,
+        rows: ArrayLike | None = None,
+    ) -> None:
         self.flight, self.params = flight, params
         self.rows = None if rows is None else np.asarray(rows, dtype=np.int64)
         self.home, self.cg = np.asarray(home, dtype=float), np.asarray(cg_platform, dtype=float)
@@ -167,7 +179,7 @@ class CueBlocks:
         self.warnings = tuple(warnings)
 
 
-def _rows(flight, a: int, b: int):
+def _rows(flight: FlightSeries, a: int, b: int) -> FlightSeries:
     """Rows ``a:b`` of ``flight``, whole segments, as a flight of their own."""
     return segment_of(flight, a, b, tuple((s - a, e - a) for s, e in flight.segments if a <= s and e <= b))
 
