@@ -200,3 +200,21 @@ def test_the_service_files_numbers_go_through_check_number(tmp_path, text, words
     with pytest.raises(ConfigError) as e:
         load_serve_config(path)
     assert words in str(e.value) and str(path) in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["serve", "--port", "99999"], "argument --port: expected a port in [0, 65535], got 99999"),
+    (["serve", "--workers", "0"], "argument --workers: expected a number of workers in [1, 256], got 0"),
+    (["serve", "--workers", "2.5"], "argument --workers: invalid int value: '2.5'"),
+    (["serve", "--max-upload-mb", "nan"], "argument --max-upload-mb: expected a finite number, got 'nan'"),
+    (["serve", "--max-upload-mb", "0"], "argument --max-upload-mb: expected a size in MiB in (0, "),
+])  # fmt: skip
+def test_the_services_numeric_options_are_checked_as_the_line_is_parsed(capsys, argv, message):
+    """As replay's, emulate's and submit's: the shared bounded types, with the config file's ranges,
+    refused before the data folder or a socket is touched (before, they were checked after the
+    config file was read, ``--port`` only when the address was tried)."""
+    from auditor.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err

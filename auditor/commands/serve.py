@@ -3,10 +3,16 @@
 import sys
 from dataclasses import replace
 
+from auditor.commands.options import bounded
 from auditor.core.errors import ConfigError
 from auditor.status import ExitStatus
 
 LOCAL = ("127.0.0.1", "localhost", "::1")
+
+#: The numeric options, checked as the line is parsed (one line, exit 2), with the config file's ranges.
+PORT = bounded(0, 65535, "a port", integer=True)
+WORKERS = bounded(1, 256, "a number of workers", integer=True)
+UPLOAD_MB = bounded(0.0, 1 << 20, "a size in MiB", open_low=True)
 
 
 def add_parser(sub):
@@ -24,10 +30,12 @@ def add_parser(sub):
     )
     p.add_argument("--data", default="auditor-data", metavar="DIR", help="data folder (default ./auditor-data)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=8000, help="port (default 8000)")
-    p.add_argument("--workers", type=int, metavar="N", help="audit worker processes (default 2, or the config's)")
+    p.add_argument("--port", type=PORT, default=8000, help="port, 0 to 65535 (default 8000)")
+    p.add_argument("--workers", type=WORKERS, metavar="N",
+                   help="audit worker processes, 1 to 256 (default 2, or the config's)")  # fmt: skip
     p.add_argument("--scheduler", metavar="URL", help="run the audits on this Dask scheduler (tcp://host:8786)")
-    p.add_argument("--max-upload-mb", type=float, metavar="M", help="upload cap, MiB (default 512, or the config's)")
+    p.add_argument("--max-upload-mb", type=UPLOAD_MB, metavar="M",
+                   help="upload cap, MiB, > 0 to 1048576 (default 512, or the config's)")  # fmt: skip
     p.add_argument("--config", metavar="F", help="the lab's TOML: platforms, cueings, API keys, limits")
     p.add_argument("--new-key", action="store_true",
                    help="print a new API key and the [keys] entry for the config file, then exit")  # fmt: skip
