@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.errors import AuditorError, ShapeError
 from auditor.core.limits import LIMIT_NAMES, LIMIT_UNITS, Limit
@@ -411,7 +411,7 @@ class AuditSeries:
                 )
 
 
-def _read_only(a, name: str) -> NDArray:
+def _read_only(a: ArrayLike, name: str) -> NDArray:
     arr = np.asarray(a)
     if arr.dtype.kind not in "fiub":
         raise ShapeError(f"expected a numeric array, got dtype {arr.dtype}, for `series.{name}`")
@@ -867,7 +867,7 @@ OLDER_REPORT_DEFAULTS: Mapping[str, Any] = {
 }
 
 
-def _checked_span(span, n_times: int) -> tuple[int, float]:
+def _checked_span(span: tuple[int, float], n_times: int) -> tuple[int, float]:
     """``AuditResult.report_span``: ``(samples, duration_s)``, both >= 0, and no times beside it."""
     n, duration = span
     if n_times or not (type(n) is int and n >= 0 and math.isfinite(duration) and duration >= 0):
@@ -875,13 +875,13 @@ def _checked_span(span, n_times: int) -> tuple[int, float]:
     return n, float(duration)
 
 
-def _optional(d: Mapping, key: str, where: str = ""):
+def _optional(d: Mapping, key: str, where: str = "") -> Any:
     """``d[key]``, or its default in :data:`OLDER_REPORT_DEFAULTS` (``where`` is the record's place)."""
     return d[key] if key in d else OLDER_REPORT_DEFAULTS[where + key]
 
 
 @functools.cache
-def _report_validator():
+def _report_validator() -> Any:
     """The ``jsonschema`` validator of ``auditor.report/1``. The schema is package data of ``reports``
     (beside the other outputs' schemas), found without importing that package, which sits above this one."""
     import jsonschema  # type: ignore[import-untyped]
@@ -894,7 +894,7 @@ def _report_validator():
     return jsonschema.Draft202012Validator(_inlined(schema, schema.get("$defs", {})))
 
 
-def _inlined(x, defs: Mapping):
+def _inlined(x: Any, defs: Mapping) -> Any:
     """The schema with each ``{"$ref": "#/$defs/name"}`` replaced by its definition (the report schema's
     refs are local and not recursive): the same schema, validated twice as fast as by resolving each
     ref for each of a long flight's thousands of violations and events."""
@@ -909,7 +909,7 @@ def _inlined(x, defs: Mapping):
     return {"allOf": [target], **rest} if rest else target
 
 
-def check_report(report) -> None:
+def check_report(report: object) -> None:
     """Raise :class:`ShapeError` unless ``report`` is an ``auditor.report/1`` report (its JSON Schema).
 
     The message is one line: the first error jsonschema finds most relevant and the place of it
@@ -929,12 +929,12 @@ def check_report(report) -> None:
     raise ShapeError(f"not an {SCHEMA} report: {what}" + (f", at `{where}`" if where else ""))
 
 
-def _unbounded(x) -> float:
+def _unbounded(x: float | None) -> float:
     """A report's number, a null being unbounded (inf)."""
     return math.inf if x is None else float(x)
 
 
-def _agrees(stored, computed: float, where: str, what: str) -> None:
+def _agrees(stored: float | None, computed: float, where: str, what: str) -> None:
     """Raise :class:`ShapeError` unless a report's ``stored`` value is ``computed`` as the report writes it."""
     want = _num(computed)
     same = stored is None and want is None
@@ -944,7 +944,7 @@ def _agrees(stored, computed: float, where: str, what: str) -> None:
         raise ShapeError(f"`{where}` is {stored!r}, not {what} = {want!r}")
 
 
-def _num(x: float):
+def _num(x: float) -> float | None:
     """JSON has no infinity: an unbounded value is written as null."""
     x = float(x)
     return x if np.isfinite(x) else None
