@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import DASK
 
 from auditor.batch import COLUMNS, read_table, run_batch, run_job
 from auditor.batch.plan import Job, find_logs, load_configs
@@ -119,12 +120,10 @@ def test_a_corrupt_log_is_an_error_row_among_good_ones(local_table):
     assert int(run.status) == 1
 
 
-def test_local_and_dask_local_cluster_give_the_same_table(library, local_table, tmp_path):
-    from distributed import LocalCluster
-
+@pytest.mark.xdist_group(DASK)
+def test_local_and_dask_local_cluster_give_the_same_table(library, local_table, tmp_path, dask_cluster):
     out = tmp_path / "dask.csv"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        run = run_batch([library], PLATFORMS, out=out, suggest=False, scheduler=cluster.scheduler_address)
+    run = run_batch([library], PLATFORMS, out=out, suggest=False, scheduler=dask_cluster.scheduler_address)
     local = local_table[0].table
     pd.testing.assert_frame_equal(_comparable(run.table), _comparable(local))
     pd.testing.assert_frame_equal(_comparable(read_table(out)), _comparable(local))

@@ -2,15 +2,15 @@
 report that `check --json` gives, the report files, deduplication, refusals and the size cap."""
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 pytest.importorskip("fastapi")
 pytest.importorskip("httpx")
+import _hostile as H  # noqa: E402
 from _serve import free_port, start, wait_up  # noqa: E402
+from conftest import DASK  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
 
 from auditor.serve.app import create_app  # noqa: E402
@@ -26,19 +26,45 @@ def client(tmp_path_factory):
         yield c
 
 
+def _but_name(report: dict) -> dict:
+    """A report without the log's name, the one key an upload's label sets."""
+    return {**report, "log": {k: v for k, v in report["log"].items() if k != "name"}}
+
+
+def _main(capsys, *argv: str) -> tuple[int, str, str]:
+    """``auditor ARGV`` in this process (the command line's own main): exit status, stdout, stderr."""
+    from auditor.cli import main
+
+    capsys.readouterr()
+    status = main(list(argv))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def _drawn(client, url: str, seconds: float = 120.0):
+    """GET a file the service draws on demand, asking again while it answers 202 (drawing: a request
+    waits only the service's wait_s, which a loaded machine's drawing may outlast)."""
+    import time
+
+    end = time.monotonic() + seconds
+    while (r := client.get(url)).status_code == 202 and time.monotonic() < end:
+        time.sleep(float(r.headers.get("retry-after", "1")))
+    return r
+
+
 def _upload(client, data: bytes, name="flight.tlog", wait=True, **form):
     return client.post("/api/audits", params={"wait": str(wait).lower()}, files={"log": (name, data)}, data=form)
 
 
-def test_an_upload_gives_the_report_check_gives(client, tmp_path):
-    r = _upload(client, SAMPLE.read_bytes(), name="../../etc/flight.tlog", suggest="false")
+def test_an_upload_gives_the_report_check_gives(client, tmp_path, capsys):
+    # a scale no other test of the module's service asks for: this upload is audited, never deduplicated
+    r = _upload(client, SAMPLE.read_bytes(), name="../../etc/flight.tlog", suggest="false", scale="0.75")
     assert r.status_code == 200, r.text
     job = r.json()
     assert job["status"] == "done" and job["verdict"] == "fail" and job["exit_code"] == 1
     assert job["delete_token"] and job["links"]["report_html"].endswith("/report.html")
     out = tmp_path / "r.json"
-    assert subprocess.run([sys.executable, "-m", "auditor", "check", str(SAMPLE), "--no-suggest", "-q",
-                           "--json", str(out)], cwd=ROOT, capture_output=True).returncode == 1  # fmt: skip
+    assert _main(capsys, "check", str(SAMPLE), "--no-suggest", "--scale", "0.75", "-q", "--json", str(out))[0] == 1
     want = json.loads(out.read_text())
     got = job["report"]
     assert got["log"]["name"] == "../../etc/flight.tlog"  # a label: the file on disk is named by its hash
@@ -134,30 +160,27 @@ def test_a_real_server_keeps_its_jobs_across_a_restart(tmp_path):
         proc.wait(timeout=30)
 
 
-def test_submit_prints_checks_summary_and_exits_with_its_code(tmp_path):
-    """`auditor submit LOG --server URL --wait` against a real server: the summary `check` prints,
-    and its exit code (1: the sample fails); a file the service refuses exits 2 with one line."""
+def test_submit_prints_checks_summary_and_exits_with_its_code(tmp_path, capsys):
+    """`auditor submit LOG --server URL --wait` against a real server (a subprocess, over HTTP): the
+    summary `check` prints, and its exit code (1: the sample fails); a file the service refuses exits
+    2 with one line. submit and check run in-process, through the command line's main."""
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     proc = start(tmp_path / "data", port)
     try:
         wait_up(url, proc)
-        cli = [sys.executable, "-m", "auditor", "submit"]
-        r = subprocess.run([*cli, str(SAMPLE), "--server", url, "--wait", "--no-suggest"], cwd=ROOT,
-                           capture_output=True, text=True, timeout=120)  # fmt: skip
-        local = subprocess.run([sys.executable, "-m", "auditor", "check", str(SAMPLE), "--no-suggest"], cwd=ROOT,
-                               capture_output=True, text=True, timeout=120)  # fmt: skip
-        assert r.returncode == local.returncode == 1, r.stderr
-        assert r.stdout.splitlines()[0] == local.stdout.splitlines()[0]
-        assert r.stdout.split("\nLimits")[1] == local.stdout.split("\nLimits")[1]  # all but the run lines
+        status, out, err = _main(capsys, "submit", str(SAMPLE), "--server", url, "--wait", "--no-suggest")
+        local, local_out, _ = _main(capsys, "check", str(SAMPLE), "--no-suggest")
+        assert status == local == 1, err
+        assert out.splitlines()[0] == local_out.splitlines()[0]
+        assert out.split("\nLimits")[1] == local_out.split("\nLimits")[1]  # all but the run lines
         junk = tmp_path / "junk.tlog"
         junk.write_bytes(b"\x00" * 100)
-        bad = subprocess.run([*cli, str(junk), "--server", url, "--wait"], cwd=ROOT, capture_output=True, text=True)
-        assert bad.returncode == 2 and "no valid MAVLink frame" in bad.stderr
-        assert len(bad.stderr.strip().splitlines()) == 1
-        gone = subprocess.run([*cli, str(SAMPLE), "--server", "http://127.0.0.1:9", "--wait"], cwd=ROOT,
-                              capture_output=True, text=True)  # fmt: skip
-        assert gone.returncode == 2 and "cannot reach the service" in gone.stderr
+        status, _, err = _main(capsys, "submit", str(junk), "--server", url, "--wait")
+        assert status == 2 and "no valid MAVLink frame" in err
+        assert len(err.strip().splitlines()) == 1
+        status, _, err = _main(capsys, "submit", str(SAMPLE), "--server", "http://127.0.0.1:9", "--wait")
+        assert status == 2 and "cannot reach the service" in err
     finally:
         proc.terminate()
         proc.wait(timeout=30)
@@ -195,36 +218,34 @@ def test_a_worker_killed_during_an_audit_gets_its_job_retried_once(tmp_path):
         assert victim not in {s.process.pid for s in pool._slots} and pool.free() == 2
 
 
-def test_a_dask_scheduler_runs_the_audits(tmp_path):
-    """--scheduler: the audits run on a Dask cluster (a LocalCluster of two worker processes here),
-    with the same report as the local pool; the HTML report is drawn there too."""
-    pytest.importorskip("distributed")
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        app = create_app(tmp_path / "data", scheduler=cluster.scheduler_address)
-        with TestClient(app) as c:
-            assert app.state.runner.pool.size == 2
-            job = _upload(c, SAMPLE.read_bytes(), suggest="false").json()
-            assert job["status"] == "done" and job["verdict"] == "fail", job
-            local = create_app(tmp_path / "local", workers=1)
-            with TestClient(local) as c2:
-                again = _upload(c2, SAMPLE.read_bytes(), suggest="false").json()
-            assert job["report"] == again["report"]
-            html = c.get(f"/api/audits/{job['id']}/report.html")
-            assert html.status_code == 200 and "auditor check: FAIL" in html.text
-            assert "auditor_workers 2" in c.get("/metrics").text
+@pytest.mark.xdist_group(DASK)
+def test_a_dask_scheduler_runs_the_audits(tmp_path, client, dask_cluster):
+    """--scheduler: the audits run on a Dask cluster (the tests' LocalCluster of two worker processes),
+    with the same report as the local pool (the module's service); the HTML report is drawn there too."""
+    app = create_app(tmp_path / "data", scheduler=dask_cluster.scheduler_address)
+    with TestClient(app) as c:
+        assert app.state.runner.pool.size == 2
+        job = _upload(c, SAMPLE.read_bytes(), suggest="false").json()
+        assert job["status"] == "done" and job["verdict"] == "fail", job
+        again = _upload(client, SAMPLE.read_bytes(), suggest="false").json()
+        # the module's service may have audited this log before, under another name (a label only)
+        assert _but_name(job["report"]) == _but_name(again["report"])
+        html = _drawn(c, f"/api/audits/{job['id']}/report.html")
+        assert html.status_code == 200 and "auditor check: FAIL" in html.text
+        assert "auditor_workers 2" in c.get("/metrics").text
 
 
 def test_a_worker_is_replaced_after_a_drawing(tmp_path):
     """Every Rerun recording stream keeps its threads to the end of its process (rerun issue 2116):
     the worker that drew a recording is replaced, so that a long-lived service does not run out
-    of threads and address space; the verdicts' workers live on."""
+    of threads and address space; the verdicts' workers live on. The 4 s head of the sample: what is
+    tested is which process draws, not what."""
     app = create_app(tmp_path / "data", workers=1)
     with TestClient(app) as c:
         pool = app.state.runner.pool
         first = pool._slots[0].process.pid
-        job = _upload(c, SAMPLE.read_bytes(), suggest="false").json()
+        job = _upload(c, H.tlog_corpus(4.0).data(), suggest="false").json()
+        assert job["status"] == "done", job
         assert pool._slots[0].process.pid == first  # a verdict: the same process
         assert c.get(f"/api/audits/{job['id']}/recording.rrd").status_code == 200
         assert pool._slots[0].process.pid != first

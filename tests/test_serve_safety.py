@@ -12,7 +12,6 @@
   listen beyond this machine.
 """
 
-import os
 import re
 import subprocess
 import sys
@@ -119,17 +118,20 @@ ALLOWED = re.compile(
 
 
 def test_no_client_name_becomes_a_path(tmp_path):
+    """Seven uploads under hostile names, each audited (another scale each): the 4 s head of the sample,
+    since what is tested is where the files go, not the audit."""
     data = tmp_path / "data"
     app = create_app(data, workers=1)
     evil = ["../../escape.tlog", "/etc/passwd", "..\\..\\win.tlog", "a/../../b.tlog", "\x00nul.tlog", "%2e%2e%2fx.tlog"]
+    head = H.tlog_corpus(4.0).data()
     with TestClient(app) as c:
         ids = []
         for k, name in enumerate(evil):
-            job = _post(c, name, SAMPLE.read_bytes(), scale=str(1 - k / 100)).json()
+            job = _post(c, name, head, scale=str(1 - k / 100)).json()
             assert job["status"] == "done", job
             ids.append(job["id"])
         up = c.post("/api/audits", params={"wait": "true"},
-                    files={"log": ("../f.tlog", SAMPLE.read_bytes()), "platform": ("../../p.toml", H.platform_toml())},
+                    files={"log": ("../f.tlog", head), "platform": ("../../p.toml", H.platform_toml())},
                     data={"suggest": "false", "scale": "0.3"}).json()  # fmt: skip
         assert up["status"] == "done"
         assert c.get(f"/api/audits/{ids[0]}/report.html").status_code == 200  # drawn: the folder's last kind of file
@@ -144,7 +146,7 @@ def test_no_client_name_becomes_a_path(tmp_path):
         assert link.resolve().parent == (data / "blobs").resolve()
 
 
-def test_keys_never_reach_the_output_and_no_keys_means_this_machine_only(tmp_path):
+def test_keys_never_reach_the_output_and_no_keys_means_this_machine_only(tmp_path, capsys, monkeypatch):
     refused = subprocess.run([sys.executable, "-m", "auditor", "serve", "--host", "0.0.0.0", "--data", str(tmp_path)],
                              cwd=ROOT, capture_output=True, text=True, timeout=60)  # fmt: skip
     assert refused.returncode == 2 and "this machine only" in refused.stderr
@@ -179,14 +181,21 @@ def test_keys_never_reach_the_output_and_no_keys_means_this_machine_only(tmp_pat
         assert listed["audits"][0]["submitted_by"] == "ci" and secret not in str(listed)
         rig = tmp_path / "rig.toml"
         rig.write_text(H.platform_toml(**{"payload.mass": 5.0}))
-        cli = [sys.executable, "-m", "auditor", "submit", str(SAMPLE), "--server", url, "--wait", "--no-suggest",
-               "--platform", str(rig)]  # fmt: skip
-        env = {k: v for k, v in os.environ.items() if k != "AUDITOR_API_KEY"}
-        sub = subprocess.run(cli, cwd=ROOT, capture_output=True, text=True, env={**env, "AUDITOR_API_KEY": secret})
-        assert sub.returncode == 1 and sub.stdout.startswith("auditor check: FAIL"), sub.stderr
-        assert f"{url}/audits/" in sub.stderr  # the link to the audit's page
-        anon = subprocess.run(cli, cwd=ROOT, capture_output=True, text=True, env=env)
-        assert anon.returncode == 2 and "401" in anon.stderr and len(anon.stderr.strip().splitlines()) == 1
+        # submit in this process (the command line's own main): the key from the environment only
+        from auditor.cli import main
+
+        cli = ["submit", str(SAMPLE), "--server", url, "--wait", "--no-suggest", "--platform", str(rig)]
+        monkeypatch.setenv("AUDITOR_API_KEY", secret)
+        capsys.readouterr()
+        status = main(cli)
+        out, err = capsys.readouterr()
+        assert status == 1 and out.startswith("auditor check: FAIL"), err
+        assert f"{url}/audits/" in err  # the link to the audit's page
+        assert secret not in out + err
+        monkeypatch.delenv("AUDITOR_API_KEY")
+        status = main(cli)
+        err = capsys.readouterr().err
+        assert status == 2 and "401" in err and len(err.strip().splitlines()) == 1
     finally:
         stop(proc)
     out = proc.stdout.read().decode() + proc.stderr.read().decode()
