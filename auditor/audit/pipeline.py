@@ -7,13 +7,13 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 
 import dataclasses
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from auditor.audit import limits as lim
-from auditor.audit.attribution import SharedChannels, attribute_at, leg_lengths_at, windows
+from auditor.audit.attribution import ChannelsAt, SharedChannels, attribute_at, leg_lengths_at, windows
 from auditor.audit.evaluator import FIDELITY, Evaluator
 from auditor.audit.events import event_warning, merged_events
 from auditor.audit.faithfulness import not_faithful
@@ -26,8 +26,17 @@ from auditor.audit.fidelity import (
     score,
     vehicle_columns,
 )
-from auditor.audit.optimal import OptimalInfo, optimal_cue
-from auditor.audit.result import AuditInfo, AuditResult, AuditSeries, LimitName, ScaleStatus, SuggestedScale, Verdict
+from auditor.audit.optimal import OptimalCue, OptimalInfo, optimal_cue
+from auditor.audit.result import (
+    AuditInfo,
+    AuditResult,
+    AuditSeries,
+    LimitName,
+    LimitSummary,
+    ScaleStatus,
+    SuggestedScale,
+    Verdict,
+)
 from auditor.audit.scale import suggest_scale
 from auditor.core.errors import ConfigError
 from auditor.core.limits import utilisations
@@ -37,7 +46,7 @@ from auditor.platform import Platform
 from auditor.platform.dynamics import check_model
 from auditor.version import __version__
 from cueing import CueingParams, load_cueing
-from perception import PerceptionParams, load_perception
+from perception import Fidelity, PerceptionParams, load_perception
 
 __all__ = ["audit"]
 
@@ -67,7 +76,9 @@ def audit(
     flight : FlightSeries
         The flight, read by the caller (:func:`auditor.logs.read_flight`).
     platform : Platform
+        The platform it is audited on: geometry, actuators, payload and limits.
     cueing : CueingParams
+        How the flight is cued into a platform demand (:func:`cueing.load_cueing`).
     scale : float
         Multiplies every cue gain (``--scale``), > 0.
     model : {"paper", "exact"}
@@ -217,7 +228,19 @@ def audit(
     )
 
 
-def _optimal_reference(flight, platform, cueing, optimal, scale, model, felt_params, head, vehicle, felt, rec):
+def _optimal_reference(
+    flight: FlightSeries,
+    platform: Platform,
+    cueing: CueingParams,
+    optimal: OptimalCue | None,
+    scale: float,
+    model: str,
+    felt_params: PerceptionParams,
+    head: NDArray,
+    vehicle: tuple[NDArray, NDArray],
+    felt: Perceived,
+    rec: Recorder,
+) -> tuple[Fidelity, dict]:
     """``(fidelity, solver record)`` of the optimal cueing on this audit's flight, platform, scale and
     perception set: this audit's own optimal cue, or one solved with the ``optimal`` preset and this
     cueing's reference point."""
@@ -232,8 +255,16 @@ def _optimal_reference(flight, platform, cueing, optimal, scale, model, felt_par
 
 
 def _at_suggested(
-    ev: Evaluator, flight: FlightSeries, vehicle, felt: Perceived, scale: float, suggested, head, params, platform
-):
+    ev: Evaluator,
+    flight: FlightSeries,
+    vehicle: tuple[NDArray, NDArray],
+    felt: Perceived,
+    scale: float,
+    suggested: float | None,
+    head: NDArray,
+    params: PerceptionParams,
+    platform: NDArray | None,
+) -> tuple[Fidelity | None, float | None]:
     """``(fidelity, scale)`` at the suggested scale: the perception model on the platform motion of
     the search's verifying run at that scale (``platform``), or, when it kept none (a second search),
     of one cue run more; the audit's own when the suggested scale is the one audited, ``(None,
@@ -255,14 +286,21 @@ def _at_suggested(
     return at.fidelity, float(suggested)
 
 
-def _worst_sample(summary, t: NDArray) -> int | None:
+def _worst_sample(summary: LimitSummary | None, t: NDArray) -> int | None:
     """The sample of a limit's worst case (None without one)."""
     if summary is None or summary.leg is None or t.size == 0:
         return None
     return int(np.clip(np.searchsorted(t, summary.t), 0, t.size - 1))
 
 
-def _with_stroke_length(summaries: dict, platform: Platform, t: NDArray, segments, channels_at, k: int) -> dict:
+def _with_stroke_length(
+    summaries: dict,
+    platform: Platform,
+    t: NDArray,
+    segments: Sequence[tuple[int, int]],
+    channels_at: ChannelsAt,
+    k: int,
+) -> dict:
     """The stroke summary with the leg's length at its worst case, sample ``k`` (which end the leg went to)."""
     s = summaries["stroke"]
     length = float(leg_lengths_at(platform, t, segments, channels_at, [k])[0, s.leg - 1])
