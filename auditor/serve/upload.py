@@ -70,7 +70,8 @@ class _FormReader:
         self.form: dict = {}
         self.headers: list[tuple[bytes, bytes]] = []
         self.field, self.value = bytearray(), bytearray()
-        self.name, self.filename = "", None
+        self.name = ""
+        self.filename: str | None = None
         self.writer: LogWriter | None = None
         self.data = bytearray()
 
