@@ -3,6 +3,8 @@
 - :mod:`auditor.serve.store`: jobs in SQLite (WAL mode); uploaded logs and
   TOMLs named by content hash; deduplication by log and configuration hash;
   recovery of jobs a stopped service left running;
+- :mod:`auditor.serve.job`: a job as typed data (:class:`~auditor.serve.job.JobConfig`,
+  :class:`~auditor.serve.job.JobStatus`, the :class:`~auditor.serve.job.Task` a worker runs);
 - :mod:`auditor.serve.upload`: the multipart form, parsed as it streams in;
 - :mod:`auditor.serve.pool`: the service's worker processes, with per-job
   memory and time limits, or a Dask cluster;
