@@ -229,3 +229,86 @@ def test_the_last_numeric_options_of_replay_and_emulate_are_one_line_and_exit_2(
     assert code == 2 and message in err and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+class _FailingCheck:
+    """A watchdog check that raises on its ``n``-th call: a bug in the middle of the flight."""
+
+    def __init__(self, n: int):
+        self.n, self.calls = n, 0
+
+    def __call__(self, answers, t_s, pose):
+        self.calls += 1
+        if self.calls >= self.n:
+            raise ZeroDivisionError("a bug in the watchdog")
+        return ""
+
+
+def test_an_error_mid_flight_still_brings_the_motion_to_rest_and_parks_before_it_is_raised(tmp_path, monkeypatch):
+    """An exception while a frame is checked (here the feedback check, 30 frames in) is not a reason to
+    leave the platform where it is: the stop's frames take it to home at rest within every limit, one
+    PARK follows, and only then is the error raised (``auditor replay`` then exits 3), chained to the
+    original one. Before, it escaped from the loop: no stop and no park."""
+    import auditor.replay.session as session
+
+    real_watch = session.Watch
+    check = _FailingCheck(30)
+
+    class _Watch(real_watch):  # the csv sink has no feedback: give the session a watchdog whose check fails
+        def check(self, answers, t_s=0.0, pose=None):
+            return check(answers, t_s, pose)
+
+    path = tmp_path / "frames.csv"
+    link = FileLink(str(path))
+    proto = make_protocol("csv", PLATFORM)
+    monkeypatch.setattr(type(proto), "has_feedback", True, raising=False)
+    monkeypatch.setattr(type(proto), "feedback_required", False, raising=False)
+    monkeypatch.setattr(session, "Watch", _Watch)
+    try:
+        with pytest.raises(RuntimeError, match="brought to rest and parked") as info:
+            run_session(link, proto, _frames(), PLATFORM, Options(max_late_s=5.0))
+    finally:
+        link.close()
+    assert isinstance(info.value.__cause__, ZeroDivisionError)
+    packets = _packets(path)
+    poses = np.array([p.pose for p in packets if p.kind == "pose"])
+    assert packets[-1].kind == "park" and len(poses) > 30  # the flight's 30 frames, then the stop's
+    np.testing.assert_allclose(poses[-1], HOME, atol=1e-8)
+    assert np.max(np.abs(poses[-1] - poses[-2])) * RATE < 1e-3
+    t = np.arange(len(poses)) / RATE
+    assert max(utilisation_by_limit(PLATFORM, sent_demand(t, poses)).values()) <= 1.0
+
+
+def test_a_link_that_fails_mid_flight_is_still_asked_to_stop_and_park(tmp_path):
+    """The link itself raising (a socket error) stops the flight the same way: the stop and the PARK are
+    still attempted on it, and the first error is raised after them."""
+
+    class _Breaks:
+        def __init__(self, link):
+            self.link, self.poses = link, 0
+
+        def send(self, datagrams):
+            if any(d.split(b",")[1] == b"pose" for d in datagrams):
+                self.poses += 1
+                if self.poses == 25:
+                    raise OSError(101, "Network is unreachable")
+            self.link.send(datagrams)
+
+        def answers(self):
+            return []
+
+        def close(self):
+            self.link.close()
+
+    path = tmp_path / "frames.csv"
+    link = _Breaks(FileLink(str(path)))
+    try:
+        with pytest.raises(RuntimeError, match="internal error at frame 24: OSError") as info:
+            run_session(link, make_protocol("csv", PLATFORM), _frames(), PLATFORM, Options(max_late_s=5.0))
+    finally:
+        link.close()
+    assert isinstance(info.value.__cause__, OSError)
+    packets = _packets(path)
+    assert packets[-1].kind == "park"
+    poses = np.array([p.pose for p in packets if p.kind == "pose"])
+    assert len(poses) > 24 and np.allclose(poses[-1], HOME, atol=1e-8)

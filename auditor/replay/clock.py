@@ -47,6 +47,10 @@ class Sent:
         ``time.perf_counter()`` deadline of frame 0 (the schedule; a stop continues it).
     indices : list of int
         The indices of the frames sent, in order (a skipped frame's is not there).
+    error : Exception or None
+        What was raised while a frame was clamped, encoded, sent or checked
+        (a bug, or a link that failed): the run stopped there, and the caller
+        still brings the motion to rest and parks before raising it.
     """
 
     sent: int = 0
@@ -58,6 +62,7 @@ class Sent:
     clamped: int = 0
     start: float = 0.0
     indices: list = field(default_factory=list)
+    error: Exception | None = None
 
     def add(self, other: "Sent") -> None:
         """Count ``other``'s frames (a stop ramp's) with these: sent, skipped, lateness, clamped."""
@@ -84,7 +89,8 @@ def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: thre
     ``start`` is a ``time.perf_counter()`` time (default: one period from now).
 
     ``stop`` ends the run before the next frame; so does a frame later than
-    ``max_late_s`` (``stopped`` says why); ``check``, called after each
+    ``max_late_s`` (``stopped`` says why), and so does an exception while a
+    frame is made, sent or checked (kept in ``error``, never raised here); ``check``, called after each
     frame with the link's answers, the frame's time and its pose, may return
     a reason to stop; ``clamp``,
     a function of a pose returning ``(pose, acted)``, is applied to every
@@ -111,20 +117,24 @@ def send(link, protocol, t_s, poses, rate_hz: float, *, seq: int = 0, stop: thre
         # the counter follows the schedule (a skipped frame leaves its number out), so a receiver can
         # place every frame on the sender's timeline
         pose = poses[i]
-        if clamp is not None:
-            pose, acted = clamp(pose)
-            out.clamped += acted
-        link.send(protocol.encode(Packet("pose", seq + i, pose, float(t_s[i]))))
-        out.lateness_s.append(late)
-        out.indices.append(i)
-        out.sent += 1
-        out.last = i
-        out.seq = seq + i + 1
-        if check is not None:
-            why = check(link.answers(), float(t_s[i]), pose)
-            if why:
-                out.stopped = why
-                break
+        try:
+            if clamp is not None:
+                pose, acted = clamp(pose)
+                out.clamped += acted
+            link.send(protocol.encode(Packet("pose", seq + i, pose, float(t_s[i]))))
+            out.lateness_s.append(late)
+            out.indices.append(i)
+            out.sent += 1
+            out.last = i
+            out.seq = seq + i + 1
+            why = "" if check is None else check(link.answers(), float(t_s[i]), pose)
+        except Exception as e:  # the flight's frames end here: the caller stops, parks, then raises it
+            out.error = e
+            out.stopped = f"internal error at frame {i}: {type(e).__name__}: {e}"
+            break
+        if why:
+            out.stopped = why
+            break
     return out
 
 

@@ -18,7 +18,10 @@
 - **Watchdog.** Ctrl-C or SIGTERM (a signal only sets an event), a frame
   later than ``max_late_s``, feedback silent for ``feedback_timeout_s``,
   a state other than "engaged" or a fault, or a pose farther than
-  ``feedback_tolerance`` from the pose sent stop the flight.
+  ``feedback_tolerance`` from the pose sent stop the flight. So does an
+  exception while a frame is made, sent or checked (a bug, a link that
+  fails): the stop and the park below still run, and the error is raised
+  after them (``auditor replay`` exits 3).
 - **Stop.** The frames of :func:`auditor.replay.plan.stop_after` the last
   frame sent go out on the flight's own schedule (so the junction is the
   one the plan checked), unless the stop came from a stall longer than a
@@ -179,6 +182,8 @@ def _session(link, proto, frames: Frames, platform, opt: Options, stop: threadin
         park_s, park_why, _ = _park(link, proto, hand, watch, opt, rate, ramp.seq, home, ramp.t_end)
     if park_why:
         stopped += ("; " if stopped else "") + park_why
+    if sent.error is not None:  # stopped at rest and parked: now the error is reported (exit 3)
+        raise RuntimeError(f"replay stopped ({stopped}); the motion was brought to rest and parked") from sent.error
     return ReplayOutcome(
         frames_sent=frames_sent, stopped=stopped, stop_ramp_frames=ramp.frames, stop_utilisation=ramp.utilisation,
         clamped_frames=sent.clamped, timing=sent.stats(1.0 / rate),
