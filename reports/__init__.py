@@ -15,6 +15,13 @@ formats carry the audit's warnings.
 :func:`to_junit`       JUnit XML, one test case per limit
 :func:`write_recording` Rerun ``.rrd`` with its blueprint (:mod:`reports.recording`)
 =====================  ==================================================
+
+The other commands' outputs sit beside them, each in its own module and
+imported only by its command: :mod:`reports.envelope` (``auditor envelope``
+and ``check --envelope``: JSON and CSV), :mod:`reports.envelope_plot` (their
+plots), :mod:`reports.sine_plot` (``auditor sine --plot``),
+:mod:`reports.batch` (``auditor batch``'s summaries) and
+:mod:`reports.plots` (the HTML report's figures).
 """
 
 import json as _json
