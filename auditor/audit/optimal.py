@@ -33,6 +33,7 @@ inherently sequential. osqp is single-threaded, so the same inputs give the same
 """
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,6 +44,7 @@ import perception
 from auditor.audit import limits as lim
 from auditor.audit.optimal_qp import (
     KNOT_STATE,
+    Solved,
     WindowQP,
     knot_maps,
     markov,
@@ -54,6 +56,7 @@ from auditor.audit.optimal_qp import (
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
 from auditor.core.frames import point_in_base
+from auditor.core.limits import Limit
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform, inverse_dynamics
 from cueing import CueingParams, CueResult
@@ -65,10 +68,15 @@ from perception.params import PerceptionParams
 __all__ = ["MAX_SHRINKS", "SHRINK", "OptimalCue", "OptimalCueError", "OptimalInfo", "PrecomputedBlocks", "optimal_cue"]
 
 G = 9.80665
-#: A segment that crosses a limit on the full model is solved again with its margin times this.
+#: A window whose kept motion crosses a limit on the full model is solved again, linearised about its
+#: own solution: first with the same margin (the linearisation's error is what crosses a limit), then
+#: with the margin times this, each time.
 SHRINK = 0.8
-#: How many times a segment's margin may shrink before the cue is refused.
+#: How many times a window may be solved again before the cue is refused.
 MAX_SHRINKS = 4
+#: A window's solution whose kept motion reaches this utilisation on the full model has left the range
+#: where its linearisation holds: it is discarded, not linearised about.
+FAR = 1.25
 #: Central-difference step of the linearisation, in the state's units (m, rad, per s, per s^2).
 FD_STEP = 1e-6
 #: The perception channels' rest input: no rotation, 1 g (z down).
@@ -80,8 +88,9 @@ ROWS = 26
 SCREEN = 0.5
 #: Rounds of adding the rows a solution crossed before the window is given up.
 MAX_ROUNDS = 6
-#: osqp's statuses this module accepts as a solution.
-ACCEPTED = ("solved",)
+#: osqp's statuses this module accepts as a solution: an inaccurate one too, since what decides is the full
+#: model's check of the motion kept, which every solution goes through.
+ACCEPTED = ("solved", "solved inaccurate")
 
 
 class OptimalCueError(ConfigError):
@@ -220,7 +229,15 @@ def optimal_cue(
         return _optimal_cue(flight, platform, params, scale, model, felt, head_point)
 
 
-def _optimal_cue(flight, platform, params, scale, model, felt, head_point) -> OptimalCue:
+def _optimal_cue(
+    flight: FlightSeries,
+    platform: Platform,
+    params: CueingParams,
+    scale: float,
+    model: str,
+    felt: PerceptionParams | None,
+    head_point: NDArray | None,
+) -> OptimalCue:
     felt = felt if felt is not None else perception.load_perception()
     head = np.asarray(platform.payload.cg if head_point is None else head_point, dtype=float)
     target = _target(flight, params, scale)
@@ -356,7 +373,7 @@ def _linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
     return out[:, 0], D.transpose(0, 2, 1)
 
 
-def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits) -> _Segment:
+def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str, Limit]) -> _Segment:
     """One segment from rest at home, window by window (the receding horizon).
 
     ``C`` holds the spline's control points, row ``i`` = ``c_{i-1}``; those not solved yet repeat the
@@ -384,23 +401,33 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits) -> _Segm
         kc = min(r, K - b)
         rows = np.flatnonzero((t >= tau[b] - 1e-9) & ((t < tau[b + kc] - 1e-9) | (b + kc == K)))
         margin = op.margin
+        before = C.copy()
         for attempt in range(MAX_SHRINKS + 1):
             warm = C[b + 3 : b + N + 3].T.ravel()
             z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm)
             solves, iterations = solves + 1, iterations + it
             C[b + 3 : b + N + 3] = z.reshape(6, N).T
             C[b + N + 3 :] = C[b + N + 2]
-            if rows.size == 0:
-                break
-            worst = _worst_utilisation(prob.platform, _sampled(t[rows], C, prob, t0=t[0]), prob.model, limits)
+            # the kept motion at the flight's samples, and the step after it at quarter steps: the control
+            # points this window fixes for the next one (c_{b+kc-1} .. c_{b+kc+1}) all but make that step;
+            # the last window has no next one (the demand ends with the flight)
+            plan = tau[b + kc] + dt * np.arange(0.25, 1.0 + 1e-9, 0.25) if b + kc < K else np.empty(0)
+            times = np.concatenate([t[rows], plan[plan > (t[rows[-1]] if rows.size else -np.inf)]])
+            worst = _worst_utilisation(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
             if worst <= 1.0:
                 break
             if attempt == MAX_SHRINKS:
                 raise OptimalCueError(
-                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) at "
-                    f"{t[rows[0]]:.2f}-{t[rows[-1]]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
+                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
+                    f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
                 )
-            margin *= SHRINK
+            if worst > FAR:
+                # so far from the linearisation that it says nothing: linearised again about the motion
+                # before this window's solve, with a smaller margin
+                C[:] = before
+                margin *= SHRINK
+            elif attempt > 0:  # the first retry is linearised about the first try's solution, same margin
+                margin *= SHRINK
             shrinks += 1
         smallest = min(smallest, margin)
         y = _outputs(prob, _knot_states(C, dt, b + 1, b + kc + 1).reshape(kc, 18))[:, 18:]
@@ -412,11 +439,22 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits) -> _Segm
     return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest)
 
 
-def _screened(qp: WindowQP, P, q, rows, mid, cap, terminal, warm):
+def _screened(
+    qp: WindowQP,
+    P: NDArray,
+    q: NDArray,
+    rows: NDArray,
+    mid: NDArray,
+    cap: NDArray,
+    terminal: NDArray,
+    warm: NDArray,
+    elastic: bool = False,
+) -> Solved:
     """Solve with the rows that may bind: those over :data:`SCREEN` of their cap at the guess ``warm``
     (the last solution, shifted), and any row the solution then crosses, added until none does (each
     round solves again from the last solution). Rows in utilisation units: ``-cap <= rows z + mid <= cap``.
-    The rest-at-the-end rows (``terminal z = 0``) are always in."""
+    The rest-at-the-end rows (``terminal z = 0``) are always in. ``elastic``: the rows may be crossed, as
+    little as they can be (:meth:`WindowQP.solve`'s elastic mode)."""
     z = warm
     value = rows @ z + mid
     active = np.isfinite(cap) & (np.abs(value) > SCREEN * cap)
@@ -424,14 +462,9 @@ def _screened(qp: WindowQP, P, q, rows, mid, cap, terminal, warm):
     iterations = 0
     for _ in range(MAX_ROUNDS):
         A = np.concatenate([rows[active], terminal], axis=0)
-        res = qp.solve(
-            P,
-            q,
-            A,
-            np.concatenate([-cap[active] - mid[active], zero]),
-            np.concatenate([cap[active] - mid[active], zero]),
-            z,
-        )
+        lo = np.concatenate([-cap[active] - mid[active], zero])
+        hi = np.concatenate([cap[active] - mid[active], zero])
+        res = qp.solve(P, q, A, lo, hi, z, elastic=int(active.sum()) if elastic else None)
         iterations += res.iterations
         if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
             return res
@@ -462,7 +495,18 @@ def _terminal(N: int) -> NDArray:
     return out.reshape(12, 6 * N)
 
 
-def _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm) -> tuple[NDArray, int]:
+def _window(
+    prob: _Problem,
+    qp: WindowQP,
+    b: int,
+    C: NDArray,
+    Pv: NDArray,
+    T: list[NDArray],
+    zi: list[NDArray],
+    y0: NDArray,
+    margin: float,
+    warm: NDArray,
+) -> tuple[NDArray, int]:
     """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and osqp's
     iterations. Every row is scaled to its limit (a utilisation), so osqp sees rows of one size."""
     op = prob.op
@@ -517,9 +561,10 @@ def _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm) -> tuple[NDArray, int]:
     P = 0.5 * (P + P.T)
     res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
     if res.status not in ACCEPTED:
-        # the tilt rates' rows are the ones a fast vehicle rotation can leave unreachable: retry without
-        cap = np.concatenate([legs, np.full((N, 2), np.inf), legs[:, :6]], axis=1).ravel()
-        res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
+        # a start the rows cannot reach (a fast rotation's tilt-rate rows, a margin shrunk below where the
+        # kept state already is): the same rows made elastic, crossed as little as they can be; the full
+        # model judges what that gives
+        res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm, elastic=True)
     if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
         raise OptimalCueError(f"the optimal cue's solver ({op.solver}) failed at t = knot {b}: {res.status}")
     return res.z, res.iterations
@@ -553,7 +598,7 @@ def _sampled(t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None) ->
     return PlatformDemand(t, home[:3] + q[:, :3], home[3:] + q[:, 3:], qd[:, :3], qd[:, 3:], qdd[:, :3], qdd[:, 3:])
 
 
-def _worst_utilisation(platform: Platform, demand: PlatformDemand, model: str, limits) -> float:
+def _worst_utilisation(platform: Platform, demand: PlatformDemand, model: str, limits: dict[str, Limit]) -> float:
     """The largest utilisation of any limit, leg and sample on the full model (the audit's own checks)."""
     from auditor.core.chunks import map_chunks
 
@@ -613,7 +658,7 @@ class PrecomputedBlocks:
         self.loop_steps = 0
         self.cued = 0
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
         n = len(self.cue.demand)
         for a in range(0, n, self.block):
             b = min(n, a + self.block)

@@ -23,6 +23,7 @@ Plain functions of arrays, no platform and no flight (:mod:`auditor.audit.optima
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -68,6 +69,13 @@ def knot_maps(dt: float, n: int) -> NDArray:
 
 #: The same at the middle of a knot step, from its four control points ``c_{k-1} .. c_{k+2}``.
 MID_STATE = np.array([[1.0, 23.0, 23.0, 1.0], [-6.0, -30.0, 30.0, 6.0], [24.0, -24.0, -24.0, 24.0]]) / 48.0
+
+#: The cost's weight in an elastic solve's first stage (the least crossing of the elastic rows): small, so
+#: the crossing decides, not zero, so the first stage's solution is unique.
+ELASTIC_REGULARISATION = 1e-6
+#: How much further than the first stage reached an elastic row may go in the second (utilisation): room
+#: for the cost to move in, so the second stage is not a feasible set of one point, which ADMM crawls to.
+ELASTIC_ROOM = 1e-3
 
 
 def mid_maps(dt: float, n: int) -> NDArray:
@@ -167,19 +175,76 @@ class WindowQP:
         self._eye = sp.identity(n_vars, format="csc")
         self.tolerance = tolerance
 
-    def solve(self, P: NDArray, q: NDArray, A: NDArray, lo: NDArray, hi: NDArray, warm: NDArray | None) -> Solved:
+    def solve(
+        self,
+        P: NDArray,
+        q: NDArray,
+        A: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        warm: NDArray | None,
+        elastic: int | None = None,
+    ) -> Solved:
         """Minimise ``1/2 z'Pz + q'z`` with ``lo <= Az <= hi`` (``P`` symmetric positive definite, dense;
-        ``A`` dense). Returns the solution whatever osqp's status: the caller judges it."""
+        ``A`` dense). Returns the solution whatever osqp's status: the caller judges it.
+
+        ``elastic = m``: the first ``m`` rows may be crossed, as little as they can be (elastic mode, in
+        two solves): first the least crossing, ``sum(s**2)`` over one slack a row (a strongly convex QP,
+        which osqp solves well, where the L1 sum is an LP it struggles with), the cost all but absent;
+        then the cost, with those rows widened to what the first solve reached. A problem whose
+        rows leave no solution (a fixed start they cannot reach) still has one, as close to them as it
+        gets, whatever the size of the cost: a penalty weight, however large, loses to a violent enough
+        flight's perceived error.
+        """
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
         R = np.linalg.cholesky(P).T  # P = R'R
         Ri = np.linalg.solve(R, np.eye(self.n))
         A2, q2 = A @ Ri, Ri.T @ q
-        rows, cols = np.nonzero(np.ones(A2.shape, dtype=bool))
+        x0 = None if warm is None else R @ warm
+        iterations = 0
+        if elastic:
+            m, n = elastic, self.n
+            # [soft -I; soft I; hard 0; 0 I] as a sparse matrix: the slacks' identity blocks stay sparse in
+            # osqp's KKT factorisation (dense, they made each solve 20 times slower)
+            soft, hard = sp.csc_matrix(A2[:m]), sp.csc_matrix(A2[m:])
+            eye = sp.identity(m, format="csc")
+            inf = np.full(m, 1e30)
+            first = self._osqp_solve(
+                sp.block_diag([ELASTIC_REGULARISATION * self._eye, sp.identity(m)], format="csc"),
+                np.concatenate([ELASTIC_REGULARISATION * q2, np.zeros(m)]),
+                sp.bmat([[soft, -eye], [soft, eye], [hard, None], [None, eye]], format="csc"),
+                np.concatenate([-inf, lo[:m], lo[m:], np.zeros(m)]),
+                np.concatenate([hi[:m], inf, hi[m:], inf]),
+                None if x0 is None else np.concatenate([x0, np.zeros(m)]),
+            )
+            iterations += int(first.info.iter)
+            # a first stage short of its tolerance still says how far the rows must give; the second judges
+            if first.x is None or not np.all(np.isfinite(first.x)):
+                return Solved(np.full(n, np.nan), str(first.info.status), float("nan"), iterations)
+            reached = A2[:m] @ first.x[:n]
+            room = ELASTIC_ROOM * (1.0 + np.abs(reached))
+            lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
+            hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
+            x0 = first.x[:n]
+        res = self._osqp_solve(self._eye, q2, sp.csc_matrix(A2), lo, hi, x0)
+        iterations += int(res.info.iter)
+        status = str(res.info.status)
+        if elastic and (res.x is None or status not in ("solved", "solved inaccurate")):
+            # the cost's stage found nothing in the widened rows: the least crossing itself is the answer
+            res, status = first, str(first.info.status)
+        w = res.x[: self.n] if res.x is not None else np.full(self.n, np.nan)
+        z = Ri @ np.asarray(w, dtype=float)
+        return Solved(z, status, float(0.5 * w @ w + q2 @ w), iterations)
+
+    def _osqp_solve(
+        self, P: sp.csc_matrix, q: NDArray, A: sp.csc_matrix, lo: NDArray, hi: NDArray, x0: NDArray | None
+    ) -> Any:
+        """One osqp solve (a fresh solver: the rows differ from one call to the next), warm-started at ``x0``."""
         solver = self._osqp.OSQP()
         solver.setup(
-            self._eye,
-            q2,
-            sp.csc_matrix((A2[rows, cols], (rows, cols)), shape=A2.shape),
+            P,
+            q,
+            A,
             lo,
             hi,
             verbose=False,
@@ -188,12 +253,9 @@ class WindowQP:
             polishing=True,
             max_iter=20000,
         )
-        if warm is not None:
-            solver.warm_start(x=R @ warm)
-        res = solver.solve(raise_error=False)
-        w = res.x if res.x is not None else np.full(self.n, np.nan)
-        z = Ri @ np.asarray(w, dtype=float)
-        return Solved(z, str(res.info.status), float(res.info.obj_val), int(res.info.iter))
+        if x0 is not None:
+            solver.warm_start(x=x0)
+        return solver.solve(raise_error=False)
 
     @staticmethod
     def version() -> str:

@@ -167,7 +167,9 @@ def _before(flights, names, platform, start, felt, rec, at_scale, at_suggested, 
     for name, flight in zip(names, flights, strict=True):
         rec.say(f"tuning: the start on {name}")
         rows.append((label, name, at_scale(flight, platform, start, felt)))
-    for cue_label, params in [(label, start), *((p, cueing.load_cueing(p)) for p in cueing.presets())]:
+    # the washout presets: the optimal cueing is no washout to start from (and its solve costs minutes an hour)
+    washouts = [(p, c) for p in cueing.presets() if (c := cueing.load_cueing(p)).mode != "optimal"]
+    for cue_label, params in [(label, start), *washouts]:
         checks = []
         for name, flight in zip(names, flights, strict=True):
             rec.say(f"tuning: {cue_label} at its suggested scale on {name}")

@@ -1,0 +1,266 @@
+"""The optimal cueing (docs/optimal.md): a receding-horizon QP whose demand the normal audit passes.
+
+The references are independent of the optimiser: the full audit (kinematics, dynamics, every limit)
+judges its demand; a flight made from a motion the rig can perform has a perfect cue (error 0); the
+spline's algebra is checked against its own closed-form derivatives.
+"""
+
+import dataclasses
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import perception
+from auditor.audit import audit
+from auditor.audit import limits as lim
+from auditor.audit.optimal import OptimalCueError, optimal_cue
+from auditor.audit.optimal_qp import KNOT_STATE, MID_STATE, WindowQP, knot_maps, mid_maps, spline_at
+from auditor.core.series import FlightSeries
+from auditor.logs import read_flight
+from auditor.platform import inverse_dynamics, load_platform
+from cueing import load_cueing
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "samples" / "flight.tlog"
+SCHEMA = ROOT / "reports" / "schema" / "report-1.schema.json"
+
+
+def _bump(t, amp, w):
+    """``amp (1 - cos w t)^2`` and its first two derivatives: zero, at rest, at t = 0 (closed forms)."""
+    c, s = np.cos(w * t), np.sin(w * t)
+    x = amp * (1 - c) ** 2
+    v = 2 * amp * w * (1 - c) * s
+    a = 2 * amp * w**2 * (s * s + (1 - c) * c)
+    return x, v, a
+
+
+def followable_flight(seconds=8.0, fs=50.0):
+    """A flight whose perceived motion is a motion of P itself, slow and small: the vehicle's body rates
+    and specific force are the platform's own channels at the head point (perception.platform_channels)
+    for this pose trajectory, so a perfect cue exists, and it starts at rest at home as the cue does."""
+    pf = load_platform()
+    t = np.arange(0.0, seconds, 1.0 / fs)
+    amp = np.array([0.002, -0.0015, 0.001, 0.004, -0.003, 0.003])  # m and rad; peaks four times these
+    w = np.array([0.5, 0.6, 0.7, 0.55, 0.45, 0.65])
+    x, v, a = (np.stack(k, axis=1) for k in zip(*(_bump(t, amp[i], w[i]) for i in range(6))))
+    ch = perception.platform_channels(x[:, 3:], v[:, 3:], a[:, 3:], a[:, :3], np.asarray(pf.payload.cg))
+    return FlightSeries(t, x[:, 3:], ch[:, :3], ch[:, 3:])
+
+
+def sample_head(seconds):
+    fl = read_flight(SAMPLE)
+    m = int(np.searchsorted(fl.t_s, fl.t_s[0] + seconds))
+    return FlightSeries(fl.t_s[:m] - fl.t_s[0], fl.rpy[:m], fl.omega_body[:m], fl.f_body[:m])
+
+
+def violent_flight(seconds=2.5, fs=50.0, seed=3):
+    """Far beyond any small rig: body rates of a few rad/s and specific forces of +-2 g, random."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, 1.0 / fs)
+    n = t.size
+    rates = np.cumsum(rng.normal(0, 0.4, (n, 3)), axis=0)
+    rates -= rates.mean(axis=0)
+    f = np.array([0.0, 0.0, -9.80665]) + np.cumsum(rng.normal(0, 2.0, (n, 3)), axis=0) * 0.2
+    return FlightSeries(t, np.zeros((n, 3)), np.clip(rates, -3, 3), np.clip(f, -20, 20))
+
+
+def tight_rig():
+    pf = load_platform()
+    return dataclasses.replace(pf, actuator=dataclasses.replace(pf.actuator, max_speed=0.006, max_force=70.0))
+
+
+def worst_utilisation(platform, demand):
+    util = lim.utilisations(
+        lim.checked_values(platform, inverse_dynamics(platform, demand)), lim.limit_values(platform)
+    )
+    return max(float(np.max(u)) for u in util.values())
+
+
+def test_spline_maps_are_the_splines_own_state():
+    """The knot and mid-step maps give the B-spline's value and derivatives (spline_at, and central
+    differences of its value), so the QP constrains the motion the demand really holds."""
+    rng = np.random.default_rng(0)
+    dt, n = 0.1, 8
+    c = rng.normal(size=(n + 3, 1))
+    W, Wm = knot_maps(dt, n), mid_maps(dt, n)
+    k = np.arange(n)
+    at_knots = np.stack(spline_at(c, dt, np.zeros(n), k), axis=0)[:, :, 0]  # state at knots 0..n-1
+    assert np.allclose(W[:, : n - 1] @ c[:, 0], at_knots[:, 1:])  # W's row k-1 is knot k
+    at_mid = np.stack(spline_at(c, dt, np.full(n, 0.5), k), axis=0)[:, :, 0]
+    assert np.allclose(Wm @ c[:, 0], at_mid)
+    h = 1e-5
+    q = lambda s: spline_at(c, dt, np.array([s]), np.array([3]))[0][0, 0]  # noqa: E731
+    qd = spline_at(c, dt, np.array([0.3]), np.array([3]))[1][0, 0]
+    assert qd == pytest.approx((q(0.3 + h / dt) - q(0.3 - h / dt)) / (2 * h), rel=1e-6)
+    assert KNOT_STATE.shape == (3, 3) and MID_STATE.shape == (3, 4)
+
+
+def test_follows_a_flight_the_rig_can_follow():
+    """A slow, small flight made of a platform motion: the optimal demand reproduces it, every channel's
+    RMS error within 5 % of its threshold, and the normal audit passes it."""
+    result = audit(followable_flight(), load_platform(), load_cueing("optimal"), series=False)
+    assert result.passed
+    channels = dict(result.fidelity.fidelity.channels)
+    assert max(c.rms_error_thr for c in channels.values()) <= 0.05, {k: c.rms_error_thr for k, c in channels.items()}
+    assert result.info.cueing.details["optimal"]["solver"] == "osqp"
+    assert result.suggested_scale.overall is None  # the scale search is skipped
+
+
+@pytest.mark.parametrize(
+    "make_flight, make_platform",
+    [(lambda: sample_head(8.0), load_platform), (violent_flight, load_platform), (violent_flight, tight_rig)],
+    ids=["sample", "violent", "violent-tight-rig"],
+)
+def test_never_crosses_a_limit_on_the_full_model(make_flight, make_platform):
+    """Whatever the flight and the rig, the demand holds every limit on the full model (the audit's
+    kinematics and dynamics at every sample), and the normal audit passes it."""
+    flight, pf = make_flight(), make_platform()
+    cue = optimal_cue(flight, pf, load_cueing("optimal"))
+    assert worst_utilisation(pf, cue.result.demand) <= 1.0
+    result = audit(flight, pf, load_cueing("optimal"), series=False)
+    assert result.passed
+
+
+def _total(flight, **optimal):
+    params = load_cueing("optimal")
+    params = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, **optimal))
+    return audit(flight, load_platform(), params, series=False).fidelity.fidelity.total_thr
+
+
+@pytest.fixture(scope="module")
+def head_total():
+    """The sample's first 8 s: (flight, total_thr with the preset's settings)."""
+    flight = sample_head(8.0)
+    return flight, _total(flight)
+
+
+def test_total_is_stable_in_the_tolerance(head_total):
+    """A tolerance ten times tighter changes total_thr by less than 2 %: the answer is the problem's,
+    not the solver's (measured: 1.5769 and 1.5769)."""
+    flight, base = head_total
+    assert _total(flight, tolerance=1e-6) == pytest.approx(base, rel=0.02)
+
+
+@pytest.mark.xfail(strict=True, reason="not yet: doubling the horizon changes total_thr by 2.1 % (1.577 -> 1.611)")
+def test_total_is_stable_in_the_horizon(head_total):
+    """Doubling the preview (3 s to 6 s) changes total_thr by less than 2 % (issue 30's criterion)."""
+    flight, base = head_total
+    assert _total(flight, horizon_s=6.0) == pytest.approx(base, rel=0.02)
+
+
+_DIGEST = """
+import hashlib, sys
+sys.path.insert(0, {tests!r})
+from test_optimal import sample_head
+from auditor.audit.optimal import optimal_cue
+from auditor.platform import load_platform
+from cueing import load_cueing
+d = optimal_cue(sample_head(4.0), load_platform(), load_cueing("optimal")).result.demand
+h = hashlib.sha256()
+for k in ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc"):
+    h.update(getattr(d, k).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_same_inputs_same_demand_whatever_the_threads():
+    """Twice in one process, and in processes offered 1 or 2 BLAS/OpenMP/numba threads: the same demand
+    bit for bit (osqp is single-threaded; the dense algebra runs on one BLAS thread)."""
+    pf, params = load_platform(), load_cueing("optimal")
+    a = optimal_cue(sample_head(4.0), pf, params).result.demand
+    b = optimal_cue(sample_head(4.0), pf, params).result.demand
+    for k in ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc"):
+        assert np.array_equal(getattr(a, k), getattr(b, k))
+    h = hashlib.sha256()
+    for k in ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc"):
+        h.update(getattr(a, k).tobytes())
+    code = _DIGEST.format(tests=str(ROOT / "tests"))
+    for threads in ("1", "2"):
+        env = {**os.environ, "OMP_NUM_THREADS": threads, "OPENBLAS_NUM_THREADS": threads, "NUMBA_NUM_THREADS": threads}
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, check=True
+        )
+        assert out.stdout.strip() == h.hexdigest()
+
+
+def _head_csv(tmp_path, seconds):
+    """The sample's first ``seconds`` as a flight CSV (the ``export`` columns): a short log for the CLI."""
+    fl = sample_head(seconds)
+    log = tmp_path / "head.csv"
+    cols = np.column_stack([fl.t_s, fl.rpy, fl.omega_body, fl.f_body])
+    np.savetxt(log, cols, delimiter=",", header="t,roll,pitch,yaw,p,q,r,fx,fy,fz", comments="")
+    return log
+
+
+def test_check_cueing_optimal_passes_with_its_reference(tmp_path, capsys):
+    """`check --cueing optimal --with-optimal` on the sample's first 6 s: exit 0, and the JSON report, valid
+    against the schema, holds fidelity.optimal with the same keys as fidelity's and the solver record."""
+    import jsonschema
+
+    from auditor.cli import main
+
+    log = _head_csv(tmp_path, 6.0)
+    out = tmp_path / "r.json"
+    assert main(["check", str(log), "--cueing", "optimal", "--with-optimal", "--json", str(out), "-q"]) == 0
+    d = json.loads(out.read_text())
+    jsonschema.validate(d, json.loads(SCHEMA.read_text()))
+    opt = d["fidelity"]["optimal"]
+    assert set(opt["channels"]) == set(d["fidelity"]["channels"])
+    for name, c in opt["channels"].items():
+        assert set(c) == set(d["fidelity"]["channels"][name])
+    assert opt["total_thr"] == pytest.approx(d["fidelity"]["total_thr"])  # the audited cue is the reference
+    assert d["cueing"]["optimal"]["solver_version"] == WindowQP.version()
+    assert d["suggested_scale"]["status"] == "not_searched"
+
+
+def test_with_optimal_beside_the_default_cueing(tmp_path):
+    """--with-optimal on the default washout: the reference is solved on the same flight and reported
+    beside the audited cue; without it the key is absent."""
+    import jsonschema
+
+    from auditor.run import RunConfig, run_check
+
+    flight = sample_head(6.0)
+    plain = run_check(flight, RunConfig(suggest=False, series=False)).result.to_dict()
+    assert "optimal" not in plain["fidelity"]
+    d = run_check(flight, RunConfig(suggest=False, series=False, with_optimal=True)).result.to_dict()
+    jsonschema.validate(d, json.loads(SCHEMA.read_text()))
+    assert d["fidelity"]["optimal"]["solver"]["horizon_s"] == 3.0
+    assert d["fidelity"]["optimal"]["total_thr"] > 0
+
+
+@pytest.mark.xfail(
+    strict=True, reason="not yet: on the sample's first 6 s the optimal cue scores 0.965, the washout 0.959 at 0.306"
+)
+def test_the_reference_beats_the_washout_at_its_suggested_scale():
+    """The best cue found is no worse than the default washout at its suggested scale (both pass)."""
+    from auditor.run import RunConfig, run_check
+
+    d = run_check(sample_head(6.0), RunConfig(series=False, with_optimal=True)).result.to_dict()
+    assert d["fidelity"]["optimal"]["total_thr"] <= d["fidelity"]["at_suggested"]["total_thr"]
+
+
+def test_solver_failure_is_one_line_and_no_report(tmp_path, monkeypatch, capsys):
+    """A solver that fails: exit 2, one line naming the solver and its status, no report written."""
+    from auditor.audit import optimal_qp
+    from auditor.cli import main
+
+    def failing(self, P, q, A, lo, hi, warm, elastic=None):
+        return optimal_qp.Solved(np.full(self.n, np.nan), "primal infeasible", float("nan"), 0)
+
+    monkeypatch.setattr(optimal_qp.WindowQP, "solve", failing)
+    with pytest.raises(OptimalCueError, match="primal infeasible"):
+        optimal_cue(sample_head(2.0), load_platform(), load_cueing("optimal"))
+    log = _head_csv(tmp_path, 3.0)
+    out = tmp_path / "r.json"
+    capsys.readouterr()
+    assert main(["check", str(log), "--cueing", "optimal", "--json", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("auditor: error: ") and "osqp" in err[0], err
+    assert not out.exists()
