@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from auditor.core.errors import ConfigError
-from auditor.platform import load_platform
+from auditor.platform import Platform, load_platform
 from auditor.platform.dynamics import check_model
 from auditor.version import __version__
-from cueing import load_cueing
-from perception import load_perception
+from cueing import CueingParams, load_cueing
+from perception import PerceptionParams, load_perception
 
 #: Extensions of the logs a directory is searched for (case-insensitive).
 LOG_EXTENSIONS = (".tlog", ".bin", ".ulg", ".csv")
@@ -190,7 +190,14 @@ def hash_log(path, known=None) -> LogFile:
         return LogFile(str(path), error=f"{path}: {e.strerror or e}", error_type=type(e).__name__)
 
 
-def config_hash(platform, cueing, model: str, scale: float, suggest: bool, perception=None) -> str:
+def config_hash(
+    platform: Platform,
+    cueing: CueingParams,
+    model: str,
+    scale: float,
+    suggest: bool,
+    perception: PerceptionParams | None = None,
+) -> str:
     """sha256 of everything besides the log that decides an audit's row.
 
     Parameters

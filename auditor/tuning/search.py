@@ -236,7 +236,16 @@ def tune(
     return Tuned(params, checks, source, cheap, gens[0], count[0], stopped[0], tried, ks)
 
 
-def _checked_in_full(ranked, flights, platform, start, ks, perception, seeds, rec):
+def _checked_in_full(
+    ranked: list[tuple],
+    flights: list[FlightSeries],
+    platform: Platform,
+    start: CueingParams,
+    ks: tuple[Knob, ...],
+    perception: PerceptionParams,
+    seeds: tuple[CueingParams, ...],
+    rec: Recorder,
+) -> tuple[CueingParams | None, tuple[FlightCheck, ...], str, int]:
     """The result on the full audit: ``(params or None, checks, source, candidates audited)``.
 
     The search's passing candidates in order (``ranked``, best first) until one passes every flight
