@@ -49,10 +49,20 @@ def test_warning_counts_held_and_bent():
 def test_rows_are_in_degrees_and_m_per_s2_with_the_unit():
     row = f.event_row({**_ev(1.0, 1.0, 0.1).__dict__, "held": False})
     assert row[4] == f"{math.degrees(0.1):.4g} deg" and row[5] == "10 deg" and row[6] == "knee"
-    rate = {"kind": "tilt_rate", "channel": "tilt_roll", "peak": 0.1, "limit": math.radians(3), "held": True}
+    rate = {
+        "kind": "tilt_rate",
+        "channel": "tilt_roll",
+        "t_start": 1.0,
+        "t_end": 1.5,
+        "peak": 0.1,
+        "limit": math.radians(3),
+        "held": True,
+    }
     rate = f.event_row(rate)
     assert rate[4].endswith("deg/s") and rate[5] == "3 deg/s" and rate[6] == "held"
-    force = f.event_row({"kind": "limiter", "channel": "specific_force_z", "peak": 2.0, "limit": 4.0})
+    force = f.event_row(
+        {"kind": "limiter", "channel": "specific_force_z", "t_start": 2.0, "t_end": 2.1, "peak": 2.0, "limit": 4.0}
+    )
     assert force[4] == "2 m/s\u00b2" and force[6] == ""  # a report from before `held`: no word
 
 
