@@ -271,7 +271,7 @@ CUEING = {
         ("angle_limit_deg", [15.0, 15.0, 95.0], "expected angles in (0, 90) deg, got [15.0, 15.0, 95.0]"),
     ],
     CueingParams: [
-        ("mode", "optimal", "expected one of classical, attitude_replay, got 'optimal', for `mode`"),
+        ("mode", "predictive", "expected one of classical, attitude_replay, optimal, got 'predictive', for `mode`"),
         ("name", 3, "expected a string, got 3, for `name`"),
         ("source", None, "expected a string, got None, for `source`"),
         ("notes", ["a"], "expected a string, got ['a'], for `notes`"),
