@@ -264,3 +264,16 @@ def test_solver_failure_is_one_line_and_no_report(tmp_path, monkeypatch, capsys)
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("auditor: error: ") and "osqp" in err[0], err
     assert not out.exists()
+
+
+def test_replay_plans_the_optimal_cue_at_scale_one_for_suggested(tmp_path, capsys):
+    """`replay --cueing optimal --scale suggested --dry-run`: the optimal cue has no scale search, so
+    "suggested" is scale 1 (not "no scale passes"); the frames as sent are within the limits."""
+    from auditor.cli import main
+
+    log = _head_csv(tmp_path, 4.0)
+    out = tmp_path / "plan.json"
+    argv = ["replay", str(log), "--cueing", "optimal", "--scale", "suggested", "--dry-run", "--json", str(out)]
+    assert main([*argv, "--to", f"csv://{tmp_path / 'frames.csv'}"]) == 0, capsys.readouterr().err
+    plan = json.loads(out.read_text())["plan"]
+    assert plan["scale"] == 1.0 and max(plan["utilisation"].values()) <= 1.0

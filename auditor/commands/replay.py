@@ -162,6 +162,9 @@ def _audit(args, platform, params):
 
     if args.scale == "suggested":
         found = audit(args.log, 1.0, suggest=True)
+        if params.mode == "optimal" and found.result.passed:
+            # the optimal cue has no scale search: it is solved to pass at the scale given, 1 for "suggested"
+            return 1.0, found.result
         k = found.result.suggested_scale.overall
         if k is None:
             raise ConfigError("--scale suggested: no cue scale in (0, 1] passes for this log and platform")
