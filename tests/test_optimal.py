@@ -114,7 +114,11 @@ def test_follows_a_flight_the_rig_can_follow():
 
 @pytest.mark.parametrize(
     "make_flight, make_platform",
-    [(lambda: sample_head(8.0), load_platform), (violent_flight, load_platform), (violent_flight, tight_rig)],
+    [
+        (lambda: sample_head(8.0), load_platform),
+        (violent_flight, load_platform),
+        (lambda: violent_flight(1.5), tight_rig),
+    ],
     ids=["sample", "violent", "violent-tight-rig"],
 )
 def test_never_crosses_a_limit_on_the_full_model(make_flight, make_platform):
