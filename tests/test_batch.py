@@ -402,3 +402,24 @@ def test_progress_line_counts():
     last = buf.getvalue().split("\r\x1b[K")[-1]
     assert last.startswith("[" + "#" * ProgressLine.WIDTH + "] 4/4  pass 2  fail 1  error 1")
     assert last.endswith("\n")  # the bar stays on the terminal
+
+
+def test_cli_with_optimal_fills_the_reference_column_and_keys_it(tmp_path, capsys):
+    """``batch --with-optimal``: each row's ``optimal_total_thr`` is the report's ``fidelity.optimal``
+    (the reference is check --with-optimal, in this process, on the same log); without the option the
+    column is NaN and the configuration hash differs, so a resumed table audits it again."""
+    import _hostile as H
+
+    from auditor.run import RunConfig, run_check
+
+    log = H.tlog_corpus(4.0).write(tmp_path / "head.tlog")
+    out = tmp_path / "t.csv"
+    assert main(["batch", str(log), "--out", str(out), "--workers", "1", "--no-suggest", "--with-optimal", "-q"]) in (
+        0,
+        1,
+    )
+    row = read_table(out).iloc[0]
+    d = run_check(log, RunConfig(suggest=False, series=False, with_optimal=True)).result.to_dict()
+    assert row.with_optimal and row.optimal_total_thr == d["fidelity"]["optimal"]["total_thr"]
+    plain = run_batch([log], out=tmp_path / "p.csv", workers=1, suggest=False).table.iloc[0]
+    assert not plain.with_optimal and np.isnan(plain.optimal_total_thr) and plain.config_hash != row.config_hash

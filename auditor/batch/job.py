@@ -58,6 +58,7 @@ def scenario_columns(log, config) -> dict:
         "model": config.model,
         "scale": config.scale,
         "suggest": config.suggest,
+        "with_optimal": config.with_optimal,
         "config_hash": config.hash,
     }
 
@@ -131,7 +132,8 @@ def fidelity_columns(fidelity: dict | None) -> dict:
     ``total_thr`` and ``cues_felt_pct`` (%) at the audited scale, the
     worst channel (:func:`reports.fidelity.worst_channel`) and its ``rms_error_thr``, and
     ``total_thr`` and ``cues_felt_pct`` at the suggested scale (NaN when
-    there is none).
+    there is none), and the optimal cueing's ``total_thr`` (``fidelity.optimal``,
+    NaN without ``--with-optimal``).
     """
     fid = fidelity or {}
     at = fid.get("at_suggested") or {}
@@ -143,6 +145,7 @@ def fidelity_columns(fidelity: dict | None) -> dict:
         "worst_channel_thr": _opt(fid["channels"][worst]["rms_error_thr"]) if worst else math.nan,
         "suggested_total_thr": _opt(at.get("total_thr")),
         "suggested_cues_felt_pct": _opt(at.get("cues_felt_pct")),
+        "optimal_total_thr": _opt((fid.get("optimal") or {}).get("total_thr")),
     }
 
 
@@ -178,7 +181,7 @@ def run_job(job) -> dict:
     try:
         c = job.config
         config = RunConfig(c.platform, c.cueing, c.perception, scale=c.scale, model=c.model, suggest=c.suggest,
-                           series=False)  # a row reads no per-sample series  # fmt: skip
+                           series=False, with_optimal=c.with_optimal)  # a row reads no per-sample series  # fmt: skip
         outcome = run_check(job.log, config, recorder=Recorder(stages), sha256=job.log_sha256)
         report = outcome.result.to_dict()
         # Python warnings (numpy's RuntimeWarning) join the row's warnings, as `check` prints

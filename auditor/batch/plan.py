@@ -57,6 +57,9 @@ class Config:
     perception : PerceptionParams or None
         The perception set the fidelity is scored with (None: the default
         set, :data:`perception.DEFAULT_SET`).
+    with_optimal : bool
+        Whether each audit also solves the optimal cueing on the same flight,
+        as the fidelity's reference (``check --with-optimal``).
     """
 
     platform_label: str
@@ -69,6 +72,7 @@ class Config:
     hash: str = ""
     perception_label: str = DEFAULT_LABEL
     perception: object = field(default=None, repr=False)
+    with_optimal: bool = False
 
 
 @dataclass(frozen=True)
@@ -197,6 +201,7 @@ def config_hash(
     scale: float,
     suggest: bool,
     perception: PerceptionParams | None = None,
+    with_optimal: bool = False,
 ) -> str:
     """sha256 of everything besides the log that decides an audit's row.
 
@@ -216,6 +221,9 @@ def config_hash(
     perception : PerceptionParams, optional
         Hashed as :meth:`PerceptionParams.to_dict` (None: the default set),
         as it decides the row's fidelity.
+    with_optimal : bool
+        A row audited with the optimal cueing's reference has its
+        ``optimal_total_thr``.
 
     Returns
     -------
@@ -231,6 +239,8 @@ def config_hash(
         "model": model,
         "scale": float(scale),
         "suggest": bool(suggest),
+        # only when set, so every hash of before the option still names its rows
+        **({"with_optimal": True} if with_optimal else {}),
         "perception": (perception if perception is not None else load_perception()).to_dict(),
         "auditor_version": __version__,
     }
@@ -246,7 +256,9 @@ def _jsonable(x):
     raise TypeError(f"cannot hash {type(x).__name__}")
 
 
-def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True, perception=None) -> list[Config]:
+def load_configs(
+    platforms, cueings, *, model="paper", scale=1.0, suggest=True, perception=None, with_optimal=False
+) -> list[Config]:
     """Resolve every platform x cueing combination, failing on the first bad file.
 
     Parameters
@@ -264,6 +276,9 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True, 
     perception : str, Path or None
         A perception set's name or TOML file (``--perception``), the same
         for every configuration; None is the default set.
+    with_optimal : bool
+        Whether each audit also solves the optimal cueing's reference
+        (``--with-optimal``).
 
     Returns
     -------
@@ -301,9 +316,10 @@ def load_configs(platforms, cueings, *, model="paper", scale=1.0, suggest=True, 
             model,
             float(scale),
             bool(suggest),
-            config_hash(pf, cu, model, scale, suggest, pe),
+            config_hash(pf, cu, model, scale, suggest, pe, with_optimal=bool(with_optimal)),
             perception_label=_label(perception),
             perception=pe,
+            with_optimal=bool(with_optimal),
         )
         for pl, pf in pfs.items()
         for cl, cu in cus.items()

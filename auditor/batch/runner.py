@@ -39,6 +39,7 @@ SCENARIO_COLUMNS = (
     "model",
     "scale",
     "suggest",
+    "with_optimal",
     "config_hash",
 )
 OUTCOME_COLUMNS = tuple(k for k in COLUMNS if k not in SCENARIO_COLUMNS)
@@ -120,6 +121,7 @@ def run_batch(
     scale: float = 1.0,
     suggest: bool = True,
     perception=None,
+    with_optimal: bool = False,
     workers: int | None = None,
     scheduler: str | None = None,
     force: bool = False,
@@ -151,6 +153,9 @@ def run_batch(
     perception : str or Path, optional
         The perception set (a shipped set's name or a TOML file) every
         audit's fidelity is scored with; default the default set.
+    with_optimal : bool
+        Whether every audit also solves the optimal cueing's reference (its
+        ``optimal_total_thr`` column; ``check --with-optimal``).
     workers : int, optional
         Local worker processes (default: one per core; 1: in this process).
     scheduler : str, optional
@@ -183,7 +188,9 @@ def run_batch(
     """
     if out is not None:
         table_format(out)
-    configs = load_configs(platforms, cueings, model=model, scale=scale, suggest=suggest, perception=perception)
+    configs = load_configs(
+        platforms, cueings, model=model, scale=scale, suggest=suggest, perception=perception, with_optimal=with_optimal
+    )
     paths = find_logs(logs, exclude=[p for p in (out, *exclude) if p is not None])
     old = None if out is None else read_table(out)
     known, done = _earlier(old, force)

@@ -14,6 +14,8 @@ sees half a table.
 
 from pathlib import Path
 
+import numpy as np
+
 from auditor.audit.result import LIMIT_NAMES
 from auditor.core.errors import ConfigError
 from auditor.outputs import OutputSet
@@ -42,6 +44,7 @@ COLUMNS = dict(
         ("model", "str"),
         ("scale", "float64"),
         ("suggest", "bool"),
+        ("with_optimal", "bool"),  # --with-optimal: the optimal cueing's reference solved too
         ("config_hash", "str"),
         # the outcome
         ("verdict", "str"),  # pass, fail or error
@@ -56,6 +59,7 @@ COLUMNS = dict(
         ("worst_channel_thr", "float64"),
         ("suggested_total_thr", "float64"),
         ("suggested_cues_felt_pct", "float64"),
+        ("optimal_total_thr", "float64"),  # the optimal cueing's total_thr (--with-optimal), else NaN
         *LIMIT_COLUMNS,
         ("suggested_scale", "float64"),
         ("suggested_translational", "float64"),
@@ -75,6 +79,7 @@ COLUMNS = dict(
 SORT_KEYS = ("log", "platform", "cueing")
 
 _STR = [k for k, v in COLUMNS.items() if v == "str"]
+_BOOL = [k for k, v in COLUMNS.items() if v == "bool"]
 
 
 def frame(rows):
@@ -103,8 +108,9 @@ def normalise(df):
     df = df.reindex(columns=list(COLUMNS)).copy()
     for k in _STR:
         df[k] = df[k].astype(object).where(df[k].notna(), "").astype(str)
-    df["suggest"] = df["suggest"].astype(object).where(df["suggest"].notna(), False)
-    df["suggest"] = df["suggest"].map(lambda v: v if isinstance(v, bool) else str(v) == "True")
+    for k in _BOOL:  # missing (a table of before the column): False
+        df[k] = df[k].astype(object).where(df[k].notna(), False)
+        df[k] = df[k].map(lambda v: v if isinstance(v, bool | np.bool_) else str(v) == "True")
     df = df.astype({k: v for k, v in COLUMNS.items() if k not in _STR})
     df = df.sort_values(list(SORT_KEYS), kind="stable").reset_index(drop=True)
     return df.astype({k: pd.StringDtype("python", na_value=float("nan")) for k in _STR})

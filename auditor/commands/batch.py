@@ -70,6 +70,11 @@ def add_parser(sub):
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=MODELS, default="paper", help="dynamics model (default: paper)")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search (several times faster)")
+    p.add_argument(
+        "--with-optimal",
+        action="store_true",
+        help="also solve the optimal cueing's reference on every flight (column optimal_total_thr; as check's)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="print only the summary line")
     p.set_defaults(run=run)
 
@@ -124,6 +129,7 @@ def _run(args, md, html):
             scale=args.scale,
             suggest=not args.no_suggest,
             perception=args.perception,
+            with_optimal=args.with_optimal,
             workers=args.workers,
             scheduler=args.scheduler,
             force=args.force,
