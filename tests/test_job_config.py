@@ -47,6 +47,14 @@ def test_the_stored_form_is_the_one_the_service_always_wrote():
     assert JobConfig.from_dict(json.loads(json.dumps(config.to_dict()))) == config
 
 
+def test_with_optimal_is_stored_only_when_set():
+    """A job with the optimal cueing's reference stores ``with_optimal: true`` after the row's keys;
+    without it the row is the one above, so the dedup rows of before the field still match."""
+    config = JobConfig.from_dict({**STORED, "with_optimal": True})
+    assert config.with_optimal and config.to_dict() == {**STORED, "with_optimal": True}
+    assert JobConfig.from_dict(STORED).with_optimal is False
+
+
 def test_a_row_from_before_perception_reads_with_the_default_set():
     """Rows of a data folder from before the perception fields (issue 27) lack their three keys."""
     old = {k: v for k, v in STORED.items() if not k.startswith("perception")}
@@ -62,6 +70,7 @@ def test_a_row_from_before_perception_reads_with_the_default_set():
     ({**STORED, "scale": True}, "`scale` must be a finite number, got True"),
     ({**STORED, "model": "Paper"}, "`model` must be one of paper, exact, got 'Paper'"),
     ({**STORED, "suggest": "yes"}, "`suggest` must be true or false"),
+    ({**STORED, "with_optimal": 1}, "`with_optimal` must be true or false"),
     ({**STORED, "platform_sha256": SHA.upper()}, "`sha256` of a job's file must be a SHA-256"),
     ({**STORED, "platform": "x.toml"}, "a stored TOML or a built-in, not both"),
     ({**STORED, "cueing": 3}, "`load` of a job's file must be a non-empty string"),

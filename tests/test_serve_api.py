@@ -77,6 +77,23 @@ def test_an_upload_gives_the_report_check_gives(client, tmp_path, capsys):
     assert client.get(f"/api/audits/{job['id']}/../../jobs.sqlite3").status_code == 404
 
 
+def test_with_optimal_gives_the_reference_check_gives(client, tmp_path, capsys):
+    """``with_optimal=true``: the job's report holds fidelity.optimal as ``check --with-optimal`` gives it
+    on the same log (a 4 s head: the solve costs about a minute per minute of flight); the same log
+    without it is another job, not a duplicate."""
+    log = H.tlog_corpus(4.0).write(tmp_path / "head.tlog")
+    r = _upload(client, log.read_bytes(), suggest="false", scale="0.9", with_optimal="true")
+    assert r.status_code == 200, r.text
+    job = r.json()
+    assert job["status"] == "done", job
+    out = tmp_path / "r.json"
+    argv = ("check", str(log), "--no-suggest", "--scale", "0.9", "--with-optimal", "-q", "--json", str(out))
+    assert _main(capsys, *argv)[0] in (0, 1)
+    assert job["report"]["fidelity"]["optimal"] == json.loads(out.read_text())["fidelity"]["optimal"]
+    plain = _upload(client, log.read_bytes(), suggest="false", scale="0.9").json()
+    assert plain["id"] != job["id"] and "optimal" not in plain["report"]["fidelity"]
+
+
 def test_the_same_log_and_configuration_is_deduplicated(client):
     first = _upload(client, SAMPLE.read_bytes(), suggest="false").json()
     again = _upload(client, SAMPLE.read_bytes(), name="other.tlog", suggest="false").json()

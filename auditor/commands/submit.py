@@ -37,6 +37,9 @@ def add_parser(sub):
     p.add_argument("--scale", type=options.scale, default=1.0, metavar="K", help=options.SCALE_HELP)
     p.add_argument("--model", choices=MODELS, default="paper")
     p.add_argument("--no-suggest", action="store_true", help="skip the suggested-scale search")
+    p.add_argument(
+        "--with-optimal", action="store_true", help="also solve the optimal cueing's reference (fidelity.optimal)"
+    )
     p.add_argument("--key-file", metavar="F", help="file holding the API key (default: $AUDITOR_API_KEY)")
     p.add_argument("--timeout", type=options.bounded(0.0, 86400.0, "a time in s", open_low=True), default=600.0,
                    metavar="S", help="seconds to wait in all, up to 86400 (default 600)")  # fmt: skip
@@ -53,7 +56,8 @@ def run(args) -> ExitStatus:
     path = Path(args.log)
     if not path.is_file():
         raise FileNotFoundError(2, "no such file", str(path))
-    form = {"scale": repr(args.scale), "model": args.model, "suggest": str(not args.no_suggest).lower()}
+    form = {"scale": repr(args.scale), "model": args.model, "suggest": str(not args.no_suggest).lower(),
+            "with_optimal": str(args.with_optimal).lower()}  # fmt: skip
     files: dict = {}
     for field in ("platform", "cueing", "perception"):
         value = getattr(args, field)

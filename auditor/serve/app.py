@@ -66,7 +66,7 @@ _MEDIA = {HTML: "text/html", "report.md": "text/markdown", "junit.xml": "applica
           RECORDING: "application/octet-stream"}  # fmt: skip
 
 #: Form fields of ``POST /api/audits``.
-FIELDS = ("log", "platform", "cueing", "perception", "scale", "model", "suggest")
+FIELDS = ("log", "platform", "cueing", "perception", "scale", "model", "suggest", "with_optimal")
 
 #: The largest platform, cueing or perception TOML accepted (they are a few kB).
 MAX_TOML_BYTES = 1 << 20
@@ -261,20 +261,26 @@ def _resolve_form(store: JobStore, form: dict) -> tuple[JobConfig, str, str]:
     except ValueError:
         raise HTTPException(400, f"scale must be a number > 0, got {form.get('scale')!r}") from None
     # checked before any uploaded TOML is stored
-    checked = JobConfig(scale=scale, model=str(form.get("model") or MODELS[0]), suggest=_flag(form, "suggest"))
+    checked = JobConfig(
+        scale=scale,
+        model=str(form.get("model") or MODELS[0]),
+        suggest=_flag(form, "suggest"),
+        with_optimal=_flag(form, "with_optimal", default=False),
+    )
     kinds = ("platform", "cueing", "perception")
     platform, cueing, perception = (_resolve_toml(store, kind, form.get(kind)) for kind in kinds)
     config = replace(checked, platform=platform, cueing=cueing, perception=perception).located(store.config_path)
     sources = [f.source for f in (config.platform, config.cueing, config.perception)]
     (resolved,) = load_configs([sources[0]], [sources[1]], model=config.model, scale=config.scale,
-                               suggest=config.suggest, perception=sources[2])  # fmt: skip
+                               suggest=config.suggest, perception=sources[2],
+                               with_optimal=config.with_optimal)  # fmt: skip
     return config, config.platform.label, resolved.hash
 
 
-def _flag(form, name: str) -> bool:
+def _flag(form, name: str, default: bool = True) -> bool:
     value = form.get(name)
     if value is None or value == "":
-        return True
+        return default
     text = str(value).strip().lower()
     if text in ("1", "true", "yes", "on"):
         return True
@@ -617,6 +623,8 @@ _SUBMIT_DOC = _multipart(["log"], {
     "scale": {"type": "number", "default": 1.0, "description": "cue scale, > 0"},
     "model": {"type": "string", "enum": list(MODELS), "default": MODELS[0]},
     "suggest": {"type": "boolean", "default": True, "description": "search the largest safe scale"},
+    "with_optimal": {"type": "boolean", "default": False,
+                     "description": "also solve the optimal cueing's reference (fidelity.optimal)"},
 })  # fmt: skip
 
 _REGISTER_DOC = _multipart(["name", "file"], {

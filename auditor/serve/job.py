@@ -111,6 +111,8 @@ class JobConfig:
         One of :data:`auditor.core.models.MODELS`.
     suggest : bool
         Search the largest safe scale.
+    with_optimal : bool
+        Also solve the optimal cueing's reference (``check --with-optimal``).
 
     Raises
     ------
@@ -124,6 +126,7 @@ class JobConfig:
     scale: float = 1.0
     model: str = "paper"
     suggest: bool = True
+    with_optimal: bool = False
 
     def __post_init__(self) -> None:
         for kind in KINDS:
@@ -132,24 +135,34 @@ class JobConfig:
         object.__setattr__(self, "scale", check_number(self.scale, "scale", minimum=0.0, strict=True))
         if self.model not in MODELS:
             raise ConfigError(f"`model` must be one of {', '.join(MODELS)}, got {self.model!r}")
-        if not isinstance(self.suggest, bool):
-            raise ConfigError(f"`suggest` must be true or false, got {self.suggest!r}")
+        for flag in ("suggest", "with_optimal"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ConfigError(f"`{flag}` must be true or false, got {getattr(self, flag)!r}")
 
     def to_dict(self) -> dict:
         """The stored form, flat: ``platform``, ``platform_sha256``, ``platform_label``, the same for
-        ``cueing`` and ``perception``, then ``scale``, ``model``, ``suggest`` (JSON-ready)."""
+        ``cueing`` and ``perception``, then ``scale``, ``model``, ``suggest`` and, when set,
+        ``with_optimal`` (JSON-ready)."""
         out: dict = {}
         for kind in KINDS:
             f = getattr(self, kind)
             out.update({kind: f.load, f"{kind}_sha256": f.sha256, f"{kind}_label": f.label})
-        return {**out, "scale": self.scale, "model": self.model, "suggest": self.suggest}
+        out.update(scale=self.scale, model=self.model, suggest=self.suggest)
+        return {**out, "with_optimal": True} if self.with_optimal else out
 
     @classmethod
     def from_dict(cls, data: dict) -> "JobConfig":
         """The configuration of :meth:`to_dict`'s form; ConfigError for a key it does not have or a
         bad value. Missing keys take their defaults (a data folder from before perception was a
         field has no ``perception*`` keys)."""
-        known = {*KINDS, *(f"{k}_{s}" for k in KINDS for s in ("sha256", "label")), "scale", "model", "suggest"}
+        known = {
+            *KINDS,
+            *(f"{k}_{s}" for k in KINDS for s in ("sha256", "label")),
+            "scale",
+            "model",
+            "suggest",
+            "with_optimal",
+        }
         unknown = sorted(set(data) - known)
         if unknown:
             raise ConfigError(f"a job's configuration has no key {unknown[0]!r} (keys: {', '.join(sorted(known))})")
@@ -157,7 +170,7 @@ class JobConfig:
             ConfigFile(data.get(kind), data.get(f"{kind}_sha256"), data.get(f"{kind}_label") or "default")
             for kind in KINDS
         )
-        rest = {k: data[k] for k in ("scale", "model", "suggest") if k in data}
+        rest = {k: data[k] for k in ("scale", "model", "suggest", "with_optimal") if k in data}
         return cls(platform, cueing, perception, **rest)
 
     def located(self, path_of: Callable[[str], Path]) -> "JobConfig":

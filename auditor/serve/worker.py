@@ -80,6 +80,7 @@ def run_audit(log_path: str, out_dir: str, task: Task) -> dict:
             scale=config.scale,
             model=config.model,
             suggest=config.suggest,
+            with_optimal=config.with_optimal and not artifacts,  # the plots and recording do not show it
             series=artifacts,  # only the plots and the recording read the per-sample series
         )
         outcome = run_check(path, run, recorder=Recorder(stages), name=name, sha256=task.log_sha256)
