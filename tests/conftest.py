@@ -16,16 +16,11 @@ def passing():
     return make_result(failing=False)
 
 
-#: The xdist group of the tests that use :func:`dask_cluster`: under ``--dist loadgroup`` they run in
-#: one worker process, so the cluster starts once for all of them.
-DASK = "dask"
-
-
 @pytest.fixture(scope="session")
 def dask_cluster():
     """One Dask ``LocalCluster`` of two worker processes (one thread each) for every test that sends work
     to a scheduler (batch and serve): starting one costs seconds of CPU, its workers import the audit
-    once. A test that uses it is marked ``pytest.mark.xdist_group(DASK)``."""
+    once. Session-scoped: each pytest-xdist worker that runs such a test starts one."""
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         yield c

@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import DASK
 
 from auditor.batch import COLUMNS, read_table, run_batch, run_job
 from auditor.batch.plan import Job, find_logs, load_configs
@@ -120,7 +119,6 @@ def test_a_corrupt_log_is_an_error_row_among_good_ones(local_table):
     assert int(run.status) == 1
 
 
-@pytest.mark.xdist_group(DASK)
 def test_local_and_dask_local_cluster_give_the_same_table(library, local_table, tmp_path, dask_cluster):
     out = tmp_path / "dask.csv"
     run = run_batch([library], PLATFORMS, out=out, suggest=False, scheduler=dask_cluster.scheduler_address)

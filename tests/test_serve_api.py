@@ -10,7 +10,6 @@ pytest.importorskip("fastapi")
 pytest.importorskip("httpx")
 import _hostile as H  # noqa: E402
 from _serve import free_port, start, wait_up  # noqa: E402
-from conftest import DASK  # noqa: E402
 from fastapi.testclient import TestClient  # noqa: E402
 
 from auditor.serve.app import create_app  # noqa: E402
@@ -235,7 +234,6 @@ def test_a_worker_killed_during_an_audit_gets_its_job_retried_once(tmp_path):
         assert victim not in {s.process.pid for s in pool._slots} and pool.free() == 2
 
 
-@pytest.mark.xdist_group(DASK)
 def test_a_dask_scheduler_runs_the_audits(tmp_path, client, dask_cluster):
     """--scheduler: the audits run on a Dask cluster (the tests' LocalCluster of two worker processes),
     with the same report as the local pool (the module's service); the HTML report is drawn there too."""
