@@ -110,7 +110,7 @@ def _platform_cases():
             yield pytest.param(cls, name, value, message, id=f"{cls.__name__}.{name}={value!r:.24}")
 
 
-@pytest.mark.parametrize("cls, name, value, message", _platform_cases())
+@pytest.mark.parametrize("cls, name, value, message", list(_platform_cases()))
 def test_a_bad_platform_value_is_refused_by_constructor_and_replace(cls, name, value, message):
     """The constructor and ``dataclasses.replace`` give the same one-line ConfigError naming the field."""
     good = _VALID[cls]
@@ -286,7 +286,7 @@ def _cueing_cases():
             yield pytest.param(cls, name, value, message, id=f"{cls.__name__}.{name}={value!r:.24}")
 
 
-@pytest.mark.parametrize("cls, name, value, message", _cueing_cases())
+@pytest.mark.parametrize("cls, name, value, message", list(_cueing_cases()))
 def test_a_bad_cueing_value_is_refused_by_constructor_and_replace(cls, name, value, message):
     with pytest.raises(ConfigError) as made:
         cls(**{name: value})
