@@ -281,3 +281,37 @@ def test_replay_plans_the_optimal_cue_at_scale_one_for_suggested(tmp_path, capsy
     assert main([*argv, "--to", f"csv://{tmp_path / 'frames.csv'}"]) == 0, capsys.readouterr().err
     plan = json.loads(out.read_text())["plan"]
     assert plan["scale"] == 1.0 and max(plan["utilisation"].values()) <= 1.0
+
+
+def test_a_window_left_no_motion_within_the_limits_is_solved_again_from_the_one_before(monkeypatch):
+    """A window whose every attempt crosses a limit on the full model (here made to, at 1.5 s: the check
+    reports 2.0 for it however it is solved) sends the solve back to the window before, solved again
+    with a smaller margin; the demand that comes out still holds every limit on the real check."""
+    from auditor.audit import optimal
+
+    real = optimal._worst_utilisation
+    seen = {"refused": 0}
+
+    def check(platform, demand, model, limits):
+        if demand.t_s[0] >= 1.5 - 1e-9 and demand.t_s[0] < 1.5 + 1e-6 and seen["refused"] <= optimal.MAX_SHRINKS:
+            seen["refused"] += 1
+            return 2.0
+        return real(platform, demand, model, limits)
+
+    monkeypatch.setattr(optimal, "_worst_utilisation", check)
+    pf, params = load_platform(), load_cueing("optimal")
+    cue = optimal_cue(sample_head(3.0), pf, params)
+    assert seen["refused"] == optimal.MAX_SHRINKS + 1  # every attempt of that window, then the one before
+    assert cue.info.margin <= params.optimal.margin * optimal.SHRINK + 1e-12
+    monkeypatch.setattr(optimal, "_worst_utilisation", real)
+    assert worst_utilisation(pf, cue.result.demand) <= 1.0
+
+
+def test_a_first_window_left_no_motion_is_refused_in_one_line(monkeypatch):
+    """With no window before it to go back to, the refusal names the time and the margin reached."""
+    from auditor.audit import optimal
+
+    monkeypatch.setattr(optimal, "_worst_utilisation", lambda *a: 2.0)
+    with pytest.raises(OptimalCueError, match=r"utilisation 2\.000\) after 0\.00 s, even at margin") as e:
+        optimal_cue(sample_head(2.0), load_platform(), load_cueing("optimal"))
+    assert "\n" not in str(e.value)

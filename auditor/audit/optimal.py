@@ -33,6 +33,7 @@ inherently sequential. osqp is single-threaded, so the same inputs give the same
 """
 
 import math
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -74,6 +75,9 @@ G = 9.80665
 SHRINK = 0.8
 #: How many times a window may be solved again before the cue is refused.
 MAX_SHRINKS = 4
+#: How many windows back a window that finds no motion within the limits may go (each solved again with
+#: its margin times SHRINK); at most this squared such steps back in a segment.
+MAX_BACKTRACKS = 3
 #: A window's solution whose kept motion reaches this utilisation on the full model has left the range
 #: where its linearisation holds: it is discarded, not linearised about.
 FAR = 1.25
@@ -380,7 +384,9 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
     last solved one (rest at the last pose): the reference the next window is linearised about. The
     motion each window keeps is checked on the full model at the flight's samples it covers; where it
     crosses a limit, the window is linearised again about that solution and solved with its margin
-    :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times.
+    :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times. A window that still crosses one
+    has been left a start with no motion within the limits: the window before it is solved again with
+    its margin :data:`SHRINK` times smaller, up to :data:`MAX_BACKTRACKS` windows back.
     """
     op = prob.op
     dt, N, r = op.knot_s, op.knots, op.kept
@@ -397,10 +403,15 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
     solves = iterations = shrinks = 0
     smallest = op.margin
     b = 0
+    # the last windows' starts (b, control points, filter states, margin solved with), to go back to when a
+    # window's start leaves it no motion within the limits; and the margins windows must start below
+    kept: deque[tuple[int, NDArray, list[NDArray], NDArray, float]] = deque(maxlen=MAX_BACKTRACKS)
+    start_margin: dict[int, float] = {}
+    backtracks = 0
     while b < K:
         kc = min(r, K - b)
         rows = np.flatnonzero((t >= tau[b] - 1e-9) & ((t < tau[b + kc] - 1e-9) | (b + kc == K)))
-        margin = op.margin
+        margin = start_margin.get(b, op.margin)
         before = C.copy()
         for attempt in range(MAX_SHRINKS + 1):
             warm = C[b + 3 : b + N + 3].T.ravel()
@@ -417,10 +428,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
             if worst <= 1.0:
                 break
             if attempt == MAX_SHRINKS:
-                raise OptimalCueError(
-                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
-                    f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
-                )
+                break
             if worst > FAR:
                 # so far from the linearisation that it says nothing: linearised again about the motion
                 # before this window's solve, with a smaller margin
@@ -429,6 +437,19 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
             elif attempt > 0:  # the first retry is linearised about the first try's solution, same margin
                 margin *= SHRINK
             shrinks += 1
+        if worst > 1.0:
+            # this window's start leaves no motion within the limits: the window before is solved again
+            # with a smaller margin (its kept state the cause), up to MAX_BACKTRACKS windows back in all
+            if not kept or backtracks == MAX_BACKTRACKS * MAX_BACKTRACKS:
+                raise OptimalCueError(
+                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
+                    f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
+                )
+            b, C, zi, y0, used = kept.pop()
+            start_margin[b] = used * SHRINK
+            backtracks += 1
+            continue
+        kept.append((b, before, zi, y0, margin))
         smallest = min(smallest, margin)
         y = _outputs(prob, _knot_states(C, dt, b + 1, b + kc + 1).reshape(kc, 18))[:, 18:]
         inputs = np.concatenate([y0[None], y[:-1]], axis=0)
