@@ -401,6 +401,10 @@ class OptimalParams:
     margin : float
         Fraction of each leg limit (stroke excursion, speed, force) the solve may use, in (0, 1): the
         room left for the linearisation's error, checked afterwards by the full model.
+    max_tilt_deg : float
+        Bound on P's roll and pitch from home, deg, in (0, 90): keeps the solve away from the near
+        singular poses where the legs' forces grow faster than their linearisation says (the full
+        model's singularity check has no row in the QP).
     position_weight : float
         Weight of P's displacement from home, per m^2 per knot (the perceived error costs 1 per
         threshold^2 per knot and channel).
@@ -420,6 +424,7 @@ class OptimalParams:
     resolve_s: float = 0.5
     knot_s: float = 0.1
     margin: float = 0.95
+    max_tilt_deg: float = 30.0
     position_weight: float = 1.0
     angle_weight: float = 1.0
     velocity_weight: float = 0.1
@@ -435,6 +440,7 @@ class OptimalParams:
         "resolve_s": ("number", _POSITIVE),
         "knot_s": ("number", _POSITIVE),
         "margin": ("fraction", {}),
+        "max_tilt_deg": ("angle", {}),
         "position_weight": ("number", _NONNEG),
         "angle_weight": ("number", _NONNEG),
         "velocity_weight": ("number", _NONNEG),

@@ -315,3 +315,16 @@ def test_a_first_window_left_no_motion_is_refused_in_one_line(monkeypatch):
     with pytest.raises(OptimalCueError, match=r"utilisation 2\.000\) after 0\.00 s, even at margin") as e:
         optimal_cue(sample_head(2.0), load_platform(), load_cueing("optimal"))
     assert "\n" not in str(e.value)
+
+
+def test_the_tilt_stays_within_max_tilt_deg():
+    """``optimal.max_tilt_deg``: P's roll and pitch from home stay within it at every sample (here 0.5 deg,
+    far below the 1.37 deg the sample's first 4 s tilt to otherwise), and the demand passes the audit."""
+    params = load_cueing("optimal")
+    free = optimal_cue(sample_head(4.0), load_platform(), params).result.demand
+    home = np.asarray(load_platform().home[3:5])
+    assert np.max(np.abs(free.rpy[:, :2] - home)) > np.radians(1.3)  # the bound below binds
+    params = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, max_tilt_deg=0.5))
+    demand = optimal_cue(sample_head(4.0), load_platform(), params).result.demand
+    assert np.max(np.abs(demand.rpy[:, :2] - home)) <= np.radians(0.5) * 1.02  # the spline between knots
+    assert worst_utilisation(load_platform(), demand) <= 1.0

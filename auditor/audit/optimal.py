@@ -440,7 +440,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         if worst > 1.0:
             # this window's start leaves no motion within the limits: the window before is solved again
             # with a smaller margin (its kept state the cause), up to MAX_BACKTRACKS windows back in all
-            if not kept or backtracks == MAX_BACKTRACKS * MAX_BACKTRACKS:
+            if not kept or backtracks >= MAX_BACKTRACKS * MAX_BACKTRACKS:
                 raise OptimalCueError(
                     f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
                     f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
@@ -579,6 +579,14 @@ def _window(
     mid = (np.concatenate([Qc[:, :20], Qm], axis=1) / unit).ravel()
     legs = np.full((N, 18), margin)
     cap = np.concatenate([legs, tilt, legs[:, :6]], axis=1).ravel()
+    # P's roll and pitch within max_tilt_deg at every knot: linear in the variables (no linearisation)
+    tilt_max = math.radians(op.max_tilt_deg)
+    angle_rows = np.zeros((2 * N, 6 * N))
+    for i, d in enumerate((3, 4)):
+        angle_rows[i * N : (i + 1) * N, d * N : (d + 1) * N] = M[0] / tilt_max
+    rows = np.concatenate([rows, angle_rows])
+    mid = np.concatenate([mid, c[:, 3] / tilt_max, c[:, 4] / tilt_max])
+    cap = np.concatenate([cap, np.ones(2 * N)])
     P = 0.5 * (P + P.T)
     res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
     if res.status not in ACCEPTED:
