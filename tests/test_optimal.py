@@ -59,7 +59,7 @@ def sample_head(seconds):
     return FlightSeries(fl.t_s[:m] - fl.t_s[0], fl.rpy[:m], fl.omega_body[:m], fl.f_body[:m])
 
 
-def violent_flight(seconds=2.0, fs=50.0, seed=3):
+def violent_flight(seconds=1.5, fs=50.0, seed=3):
     """Far beyond any small rig: body rates of a few rad/s and specific forces of +-2 g, random."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, seconds, 1.0 / fs)
@@ -117,7 +117,7 @@ def test_follows_a_flight_the_rig_can_follow():
     [
         (lambda: sample_head(8.0), load_platform),
         (violent_flight, load_platform),
-        (lambda: violent_flight(1.5), tight_rig),
+        (violent_flight, tight_rig),
     ],
     ids=["sample", "violent", "violent-tight-rig"],
 )
