@@ -412,7 +412,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         kc = min(r, K - b)
         rows = np.flatnonzero((t >= tau[b] - 1e-9) & ((t < tau[b + kc] - 1e-9) | (b + kc == K)))
         margin = start_margin.get(b, op.margin)
-        before = C.copy()
+        before = C[b : b + N + 3].copy()  # what this window changes; the rest repeats its last row
         for attempt in range(MAX_SHRINKS + 1):
             warm = C[b + 3 : b + N + 3].T.ravel()
             z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm)
@@ -432,7 +432,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
             if worst > FAR:
                 # so far from the linearisation that it says nothing: linearised again about the motion
                 # before this window's solve, with a smaller margin
-                C[:] = before
+                _restore(C, b, before)
                 margin *= SHRINK
             elif attempt > 0:  # the first retry is linearised about the first try's solution, same margin
                 margin *= SHRINK
@@ -445,7 +445,8 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
                     f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
                     f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
                 )
-            b, C, zi, y0, used = kept.pop()
+            b, before, zi, y0, used = kept.pop()
+            _restore(C, b, before)
             start_margin[b] = used * SHRINK
             backtracks += 1
             continue
@@ -458,6 +459,13 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         b += kc
     C = C[: K + 3]
     return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest)
+
+
+def _restore(C: NDArray, b: int, rows: NDArray) -> None:
+    """Put back the control points window ``b`` started from, in place: ``rows`` (``C[b : b + N + 3]``
+    then), and after them its last, which every row beyond repeats until a window solves them."""
+    C[b : b + rows.shape[0]] = rows
+    C[b + rows.shape[0] :] = rows[-1]
 
 
 def _screened(
