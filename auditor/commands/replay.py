@@ -152,6 +152,7 @@ def _audit(args, platform, params):
     """The audit replay acts on: (the scale it sends at, the result there). A failing result
     carries its suggested scale (the search runs only then, for the hint). The log is read once:
     each audit after the first takes the flight the first read."""
+    from auditor.audit.result import ScaleStatus
     from auditor.run import Outcome, RunConfig, run_check  # the readers and the model: not for --help
 
     def audit(source, scale: float, suggest: bool, sha256: str | None = None) -> Outcome:
@@ -162,8 +163,8 @@ def _audit(args, platform, params):
 
     if args.scale == "suggested":
         found = audit(args.log, 1.0, suggest=True)
-        if params.mode == "optimal" and found.result.passed:
-            # the optimal cue has no scale search: it is solved to pass at the scale given, 1 for "suggested"
+        if found.result.passed and found.result.suggested_scale.status == ScaleStatus.NOT_SEARCHED:
+            # the audit ran no search (the optimal cue is solved to pass at the scale given): scale 1 passes
             return 1.0, found.result
         k = found.result.suggested_scale.overall
         if k is None:
