@@ -166,3 +166,29 @@ def test_findings_block_by_block_equal_the_whole_flight(seed):
         found.add(int(a), {k: v[a:b] for k, v in values.items()})
     assert found.violations() == whole
     assert found.summaries() == lim.summaries(t, values, limits)
+
+
+def test_attribution_with_the_compiled_model_blames_as_numpy_does(platform):
+    """A long flight's audit attributes its violations with the model's compiled kernels (the
+    kernels it audited with); they give numpy's numbers to 1e-12, so every violation of a failing
+    flight (the sample's first minute at full cue: legs' stroke, speed and force) has the same
+    channel and the same shares, rounded to 4 digits, either way."""
+    from pathlib import Path
+
+    from auditor.logs import read_flight
+    from cueing import load_cueing, washout
+    from cueing.segments import segment_of
+
+    flight = segment_of(read_flight(Path(__file__).resolve().parents[1] / "samples" / "flight.tlog"), 0, 3000)
+    cue = washout(flight, load_cueing(), home=platform.home, cg_platform=platform.payload.cg)
+    loads = inverse_dynamics(platform, cue.demand)
+    found = lim.violation_intervals(np.asarray(cue.demand.t_s), lim.checked_values(platform, loads),
+                                    lim.limit_values(platform))  # fmt: skip
+    assert len(found) > 20 and len({v.limit for v in found}) >= 2
+    plain = attribute(platform, cue, "paper", found)
+    fast = attribute(platform, cue, "paper", found, compiled=True)
+    assert [v.channel for v in fast] == [v.channel for v in plain]
+    assert sum(v.channel is not None for v in plain) >= len(plain) // 2  # most are blamed on a channel
+    for a, b in zip(fast, plain):
+        assert a.channel_shares.keys() == b.channel_shares.keys()
+        assert all(abs(a.channel_shares[k] - b.channel_shares[k]) <= 1e-4 for k in a.channel_shares)

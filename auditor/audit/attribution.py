@@ -18,7 +18,7 @@ that no channel makes worse (say, a force limit already exceeded at home)
 is attributed to none.
 """
 
-import dataclasses
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -47,6 +47,7 @@ def attribute(
     violations: Sequence[Violation],
     window: int = 2,
     certify_below: float | None = None,
+    compiled: bool = False,
 ) -> list[Violation]:
     """Return the violations with ``channel`` and ``channel_shares`` filled in.
 
@@ -69,6 +70,10 @@ def attribute(
         Condition numbers certified against this singularity limit rather
         than computed exactly (see :func:`~auditor.platform.inverse_dynamics`),
         enough when no violation is a singularity one; None computes them.
+    compiled : bool
+        Evaluate the model with its compiled kernels (the same numbers to
+        1e-12, :func:`~auditor.platform.inverse_dynamics`), as the audit of a
+        long flight does.
 
     Returns
     -------
@@ -86,6 +91,7 @@ def attribute(
         violations,
         window,
         certify_below,
+        compiled,
     )
 
 
@@ -98,13 +104,16 @@ def attribute_at(
     violations: Sequence[Violation],
     window: int = 2,
     certify_below: float | None = None,
+    compiled: bool = False,
 ) -> list[Violation]:
     """:func:`attribute` with the cue's channels given only where they are
     needed: ``channels_at(idx)``, for an int array ``idx`` of samples of
     any shape, returns each channel (:data:`CHANNELS`) at them, shape
     ``idx.shape + (3,)`` (a long flight's cue is cued again there,
     :meth:`~auditor.audit.evaluator.Evaluator.channels_at`). ``t_s`` is the
-    flight's time, ``segments`` its segments (empty: one)."""
+    flight's time, ``segments`` its segments (empty: one). ``compiled``: the
+    model's compiled kernels (:func:`~auditor.platform.inverse_dynamics`), as
+    the audit of a long flight runs them."""
     if not violations:
         return []
     t = np.asarray(t_s)
@@ -131,22 +140,31 @@ def attribute_at(
             mine = {c: p[sl] for c, p in parts.items()}
             for removed in picked:
                 d = _demand_without(platform, t[idx[sl]], mine, removed, centre[sl])
-                values = checked_values(platform, inverse_dynamics(platform, d, model, certify_below=certify_below))
+                loads = inverse_dynamics(platform, d, model, certify_below=certify_below, compiled=compiled)
+                values = checked_values(platform, loads)
                 picked[removed][sl] = _picks(values, limit[sl], leg[sl])
     out = []
+    full_of = picked[None].tolist()
+    without = [picked[c].tolist() for c in CHANNELS]
     for j, v in zip(row.tolist(), violations):
         if j < 0:
-            out.append(dataclasses.replace(v, channel=None, channel_shares={}))
+            out.append(_blamed(v, None, {}))
             continue
-        full = float(picked[None][j])
-        red = {c: max(full - float(picked[c][j]), 0.0) for c in CHANNELS}
+        full = full_of[j]
+        red = {c: max(full - w[j], 0.0) for c, w in zip(CHANNELS, without)}
         total = sum(red.values())
-        if not np.isfinite(full) or total <= 0 or not np.isfinite(total):
-            out.append(dataclasses.replace(v, channel=None, channel_shares={}))
+        if not math.isfinite(full) or total <= 0 or not math.isfinite(total):
+            out.append(_blamed(v, None, {}))
             continue
         shares = {c: round(red[c] / total, 4) for c in CHANNELS}
-        out.append(dataclasses.replace(v, channel=max(red, key=lambda c: red[c]), channel_shares=shares))
+        out.append(_blamed(v, max(red, key=red.__getitem__), shares))
     return out
+
+
+def _blamed(v: Violation, channel: Channel | None, shares: dict[Channel, float]) -> Violation:
+    """``v`` with its channel and shares: ``dataclasses.replace`` without its per-call field
+    introspection (a long flight has 10^4-10^5 violations)."""
+    return Violation(v.limit, v.leg, v.t_start, v.t_end, v.t_peak, v.peak, v.limit_value, channel, shares)
 
 
 def windows(

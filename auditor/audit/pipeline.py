@@ -165,6 +165,7 @@ def audit(
             model,
             violations,
             certify_below=None if exact else limits["singularity"].value,
+            compiled=ev.compiled,
         )
         if stroke_k is not None:
             summaries = _with_stroke_length(summaries, platform, t, flight.segments, channels_at, stroke_k)
