@@ -48,8 +48,10 @@ def to_json(result, *, indent: int | None = 2) -> str:
     return _indented(data, indent, 0) + "\n"
 
 
-def _one_line(x) -> str:
-    return json.dumps(x, allow_nan=False, ensure_ascii=False, separators=(", ", ": "))
+#: One encoder for every line: ``json.dumps`` with these options builds a new encoder on every call,
+#: and a long flight's report is tens of thousands of lines.
+_ENCODER = json.JSONEncoder(allow_nan=False, ensure_ascii=False, separators=(", ", ": "))
+_one_line = _ENCODER.encode
 
 
 def _indented(x, indent: int, level: int) -> str:
@@ -60,6 +62,9 @@ def _indented(x, indent: int, level: int) -> str:
         items = (f"{inner}{_one_line(k)}: {_indented(v, indent, level + 1)}" for k, v in x.items())
         return "{\n" + ",\n".join(items) + "\n" + " " * (indent * level) + "}"
     if isinstance(x, list) and any(isinstance(v, dict | list) for v in x):
+        if all(type(v) is dict for v in x):  # records, a line each: the common long list
+            sep = ",\n" + inner
+            return "[\n" + inner + sep.join(map(_one_line, x)) + "\n" + " " * (indent * level) + "]"
         items = (inner + (_one_line(v) if isinstance(v, dict) else _indented(v, indent, level + 1)) for v in x)
         return "[\n" + ",\n".join(items) + "\n" + " " * (indent * level) + "]"
     return _one_line(x)
