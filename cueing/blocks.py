@@ -23,7 +23,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.errors import ConfigError
 from auditor.core.series import FlightSeries
@@ -34,7 +34,7 @@ from cueing.params import OPTIMAL_NEEDS_MODEL, CueingParams
 from cueing.result import CueResult, sample_rate
 from cueing.segments import per_segment, segment_of
 
-__all__ = ["BLOCK", "Block", "CueBlocks", "plan_blocks"]
+__all__ = ["BLOCK", "Block", "CueBlocks", "PrecomputedBlocks", "plan_blocks"]
 
 #: Samples per block: 22 minutes at 50 Hz, about 25 MB of cue (the washout
 #: of a block peaks at about 26 MB more).
@@ -198,3 +198,33 @@ def _joined(events: list[CueEvent], joins: set[tuple[float, float]]) -> list[Cue
             out.append(e)
             last[key] = len(out) - 1
     return out
+
+
+class PrecomputedBlocks:
+    """A cue already made, handed out as :class:`cueing.blocks.CueBlocks` hands out the washout's:
+    iterate for ``(rows, CueResult)``, block by block; ``rows`` as there (the demand at those samples only).
+
+    The audit's :class:`~auditor.audit.evaluator.Evaluator` uses it for the optimal cue
+    (:mod:`auditor.audit.optimal`), which is solved once, before the audit, and checked on the
+    full model; it lives here, beside the washout's blocks, so an audit of a washout does not
+    import the optimal cueing's solver (scipy.sparse and osqp).
+    """
+
+    def __init__(self, cue: CueResult, block: int, rows: NDArray | None = None):
+        self.cue, self.block = cue, block
+        self.rows = None if rows is None else np.asarray(rows, dtype=np.int64)
+        self.events: tuple = cue.events
+        self.warnings: tuple = cue.warnings
+        self.loop_steps = 0
+        self.cued = 0
+
+    def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
+        n = len(self.cue.demand)
+        for a in range(0, n, self.block):
+            b = min(n, a + self.block)
+            rows = np.arange(a, b) if self.rows is None else self.rows[(self.rows >= a) & (self.rows < b)]
+            if self.rows is not None and (self.rows.size == 0 or a > self.rows[-1]):
+                break
+            part = at_rows(self.cue, rows)
+            self.cued += b - a
+            yield slice(a, b), part

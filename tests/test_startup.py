@@ -79,6 +79,17 @@ def test_the_probe_sees_what_a_command_loads():
     assert _offenders(modules, ("platform",))
 
 
+def test_a_washout_check_loads_no_optimal_solver(tmp_path):
+    """``auditor check`` of a washout does not import the optimal cueing's solver: scipy.sparse
+    and osqp came with the evaluator's import of the optimal module (0.13-0.16 s of the sample's
+    check); ``--cueing optimal`` imports them when it solves."""
+    sample = str(ROOT / "samples" / "flight.tlog")
+    status, modules = _loaded(["check", sample, "--no-suggest", "--json", str(tmp_path / "r.json")])
+    assert status in (0, 1)
+    assert "auditor.audit.pipeline" in modules  # the probe saw the audit
+    assert not [m for m in modules if m in ("scipy.sparse", "osqp", "auditor.audit.optimal")]
+
+
 def _choices(parser: argparse.ArgumentParser) -> argparse._SubParsersAction:
     return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
 

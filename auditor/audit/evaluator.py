@@ -10,7 +10,6 @@ from numpy.typing import NDArray
 from auditor.audit import limits as lim
 from auditor.audit.attribution import CHANNELS
 from auditor.audit.fidelity import STAGE, platform_part
-from auditor.audit.optimal import PrecomputedBlocks
 from auditor.core.chunks import Rows, map_chunks
 from auditor.core.demand import PlatformDemand
 from auditor.core.limits import Limit, utilisations
@@ -18,7 +17,7 @@ from auditor.core.recorder import Recorder
 from auditor.core.series import FlightSeries
 from auditor.platform import COMPILED_FROM_SAMPLES, Platform, inverse_dynamics
 from cueing import CueingParams, CueResult
-from cueing.blocks import BLOCK, CueBlocks
+from cueing.blocks import BLOCK, CueBlocks, PrecomputedBlocks
 
 #: Flights up to this many samples (4 cue blocks, 87 minutes at 50 Hz) keep
 #: their cue channels from the reported run for the attribution (72 B a

@@ -34,7 +34,6 @@ inherently sequential. osqp is single-threaded, so the same inputs give the same
 
 import math
 from collections import deque
-from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,12 +60,11 @@ from auditor.core.limits import Limit
 from auditor.core.series import FlightSeries
 from auditor.platform import Platform, inverse_dynamics
 from cueing import CueingParams, CueResult
-from cueing.classical import at_rows
 from cueing.params import OptimalParams
 from perception.models import discrete
 from perception.params import PerceptionParams
 
-__all__ = ["MAX_SHRINKS", "SHRINK", "OptimalCue", "OptimalCueError", "OptimalInfo", "PrecomputedBlocks", "optimal_cue"]
+__all__ = ["MAX_SHRINKS", "SHRINK", "OptimalCue", "OptimalCueError", "OptimalInfo", "optimal_cue"]
 
 G = 9.80665
 #: A window whose kept motion crosses a limit on the full model is solved again, linearised about its
@@ -677,31 +675,3 @@ def _points(poses: NDArray, c: NDArray) -> NDArray:
 
     (rc,) = frames.rotate(frames.euler_trig(poses[:, 3:]), np.broadcast_to(c, (poses.shape[0], 3)))
     return poses[:, :3] + rc
-
-
-class PrecomputedBlocks:
-    """A cue already made, handed out as :class:`cueing.blocks.CueBlocks` hands out the washout's:
-    iterate for ``(rows, CueResult)``, block by block; ``rows`` as there (the demand at those samples only).
-
-    The audit's :class:`~auditor.audit.evaluator.Evaluator` uses it for the optimal cue, which is solved
-    once, before the audit, and checked on the full model.
-    """
-
-    def __init__(self, cue: CueResult, block: int, rows: NDArray | None = None):
-        self.cue, self.block = cue, block
-        self.rows = None if rows is None else np.asarray(rows, dtype=np.int64)
-        self.events: tuple = cue.events
-        self.warnings: tuple = cue.warnings
-        self.loop_steps = 0
-        self.cued = 0
-
-    def __iter__(self) -> Iterator[tuple[slice, CueResult]]:
-        n = len(self.cue.demand)
-        for a in range(0, n, self.block):
-            b = min(n, a + self.block)
-            rows = np.arange(a, b) if self.rows is None else self.rows[(self.rows >= a) & (self.rows < b)]
-            if self.rows is not None and (self.rows.size == 0 or a > self.rows[-1]):
-                break
-            part = at_rows(self.cue, rows)
-            self.cued += b - a
-            yield slice(a, b), part

@@ -8,6 +8,7 @@ log is read by the caller (:func:`auditor.check` reads a path, then calls
 import dataclasses
 import functools
 from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,7 +27,6 @@ from auditor.audit.fidelity import (
     score,
     vehicle_columns,
 )
-from auditor.audit.optimal import OptimalCue, OptimalInfo, optimal_cue
 from auditor.audit.result import (
     AuditInfo,
     AuditResult,
@@ -47,6 +47,9 @@ from auditor.platform.dynamics import check_model
 from auditor.version import __version__
 from cueing import CueingParams, load_cueing
 from perception import Fidelity, PerceptionParams, load_perception
+
+if TYPE_CHECKING:  # the solver (scipy.sparse, osqp) is imported only by an audit that solves
+    from auditor.audit.optimal import OptimalCue, OptimalInfo
 
 __all__ = ["audit"]
 
@@ -133,6 +136,8 @@ def audit(
     limits = lim.limit_values(platform)
     optimal = None
     if cueing.mode == "optimal":
+        from auditor.audit.optimal import optimal_cue
+
         with rec.stage(OPTIMAL_STAGE, announce="optimal cueing"):
             optimal = optimal_cue(flight, platform, cueing, scale=scale, model=model, felt=felt_params, head_point=head)
         suggest = False
@@ -233,7 +238,7 @@ def _optimal_reference(
     flight: FlightSeries,
     platform: Platform,
     cueing: CueingParams,
-    optimal: OptimalCue | None,
+    optimal: "OptimalCue | None",
     scale: float,
     model: str,
     felt_params: PerceptionParams,
@@ -246,6 +251,8 @@ def _optimal_reference(
     perception set: this audit's own optimal cue, or one solved with the ``optimal`` preset and this
     cueing's reference point."""
     if optimal is None:
+        from auditor.audit.optimal import optimal_cue
+
         params = dataclasses.replace(load_cueing("optimal"), reference=cueing.reference)
         with rec.stage(OPTIMAL_STAGE, announce="the optimal reference"):
             optimal = optimal_cue(flight, platform, params, scale=scale, model=model, felt=felt_params, head_point=head)
@@ -343,7 +350,7 @@ def _info(
     params: CueingParams,
     log_name: str | None,
     log_sha256: str | None,
-    optimal: OptimalInfo | None = None,
+    optimal: "OptimalInfo | None" = None,
 ) -> dict:
     """The report's record of what was audited, with what."""
     log: dict = {"name": flight.name or log_name or "", "sources": dict(flight.sources)}
