@@ -334,10 +334,14 @@ def apply_per_column(
     y : ndarray, shape (n, k)
     """
     x = np.asarray(x, dtype=float)
-    out = np.empty_like(x)
     groups: dict = {}
     for i, sos in enumerate(sos_list):
         groups.setdefault((sos.shape, sos.tobytes()), []).append(i)
+    if len(groups) == 1 and x.ndim == 2 and x.shape[1] == len(sos_list):
+        # one design for every column: filter x itself, with no gather and scatter of its columns
+        (cols,) = groups.values()
+        return apply(sos_list[0], x, steady=steady, layout=layout, carry=carry, key=f"{key}{cols}")
+    out = np.empty_like(x)
     for cols in groups.values():
         sos = sos_list[cols[0]]
         out[:, cols] = apply(sos, x[:, cols], steady=steady, layout=layout, carry=carry, key=f"{key}{cols}")
