@@ -41,7 +41,7 @@ OPTIMAL_NEEDS_MODEL = (
 )
 
 #: The QP solvers the optimal cueing can use (docs/optimal.md).
-SOLVERS = ("osqp",)
+SOLVERS = ("daqp", "osqp")
 
 _T = TypeVar("_T")
 
@@ -415,9 +415,10 @@ class OptimalParams:
     jerk_weight : float
         Weight of the jerk (m/s^3, rad/s^3), per (unit/s^3)^2 per knot: keeps the problem well posed.
     solver : str
-        The QP solver: ``"osqp"``.
+        The QP solver: ``"daqp"`` (dual active set, through casadi; the default) or ``"osqp"``
+        (ADMM).
     tolerance : float
-        The solver's absolute and relative tolerance.
+        daqp's primal tolerance, or osqp's absolute and relative tolerance.
     """
 
     horizon_s: float = 3.0
@@ -429,7 +430,7 @@ class OptimalParams:
     angle_weight: float = 1.0
     velocity_weight: float = 0.1
     jerk_weight: float = 1e-6
-    solver: str = "osqp"
+    solver: str = "daqp"
     tolerance: float = 1e-5
 
     #: The TOML table, which the messages name (``optimal.key``).

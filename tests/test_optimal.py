@@ -108,7 +108,7 @@ def test_follows_a_flight_the_rig_can_follow():
     assert result.passed
     channels = dict(result.fidelity.fidelity.channels)
     assert max(c.rms_error_thr for c in channels.values()) <= 0.05, {k: c.rms_error_thr for k, c in channels.items()}
-    assert result.info.cueing.details["optimal"]["solver"] == "osqp"
+    assert result.info.cueing.details["optimal"]["solver"] == "daqp"
     assert result.suggested_scale.overall is None  # the scale search is skipped
 
 
@@ -173,9 +173,26 @@ print(h.hexdigest())
 """
 
 
+def test_the_two_solvers_find_the_same_cue():
+    """daqp (an active-set method, the default) and osqp (ADMM) are independent solvers of each window's
+    QP: on the sample's first 4 s they keep the same motion, to their tolerances (1e-5), and score the
+    same (measured: the same total_thr to 4 digits on the first 30 s, 1.5248)."""
+    pf, params = load_platform(), load_cueing("optimal")
+    assert params.optimal.solver == "daqp"
+    by = {}
+    for solver in ("daqp", "osqp"):
+        p = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, solver=solver))
+        by[solver] = optimal_cue(sample_head(4.0), pf, p)
+    a, b = by["daqp"].result.demand, by["osqp"].result.demand
+    assert np.max(np.abs(a.p_base - b.p_base)) < 1e-4  # m
+    assert np.max(np.abs(a.rpy - b.rpy)) < 1e-4  # rad
+    assert by["daqp"].info.objective == pytest.approx(by["osqp"].info.objective, rel=1e-4)
+    assert by["daqp"].info.solver_version.startswith("casadi ")
+
+
 def test_same_inputs_same_demand_whatever_the_threads():
     """Twice in one process, and in processes offered 1 or 2 BLAS/OpenMP/numba threads: the same demand
-    bit for bit (osqp is single-threaded; the dense algebra runs on one BLAS thread)."""
+    bit for bit (daqp and osqp are single-threaded; the dense algebra runs on one BLAS thread)."""
     pf, params = load_platform(), load_cueing("optimal")
     a = optimal_cue(sample_head(4.0), pf, params).result.demand
     b = optimal_cue(sample_head(4.0), pf, params).result.demand
@@ -219,7 +236,7 @@ def test_check_cueing_optimal_passes_with_its_reference(tmp_path, capsys):
     for name, c in opt["channels"].items():
         assert set(c) == set(d["fidelity"]["channels"][name])
     assert opt["total_thr"] == pytest.approx(d["fidelity"]["total_thr"])  # the audited cue is the reference
-    assert d["cueing"]["optimal"]["solver_version"] == WindowQP.version()
+    assert d["cueing"]["optimal"]["solver_version"] == WindowQP(1, 1e-5, "daqp").version()
     assert d["suggested_scale"]["status"] == "not_searched"
 
 
@@ -266,7 +283,7 @@ def test_solver_failure_is_one_line_and_no_report(tmp_path, monkeypatch, capsys)
     capsys.readouterr()
     assert main(["check", str(log), "--cueing", "optimal", "--json", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("auditor: error: ") and "osqp" in err[0], err
+    assert len(err) == 1 and err[0].startswith("auditor: error: ") and "daqp" in err[0], err
     assert not out.exists()
 
 

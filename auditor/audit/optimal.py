@@ -116,8 +116,11 @@ class OptimalInfo:
         The cost reached, per knot: the squared threshold-normalised perceived error summed over the six
         channels, plus the neutral weights' terms, on the knot grid, of the motion kept (its true
         channels, not the linearised ones).
-    solves, iterations, shrinks : int
-        QP solves, osqp iterations summed over them, and segments solved again with a smaller margin.
+    solves, shrinks : int
+        QP solves, and segments solved again with a smaller margin.
+    iterations : int or None
+        osqp's iterations summed over the solves; None for daqp, whose iterations casadi does not
+        report.
     """
 
     solver: str
@@ -128,7 +131,7 @@ class OptimalInfo:
     margin: float
     objective: float
     solves: int
-    iterations: int
+    iterations: int | None
     shrinks: int
 
     def to_dict(self) -> dict:
@@ -267,14 +270,14 @@ def _optimal_cue(
     knots = sum(s.C.shape[0] - 2 for s in kept)
     info = OptimalInfo(
         solver=op.solver,
-        solver_version=WindowQP.version(),
+        solver_version=WindowQP(1, op.tolerance, op.solver).version(),
         horizon_s=op.horizon_s,
         resolve_s=op.resolve_s,
         knot_s=op.knot_s,
         margin=float(min(s.margin for s in kept)),
         objective=float(sum(s.objective for s in kept) / max(knots, 1)),
         solves=sum(s.solves for s in kept),
-        iterations=sum(s.iterations for s in kept),
+        iterations=sum(s.iterations for s in kept) if op.solver == "osqp" else None,
         shrinks=shrinks,
     )
     return OptimalCue(result, info)
@@ -397,7 +400,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
     zi = [steady_state(s, REST_INPUT[j]) for j, s in enumerate(prob.sos)]
     y0 = REST_INPUT.copy()
     C = np.zeros((K + N + 4, 6))
-    qp = WindowQP(6 * N, op.tolerance)
+    qp = WindowQP(6 * N, op.tolerance, op.solver)
     solves = iterations = shrinks = 0
     smallest = op.margin
     b = 0

@@ -34,6 +34,7 @@ from auditor.core.sosfilter import sosfilt
 
 __all__ = [
     "KNOT_STATE",
+    "SOLVERS",
     "MID_STATE",
     "mid_maps",
     "WindowQP",
@@ -69,6 +70,20 @@ def knot_maps(dt: float, n: int) -> NDArray:
 
 #: The same at the middle of a knot step, from its four control points ``c_{k-1} .. c_{k+2}``.
 MID_STATE = np.array([[1.0, 23.0, 23.0, 1.0], [-6.0, -30.0, 30.0, 6.0], [24.0, -24.0, -24.0, 24.0]]) / 48.0
+
+#: The QP solvers (:class:`WindowQP`).
+SOLVERS = ("daqp", "osqp")
+#: daqp's exits that are a solution: optimal, and optimal with soft constraints.
+DAQP_SOLVED = (1, 2)
+#: What daqp's other exits mean (its ``EXIT_*`` codes).
+DAQP_EXITS = {
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "the Hessian is not positive definite",
+    -6: "the initial active set is overdetermined",
+}
 
 #: The cost's weight in an elastic solve's first stage (the least crossing of the elastic rows): small, so
 #: the crossing decides, not zero, so the first stage's solution is unique.
@@ -149,31 +164,48 @@ class Solved:
 
 
 class WindowQP:
-    """The QP of one window, solved with osqp.
+    """The QP of one window, solved with daqp (through casadi) or osqp.
 
-    The cost's Hessian is badly conditioned in the control points (the specific force is their second
-    difference over ``dt^2``, weighted by one over a threshold squared: condition numbers of 1e7), which
-    costs ADMM thousands of iterations. So the problem is solved in ``w = R z`` with ``P = R'R``
-    (Cholesky): the Hessian is the identity, the constraint matrix ``A R^-1`` is dense but well scaled,
-    and osqp converges in a few hundred iterations; ``z = R^-1 w``, and the objective is the same. The
-    rows passed are the ones that may bind (the caller screens the others and checks them after), so the
-    dense KKT system stays small; each solve starts from the caller's guess (the last window's
-    solution, shifted).
+    **daqp** (the default; a dual active-set method for the dense QPs of model-predictive control, in
+    casadi's ``conic`` interface) solves the problem as given, its active set exactly: on the sample's
+    windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time.
+
+    **osqp** (ADMM) is slowed by this problem's conditioning: the cost's Hessian is badly conditioned in
+    the control points (the specific force is their second difference over ``dt^2``, weighted by one
+    over a threshold squared: condition numbers of 1e7). So for osqp the problem is solved in ``w = R z``
+    with ``P = R'R`` (Cholesky): the Hessian is the identity, the constraint matrix ``A R^-1`` is dense
+    but well scaled; ``z = R^-1 w``, and the objective is the same. Even so it takes thousands of
+    iterations a window. Each osqp solve starts from the caller's guess (the last window's solution,
+    shifted).
+
+    The rows passed are the ones that may bind (the caller screens the others and checks them after), so
+    the dense problem stays small.
 
     Parameters
     ----------
     n_vars : int
     tolerance : float
-        osqp's ``eps_abs`` and ``eps_rel`` (on the transformed problem).
+        daqp's primal tolerance (how far a row may be crossed, in the row's units), or osqp's
+        ``eps_abs`` and ``eps_rel`` (on the transformed problem).
+    solver : {"daqp", "osqp"}
     """
 
-    def __init__(self, n_vars: int, tolerance: float):
-        import osqp  # the QP solver, loaded only by the optimal cueing
-
-        self._osqp = osqp
+    def __init__(self, n_vars: int, tolerance: float, solver: str = "daqp"):
+        if solver not in SOLVERS:
+            raise ValueError(f"expected a solver among {', '.join(SOLVERS)}, got {solver!r}")
         self.n = n_vars
-        self._eye = sp.identity(n_vars, format="csc")
         self.tolerance = tolerance
+        self.solver = solver
+        if solver == "osqp":
+            import osqp  # the QP solvers are loaded only by the optimal cueing
+
+            self._osqp: Any = osqp
+            self._eye = sp.identity(n_vars, format="csc")
+        else:
+            import casadi
+
+            self._casadi: Any = casadi
+            self._conics: dict[tuple[int, int], Any] = {}
 
     def solve(
         self,
@@ -196,6 +228,8 @@ class WindowQP:
         gets, whatever the size of the cost: a penalty weight, however large, loses to a violent enough
         flight's perceived error.
         """
+        if self.solver == "daqp":
+            return self._daqp(P, q, A, lo, hi, elastic)
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
         R = np.linalg.cholesky(P).T  # P = R'R
         Ri = np.linalg.solve(R, np.eye(self.n))
@@ -257,9 +291,57 @@ class WindowQP:
             solver.warm_start(x=x0)
         return solver.solve(raise_error=False)
 
-    @staticmethod
-    def version() -> str:
-        """osqp's version."""
-        import osqp
+    def _daqp(self, P: NDArray, q: NDArray, A: NDArray, lo: NDArray, hi: NDArray, elastic: int | None) -> Solved:
+        """:meth:`solve` with daqp: the problem as it is, the elastic mode's two stages as there."""
+        n = self.n
+        free = np.full(n, np.inf)
+        if elastic:
+            m = elastic
+            # variables [z; s], one slack a soft row: minimise eps (1/2 z'Pz + q'z) + 1/2 s's with
+            # lo <= A z + s, A z - s <= hi on the soft rows, the hard rows as they are, s >= 0
+            H = np.block([[ELASTIC_REGULARISATION * P, np.zeros((n, m))], [np.zeros((m, n)), np.eye(m)]])
+            g = np.concatenate([ELASTIC_REGULARISATION * q, np.zeros(m)])
+            soft, hard, eye = A[:m], A[m:], np.eye(m)
+            AA = np.block([[soft, -eye], [soft, eye], [hard, np.zeros((hard.shape[0], m))]])
+            lo1 = np.concatenate([np.full(m, -np.inf), lo[:m], lo[m:]])
+            hi1 = np.concatenate([hi[:m], np.full(m, np.inf), hi[m:]])
+            x, status = self._daqp_solve(H, g, AA, lo1, hi1, np.concatenate([-free, np.zeros(m)]))
+            if x is None:
+                return Solved(np.full(n, np.nan), status, float("nan"), 0)
+            first = x[:n]
+            reached = soft @ first
+            room = ELASTIC_ROOM * (1.0 + np.abs(reached))
+            lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
+            hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
+        x, status = self._daqp_solve(P, q, A, lo, hi, -free)
+        if x is None and elastic:
+            x, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
+        if x is None:
+            return Solved(np.full(n, np.nan), status, float("nan"), 0)
+        return Solved(x, status, float(0.5 * x @ P @ x + q @ x), 0)
 
-        return str(osqp.__version__)
+    def _daqp_solve(
+        self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, lbx: NDArray
+    ) -> tuple[NDArray | None, str]:
+        """One daqp solve (dense; the solver object is kept per problem shape): the solution and
+        "solved", or None and daqp's exit."""
+        ca = self._casadi
+        shape = (H.shape[0], A.shape[0])
+        conic = self._conics.get(shape)
+        if conic is None:
+            sparsity = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*A.shape)}
+            opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance}}
+            conic = self._conics[shape] = ca.conic("window", "daqp", sparsity, opts)
+        out = conic(h=H, g=g, a=A, lba=lo, uba=hi, lbx=lbx, ubx=np.full(H.shape[0], np.inf))
+        stats = conic.stats()
+        code = int(stats.get("return_status", 0))
+        if not stats.get("success") or code not in DAQP_SOLVED:
+            return None, f"daqp: {DAQP_EXITS.get(code, 'exit ' + str(code))}"
+        x = np.asarray(out["x"], dtype=float).ravel()
+        return (x, "solved") if np.all(np.isfinite(x)) else (None, "daqp: a non-finite solution")
+
+    def version(self) -> str:
+        """The solver's version: osqp's, or casadi's for daqp (the daqp it ships)."""
+        if self.solver == "osqp":
+            return str(self._osqp.__version__)
+        return f"casadi {self._casadi.__version__}"

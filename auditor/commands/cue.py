@@ -77,6 +77,6 @@ def _cue(flight, params, platform, scale: float):
 
     if params.mode != "optimal":
         return cueing.washout(flight, params, home=platform.home, cg_platform=platform.payload.cg)
-    from auditor.audit.optimal import optimal_cue  # the model, perception and osqp: only for this mode
+    from auditor.audit.optimal import optimal_cue  # the model, perception and the QP solver: only for this mode
 
     return optimal_cue(flight, platform, params, scale=scale).result
