@@ -190,6 +190,30 @@ def test_the_two_solvers_find_the_same_cue():
     assert by["daqp"].info.solver_version.startswith("casadi ")
 
 
+def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
+    """A daqp solve that stops short (its iteration limit; a 10-minute flight's elastic stage did) is
+    solved with osqp instead, counted in ``fallbacks``: the cue is osqp's where daqp gave up."""
+    from auditor.audit import optimal_qp
+
+    real = optimal_qp.WindowQP._daqp
+    calls = []
+
+    def short(self, P, q, A, lo, hi, elastic):
+        calls.append(1)
+        if len(calls) % 2:  # every other solve stops short
+            return optimal_qp.Solved(np.full(self.n, np.nan), "daqp: iteration limit", float("nan"), 0)
+        return real(self, P, q, A, lo, hi, elastic)
+
+    monkeypatch.setattr(optimal_qp.WindowQP, "_daqp", short)
+    pf, params = load_platform(), load_cueing("optimal")
+    got = optimal_cue(sample_head(3.0), pf, params)
+    assert got.info.fallbacks == (len(calls) + 1) // 2 > 0
+    assert got.info.to_dict()["fallbacks"] == got.info.fallbacks
+    osqp = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, solver="osqp"))
+    ref = optimal_cue(sample_head(3.0), pf, osqp).result.demand
+    assert np.max(np.abs(got.result.demand.p_base - ref.p_base)) < 1e-4  # the same cue, whichever solved
+
+
 def test_same_inputs_same_demand_whatever_the_threads():
     """Twice in one process, and in processes offered 1 or 2 BLAS/OpenMP/numba threads: the same demand
     bit for bit (daqp and osqp are single-threaded; the dense algebra runs on one BLAS thread)."""

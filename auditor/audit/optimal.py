@@ -121,6 +121,8 @@ class OptimalInfo:
     iterations : int or None
         osqp's iterations summed over the solves; None for daqp, whose iterations casadi does not
         report.
+    fallbacks : int
+        daqp's solves that stopped short (its iteration limit, cycling) and were solved with osqp.
     """
 
     solver: str
@@ -133,6 +135,7 @@ class OptimalInfo:
     solves: int
     iterations: int | None
     shrinks: int
+    fallbacks: int = 0
 
     def to_dict(self) -> dict:
         """The report's ``cueing.optimal``."""
@@ -147,6 +150,7 @@ class OptimalInfo:
             "solves": self.solves,
             "iterations": self.iterations,
             "shrinks": self.shrinks,
+            "fallbacks": self.fallbacks,
             "kind": "best found (receding horizon, linearised): not a bound",
         }
 
@@ -187,6 +191,7 @@ class _Segment:
     iterations: int
     shrinks: int
     margin: float
+    fallbacks: int = 0
 
 
 def optimal_cue(
@@ -279,6 +284,7 @@ def _optimal_cue(
         solves=sum(s.solves for s in kept),
         iterations=sum(s.iterations for s in kept) if op.solver == "osqp" else None,
         shrinks=shrinks,
+        fallbacks=sum(s.fallbacks for s in kept),
     )
     return OptimalCue(result, info)
 
@@ -459,7 +465,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         y0 = y[-1]
         b += kc
     C = C[: K + 3]
-    return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest)
+    return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest, qp.fallbacks)
 
 
 def _restore(C: NDArray, b: int, rows: NDArray) -> None:

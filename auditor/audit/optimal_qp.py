@@ -75,6 +75,8 @@ MID_STATE = np.array([[1.0, 23.0, 23.0, 1.0], [-6.0, -30.0, 30.0, 6.0], [24.0, -
 SOLVERS = ("daqp", "osqp")
 #: daqp's exits that are a solution: optimal, and optimal with soft constraints.
 DAQP_SOLVED = (1, 2)
+#: daqp's iteration limit per solve (its default is 1000): a window's QP takes tens to hundreds.
+DAQP_ITERATIONS = 5000
 #: What daqp's other exits mean (its ``EXIT_*`` codes).
 DAQP_EXITS = {
     -1: "infeasible",
@@ -196,11 +198,14 @@ class WindowQP:
         self.n = n_vars
         self.tolerance = tolerance
         self.solver = solver
+        #: daqp solves that stopped short and were solved with osqp instead
+        self.fallbacks = 0
+        self._osqp: Any = None  # loaded when first used: osqp's solves, and daqp's fallbacks
+        self._eye: Any = None
         if solver == "osqp":
             import osqp  # the QP solvers are loaded only by the optimal cueing
 
-            self._osqp: Any = osqp
-            self._eye = sp.identity(n_vars, format="csc")
+            self._osqp, self._eye = osqp, sp.identity(n_vars, format="csc")
         else:
             import casadi
 
@@ -229,7 +234,30 @@ class WindowQP:
         flight's perceived error.
         """
         if self.solver == "daqp":
-            return self._daqp(P, q, A, lo, hi, elastic)
+            got = self._daqp(P, q, A, lo, hi, elastic)
+            if got.status in ("solved", "daqp: infeasible"):
+                return got
+            # daqp stopped short (its iteration limit, cycling: an elastic stage's nearly singular
+            # Hessian): the same problem with osqp, the other solver, counted in :attr:`fallbacks`
+            self.fallbacks += 1
+            return self._admm(P, q, A, lo, hi, warm, elastic)
+        return self._admm(P, q, A, lo, hi, warm, elastic)
+
+    def _admm(
+        self,
+        P: NDArray,
+        q: NDArray,
+        A: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        warm: NDArray | None,
+        elastic: int | None,
+    ) -> Solved:
+        """:meth:`solve` with osqp, in ``w = R z`` (the class's docstring)."""
+        if self._osqp is None:
+            import osqp
+
+            self._osqp, self._eye = osqp, sp.identity(self.n, format="csc")
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
         R = np.linalg.cholesky(P).T  # P = R'R
         Ri = np.linalg.solve(R, np.eye(self.n))
@@ -330,7 +358,7 @@ class WindowQP:
         conic = self._conics.get(shape)
         if conic is None:
             sparsity = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*A.shape)}
-            opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance}}
+            opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance, "iter_limit": DAQP_ITERATIONS}}
             conic = self._conics[shape] = ca.conic("window", "daqp", sparsity, opts)
         out = conic(h=H, g=g, a=A, lba=lo, uba=hi, lbx=lbx, ubx=np.full(H.shape[0], np.inf))
         stats = conic.stats()
