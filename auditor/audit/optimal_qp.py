@@ -210,7 +210,6 @@ class WindowQP:
             import casadi
 
             self._casadi: Any = casadi
-            self._conics: dict[tuple[int, int], Any] = {}
 
     def solve(
         self,
@@ -351,15 +350,14 @@ class WindowQP:
     def _daqp_solve(
         self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, lbx: NDArray
     ) -> tuple[NDArray | None, str]:
-        """One daqp solve (dense; the solver object is kept per problem shape): the solution and
-        "solved", or None and daqp's exit."""
+        """One daqp solve (dense): the solution and "solved", or None and daqp's exit."""
         ca = self._casadi
-        shape = (H.shape[0], A.shape[0])
-        conic = self._conics.get(shape)
-        if conic is None:
-            sparsity = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*A.shape)}
-            opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance, "iter_limit": DAQP_ITERATIONS}}
-            conic = self._conics[shape] = ca.conic("window", "daqp", sparsity, opts)
+        # a solver object for this problem's shape, made for each solve (about a millisecond, against
+        # tens for the solve): kept per shape, the hundreds of shapes a long flight's screening makes
+        # held their workspaces, 1.3 GB for 10 minutes of flight
+        sparsity = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*A.shape)}
+        opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance, "iter_limit": DAQP_ITERATIONS}}
+        conic = ca.conic("window", "daqp", sparsity, opts)
         out = conic(h=H, g=g, a=A, lba=lo, uba=hi, lbx=lbx, ubx=np.full(H.shape[0], np.inf))
         stats = conic.stats()
         code = int(stats.get("return_status", 0))
