@@ -57,8 +57,16 @@ def _check(log: Path, out: Path, *extra: str):
 
 
 def flight_row(name: str, log: Path, tmp: Path, tuned: bool) -> dict:
-    """One flight: optimal at scale 1, default at its suggested scale, tuned (optional)."""
-    code, o, wall, cpu, rss = _check(log, tmp / "o.json", "--cueing", "optimal")
+    """One flight: optimal at scale 1, default at its suggested scale, tuned (optional). A refused
+    optimal cue (exit 2: the solver found no motion the full model passes) is a row of its own."""
+    out = tmp / "o.json"
+    code, text, wall, cpu, rss = _auditor("check", str(log), "--json", str(out), "-q", "--cueing", "optimal")
+    if code == 2:
+        last = text.strip().splitlines()[-1]
+        return {"flight": name, "exit": 2, "refused": last, "wall": wall, "cpu": cpu, "rss": rss}
+    if code not in (0, 1):
+        raise SystemExit(f"check --cueing optimal failed on {log}: {text.strip()}")
+    o = json.loads(out.read_text())
     _, d, _, _, _ = _check(log, tmp / "d.json")
     at = d["fidelity"].get("at_suggested") or {}
     row = {
@@ -86,11 +94,23 @@ def flight_row(name: str, log: Path, tmp: Path, tuned: bool) -> dict:
     return row
 
 
+def _minutes(log: Path) -> float:
+    """The flight's length, min (the report's duration_s, from a check without the search)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "d.json"
+        _auditor("check", str(log), "--json", str(out), "-q", "--no-suggest")
+        return json.loads(out.read_text())["duration_s"] / 60.0
+
+
 def table(rows: list[dict]) -> None:
     print(
         f"\n  {'flight':<12}{'exit':>5}{'optimal':>9}{'default':>9}{'ratio':>7}{'tuned':>8}{'ratio':>7}"
         f"{'wall s':>8}{'cpu s':>7}{'RSS MB':>8}"
     )
+    refused = [r for r in rows if r["exit"] == 2]
+    rows = [r for r in rows if r["exit"] != 2]
+    for r in refused:
+        print(f"  {r['flight']:<12}{2:>5}  refused after {r['cpu']:.1f} s of CPU: {r['refused']}")
     for r in rows:
         rd = r["optimal"] / r["default"] if r["default"] else float("nan")
         rt = r["optimal"] / r["tuned"] if r["tuned"] else float("nan")
@@ -103,9 +123,15 @@ def table(rows: list[dict]) -> None:
     for r in rows:
         parts = [f"{k} {v:.2f}/{r['default_channels'].get(k, float('nan')):.2f}" for k, v in r["channels"].items()]
         print(f"  {r['flight']:<12}" + "  ".join(parts))
-    worst_d = max((r["optimal"] / r["default"], r["flight"]) for r in rows if r["default"])
-    print(f"\n  all pass at scale 1: {all(r['exit'] == 0 for r in rows)}")
-    print(f"  worst optimal/default-at-suggested: {worst_d[0]:.3f} ({worst_d[1]}) (target <= 0.5)")
+    print(f"\n  all pass at scale 1: {not refused and all(r['exit'] == 0 for r in rows)}")
+    ratios = [(r["optimal"] / r["default"], r["flight"]) for r in rows if r["default"]]
+    if ratios:
+        worst_d = max(ratios)
+        print(f"  worst optimal/default-at-suggested: {worst_d[0]:.3f} ({worst_d[1]}) (target <= 0.5)")
+    per_hour = [(60.0 * r["cpu"] / r["minutes"], r["flight"]) for r in rows + refused if r.get("minutes")]
+    if per_hour:
+        worst_c = max(per_hour)
+        print(f"  worst CPU per hour of flight: {worst_c[0] / 60:.1f} min ({worst_c[1]}) (target <= 10 min)")
     tuned = [(r["optimal"] / r["tuned"], r["flight"]) for r in rows if r["tuned"]]
     if tuned:
         print(f"  worst optimal/tuned: {max(tuned)[0]:.3f} ({max(tuned)[1]}) (target <= 0.8)")
@@ -157,7 +183,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per --growth point (median)")
     args = ap.parse_args(argv)
     print(f"auditor optimal cueing benchmark; cpu_count {os.cpu_count()}; load {os.getloadavg()[0]:.1f}")
-    flights = {"sample": SAMPLE}
+    flights = {"flight.tlog": SAMPLE}  # the project's sample (the corpus has a flight named "sample")
     if args.corpus:
         sys.path.insert(0, str(ROOT / "benchmarks"))
         import corpus
@@ -167,7 +193,12 @@ def main(argv=None) -> None:
             if path is not None:
                 flights[name] = Path(path)
     with tempfile.TemporaryDirectory() as tmp:
-        rows = [flight_row(name, log, Path(tmp), args.tuned) for name, log in flights.items()]
+        rows = []
+        for name, log in flights.items():
+            row = flight_row(name, log, Path(tmp), args.tuned)
+            row["minutes"] = _minutes(log)
+            rows.append(row)
+            print(f"  {name}: exit {row['exit']}, {row['cpu']:.1f} s of CPU", flush=True)
     table(rows)
     if args.growth:
         growth(args.repeat)
