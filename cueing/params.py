@@ -405,6 +405,10 @@ class OptimalParams:
         Bound on P's roll and pitch from home, deg, in (0, 90): keeps the solve away from the near
         singular poses where the legs' forces grow faster than their linearisation says (the full
         model's singularity check has no row in the QP).
+    max_yaw_deg : float
+        Bound on P's yaw from home, deg, in (0, 180): a sustained yaw rate otherwise turns the platform
+        on towards the poses where its legs cross (an aggressive flight's cue reached 110 deg, where the
+        forces grew a hundredfold between one linearisation and the next).
     position_weight : float
         Weight of P's displacement from home, per m^2 per knot (the perceived error costs 1 per
         threshold^2 per knot and channel).
@@ -426,6 +430,7 @@ class OptimalParams:
     knot_s: float = 0.1
     margin: float = 0.95
     max_tilt_deg: float = 30.0
+    max_yaw_deg: float = 60.0
     position_weight: float = 1.0
     angle_weight: float = 1.0
     velocity_weight: float = 0.1
@@ -442,6 +447,7 @@ class OptimalParams:
         "knot_s": ("number", _POSITIVE),
         "margin": ("fraction", {}),
         "max_tilt_deg": ("angle", {}),
+        "max_yaw_deg": ("number", {"minimum": 0.0, "strict": True, "maximum": 180.0}),
         "position_weight": ("number", _NONNEG),
         "angle_weight": ("number", _NONNEG),
         "velocity_weight": ("number", _NONNEG),

@@ -369,3 +369,30 @@ def test_the_tilt_stays_within_max_tilt_deg():
     demand = optimal_cue(sample_head(4.0), load_platform(), params).result.demand
     assert np.max(np.abs(demand.rpy[:, :2] - home)) <= np.radians(0.5) * 1.02  # the spline between knots
     assert worst_utilisation(load_platform(), demand) <= 1.0
+
+
+def yawing_flight(seconds=4.0, fs=50.0, rate=0.6):
+    """A sustained yaw rate (rad/s, level, 1 g): the perceived yaw keeps asking the platform to turn on."""
+    t = np.arange(0.0, seconds, 1.0 / fs)
+    n = t.size
+    rpy = np.zeros((n, 3))
+    rpy[:, 2] = rate * t
+    omega = np.zeros((n, 3))
+    omega[:, 2] = rate * np.clip(t / 0.5, 0.0, 1.0)
+    return FlightSeries(t, rpy, omega, np.tile([0.0, 0.0, -9.80665], (n, 1)))
+
+
+def test_the_yaw_stays_within_max_yaw_deg():
+    """``optimal.max_yaw_deg``: P's yaw from home stays within it at the knots, and within 10 % of it
+    between them (the spline passes a bound held at every knot by 8 % here), where a sustained yaw rate
+    turns it further otherwise (here 1 deg); an aggressive flight's cue turned to 110 deg without it,
+    where the legs' forces grew a hundredfold between linearisations and the cue was refused."""
+    pf, params = load_platform(), load_cueing("optimal")
+    assert params.optimal.max_yaw_deg == 60.0
+    home = float(pf.home[5])
+    free = optimal_cue(yawing_flight(), pf, params).result.demand
+    assert np.max(np.abs(free.rpy[:, 2] - home)) > np.radians(1.5)  # the bound below binds
+    params = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, max_yaw_deg=1.0))
+    demand = optimal_cue(yawing_flight(), pf, params).result.demand
+    assert np.max(np.abs(demand.rpy[:, 2] - home)) <= np.radians(1.0) * 1.10  # the spline between knots
+    assert worst_utilisation(pf, demand) <= 1.0

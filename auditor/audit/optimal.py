@@ -594,14 +594,15 @@ def _window(
     mid = (np.concatenate([Qc[:, :20], Qm], axis=1) / unit).ravel()
     legs = np.full((N, 18), margin)
     cap = np.concatenate([legs, tilt, legs[:, :6]], axis=1).ravel()
-    # P's roll and pitch within max_tilt_deg at every knot: linear in the variables (no linearisation)
-    tilt_max = math.radians(op.max_tilt_deg)
-    angle_rows = np.zeros((2 * N, 6 * N))
-    for i, d in enumerate((3, 4)):
-        angle_rows[i * N : (i + 1) * N, d * N : (d + 1) * N] = M[0] / tilt_max
+    # P's roll and pitch within max_tilt_deg, its yaw within max_yaw_deg, at every knot: linear in the
+    # variables (no linearisation)
+    angle_max = np.radians([op.max_tilt_deg, op.max_tilt_deg, op.max_yaw_deg])
+    angle_rows = np.zeros((3 * N, 6 * N))
+    for i, d in enumerate((3, 4, 5)):
+        angle_rows[i * N : (i + 1) * N, d * N : (d + 1) * N] = M[0] / angle_max[i]
     rows = np.concatenate([rows, angle_rows])
-    mid = np.concatenate([mid, c[:, 3] / tilt_max, c[:, 4] / tilt_max])
-    cap = np.concatenate([cap, np.ones(2 * N)])
+    mid = np.concatenate([mid, *(c[:, d] / angle_max[i] for i, d in enumerate((3, 4, 5)))])
+    cap = np.concatenate([cap, np.ones(3 * N)])
     P = 0.5 * (P + P.T)
     res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
     if res.status not in ACCEPTED:
