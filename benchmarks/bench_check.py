@@ -21,9 +21,11 @@ process (so imports count):
 - ``rrd``: the same with ``--rrd F`` and no profile;
 - ``nosuggest``: ``check --json F --no-suggest``;
 - ``export``: ``auditor export LOG --out F.csv``;
-- ``floor`` (only with ``--command floor``): a process that only imports
-  scipy.signal (which the cueing needs) and reads the log into a flight
-  series, no audit: auditor's own floor.
+- ``floor`` (only with ``--command floor``): a process that only reads
+  the log into a flight series (numpy, the reader, and for a long log
+  numba's fixed cost with the reader's kernels), no audit: auditor's own
+  floor. (It imported scipy.signal too while the washout's filters needed
+  it; they are compiled now, and a check imports no scipy.signal.)
 
 Each row gives the flight's samples, the runs of the search, the wall time,
 the ratio ``pymavlink time / auditor time`` (how many times faster than
@@ -76,9 +78,9 @@ PEAK = (
 #: command -> target ratio (pymavlink time / auditor time), issue 15's Targets table
 TARGETS = {"check": 10.0, "rrd": 5.0, "nosuggest": 20.0, "export": 30.0}
 #: Not run unless asked: auditor's own floor, what any audit must do before its first cue.
-FLOOR = "import sys, scipy.signal; from auditor.logs import read_flight; read_flight(sys.argv[1])"
+FLOOR = "import sys; from auditor.logs import read_flight; read_flight(sys.argv[1])"
 LABELS = {
-    "floor": "floor: scipy.signal + read",
+    "floor": "floor: read only",
     "check": "check --json (with search)",
     "rrd": "check --json --rrd",
     "nosuggest": "check --json --no-suggest",
