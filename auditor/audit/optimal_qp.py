@@ -222,11 +222,13 @@ class WindowQP:
         elastic: int | None = None,
     ) -> Solved:
         """Minimise ``1/2 z'Pz + q'z`` with ``lo <= Az <= hi`` (``P`` symmetric positive definite, dense;
-        ``A`` dense). Returns the solution whatever osqp's status: the caller judges it.
+        ``A`` dense). Returns the solution whatever the solver's status: the caller judges it. With
+        daqp, a solve that stops short (its iteration limit, cycling) is solved with osqp instead.
 
         ``elastic = m``: the first ``m`` rows may be crossed, as little as they can be (elastic mode, in
         two solves): first the least crossing, ``sum(s**2)`` over one slack a row (a strongly convex QP,
-        which osqp solves well, where the L1 sum is an LP it struggles with), the cost all but absent;
+        which both solvers solve well, where the L1 sum is an LP osqp struggles with), the cost all but
+        absent;
         then the cost, with those rows widened to what the first solve reached. A problem whose
         rows leave no solution (a fixed start they cannot reach) still has one, as close to them as it
         gets, whatever the size of the cost: a penalty weight, however large, loses to a violent enough
