@@ -396,3 +396,25 @@ def test_the_yaw_stays_within_max_yaw_deg():
     demand = optimal_cue(yawing_flight(), pf, params).result.demand
     assert np.max(np.abs(demand.rpy[:, 2] - home)) <= np.radians(1.0) * 1.10  # the spline between knots
     assert worst_utilisation(pf, demand) <= 1.0
+
+
+def test_a_refusal_names_the_limit_and_where(monkeypatch):
+    """A cue refused after every retry names the limit it crosses worst, its leg and its time, and what
+    to try: here every check from 1 s on is made to fail (2.0), so the solve backtracks and gives up."""
+    import re
+
+    from auditor.audit import optimal
+
+    real = optimal._worst_utilisation
+
+    def check(platform, demand, model, limits):
+        return 2.0 if demand.t_s[0] >= 1.0 - 1e-9 else real(platform, demand, model, limits)
+
+    monkeypatch.setattr(optimal, "_worst_utilisation", check)
+    with pytest.raises(OptimalCueError) as err:
+        optimal_cue(sample_head(2.0), load_platform(), load_cueing("optimal"))
+    text = str(err.value)
+    assert re.search(r"\((stroke|speed|force|singularity)(, leg [1-6])?, at \d+\.\d\d s, utilisation 2\.000\)", text), (
+        text
+    )
+    assert "--scale" in text and "optimal.max_yaw_deg" in text

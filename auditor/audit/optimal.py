@@ -93,6 +93,11 @@ MAX_ROUNDS = 6
 #: osqp's statuses this module accepts as a solution: an inaccurate one too, since what decides is the full
 #: model's check of the motion kept, which every solution goes through.
 ACCEPTED = ("solved", "solved inaccurate")
+#: What a refusal suggests: what makes the flight ask less of the rig, or the solve follow it closer.
+ADVICE = (
+    "this flight asks more of the rig than the solve's linearisation follows there; try a lower --scale, "
+    "smaller optimal.max_tilt_deg or optimal.max_yaw_deg, or a smaller optimal.knot_s"
+)
 
 
 class OptimalCueError(ConfigError):
@@ -264,9 +269,10 @@ def _optimal_cue(
         # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
         worst = _worst_utilisation(platform, part, model, limits)
         if worst > 1.0:
+            where = _crossing(platform, part, model, limits)
             raise OptimalCueError(
-                f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) in the segment at "
-                f"{t[0]:.2f}-{t[-1]:.2f} s: try a smaller optimal.knot_s"
+                f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) in the "
+                f"segment at {t[0]:.2f}-{t[-1]:.2f} s: {ADVICE}"
             )
         demand_parts.append(part)
         kept.append(seg)
@@ -448,9 +454,10 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
             # this window's start leaves no motion within the limits: the window before is solved again
             # with a smaller margin (its kept state the cause), up to MAX_BACKTRACKS windows back in all
             if not kept or backtracks >= MAX_BACKTRACKS * MAX_BACKTRACKS:
+                where = _crossing(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
                 raise OptimalCueError(
-                    f"the optimal cue crosses a limit on the full model (utilisation {worst:.3f}) after "
-                    f"{tau[b]:.2f} s, even at margin {margin:.3f}: try a smaller optimal.knot_s"
+                    f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) after "
+                    f"{tau[b]:.2f} s, even at margin {margin:.3f}: {ADVICE}"
                 )
             b, before, zi, y0, used = kept.pop()
             _restore(C, b, before)
@@ -641,6 +648,17 @@ def _sampled(t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None) ->
     q, qd, qdd = spline_at(C, dt, x - k, k)
     home = np.asarray(prob.platform.home, dtype=float)
     return PlatformDemand(t, home[:3] + q[:, :3], home[3:] + q[:, 3:], qd[:, :3], qd[:, 3:], qdd[:, :3], qdd[:, 3:])
+
+
+def _crossing(platform: Platform, demand: PlatformDemand, model: str, limits: dict[str, Limit]) -> str:
+    """Which limit a demand crosses worst, and where: "force, leg 3, at 177.32 s" (for a refusal's line)."""
+    loads = inverse_dynamics(platform, demand, model, condition=True)
+    util = lim.utilisations(lim.checked_values(platform, loads), limits)
+    name, u = max(util.items(), key=lambda kv: float(np.nan_to_num(kv[1], nan=np.inf).max()))
+    u = np.nan_to_num(u, nan=np.inf)
+    i = np.unravel_index(int(np.argmax(u)), u.shape)
+    leg = f", leg {int(i[1]) + 1}" if u.ndim == 2 else ""
+    return f"{name}{leg}, at {float(demand.t_s[i[0]]):.2f} s"
 
 
 def _worst_utilisation(platform: Platform, demand: PlatformDemand, model: str, limits: dict[str, Limit]) -> float:
