@@ -227,12 +227,22 @@ def print_row(row, tree_label):
     )
 
 
+#: Flights judged by their seconds, not a ratio: the real logs are 2.4 MB that pymavlink reads in about a
+#: second, where a process's fixed costs (imports, numba's set-up) are the whole comparison (issue 28).
+FIXED_COST_FLIGHTS = ("real",)
+
+
 def summary(rows, trees, commands):
-    """Each command judged by its worst flight, per tree."""
-    print("\nworst flight per command (ratio = pymavlink time / auditor time, higher is faster):")
+    """Each command judged by its worst one-hour flight, per tree; the real logs by their seconds."""
+    print("\nworst one-hour flight per command (ratio = pymavlink time / auditor time, higher is faster):")
     for tree in trees:
         for command in commands:
-            mine = [r for r in rows if r.tree == str(tree) and r.command == command]
+            every = [r for r in rows if r.tree == str(tree) and r.command == command]
+            mine = [r for r in every if r.flight not in FIXED_COST_FLIGHTS]
+            for r in every:
+                if r.flight in FIXED_COST_FLIGHTS and command in TARGETS:
+                    label = f"{_label(tree, trees):8s} {LABELS[command]:27s}"
+                    print(f"  {label} {r.flight}: {r.run.seconds:.2f} s (fixed costs)")
             if not mine or command not in TARGETS:
                 continue
             worst = min(mine, key=lambda r: r.ratio)
