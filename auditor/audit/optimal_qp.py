@@ -86,6 +86,8 @@ DAQP_EXITS = {
     -5: "the Hessian is not positive definite",
     -6: "the initial active set is overdetermined",
 }
+#: The status of a daqp solve whose rows leave no solution: the caller's elastic mode answers it.
+DAQP_INFEASIBLE = f"daqp: {DAQP_EXITS[-1]}"
 
 #: The cost's weight in an elastic solve's first stage (the least crossing of the elastic rows): small, so
 #: the crossing decides, not zero, so the first stage's solution is unique.
@@ -200,14 +202,9 @@ class WindowQP:
         self.solver = solver
         #: daqp solves that stopped short and were solved with osqp instead
         self.fallbacks = 0
-        self._osqp: Any = None  # loaded when first used: osqp's solves, and daqp's fallbacks
-        self._eye: Any = None
-        if solver == "osqp":
-            import osqp  # the QP solvers are loaded only by the optimal cueing
-
-            self._osqp, self._eye = osqp, sp.identity(n_vars, format="csc")
-        else:
-            import casadi
+        self._osqp: Any = None  # loaded when first used (:meth:`_osqp_module`): osqp's solves, daqp's fallbacks
+        if solver == "daqp":
+            import casadi  # the QP solvers are loaded only by the optimal cueing
 
             self._casadi: Any = casadi
 
@@ -228,15 +225,14 @@ class WindowQP:
         ``elastic = m``: the first ``m`` rows may be crossed, as little as they can be (elastic mode, in
         two solves): first the least crossing, ``sum(s**2)`` over one slack a row (a strongly convex QP,
         which both solvers solve well, where the L1 sum is an LP osqp struggles with), the cost all but
-        absent;
-        then the cost, with those rows widened to what the first solve reached. A problem whose
+        absent; then the cost, with those rows widened to what the first solve reached. A problem whose
         rows leave no solution (a fixed start they cannot reach) still has one, as close to them as it
         gets, whatever the size of the cost: a penalty weight, however large, loses to a violent enough
         flight's perceived error.
         """
         if self.solver == "daqp":
             got = self._daqp(P, q, A, lo, hi, elastic)
-            if got.status in ("solved", "daqp: infeasible"):
+            if got.status in ("solved", DAQP_INFEASIBLE):
                 return got
             # daqp stopped short (its iteration limit, cycling: an elastic stage's nearly singular
             # Hessian): the same problem with osqp, the other solver, counted in :attr:`fallbacks`
@@ -255,10 +251,7 @@ class WindowQP:
         elastic: int | None,
     ) -> Solved:
         """:meth:`solve` with osqp, in ``w = R z`` (the class's docstring)."""
-        if self._osqp is None:
-            import osqp
-
-            self._osqp, self._eye = osqp, sp.identity(self.n, format="csc")
+        eye = sp.identity(self.n, format="csc")
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
         R = np.linalg.cholesky(P).T  # P = R'R
         Ri = np.linalg.solve(R, np.eye(self.n))
@@ -273,7 +266,7 @@ class WindowQP:
             eye = sp.identity(m, format="csc")
             inf = np.full(m, 1e30)
             first = self._osqp_solve(
-                sp.block_diag([ELASTIC_REGULARISATION * self._eye, sp.identity(m)], format="csc"),
+                sp.block_diag([ELASTIC_REGULARISATION * eye, sp.identity(m)], format="csc"),
                 np.concatenate([ELASTIC_REGULARISATION * q2, np.zeros(m)]),
                 sp.bmat([[soft, -eye], [soft, eye], [hard, None], [None, eye]], format="csc"),
                 np.concatenate([-inf, lo[:m], lo[m:], np.zeros(m)]),
@@ -289,7 +282,7 @@ class WindowQP:
             lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
             hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
             x0 = first.x[:n]
-        res = self._osqp_solve(self._eye, q2, sp.csc_matrix(A2), lo, hi, x0)
+        res = self._osqp_solve(eye, q2, sp.csc_matrix(A2), lo, hi, x0)
         iterations += int(res.info.iter)
         status = str(res.info.status)
         if elastic and (res.x is None or status not in ("solved", "solved inaccurate")):
@@ -299,11 +292,19 @@ class WindowQP:
         z = Ri @ np.asarray(w, dtype=float)
         return Solved(z, status, float(0.5 * w @ w + q2 @ w), iterations)
 
+    def _osqp_module(self) -> Any:
+        """osqp, imported on first use."""
+        if self._osqp is None:
+            import osqp
+
+            self._osqp = osqp
+        return self._osqp
+
     def _osqp_solve(
         self, P: sp.csc_matrix, q: NDArray, A: sp.csc_matrix, lo: NDArray, hi: NDArray, x0: NDArray | None
     ) -> Any:
         """One osqp solve (a fresh solver: the rows differ from one call to the next), warm-started at ``x0``."""
-        solver = self._osqp.OSQP()
+        solver = self._osqp_module().OSQP()
         solver.setup(
             P,
             q,
@@ -371,5 +372,5 @@ class WindowQP:
     def version(self) -> str:
         """The solver's version: osqp's, or casadi's for daqp (the daqp it ships)."""
         if self.solver == "osqp":
-            return str(self._osqp.__version__)
+            return str(self._osqp_module().__version__)
         return f"casadi {self._casadi.__version__}"
