@@ -29,7 +29,8 @@ Per segment of the flight (each from rest at home, as the washout restarts at a 
    checked once more at the end. No demand leaves this module unchecked.
 
 The windows are solved one after another (each starts from the state the last one kept): that loop is
-inherently sequential. osqp is single-threaded, so the same inputs give the same demand bit for bit.
+inherently sequential. daqp and osqp are single-threaded, so the same inputs give the same demand bit for
+bit.
 """
 
 import math
@@ -49,6 +50,7 @@ from auditor.audit.optimal_qp import (
     knot_maps,
     markov,
     mid_maps,
+    solver_version,
     spline_at,
     steady_state,
     toeplitz_lower,
@@ -281,7 +283,7 @@ def _optimal_cue(
     knots = sum(s.C.shape[0] - 2 for s in kept)
     info = OptimalInfo(
         solver=op.solver,
-        solver_version=WindowQP(1, op.tolerance, op.solver).version(),
+        solver_version=solver_version(op.solver),
         horizon_s=op.horizon_s,
         resolve_s=op.resolve_s,
         knot_s=op.knot_s,
@@ -551,7 +553,8 @@ def _window(
     warm: NDArray,
 ) -> tuple[NDArray, int]:
     """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and osqp's
-    iterations. Every row is scaled to its limit (a utilisation), so osqp sees rows of one size."""
+    iterations (0 with daqp). Every row is scaled to its limit (a utilisation), so the solver sees rows
+    of one size."""
     op = prob.op
     N = op.knots
     W = prob.W

@@ -19,7 +19,7 @@ Plain functions of arrays, no platform and no flight (:mod:`auditor.audit.optima
   state carried from the knots already kept plus the impulse response (:func:`markov`) times the inputs
   the window chooses, so it is linear in the jerks where the platform's channels are.
 - **One window's QP** (:class:`WindowQP`): minimise ``1/2 z'Pz + q'z`` subject to ``l <= Az <= u``
-  with osqp, warm-started from the last window's solution.
+  with daqp (through casadi), or osqp warm-started from the last window's solution.
 """
 
 from dataclasses import dataclass
@@ -40,6 +40,7 @@ __all__ = [
     "WindowQP",
     "knot_maps",
     "markov",
+    "solver_version",
     "spline_at",
     "steady_state",
     "toeplitz_lower",
@@ -370,7 +371,16 @@ class WindowQP:
         return (x, "solved") if np.all(np.isfinite(x)) else (None, "daqp: a non-finite solution")
 
     def version(self) -> str:
-        """The solver's version: osqp's, or casadi's for daqp (the daqp it ships)."""
-        if self.solver == "osqp":
-            return str(self._osqp_module().__version__)
-        return f"casadi {self._casadi.__version__}"
+        """The solver's version (:func:`solver_version`)."""
+        return solver_version(self.solver)
+
+
+def solver_version(solver: str) -> str:
+    """A solver's version: osqp's, or casadi's for daqp (the daqp it ships)."""
+    if solver == "osqp":
+        import osqp
+
+        return str(osqp.__version__)
+    import casadi
+
+    return f"casadi {casadi.CasadiMeta.version()}"
