@@ -156,6 +156,9 @@ def _run(args, show_tb: bool) -> tuple[int, str | None]:
     """Run the command: (exit status, the one error line or None). The line is
     :func:`auditor.failures.classify`'s, as batch rows and service jobs report it."""
     try:
+        from auditor import ahead  # the first long read on an empty numba cache: kernels compiled aside
+
+        ahead.enable()
         return int(args.run(args)), None
     except KeyboardInterrupt:
         return 130, "auditor: interrupted"

@@ -12,6 +12,9 @@ their ratios to the baseline's medians.
 (``NUMBA_CACHE_DIR`` set to a new temporary directory, so that every kernel
 compiles), then the same command again with that cache (the warm run),
 ``--pairs`` times; the medians of both and their ratio (target: at most 2).
+Between the two it waits for the compile-ahead child (``auditor.ahead``)
+to finish, and says how long it went on after the first run returned; the
+CPU column is the check's process alone, not the child's.
 The flight is a corpus flight (``benchmarks/corpus.py``, one hour by
 default, cached under ``$TMPDIR/auditor_corpus``) or any log given with
 ``--log``.
@@ -116,7 +119,7 @@ def first_run(trees: list[Path | None], log: Path, pairs: int) -> None:
     print(f"first run on an empty numba cache vs the warm run (the second in a row), {log}, {pairs} pairs")
     print(f"{'tree':<28}{'run':<8}{'wall':>8}{'CPU':>8}   (medians; each pair: first / warm)")
     for tree in trees:
-        first, warm = [], []
+        first, warm, after = [], [], []
         for _ in range(pairs):
             cache = Path(tempfile.mkdtemp(prefix="auditor_numba_"))
             try:
@@ -128,6 +131,8 @@ def first_run(trees: list[Path | None], log: Path, pairs: int) -> None:
                         if code not in (0, 1):
                             sys.exit(f"bench_startup: {' '.join(cmd)} exited with {code}")
                         store.append((wall, cpu))
+                        if store is first:
+                            after.append(wait_ahead(env, tree_dir(tree)))
             finally:
                 shutil.rmtree(cache, ignore_errors=True)
         name = str(tree) if tree is not None else "(this checkout)"
@@ -138,6 +143,28 @@ def first_run(trees: list[Path | None], log: Path, pairs: int) -> None:
         print(f"{'':<28}{'warm':<8}{ww:>8.2f}{wc:>8.2f}")
         verdict = "met" if fw / ww <= FIRST_RUN_TARGET else "NOT met"
         print(f"{'':<28}{'ratio':<8}{fw / ww:>8.2f}{fc / wc:>8.2f}   target <= {FIRST_RUN_TARGET:g} (wall): {verdict}")
+        if any(a is not None for a in after):
+            waited = ", ".join("-" if a is None else f"{a:.1f}" for a in after)
+            print(f"{'':<28}the compile-ahead child went on for {waited} s (wall) after the first run returned")
+
+
+#: Prints the lock a compile-ahead child holds while it compiles into this cache (auditor.ahead).
+LOCK_PROBE = "from auditor.ahead import _lock_path; print(_lock_path())"
+
+
+def wait_ahead(env: dict, cwd: Path) -> float | None:
+    """Wait until no compile-ahead child holds the cache's lock (it goes on compiling the reader's
+    kernels after the first run returns; the warm run must not share the machine with it nor miss
+    its kernels). The seconds waited, or None for a tree without one."""
+    import fcntl
+
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-c", LOCK_PROBE], env=env, cwd=cwd, capture_output=True, text=True)
+    if p.returncode != 0:
+        return None
+    with open(p.stdout.strip(), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+    return time.perf_counter() - t0
 
 
 #: The child of ``--kernels``: the command line with each top-level kernel compilation timed.

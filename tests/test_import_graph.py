@@ -82,8 +82,11 @@ RULES = {
         "auditor.trajio",
         "auditor.tuning",
     ),  # fmt: skip
+    # compiling kernels ahead, in a child: the model's and the reader's warm-ups, run by the command line
+    "auditor.ahead": (*MODEL, "auditor.logs"),
     "auditor.cli": (
         "auditor",
+        "auditor.ahead",
         "auditor.commands",
         "auditor.failures",
         "auditor.outputs",

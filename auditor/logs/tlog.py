@@ -334,10 +334,19 @@ def _header_lookup() -> NDArray[np.int64]:
     return id_lookup(id_tables()[0])
 
 
-def _fast_module(size: int, compiled: bool | None) -> ModuleType | None:
-    """The compiled kernels when asked for, or by default where they pay (:data:`COMPILED_FROM_BYTES`)."""
+def _fast_module(size: int, compiled: bool | None, path: str | os.PathLike[str] | None = None) -> ModuleType | None:
+    """The compiled kernels when asked for, or by default where they pay (:data:`COMPILED_FROM_BYTES`).
+
+    By default, a file at ``path`` whose kernels are not compiled yet is read with the numpy path
+    (the same frames) while a child process compiles them (:mod:`auditor.core.precompile`; the command
+    line's :mod:`auditor.ahead`)."""
     if compiled is None:
         compiled = size >= (COMPILED_WARM_FROM_BYTES if "numba" in sys.modules else COMPILED_FROM_BYTES)
+        if compiled and path is not None:
+            from auditor.core import precompile
+
+            if precompile.deferred(path):
+                return None
     if not compiled:
         return None
     from auditor.logs import _fast  # here: numba's import (0.7 s) and the cached kernels, only for a large log
@@ -679,16 +688,19 @@ def _decode_at(
     fields: tuple[str, ...] | None = None,
     buf: NDArray[np.uint8] | None = None,
     copy: bool = True,
+    compiled: bool | None = None,
 ) -> dict[str, NDArray]:
     """:func:`decode` of the frames ``idx`` (all of id ``msgid``): every field, or only ``fields``.
 
     ``buf``, when given, holds their payloads already (zero-padded rows).
     ``copy=False`` leaves the fields strided views of the payloads, for a
-    caller that copies them anyway.
+    caller that copies them anyway. ``compiled=False``: numpy only (the
+    same fields); by default the kernels when they are loaded.
     """
     lay = layouts()[msgid]
     size = lay.dtype.itemsize
-    fast = sys.modules.get("auditor.logs._fast")  # loaded by the scan when the file is large enough
+    # loaded by the scan when the file is large enough
+    fast = sys.modules.get("auditor.logs._fast") if compiled is not False else None
     if buf is None:
         pstart = frames.start[idx] + frames.hdr[idx]
         if fast is not None:
@@ -761,10 +773,14 @@ def decode_fields(frames: TlogFrames, name: str, fields: tuple[str, ...]) -> dic
     return decode_many(frames, {name: fields})[name]
 
 
-def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy: bool = True) -> Columns:
+def decode_many(
+    frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy: bool = True, compiled: bool | None = None
+) -> Columns:
     """:func:`decode_fields` of each message of ``fields`` (name -> its fields to keep).
 
-    ``copy=False``: the payload fields may be strided views (see :func:`_decode_at`).
+    ``copy=False``: the payload fields may be strided views (see :func:`_decode_at`). ``compiled``:
+    with the compiled kernels (True), or numpy (False; the same columns); by default the kernels
+    when they are loaded.
 
     Only the fields asked for are copied out of the payloads, and the
     compiled kernels, when loaded, find every message's frames and gather
@@ -772,7 +788,9 @@ def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy:
     (:func:`auditor.logs._fast.frames_by_id`).
     """
     ids = [_message_id(frames, n) for n in fields]
-    fast = sys.modules.get("auditor.logs._fast")
+    fast = sys.modules.get("auditor.logs._fast") if compiled is not False else None
+    if compiled and fast is None:
+        from auditor.logs import _fast as fast
     if fast is not None and ids:
         sizes = [layouts()[i].dtype.itemsize for i in ids]
         where = fast.frames_by_id(frames.data, frames.start, frames.hdr, frames.plen, frames.msgid, ids, sizes)
@@ -780,7 +798,7 @@ def decode_many(frames: TlogFrames, fields: dict[str, tuple[str, ...]], *, copy:
         where = [(np.flatnonzero(frames.msgid == i), None) for i in ids]
     out = {}
     for (name, keep), msgid, (idx, buf) in zip(fields.items(), ids, where):
-        cols = _decode_at(frames, msgid, idx, tuple(keep), buf, copy)
+        cols = _decode_at(frames, msgid, idx, tuple(keep), buf, copy, compiled=fast is not None)
         out[name] = {f: cols[f] for f in (*keep, "_stamp_us", "_sysid", "_compid")}
     return out
 
@@ -829,14 +847,15 @@ def read_tlog_columns(
         if st.st_size <= 2 * window:
             frames = read_tlog_frames(p, compiled=compiled)
             return frames.stats(), decode_many(frames, fields)
-        return _read_windows(fh, p.name, st.st_size, fields, compiled, window)
+        return _read_windows(fh, p, st.st_size, fields, compiled, window)
 
 
 def _read_windows(
-    fh: io.BufferedReader, name: str, size: int, fields: dict, compiled: bool | None, window: int
+    fh: io.BufferedReader, path: Path, size: int, fields: dict, compiled: bool | None, window: int
 ) -> tuple[ScanStats, Columns]:
     """:func:`read_tlog_columns` of a large file, window by window."""
-    fast = _fast_module(size, compiled)
+    fast = _fast_module(size, compiled, path)
+    name = path.name
     buf = np.empty(window + 2 * MARGIN_BYTES + 16, dtype=np.uint8)
     # each window's columns are copied into one array per field, sized from the first window:
     # thousands of window-sized pieces would be left as holes in the heap once joined
@@ -863,7 +882,7 @@ def _read_windows(
         # the next window's margin is this one's last two blocks: keep their result, not the walk
         prev = (sc.blocks[-2:], sc.size, base)
         del sc
-        for msg, cols in decode_many(wf, fields, copy=False).items():  # copied into `joined`
+        for msg, cols in decode_many(wf, fields, copy=False, compiled=fast is not None).items():  # copied into `joined`
             joined[msg].append(cols, windows - lo // window)
         sources += np.bincount(wf.sysid.astype(np.int64) * 256 + wf.compid, minlength=1 << 16)
         frames += len(wf)

@@ -233,6 +233,11 @@ def _dynamics(
     :func:`auditor.platform._fast.compiled`)."""
     jit = _fast.compiled(kin.length.shape[0], compiled)
     if jit is not None:
+        # a child compiling this kernel into numba's cache (the first long read on an empty cache) is
+        # waited for: the kernel then loads from the cache
+        from auditor.core import precompile
+
+        precompile.wait("dynamics")
         if not condition.wanted:
             mode = _fast.CONDITION_NONE
         else:
