@@ -1,7 +1,5 @@
 """``python -m auditor`` runs the command line."""
 
-import sys
+from auditor.cli import run
 
-from auditor.cli import main
-
-sys.exit(main())
+run()

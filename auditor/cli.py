@@ -3,7 +3,10 @@
 - argument definitions live in each command module's ``add_parser``;
 - :func:`main` maps exceptions to one line on stderr and an
   :class:`~auditor.status.ExitStatus`;
-- the work is each module's ``run(args) -> ExitStatus``, which raises.
+- the work is each module's ``run(args) -> ExitStatus``, which raises;
+- :func:`run` is the process (the console script and ``python -m auditor``):
+  :func:`main`, with the garbage collector told that what exists before and
+  after it is never garbage.
 
 A command's module is imported only when that command runs (or its own
 ``--help`` is asked for): :data:`COMMANDS` holds each command's name and
@@ -15,6 +18,7 @@ rerun) stay inside ``run`` (see :mod:`auditor.commands`).
 """
 
 import argparse  # noqa: E402
+import gc  # noqa: E402
 import importlib  # noqa: E402
 import sys  # noqa: E402
 import traceback  # noqa: E402
@@ -187,5 +191,24 @@ def _warning_line(w: warnings.WarningMessage) -> str:
     return f"auditor: warning: {w.category.__name__}: {msg}" + (f" ({where})" if where else "")
 
 
+def run() -> None:
+    """The whole process: :func:`main`'s status as the exit status.
+
+    Everything alive before the command (the modules imported) and after it
+    is long-lived by then, so it is frozen out of the garbage collector's
+    reach (:func:`gc.freeze`). At the end this matters: the interpreter's
+    finalisation runs full collections over every object still tracked, and
+    after numba has loaded a kernel (its type system and registries, about a
+    million objects) they took 0.4-0.6 s of a one-hour check's exit. Objects
+    are still freed by their reference counts; only cyclic garbage made
+    before a freeze stays. In-process callers of :func:`main` (tests, a
+    program) keep their own collector as it is.
+    """
+    gc.freeze()
+    status = main()
+    gc.freeze()
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

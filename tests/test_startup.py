@@ -196,3 +196,24 @@ def test_the_slice_check_can_fail():
         "def g(a, b):\n    a[:] = b\n"
     )
     assert [f.split(":")[0] for f in _slice_assignments(ast.parse(code))] == ["f", "f"]
+
+
+def test_the_process_entry_freezes_the_collector_and_exits_with_mains_status(monkeypatch):
+    """`auditor` (cli.run): main's status is the exit status, and what exists before and after the
+    command is frozen out of the collector (the finalisation's full collections over numba's objects
+    took 0.4-0.6 s of a long check's exit); in-process main() leaves the collector alone."""
+    import gc
+
+    from auditor import cli
+
+    seen = []
+    monkeypatch.setattr(cli, "main", lambda: seen.append(gc.get_freeze_count()) or 1)
+    gc.unfreeze()
+    try:
+        with pytest.raises(SystemExit) as e:
+            cli.run()
+        assert e.value.code == 1
+        assert seen[0] > 0 and gc.get_freeze_count() > 0  # frozen before main, and again after it
+    finally:
+        gc.unfreeze()
+    assert cli.main(["--version"]) == 0 and gc.get_freeze_count() == 0
