@@ -207,6 +207,7 @@ def test_the_process_entry_freezes_the_collector_and_exits_with_mains_status(mon
     from auditor import cli
 
     seen = []
+    real = cli.main
     monkeypatch.setattr(cli, "main", lambda: seen.append(gc.get_freeze_count()) or 1)
     gc.unfreeze()
     try:
@@ -216,4 +217,4 @@ def test_the_process_entry_freezes_the_collector_and_exits_with_mains_status(mon
         assert seen[0] > 0 and gc.get_freeze_count() > 0  # frozen before main, and again after it
     finally:
         gc.unfreeze()
-    assert cli.main(["--version"]) == 0 and gc.get_freeze_count() == 0
+    assert real(["--version"]) == 0 and gc.get_freeze_count() == 0
