@@ -110,6 +110,16 @@ def _solver(value: object, key: str) -> str:
     return str(value)
 
 
+#: How the optimal cue weighs the six channels' perceived errors (:class:`OptimalParams`).
+WEIGHTINGS = ("metric", "thresholds")
+
+
+def _weighting(value: object, key: str) -> str:
+    if value not in WEIGHTINGS:
+        raise ConfigError(f"expected one of {', '.join(WEIGHTINGS)}, got {value!r}, for `{key}`")
+    return str(value)
+
+
 def _order(value: object, key: str) -> int:
     if isinstance(value, bool) or value not in (1, 2):
         raise ConfigError(f"expected 1 or 2, got {value!r}, for `{key}`")
@@ -126,6 +136,7 @@ _CONVERTERS: dict[str, Callable[..., object]] = {
     "bool": _bool,
     "order": _order,
     "solver": _solver,
+    "weighting": _weighting,
 }
 
 
@@ -423,6 +434,14 @@ class OptimalParams:
         (ADMM).
     tolerance : float
         daqp's primal tolerance, or osqp's absolute and relative tolerance.
+    weighting : str
+        How the channels' squared perceived errors are weighed: ``"metric"`` (the default) as the
+        fidelity's ``total_thr``, the mean of the six channels' RMS errors over their thresholds, weighs
+        them: a first, coarser solve (knots twice as long) gives each channel's RMS error, and the cue is
+        solved with each channel's squared error over its threshold weighed by the mean of those RMS
+        errors over its own (so that a channel the rig follows closely is not traded away for one it
+        cannot follow); ``"thresholds"``: one solve, every channel's squared error over its threshold
+        weighed alike.
     """
 
     horizon_s: float = 3.0
@@ -437,6 +456,7 @@ class OptimalParams:
     jerk_weight: float = 1e-6
     solver: str = "daqp"
     tolerance: float = 1e-5
+    weighting: str = "metric"
 
     #: The TOML table, which the messages name (``optimal.key``).
     TABLE: ClassVar[str] = "optimal"
@@ -454,6 +474,7 @@ class OptimalParams:
         "jerk_weight": ("number", _POSITIVE),
         "solver": ("solver", {}),
         "tolerance": ("number", {"minimum": 0.0, "strict": True, "maximum": 0.1}),
+        "weighting": ("weighting", {}),
     }
 
     def __post_init__(self) -> None:

@@ -151,9 +151,11 @@ def test_total_is_stable_in_the_tolerance(head_total):
     assert _total(flight, tolerance=1e-6) == pytest.approx(base, rel=0.02)
 
 
-@pytest.mark.xfail(strict=True, reason="not yet: doubling the horizon changes total_thr by 2.1 % (1.577 -> 1.611)")
 def test_total_is_stable_in_the_horizon(head_total):
-    """Doubling the preview (3 s to 6 s) changes total_thr by less than 2 % (issue 30's criterion)."""
+    """Doubling the preview (3 s to 6 s) changes total_thr by less than 2 % (issue 30's criterion;
+    measured: 1.4993 and 1.5198, 1.4 %). With the channels weighed alike the longer horizon lowered the
+    solver's own cost and raised total_thr (1.577 -> 1.611, 2.1 %): the cost was not the metric; with
+    ``weighting = "metric"`` it is, to first order."""
     flight, base = head_total
     assert _total(flight, horizon_s=6.0) == pytest.approx(base, rel=0.02)
 
@@ -192,7 +194,8 @@ def test_the_two_solvers_find_the_same_cue():
 
 def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
     """A daqp solve that stops short (its iteration limit; a 10-minute flight's elastic stage did) is
-    solved with osqp instead, counted in ``fallbacks``: the cue is osqp's where daqp gave up."""
+    solved with osqp instead, counted in ``fallbacks`` (the first, coarser solve's too): the cue is
+    osqp's where daqp gave up."""
     from auditor.audit import optimal_qp
 
     real = optimal_qp.WindowQP._daqp
@@ -280,11 +283,10 @@ def test_with_optimal_beside_the_default_cueing(tmp_path):
     assert d["fidelity"]["optimal"]["total_thr"] > 0
 
 
-@pytest.mark.xfail(
-    strict=True, reason="not yet: on the sample's first 6 s the optimal cue scores 0.965, the washout 0.959 at 0.306"
-)
 def test_the_reference_beats_the_washout_at_its_suggested_scale():
-    """The best cue found is no worse than the default washout at its suggested scale (both pass)."""
+    """The best cue found is no worse than the default washout at its suggested scale (both pass;
+    measured on the sample's first 6 s: 0.943 against 0.959 at scale 0.306; with the channels weighed
+    alike the optimal cue scored 0.965, worse)."""
     from auditor.run import RunConfig, run_check
 
     d = run_check(sample_head(6.0), RunConfig(series=False, with_optimal=True)).result.to_dict()
@@ -359,15 +361,16 @@ def test_a_first_window_left_no_motion_is_refused_in_one_line(monkeypatch):
 
 
 def test_the_tilt_stays_within_max_tilt_deg():
-    """``optimal.max_tilt_deg``: P's roll and pitch from home stay within it at every sample (here 0.5 deg,
-    far below the 1.37 deg the sample's first 4 s tilt to otherwise), and the demand passes the audit."""
+    """``optimal.max_tilt_deg``: P's roll and pitch from home stay within it at every sample (here half
+    the tilt the sample's first 4 s take otherwise: 0.36 deg, so 0.18), and the demand passes the audit."""
     params = load_cueing("optimal")
     free = optimal_cue(sample_head(4.0), load_platform(), params).result.demand
     home = np.asarray(load_platform().home[3:5])
-    assert np.max(np.abs(free.rpy[:, :2] - home)) > np.radians(1.3)  # the bound below binds
-    params = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, max_tilt_deg=0.5))
+    tilt = float(np.degrees(np.max(np.abs(free.rpy[:, :2] - home))))
+    assert tilt > 0.2
+    params = dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, max_tilt_deg=tilt / 2))
     demand = optimal_cue(sample_head(4.0), load_platform(), params).result.demand
-    assert np.max(np.abs(demand.rpy[:, :2] - home)) <= np.radians(0.5) * 1.02  # the spline between knots
+    assert np.max(np.abs(demand.rpy[:, :2] - home)) <= np.radians(tilt / 2) * 1.02  # the spline between knots
     assert worst_utilisation(load_platform(), demand) <= 1.0
 
 

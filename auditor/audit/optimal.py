@@ -33,6 +33,7 @@ inherently sequential. daqp and osqp are single-threaded, so the same inputs giv
 bit.
 """
 
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -90,6 +91,10 @@ REST_INPUT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, -G])
 ROWS = 26
 #: A row enters a window's QP when its value at the guess is over this fraction of its cap.
 SCREEN = 0.5
+#: With ``weighting = "metric"``, a channel's weight is the mean RMS error over its own, its RMS error
+#: taken no lower than this fraction of the mean (a channel followed all but exactly would otherwise
+#: take an unbounded weight).
+WEIGHT_FLOOR = 0.02
 #: Rounds of adding the rows a solution crossed before the window is given up.
 MAX_ROUNDS = 6
 #: osqp's statuses this module accepts as a solution: an inaccurate one too, since what decides is the full
@@ -124,12 +129,19 @@ class OptimalInfo:
         channels, plus the neutral weights' terms, on the knot grid, of the motion kept (its true
         channels, not the linearised ones).
     solves, shrinks : int
-        QP solves, and segments solved again with a smaller margin.
+        QP solves (the first, coarser solve's too, with ``weighting = "metric"``), and segments of the
+        cue solved again with a smaller margin.
     iterations : int or None
         osqp's iterations summed over the solves; None for daqp, whose iterations casadi does not
         report.
     fallbacks : int
         daqp's solves that stopped short (its iteration limit, cycling) and were solved with osqp.
+    weighting : str
+        ``"metric"``: the channels were weighed from a first, coarser solve (``optimal.weighting``);
+        ``"thresholds"``: alike; or why the metric's weights could not be had.
+    channel_weights : tuple of 6 float
+        Each channel's weight on its squared perceived error over its threshold (roll, pitch, yaw rate,
+        then fx, fy, fz), 1 each with ``"thresholds"``.
     """
 
     solver: str
@@ -143,6 +155,8 @@ class OptimalInfo:
     iterations: int | None
     shrinks: int
     fallbacks: int = 0
+    weighting: str = "thresholds"
+    channel_weights: tuple[float, ...] = (1.0,) * 6
 
     def to_dict(self) -> dict:
         """The report's ``cueing.optimal``."""
@@ -158,6 +172,8 @@ class OptimalInfo:
             "iterations": self.iterations,
             "shrinks": self.shrinks,
             "fallbacks": self.fallbacks,
+            "weighting": self.weighting,
+            "channel_weights": list(self.channel_weights),
             "kind": "best found (receding horizon, linearised): not a bound",
         }
 
@@ -180,6 +196,7 @@ class _Problem:
     op: OptimalParams
     sos: tuple  # the six channels' filters at the knot rate
     thr: NDArray  # (6,) thresholds, SI
+    weights: NDArray  # (6,) each channel's weight on its squared error over its threshold
     rest: NDArray  # (6,) what the model perceives at rest
     bounds: NDArray  # (18,) each leg quantity's limit: stroke excursion, speed, force
     mid: float
@@ -199,6 +216,9 @@ class _Segment:
     shrinks: int
     margin: float
     fallbacks: int = 0
+    #: (6,) each channel's squared perceived error over its threshold, summed over the knots, and the knots
+    squared: NDArray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    knots: int = 0
 
 
 def optimal_cue(
@@ -259,26 +279,14 @@ def _optimal_cue(
     head = np.asarray(platform.payload.cg if head_point is None else head_point, dtype=float)
     target = _target(flight, params, scale)
     op = params.optimal
-    prob = _problem(platform, model, head, op, felt)
     limits = lim.limit_values(platform)
-    n = len(flight)
-    segs = list(flight.segments) or [(0, n)]
-    demand_parts, kept, shrinks = [], [], 0
-    for a, b in segs:
-        t = np.asarray(flight.t_s[a:b])
-        seg = _solve_segment(t, target[a:b], prob, limits)
-        part = _sampled(t, seg.C, prob)
-        # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
-        worst = _worst_utilisation(platform, part, model, limits)
-        if worst > 1.0:
-            where = _crossing(platform, part, model, limits)
-            raise OptimalCueError(
-                f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) in the "
-                f"segment at {t[0]:.2f}-{t[-1]:.2f} s: {ADVICE}"
-            )
-        demand_parts.append(part)
-        kept.append(seg)
-        shrinks += seg.shrinks
+    weights, weighting = np.ones(6), "thresholds"
+    first: list[_Segment] = []
+    if op.weighting == "metric":
+        weights, weighting, first = _metric_weights(flight, target, platform, model, head, op, felt, limits)
+    prob = _problem(platform, model, head, op, felt, weights)
+    demand_parts, kept = _solve(flight, target, prob, limits, check=True)
+    work = kept + first  # the solves of both, with the metric's weights
     result = _result(flight, demand_parts, platform)
     knots = sum(s.C.shape[0] - 2 for s in kept)
     info = OptimalInfo(
@@ -289,12 +297,81 @@ def _optimal_cue(
         knot_s=op.knot_s,
         margin=float(min(s.margin for s in kept)),
         objective=float(sum(s.objective for s in kept) / max(knots, 1)),
-        solves=sum(s.solves for s in kept),
-        iterations=sum(s.iterations for s in kept) if op.solver == "osqp" else None,
-        shrinks=shrinks,
-        fallbacks=sum(s.fallbacks for s in kept),
+        solves=sum(s.solves for s in work),
+        iterations=sum(s.iterations for s in work) if op.solver == "osqp" else None,
+        shrinks=sum(s.shrinks for s in kept),
+        fallbacks=sum(s.fallbacks for s in work),
+        weighting=weighting,
+        channel_weights=tuple(float(w) for w in weights),
     )
     return OptimalCue(result, info)
+
+
+def _solve(
+    flight: FlightSeries, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool
+) -> tuple[list[PlatformDemand], list[_Segment]]:
+    """Every segment of the flight solved (each from rest at home): its demand and its solution. With
+    ``check``, each segment's whole demand is checked once more on the full model, as the audit will."""
+    n = len(flight)
+    parts, kept = [], []
+    for a, b in list(flight.segments) or [(0, n)]:
+        t = np.asarray(flight.t_s[a:b])
+        seg = _solve_segment(t, target[a:b], prob, limits)
+        part = _sampled(t, seg.C, prob)
+        # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
+        worst = _worst_utilisation(prob.platform, part, prob.model, limits) if check else 0.0
+        if worst > 1.0:
+            where = _crossing(prob.platform, part, prob.model, limits)
+            raise OptimalCueError(
+                f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) in the "
+                f"segment at {t[0]:.2f}-{t[-1]:.2f} s: {ADVICE}"
+            )
+        parts.append(part)
+        kept.append(seg)
+    return parts, kept
+
+
+def _coarser(op: OptimalParams) -> OptimalParams:
+    """The first solve's settings for ``weighting = "metric"``: knots twice as long, the horizon and the
+    re-solve interval rounded to them, the channels weighed alike."""
+    k = 2.0 * op.knot_s
+    horizon = k * max(4, round(op.horizon_s / k))
+    resolve = min(k * max(1, round(op.resolve_s / k)), horizon)
+    return dataclasses.replace(op, knot_s=k, horizon_s=horizon, resolve_s=resolve, weighting="thresholds")
+
+
+def _metric_weights(
+    flight: FlightSeries,
+    target: NDArray,
+    platform: Platform,
+    model: str,
+    head: NDArray,
+    op: OptimalParams,
+    felt: PerceptionParams,
+    limits: dict[str, Limit],
+) -> tuple[NDArray, str, list[_Segment]]:
+    """The channels' weights that make the cost the fidelity's ``total_thr`` to first order, how they
+    were had, and the first solve's segments (its solves count with the cue's).
+
+    ``total_thr`` is the mean over the six channels of ``r_j = sqrt(S_j / n)``, the RMS of the perceived
+    error over the threshold. At the RMS errors ``r0`` of a first solve, ``sqrt`` is majorised by its
+    tangent: ``r_j <= r0_j / 2 + S_j / (2 n r0_j)``, so the cue whose cost is ``sum_j S_j / r0_j`` lowers a
+    bound on ``total_thr`` that touches it at ``r0`` (one step of iteratively reweighted least squares).
+    The weights are ``mean(r0) / r0_j``, ``r0_j`` no lower than :data:`WEIGHT_FLOOR` of the mean. The
+    first solve is :func:`_coarser`'s, about a third of the cost of the final one; if it finds no cue,
+    the channels are weighed alike.
+    """
+    first = _coarser(op)
+    try:
+        _, kept = _solve(flight, target, _problem(platform, model, head, first, felt, np.ones(6)), limits, check=False)
+    except OptimalCueError:
+        return np.ones(6), "thresholds: the first, coarser solve found no cue", []
+    knots = sum(s.knots for s in kept)
+    r0 = np.sqrt(sum(s.squared for s in kept) / max(knots, 1))
+    mean = float(np.mean(r0))
+    if not mean > 0:
+        return np.ones(6), "metric", kept
+    return mean / np.maximum(r0, WEIGHT_FLOOR * mean), "metric", kept
 
 
 def _target(flight: FlightSeries, params: CueingParams, scale: float) -> NDArray:
@@ -305,7 +382,9 @@ def _target(flight: FlightSeries, params: CueingParams, scale: float) -> NDArray
     return REST_INPUT + scale * (v - REST_INPUT)
 
 
-def _problem(platform: Platform, model: str, head: NDArray, op: OptimalParams, felt: PerceptionParams) -> _Problem:
+def _problem(
+    platform: Platform, model: str, head: NDArray, op: OptimalParams, felt: PerceptionParams, weights: NDArray
+) -> _Problem:
     fs = 1.0 / op.knot_s
     sos = tuple(discrete(m, fs) for m in perception.channel_models(felt))
     limits = lim.limit_values(platform)
@@ -321,6 +400,7 @@ def _problem(platform: Platform, model: str, head: NDArray, op: OptimalParams, f
         op,
         sos,
         np.asarray(felt.thresholds.si, dtype=float),
+        np.asarray(weights, dtype=float),
         perception.rest_perceived(felt),
         bounds,
         float(platform.actuator.mid_length),
@@ -430,7 +510,7 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         before = C[b : b + N + 3].copy()  # what this window changes; the rest repeats its last row
         for attempt in range(MAX_SHRINKS + 1):
             warm = C[b + 3 : b + N + 3].T.ravel()
-            z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm)
+            z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm, K)
             solves, iterations = solves + 1, iterations + it
             C[b + 3 : b + N + 3] = z.reshape(6, N).T
             C[b + N + 3 :] = C[b + N + 2]
@@ -474,7 +554,8 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
         y0 = y[-1]
         b += kc
     C = C[: K + 3]
-    return _Segment(C, _objective(prob, C, Pv[: K + 1]), solves, iterations, shrinks, smallest, qp.fallbacks)
+    objective, squared = _objective(prob, C, Pv[: K + 1])
+    return _Segment(C, objective, solves, iterations, shrinks, smallest, qp.fallbacks, squared, K + 1)
 
 
 def _restore(C: NDArray, b: int, rows: NDArray) -> None:
@@ -551,10 +632,12 @@ def _window(
     y0: NDArray,
     margin: float,
     warm: NDArray,
+    end: int,
 ) -> tuple[NDArray, int]:
     """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and osqp's
     iterations (0 with daqp). Every row is scaled to its limit (a utilisation), so the solver sees rows
-    of one size."""
+    of one size. Knots after ``end`` (the segment's last) lie past the flight: no perceived error is
+    asked of them, only the limits, the pull to neutral and rest at the horizon's end."""
     op = prob.op
     N = op.knots
     W = prob.W
@@ -578,12 +661,13 @@ def _window(
     # cost: the perceived error, per channel over the threshold
     P = np.zeros((6 * N, 6 * N))
     q = np.zeros(6 * N)
+    live = (np.arange(b + 1, b + N + 1) <= end).astype(float)  # the flight's knots; past its end none
     for j in range(6):
         s = prob.sos[j]
         free = _filter(s, np.concatenate([[y0[j]], np.zeros(N)]), zi[j])[0][1:]
-        e_b = Pv[b + 1 : b + N + 1, j] - free - T[j] @ Qc[:, 18 + j]
-        E = T[j] @ A[:, 18 + j, :]
-        w = 1.0 / prob.thr[j] ** 2
+        e_b = live * (Pv[b + 1 : b + N + 1, j] - free - T[j] @ Qc[:, 18 + j])
+        E = live[:, None] * (T[j] @ A[:, 18 + j, :])
+        w = prob.weights[j] / prob.thr[j] ** 2
         P += 2 * w * E.T @ E
         q -= 2 * w * E.T @ e_b
     # neutral: pose and velocity to home, and a little jerk; each degree's block on its own points
@@ -625,20 +709,22 @@ def _window(
     return res.z, res.iterations
 
 
-def _objective(prob: _Problem, C: NDArray, Pv: NDArray) -> float:
-    """The cost of the kept motion on the knot grid, with its true channels (summed over knots)."""
+def _objective(prob: _Problem, C: NDArray, Pv: NDArray) -> tuple[float, NDArray]:
+    """The cost of the kept motion on the knot grid, with its true channels (summed over knots), and each
+    channel's squared perceived error over its threshold summed over the knots, unweighed (6,)."""
     K1 = Pv.shape[0]
     dt = prob.op.knot_s
     states = _knot_states(C, dt, 0, K1)
     y = _outputs(prob, states.reshape(K1, 18))[:, 18:]
     # the platform starts at rest: its filters' state is rest's, as the windows' was
     p = np.stack([_filter(s, y[:, j], steady_state(s, REST_INPUT[j]))[0] for j, s in enumerate(prob.sos)], axis=1)
-    err = float(np.sum(((Pv - p) / prob.thr) ** 2))
+    squared = np.sum(((Pv - p) / prob.thr) ** 2, axis=0)
+    err = float(np.sum(prob.weights * squared))
     op = prob.op
     w = np.array([op.position_weight] * 3 + [op.angle_weight] * 3)
     neutral = float(np.sum(w * states[:, 0] ** 2) + op.velocity_weight * np.sum(states[:, 1] ** 2))
     jerk = np.diff(C, n=3, axis=0) / dt**3
-    return err + neutral + op.jerk_weight * float(np.sum(jerk**2))
+    return err + neutral + op.jerk_weight * float(np.sum(jerk**2)), squared
 
 
 def _sampled(t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None) -> PlatformDemand:
