@@ -146,7 +146,7 @@ def head_total():
 
 def test_total_is_stable_in_the_tolerance(head_total):
     """A tolerance ten times tighter changes total_thr by less than 2 %: the answer is the problem's,
-    not the solver's (measured: 1.5769 and 1.5769)."""
+    not the solver's (measured: 1.49925 and 1.49925)."""
     flight, base = head_total
     assert _total(flight, tolerance=1e-6) == pytest.approx(base, rel=0.02)
 
