@@ -1,7 +1,8 @@
 """Compiling the kernels ahead: the first long check on an empty numba cache, on two cores.
 
-The command line turns this on (:func:`enable`, hooks of :mod:`auditor.core.precompile`); a program
-that imports auditor starts no process unless it calls :func:`enable` too.
+The command line turns this on (:func:`enable`, hooks of :mod:`auditor.core.precompile`), except for
+``replay`` and ``emulate``, which stream to a rig in real time; a program that imports auditor starts no
+process unless it calls :func:`enable` too.
 
 A long flight is read and modelled with numba kernels (``cache=True``). On an empty cache, a
 process compiles them as it first calls them: about 9-10 s of CPU, most of it on the critical path

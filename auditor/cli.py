@@ -156,13 +156,19 @@ def main(argv=None) -> int:
     return status
 
 
+#: Commands that stream frames to a rig in real time: no compile-ahead child competes with them for the
+#: cores (each kernel they call is compiled in their own process, before the first frame leaves).
+REAL_TIME = ("replay", "emulate")
+
+
 def _run(args, show_tb: bool) -> tuple[int, str | None]:
     """Run the command: (exit status, the one error line or None). The line is
     :func:`auditor.failures.classify`'s, as batch rows and service jobs report it."""
     try:
-        from auditor import ahead  # the first long read on an empty numba cache: kernels compiled aside
+        if args.command not in REAL_TIME:
+            from auditor import ahead  # the first long read on an empty numba cache: kernels compiled aside
 
-        ahead.enable()
+            ahead.enable()
         return int(args.run(args)), None
     except KeyboardInterrupt:
         return 130, "auditor: interrupted"

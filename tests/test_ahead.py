@@ -174,7 +174,8 @@ def test_a_deferred_read_is_the_numpy_read(monkeypatch):
 
 
 def test_the_command_line_enables_it_and_a_library_does_not(monkeypatch, tmp_path, capsys):
-    """`auditor COMMAND` installs the hooks; importing auditor alone leaves them unset."""
+    """`auditor COMMAND` installs the hooks, but not `replay` and `emulate` (they stream to a rig in real
+    time: no child beside them); importing auditor alone leaves them unset."""
     from auditor.cli import main
     from auditor.core import precompile
 
@@ -182,6 +183,9 @@ def test_the_command_line_enables_it_and_a_library_does_not(monkeypatch, tmp_pat
     monkeypatch.setattr(precompile, "_deferred", None)
     import auditor.logs  # noqa: F401
 
+    assert precompile._wait is None and precompile._deferred is None
+    argv = ["replay", str(tmp_path / "absent.tlog"), "--dry-run", "--to", f"csv://{tmp_path / 'f.csv'}"]
+    assert main(argv) == 2  # the run refuses the log; a command that drives a rig: not enabled
     assert precompile._wait is None and precompile._deferred is None
     assert main(["platform", "show"]) == 0
     capsys.readouterr()
