@@ -421,3 +421,33 @@ def test_a_refusal_names_the_limit_and_where(monkeypatch):
         text
     )
     assert "--scale" in text and "optimal.max_yaw_deg" in text
+
+
+def test_the_weights_first_solve_is_unchecked_and_the_cue_is_checked(monkeypatch):
+    """``weighting = "metric"``: the first, coarser solve only gives the channels' RMS errors, so its
+    windows skip the full model's check (and the solves again it calls for); every window the cue keeps
+    is checked, and the demand passes the audit."""
+    from auditor.audit import optimal
+
+    calls = []
+    real_first = optimal._metric_weights
+    real_check = optimal._worst_utilisation
+
+    def first(*args, **kwargs):
+        calls.append("first")
+        out = real_first(*args, **kwargs)
+        calls.append("first done")
+        return out
+
+    def check(*args, **kwargs):
+        calls.append("check")
+        return real_check(*args, **kwargs)
+
+    monkeypatch.setattr(optimal, "_metric_weights", first)
+    monkeypatch.setattr(optimal, "_worst_utilisation", check)
+    got = optimal_cue(sample_head(3.0), load_platform(), load_cueing("optimal"))
+    assert calls[:2] == ["first", "first done"]  # no check within the first solve
+    windows = -(-3.0 // 0.5)  # each window the cue keeps, and the whole demand once more
+    assert calls[2:].count("check") >= windows + 1
+    assert got.info.weighting == "metric" and len(got.info.channel_weights) == 6
+    assert worst_utilisation(load_platform(), got.result.demand) <= 1.0

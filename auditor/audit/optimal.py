@@ -311,12 +311,15 @@ def _solve(
     flight: FlightSeries, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool
 ) -> tuple[list[PlatformDemand], list[_Segment]]:
     """Every segment of the flight solved (each from rest at home): its demand and its solution. With
-    ``check``, each segment's whole demand is checked once more on the full model, as the audit will."""
+    ``check``, each window's kept motion is checked on the full model (and solved again where it crosses
+    a limit, :func:`_solve_segment`) and each segment's whole demand once more, as the audit will;
+    without, each window's first solution is kept as it is (the metric weights' first solve, whose
+    motion is never used: only its errors are)."""
     n = len(flight)
     parts, kept = [], []
     for a, b in list(flight.segments) or [(0, n)]:
         t = np.asarray(flight.t_s[a:b])
-        seg = _solve_segment(t, target[a:b], prob, limits)
+        seg = _solve_segment(t, target[a:b], prob, limits, check)
         part = _sampled(t, seg.C, prob)
         # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
         worst = _worst_utilisation(prob.platform, part, prob.model, limits) if check else 0.0
@@ -358,8 +361,9 @@ def _metric_weights(
     tangent: ``r_j <= r0_j / 2 + S_j / (2 n r0_j)``, so the cue whose cost is ``sum_j S_j / r0_j`` lowers a
     bound on ``total_thr`` that touches it at ``r0`` (one step of iteratively reweighted least squares).
     The weights are ``mean(r0) / r0_j``, ``r0_j`` no lower than :data:`WEIGHT_FLOOR` of the mean. The
-    first solve is :func:`_coarser`'s, about a third of the cost of the final one; if it finds no cue,
-    the channels are weighed alike.
+    first solve is :func:`_coarser`'s, each window's first solution kept without the full model's check
+    and the solves again it would call for (its motion is never used, only its errors): a small part
+    of the final solve's cost. If it finds no cue, the channels are weighed alike.
     """
     first = _coarser(op)
     try:
@@ -472,7 +476,9 @@ def _linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
     return out[:, 0], D.transpose(0, 2, 1)
 
 
-def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str, Limit]) -> _Segment:
+def _solve_segment(
+    t: NDArray, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool = True
+) -> _Segment:
     """One segment from rest at home, window by window (the receding horizon).
 
     ``C`` holds the spline's control points, row ``i`` = ``c_{i-1}``; those not solved yet repeat the
@@ -481,7 +487,8 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
     crosses a limit, the window is linearised again about that solution and solved with its margin
     :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times. A window that still crosses one
     has been left a start with no motion within the limits: the window before it is solved again with
-    its margin :data:`SHRINK` times smaller, up to :data:`MAX_BACKTRACKS` windows back.
+    its margin :data:`SHRINK` times smaller, up to :data:`MAX_BACKTRACKS` windows back. ``check=False``
+    keeps each window's first solution unchecked (a motion that is never sent nor reported).
     """
     op = prob.op
     dt, N, r = op.knot_s, op.knots, op.kept
@@ -519,7 +526,9 @@ def _solve_segment(t: NDArray, target: NDArray, prob: _Problem, limits: dict[str
             # the last window has no next one (the demand ends with the flight)
             plan = tau[b + kc] + dt * np.arange(0.25, 1.0 + 1e-9, 0.25) if b + kc < K else np.empty(0)
             times = np.concatenate([t[rows], plan[plan > (t[rows[-1]] if rows.size else -np.inf)]])
-            worst = _worst_utilisation(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
+            worst = 0.0
+            if check:
+                worst = _worst_utilisation(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
             if worst <= 1.0:
                 break
             if attempt == MAX_SHRINKS:
