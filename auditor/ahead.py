@@ -112,7 +112,8 @@ def _lock_path() -> str:
 
 
 def _enabled() -> bool:
-    if os.environ.get(ENV, "1") == "0" or not hasattr(os, "fork"):  # POSIX: fcntl's locks
+    """Not turned off by :data:`ENV`, and on a system with fcntl's locks (POSIX)."""
+    if os.environ.get(ENV, "1") == "0":
         return False
     try:
         import fcntl  # noqa: F401
