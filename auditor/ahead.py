@@ -166,6 +166,7 @@ def _wait(c: _Child, name: str, timeout_s: float) -> None:
     while name not in c.done:
         left = end - time.monotonic()
         if left <= 0 or not select.select([out], [], [], left)[0]:
+            c.done.add(name)  # given up: the next call compiles in the process, without waiting again
             return
         line = out.readline()
         if not line:  # the child stopped

@@ -125,6 +125,20 @@ def test_wait_returns_when_the_child_stops_without_a_word(monkeypatch):
     proc.stdout.close()
 
 
+def test_a_wait_that_times_out_is_not_waited_again(monkeypatch):
+    """A child that says nothing within the wait: the wait gives up once, and every later call (one per
+    chunk of the model) returns at once."""
+    proc = _child(monkeypatch, "import time; time.sleep(120)")
+    try:
+        ahead.wait("dynamics", timeout_s=0.2)
+        assert "dynamics" in ahead._child.done and proc.poll() is None
+        ahead.wait("dynamics", timeout_s=60)  # returns at once: given up
+    finally:
+        proc.kill()
+        proc.wait()
+        proc.stdout.close()
+
+
 def test_no_child_no_wait(monkeypatch):
     monkeypatch.setattr(ahead, "_child", None)
     ahead.wait("dynamics", timeout_s=60)  # returns at once
