@@ -216,9 +216,13 @@ class _Segment:
     shrinks: int
     margin: float
     fallbacks: int = 0
-    #: (6,) each channel's squared perceived error over its threshold, summed over the knots, and the knots
+    #: (6,) each channel's squared perceived error over its threshold, summed over the knots
     squared: NDArray = dataclasses.field(default_factory=lambda: np.zeros(6))
-    knots: int = 0
+
+    @property
+    def knots(self) -> int:
+        """The segment's knots (its control points but the two beyond its ends)."""
+        return self.C.shape[0] - 2
 
 
 def optimal_cue(
@@ -288,7 +292,7 @@ def _optimal_cue(
     demand_parts, kept = _solve(flight, target, prob, limits, check=True)
     work = kept + first  # the solves of both, with the metric's weights
     result = _result(flight, demand_parts, platform)
-    knots = sum(s.C.shape[0] - 2 for s in kept)
+    knots = sum(s.knots for s in kept)
     info = OptimalInfo(
         solver=op.solver,
         solver_version=solver_version(op.solver),
@@ -310,19 +314,22 @@ def _optimal_cue(
 def _solve(
     flight: FlightSeries, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool
 ) -> tuple[list[PlatformDemand], list[_Segment]]:
-    """Every segment of the flight solved (each from rest at home): its demand and its solution. With
+    """Every segment of the flight solved (each from rest at home): its demands and its solutions. With
     ``check``, each window's kept motion is checked on the full model (and solved again where it crosses
     a limit, :func:`_solve_segment`) and each segment's whole demand once more, as the audit will;
-    without, each window's first solution is kept as it is (the metric weights' first solve, whose
-    motion is never used: only its errors are)."""
+    without, each window's first solution is kept as it is and no demand is made (the metric weights'
+    first solve, whose motion is never used: only its errors are)."""
     n = len(flight)
     parts, kept = [], []
     for a, b in list(flight.segments) or [(0, n)]:
         t = np.asarray(flight.t_s[a:b])
         seg = _solve_segment(t, target[a:b], prob, limits, check)
+        kept.append(seg)
+        if not check:
+            continue
         part = _sampled(t, seg.C, prob)
         # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
-        worst = _worst_utilisation(prob.platform, part, prob.model, limits) if check else 0.0
+        worst = _worst_utilisation(prob.platform, part, prob.model, limits)
         if worst > 1.0:
             where = _crossing(prob.platform, part, prob.model, limits)
             raise OptimalCueError(
@@ -330,7 +337,6 @@ def _solve(
                 f"segment at {t[0]:.2f}-{t[-1]:.2f} s: {ADVICE}"
             )
         parts.append(part)
-        kept.append(seg)
     return parts, kept
 
 
@@ -564,7 +570,7 @@ def _solve_segment(
         b += kc
     C = C[: K + 3]
     objective, squared = _objective(prob, C, Pv[: K + 1])
-    return _Segment(C, objective, solves, iterations, shrinks, smallest, qp.fallbacks, squared, K + 1)
+    return _Segment(C, objective, solves, iterations, shrinks, smallest, qp.fallbacks, squared)
 
 
 def _restore(C: NDArray, b: int, rows: NDArray) -> None:
