@@ -18,12 +18,16 @@ by the last limited stretch (linear superposition), which decays to round-off
 within a few time constants; the loop is re-entered only where that
 continuation would break a limit. :func:`limited_lowpass2` reports how many
 samples went through the loop (``loop_steps``) so the benchmark can
-measure it. The loop and the free response's recurrence run compiled
-(:mod:`cueing._fast`); their plain references, the same steps in Python
-(:func:`stretch_reference`) and ``scipy.signal.lfilter``, hold them bit for
-bit in tests/test_cueing_tilt.py.
+measure it. The loop runs compiled (:mod:`cueing._fast`) where it is long
+enough to repay loading numba (:data:`COMPILED_FROM_VIOLATIONS`), or numba
+is loaded already; otherwise its plain reference, the same steps in Python
+(:func:`drive_reference`, :func:`stretch_reference`), runs instead. The two
+agree bit for bit (tests/test_cueing_tilt.py), as the free response's
+recurrence does with ``scipy.signal.lfilter``.
 """
 
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -37,6 +41,12 @@ from cueing.layout import Layout
 
 #: Consecutive unlimited steps after which the loop hands back to numpy.
 _QUIET_STEPS = 16
+
+#: A command whose linear response breaks a limit at this many samples or more is driven by the
+#: compiled loop even in a process that has not loaded numba. Loading it costs about 0.6 s; the plain
+#: reference about 1 us more per clamped step (3-7 ms a call on the 2-minute sample, whose
+#: commands break a limit at a few hundred samples; 50 ms on a tilt-heavy 10-minute flight).
+COMPILED_FROM_VIOLATIONS = 4096
 
 
 @dataclass(frozen=True)
@@ -234,6 +244,14 @@ def drive_reference(
     return loop_steps
 
 
+def _driver(violations: int) -> Callable[..., int]:
+    """The compiled driver for a command that breaks a limit at ``violations`` samples, if it repays
+    loading numba or numba is loaded already; else the reference (the same result, bit for bit)."""
+    if violations >= COMPILED_FROM_VIOLATIONS or "numba" in sys.modules:
+        return _fast.tilt_drive
+    return drive_reference
+
+
 @lru_cache(maxsize=64)
 def _rate_of(lp: filters.ContinuousFilter) -> filters.ContinuousFilter:
     """``s * lp``: the rate output of the low-pass (cached, as the designs are)."""
@@ -353,7 +371,7 @@ def limited_lowpass2(
         window = min(window, longest)
         # powers[m] = M^m, from the free responses of the two unit states
         powers = np.stack([_free_response(M, np.eye(2)[j], window) for j in range(2)], axis=2)
-        loop_steps = _fast.tilt_drive(
+        loop_steps = _driver(viol_idx.size)(
             ue,
             x,
             xd,

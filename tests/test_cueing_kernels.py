@@ -2,8 +2,8 @@
 
 References: ``scipy.signal``'s ``tf2zpk``/``bilinear_zpk``/``zpk2sos``/
 ``sosfilt_zi`` for :mod:`auditor.core.filter_design`, and ``scipy.signal.sosfilt``
-for the compiled ``auditor.core.sosfilter.sosfilt``; both are held to them bit for bit. Last,
-``auditor check`` of the sample flight must not import scipy.signal at all.
+for ``auditor.core.sosfilter.sosfilt`` (scipy's own loop, loaded alone); both are held to them bit for bit. Last,
+``auditor check`` of the sample flight must import neither scipy.signal nor numba.
 """
 
 import subprocess
@@ -91,9 +91,21 @@ def _sos_cases():
     return out
 
 
+@pytest.fixture(params=["scipy's loop", "numba kernel"])
+def path(request, monkeypatch):
+    """Each of sosfilt's two paths, whatever this process has loaded."""
+    if request.param == "scipy's loop":
+        monkeypatch.setattr(_fast, "_kernel", lambda: None)
+    else:
+        from auditor.core._compiled import sosfilt_rows
+
+        monkeypatch.setattr(_fast, "_kernel", lambda: sosfilt_rows)
+    return request.param
+
+
 @pytest.mark.parametrize("sos", _sos_cases(), ids=lambda s: f"{s.shape[0]}sections")
 @pytest.mark.parametrize("shape", [(0,), (1,), (1, 3), (1000,), (1000, 1), (777, 3), (200, 2, 2)])
-def test_compiled_sosfilt_is_scipys_bit_for_bit(sos, shape):
+def test_compiled_sosfilt_is_scipys_bit_for_bit(sos, shape, path):
     rng = np.random.default_rng(sum(shape))
     x = rng.normal(0, 1, shape)
     if x.size == 0:  # scipy cannot reshape an empty signal; nothing to filter
@@ -107,7 +119,7 @@ def test_compiled_sosfilt_is_scipys_bit_for_bit(sos, shape):
     assert np.array_equal(zi, zi0)  # the caller's state is not consumed
 
 
-def test_compiled_sosfilt_extremes_and_strides():
+def test_compiled_sosfilt_extremes_and_strides(path):
     sos = signal.butter(3, 0.2, output="sos")
     rng = np.random.default_rng(9)
     for scale in (1e-300, 1e-160, 1.0, 1e150):  # subnormal-prone and huge, NaN-free
@@ -127,16 +139,40 @@ def test_compiled_sosfilt_refuses_unnormalised_sections():
         _fast.sosfilt(sos, np.ones(10))
 
 
-def _scipy_signal_loaded_after(code):
-    prog = f"import sys\n{code}\nprint('scipy.signal' in sys.modules)"
+def _loaded_after(code):
+    """Whether scipy.signal and numba are in a fresh interpreter's modules after ``code``."""
+    prog = f"import sys\n{code}\nprint('scipy.signal' in sys.modules, 'numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 0, out.stderr
     return out.stdout.strip().splitlines()[-1]
 
 
-def test_check_of_the_sample_flight_does_not_import_scipy_signal():
+def test_check_of_the_sample_flight_imports_neither_scipy_signal_nor_numba():
+    """Either import costs a short check more than its whole audit (0.7 s and 0.6 s)."""
     check = "from auditor.cli import main\nassert main(['check', 'samples/flight.tlog']) == 1"
-    assert _scipy_signal_loaded_after(check) == "False"
-    # the probe sees it when something does import it (the test can fail)
-    freqs = "from cueing import filters\nfilters.highpass1(0.1).freqs([1.0])"
-    assert _scipy_signal_loaded_after(freqs) == "True"
+    assert _loaded_after(check) == "False False"
+    # the probe sees them when something does import them (the test can fail)
+    freqs = "from cueing import filters\nfilters.highpass1(0.1).freqs([1.0])\nimport cueing._compiled"
+    assert _loaded_after(freqs) == "True True"
+
+
+def test_the_filter_runs_scipys_loop_checked():
+    """On this scipy the private loop loads (the fast path is the one tested above), the check on
+    load refuses a loop that is not the recursion, and the public fallback is the same arithmetic."""
+    from auditor.core import sosfilter
+
+    assert sosfilter._loop() is not sosfilter._public_loop
+    assert sosfilter._works(sosfilter._private_loop()) and sosfilter._works(sosfilter._public_loop)
+
+    def no_second_section(sos, x, zi):
+        sosfilter._private_loop()(np.ascontiguousarray(sos[:1]), x, np.ascontiguousarray(zi[:, :1]))
+
+    def raises(sos, x, zi):
+        raise TypeError("a changed signature")
+
+    assert not sosfilter._works(no_second_section) and not sosfilter._works(raises)
+    sos = signal.butter(4, 0.1, output="sos")
+    x = np.random.default_rng(2).normal(0, 1, (3, 400))
+    zi = np.zeros((3, 2, 2))
+    sosfilter._public_loop(sos, x, zi)
+    assert np.array_equal(x, signal.sosfilt(sos, np.random.default_rng(2).normal(0, 1, (3, 400)), axis=-1))

@@ -174,6 +174,7 @@ def test_compiled_driver_equals_reference_bit_for_bit(monkeypatch, seed, lengths
     layout = Layout(tuple(zip(b[:-1].tolist(), b[1:].tolist())), n) if len(lengths) > 1 else None
     u = signal.sosfilt(signal.butter(2, 0.7, fs=FS, output="sos"), rng.normal(0, 0.5, n)) + 0.05
     args = (u, FS, f_hz, zeta, np.radians(r_deg), np.radians(a_deg))
+    monkeypatch.setattr(tilt, "COMPILED_FROM_VIOLATIONS", 0)  # the compiled driver, whatever is loaded
     got = limited_lowpass2(*args, layout=layout)
     monkeypatch.setattr(tilt._fast, "tilt_drive", tilt.drive_reference)
     ref = limited_lowpass2(*args, layout=layout)

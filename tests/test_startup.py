@@ -146,8 +146,7 @@ def test_a_command_runs_through_the_light_parser(capsys):
 KERNEL_MODULES = (
     "auditor/platform/_compiled.py",
     "auditor/logs/_fast.py",
-    "auditor/core/sosfilter.py",
-    "cueing/_fast.py",
+    "cueing/_compiled.py",
 )
 
 

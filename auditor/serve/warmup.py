@@ -1,9 +1,13 @@
 """Imported once by the fork server the service's workers are forked from: one small audit there,
-so that every worker starts with numba's kernels compiled and the pipeline's lazy imports done.
+so that every worker starts with numba loaded, the cueing's kernels compiled and the pipeline's lazy
+imports done.
 
-The first audit in a cold process takes about 0.6 s longer than the next (the kernels loaded from
-numba's cache, scipy's first filter designs); a worker replaced after a drawing or a limit would
-pay it on its next job. A fork copies what the fork server has, so the cost is paid once, when the
+A short flight's audit needs no numba (:mod:`cueing.tilt`), but a long one's does (the reader, the
+model, the tilt loop), and numba's import and first kernel take about 0.6 s and, with llvmlite's
+library, more address space than a worker's memory limit leaves an audit
+(:mod:`auditor.serve.pool`): so numba is loaded here, before any limit, and the warm-up audit takes
+the compiled tilt loop. A worker replaced after a drawing or a limit would otherwise pay it on its
+next job. A fork copies what the fork server has, so the cost is paid once, when the
 service starts. Nothing here reaches a result: a warm-up that fails is reported and skipped.
 """
 
@@ -15,6 +19,8 @@ import numpy as np
 def warm() -> None:
     """Audit (with the scale search) 20 s of gentle synthetic motion on the embedded platform and
     render its JSON, Markdown and JUnit reports, then drop everything."""
+    import numba  # noqa: F401  (loaded before the workers' limits; the audit below then takes its kernels)
+
     import reports
     from auditor.audit import audit
     from auditor.core.series import FlightSeries
