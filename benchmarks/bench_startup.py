@@ -3,10 +3,17 @@
 Start-up (the default): ``auditor --version``, ``auditor --help`` and
 ``auditor check --help``, each against ``python -c 'import numpy'`` timed in
 the same run (issue 28's target: ``--version`` and ``--help`` at most twice
-that). The commands are run round-robin, ``--runs`` times each, so that the
-load of a shared machine falls on all of them alike; each is reported by its
-median wall time and median CPU time (user + system, from ``wait4``), and by
-their ratios to the baseline's medians.
+that), and the sample's whole audit, ``auditor check samples/flight.tlog
+--json F`` (target: 1.0 s, warm: every command runs once untimed first). The
+commands are run round-robin, ``--runs`` times each, so that the load of a
+shared machine falls on all of them alike; each is reported by its median
+wall time and median CPU time (user + system, from ``wait4``), and by their
+ratios to the baseline's medians.
+
+Every child runs with Python's default of writing bytecode caches
+(``PYTHONDONTWRITEBYTECODE`` is dropped from its environment): an installed
+auditor has them, and without them each process compiles the project's
+sources again (0.2 s of the sample's check).
 
 ``--first-run``: ``auditor check FLIGHT --json F -q`` on an empty numba cache
 (``NUMBA_CACHE_DIR`` set to a new temporary directory, so that every kernel
@@ -54,7 +61,12 @@ COMMANDS = {
     "--version": ["--version"],
     "--help": ["--help"],
     "check --help": ["check", "--help"],
+    "check sample": ["check", "samples/flight.tlog", "--json", os.path.join(tempfile.gettempdir(), "bench.json")],
 }
+#: the exit status each command should end with (the sample fails its limits)
+EXPECTED = {"check sample": 1}
+#: the sample's whole check, warm: at most this many seconds (issue 28's table)
+SAMPLE_TARGET_S = 1.0
 #: the start-up target: at most this many times ``import numpy`` (issue 28, item 4)
 STARTUP_TARGET = 2.0
 #: the first run's target: at most this many times the warm run (issue 28, item 5)
@@ -77,6 +89,7 @@ def tree_env(tree: Path | None, **extra: str) -> dict:
     The child also runs in the tree (:func:`tree_dir`): ``python -m`` and ``-c`` put their working
     directory first on ``sys.path``, before PYTHONPATH."""
     env = dict(os.environ, **extra)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # an installed auditor has its bytecode caches
     if tree is not None:
         env["PYTHONPATH"] = str(tree)
     return env
@@ -94,12 +107,13 @@ def startup(trees: list[Path | None], runs: int) -> None:
         for label, argv in COMMANDS.items():
             jobs.append((tree, label, [sys.executable, "-m", "auditor", *argv], tree_env(tree)))
     times: dict[int, list[tuple[float, float]]] = {i: [] for i in range(len(jobs))}
-    for _ in range(runs):
-        for i, (tree, _, cmd, env) in enumerate(jobs):
+    for r in range(runs + 1):  # the first round warms the caches (bytecode, numba's, the OS's), untimed
+        for i, (tree, label, cmd, env) in enumerate(jobs):
             wall, cpu, code = run(cmd, env, tree_dir(tree))
-            if code != 0:
+            if code != EXPECTED.get(label, 0):
                 sys.exit(f"bench_startup: {' '.join(cmd)} exited with {code}")
-            times[i].append((wall, cpu))
+            if r:
+                times[i].append((wall, cpu))
     med = {i: (statistics.median(w for w, _ in t), statistics.median(c for _, c in t)) for i, t in times.items()}
     base_wall, base_cpu = med[0]
     print(f"start-up, median of {runs} runs each, round-robin (wall s, CPU s, ratio to `import numpy`)")
@@ -110,6 +124,8 @@ def startup(trees: list[Path | None], runs: int) -> None:
         rw, rc = wall / base_wall, cpu / base_cpu
         met = "met" if rw <= STARTUP_TARGET else "NOT met"
         target = "" if label == "check --help" else f"  <= {STARTUP_TARGET:g}: {met}"
+        if label == "check sample":
+            target = f"  <= {SAMPLE_TARGET_S:g} s: {'met' if wall <= SAMPLE_TARGET_S else 'NOT met'}"
         name = str(tree) if tree is not None else "(this checkout)"
         print(f"{name[-27:]:<28}{label:<16}{wall:>8.3f}{cpu:>8.3f}{rw:>9.2f}{rc:>8.2f}{target}")
 
