@@ -25,10 +25,9 @@ import traceback  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-from auditor import commands  # noqa: E402
+from auditor import commands, startup  # noqa: E402  (startup: its T_START is where start-up is counted from)
 from auditor.failures import classify  # noqa: E402
 from auditor.outputs import PipeSafe  # noqa: E402
-from auditor.startup import T_START  # noqa: F401  (the first auditor code to run: start-up is counted from here)
 from auditor.status import ExitStatus  # noqa: E402
 from auditor.version import __version__  # noqa: E402
 
@@ -208,8 +207,11 @@ def run() -> None:
     million objects) they took 0.4-0.6 s of a one-hour check's exit. Objects
     are still freed by their reference counts; only cyclic garbage made
     before a freeze stays. In-process callers of :func:`main` (tests, a
-    program) keep their own collector as it is.
+    program) keep their own collector as it is. It also marks the process as
+    the command's alone (:data:`auditor.startup.WHOLE_PROCESS`), which lets
+    ``check --rrd`` record without pandas.
     """
+    startup.WHOLE_PROCESS = True
     gc.freeze()
     status = main()
     gc.freeze()

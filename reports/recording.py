@@ -41,8 +41,12 @@ across one, and the ``/flight/gaps`` entry at its start says it is not
 audited.
 """
 
+import contextlib
 import functools
+import importlib.abc
 import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -168,8 +172,47 @@ def leg_utilisation(result, idx=None) -> np.ndarray:
     return np.max(np.stack(per_leg), axis=0)
 
 
+class _NoPandas(importlib.abc.MetaPathFinder):
+    """A finder that says pandas is not installed (:func:`pandas_unseen`)."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ModuleNotFoundError(f"No module named {name!r} (auditor: not needed by this recording)", name=name)
+        return None
+
+
+@contextlib.contextmanager
+def pandas_unseen() -> Iterator[None]:
+    """pyarrow converts as on a machine without pandas, which it does not import then.
+
+    pyarrow imports pandas (an optional dependency of it, and not one of rerun's) on its first
+    conversion of a Python list, to ask whether the list is a pandas object: 0.5 s, a third of the
+    sample's ``check --rrd`` on top of its audit. Inside this block an import of pandas fails as it
+    does where pandas is not installed, so pyarrow takes its pandas-free path, which gives the same
+    arrays (the tests compare the recordings). pyarrow remembers the failed import for the rest of
+    the process, so this is for a process with no later use of pandas through pyarrow: the command
+    line's ``check``, which ends once its files are written (:data:`auditor.startup.WHOLE_PROCESS`).
+    Where pandas is imported already, nothing changes.
+    """
+    if "pandas" in sys.modules:
+        yield
+        return
+    finder = _NoPandas()
+    sys.meta_path.insert(0, finder)
+    try:
+        yield
+    finally:
+        sys.meta_path.remove(finder)
+
+
 def write_recording(
-    result, path, *, display_rate_hz: float = DISPLAY_RATE_HZ, recording_id: str | None = None, activate: bool = False
+    result,
+    path,
+    *,
+    display_rate_hz: float = DISPLAY_RATE_HZ,
+    recording_id: str | None = None,
+    activate: bool = False,
+    without_pandas: bool = False,
 ) -> Path:
     """Write the audit as a Rerun recording with its default blueprint.
 
@@ -192,6 +235,9 @@ def write_recording(
         keeps a layout the user chose); rerun 0.41's web viewer shows a
         default blueprint only once it is made active (rerun issue 8741), so
         the service's recordings, opened in the web viewer, set this.
+    without_pandas : bool, optional
+        Convert without letting pyarrow import pandas (:func:`pandas_unseen`; only for a process
+        that has no later use of pandas through pyarrow).
 
     Returns
     -------
@@ -202,13 +248,14 @@ def write_recording(
     One ``send_columns`` call per signal on the ``flight_time`` timeline;
     static styling (series names, colours, limits' look) is logged once.
     """
+    unseen = pandas_unseen() if without_pandas else contextlib.nullcontext()
     if isinstance(path, Output):  # part of the caller's set: its temporary name, its commit
-        with path.writing() as tmp:
+        with path.writing() as tmp, unseen:
             _save(result, tmp, display_rate_hz, recording_id, activate)
         return path.target
     with OutputSet() as out:  # a temporary name, renamed when rerun has written all
         o = out.add(path, None)
-        with o.writing() as tmp:
+        with o.writing() as tmp, unseen:
             _save(result, tmp, display_rate_hz, recording_id, activate)
         out.commit()
     return o.target

@@ -2,6 +2,7 @@
 
 import dataclasses
 import subprocess
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -214,6 +215,54 @@ def test_rrd_verify_accepts_the_file(rrd):
         [view.viewer_executable(), "rrd", "verify", str(rrd)], capture_output=True, text=True, timeout=60
     )
     assert proc.returncode == 0, proc.stderr
+
+
+def _content(path):
+    """Every chunk's entity, staticness and columns (row ids aside), comparable across files; the
+    recording's properties (its id and start time) left out."""
+    out = defaultdict(list)
+    for chunk in rr.chunk.RrdReader(path).stream():
+        if str(chunk.entity_path) == "/__properties":
+            continue
+        b = chunk.to_record_batch()
+        cols = {n: b.column(n).to_pylist() for n in b.schema.names if "rowid" not in n.lower()}
+        out[(str(chunk.entity_path), chunk.is_static)].append(repr(sorted(cols.items())))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def test_the_console_check_records_without_pandas_and_the_same_content(rrd, tmp_path):
+    """The console script's check keeps pyarrow from importing pandas (0.5 s; reports.recording's
+    pandas_unseen) and records the same thing as the in-process writer, pandas loaded or not."""
+    out = tmp_path / "console.rrd"
+    prog = (
+        "import atexit, sys\n"
+        "atexit.register(lambda: print('pandas' in sys.modules))\n"
+        "from auditor import cli\n"
+        f"sys.argv = ['auditor', 'check', {str(SAMPLE)!r}, '--no-suggest', '-q', '--rrd', {str(out)!r}]\n"
+        "cli.run()"
+    )
+    proc = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 1, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "False"
+    got, want = _content(out), _content(rrd)
+    assert got.keys() == want.keys() and len(got) > 50
+    assert got == want
+
+
+def test_pandas_unseen_hides_only_an_unloaded_pandas(monkeypatch):
+    """Inside the block pandas cannot be imported (the test can fail: outside it, it can); with pandas
+    loaded already the block changes nothing."""
+    import importlib
+
+    pd = pytest.importorskip("pandas")
+    monkeypatch.delitem(sys.modules, "pandas")
+    with recording.pandas_unseen():
+        with pytest.raises(ModuleNotFoundError, match="not needed by this recording"):
+            importlib.import_module("pandas")
+    assert not any(isinstance(f, recording._NoPandas) for f in sys.meta_path)
+    monkeypatch.setitem(sys.modules, "pandas", pd)
+    with recording.pandas_unseen():
+        assert importlib.import_module("pandas") is pd
 
 
 def test_helpers():
