@@ -135,8 +135,11 @@ def timed(cmd, env=None, repeat=1, cwd=None):
 
 
 def tree_env(tree):
-    """The environment that runs ``tree``'s auditor: its root first on PYTHONPATH."""
+    """The environment that runs ``tree``'s auditor: its root first on PYTHONPATH, and Python's default
+    of writing bytecode caches (an installed auditor has them; without, every process compiles the
+    project's sources again, 0.2 s)."""
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     env["PYTHONPATH"] = str(tree)
     return env
 
