@@ -264,12 +264,12 @@ class WindowQP:
             # [soft -I; soft I; hard 0; 0 I] as a sparse matrix: the slacks' identity blocks stay sparse in
             # osqp's KKT factorisation (dense, they made each solve 20 times slower)
             soft, hard = sp.csc_matrix(A2[:m]), sp.csc_matrix(A2[m:])
-            eye = sp.identity(m, format="csc")
+            slack = sp.identity(m, format="csc")
             inf = np.full(m, 1e30)
             first = self._osqp_solve(
-                sp.block_diag([ELASTIC_REGULARISATION * eye, sp.identity(m)], format="csc"),
+                sp.block_diag([ELASTIC_REGULARISATION * eye, slack], format="csc"),
                 np.concatenate([ELASTIC_REGULARISATION * q2, np.zeros(m)]),
-                sp.bmat([[soft, -eye], [soft, eye], [hard, None], [None, eye]], format="csc"),
+                sp.bmat([[soft, -slack], [soft, slack], [hard, None], [None, slack]], format="csc"),
                 np.concatenate([-inf, lo[:m], lo[m:], np.zeros(m)]),
                 np.concatenate([hi[:m], inf, hi[m:], inf]),
                 None if x0 is None else np.concatenate([x0, np.zeros(m)]),
