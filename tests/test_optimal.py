@@ -217,6 +217,31 @@ def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
     assert np.max(np.abs(got.result.demand.p_base - ref.p_base)) < 1e-4  # the same cue, whichever solved
 
 
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+def test_an_elastic_solve_crosses_only_the_rows_the_guess_crosses(solver):
+    """Two rows no point meets together: ``|z0 + 5| <= 1`` and ``|z0| <= 1`` (closed form). The guess
+    z = 0 crosses the first and meets the second, which only the screening brings in. The plain solve
+    has no solution; "crossed" holds the row the guess meets and crosses the other as little as it
+    can (z0 = -1, the first row at 4); "screened" shares the crossing between the two (least squares of
+    the two slacks: z0 = -2.5, each row 1.5 over). Both stages' tolerance and the second stage's room
+    (ELASTIC_ROOM, 1e-3 of a row) leave z0 within 1e-2 of these."""
+    from auditor.audit import optimal as opt
+
+    n = 3
+    qp = WindowQP(n, 1e-8, solver)
+    P, q = np.eye(n), np.zeros(n)
+    rows = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    mid, cap = np.array([5.0, 0.0]), np.array([1.0, 1.0])
+    terminal, warm = np.zeros((0, n)), np.zeros(n)
+    plain = opt._screened(qp, P, q, rows, mid, cap, terminal, warm)
+    assert plain.status not in opt.ACCEPTED
+    held = opt._screened(qp, P, q, rows, mid, cap, terminal, warm, elastic="crossed")
+    assert held.status in opt.ACCEPTED and held.z[0] == pytest.approx(-1.0, abs=1e-2)
+    shared = opt._screened(qp, P, q, rows, mid, cap, terminal, warm, elastic="screened")
+    assert shared.status in opt.ACCEPTED and shared.z[0] == pytest.approx(-2.5, abs=1e-2)
+    assert np.allclose(held.z[1:], 0.0, atol=1e-6) and np.allclose(shared.z[1:], 0.0, atol=1e-6)
+
+
 def test_same_inputs_same_demand_whatever_the_threads():
     """Twice in one process, and in processes offered 1 or 2 BLAS/OpenMP/numba threads: the same demand
     bit for bit (daqp and osqp are single-threaded; the dense algebra runs on one BLAS thread)."""

@@ -589,23 +589,30 @@ def _screened(
     cap: NDArray,
     terminal: NDArray,
     warm: NDArray,
-    elastic: bool = False,
+    elastic: str | None = None,
 ) -> Solved:
     """Solve with the rows that may bind: those over :data:`SCREEN` of their cap at the guess ``warm``
     (the last solution, shifted), and any row the solution then crosses, added until none does (each
     round solves again from the last solution). Rows in utilisation units: ``-cap <= rows z + mid <= cap``.
-    The rest-at-the-end rows (``terminal z = 0``) are always in. ``elastic``: the rows may be crossed, as
-    little as they can be (:meth:`WindowQP.solve`'s elastic mode)."""
+    The rest-at-the-end rows (``terminal z = 0``) are always in.
+
+    ``elastic``: some rows may be crossed, as little as they can be (:meth:`WindowQP.solve`'s elastic
+    mode, one slack a row): "crossed", the rows the guess crosses, the others held (the guess meets
+    them, so the problem has a solution whatever the start); "screened", every row screened in."""
     z = warm
     value = rows @ z + mid
     active = np.isfinite(cap) & (np.abs(value) > SCREEN * cap)
+    soft = active & (np.abs(value) > cap) if elastic == "crossed" else np.zeros_like(active)
     zero = np.zeros(terminal.shape[0])
     iterations = 0
     for _ in range(MAX_ROUNDS):
-        A = np.concatenate([rows[active], terminal], axis=0)
-        lo = np.concatenate([-cap[active] - mid[active], zero])
-        hi = np.concatenate([cap[active] - mid[active], zero])
-        res = qp.solve(P, q, A, lo, hi, z, elastic=int(active.sum()) if elastic else None)
+        if elastic == "screened":
+            soft = active
+        hard = active & ~soft
+        A = np.concatenate([rows[soft], rows[hard], terminal], axis=0)
+        lo = np.concatenate([-cap[soft] - mid[soft], -cap[hard] - mid[hard], zero])
+        hi = np.concatenate([cap[soft] - mid[soft], cap[hard] - mid[hard], zero])
+        res = qp.solve(P, q, A, lo, hi, z, elastic=int(soft.sum()) if elastic else None)
         iterations += res.iterations
         if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
             return res
@@ -716,9 +723,13 @@ def _window(
     res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm)
     if res.status not in ACCEPTED:
         # a start the rows cannot reach (a fast rotation's tilt-rate rows, a margin shrunk below where the
-        # kept state already is): the same rows made elastic, crossed as little as they can be; the full
-        # model judges what that gives
-        res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm, elastic=True)
+        # kept state already is): the rows the guess crosses made elastic, crossed as little as they can be,
+        # the others held (a few slacks, not one a screened row: the elastic solve is dense, and its size
+        # was most of a violent flight's CPU); then, should that still fail, every screened row. The full
+        # model judges what either gives.
+        res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm, elastic="crossed")
+        if res.status not in ACCEPTED:
+            res = _screened(qp, P, q, rows, mid, cap, _terminal(N), warm, elastic="screened")
     if res.status not in ACCEPTED or not np.all(np.isfinite(res.z)):
         raise OptimalCueError(f"the optimal cue's solver ({op.solver}) failed at t = knot {b}: {res.status}")
     return res.z, res.iterations
