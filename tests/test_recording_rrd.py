@@ -256,9 +256,8 @@ def test_pandas_unseen_hides_only_an_unloaded_pandas(monkeypatch):
 
     pd = pytest.importorskip("pandas")
     monkeypatch.delitem(sys.modules, "pandas")
-    with recording.pandas_unseen():
-        with pytest.raises(ModuleNotFoundError, match="not needed by this recording"):
-            importlib.import_module("pandas")
+    with recording.pandas_unseen(), pytest.raises(ModuleNotFoundError, match="not needed by this recording"):
+        importlib.import_module("pandas")
     assert not any(isinstance(f, recording._NoPandas) for f in sys.meta_path)
     monkeypatch.setitem(sys.modules, "pandas", pd)
     with recording.pandas_unseen():
