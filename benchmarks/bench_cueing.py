@@ -162,7 +162,7 @@ def bench_imports():
     sig, nb = _import_seconds("scipy.signal"), _import_seconds("numba")
     print(
         f"imports in a fresh process (best of 3): scipy.signal {sig:.2f} s (what a check paid before), "
-        f"numba {nb:.2f} s (what it pays now), numpy alone {base:.2f} s"
+        f"numba {nb:.2f} s (what a long flight's check pays; a short one's imports neither), numpy alone {base:.2f} s"
     )
 
 
