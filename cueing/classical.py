@@ -42,7 +42,7 @@ from auditor.core.series import FlightSeries
 from cueing import _fast, filters
 from cueing.carry import Carry
 from cueing.layout import Layout, gradient, unwrap, unwrap_carried
-from cueing.limiters import EventLog, soft_limit
+from cueing.limiters import EventLog, soft_limit, soft_limited
 from cueing.params import CueingParams
 from cueing.result import (
     G_BASE,
@@ -138,7 +138,7 @@ def _scaled_specific_force(
     f_1g = np.array([0.0, 0.0, -G])
     dev = np.asarray(params.scale.specific_force) * (f_ref - f_1g)
     lim = np.asarray(params.limits.specific_force_m_s2)
-    dev_l, _, _, active = soft_limit(dev, lim, params.limits.linear_fraction)
+    dev_l, active = soft_limited(dev, lim, params.limits.linear_fraction)
     for i in range(3):
         events.add("limiter", f"specific_force_{_XYZ[i]}", t, active[:, i], dev[:, i], lim[i])
     return f_1g + dev_l
@@ -304,7 +304,7 @@ def classical_washout(
 
     w_s = np.asarray(params.scale.body_rate) * flight.omega_body
     w_lim = np.radians(params.limits.body_rate_deg_s)
-    w_l, _, _, w_act = soft_limit(w_s, w_lim, params.limits.linear_fraction)
+    w_l, w_act = soft_limited(w_s, w_lim, params.limits.linear_fraction)
     for i in range(3):
         events.add("limiter", f"body_rate_{_PQR[i]}", t, w_act[keep, i], w_s[keep, i], w_lim[i])
 
@@ -316,7 +316,7 @@ def classical_washout(
         cmd = np.stack(
             [-np.arcsin(np.clip(f_s[:, 1] / G, -1.0, 1.0)), np.arcsin(np.clip(f_s[:, 0] / G, -1.0, 1.0))], axis=1
         )
-        cmd_l, _, _, cmd_act = soft_limit(cmd, tp.angle_limit, params.limits.linear_fraction)
+        cmd_l, cmd_act = soft_limited(cmd, tp.angle_limit, params.limits.linear_fraction)
         for i in range(2):
             res = limited_lowpass2(
                 cmd_l[:, i],
@@ -333,7 +333,7 @@ def classical_washout(
             tilt[:, i], tilt_r[:, i], tilt_a[:, i] = res.angle, res.rate, res.acc
             events.add("tilt_rate", f"tilt_{_RPY[i]}", t, res.rate_active, res.rate_demanded, tp.rate_limit)
             events.add("tilt_angle", f"tilt_{_RPY[i]}", t, cmd_act[:, i] | res.angle_active, cmd[:, i], tp.angle_limit)
-        del cmd, cmd_l, cmd_act, res, _
+        del cmd, cmd_l, cmd_act, res
 
     # rotational channel
     e_rate = euler_rates_from_body_rates(flight.rpy, w_l)
@@ -504,7 +504,7 @@ def attitude_replay(
     a_h = _fast.rotated(level, f_ref) + G_BASE
     a_s = np.asarray(params.scale.specific_force) * a_h
     a_lim = np.asarray(params.limits.specific_force_m_s2)
-    a_l, _, _, a_act = soft_limit(a_s, a_lim, params.limits.linear_fraction)
+    a_l, a_act = soft_limited(a_s, a_lim, params.limits.linear_fraction)
     for i in range(3):
         events.add("limiter", f"specific_force_{_XYZ[i]}", t, a_act[:, i], a_s[:, i], a_lim[i])
     tr, tr_v, tr_a = _translation(params, a_l, fs, layout, carry)

@@ -36,22 +36,45 @@ def soft_limit(
         Where the limiter is beyond its linear part.
     """
     x = np.asarray(x, dtype=float)
-    limit = np.broadcast_to(np.asarray(limit, dtype=float), x.shape[1:] if x.ndim > 1 else ())
-    k = linear_fraction * limit
-    active = np.abs(x) > k
-    y, dy, d2y = x.copy(), np.ones(x.shape), np.zeros(x.shape)
-    if active.any():
-        # only the samples beyond the knee need the bend (few, in a cue that mostly passes)
-        xa = x[active]
-        ka = np.broadcast_to(k, x.shape)[active]
-        ma = np.broadcast_to(limit - k, x.shape)[active]
-        s = np.sign(xa)
-        th = np.tanh((np.abs(xa) - ka) / ma)
+    y, active, bend = _limited(x, limit, linear_fraction)
+    dy, d2y = np.ones(x.shape), np.zeros(x.shape)
+    if bend is not None:
+        s, th, ma = bend
         sech2 = 1.0 - th * th
-        y[active] = s * (ka + ma * th)
         dy[active] = sech2
         d2y[active] = -2.0 * s * th * sech2 / ma
     return y, dy, d2y, active
+
+
+def soft_limited(x: ArrayLike, limit: float | ArrayLike, linear_fraction: float) -> tuple[NDArray, NDArray]:
+    """:func:`soft_limit`'s ``y`` and ``active`` alone (the same bits), for a caller that needs no
+    derivatives: the washout's specific force, body rates and tilt command, whose rates come from
+    their filters (a fifth of a one-hour washout's time went to derivatives it threw away)."""
+    y, active, _ = _limited(np.asarray(x, dtype=float), limit, linear_fraction)
+    return y, active
+
+
+def _limited(
+    x: NDArray, limit: float | ArrayLike, linear_fraction: float
+) -> tuple[NDArray, NDArray, tuple[NDArray, NDArray, NDArray] | None]:
+    """The limited value, where the limiter is active, and there ``sign(x)``, the tanh and the bend's
+    width ``m`` (None when it is active nowhere)."""
+    limit = np.broadcast_to(np.asarray(limit, dtype=float), x.shape[1:] if x.ndim > 1 else ())
+    k = linear_fraction * limit
+    active = np.abs(x) > k
+    y = x.copy()
+    if not active.any():
+        return y, active, None
+    # only the samples beyond the knee need the bend (few, in a cue that mostly passes)
+    xa = x[active]
+    ka = np.broadcast_to(k, x.shape)[active]
+    with np.errstate(invalid="ignore"):  # an infinite limit's m is inf - inf, on no active sample
+        m = limit - k
+    ma = np.broadcast_to(m, x.shape)[active]
+    s = np.sign(xa)
+    th = np.tanh((np.abs(xa) - ka) / ma)
+    y[active] = s * (ka + ma * th)
+    return y, active, (s, th, ma)
 
 
 @dataclass(frozen=True)

@@ -326,3 +326,33 @@ def test_demand_is_read_only_and_finite_at_every_length(seconds, mode):
         x = getattr(d, name)
         assert not x.flags.writeable, name
         assert np.all(np.isfinite(x)), name
+
+
+def test_the_soft_limiter_is_its_closed_form_with_its_derivatives():
+    """``y = x`` up to the knee ``k = f L``, then ``sign(x) (k + m tanh((|x| - k) / m))``, ``m = L - k``
+    (closed form, per column); ``|y| <= L`` (below L but where tanh rounds to 1); ``dy`` and ``d2y``
+    are the derivatives of ``y`` (central differences, step 1e-5: error O(h^2) on derivatives of
+    order one over m); ``soft_limited`` is ``soft_limit``'s value and activity bit for bit."""
+    from cueing.limiters import soft_limit, soft_limited
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(0, 3.0, (4000, 3))
+    lim, f = np.array([1.0, 2.5, np.inf]), 0.6
+    y, dy, d2y, active = soft_limit(x, lim, f)
+    with np.errstate(invalid="ignore"):  # the infinite limit's column: inf - inf, never bent
+        k, m = f * lim, lim - f * lim
+        bent = np.sign(x) * (k + m * np.tanh((np.abs(x) - k) / m))
+    want = np.where(np.abs(x) > k, bent, x)
+    assert np.array_equal(active, np.abs(x) > k) and active[:, :2].any() and not active[:, 2].any()
+    np.testing.assert_allclose(y, want, rtol=0, atol=1e-15)
+    assert np.all(np.abs(y[:, :2]) <= lim[:2]) and np.array_equal(y[:, 2], x[:, 2])  # tanh rounds to 1 far out
+    h = 1e-5
+    yp, yn = soft_limit(x + h, lim, f)[0], soft_limit(x - h, lim, f)[0]
+    near_knee = np.abs(np.abs(x) - k) < 2 * h  # the second derivative jumps at the knee
+    np.testing.assert_allclose(dy, (yp - yn) / (2 * h), atol=1e-8)
+    d2 = (yp - 2 * y + yn) / h**2
+    assert np.max(np.abs(np.where(near_knee, 0.0, d2y - d2))) < 1e-3
+    y2, active2 = soft_limited(x, lim, f)
+    assert np.array_equal(y2, y) and np.array_equal(active2, active)
+    y1, a1 = soft_limited(x[:, 0], 1.0, f)  # one column, a scalar limit
+    assert np.array_equal(y1, y[:, 0]) and np.array_equal(a1, active[:, 0])
