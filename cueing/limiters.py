@@ -8,6 +8,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from auditor.core.runs import intervals, run_maxima
 
+#: Bend every sample once at least one in this many is beyond the knee: fewer, and the bend is made on
+#: those alone (a gather and a scatter cost more than the bend of the others).
+BEND_ALL_FROM = 4
+
 
 def soft_limit(
     x: ArrayLike, limit: float | ArrayLike, linear_fraction: float
@@ -61,20 +65,28 @@ def _limited(
     width ``m`` (None when it is active nowhere)."""
     limit = np.broadcast_to(np.asarray(limit, dtype=float), x.shape[1:] if x.ndim > 1 else ())
     k = linear_fraction * limit
-    active = np.abs(x) > k
-    y = x.copy()
-    if not active.any():
-        return y, active, None
-    # only the samples beyond the knee need the bend (few, in a cue that mostly passes)
-    xa = x[active]
-    ka = np.broadcast_to(k, x.shape)[active]
+    ax = np.abs(x)
+    active = ax > k
+    count = int(np.count_nonzero(active))
+    if not count:
+        return x.copy(), active, None
     with np.errstate(invalid="ignore"):  # an infinite limit's m is inf - inf, on no active sample
         m = limit - k
-    ma = np.broadcast_to(m, x.shape)[active]
-    s = np.sign(xa)
-    th = np.tanh((np.abs(xa) - ka) / ma)
-    y[active] = s * (ka + ma * th)
-    return y, active, (s, th, ma)
+        if count * BEND_ALL_FROM < active.size:
+            # few samples beyond the knee (a cue that mostly passes): the bend on those alone
+            y = x.copy()
+            ka = np.broadcast_to(k, x.shape)[active]
+            ma = np.broadcast_to(m, x.shape)[active]
+            s = np.sign(x[active])
+            th = np.tanh((ax[active] - ka) / ma)
+            y[active] = s * (ka + ma * th)
+            return y, active, (s, th, ma)
+        # many: the bend on every sample, kept where active (no gathers; numpy's elementwise results do
+        # not depend on an element's place in its array, so the same bits as the branch above)
+        s_all = np.sign(x)
+        th_all = np.tanh((ax - k) / m)
+        y = np.where(active, s_all * (k + m * th_all), x)
+    return y, active, (s_all[active], th_all[active], np.broadcast_to(m, x.shape)[active])
 
 
 @dataclass(frozen=True)

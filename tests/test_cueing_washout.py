@@ -328,12 +328,18 @@ def test_demand_is_read_only_and_finite_at_every_length(seconds, mode):
         assert np.all(np.isfinite(x)), name
 
 
-def test_the_soft_limiter_is_its_closed_form_with_its_derivatives():
+@pytest.mark.parametrize("branch", ["bend the few", "bend all"])
+def test_the_soft_limiter_is_its_closed_form_with_its_derivatives(branch, monkeypatch):
     """``y = x`` up to the knee ``k = f L``, then ``sign(x) (k + m tanh((|x| - k) / m))``, ``m = L - k``
     (closed form, per column); ``|y| <= L`` (below L but where tanh rounds to 1); ``dy`` and ``d2y``
     are the derivatives of ``y`` (central differences, step 1e-5: error O(h^2) on derivatives of
-    order one over m); ``soft_limited`` is ``soft_limit``'s value and activity bit for bit."""
+    order one over m); ``soft_limited`` is ``soft_limit``'s value and activity bit for bit. Both of its
+    ways (the bend on the samples beyond the knee alone, or on all) give the same bits."""
+    from cueing import limiters
     from cueing.limiters import soft_limit, soft_limited
+
+    other = 10**9 if branch == "bend the few" else 0
+    monkeypatch.setattr(limiters, "BEND_ALL_FROM", 0 if branch == "bend the few" else 10**9)
 
     rng = np.random.default_rng(5)
     x = rng.normal(0, 3.0, (4000, 3))
@@ -356,3 +362,6 @@ def test_the_soft_limiter_is_its_closed_form_with_its_derivatives():
     assert np.array_equal(y2, y) and np.array_equal(active2, active)
     y1, a1 = soft_limited(x[:, 0], 1.0, f)  # one column, a scalar limit
     assert np.array_equal(y1, y[:, 0]) and np.array_equal(a1, active[:, 0])
+    monkeypatch.setattr(limiters, "BEND_ALL_FROM", other)
+    for got, want in zip(soft_limit(x, lim, f), (y, dy, d2y, active)):
+        assert np.array_equal(got, want)
