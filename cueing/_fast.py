@@ -14,7 +14,7 @@ response (:func:`tilt_drive`, :func:`tilt_stretch`) are numba kernels in
 about 0.6 s, more than a short flight's whole washout, whose few clamped
 steps :func:`cueing.tilt.limited_lowpass2` runs with their references
 instead). The free response's recurrence (:func:`recurrence2`) is one
-second-order section, run by scipy's loop (:mod:`auditor.core.sosfilter`).
+second-order section with no input (:func:`auditor.core.sosfilter.sosfilt`).
 Each is bit for bit its reference in :mod:`cueing.tilt` and
 ``scipy.signal.lfilter`` (tests/test_cueing_tilt.py).
 """
@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from auditor.core.frames import rotate
-from auditor.core.sosfilter import _loop
+from auditor.core.sosfilter import sosfilt
 
 #: Samples per chunk: a few (16384, 3) float64 temporaries (384 KiB each).
 CHUNK = 16384
@@ -131,13 +131,10 @@ def recurrence2(y0: float, y1: float, a1: float, a2: float, length: int) -> NDAr
     ndarray, shape (length,)
         ``y[2], ..., y[length + 1]``.
     """
-    out = np.zeros((1, max(int(length), 0)))
-    if out.size:
-        # one section 0 0 0 | 1 a1 a2 with no input, started from lfiltic's state for (y1, y0)
-        sos = np.array([[0.0, 0.0, 0.0, 1.0, float(a1), float(a2)]])
-        zi = np.array([[[-(a1 * y1 + a2 * y0), -(a2 * y1)]]], dtype=np.float64)
-        _loop()(sos, out, zi)
-    return out[0]
+    # one section 0 0 0 | 1 a1 a2 with no input, started from lfiltic's state for (y1, y0)
+    sos = np.array([[0.0, 0.0, 0.0, 1.0, float(a1), float(a2)]])
+    zi = np.array([[-(a1 * y1 + a2 * y0), -(a2 * y1)]], dtype=np.float64)
+    return sosfilt(sos, np.zeros(max(int(length), 0)), zi)
 
 
 def tilt_drive(
