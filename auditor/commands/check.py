@@ -172,12 +172,11 @@ def _write(result, files: dict[str, Output], platform, model: str, recorder: Rec
     with recorder.stage("reports", announce="writing the reports"):
         reports.write_reports(result, **{k: files.get(k) for k in REPORTS})
     if "rrd" in files:
-        from auditor import startup
         from reports.recording import write_recording  # rerun: about 0.3 s, only for --rrd
 
         with recorder.stage("recording", announce="writing the recording"):
             # the console check's process ends with its files: pyarrow may do without pandas (0.5 s)
-            write_recording(result, files["rrd"], without_pandas=startup.WHOLE_PROCESS)
+            write_recording(result, files["rrd"], without_pandas=auditor.startup.WHOLE_PROCESS)
     if "envelope" not in files:
         return None
     from auditor.commands import envelope  # see run
