@@ -1,6 +1,6 @@
 """The smooth limiter and cueing events (where a cue was clipped)."""
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +43,7 @@ def soft_limit(
     y, active, bend = _limited(x, limit, linear_fraction)
     dy, d2y = np.ones(x.shape), np.zeros(x.shape)
     if bend is not None:
-        s, th, ma = bend
+        s, th, ma = bend()
         sech2 = 1.0 - th * th
         dy[active] = sech2
         d2y[active] = -2.0 * s * th * sech2 / ma
@@ -60,9 +60,10 @@ def soft_limited(x: ArrayLike, limit: float | ArrayLike, linear_fraction: float)
 
 def _limited(
     x: NDArray, limit: float | ArrayLike, linear_fraction: float
-) -> tuple[NDArray, NDArray, tuple[NDArray, NDArray, NDArray] | None]:
-    """The limited value, where the limiter is active, and there ``sign(x)``, the tanh and the bend's
-    width ``m`` (None when it is active nowhere)."""
+) -> tuple[NDArray, NDArray, Callable[[], tuple[NDArray, NDArray, NDArray]] | None]:
+    """The limited value, where the limiter is active, and a function that gives, at the active
+    samples, ``sign(x)``, the tanh and the bend's width ``m`` (None when it is active nowhere):
+    called only by :func:`soft_limit`, so a caller with no derivatives makes none of their gathers."""
     limit = np.broadcast_to(np.asarray(limit, dtype=float), x.shape[1:] if x.ndim > 1 else ())
     k = linear_fraction * limit
     ax = np.abs(x)
@@ -80,13 +81,13 @@ def _limited(
             s = np.sign(x[active])
             th = np.tanh((ax[active] - ka) / ma)
             y[active] = s * (ka + ma * th)
-            return y, active, (s, th, ma)
+            return y, active, lambda: (s, th, ma)
         # many: the bend on every sample, kept where active (no gathers; numpy's elementwise results do
         # not depend on an element's place in its array, so the same bits as the branch above)
         s_all = np.sign(x)
         th_all = np.tanh((ax - k) / m)
         y = np.where(active, s_all * (k + m * th_all), x)
-    return y, active, (s_all[active], th_all[active], np.broadcast_to(m, x.shape)[active])
+    return y, active, lambda: (s_all[active], th_all[active], np.broadcast_to(m, x.shape)[active])
 
 
 @dataclass(frozen=True)
