@@ -41,6 +41,7 @@ from auditor.audit.evaluator import FIDELITY, Evaluator, Margins
 from auditor.audit.fidelity import platform_part
 from auditor.audit.limits import worst_utilisation
 from auditor.audit.result import ScaleStatus, SuggestedScale
+from auditor.core import indexsets
 from auditor.core.chunks import Rows
 
 __all__ = [
@@ -289,7 +290,7 @@ class _Runs:
         self.ev, self.pair, self.whole, self.label = ev, pair, whole, label
         self.platform_input: NDArray | None = None
         self.pinned = np.zeros(0, dtype=np.int64)
-        self.samples = np.unique(start)
+        self.samples = indexsets.unique(start)
 
     def __call__(self, k: float) -> float:
         if self.whole:
@@ -303,8 +304,8 @@ class _Runs:
         excess = np.concatenate([m.excess for m in got])
         w = float(util.max())
         if w > 1.0:  # narrowed only where k is decided: a pass on the candidates says nothing of the others
-            self.pinned = np.union1d(self.pinned, idx[util > 1.0])
-            self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
+            self.pinned = indexsets.union(self.pinned, idx[util > 1.0])
+            self.samples = indexsets.union(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
         return w
 
     def verify(self, k: float, head_point: NDArray | None = None) -> NDArray:
@@ -322,8 +323,8 @@ class _Runs:
                     felt.put(platform_part(cue.demand, head_point), sl)
         self.platform_input = felt.result() if felt is not None else None
         bad = np.concatenate(failing)
-        self.pinned = np.union1d(self.pinned, bad)
-        self.samples = np.union1d(self.samples, bad)
+        self.pinned = indexsets.union(self.pinned, bad)
+        self.samples = indexsets.union(self.samples, bad)
         return bad
 
     def _whole(self, k: float) -> float:
@@ -349,8 +350,8 @@ class _Runs:
             idx = np.concatenate([idx, *(r for r, _ in rest)])
             util = np.concatenate([util, *(m.utilisation for _, m in rest)])
             excess = np.concatenate([excess, *(m.excess for _, m in rest)])
-        self.pinned = np.union1d(self.pinned, idx[util > 1.0])
-        self.samples = np.union1d(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
+        self.pinned = indexsets.union(self.pinned, idx[util > 1.0])
+        self.samples = indexsets.union(idx[candidates(excess, FRACTION_FROM_TRIAL)], self.pinned)
         return float(util.max())
 
 
