@@ -57,7 +57,7 @@ import pyarrow as pa  # noqa: E402
 import rerun as rr  # noqa: E402
 
 from auditor.audit.result import LIMIT_UNITS, AuditFidelity, AuditResult, Record, Verdict  # noqa: E402
-from auditor.core import frames  # noqa: E402
+from auditor.core import frames, indexsets  # noqa: E402
 from auditor.core.errors import ShapeError  # noqa: E402
 from auditor.outputs import Output, OutputSet  # noqa: E402
 from reports import blueprint as bp  # noqa: E402
@@ -140,7 +140,7 @@ def display_indices(t_s, rate_hz: float, keep=()) -> np.ndarray:
     bins = np.floor((t - t[0]) * rate_hz + 1e-9).astype(np.int64)
     first = np.flatnonzero(np.r_[True, np.diff(bins) > 0])
     extra = np.searchsorted(t, np.asarray(list(keep), dtype=float)).clip(0, t.size - 1)
-    return np.unique(np.r_[first, extra, t.size - 1])
+    return indexsets.unique(np.r_[first, extra, t.size - 1])
 
 
 def leg_colours(utilisation) -> np.ndarray:
