@@ -207,7 +207,7 @@ class PrecomputedBlocks:
     The audit's :class:`~auditor.audit.evaluator.Evaluator` uses it for the optimal cue
     (:mod:`auditor.audit.optimal`), which is solved once, before the audit, and checked on the
     full model; it lives here, beside the washout's blocks, so an audit of a washout does not
-    import the optimal cueing's solvers (casadi, osqp and scipy.sparse).
+    import the optimal cueing's solvers (daqp, osqp and scipy.sparse).
     """
 
     def __init__(self, cue: CueResult, block: int, rows: NDArray | None = None):

@@ -430,7 +430,7 @@ class OptimalParams:
     jerk_weight : float
         Weight of the jerk (m/s^3, rad/s^3), per (unit/s^3)^2 per knot: keeps the problem well posed.
     solver : str
-        The QP solver: ``"daqp"`` (dual active set, through casadi; the default) or ``"osqp"``
+        The QP solver: ``"daqp"`` (dual active set; the default) or ``"osqp"``
         (ADMM).
     tolerance : float
         daqp's primal tolerance, or osqp's absolute and relative tolerance.

@@ -189,7 +189,12 @@ def test_the_two_solvers_find_the_same_cue():
     assert np.max(np.abs(a.p_base - b.p_base)) < 1e-4  # m
     assert np.max(np.abs(a.rpy - b.rpy)) < 1e-4  # rad
     assert by["daqp"].info.objective == pytest.approx(by["osqp"].info.objective, rel=1e-4)
-    assert by["daqp"].info.solver_version.startswith("casadi ")
+    from importlib.metadata import version
+
+    assert by["daqp"].info.solver_version == version("daqp")
+    assert by["osqp"].info.solver_version == version("osqp")
+    # each reports its own iterations, summed over its solves
+    assert by["daqp"].info.iterations > 0 and by["osqp"].info.iterations > by["daqp"].info.iterations
 
 
 def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):

@@ -132,8 +132,8 @@ class OptimalInfo:
         QP solves (the first, coarser solve's too, with ``weighting = "metric"``), and segments of the
         cue solved again with a smaller margin.
     iterations : int or None
-        osqp's iterations summed over the solves; None for daqp, whose iterations casadi does not
-        report.
+        The solver's iterations summed over the solves (daqp's, with osqp's for its fallbacks; osqp's
+        alone with ``solver = "osqp"``). None only in a report written before daqp reported them.
     fallbacks : int
         daqp's solves that stopped short (its iteration limit, cycling) and were solved with osqp.
     weighting : str
@@ -302,7 +302,7 @@ def _optimal_cue(
         margin=float(min(s.margin for s in kept)),
         objective=float(sum(s.objective for s in kept) / max(knots, 1)),
         solves=sum(s.solves for s in work),
-        iterations=sum(s.iterations for s in work) if op.solver == "osqp" else None,
+        iterations=sum(s.iterations for s in work),
         shrinks=sum(s.shrinks for s in kept),
         fallbacks=sum(s.fallbacks for s in work),
         weighting=weighting,
@@ -656,8 +656,8 @@ def _window(
     warm: NDArray,
     end: int,
 ) -> tuple[NDArray, int]:
-    """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and osqp's
-    iterations (0 with daqp). Every row is scaled to its limit (a utilisation), so the solver sees rows
+    """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and the
+    solver's iterations. Every row is scaled to its limit (a utilisation), so the solver sees rows
     of one size. Knots after ``end`` (the segment's last) lie past the flight: no perceived error is
     asked of them, only the limits, the pull to neutral and rest at the horizon's end."""
     op = prob.op

@@ -19,7 +19,7 @@ Plain functions of arrays, no platform and no flight (:mod:`auditor.audit.optima
   state carried from the knots already kept plus the impulse response (:func:`markov`) times the inputs
   the window chooses, so it is linear in the jerks where the platform's channels are.
 - **One window's QP** (:class:`WindowQP`): minimise ``1/2 z'Pz + q'z`` subject to ``l <= Az <= u``
-  with daqp (through casadi), or osqp warm-started from the last window's solution.
+  with daqp, or osqp warm-started from the last window's solution.
 """
 
 from dataclasses import dataclass
@@ -169,10 +169,10 @@ class Solved:
 
 
 class WindowQP:
-    """The QP of one window, solved with daqp (through casadi) or osqp.
+    """The QP of one window, solved with daqp or osqp.
 
-    **daqp** (the default; a dual active-set method for the dense QPs of model-predictive control, in
-    casadi's ``conic`` interface) solves the problem as given, its active set exactly: on the sample's
+    **daqp** (the default; a dual active-set method for the dense QPs of model-predictive control, its
+    authors' ``daqp`` package) solves the problem as given, its active set exactly: on the sample's
     windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time.
 
     **osqp** (ADMM) is slowed by this problem's conditioning: the cost's Hessian is badly conditioned in
@@ -205,9 +205,9 @@ class WindowQP:
         self.fallbacks = 0
         self._osqp: Any = None  # loaded when first used (:meth:`_osqp_module`): osqp's solves, daqp's fallbacks
         if solver == "daqp":
-            import casadi  # the QP solvers are loaded only by the optimal cueing
+            import daqp  # the QP solvers are loaded only by the optimal cueing
 
-            self._casadi: Any = casadi
+            self._daqp_module: Any = daqp
 
     def solve(
         self,
@@ -326,6 +326,7 @@ class WindowQP:
         """:meth:`solve` with daqp: the problem as it is, the elastic mode's two stages as there."""
         n = self.n
         free = np.full(n, np.inf)
+        iterations = 0
         if elastic:
             m = elastic
             # variables [z; s], one slack a soft row: minimise eps (1/2 z'Pz + q'z) + 1/2 s's with
@@ -336,39 +337,50 @@ class WindowQP:
             AA = np.block([[soft, -eye], [soft, eye], [hard, np.zeros((hard.shape[0], m))]])
             lo1 = np.concatenate([np.full(m, -np.inf), lo[:m], lo[m:]])
             hi1 = np.concatenate([hi[:m], np.full(m, np.inf), hi[m:]])
-            x, status = self._daqp_solve(H, g, AA, lo1, hi1, np.concatenate([-free, np.zeros(m)]))
+            x, status, iterations = self._daqp_solve(H, g, AA, lo1, hi1, np.concatenate([-free, np.zeros(m)]))
             if x is None:
-                return Solved(np.full(n, np.nan), status, float("nan"), 0)
+                return Solved(np.full(n, np.nan), status, float("nan"), iterations)
             first = x[:n]
             reached = soft @ first
             room = ELASTIC_ROOM * (1.0 + np.abs(reached))
             lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
             hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
-        x, status = self._daqp_solve(P, q, A, lo, hi, -free)
+        x, status, more = self._daqp_solve(P, q, A, lo, hi, -free)
+        iterations += more
         if x is None and elastic:
             x, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
         if x is None:
-            return Solved(np.full(n, np.nan), status, float("nan"), 0)
-        return Solved(x, status, float(0.5 * x @ P @ x + q @ x), 0)
+            return Solved(np.full(n, np.nan), status, float("nan"), iterations)
+        return Solved(x, status, float(0.5 * x @ P @ x + q @ x), iterations)
 
     def _daqp_solve(
         self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, lbx: NDArray
-    ) -> tuple[NDArray | None, str]:
-        """One daqp solve (dense): the solution and "solved", or None and daqp's exit."""
-        ca = self._casadi
-        # a solver object for this problem's shape, made for each solve (about a millisecond, against
-        # tens for the solve): kept per shape, the hundreds of shapes a long flight's screening makes
-        # held their workspaces, 1.3 GB for 10 minutes of flight
-        sparsity = {"h": ca.Sparsity.dense(*H.shape), "a": ca.Sparsity.dense(*A.shape)}
-        opts = {"error_on_fail": False, "daqp": {"primal_tol": self.tolerance, "iter_limit": DAQP_ITERATIONS}}
-        conic = ca.conic("window", "daqp", sparsity, opts)
-        out = conic(h=H, g=g, a=A, lba=lo, uba=hi, lbx=lbx, ubx=np.full(H.shape[0], np.inf))
-        stats = conic.stats()
-        code = int(stats.get("return_status", 0))
-        if not stats.get("success") or code not in DAQP_SOLVED:
-            return None, f"daqp: {DAQP_EXITS.get(code, 'exit ' + str(code))}"
-        x = np.asarray(out["x"], dtype=float).ravel()
-        return (x, "solved") if np.all(np.isfinite(x)) else (None, "daqp: a non-finite solution")
+    ) -> tuple[NDArray | None, str, int]:
+        """One daqp solve (dense, from an empty working set): the solution, "solved" and daqp's
+        iterations, or None, daqp's exit and its iterations. ``lbx``: the variables' lower bounds
+        (-inf: none), their upper bounds none."""
+        n = H.shape[0]
+        bounded = bool(np.isfinite(lbx).any())
+        # daqp takes the bounds' upper before their lower; simple bounds first, when there are any
+        upper = np.concatenate([np.full(n, np.inf), hi]) if bounded else hi
+        lower = np.concatenate([lbx, lo]) if bounded else lo
+        x, _, code, info = self._daqp_module.solve(
+            np.ascontiguousarray(H),
+            np.ascontiguousarray(g),
+            np.ascontiguousarray(A),
+            np.ascontiguousarray(upper, dtype=float),
+            np.ascontiguousarray(lower, dtype=float),
+            np.zeros(upper.shape[0], dtype=np.int32),
+            primal_tol=self.tolerance,
+            iter_limit=DAQP_ITERATIONS,
+        )
+        iterations = int(info.get("iterations", 0))
+        if code not in DAQP_SOLVED:
+            return None, f"daqp: {DAQP_EXITS.get(int(code), 'exit ' + str(code))}", iterations
+        x = np.asarray(x, dtype=float).ravel()
+        if not np.all(np.isfinite(x)):
+            return None, "daqp: a non-finite solution", iterations
+        return x, "solved", iterations
 
     def version(self) -> str:
         """The solver's version (:func:`solver_version`)."""
@@ -376,11 +388,11 @@ class WindowQP:
 
 
 def solver_version(solver: str) -> str:
-    """A solver's version: osqp's, or casadi's for daqp (the daqp it ships)."""
+    """A solver's version: osqp's, or daqp's (the package's own metadata: daqp has no ``__version__``)."""
     if solver == "osqp":
         import osqp
 
         return str(osqp.__version__)
-    import casadi
+    from importlib.metadata import version
 
-    return f"casadi {casadi.CasadiMeta.version()}"
+    return version("daqp")
