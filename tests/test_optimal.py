@@ -206,11 +206,11 @@ def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
     real = optimal_qp.WindowQP._daqp
     calls = []
 
-    def short(self, P, q, A, lo, hi, elastic):
+    def short(self, P, q, A, lo, hi, elastic, warm=None):
         calls.append(1)
         if len(calls) % 2:  # every other solve stops short
             return optimal_qp.Solved(np.full(self.n, np.nan), "daqp: iteration limit", float("nan"), 0)
-        return real(self, P, q, A, lo, hi, elastic)
+        return real(self, P, q, A, lo, hi, elastic, warm)
 
     monkeypatch.setattr(optimal_qp.WindowQP, "_daqp", short)
     pf, params = load_platform(), load_cueing("optimal")
@@ -481,3 +481,32 @@ def test_the_weights_first_solve_is_unchecked_and_the_cue_is_checked(monkeypatch
     assert calls[2:].count("check") >= windows + 1
     assert got.info.weighting == "metric" and len(got.info.channel_weights) == 6
     assert worst_utilisation(load_platform(), got.result.demand) <= 1.0
+
+
+def test_daqp_starts_from_the_guess_and_from_scratch_when_its_set_is_overdetermined():
+    """daqp's ``primal_start`` builds its first working set from the rows the guess meets with equality.
+    Minimise ``1/2 |z|^2 - z0`` with ``z0 <= 0.5`` (closed form: z = (0.5, 0, 0), one active row): warm or
+    cold, the same z. A start whose set daqp refuses as overdetermined (its exit -6, forced here) is solved
+    again from an empty set, not reported as a failure."""
+    n = 3
+    P, q = np.eye(n), np.array([-1.0, 0.0, 0.0])
+    A, lo, hi = np.array([[1.0, 0.0, 0.0]]), np.array([-np.inf]), np.array([0.5])
+    qp = WindowQP(n, 1e-9, "daqp")
+    for warm in (None, np.array([0.5, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        got = qp.solve(P, q, A, lo, hi, warm)
+        assert got.status == "solved" and got.iterations >= 0
+        np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)
+    real, starts = qp._daqp_module, []
+
+    class Refusing:
+        @staticmethod
+        def solve(*args, **kw):
+            starts.append("primal_start" in kw)
+            if "primal_start" in kw:
+                return np.full(n, np.nan), np.nan, -6, {"iterations": 0}
+            return real.solve(*args, **kw)
+
+    qp._daqp_module = Refusing
+    got = qp.solve(P, q, A, lo, hi, np.array([0.5, 0.0, 0.0]))
+    assert starts == [True, False] and got.status == "solved"
+    np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)

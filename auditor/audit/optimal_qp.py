@@ -19,7 +19,7 @@ Plain functions of arrays, no platform and no flight (:mod:`auditor.audit.optima
   state carried from the knots already kept plus the impulse response (:func:`markov`) times the inputs
   the window chooses, so it is linear in the jerks where the platform's channels are.
 - **One window's QP** (:class:`WindowQP`): minimise ``1/2 z'Pz + q'z`` subject to ``l <= Az <= u``
-  with daqp, or osqp warm-started from the last window's solution.
+  with daqp or osqp, each warm-started from the caller's guess (the last window's solution, shifted).
 """
 
 from dataclasses import dataclass
@@ -173,7 +173,9 @@ class WindowQP:
 
     **daqp** (the default; a dual active-set method for the dense QPs of model-predictive control, its
     authors' ``daqp`` package) solves the problem as given, its active set exactly: on the sample's
-    windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time.
+    windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time. It starts from
+    the working set of the rows the caller's guess nearly meets with equality (``primal_start``), and
+    from an empty one if that set is overdetermined.
 
     **osqp** (ADMM) is slowed by this problem's conditioning: the cost's Hessian is badly conditioned in
     the control points (the specific force is their second difference over ``dt^2``, weighted by one
@@ -232,7 +234,7 @@ class WindowQP:
         flight's perceived error.
         """
         if self.solver == "daqp":
-            got = self._daqp(P, q, A, lo, hi, elastic)
+            got = self._daqp(P, q, A, lo, hi, elastic, warm)
             if got.status in ("solved", DAQP_INFEASIBLE):
                 return got
             # daqp stopped short (its iteration limit, cycling: an elastic stage's nearly singular
@@ -322,22 +324,31 @@ class WindowQP:
             solver.warm_start(x=x0)
         return solver.solve(raise_error=False)
 
-    def _daqp(self, P: NDArray, q: NDArray, A: NDArray, lo: NDArray, hi: NDArray, elastic: int | None) -> Solved:
-        """:meth:`solve` with daqp: the problem as it is, the elastic mode's two stages as there."""
+    def _daqp(
+        self,
+        P: NDArray,
+        q: NDArray,
+        A: NDArray,
+        lo: NDArray,
+        hi: NDArray,
+        elastic: int | None,
+        warm: NDArray | None = None,
+    ) -> Solved:
+        """:meth:`solve` with daqp: the problem as it is, the elastic mode's two stages as there; the
+        plain problem (or the second stage) starts from ``warm``'s working set."""
         n = self.n
-        free = np.full(n, np.inf)
         iterations = 0
         if elastic:
             m = elastic
-            # variables [z; s], one slack a soft row: minimise eps (1/2 z'Pz + q'z) + 1/2 s's with
-            # lo <= A z + s, A z - s <= hi on the soft rows, the hard rows as they are, s >= 0
+            # variables [z; s], one free slack a soft row: minimise eps (1/2 z'Pz + q'z) + 1/2 s's with
+            # lo <= A z + s <= hi on the soft rows, the hard rows as they are. The least |s| that brings a
+            # row within its bounds is the row's distance from them, so this is osqp's form (two rows and a
+            # sign a slack) in half the rows, which is half of daqp's set-up
             H = np.block([[ELASTIC_REGULARISATION * P, np.zeros((n, m))], [np.zeros((m, n)), np.eye(m)]])
             g = np.concatenate([ELASTIC_REGULARISATION * q, np.zeros(m)])
-            soft, hard, eye = A[:m], A[m:], np.eye(m)
-            AA = np.block([[soft, -eye], [soft, eye], [hard, np.zeros((hard.shape[0], m))]])
-            lo1 = np.concatenate([np.full(m, -np.inf), lo[:m], lo[m:]])
-            hi1 = np.concatenate([hi[:m], np.full(m, np.inf), hi[m:]])
-            x, status, iterations = self._daqp_solve(H, g, AA, lo1, hi1, np.concatenate([-free, np.zeros(m)]))
+            soft, hard = A[:m], A[m:]
+            AA = np.block([[soft, np.eye(m)], [hard, np.zeros((hard.shape[0], m))]])
+            x, status, iterations = self._daqp_solve(H, g, AA, lo, hi)
             if x is None:
                 return Solved(np.full(n, np.nan), status, float("nan"), iterations)
             first = x[:n]
@@ -345,7 +356,7 @@ class WindowQP:
             room = ELASTIC_ROOM * (1.0 + np.abs(reached))
             lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
             hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
-        x, status, more = self._daqp_solve(P, q, A, lo, hi, -free)
+        x, status, more = self._daqp_solve(P, q, A, lo, hi, warm)
         iterations += more
         if x is None and elastic:
             x, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
@@ -354,27 +365,25 @@ class WindowQP:
         return Solved(x, status, float(0.5 * x @ P @ x + q @ x), iterations)
 
     def _daqp_solve(
-        self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, lbx: NDArray
+        self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, start: NDArray | None = None
     ) -> tuple[NDArray | None, str, int]:
-        """One daqp solve (dense, from an empty working set): the solution, "solved" and daqp's
-        iterations, or None, daqp's exit and its iterations. ``lbx``: the variables' lower bounds
-        (-inf: none), their upper bounds none."""
-        n = H.shape[0]
-        bounded = bool(np.isfinite(lbx).any())
-        # daqp takes the bounds' upper before their lower; simple bounds first, when there are any
-        upper = np.concatenate([np.full(n, np.inf), hi]) if bounded else hi
-        lower = np.concatenate([lbx, lo]) if bounded else lo
+        """One daqp solve of ``lo <= A x <= hi`` (dense, the variables unbounded), from ``start``'s working
+        set or, without one, an empty set: the solution, "solved" and daqp's iterations, or None, daqp's
+        exit and its iterations."""
         x, _, code, info = self._daqp_module.solve(
             np.ascontiguousarray(H),
             np.ascontiguousarray(g),
             np.ascontiguousarray(A),
-            np.ascontiguousarray(upper, dtype=float),
-            np.ascontiguousarray(lower, dtype=float),
-            np.zeros(upper.shape[0], dtype=np.int32),
+            np.ascontiguousarray(hi, dtype=float),  # daqp takes the upper bounds first
+            np.ascontiguousarray(lo, dtype=float),
+            np.zeros(A.shape[0], dtype=np.int32),
             primal_tol=self.tolerance,
             iter_limit=DAQP_ITERATIONS,
+            **({} if start is None else {"primal_start": np.ascontiguousarray(start, dtype=float)}),
         )
         iterations = int(info.get("iterations", 0))
+        if start is not None and code == -6:  # the start's working set is overdetermined
+            return self._daqp_solve(H, g, A, lo, hi)
         if code not in DAQP_SOLVED:
             return None, f"daqp: {DAQP_EXITS.get(int(code), 'exit ' + str(code))}", iterations
         x = np.asarray(x, dtype=float).ravel()
