@@ -451,7 +451,9 @@ def _perceived(prob: _Problem, x: NDArray) -> NDArray:
 def _outputs(prob: _Problem, S: NDArray) -> NDArray:
     """The leg quantities and the platform's channels of states ``S`` (m, 18; q, qd, qdd of the six
     degrees of freedom from home): (m, 24) = leg length from mid, leg speed, force (6 each), then the
-    six perception channels."""
+    six perception channels. The model runs in its compiled kernels, whatever the flight's length: a
+    window's linearisation asks for 37 states a knot, batches of a few thousand, and on those numpy's
+    path was a fifth of a violent flight's CPU."""
     home = np.asarray(prob.platform.home, dtype=float)
     m = S.shape[0]
     d = PlatformDemand(
@@ -463,7 +465,7 @@ def _outputs(prob: _Problem, S: NDArray) -> NDArray:
         S[:, 12:15],
         S[:, 15:18],
     )
-    loads = inverse_dynamics(prob.platform, d, prob.model, condition=False)
+    loads = inverse_dynamics(prob.platform, d, prob.model, condition=False, compiled=True)
     kin = loads.kinematics
     ch = perception.platform_channels(d.rpy, d.rpy_rate, d.rpy_acc, d.a_base, prob.head)
     return np.concatenate([kin.length - prob.mid, kin.speed, loads.force, ch], axis=1)
