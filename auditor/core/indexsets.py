@@ -1,10 +1,10 @@
 """Sets of sample indices, held as sorted arrays of distinct integers.
 
 :func:`unique` and :func:`union` give what ``np.unique`` and ``np.union1d``
-give for integer arrays, by one sort and a comparison of neighbours. Since
-numpy 2.3 a plain ``np.unique`` (no index, inverse or counts asked) hashes
-its input instead of sorting it, and on arrays of many distinct values that
-is far slower: on 1.8 million sample indices (ten hours at 50 Hz) about 2 s
+give for integer arrays, by one sort and a comparison of neighbours. Recent
+numpy (2.4.6 here) hashes the input of a plain ``np.unique`` (no index,
+inverse or counts asked) instead of sorting it, and on arrays of many
+distinct values that is far slower: on 1.8 million sample indices (ten hours at 50 Hz) about 2 s
 against 0.03 s for the sort, on the machine of docs/performance.md. The
 scale search takes such unions on every trial of a long flight.
 """
