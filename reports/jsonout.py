@@ -70,6 +70,10 @@ def _indented(x, indent: int, level: int) -> str:
     return _one_line(x)
 
 
+#: The types :func:`jsonable` returns as they are (a float is checked for being finite).
+_PLAIN = frozenset((str, int, bool, type(None)))
+
+
 def jsonable(x):
     """``x`` as plain JSON data: non-finite floats to None, numpy to Python.
 
@@ -95,10 +99,25 @@ def jsonable(x):
         return x if math.isfinite(x) else None
     if x is None or t is str or t is bool or t is int:
         return x
+    # a container's plain leaves are taken here, not by a call each: a long flight's report holds
+    # tens of thousands of records, and the calls were half of writing it
     if t is dict or isinstance(x, Mapping):
-        return {str(k): jsonable(v) for k, v in x.items()}
+        out = {}
+        for k, v in x.items():
+            key = k if type(k) is str else str(k)
+            tv = type(v)
+            if tv is float:
+                out[key] = v if math.isfinite(v) else None
+            elif tv in _PLAIN:
+                out[key] = v
+            else:
+                out[key] = jsonable(v)
+        return out
     if isinstance(x, list | tuple):
-        return [jsonable(v) for v in x]
+        return [
+            (v if math.isfinite(v) else None) if type(v) is float else v if type(v) in _PLAIN else jsonable(v)
+            for v in x
+        ]
     if isinstance(x, np.bool_):
         return bool(x)
     if isinstance(x, int | np.integer):

@@ -71,6 +71,11 @@ def test_jsonable_converts_numpy_and_nonfinite():
     assert jsonable(x) == {"a": None, "b": [1.0, None], "c": 3, "d": [True, None], "4": "x"}
     with pytest.raises(TypeError, match="set"):
         jsonable({"s": {1, 2}})
+    # the plain leaves taken inline, in dicts and in lists alike: Python floats checked, the rest kept
+    y = {"f": float("inf"), "g": [float("nan"), 2.5, None, False, "s", 7], "h": {"i": -float("inf"), "j": True}}
+    assert jsonable(y) == {"f": None, "g": [None, 2.5, None, False, "s", 7], "h": {"i": None, "j": True}}
+    with pytest.raises(TypeError, match="set"):
+        jsonable([1.0, {2}])
 
 
 def test_json_from_report_dict_equals_from_result(failing):

@@ -947,4 +947,4 @@ def _agrees(stored: float | None, computed: float, where: str, what: str) -> Non
 def _num(x: float) -> float | None:
     """JSON has no infinity: an unbounded value is written as null."""
     x = float(x)
-    return x if np.isfinite(x) else None
+    return x if math.isfinite(x) else None
