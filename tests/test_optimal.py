@@ -483,16 +483,18 @@ def test_the_weights_first_solve_is_unchecked_and_the_cue_is_checked(monkeypatch
     assert worst_utilisation(load_platform(), got.result.demand) <= 1.0
 
 
-def test_daqp_starts_from_the_guess_and_from_scratch_when_its_set_is_overdetermined():
+@pytest.mark.parametrize("refusal", [-6, -2, -4])
+def test_daqp_starts_from_the_guess_and_from_scratch_when_that_fails(refusal):
     """daqp's ``primal_start`` builds its first working set from the rows the guess meets with equality.
     Minimise ``1/2 |z|^2 - z0`` with ``z0 <= 0.5`` (closed form: z = (0.5, 0, 0), one active row): warm or
-    cold, the same z. A start whose set daqp refuses as overdetermined (its exit -6, forced here) is solved
-    again from an empty set, not reported as a failure."""
+    cold, the same z, and a guess that is not finite is not passed. A start whose set daqp refuses as
+    overdetermined (its exit -6), or from which it stops short (cycling -2, the iteration limit -4), forced
+    here, is solved again from an empty set, not reported as a failure."""
     n = 3
     P, q = np.eye(n), np.array([-1.0, 0.0, 0.0])
     A, lo, hi = np.array([[1.0, 0.0, 0.0]]), np.array([-np.inf]), np.array([0.5])
     qp = WindowQP(n, 1e-9, "daqp")
-    for warm in (None, np.array([0.5, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+    for warm in (None, np.array([0.5, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.full(n, np.nan)):
         got = qp.solve(P, q, A, lo, hi, warm)
         assert got.status == "solved" and got.iterations >= 0
         np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)
@@ -503,10 +505,34 @@ def test_daqp_starts_from_the_guess_and_from_scratch_when_its_set_is_overdetermi
         def solve(*args, **kw):
             starts.append("primal_start" in kw)
             if "primal_start" in kw:
-                return np.full(n, np.nan), np.nan, -6, {"iterations": 0}
+                return np.full(n, np.nan), np.nan, refusal, {"iterations": 0}
             return real.solve(*args, **kw)
 
     qp._daqp_module = Refusing
     got = qp.solve(P, q, A, lo, hi, np.array([0.5, 0.0, 0.0]))
-    assert starts == [True, False] and got.status == "solved"
+    assert starts == [True, False] and got.status == "solved" and qp.fallbacks == 0
     np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)
+    starts.clear()
+    qp.solve(P, q, A, lo, hi, np.full(n, np.nan))
+    assert starts == [False]
+
+
+def test_daqp_does_not_retry_rows_that_leave_no_solution():
+    """Rows no point meets (``z0 <= -1`` and ``z0 >= 1``) are infeasible from any start: daqp's exit -1 is
+    reported as it is (the caller's elastic mode answers it), with no second solve from an empty set."""
+    from auditor.audit import optimal_qp
+
+    n = 2
+    qp = WindowQP(n, 1e-9, "daqp")
+    real, starts = qp._daqp_module, []
+
+    class Counting:
+        @staticmethod
+        def solve(*args, **kw):
+            starts.append("primal_start" in kw)
+            return real.solve(*args, **kw)
+
+    qp._daqp_module = Counting
+    A = np.array([[1.0, 0.0], [1.0, 0.0]])
+    got = qp.solve(np.eye(n), np.zeros(n), A, np.array([-np.inf, 1.0]), np.array([-1.0, np.inf]), np.zeros(n))
+    assert got.status == optimal_qp.DAQP_INFEASIBLE and starts == [True]

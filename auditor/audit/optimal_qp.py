@@ -87,8 +87,9 @@ DAQP_EXITS = {
     -5: "the Hessian is not positive definite",
     -6: "the initial active set is overdetermined",
 }
-#: The status of a daqp solve whose rows leave no solution: the caller's elastic mode answers it.
-DAQP_INFEASIBLE = f"daqp: {DAQP_EXITS[-1]}"
+#: daqp's exit when the rows leave no solution, and its status: the caller's elastic mode answers it.
+DAQP_INFEASIBLE_EXIT = -1
+DAQP_INFEASIBLE = f"daqp: {DAQP_EXITS[DAQP_INFEASIBLE_EXIT]}"
 
 #: The cost's weight in an elastic solve's first stage (the least crossing of the elastic rows): small, so
 #: the crossing decides, not zero, so the first stage's solution is unique.
@@ -175,7 +176,7 @@ class WindowQP:
     authors' ``daqp`` package) solves the problem as given, its active set exactly: on the sample's
     windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time. It starts from
     the working set of the rows the caller's guess nearly meets with equality (``primal_start``), and
-    from an empty one if that set is overdetermined.
+    again from an empty one if that set is overdetermined or the solve from it stops short.
 
     **osqp** (ADMM) is slowed by this problem's conditioning: the cost's Hessian is badly conditioned in
     the control points (the specific force is their second difference over ``dt^2``, weighted by one
@@ -370,6 +371,8 @@ class WindowQP:
         """One daqp solve of ``lo <= A x <= hi`` (dense, the variables unbounded), from ``start``'s working
         set or, without one, an empty set: the solution, "solved" and daqp's iterations, or None, daqp's
         exit and its iterations."""
+        if start is not None and not np.all(np.isfinite(start)):
+            start = None
         x, _, code, info = self._daqp_module.solve(
             np.ascontiguousarray(H),
             np.ascontiguousarray(g),
@@ -382,8 +385,12 @@ class WindowQP:
             **({} if start is None else {"primal_start": np.ascontiguousarray(start, dtype=float)}),
         )
         iterations = int(info.get("iterations", 0))
-        if start is not None and code == -6:  # the start's working set is overdetermined
-            return self._daqp_solve(H, g, A, lo, hi)
+        if start is not None and code not in DAQP_SOLVED and code != DAQP_INFEASIBLE_EXIT:
+            # the start's working set was overdetermined, or the solve from it stopped short (cycling, the
+            # iteration limit): once more from an empty set, before the caller turns to osqp. Infeasible
+            # rows are the problem's, whatever the start.
+            again, status, more = self._daqp_solve(H, g, A, lo, hi)
+            return again, status, iterations + more
         if code not in DAQP_SOLVED:
             return None, f"daqp: {DAQP_EXITS.get(int(code), 'exit ' + str(code))}", iterations
         x = np.asarray(x, dtype=float).ravel()
