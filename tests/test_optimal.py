@@ -206,11 +206,11 @@ def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
     real = optimal_qp.WindowQP._daqp
     calls = []
 
-    def short(self, P, q, A, lo, hi, elastic, warm=None):
+    def short(self, P, q, A, lo, hi, warm, elastic):
         calls.append(1)
         if len(calls) % 2:  # every other solve stops short
             return optimal_qp.Solved(np.full(self.n, np.nan), "daqp: iteration limit", float("nan"), 0)
-        return real(self, P, q, A, lo, hi, elastic, warm)
+        return real(self, P, q, A, lo, hi, warm, elastic)
 
     monkeypatch.setattr(optimal_qp.WindowQP, "_daqp", short)
     pf, params = load_platform(), load_cueing("optimal")
