@@ -483,6 +483,23 @@ def test_the_weights_first_solve_is_unchecked_and_the_cue_is_checked(monkeypatch
     assert worst_utilisation(load_platform(), got.result.demand) <= 1.0
 
 
+def _spy_on_daqp(qp, refusal=None):
+    """Make ``qp`` call daqp through a spy: the list it returns records, for each call, whether a start was
+    passed; with ``refusal``, a call with a start answers that exit instead of solving."""
+    real, starts = qp._daqp_module, []
+
+    class Spy:
+        @staticmethod
+        def solve(*args, **kw):
+            starts.append("primal_start" in kw)
+            if refusal is not None and "primal_start" in kw:
+                return np.full(qp.n, np.nan), np.nan, refusal, {"iterations": 0}
+            return real.solve(*args, **kw)
+
+    qp._daqp_module = Spy
+    return starts
+
+
 @pytest.mark.parametrize("refusal", [-6, -2, -4])
 def test_daqp_starts_from_the_guess_and_from_scratch_when_that_fails(refusal):
     """daqp's ``primal_start`` builds its first working set from the rows the guess meets with equality.
@@ -498,17 +515,7 @@ def test_daqp_starts_from_the_guess_and_from_scratch_when_that_fails(refusal):
         got = qp.solve(P, q, A, lo, hi, warm)
         assert got.status == "solved" and got.iterations >= 0
         np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)
-    real, starts = qp._daqp_module, []
-
-    class Refusing:
-        @staticmethod
-        def solve(*args, **kw):
-            starts.append("primal_start" in kw)
-            if "primal_start" in kw:
-                return np.full(n, np.nan), np.nan, refusal, {"iterations": 0}
-            return real.solve(*args, **kw)
-
-    qp._daqp_module = Refusing
+    starts = _spy_on_daqp(qp, refusal)
     got = qp.solve(P, q, A, lo, hi, np.array([0.5, 0.0, 0.0]))
     assert starts == [True, False] and got.status == "solved" and qp.fallbacks == 0
     np.testing.assert_allclose(got.z, [0.5, 0.0, 0.0], atol=1e-12)
@@ -524,15 +531,7 @@ def test_daqp_does_not_retry_rows_that_leave_no_solution():
 
     n = 2
     qp = WindowQP(n, 1e-9, "daqp")
-    real, starts = qp._daqp_module, []
-
-    class Counting:
-        @staticmethod
-        def solve(*args, **kw):
-            starts.append("primal_start" in kw)
-            return real.solve(*args, **kw)
-
-    qp._daqp_module = Counting
+    starts = _spy_on_daqp(qp)
     A = np.array([[1.0, 0.0], [1.0, 0.0]])
     got = qp.solve(np.eye(n), np.zeros(n), A, np.array([-np.inf, 1.0]), np.array([-1.0, np.inf]), np.zeros(n))
     assert got.status == optimal_qp.DAQP_INFEASIBLE and starts == [True]
