@@ -535,3 +535,44 @@ def test_daqp_does_not_retry_rows_that_leave_no_solution():
     A = np.array([[1.0, 0.0], [1.0, 0.0]])
     got = qp.solve(np.eye(n), np.zeros(n), A, np.array([-np.inf, 1.0]), np.array([-1.0, np.inf]), np.zeros(n))
     assert got.status == optimal_qp.DAQP_INFEASIBLE and starts == [True]
+
+
+def test_daqp_solves_the_whitened_problem_with_the_closed_form_answer():
+    """daqp is handed the window's QP in ``w = R z`` (``P = R'R``): the identity for a Hessian, which it
+    takes as diagonal and so skips its own Cholesky and the ``A R^-1`` product of its set-up (O(m n) for
+    O(m n^2): 38 % of its time on 534 captured windows of the aggressive flight, 54 % on 66 elastic first
+    stages). The answer is the
+    problem's own. Closed form on a badly conditioned P (condition 1e6, like the windows' jerk-scaled
+    Hessians) with one row active: ``z_u = -P^-1 q``, ``lam = (a z_u - b) / (a P^-1 a)``, ``z = z_u - lam
+    P^-1 a``; the objective reported is ``1/2 z'Pz + q'z`` at it, and the elastic first stage's Hessian is
+    diagonal too."""
+    rng = np.random.default_rng(3)
+    n = 12
+    Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    P = Q @ np.diag(np.logspace(0, 6, n)) @ Q.T
+    q, a = rng.standard_normal(n), rng.standard_normal(n)
+    z_u = -np.linalg.solve(P, q)
+    b = a @ z_u - 1.0  # the row cuts the unconstrained optimum off
+    lam = (a @ z_u - b) / (a @ np.linalg.solve(P, a))
+    z = z_u - lam * np.linalg.solve(P, a)
+    qp = WindowQP(n, 1e-10, "daqp")
+    hessians = []
+    real = qp._daqp_module
+
+    class Spy:
+        @staticmethod
+        def solve(H, *args, **kw):
+            hessians.append(H.copy())
+            return real.solve(H, *args, **kw)
+
+    qp._daqp_module = Spy
+    for warm in (None, z_u, z):
+        got = qp.solve(P, q, a[None, :], np.array([-np.inf]), np.array([b]), warm)
+        assert got.status == "solved"
+        np.testing.assert_allclose(got.z, z, rtol=1e-7, atol=1e-9 * np.abs(z).max())
+        assert got.objective == pytest.approx(0.5 * z @ P @ z + q @ z, rel=1e-9)
+    # elastic: a row no point meets with the first; the first stage's Hessian is diag(eps, .., 1, ..)
+    rows = np.vstack([a, a])
+    qp.solve(P, q, rows, np.array([-np.inf, b + 5.0]), np.array([b, np.inf]), None, elastic=2)
+    assert all(np.count_nonzero(H - np.diag(np.diag(H))) == 0 for H in hessians)
+    assert any(H.shape[0] == n + 2 for H in hessians)

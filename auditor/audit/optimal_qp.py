@@ -158,6 +158,23 @@ def toeplitz_lower(h: NDArray) -> NDArray:
     return np.where(d >= 0, h[np.clip(d, 0, n - 1)], 0.0)
 
 
+def factor(P: NDArray) -> tuple[NDArray, NDArray]:
+    """``R`` and ``R^-1`` with ``P = R'R`` (Cholesky; ``P`` symmetric positive definite)."""
+    R = np.linalg.cholesky(P).T
+    return R, np.linalg.solve(R, np.eye(P.shape[0]))
+
+
+def whitened(
+    P: NDArray, q: NDArray, A: NDArray, warm: NDArray | None, factors: tuple[NDArray, NDArray] | None = None
+) -> tuple[NDArray, NDArray, NDArray, NDArray | None]:
+    """The problem ``min 1/2 z'Pz + q'z, lo <= Az <= hi`` in ``w = R z`` with ``P = R'R`` (Cholesky):
+    ``min 1/2 w'w + q2'w, lo <= A2 w <= hi``, the same objective. Returns ``R^-1`` (``z = R^-1 w``),
+    ``A2 = A R^-1``, ``q2 = R^-T q`` and the guess in ``w`` (None stays None). ``factors``: ``P``'s
+    :func:`factor`, when the caller has it."""
+    R, Ri = factor(P) if factors is None else factors
+    return Ri, A @ Ri, Ri.T @ q, None if warm is None else R @ warm
+
+
 @dataclass
 class Solved:
     """One window's solution: the control points ``z`` (6 n, degree-of-freedom major), osqp's status text, its
@@ -173,16 +190,21 @@ class WindowQP:
     """The QP of one window, solved with daqp or osqp.
 
     **daqp** (the default; a dual active-set method for the dense QPs of model-predictive control, its
-    authors' ``daqp`` package) solves the problem as given, its active set exactly: on the sample's
-    windows it reaches osqp's objective (to osqp's tolerance) in a thirtieth of the time. It starts from
-    the working set of the rows the caller's guess nearly meets with equality (``primal_start``), and
-    again from an empty one if that set is overdetermined or the solve from it stops short.
+    authors' ``daqp`` package) solves the problem's active set exactly: on the sample's windows it reaches
+    osqp's objective (to osqp's tolerance) in a thirtieth of the time. It is handed the problem in ``w = R
+    z`` (below): an identity Hessian, which daqp takes as diagonal, so its set-up skips its own Cholesky
+    and the O(m n^2) product ``A R^-1`` in plain C loops, done here in LAPACK and BLAS instead, the
+    factor once for the solves of a window that share ``P`` (that
+    set-up was 38 % of daqp's time on the aggressive flight's windows and 54 % on its elastic stages). It
+    starts from the working set of the rows the caller's guess nearly meets with equality
+    (``primal_start``), and again from an empty one if that set is overdetermined or the solve from it
+    stops short.
 
     **osqp** (ADMM) is slowed by this problem's conditioning: the cost's Hessian is badly conditioned in
     the control points (the specific force is their second difference over ``dt^2``, weighted by one
-    over a threshold squared: condition numbers of 1e7). So for osqp the problem is solved in ``w = R z``
-    with ``P = R'R`` (Cholesky): the Hessian is the identity, the constraint matrix ``A R^-1`` is dense
-    but well scaled; ``z = R^-1 w``, and the objective is the same. Even so it takes thousands of
+    over a threshold squared: condition numbers of 1e7). So the problem is solved in ``w = R z`` with
+    ``P = R'R`` (Cholesky, :func:`whitened`): the Hessian is the identity, the constraint matrix ``A
+    R^-1`` is dense but well scaled; ``z = R^-1 w``, and the objective is the same. Even so it takes thousands of
     iterations a window. Each osqp solve starts from the caller's guess (the last window's solution,
     shifted).
 
@@ -206,6 +228,7 @@ class WindowQP:
         self.solver = solver
         #: daqp solves that stopped short and were solved with osqp instead
         self.fallbacks = 0
+        self._factored: tuple[NDArray, NDArray, NDArray] | None = None  # the last P and its factor()
         self._osqp: Any = None  # loaded when first used (:meth:`_osqp_module`): osqp's solves, daqp's fallbacks
         if solver == "daqp":
             import daqp  # the QP solvers are loaded only by the optimal cueing
@@ -257,10 +280,7 @@ class WindowQP:
         """:meth:`solve` with osqp, in ``w = R z`` (the class's docstring)."""
         eye = sp.identity(self.n, format="csc")
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
-        R = np.linalg.cholesky(P).T  # P = R'R
-        Ri = np.linalg.solve(R, np.eye(self.n))
-        A2, q2 = A @ Ri, Ri.T @ q
-        x0 = None if warm is None else R @ warm
+        Ri, A2, q2, x0 = whitened(P, q, A, warm, self._factor(P))
         iterations = 0
         if elastic:
             m, n = elastic, self.n
@@ -335,17 +355,19 @@ class WindowQP:
         warm: NDArray | None,
         elastic: int | None,
     ) -> Solved:
-        """:meth:`solve` with daqp: the problem as it is, the elastic mode's two stages as there; the
-        plain problem (or the second stage) starts from ``warm``'s working set."""
+        """:meth:`solve` with daqp, in ``w = R z`` as osqp (the class's docstring): the elastic mode's two
+        stages as there; the plain problem (or the second stage) starts from ``warm``'s working set."""
         n = self.n
         iterations = 0
+        Ri, A, q, warm = whitened(P, q, A, warm, self._factor(P))
+        eye = np.eye(n)
         if elastic:
             m = elastic
-            # variables [z; s], one free slack a soft row: minimise eps (1/2 z'Pz + q'z) + 1/2 s's with
-            # lo <= A z + s <= hi on the soft rows, the hard rows as they are. The least |s| that brings a
+            # variables [w; s], one free slack a soft row: minimise eps (1/2 w'w + q'w) + 1/2 s's with
+            # lo <= A w + s <= hi on the soft rows, the hard rows as they are. The least |s| that brings a
             # row within its bounds is the row's distance from them, so this is osqp's form (two rows and a
             # sign a slack) in half the rows: a quarter less of daqp's time, measured
-            H = np.block([[ELASTIC_REGULARISATION * P, np.zeros((n, m))], [np.zeros((m, n)), np.eye(m)]])
+            H = np.diag(np.concatenate([np.full(n, ELASTIC_REGULARISATION), np.ones(m)]))
             g = np.concatenate([ELASTIC_REGULARISATION * q, np.zeros(m)])
             soft, hard = A[:m], A[m:]
             AA = np.block([[soft, np.eye(m)], [hard, np.zeros((hard.shape[0], m))]])
@@ -357,13 +379,13 @@ class WindowQP:
             room = ELASTIC_ROOM * (1.0 + np.abs(reached))
             lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
             hi = np.concatenate([np.maximum(hi[:m], reached + room), hi[m:]])
-        x, status, more = self._daqp_solve(P, q, A, lo, hi, warm)
+        w, status, more = self._daqp_solve(eye, q, A, lo, hi, warm)
         iterations += more
-        if x is None and elastic:
-            x, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
-        if x is None:
+        if w is None and elastic:
+            w, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
+        if w is None:
             return Solved(np.full(n, np.nan), status, float("nan"), iterations)
-        return Solved(x, status, float(0.5 * x @ P @ x + q @ x), iterations)
+        return Solved(Ri @ w, status, float(0.5 * w @ w + q @ w), iterations)
 
     def _daqp_solve(
         self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, start: NDArray | None = None
@@ -397,6 +419,15 @@ class WindowQP:
         if not np.all(np.isfinite(x)):
             return None, "daqp: a non-finite solution", iterations
         return x, "solved", iterations
+
+    def _factor(self, P: NDArray) -> tuple[NDArray, NDArray]:
+        """:func:`factor` of ``P``, kept for the next solve: a window's screened and elastic solves share
+        their ``P`` (a Cholesky and an inverse of 6 n, a millisecond or two each time)."""
+        kept = self._factored
+        if kept is None or kept[0].shape != P.shape or not np.array_equal(kept[0], P):
+            kept = (P.copy(), *factor(P))
+            self._factored = kept
+        return kept[1], kept[2]
 
     def version(self) -> str:
         """The solver's version (:func:`solver_version`)."""
