@@ -119,9 +119,18 @@ def table(rows: list[dict]) -> None:
             f"  {r['flight']:<12}{r['exit']:>5}{r['optimal']:>9.3f}{(r['default'] or float('nan')):>9.3f}{rd:>7.3f}"
             f"{tuned}{rt:>7.3f}{r['wall']:>8.1f}{r['cpu']:>7.1f}{r['rss']:>8.0f}"
         )
-    print("\n  per channel, rms_error_thr (optimal / default at its suggested scale)")
+    with_tuned = any(r.get("tuned_channels") for r in rows)
+    print(
+        "\n  per channel, rms_error_thr (optimal / default at its suggested scale"
+        + (" / tuned)" if with_tuned else ")")
+    )
     for r in rows:
-        parts = [f"{k} {v:.2f}/{r['default_channels'].get(k, float('nan')):.2f}" for k, v in r["channels"].items()]
+        parts = []
+        for k, v in r["channels"].items():
+            part = f"{k} {v:.2f}/{r['default_channels'].get(k, float('nan')):.2f}"
+            if with_tuned:
+                part += f"/{(r.get('tuned_channels') or {}).get(k, float('nan')):.2f}"
+            parts.append(part)
         print(f"  {r['flight']:<12}" + "  ".join(parts))
     print(f"\n  all pass at scale 1: {not refused and all(r['exit'] == 0 for r in rows)}")
     ratios = [(r["optimal"] / r["default"], r["flight"]) for r in rows if r["default"]]
