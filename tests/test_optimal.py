@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import perception
-from auditor.audit import audit
+from auditor.audit import audit, optimal
 from auditor.audit import limits as lim
 from auditor.audit.optimal import OptimalCueError, optimal_cue
 from auditor.audit.optimal_qp import KNOT_STATE, MID_STATE, WindowQP, knot_maps, mid_maps, spline_at
@@ -110,6 +110,9 @@ def test_follows_a_flight_the_rig_can_follow():
     assert max(c.rms_error_thr for c in channels.values()) <= 0.05, {k: c.rms_error_thr for k, c in channels.items()}
     assert result.info.cueing.details["optimal"]["solver"] == "daqp"
     assert result.suggested_scale.overall is None  # the scale search is skipped
+    # its motion is slow: the knot grid holds it all, and nothing is warned of
+    assert max(result.info.cueing.details["optimal"]["beyond_grid_thr"]) < 0.01
+    assert not [w for w in result.warnings if "knots" in w]
 
 
 @pytest.mark.parametrize(
@@ -295,6 +298,11 @@ def test_check_cueing_optimal_passes_with_its_reference(tmp_path, capsys):
     assert opt["total_thr"] == pytest.approx(d["fidelity"]["total_thr"])  # the audited cue is the reference
     assert d["cueing"]["optimal"]["solver_version"] == WindowQP(1, 1e-5, "daqp").version()
     assert d["suggested_scale"]["status"] == "not_searched"
+    # the sample's specific force carries felt vibration above the grid's 5 Hz: warned of once, though
+    # the audited cue is also the reference
+    beyond = d["cueing"]["optimal"]["beyond_grid_thr"]
+    assert len(beyond) == 6 and max(beyond) >= optimal.BEYOND_GRID_WARN
+    assert len([w for w in d["warnings"] if "knots" in w]) == 1
 
 
 def test_with_optimal_beside_the_default_cueing(tmp_path):
@@ -311,6 +319,10 @@ def test_with_optimal_beside_the_default_cueing(tmp_path):
     jsonschema.validate(d, json.loads(SCHEMA.read_text()))
     assert d["fidelity"]["optimal"]["solver"]["horizon_s"] == 3.0
     assert d["fidelity"]["optimal"]["total_thr"] > 0
+    # the reference's grid is warned of as the audited optimal cue's is
+    over = max(d["fidelity"]["optimal"]["solver"]["beyond_grid_thr"]) >= optimal.BEYOND_GRID_WARN
+    assert len([w for w in d["warnings"] if "knots" in w]) == int(over) == 1
+    assert not [w for w in plain["warnings"] if "knots" in w]
 
 
 def test_the_reference_beats_the_washout_at_its_suggested_scale():
@@ -576,3 +588,45 @@ def test_daqp_solves_the_whitened_problem_with_the_closed_form_answer():
     qp.solve(P, q, rows, np.array([-np.inf, b + 5.0]), np.array([b, np.inf]), None, elastic=2)
     assert all(np.count_nonzero(H - np.diag(np.diag(H))) == 0 for H in hessians)
     assert any(H.shape[0] == n + 2 for H in hessians)
+
+
+@pytest.mark.parametrize("hz, fs", [(10.0, 100.0), (20.0, 200.0)])
+def test_beyond_grid_is_the_perceived_motion_the_knots_cannot_hold(hz, fs):
+    """A vibration of the specific force along x at 10 or 20 Hz, sampled at ten times that, has no mean
+    over any 0.1 s knot cell (whole periods, the cells' edges on samples, where the trapezoid integral is
+    exact), so the grid holds none of it, and ``beyond_grid`` is its whole perceived RMS: in the steady
+    state, ``|H(j w)| A / sqrt(2)`` over the threshold, with the otolith's ``H(s) = K (1 + tau_a s) /
+    ((1 + tau_L s)(1 + tau_S s))`` (within 5 %: the perception filters' own discretisation loses about
+    3 % at a tenth of the sample rate). A 0.2 Hz vibration is held: its cell means follow it, less than
+    1 % of it is left. The other channels are at rest: nothing."""
+    felt = perception.load_perception()
+    amp = 0.5
+    t = np.arange(0.0, 60.0, 1.0 / fs)
+    n = t.size
+    oto, thr = felt.otolith, felt.thresholds.si[3]
+    for f_hz in (hz, 0.2):
+        f = np.zeros((n, 3))
+        f[:, 0], f[:, 2] = amp * np.sin(2 * np.pi * f_hz * t), -9.80665
+        flight = FlightSeries(t, np.zeros((n, 3)), np.zeros((n, 3)), f)
+        got = optimal.beyond_grid(flight, np.concatenate([flight.omega_body, f], axis=1), 0.1, felt)
+        s = 2j * np.pi * f_hz
+        H = oto.gain[0] * (1 + oto.tau_a_s[0] * s) / ((1 + oto.tau_l_s[0] * s) * (1 + oto.tau_s_s[0] * s))
+        whole = abs(H) * amp / np.sqrt(2) / thr
+        if f_hz == hz:
+            assert got[3] == pytest.approx(whole, rel=0.05)
+        else:
+            assert got[3] < 0.01 * whole
+        assert max(got[[0, 1, 2, 4, 5]]) < 1e-6
+
+
+def test_the_grid_warning_names_the_felt_channels_only():
+    info = optimal.OptimalInfo(
+        "daqp", "0.11.0", 3.0, 0.5, 0.1, 0.95, 1.0, 10, 100, 0, beyond_grid_thr=(0.1, 0.2, 0.3, 1.25, 0.99, 0.5)
+    )
+    line = info.grid_warning()
+    assert line is not None and "fx 1.25" in line and "fy" not in line and "5 Hz" in line
+    assert "beyond_grid_thr" in info.to_dict()
+    quiet = dataclasses.replace(info, beyond_grid_thr=(0.5,) * 6)
+    assert quiet.grid_warning() is None
+    unknown = dataclasses.replace(info, beyond_grid_thr=None)
+    assert unknown.grid_warning() is None and "beyond_grid_thr" not in unknown.to_dict()

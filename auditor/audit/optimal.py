@@ -107,6 +107,12 @@ ADVICE = (
 )
 
 
+#: A channel whose perceived motion beyond the knot grid (:func:`beyond_grid`) is this many thresholds
+#: RMS or more is warned of: that part alone is above the threshold, so it is felt, and no cue on the
+#: grid follows it.
+BEYOND_GRID_WARN = 1.0
+
+
 class OptimalCueError(ConfigError):
     """The optimal cueing found no demand that passes: the solver failed, or the full model found a
     violation after every shrink of the margin. Exit 2: these settings cannot cue this flight."""
@@ -142,6 +148,9 @@ class OptimalInfo:
     channel_weights : tuple of 6 float
         Each channel's weight on its squared perceived error over its threshold (roll, pitch, yaw rate,
         then fx, fy, fz), 1 each with ``"thresholds"``.
+    beyond_grid_thr : tuple of 6 float, optional
+        Per channel, the vehicle's perceived motion the knot grid does not hold (:func:`beyond_grid`):
+        part of the error no cue on this grid removes, in thresholds, RMS.
     """
 
     solver: str
@@ -157,6 +166,7 @@ class OptimalInfo:
     fallbacks: int = 0
     weighting: str = "thresholds"
     channel_weights: tuple[float, ...] = (1.0,) * 6
+    beyond_grid_thr: tuple[float, ...] | None = None
 
     def to_dict(self) -> dict:
         """The report's ``cueing.optimal``."""
@@ -174,8 +184,25 @@ class OptimalInfo:
             "fallbacks": self.fallbacks,
             "weighting": self.weighting,
             "channel_weights": list(self.channel_weights),
+            **({} if self.beyond_grid_thr is None else {"beyond_grid_thr": list(self.beyond_grid_thr)}),
             "kind": "best found (receding horizon, linearised): not a bound",
         }
+
+    def grid_warning(self) -> str | None:
+        """A warning line when the knot grid leaves a channel's perceived motion unheld above its
+        threshold, RMS (:data:`BEYOND_GRID_WARN`), else None."""
+        if self.beyond_grid_thr is None:
+            return None
+        over = [(c, x) for c, x in zip(perception.CHANNELS, self.beyond_grid_thr) if x >= BEYOND_GRID_WARN]
+        if not over:
+            return None
+        listed = ", ".join(f"{c} {x:.2f}" for c, x in over)
+        return (
+            f"the optimal cue's knots ({self.knot_s:g} s apart) cannot hold the vehicle's perceived motion above "
+            f"about {0.5 / self.knot_s:g} Hz, and on this flight that part alone is felt ({listed} thresholds, "
+            f"RMS) and stays in this cue's error, where a washout's high-pass can pass it; a smaller "
+            f"optimal.knot_s holds more, at more CPU"
+        )
 
 
 @dataclass(frozen=True)
@@ -307,6 +334,7 @@ def _optimal_cue(
         fallbacks=sum(s.fallbacks for s in work),
         weighting=weighting,
         channel_weights=tuple(float(w) for w in weights),
+        beyond_grid_thr=tuple(float(x) for x in beyond_grid(flight, target, op.knot_s, felt)),
     )
     return OptimalCue(result, info)
 
@@ -382,6 +410,30 @@ def _metric_weights(
     if not mean > 0:
         return np.ones(6), "metric", kept
     return mean / np.maximum(r0, WEIGHT_FLOOR * mean), "metric", kept
+
+
+def beyond_grid(flight: FlightSeries, target: NDArray, knot_s: float, felt: PerceptionParams) -> NDArray:
+    """The vehicle's perceived motion that a motion on knots ``knot_s`` apart does not hold, per channel.
+
+    The target's six channels (``target``, (n, 6), SI) as perceived (:func:`perception.perceive`, on the
+    flight's clock, each segment from its start), less their means over each knot cell interpolated
+    linearly between the knots (the cells as the solve takes them, :func:`_knot_means`): what is left is
+    the content above about ``1 / (2 knot_s)``, which a spline on those knots cannot follow, so it stays
+    in the perceived error of any such cue. Returns its RMS over the flight's samples over each channel's
+    threshold, (6,). An indicator, not a bound: a cubic between the knots follows a little of it.
+    """
+    t = np.asarray(flight.t_s, dtype=float)
+    n = t.shape[0]
+    segments = tuple(flight.segments) or ((0, n),)
+    v = perception.perceive(t, target, perception.channel_models(felt), segments)
+    left = np.zeros(6)
+    for a, b in segments:
+        ts, vs = t[a:b], v[a:b]
+        tau = ts[0] + knot_s * np.arange(max(1, math.ceil((ts[-1] - ts[0]) / knot_s - 1e-9)) + 1)
+        means = _knot_means(ts, vs, tau, knot_s)
+        smooth = np.stack([np.interp(ts, tau, means[:, j]) for j in range(6)], axis=1)
+        left += np.sum((vs - smooth) ** 2, axis=0)
+    return np.sqrt(left / max(n, 1)) / np.asarray(felt.thresholds.si, dtype=float)
 
 
 def _target(flight: FlightSeries, params: CueingParams, scale: float) -> NDArray:

@@ -197,9 +197,14 @@ def audit(
     del platform_at
     reference, reference_solver = None, None
     if with_optimal:
-        reference, reference_solver = _optimal_reference(
+        reference, reference_info = _optimal_reference(
             flight, platform, cueing, optimal, scale, model, felt_params, head, vehicle, felt, rec
         )
+        reference_solver = reference_info.to_dict()
+        if optimal is None:  # this audit's own optimal cue is warned of below
+            warnings += [w for w in [reference_info.grid_warning()] if w]
+    if optimal is not None:
+        warnings += [w for w in [optimal.info.grid_warning()] if w]
     fidelity = AuditFidelity(
         felt_params,
         head,
@@ -246,8 +251,8 @@ def _optimal_reference(
     vehicle: tuple[NDArray, NDArray],
     felt: Perceived,
     rec: Recorder,
-) -> tuple[Fidelity, dict]:
-    """``(fidelity, solver record)`` of the optimal cueing on this audit's flight, platform, scale and
+) -> "tuple[Fidelity, OptimalInfo]":
+    """``(fidelity, how it was solved)`` of the optimal cueing on this audit's flight, platform, scale and
     perception set: this audit's own optimal cue, or one solved with the ``optimal`` preset and this
     cueing's reference point."""
     if optimal is None:
@@ -259,7 +264,7 @@ def _optimal_reference(
     with rec.stage(FIDELITY):
         p_in = platform_part(optimal.result.demand, head)
         at = score(flight, vehicle, p_in, felt_params, felt_vehicle=felt.vehicle)
-    return at.fidelity, optimal.info.to_dict()
+    return at.fidelity, optimal.info
 
 
 def _at_suggested(
