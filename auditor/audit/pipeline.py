@@ -196,15 +196,16 @@ def audit(
     )
     del platform_at
     reference, reference_solver = None, None
+    solved = None if optimal is None else optimal.info  # the optimal cue this audit reports, warned of once
     if with_optimal:
         reference, reference_info = _optimal_reference(
             flight, platform, cueing, optimal, scale, model, felt_params, head, vehicle, felt, rec
         )
         reference_solver = reference_info.to_dict()
-        if optimal is None:  # this audit's own optimal cue is warned of below
-            warnings += [w for w in [reference_info.grid_warning()] if w]
-    if optimal is not None:
-        warnings += [w for w in [optimal.info.grid_warning()] if w]
+        solved = reference_info  # the audited optimal cue itself, when there is one
+    grid = None if solved is None else solved.grid_warning()
+    if grid is not None:
+        warnings.append(grid)
     fidelity = AuditFidelity(
         felt_params,
         head,
