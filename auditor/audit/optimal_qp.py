@@ -165,14 +165,13 @@ def factor(P: NDArray) -> tuple[NDArray, NDArray]:
 
 
 def whitened(
-    P: NDArray, q: NDArray, A: NDArray, warm: NDArray | None, factors: tuple[NDArray, NDArray] | None = None
-) -> tuple[NDArray, NDArray, NDArray, NDArray | None]:
-    """The problem ``min 1/2 z'Pz + q'z, lo <= Az <= hi`` in ``w = R z`` with ``P = R'R`` (Cholesky):
-    ``min 1/2 w'w + q2'w, lo <= A2 w <= hi``, the same objective. Returns ``R^-1`` (``z = R^-1 w``),
-    ``A2 = A R^-1``, ``q2 = R^-T q`` and the guess in ``w`` (None stays None). ``factors``: ``P``'s
-    :func:`factor`, when the caller has it."""
-    R, Ri = factor(P) if factors is None else factors
-    return Ri, A @ Ri, Ri.T @ q, None if warm is None else R @ warm
+    q: NDArray, A: NDArray, warm: NDArray | None, factors: tuple[NDArray, NDArray]
+) -> tuple[NDArray, NDArray, NDArray | None]:
+    """The problem ``min 1/2 z'Pz + q'z, lo <= Az <= hi`` in ``w = R z``, with ``factors = (R, R^-1)``
+    of ``P = R'R`` (:func:`factor`): ``min 1/2 w'w + q2'w, lo <= A2 w <= hi``, the same objective.
+    Returns ``q2 = R^-T q``, ``A2 = A R^-1`` and the guess in ``w`` (None stays None); ``z = R^-1 w``."""
+    R, Ri = factors
+    return Ri.T @ q, A @ Ri, None if warm is None else R @ warm
 
 
 @dataclass
@@ -257,30 +256,26 @@ class WindowQP:
         gets, whatever the size of the cost: a penalty weight, however large, loses to a violent enough
         flight's perceived error.
         """
+        factors = self._factor(P)
+        q2, A2, w0 = whitened(q, A, warm, factors)  # both solvers take it in w = R z (the class's doc)
         if self.solver == "daqp":
-            got = self._daqp(P, q, A, lo, hi, warm, elastic)
-            if got.status in ("solved", DAQP_INFEASIBLE):
-                return got
-            # daqp stopped short (its iteration limit, cycling: an elastic stage's nearly singular
-            # Hessian): the same problem with osqp, the other solver, counted in :attr:`fallbacks`
-            self.fallbacks += 1
-            return self._admm(P, q, A, lo, hi, warm, elastic)
-        return self._admm(P, q, A, lo, hi, warm, elastic)
+            w, status, iterations = self._daqp(q2, A2, lo, hi, w0, elastic)
+            if status not in ("solved", DAQP_INFEASIBLE):
+                # daqp stopped short (its iteration limit, cycling: an elastic stage's nearly singular
+                # Hessian): the same problem with osqp, the other solver, counted in :attr:`fallbacks`
+                self.fallbacks += 1
+                w, status, iterations = self._admm(q2, A2, lo, hi, w0, elastic)
+        else:
+            w, status, iterations = self._admm(q2, A2, lo, hi, w0, elastic)
+        return Solved(factors[1] @ w, status, float(0.5 * w @ w + q2 @ w), iterations)
 
     def _admm(
-        self,
-        P: NDArray,
-        q: NDArray,
-        A: NDArray,
-        lo: NDArray,
-        hi: NDArray,
-        warm: NDArray | None,
-        elastic: int | None,
-    ) -> Solved:
-        """:meth:`solve` with osqp, in ``w = R z`` (the class's docstring)."""
+        self, q2: NDArray, A2: NDArray, lo: NDArray, hi: NDArray, x0: NDArray | None, elastic: int | None
+    ) -> tuple[NDArray, str, int]:
+        """:meth:`solve` with osqp, of the whitened problem (an identity Hessian): ``w`` (NaN where osqp
+        gave none), osqp's status and its iterations."""
         eye = sp.identity(self.n, format="csc")
         lo, hi = np.maximum(lo, -1e30), np.minimum(hi, 1e30)
-        Ri, A2, q2, x0 = whitened(P, q, A, warm, self._factor(P))
         iterations = 0
         if elastic:
             m, n = elastic, self.n
@@ -300,7 +295,7 @@ class WindowQP:
             iterations += int(first.info.iter)
             # a first stage short of its tolerance still says how far the rows must give; the second judges
             if first.x is None or not np.all(np.isfinite(first.x)):
-                return Solved(np.full(n, np.nan), str(first.info.status), float("nan"), iterations)
+                return np.full(n, np.nan), str(first.info.status), iterations
             reached = A2[:m] @ first.x[:n]
             room = ELASTIC_ROOM * (1.0 + np.abs(reached))
             lo = np.concatenate([np.minimum(lo[:m], reached - room), lo[m:]])
@@ -313,8 +308,7 @@ class WindowQP:
             # the cost's stage found nothing in the widened rows: the least crossing itself is the answer
             res, status = first, str(first.info.status)
         w = res.x[: self.n] if res.x is not None else np.full(self.n, np.nan)
-        z = Ri @ np.asarray(w, dtype=float)
-        return Solved(z, status, float(0.5 * w @ w + q2 @ w), iterations)
+        return np.asarray(w, dtype=float), status, iterations
 
     def _osqp_module(self) -> Any:
         """osqp, imported on first use."""
@@ -346,20 +340,13 @@ class WindowQP:
         return solver.solve(raise_error=False)
 
     def _daqp(
-        self,
-        P: NDArray,
-        q: NDArray,
-        A: NDArray,
-        lo: NDArray,
-        hi: NDArray,
-        warm: NDArray | None,
-        elastic: int | None,
-    ) -> Solved:
-        """:meth:`solve` with daqp, in ``w = R z`` as osqp (the class's docstring): the elastic mode's two
-        stages as there; the plain problem (or the second stage) starts from ``warm``'s working set."""
+        self, q: NDArray, A: NDArray, lo: NDArray, hi: NDArray, warm: NDArray | None, elastic: int | None
+    ) -> tuple[NDArray, str, int]:
+        """:meth:`solve` with daqp, of the whitened problem (an identity Hessian, which daqp takes as
+        diagonal): the elastic mode's two stages as there; the plain problem (or the second stage) starts
+        from ``warm``'s working set. ``w`` (NaN where daqp gave none), the status and daqp's iterations."""
         n = self.n
         iterations = 0
-        Ri, A, q, warm = whitened(P, q, A, warm, self._factor(P))
         eye = np.eye(n)
         if elastic:
             m = elastic
@@ -373,7 +360,7 @@ class WindowQP:
             AA = np.block([[soft, np.eye(m)], [hard, np.zeros((hard.shape[0], m))]])
             x, status, iterations = self._daqp_solve(H, g, AA, lo, hi)
             if x is None:
-                return Solved(np.full(n, np.nan), status, float("nan"), iterations)
+                return np.full(n, np.nan), status, iterations
             first = x[:n]
             reached = soft @ first
             room = ELASTIC_ROOM * (1.0 + np.abs(reached))
@@ -383,9 +370,7 @@ class WindowQP:
         iterations += more
         if w is None and elastic:
             w, status = first, "solved"  # the cost found nothing in the widened rows: the least crossing
-        if w is None:
-            return Solved(np.full(n, np.nan), status, float("nan"), iterations)
-        return Solved(Ri @ w, status, float(0.5 * w @ w + q @ w), iterations)
+        return (np.full(n, np.nan) if w is None else w), status, iterations
 
     def _daqp_solve(
         self, H: NDArray, g: NDArray, A: NDArray, lo: NDArray, hi: NDArray, start: NDArray | None = None
