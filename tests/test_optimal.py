@@ -209,11 +209,11 @@ def test_daqp_stopping_short_falls_back_to_osqp(monkeypatch):
     real = optimal_qp.WindowQP._daqp
     calls = []
 
-    def short(self, P, q, A, lo, hi, warm, elastic):
+    def short(self, q, A, lo, hi, warm, elastic):  # the whitened problem, as solve hands it to daqp
         calls.append(1)
         if len(calls) % 2:  # every other solve stops short
-            return optimal_qp.Solved(np.full(self.n, np.nan), "daqp: iteration limit", float("nan"), 0)
-        return real(self, P, q, A, lo, hi, warm, elastic)
+            return np.full(self.n, np.nan), "daqp: iteration limit", 0
+        return real(self, q, A, lo, hi, warm, elastic)
 
     monkeypatch.setattr(optimal_qp.WindowQP, "_daqp", short)
     pf, params = load_platform(), load_cueing("optimal")
