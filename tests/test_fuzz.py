@@ -50,6 +50,7 @@ of examples) is behind the ``fuzz_long`` marker, deselected by default::
 """
 
 import contextlib
+import functools
 import io
 import json
 import os
@@ -331,8 +332,28 @@ class Run:
     cpu_s: float
 
 
+@functools.cache
+def _rerun_started() -> None:
+    """Start rerun's runtime in this process, outside any address-space limit.
+
+    A process's first recording spawns rerun's threads, and their stacks and malloc arenas reserve
+    about 2.6 GB of address space (not memory) once: under a limit set from the address space
+    before it, the spawn fails (EAGAIN) or not depending on whether an earlier test in the same
+    worker recorded. Started here, every ``--rrd`` run is limited the same way, whatever ran first.
+    """
+    import rerun as rr
+
+    rec = rr.RecordingStream("auditor-fuzz-warm-up", send_properties=False)
+    stream = rr.binary_stream(rec)
+    rec.log("x", rr.Scalars(0.0))
+    stream.read(flush=True)
+    rec.disconnect()
+
+
 def run_cli(argv) -> Run:
     """``auditor.cli.main(argv)`` in-process, as a user sees it: exit code, stdout, stderr lines."""
+    if "--rrd" in argv:
+        _rerun_started()
     out, err = io.StringIO(), io.StringIO()
     exc = None
     t0 = time.process_time()
