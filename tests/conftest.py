@@ -1,7 +1,19 @@
-"""Fixtures shared by several test modules."""
+"""Fixtures shared by several test modules, and the number of test workers."""
+
+import os
 
 import pytest
 from _reports import make_result
+
+
+def pytest_xdist_auto_num_workers(config):
+    """``-n auto`` (pyproject.toml's addopts): one pytest-xdist worker more than this process's cores.
+
+    Part of the suite waits in real time, not on a core: replays paced at their frame rate, the
+    emulator's engage and park, the service's time limits. A worker more keeps the cores busy while
+    one waits.
+    """
+    return len(os.sched_getaffinity(0)) + 1
 
 
 @pytest.fixture(scope="module")
