@@ -101,6 +101,43 @@ def test_spline_maps_are_the_splines_own_state():
     assert KNOT_STATE.shape == (3, 3) and MID_STATE.shape == (3, 4)
 
 
+@pytest.mark.parametrize("model", ["paper", "exact"])
+def test_the_linearisation_is_the_models_own_jacobian(model):
+    """The windows' Jacobian takes large steps in the velocities and accelerations, exact only because
+    the rigid bodies' outputs are quadratic in the velocities and linear in the accelerations (leg
+    lengths depend on the pose alone, leg speeds linearly on the velocity). Checked on the model
+    itself: second differences in an acceleration and third in a velocity vanish to round-off, the
+    lengths do not move with either, nor the speeds with an acceleration; and the Jacobian is the one
+    of tiny central steps in every variable (a model with friction, sign(speed), would fail here)."""
+    pf = load_platform()
+    op = load_cueing("optimal").optimal
+    prob = optimal._problem(pf, model, np.asarray(pf.payload.cg), op, perception.load_perception(None), np.ones(6))
+    rng = np.random.default_rng(1)
+    S = np.concatenate([rng.normal(0, 0.01, (40, 6)), rng.normal(0, 0.05, (40, 6)), rng.normal(0, 0.5, (40, 6))], 1)
+    out = lambda x: optimal._outputs(prob, x)  # noqa: E731
+    f0 = out(S)
+    scale = np.abs(f0).max(axis=0) + 1.0
+    for i in range(6, 18):
+        e = np.zeros(18)
+        e[i] = 0.7
+        fp, fm, f2 = out(S + e), out(S - e), out(S + 2 * e)
+        assert np.all(fp[:, :6] == f0[:, :6])  # lengths: the pose alone
+        if i >= 12:
+            assert np.all(fp[:, 6:12] == f0[:, 6:12])  # speeds: not the acceleration
+            assert np.max(np.abs(fp - 2 * f0 + fm) / scale) < 1e-12  # linear in it
+        else:
+            assert np.max(np.abs((fp - 2 * f0 + fm)[:, 6:12]) / scale[6:12]) < 1e-12  # speeds linear
+            assert np.max(np.abs(f2 - 3 * fp + 3 * f0 - fm) / scale) < 1e-12  # quadratic
+    q0, D = optimal._linearised(prob, S)
+    assert np.allclose(q0, f0, rtol=1e-12, atol=1e-12)  # a batch's kernels, numpy's on 40 states
+    h = 1e-6
+    tiny = np.stack([(out(S + h * np.eye(18)[i]) - out(S - h * np.eye(18)[i])) / (2 * h) for i in range(18)], axis=2)
+    assert np.max(np.abs(D - tiny) / scale[None, :, None]) < 1e-6
+    s0, Ds = optimal._speeds_linearised(prob, S)
+    assert np.allclose(s0, f0[:, 6:12], rtol=1e-12, atol=1e-12)
+    assert np.max(np.abs(Ds - tiny[:, 6:12]) / scale[None, 6:12, None]) < 1e-6
+
+
 def test_follows_a_flight_the_rig_can_follow():
     """A slow, small flight made of a platform motion: the optimal demand reproduces it, every channel's
     RMS error within 5 % of its threshold, and the normal audit passes it."""

@@ -18,8 +18,9 @@ Per segment of the flight (each from rest at home, as the washout restarts at a 
    its limit, P's roll and pitch rates under their rotation thresholds where the vehicle's own perceived
    rate is under threshold (tilt coordination unnoticed), and rest at the horizon's end (so the last
    solution, shifted and held at rest, is a feasible start for the next window). The legs' quantities
-   and the platform's channels are linearised about the last solution by central differences of the
-   full model (:func:`auditor.platform.inverse_dynamics`, :func:`perception.platform_channels`).
+   and the platform's channels are linearised about the last solution by differences of the full model
+   (:func:`auditor.platform.inverse_dynamics`, :func:`perception.platform_channels`): central in the
+   pose and the velocity, one-sided in the acceleration, exact in the last two (:data:`VEL_STEP`).
 3. The first ``resolve_s`` of each solution is kept; the kept motion is the exact cubic of its jerks,
    sampled on the flight's clock with its velocity and acceleration.
 4. The motion each window keeps is checked on the full model (every limit, at the flight's samples it
@@ -61,7 +62,7 @@ from auditor.core.errors import ConfigError
 from auditor.core.frames import point_in_base
 from auditor.core.limits import Limit
 from auditor.core.series import FlightSeries
-from auditor.platform import Platform, inverse_dynamics
+from auditor.platform import Platform, inverse_dynamics, inverse_kinematics
 from cueing import CueingParams, CueResult
 from cueing.params import OptimalParams
 from perception.models import discrete
@@ -82,8 +83,15 @@ MAX_BACKTRACKS = 3
 #: A window's solution whose kept motion reaches this utilisation on the full model has left the range
 #: where its linearisation holds: it is discarded, not linearised about.
 FAR = 1.25
-#: Central-difference step of the linearisation, in the state's units (m, rad, per s, per s^2).
+#: Central-difference step of the linearisation in the pose (m, rad), where the outputs are nonlinear.
 FD_STEP = 1e-6
+#: The linearisation's steps in the velocities (m/s, rad/s) and the accelerations (m/s^2, rad/s^2). The
+#: rigid bodies' outputs are exactly quadratic in the velocities and linear in the accelerations (leg
+#: lengths depend on the pose alone, leg speeds on the pose and linearly on the velocity): central
+#: differences in the velocity and one-sided ones in the acceleration are exact whatever their step, so
+#: the steps are large, where round-off is least (tests/test_optimal.py holds the model to that).
+VEL_STEP = 0.1
+ACC_STEP = 1.0
 #: The perception channels' rest input: no rotation, 1 g (z down).
 REST_INPUT = np.array([0.0, 0.0, 0.0, 0.0, 0.0, -G])
 #: Constraint rows per knot: 18 leg quantities, 2 tilt rates, and the 6 leg speeds at the middle of the
@@ -500,16 +508,11 @@ def _perceived(prob: _Problem, x: NDArray) -> NDArray:
     return np.stack([_filter(s, x[:, j], steady_state(s, x[0, j]))[0] for j, s in enumerate(prob.sos)], axis=1)
 
 
-def _outputs(prob: _Problem, S: NDArray) -> NDArray:
-    """The leg quantities and the platform's channels of states ``S`` (m, 18; q, qd, qdd of the six
-    degrees of freedom from home): (m, 24) = leg length from mid, leg speed, force (6 each), then the
-    six perception channels. The model runs in its compiled kernels, whatever the flight's length: a
-    window's linearisation asks for 37 states a knot, batches of a few thousand, and on those numpy's
-    path was a fifth of a violent flight's CPU."""
+def _demand(prob: _Problem, S: NDArray) -> PlatformDemand:
+    """The demand of states ``S`` (m, 18; q, qd, qdd of the six degrees of freedom from home)."""
     home = np.asarray(prob.platform.home, dtype=float)
-    m = S.shape[0]
-    d = PlatformDemand(
-        np.arange(m, dtype=float),
+    return PlatformDemand(
+        np.arange(S.shape[0], dtype=float),
         home[:3] + S[:, 0:3],
         home[3:] + S[:, 3:6],
         S[:, 6:9],
@@ -517,23 +520,59 @@ def _outputs(prob: _Problem, S: NDArray) -> NDArray:
         S[:, 12:15],
         S[:, 15:18],
     )
+
+
+def _outputs(prob: _Problem, S: NDArray) -> NDArray:
+    """The leg quantities and the platform's channels of states ``S`` (m, 18; q, qd, qdd of the six
+    degrees of freedom from home): (m, 24) = leg length from mid, leg speed, force (6 each), then the
+    six perception channels. The model runs in its compiled kernels, whatever the flight's length: a
+    window's linearisation asks for 31 states a knot, batches of a few thousand, and on those numpy's
+    path was a fifth of a violent flight's CPU."""
+    d = _demand(prob, S)
     loads = inverse_dynamics(prob.platform, d, prob.model, condition=False, compiled=True)
     kin = loads.kinematics
     ch = perception.platform_channels(d.rpy, d.rpy_rate, d.rpy_acc, d.a_base, prob.head)
     return np.concatenate([kin.length - prob.mid, kin.speed, loads.force, ch], axis=1)
 
 
+def _steps(n: int) -> NDArray:
+    """The first ``n`` state variables' difference steps (:data:`FD_STEP`, :data:`VEL_STEP`, :data:`ACC_STEP`)."""
+    return np.repeat([FD_STEP, VEL_STEP, ACC_STEP], 6)[:n]
+
+
 def _linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
-    """The outputs at ``S`` (N, 18) and their Jacobian (N, 24, 18) by central differences of the full model."""
+    """The outputs at ``S`` (N, 18) and their Jacobian (N, 24, 18), by differences of the full model:
+    central in the pose and the velocity, one-sided in the acceleration (:data:`FD_STEP`,
+    :data:`VEL_STEP`, :data:`ACC_STEP`), 31 states a point."""
     n = S.shape[0]
-    h = FD_STEP
-    eye = np.eye(18) * h
-    batch = np.concatenate([S[:, None, :], S[:, None, :] + eye[None], S[:, None, :] - eye[None]], axis=1)
-    out = _outputs(prob, batch.reshape(-1, 18)).reshape(n, 37, 24)
+    h = _steps(18)
+    step = np.diag(h)
+    batch = np.concatenate([S[:, None, :], S[:, None, :] + step[None], S[:, None, :] - step[None, :12]], axis=1)
+    out = _outputs(prob, batch.reshape(-1, 18)).reshape(n, 31, 24)
     if not np.all(np.isfinite(out)):
         raise OptimalCueError("the optimal cue's linearisation met a singular pose of the platform")
-    D = (out[:, 1:19] - out[:, 19:37]) / (2 * h)
-    return out[:, 0], D.transpose(0, 2, 1)
+    central = (out[:, 1:13] - out[:, 19:31]) / (2 * h[:12, None])
+    forward = (out[:, 13:19] - out[:, :1]) / h[12:, None]
+    return out[:, 0], np.concatenate([central, forward], axis=1).transpose(0, 2, 1)
+
+
+def _speeds_linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
+    """The leg speeds at ``S`` (N, 18) and their Jacobian (N, 6, 18), from the kinematics alone: central
+    differences in the pose, one-sided in the velocity (speeds are linear in it), none in the
+    acceleration (speeds do not depend on it), 19 states a point."""
+    n = S.shape[0]
+    h = _steps(12)
+    plus = np.diag(h)
+    step = np.pad(np.concatenate([plus, -plus[:6]]), ((0, 0), (0, 6)))  # + pose, + velocity, - pose
+    batch = np.concatenate([S[:, None, :], S[:, None, :] + step[None]], axis=1)
+    speed = inverse_kinematics(prob.platform, _demand(prob, batch.reshape(-1, 18)), compiled=True).speed
+    speed = speed.reshape(n, 19, 6)
+    if not np.all(np.isfinite(speed)):
+        raise OptimalCueError("the optimal cue's linearisation met a singular pose of the platform")
+    D = np.zeros((n, 18, 6))
+    D[:, :6] = (speed[:, 1:7] - speed[:, 13:19]) / (2 * h[:6, None])
+    D[:, 6:12] = (speed[:, 7:13] - speed[:, :1]) / h[6:, None]
+    return speed[:, 0], D.transpose(0, 2, 1)
 
 
 def _solve_segment(
@@ -726,14 +765,15 @@ def _window(
     steps = np.arange(b, b + N)
     mids = np.stack(spline_at(C, dt, np.full(N, 0.5), steps), axis=1).reshape(N, 18)
     S = _knot_states(C, dt, b + 1, b + N + 1).reshape(N, 18)
-    Q0, D = _linearised(prob, np.concatenate([S, mids], axis=0))
-    Qc = Q0[:N] + np.einsum("krs,ks->kr", D[:N], c - S)
-    Qm = Q0[N:, 6:12] + np.einsum("krs,ks->kr", D[N:, 6:12], cm - mids)
+    Q0, D = _linearised(prob, S)
+    Qm0, Dm = _speeds_linearised(prob, mids)
+    Qc = Q0 + np.einsum("krs,ks->kr", D, c - S)
+    Qm = Qm0 + np.einsum("krs,ks->kr", Dm, cm - mids)
     # A[k, r, d, j] = sum_o D[k, r, o, d] M[o, k, j], as one batched product
     M = W[:, :, 3:]
-    A = (D[:N].reshape(N, 24, 3, 6).transpose(0, 1, 3, 2) @ M.transpose(1, 0, 2)[:, None]).reshape(N, 24, 6 * N)
+    A = (D.reshape(N, 24, 3, 6).transpose(0, 1, 3, 2) @ M.transpose(1, 0, 2)[:, None]).reshape(N, 24, 6 * N)
     Mm = prob.Wm[:, :, 3:]
-    Am = (D[N:, 6:12].reshape(N, 6, 3, 6).transpose(0, 1, 3, 2) @ Mm.transpose(1, 0, 2)[:, None]).reshape(N, 6, 6 * N)
+    Am = (Dm.reshape(N, 6, 3, 6).transpose(0, 1, 3, 2) @ Mm.transpose(1, 0, 2)[:, None]).reshape(N, 6, 6 * N)
     # cost: the perceived error, per channel over the threshold
     P = np.zeros((6 * N, 6 * N))
     q = np.zeros(6 * N)
