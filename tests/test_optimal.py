@@ -586,6 +586,21 @@ def test_daqp_does_not_retry_rows_that_leave_no_solution():
     assert got.status == optimal_qp.DAQP_INFEASIBLE and starts == [True]
 
 
+def test_factor_is_the_cholesky_factor_and_its_inverse():
+    """``P = R'R`` with ``R`` upper triangular, ``R R^-1 = I``; a P that is not positive definite raises."""
+    from auditor.audit.optimal_qp import factor
+
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(40, 40))
+    P = A @ A.T + 1e-3 * np.eye(40)
+    R, Ri = factor(P)
+    assert np.array_equal(R, np.triu(R)) and np.all(np.diag(R) > 0)
+    assert np.allclose(R.T @ R, P, rtol=1e-12, atol=1e-10)
+    assert np.allclose(R @ Ri, np.eye(40), atol=1e-9)
+    with pytest.raises(np.linalg.LinAlgError, match="not positive definite"):
+        factor(P - 2 * np.linalg.eigvalsh(P)[0] * np.eye(40) - np.eye(40))
+
+
 def test_daqp_solves_the_whitened_problem_with_the_closed_form_answer():
     """daqp is handed the window's QP in ``w = R z`` (``P = R'R``): the identity for a Hessian, which it
     takes as diagonal and so skips its own Cholesky and the ``A R^-1`` product of its set-up (O(m n) for

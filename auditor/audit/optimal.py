@@ -300,7 +300,8 @@ def optimal_cue(
     if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
         raise ConfigError(f"--scale must be a number > 0, got {scale!r}")
     # small dense algebra: one BLAS thread is faster, and its sums' order (so every bit of the demand)
-    # does not depend on how many threads the machine offers
+    # does not depend on how many threads the machine offers. The limit reaches the BLAS libraries
+    # loaded when it is set (numpy's, and scipy's for optimal_qp's LAPACK calls: imported with it)
     with threadpool_limits(limits=1):
         return _optimal_cue(flight, platform, params, scale, model, felt, head_point)
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from scipy.linalg import lapack  # loaded with this module: optimal_cue's one-thread limit must find its BLAS
 
 from auditor.core import filter_design
 from auditor.core.sosfilter import sosfilt
@@ -159,9 +160,21 @@ def toeplitz_lower(h: NDArray) -> NDArray:
 
 
 def factor(P: NDArray) -> tuple[NDArray, NDArray]:
-    """``R`` and ``R^-1`` with ``P = R'R`` (Cholesky; ``P`` symmetric positive definite)."""
-    R = np.linalg.cholesky(P).T
-    return R, np.linalg.solve(R, np.eye(P.shape[0]))
+    """``R`` and ``R^-1`` with ``P = R'R``, ``R`` upper triangular: LAPACK's Cholesky and triangular
+    inverse (``dpotrf``, ``dtrtri``; ``P`` symmetric positive definite, its upper triangle read). A
+    general solve for the inverse, as first written, was a third of a window's set-up.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If ``P`` is not positive definite.
+    """
+    R, info = lapack.dpotrf(P, lower=0, clean=1)
+    if info == 0:
+        Ri, info = lapack.dtrtri(R, lower=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"a window's Hessian is not positive definite (LAPACK info {info})")
+    return R, Ri
 
 
 def whitened(
