@@ -510,16 +510,18 @@ def _perceived(prob: _Problem, x: NDArray) -> NDArray:
 
 
 def _demand(prob: _Problem, S: NDArray) -> PlatformDemand:
-    """The demand of states ``S`` (m, 18; q, qd, qdd of the six degrees of freedom from home)."""
+    """The demand of states ``S`` (m, 18, float; q, qd, qdd of the six degrees of freedom from home),
+    not checked again: its columns are views of this module's own array (a window's linearisation
+    makes about three thousand of these, and their checks were a twentieth of its CPU)."""
     home = np.asarray(prob.platform.home, dtype=float)
-    return PlatformDemand(
-        np.arange(S.shape[0], dtype=float),
-        home[:3] + S[:, 0:3],
-        home[3:] + S[:, 3:6],
-        S[:, 6:9],
-        S[:, 9:12],
-        S[:, 12:15],
-        S[:, 15:18],
+    return PlatformDemand._valid(
+        t_s=np.arange(S.shape[0], dtype=float),
+        p_base=home[:3] + S[:, 0:3],
+        rpy=home[3:] + S[:, 3:6],
+        v_base=S[:, 6:9],
+        rpy_rate=S[:, 9:12],
+        a_base=S[:, 12:15],
+        rpy_acc=S[:, 15:18],
     )
 
 
