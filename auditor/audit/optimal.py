@@ -381,7 +381,7 @@ def _coarser(op: OptimalParams) -> OptimalParams:
     """The first solve's settings for ``weighting = "metric"``: knots twice as long, the horizon rounded
     to them, re-solved every half horizon (or every ``resolve_s``, if longer), the channels weighed
     alike. Its windows' cost is mostly fixed (a 15-knot window cost 0.6 of a 30-knot one), so their
-    number is what the first solve costs: re-solved every ``resolve_s``, it was 40 % of the cue's CPU.
+    number is what the first solve costs: re-solved every ``resolve_s``, it was 40 % of the solving.
     Every half horizon it has a quarter of the windows, and the weights it gives cued every flight of
     the corpus as well or slightly better (total_thr 0.0 to 0.7 % lower)."""
     k = 2.0 * op.knot_s
