@@ -177,7 +177,8 @@ def _finish(
     tr, ti, ro = channels.pop("translation"), channels.pop("tilt"), channels.pop("rotation")
     if rows is not None:
         t = t[rows]
-        tr, ti, ro = (_Channel(ch.x[rows], ch.rate[rows], ch.acc[rows]) for ch in (tr, ti, ro))
+        # take: the same rows as fancy indexing, 2-3 times faster on (n, 3) arrays
+        tr, ti, ro = (_Channel(*(a.take(rows, axis=0) for a in (ch.x, ch.rate, ch.acc))) for ch in (tr, ti, ro))
         segments = ()
     x_tr, x_ti, x_ro = tr.x, ti.x, ro.x
     # the cue is for the reference point c; the platform model wants P's origin
