@@ -7,13 +7,17 @@ from _reports import make_result
 
 
 def pytest_xdist_auto_num_workers(config):
-    """``-n auto`` (pyproject.toml's addopts): one pytest-xdist worker more than this process's cores.
+    """``-n auto`` (pyproject.toml's addopts): one pytest-xdist worker more than this process's cores,
+    unless ``PYTEST_XDIST_AUTO_NUM_WORKERS`` sets the count (then pytest-xdist's own hook reads it).
 
     Part of the suite waits in real time, not on a core: replays paced at their frame rate, the
     emulator's engage and park, the service's time limits. A worker more keeps the cores busy while
     one waits.
     """
-    return len(os.sched_getaffinity(0)) + 1
+    if "PYTEST_XDIST_AUTO_NUM_WORKERS" in os.environ:
+        return None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return cores + 1
 
 
 @pytest.fixture(scope="module")
