@@ -515,8 +515,8 @@ def _perceived(prob: _Problem, x: NDArray) -> NDArray:
 
 def _demand(prob: _Problem, S: NDArray) -> PlatformDemand:
     """The demand of states ``S`` (m, 18, float; q, qd, qdd of the six degrees of freedom from home),
-    not checked again: its columns are views of this module's own array (a window's linearisation
-    makes about three thousand of these, and their checks were a twentieth of its CPU)."""
+    not checked again: its columns are views of this module's own array (three a window: 3,256 on the
+    cruise's 4 minutes, and their checks were a twentieth of the cue's CPU)."""
     home = np.asarray(prob.platform.home, dtype=float)
     return PlatformDemand._valid(
         t_s=np.arange(S.shape[0], dtype=float),
