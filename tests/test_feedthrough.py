@@ -1,0 +1,80 @@
+"""The optimal cue's feedthrough: the band above the knot grid, passed to the platform as it is."""
+
+import numpy as np
+
+import perception
+from auditor.audit import feedthrough as ft
+from auditor.core import frames
+
+G = 9.80665
+
+
+def test_the_split_passes_the_band_stops_below_it_and_integrates_exactly():
+    """Sines at 8 Hz (above the band's edge, 2.5-5 Hz), 1 Hz (below it) and 3.75 Hz (the raised
+    cosine's middle: half passed), in whole periods of a 30 s series at 50 Hz, away from its ends: the
+    band is ``x``, 0 and ``x / 2`` to 1e-3 of the amplitude, in phase (zero-phase), and its integrals are
+    the closed forms, ``-cos(w t) / w`` and ``-sin(w t) / w^2`` for ``sin(w t)``."""
+    fs = 50.0
+    t = np.arange(0.0, 30.0, 1.0 / fs)
+    inner = slice(250, -250)
+    for hz, passed in ((8.0, 1.0), (1.0, 0.0), (3.75, 0.5)):
+        w = 2 * np.pi * hz
+        x = np.sin(w * t)[:, None]
+        u, ud, udd = ft.split(x, fs, 2.5)
+        assert np.max(np.abs(udd[inner, 0] - passed * x[inner, 0])) < 1e-3
+        assert np.max(np.abs(ud[inner, 0] + passed * np.cos(w * t[inner]) / w)) < 1e-3 / w
+        assert np.max(np.abs(u[inner, 0] + passed * np.sin(w * t[inner]) / w**2)) < 1e-3 / w**2
+
+
+def test_the_translation_starts_and_ends_at_rest_and_is_its_own_derivative():
+    """Faded in and out, the feedthrough is zero with its rate and acceleration at both ends of the
+    segment, and each of its columns is the derivative of the one before (central differences at
+    1 kHz, whose own error at 8 Hz is ``(w h)^2 / 6``, 4e-4)."""
+    fs = 1000.0
+    t = np.arange(0.0, 6.0, 1.0 / fs)
+    rng = np.random.default_rng(1)
+    f = np.sin(2 * np.pi * 8.0 * t)[:, None] * rng.normal(size=3) + np.array([0.0, 0.0, -G])
+    u = ft.translation(t, f, fs, 2.5)
+    assert np.all(u[0] == 0.0) and np.max(np.abs(u[-1])) < 1e-12
+    for k in range(6):
+        d = np.gradient(u[:, k], 1.0 / fs)
+        assert np.max(np.abs(d[1:-1] - u[1:-1, k + 3])) < 2e-3 * np.max(np.abs(u[:, k + 3]))
+    short = ft.translation(t[:350], f[:350], fs, 2.5)  # 0.35 s: shorter than its two fades
+    assert not short.any()
+
+
+def test_in_base_is_the_translation_and_its_exact_derivatives_on_a_turning_platform():
+    """``R(t) u(t)`` for a platform that rolls, pitches and yaws, differenced at 2 kHz, is the position
+    ``in_base`` gives, and its first and second differences are the velocity and acceleration it gives
+    (the rotation's terms included); the platform's specific force in P gains ``u''`` plus those
+    terms, which are what the turning adds (computed here from the cross products directly)."""
+    fs = 2000.0
+    t = np.arange(0.0, 2.0, 1.0 / fs)
+    n = t.size
+    amp, om, ph = np.array([0.2, 0.15, 0.3]), np.array([1.3, 0.9, 0.7]), np.array([0.0, 0.4, 0.0])
+    rpy = amp * np.sin(om * t[:, None] + ph)
+    rate = amp * om * np.cos(om * t[:, None] + ph)
+    acc = -amp * om**2 * np.sin(om * t[:, None] + ph)
+    w = 2 * np.pi * 3.0
+    s, c, s2, c2 = np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)
+    x = np.stack([s, 0.5 * c, 0.2 * s2], axis=1) * 1e-3
+    xd = np.stack([w * c, -0.5 * w * s, 0.4 * w * c2], axis=1) * 1e-3
+    xdd = np.stack([-(w**2) * s, -0.5 * w**2 * c, -0.8 * w**2 * s2], axis=1) * 1e-3
+    u = np.concatenate([x, xd, xdd], axis=1)
+    p, v, a = ft.in_base(u, rpy, rate, acc)
+    (direct,) = frames.rotate(rpy, x)
+    assert np.allclose(p, direct, atol=1e-15)
+    inner = slice(10, -10)
+    dv = np.gradient(p, 1.0 / fs, axis=0)
+    da = np.gradient(v, 1.0 / fs, axis=0)
+    assert np.max(np.abs(dv - v)[inner]) < 1e-4 * np.max(np.abs(v))
+    assert np.max(np.abs(da - a)[inner]) < 1e-3 * np.max(np.abs(a))
+    head = np.array([0.1, -0.05, -0.3])
+    zero = np.zeros((n, 3))
+    without = perception.platform_channels(rpy, rate, acc, zero, head)
+    with_ = perception.platform_channels(rpy, rate, acc, a, head)
+    om = frames.body_rates_from_euler_rates(rpy, rate)
+    al = frames.body_accelerations_from_euler(rpy, rate, acc)
+    expected = xdd + np.cross(al, x) + np.cross(om, np.cross(om, x)) + 2 * np.cross(om, xd)
+    assert np.allclose(with_[:, 3:] - without[:, 3:], expected, atol=1e-12)
+    assert np.all(with_[:, :3] == without[:, :3])
