@@ -442,6 +442,11 @@ class OptimalParams:
         errors over its own (so that a channel the rig follows closely is not traded away for one it
         cannot follow); ``"thresholds"``: one solve, every channel's squared error over its threshold
         weighed alike.
+    feedthrough_hz : float
+        The vehicle's specific force above this frequency, Hz (a zero-phase split, rising to all of it at
+        twice this), is passed to the platform as a translation of its own beside the solved motion
+        (:mod:`auditor.audit.feedthrough`): vibration the knot grid cannot hold. 0 turns it off; above the
+        flight's Nyquist frequency nothing is passed.
     """
 
     horizon_s: float = 3.0
@@ -457,6 +462,7 @@ class OptimalParams:
     solver: str = "daqp"
     tolerance: float = 1e-5
     weighting: str = "metric"
+    feedthrough_hz: float = 2.5
 
     #: The TOML table, which the messages name (``optimal.key``).
     TABLE: ClassVar[str] = "optimal"
@@ -475,6 +481,7 @@ class OptimalParams:
         "solver": ("solver", {}),
         "tolerance": ("number", {"minimum": 0.0, "strict": True, "maximum": 0.1}),
         "weighting": ("weighting", {}),
+        "feedthrough_hz": ("number", _NONNEG),
     }
 
     def __post_init__(self) -> None:

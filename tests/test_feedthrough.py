@@ -1,10 +1,19 @@
 """The optimal cue's feedthrough: the band above the knot grid, passed to the platform as it is."""
 
+import dataclasses
+
 import numpy as np
+import pytest
+from test_optimal import worst_utilisation
 
 import perception
+from auditor.audit import audit, optimal
 from auditor.audit import feedthrough as ft
+from auditor.audit.optimal import optimal_cue
 from auditor.core import frames
+from auditor.core.series import FlightSeries
+from auditor.platform import load_platform
+from cueing import load_cueing
 
 G = 9.80665
 
@@ -78,3 +87,63 @@ def test_in_base_is_the_translation_and_its_exact_derivatives_on_a_turning_platf
     expected = xdd + np.cross(al, x) + np.cross(om, np.cross(om, x)) + 2 * np.cross(om, xd)
     assert np.allclose(with_[:, 3:] - without[:, 3:], expected, atol=1e-12)
     assert np.all(with_[:, :3] == without[:, :3])
+
+
+def vibrating_flight(amp, seconds=12.0, fs=50.0, hz=8.0):
+    """Level flight with a vibration of ``amp`` m/s^2 at ``hz`` along x and half of it along z, building
+    up over its first 2 s: what the knot grid (0.1 s) cannot hold and the feedthrough passes. (A
+    vibration at full strength from the first sample would put a half-cell's mean of it in the first
+    knot, which the solve's perception filters take as felt forever before it.)"""
+    t = np.arange(0.0, seconds, 1.0 / fs)
+    n = t.size
+    f = np.zeros((n, 3))
+    vib = np.sin(2 * np.pi * hz * t) * (0.5 - 0.5 * np.cos(np.pi * np.minimum(t / 2.0, 1.0)))
+    f[:, 0] = amp * vib
+    f[:, 2] = -G + 0.5 * amp * vib
+    return FlightSeries(t, np.zeros((n, 3)), np.zeros((n, 3)), f)
+
+
+def _cueing(**optimal_settings):
+    params = load_cueing("optimal")
+    return dataclasses.replace(params, optimal=dataclasses.replace(params.optimal, **optimal_settings))
+
+
+def test_the_feedthrough_cues_the_vibration_the_grid_cannot_hold():
+    """On a vibrating flight, the cue with the feedthrough has a fraction of the fx and fz errors of the
+    cue without (which holds none of the 8 Hz), passes the audit, and reports a gain of 1 (the
+    vibration takes a small share of the legs' margin); without, ``beyond_grid_thr`` is the vibration's,
+    with, what is left of it."""
+    flight, pf = vibrating_flight(0.2), load_platform()
+    on = audit(flight, pf, _cueing(), series=False)
+    off = audit(flight, pf, _cueing(feedthrough_hz=0.0), series=False)
+    assert on.passed and off.passed
+    ch_on, ch_off = dict(on.fidelity.fidelity.channels), dict(off.fidelity.fidelity.channels)
+    assert ch_off["fx"].rms_error_thr > 1.0  # felt: the grid holds none of it
+    for c in ("fx", "fz"):
+        assert ch_on[c].rms_error_thr < 0.15 * ch_off[c].rms_error_thr, (ch_on[c], ch_off[c])
+    info_on = on.info.cueing.details["optimal"]
+    info_off = off.info.cueing.details["optimal"]
+    assert info_on["feedthrough_hz"] == 2.5 and info_on["feedthrough_gain"] == 1.0
+    assert info_off["feedthrough_hz"] == 0.0 and "feedthrough_gain" not in info_off
+    assert info_on["beyond_grid_thr"][3] < 0.15 * info_off["beyond_grid_thr"][3]
+
+
+def test_a_vibration_beyond_the_rig_is_passed_in_part_and_the_cue_holds_every_limit():
+    """A vibration whose speed alone is several times the legs' speed limit: the feedthrough's gain is
+    what leaves it :data:`FEED_SHARE` of the margin at home (by the model's Jacobian there, the most any
+    leg row takes, computed here from the translation itself), and the demand holds every limit on the
+    full model."""
+    flight, pf = vibrating_flight(6.0, seconds=6.0), load_platform()
+    params = _cueing()
+    cue = optimal_cue(flight, pf, params)
+    gain = cue.info.feedthrough_gain
+    assert gain is not None and 0.0 < gain < 0.5
+    assert worst_utilisation(pf, cue.result.demand) <= 1.0
+    felt = perception.load_perception()
+    prob = optimal._problem(pf, "paper", np.asarray(pf.payload.cg), params.optimal, felt, np.ones(6))
+    target = optimal._target(flight, params, 1.0)
+    u = ft.translation(flight.t_s, target[:, 3:6], 50.0, 2.5)
+    _, D = optimal._linearised(prob, np.zeros((1, 18)))
+    legs = D[0, :18][:, optimal._TRANSLATION] / prob.bounds[:, None]
+    worst = np.max(np.abs(u @ legs.T))  # home is level: B and P share their axes
+    assert gain == pytest.approx(optimal.FEED_SHARE * params.optimal.margin / worst, rel=1e-9)

@@ -335,16 +335,37 @@ def test_check_cueing_optimal_passes_with_its_reference(tmp_path, capsys):
     assert opt["total_thr"] == pytest.approx(d["fidelity"]["total_thr"])  # the audited cue is the reference
     assert d["cueing"]["optimal"]["solver_version"] == WindowQP(1, 1e-5, "daqp").version()
     assert d["suggested_scale"]["status"] == "not_searched"
-    # the sample's specific force carries felt vibration above the grid's 5 Hz: warned of once, though
-    # the audited cue is also the reference
+    # the sample's specific force carries felt vibration above the grid's 5 Hz, which the feedthrough
+    # passes: what the grid leaves is not felt, and nothing is warned of
+    assert d["cueing"]["optimal"]["feedthrough_hz"] == 2.5
+    assert max(d["cueing"]["optimal"]["beyond_grid_thr"]) < optimal.BEYOND_GRID_WARN
+    assert not [w for w in d["warnings"] if "knots" in w]
+
+
+def test_the_grid_is_warned_of_once_without_the_feedthrough(tmp_path):
+    """With ``optimal.feedthrough_hz = 0`` the sample's vibration above the grid's 5 Hz stays in the
+    cue's error: one warning (the audited cue is also the reference), which suggests the feedthrough."""
+    from auditor.cli import main
+
+    log = _head_csv(tmp_path, 6.0)
+    toml = tmp_path / "off.toml"
+    preset = (ROOT / "cueing" / "presets" / "optimal.toml").read_text()
+    assert "\nfeedthrough_hz = 2.5 " in preset
+    toml.write_text(preset.replace("\nfeedthrough_hz = 2.5 ", "\nfeedthrough_hz = 0 "))
+    out = tmp_path / "r.json"
+    assert main(["check", str(log), "--cueing", str(toml), "--with-optimal", "--json", str(out), "-q"]) == 0
+    d = json.loads(out.read_text())
     beyond = d["cueing"]["optimal"]["beyond_grid_thr"]
     assert len(beyond) == 6 and max(beyond) >= optimal.BEYOND_GRID_WARN
-    assert len([w for w in d["warnings"] if "knots" in w]) == 1
+    assert "feedthrough_gain" not in d["cueing"]["optimal"]
+    (line,) = [w for w in d["warnings"] if "knots" in w]
+    assert "optimal.feedthrough_hz (now 0, off)" in line
 
 
 def test_with_optimal_beside_the_default_cueing(tmp_path):
     """--with-optimal on the default washout: the reference is solved on the same flight and reported
-    beside the audited cue; without it the key is absent."""
+    beside the audited cue; without it the key is absent. The reference (the ``optimal`` preset, its
+    feedthrough on) leaves nothing felt beyond its grid on the sample: no warning."""
     import jsonschema
 
     from auditor.run import RunConfig, run_check
@@ -356,9 +377,8 @@ def test_with_optimal_beside_the_default_cueing(tmp_path):
     jsonschema.validate(d, json.loads(SCHEMA.read_text()))
     assert d["fidelity"]["optimal"]["solver"]["horizon_s"] == 3.0
     assert d["fidelity"]["optimal"]["total_thr"] > 0
-    # the reference's grid is warned of as the audited optimal cue's is
-    over = max(d["fidelity"]["optimal"]["solver"]["beyond_grid_thr"]) >= optimal.BEYOND_GRID_WARN
-    assert len([w for w in d["warnings"] if "knots" in w]) == int(over) == 1
+    assert max(d["fidelity"]["optimal"]["solver"]["beyond_grid_thr"]) < optimal.BEYOND_GRID_WARN
+    assert not [w for w in d["warnings"] if "knots" in w]
     assert not [w for w in plain["warnings"] if "knots" in w]
 
 

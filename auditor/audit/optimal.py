@@ -9,7 +9,10 @@ Per segment of the flight (each from rest at home, as the washout restarts at a 
 
 1. The target: the vehicle's six perception channels (body rates, and the specific force at the cueing
    reference point), the specific force's deviation from 1 g and the rates times ``--scale``, averaged
-   over each knot step of ``optimal.knot_s`` (the coarse grid the motion is solved on).
+   over each knot step of ``optimal.knot_s`` (the coarse grid the motion is solved on). The specific
+   force above ``optimal.feedthrough_hz`` is split off first (:mod:`~auditor.audit.feedthrough`): the
+   grid cannot hold it, so it is passed to the platform as a translation of its own, and the target is
+   the rest.
 2. Every ``optimal.resolve_s``, a QP over the next ``optimal.horizon_s`` (:mod:`~auditor.audit.optimal_qp`):
    the decision is the jerk of P's pose (six degrees of freedom, offsets from home) per knot step; the
    cost the sum over knots and channels of the squared perceived error divided by the channel's
@@ -22,7 +25,8 @@ Per segment of the flight (each from rest at home, as the washout restarts at a 
    (:func:`auditor.platform.inverse_dynamics`, :func:`perception.platform_channels`): central in the
    pose and the velocity, one-sided in the acceleration, exact in the last two (:data:`VEL_STEP`).
 3. The first ``resolve_s`` of each solution is kept; the kept motion is the exact cubic of its jerks,
-   sampled on the flight's clock with its velocity and acceleration.
+   sampled on the flight's clock with its velocity and acceleration, plus the feedthrough (each leg
+   row's cap in the QP lowered by what the feedthrough adds to it over the knot's cell).
 4. The motion each window keeps is checked on the full model (every limit, at the flight's samples it
    covers) before the next window starts from it. Where it crosses a limit, that window is linearised
    again about its own solution and solved with a margin :data:`SHRINK` times smaller, up to
@@ -44,6 +48,7 @@ from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
 import perception
+from auditor.audit import feedthrough as ft
 from auditor.audit import limits as lim
 from auditor.audit.optimal_qp import (
     KNOT_STATE,
@@ -57,6 +62,7 @@ from auditor.audit.optimal_qp import (
     steady_state,
     toeplitz_lower,
 )
+from auditor.core import frames
 from auditor.core.demand import PlatformDemand
 from auditor.core.errors import ConfigError
 from auditor.core.frames import point_in_base
@@ -115,6 +121,11 @@ ADVICE = (
 )
 
 
+#: The feedthrough (:mod:`~auditor.audit.feedthrough`) may take at most this share of each leg's margin at
+#: home, by the model's linearisation there; a flight whose vibration asks more has its whole feedthrough
+#: scaled down to it (``OptimalInfo.feedthrough_gain``), so the solved motion keeps the rest.
+FEED_SHARE = 0.75
+
 #: A channel whose perceived motion beyond the knot grid (:func:`beyond_grid`) is this many thresholds
 #: RMS or more is warned of: that part alone is above the threshold, so it is felt, and no cue on the
 #: grid follows it.
@@ -157,8 +168,15 @@ class OptimalInfo:
         Each channel's weight on its squared perceived error over its threshold (roll, pitch, yaw rate,
         then fx, fy, fz), 1 each with ``"thresholds"``.
     beyond_grid_thr : tuple of 6 float, optional
-        Per channel, the vehicle's perceived motion the knot grid does not hold (:func:`beyond_grid`):
-        part of the error no cue on this grid removes, in thresholds, RMS.
+        Per channel, the perceived motion of what the solve targets (the vehicle's, less the
+        feedthrough's) that the knot grid does not hold (:func:`beyond_grid`): part of the error no cue
+        on this grid removes, in thresholds, RMS.
+    feedthrough_hz : float
+        ``optimal.feedthrough_hz``: the specific force above it is passed to the platform beside the
+        solved motion (:mod:`~auditor.audit.feedthrough`); 0, none.
+    feedthrough_gain : float, optional
+        The share of that band passed, in (0, 1]: less than 1 where it would take more than
+        :data:`FEED_SHARE` of a leg's margin at home. None without a feedthrough.
     """
 
     solver: str
@@ -175,6 +193,8 @@ class OptimalInfo:
     weighting: str = "thresholds"
     channel_weights: tuple[float, ...] = (1.0,) * 6
     beyond_grid_thr: tuple[float, ...] | None = None
+    feedthrough_hz: float = 0.0
+    feedthrough_gain: float | None = None
 
     def to_dict(self) -> dict:
         """The report's ``cueing.optimal``."""
@@ -193,6 +213,8 @@ class OptimalInfo:
             "weighting": self.weighting,
             "channel_weights": list(self.channel_weights),
             **({} if self.beyond_grid_thr is None else {"beyond_grid_thr": list(self.beyond_grid_thr)}),
+            "feedthrough_hz": self.feedthrough_hz,
+            **({} if self.feedthrough_gain is None else {"feedthrough_gain": self.feedthrough_gain}),
             "kind": "best found (receding horizon, linearised): not a bound",
         }
 
@@ -205,11 +227,19 @@ class OptimalInfo:
         if not over:
             return None
         listed = ", ".join(f"{c} {x:.2f}" for c, x in over)
+        feed = ""
+        if any(c in ("fx", "fy", "fz") for c, _ in over):
+            feed = (
+                f"; a lower optimal.feedthrough_hz (now {self.feedthrough_hz:g}) passes more of the specific "
+                f"force through"
+                if self.feedthrough_hz > 0
+                else "; optimal.feedthrough_hz (now 0, off) passes the specific force's part through"
+            )
         return (
             f"the optimal cue's knots ({self.knot_s:g} s apart) cannot hold the vehicle's perceived motion above "
             f"about {0.5 / self.knot_s:g} Hz, and on this flight that part alone is felt ({listed} thresholds, "
             f"RMS) and stays in this cue's error, where a washout's high-pass can pass it; a smaller "
-            f"optimal.knot_s holds more, at more CPU"
+            f"optimal.knot_s holds more, at more CPU{feed}"
         )
 
 
@@ -320,12 +350,17 @@ def _optimal_cue(
     target = _target(flight, params, scale)
     op = params.optimal
     limits = lim.limit_values(platform)
+    feed, gain = None, None
+    if op.feedthrough_hz > 0:
+        feed, gain = _feedthrough(flight, target, _problem(platform, model, head, op, felt, np.ones(6)))
+        target = target.copy()
+        target[:, 3:6] -= feed[:, 6:9]  # the solve targets the rest
     weights, weighting = np.ones(6), "thresholds"
     first: list[_Segment] = []
     if op.weighting == "metric":
-        weights, weighting, first = _metric_weights(flight, target, platform, model, head, op, felt, limits)
+        weights, weighting, first = _metric_weights(flight, target, platform, model, head, op, felt, limits, feed)
     prob = _problem(platform, model, head, op, felt, weights)
-    demand_parts, kept = _solve(flight, target, prob, limits, check=True)
+    demand_parts, kept = _solve(flight, target, prob, limits, check=True, feed=feed)
     work = kept + first  # the solves of both, with the metric's weights
     result = _result(flight, demand_parts, platform)
     knots = sum(s.knots for s in kept)
@@ -344,27 +379,61 @@ def _optimal_cue(
         weighting=weighting,
         channel_weights=tuple(float(w) for w in weights),
         beyond_grid_thr=tuple(float(x) for x in beyond_grid(flight, target, op.knot_s, felt)),
+        feedthrough_hz=float(op.feedthrough_hz),
+        feedthrough_gain=gain,
     )
     return OptimalCue(result, info)
 
 
+def _feedthrough(flight: FlightSeries, target: NDArray, prob: _Problem) -> tuple[NDArray, float]:
+    """The flight's feedthrough in P (n, 9: :func:`~auditor.audit.feedthrough.translation` per segment, of
+    the target's specific force) and its gain: 1, or less where the band would take more than
+    :data:`FEED_SHARE` of a leg's margin at home (by the model's Jacobian there), as it is then scaled."""
+    from cueing.result import sample_rate
+
+    t = np.asarray(flight.t_s, dtype=float)
+    n = t.shape[0]
+    fs = sample_rate(flight) if n > 1 else 1.0
+    u = np.zeros((n, 9))
+    for a, b in list(flight.segments) or [(0, n)]:
+        u[a:b] = ft.translation(t[a:b], target[a:b, 3:6], fs, prob.op.feedthrough_hz)
+    home = np.asarray(prob.platform.home, dtype=float)
+    _, D = _linearised(prob, np.zeros((1, 18)))
+    (x, v, acc) = ft.in_base(u, np.broadcast_to(home[3:], (n, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
+    legs = D[0, :18][:, _TRANSLATION] / prob.bounds[:, None]  # (18, 9): utilisation per unit of motion
+    worst = float(np.max(np.abs(np.concatenate([x, v, acc], axis=1) @ legs.T), initial=0.0))
+    gain = 1.0 if worst <= FEED_SHARE * prob.op.margin else FEED_SHARE * prob.op.margin / worst
+    return u * gain, gain
+
+
+#: The state columns of P's translation: position, velocity, acceleration (x, y, z each).
+_TRANSLATION = np.r_[0:3, 6:9, 12:15]
+
+
 def _solve(
-    flight: FlightSeries, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool
+    flight: FlightSeries,
+    target: NDArray,
+    prob: _Problem,
+    limits: dict[str, Limit],
+    check: bool,
+    feed: NDArray | None = None,
 ) -> tuple[list[PlatformDemand], list[_Segment]]:
     """Every segment of the flight solved (each from rest at home): its demands and its solutions. With
     ``check``, each window's kept motion is checked on the full model (and solved again where it crosses
     a limit, :func:`_solve_segment`) and each segment's whole demand once more, as the audit will;
     without, each window's first solution is kept as it is and no demand is made (the metric weights'
-    first solve, whose motion is never used: only its errors are)."""
+    first solve, whose motion is never used: only its errors are). ``feed``: the feedthrough (n, 9,
+    :func:`_feedthrough`), added to the solved motion (and allowed for in each window's rows)."""
     n = len(flight)
     parts, kept = [], []
     for a, b in list(flight.segments) or [(0, n)]:
         t = np.asarray(flight.t_s[a:b])
-        seg = _solve_segment(t, target[a:b], prob, limits, check)
+        seg_feed = None if feed is None else (t, feed[a:b])
+        seg = _solve_segment(t, target[a:b], prob, limits, check, seg_feed)
         kept.append(seg)
         if not check:
             continue
-        part = _sampled(t, seg.C, prob)
+        part = _sampled(t, seg.C, prob, feed=seg_feed)
         # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
         worst = _worst_utilisation(prob.platform, part, prob.model, limits)
         if worst > 1.0:
@@ -399,6 +468,7 @@ def _metric_weights(
     op: OptimalParams,
     felt: PerceptionParams,
     limits: dict[str, Limit],
+    feed: NDArray | None = None,
 ) -> tuple[NDArray, str, list[_Segment]]:
     """The channels' weights that make the cost the fidelity's ``total_thr`` to first order, how they
     were had, and the first solve's segments (its solves count with the cue's).
@@ -414,7 +484,8 @@ def _metric_weights(
     """
     first = _coarser(op)
     try:
-        _, kept = _solve(flight, target, _problem(platform, model, head, first, felt, np.ones(6)), limits, check=False)
+        prob = _problem(platform, model, head, first, felt, np.ones(6))
+        _, kept = _solve(flight, target, prob, limits, check=False, feed=feed)
     except OptimalCueError:
         return np.ones(6), "thresholds: the first, coarser solve found no cue", []
     knots = sum(s.knots for s in kept)
@@ -583,7 +654,12 @@ def _speeds_linearised(prob: _Problem, S: NDArray) -> tuple[NDArray, NDArray]:
 
 
 def _solve_segment(
-    t: NDArray, target: NDArray, prob: _Problem, limits: dict[str, Limit], check: bool = True
+    t: NDArray,
+    target: NDArray,
+    prob: _Problem,
+    limits: dict[str, Limit],
+    check: bool = True,
+    feed: tuple[NDArray, NDArray] | None = None,
 ) -> _Segment:
     """One segment from rest at home, window by window (the receding horizon).
 
@@ -594,7 +670,8 @@ def _solve_segment(
     :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times. A window that still crosses one
     has been left a start with no motion within the limits: the window before it is solved again with
     its margin :data:`SHRINK` times smaller, up to :data:`MAX_BACKTRACKS` windows back. ``check=False``
-    keeps each window's first solution unchecked (a motion that is never sent nor reported).
+    keeps each window's first solution unchecked (a motion that is never sent nor reported). ``feed``:
+    the segment's times and feedthrough (n, 9), added to the motion checked and allowed for in the rows.
     """
     op = prob.op
     dt, N, r = op.knot_s, op.knots, op.kept
@@ -623,7 +700,7 @@ def _solve_segment(
         before = C[b : b + N + 3].copy()  # what this window changes; the rest repeats its last row
         for attempt in range(MAX_SHRINKS + 1):
             warm = C[b + 3 : b + N + 3].T.ravel()
-            z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm, K)
+            z, it = _window(prob, qp, b, C, Pv, T, zi, y0, margin, warm, K, feed, tau)
             solves, iterations = solves + 1, iterations + it
             C[b + 3 : b + N + 3] = z.reshape(6, N).T
             C[b + N + 3 :] = C[b + N + 2]
@@ -634,7 +711,8 @@ def _solve_segment(
             times = np.concatenate([t[rows], plan[plan > (t[rows[-1]] if rows.size else -np.inf)]])
             worst = 0.0
             if check:
-                worst = _worst_utilisation(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
+                motion = _sampled(times, C, prob, t0=t[0], feed=feed)
+                worst = _worst_utilisation(prob.platform, motion, prob.model, limits)
             if worst <= 1.0:
                 break
             if attempt == MAX_SHRINKS:
@@ -651,7 +729,7 @@ def _solve_segment(
             # this window's start leaves no motion within the limits: the window before is solved again
             # with a smaller margin (its kept state the cause), up to MAX_BACKTRACKS windows back in all
             if not kept or backtracks >= MAX_BACKTRACKS * MAX_BACKTRACKS:
-                where = _crossing(prob.platform, _sampled(times, C, prob, t0=t[0]), prob.model, limits)
+                where = _crossing(prob.platform, _sampled(times, C, prob, t0=t[0], feed=feed), prob.model, limits)
                 raise OptimalCueError(
                     f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) after "
                     f"{tau[b]:.2f} s, even at margin {margin:.3f}: {ADVICE}"
@@ -755,11 +833,15 @@ def _window(
     margin: float,
     warm: NDArray,
     end: int,
+    feed: tuple[NDArray, NDArray] | None = None,
+    tau: NDArray | None = None,
 ) -> tuple[NDArray, int]:
     """One window's QP from knot ``b``: its control points (6 N, degree-of-freedom major) and the
     solver's iterations. Every row is scaled to its limit (a utilisation), so the solver sees rows
     of one size. Knots after ``end`` (the segment's last) lie past the flight: no perceived error is
-    asked of them, only the limits, the pull to neutral and rest at the horizon's end."""
+    asked of them, only the limits, the pull to neutral and rest at the horizon's end. ``feed`` (the
+    segment's times and feedthrough) with the knot times ``tau``: each leg row's cap is lowered by what
+    the feedthrough adds to it over the knot's cell (:func:`_allowance`)."""
     op = prob.op
     N = op.knots
     W = prob.W
@@ -810,7 +892,17 @@ def _window(
     rows = (np.concatenate([A[:, :20, :], Am], axis=1) / unit[None, :, None]).reshape(N * ROWS, 6 * N)
     mid = (np.concatenate([Qc[:, :20], Qm], axis=1) / unit).ravel()
     legs = np.full((N, 18), margin)
-    cap = np.concatenate([legs, tilt, legs[:, :6]], axis=1).ravel()
+    legs_mid = legs[:, :6]
+    if feed is not None and tau is not None:
+        home = np.asarray(prob.platform.home, dtype=float)
+        t_f, u_f = feed
+        knot_t = tau[b + 1 : b + N + 1]
+        allow = _allowance(D[:, :18], home[3:] + S[:, 3:6], t_f, u_f, knot_t - 0.5 * dt, dt)
+        legs = np.maximum(margin - allow / prob.bounds, 0.0)
+        legs_mid = np.maximum(
+            margin - _allowance(Dm, home[3:] + mids[:, 3:6], t_f, u_f, knot_t - dt, dt) / prob.bounds[6:12], 0.0
+        )
+    cap = np.concatenate([legs, tilt, legs_mid], axis=1).ravel()
     # P's roll and pitch within max_tilt_deg, its yaw within max_yaw_deg, at every knot: linear in the
     # variables (no linearisation)
     angle_max = np.radians([op.max_tilt_deg, op.max_tilt_deg, op.max_yaw_deg])
@@ -836,6 +928,26 @@ def _window(
     return res.z, res.iterations
 
 
+def _allowance(D: NDArray, att: NDArray, t: NDArray, u: NDArray, starts: NDArray, dt: float) -> NDArray:
+    """What the feedthrough adds to each row of a knot's linearisation, at most, over the samples of its
+    cell: (N, r), ``max |D[k] x(s)|`` over the samples ``s`` of the segment (times ``t``) within
+    ``[starts[k], starts[k] + dt]``, ``x`` the feedthrough ``u`` (n, 9, in P) turned into B by the knot's
+    attitude ``att[k]`` (rad; P's rotation on it adds terms a thousandth the size, left to the full
+    model's check). ``D``: (N, r, 18), the rows' Jacobian in the state."""
+    N = starts.shape[0]
+    lo = np.searchsorted(t, starts - 1e-9, "left")
+    hi = np.searchsorted(t, starts + dt + 1e-9, "right")
+    m = int(np.max(hi - lo, initial=0))
+    if m == 0:
+        return np.zeros((N, D.shape[1]))
+    idx = lo[:, None] + np.arange(m)[None, :]
+    valid = idx < hi[:, None]
+    x = u[np.minimum(idx, t.shape[0] - 1)] * valid[:, :, None]  # (N, m, 9): u, u', u'' in P
+    R = frames.matrices_from_rpy(frames.euler_trig(att))
+    xb = np.einsum("kij,kmcj->kmci", R, x.reshape(N, m, 3, 3)).reshape(N, m, 9)
+    return np.abs(np.einsum("krj,kmj->kmr", D[:, :, _TRANSLATION], xb)).max(axis=1)
+
+
 def _objective(prob: _Problem, C: NDArray, Pv: NDArray) -> tuple[float, NDArray]:
     """The cost of the kept motion on the knot grid, with its true channels (summed over knots), and each
     channel's squared perceived error over its threshold summed over the knots, unweighed (6,)."""
@@ -854,16 +966,27 @@ def _objective(prob: _Problem, C: NDArray, Pv: NDArray) -> tuple[float, NDArray]
     return err + neutral + op.jerk_weight * float(np.sum(jerk**2)), squared
 
 
-def _sampled(t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None) -> PlatformDemand:
+def _sampled(
+    t: NDArray, C: NDArray, prob: _Problem, t0: float | None = None, feed: tuple[NDArray, NDArray] | None = None
+) -> PlatformDemand:
     """The motion at times ``t`` (s, within the segment that starts at ``t0``, default ``t[0]``): the
-    spline of control points ``C``, with its own derivatives."""
+    spline of control points ``C``, with its own derivatives, and with ``feed`` (the segment's times and
+    feedthrough, (n, 9) in P) the feedthrough's translation added (:func:`~auditor.audit.feedthrough.in_base`;
+    interpolated linearly at a time between the segment's samples)."""
     dt = prob.op.knot_s
     K = C.shape[0] - 3
     x = (t - (t[0] if t0 is None else t0)) / dt
     k = np.clip(np.floor(x + 1e-9).astype(np.int64), 0, K - 1)
     q, qd, qdd = spline_at(C, dt, x - k, k)
     home = np.asarray(prob.platform.home, dtype=float)
-    return PlatformDemand(t, home[:3] + q[:, :3], home[3:] + q[:, 3:], qd[:, :3], qd[:, 3:], qdd[:, :3], qdd[:, 3:])
+    p, rpy = home[:3] + q[:, :3], home[3:] + q[:, 3:]
+    v, a = qd[:, :3], qdd[:, :3]
+    if feed is not None:
+        t_f, u_f = feed
+        u = np.stack([np.interp(t, t_f, u_f[:, j]) for j in range(9)], axis=1)
+        dp, dv, da = ft.in_base(u, rpy, qd[:, 3:], qdd[:, 3:])
+        p, v, a = p + dp, v + dv, a + da
+    return PlatformDemand(t, p, rpy, v, qd[:, 3:], a, qdd[:, 3:])
 
 
 def _crossing(platform: Platform, demand: PlatformDemand, model: str, limits: dict[str, Limit]) -> str:
@@ -915,7 +1038,5 @@ def _result(flight: FlightSeries, parts: list[PlatformDemand], platform: Platfor
 
 def _points(poses: NDArray, c: NDArray) -> NDArray:
     """``p + R(rpy) c`` per pose (n, 6): where the point c of P is, in B."""
-    from auditor.core import frames
-
     (rc,) = frames.rotate(frames.euler_trig(poses[:, 3:]), np.broadcast_to(c, (poses.shape[0], 3)))
     return poses[:, :3] + rc
