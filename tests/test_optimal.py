@@ -702,3 +702,13 @@ def test_the_grid_warning_names_the_felt_channels_only():
     assert quiet.grid_warning() is None
     unknown = dataclasses.replace(info, beyond_grid_thr=None)
     assert unknown.grid_warning() is None and "beyond_grid_thr" not in unknown.to_dict()
+    # the feedthrough is suggested for a specific-force channel only, and named when it is on
+    assert "optimal.feedthrough_hz (now 0, off)" in line
+    fed = dataclasses.replace(info, feedthrough_hz=2.5, feedthrough_gain=1.0)
+    fed_line = fed.grid_warning()
+    assert fed_line is not None and "lower optimal.feedthrough_hz (now 2.5)" in fed_line
+    assert "less the specific force the feedthrough passes" in fed_line
+    assert fed.to_dict()["feedthrough_gain"] == 1.0 and "feedthrough_gain" not in info.to_dict()
+    rates = dataclasses.replace(fed, beyond_grid_thr=(1.5, 0.2, 0.3, 0.5, 0.5, 0.5))
+    rates_line = rates.grid_warning()
+    assert rates_line is not None and "roll_rate 1.50" in rates_line and "feedthrough_hz" not in rates_line

@@ -227,6 +227,7 @@ class OptimalInfo:
         if not over:
             return None
         listed = ", ".join(f"{c} {x:.2f}" for c, x in over)
+        passed = " (less the specific force the feedthrough passes)" if self.feedthrough_hz > 0 else ""
         feed = ""
         if any(c in ("fx", "fy", "fz") for c, _ in over):
             feed = (
@@ -237,7 +238,7 @@ class OptimalInfo:
             )
         return (
             f"the optimal cue's knots ({self.knot_s:g} s apart) cannot hold the vehicle's perceived motion above "
-            f"about {0.5 / self.knot_s:g} Hz, and on this flight that part alone is felt ({listed} thresholds, "
+            f"about {0.5 / self.knot_s:g} Hz{passed}, and on this flight that part alone is felt ({listed} thresholds, "
             f"RMS) and stays in this cue's error, where a washout's high-pass can pass it; a smaller "
             f"optimal.knot_s holds more, at more CPU{feed}"
         )
