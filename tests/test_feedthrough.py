@@ -91,9 +91,8 @@ def test_in_base_is_the_translation_and_its_exact_derivatives_on_a_turning_platf
 
 def vibrating_flight(amp, seconds=12.0, fs=50.0, hz=8.0):
     """Level flight with a vibration of ``amp`` m/s^2 at ``hz`` along x and half of it along z, building
-    up over its first 2 s: what the knot grid (0.1 s) cannot hold and the feedthrough passes. (A
-    vibration at full strength from the first sample would put a half-cell's mean of it in the first
-    knot, which the solve's perception filters take as felt forever before it.)"""
+    up over its first 2 s (so the feedthrough's fade-in, where the band is not passed, holds little of
+    it): what the knot grid (0.1 s) cannot hold and the feedthrough passes."""
     t = np.arange(0.0, seconds, 1.0 / fs)
     n = t.size
     f = np.zeros((n, 3))
@@ -147,3 +146,20 @@ def test_a_vibration_beyond_the_rig_is_passed_in_part_and_the_cue_holds_every_li
     legs = D[0, :18][:, optimal._TRANSLATION] / prob.bounds[:, None]
     worst = np.max(np.abs(u @ legs.T))  # home is level: B and P share their axes
     assert gain == pytest.approx(optimal.FEED_SHARE * params.optimal.margin / worst, rel=1e-9)
+
+
+def test_a_vibration_from_the_first_sample_is_not_chased():
+    """A vibration at full strength from the first sample: the solve's target starts in the steady state
+    of that sample, as the fidelity's perception does, not of the first knot's mean (over half a cell,
+    0.11 m/s^2 of fx here), which it once took as felt for ever before the flight and chased with 64 mm
+    of surge and a third of a degree of pitch. The solved motion now stays within a few millimetres."""
+    t = np.arange(0.0, 12.0, 1.0 / 50.0)
+    n = t.size
+    f = np.zeros((n, 3))
+    vib = np.sin(2 * np.pi * 8.0 * t)
+    f[:, 0], f[:, 2] = 0.2 * vib, -G + 0.1 * vib
+    pf = load_platform()
+    cue = optimal_cue(FlightSeries(t, np.zeros((n, 3)), np.zeros((n, 3)), f), pf, _cueing())
+    home = np.asarray(pf.home)
+    assert np.max(np.abs(cue.result.demand.p_base - home[:3])) < 3e-3
+    assert np.degrees(np.max(np.abs(cue.result.demand.rpy - home[3:]))) < 0.05

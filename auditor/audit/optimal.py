@@ -580,9 +580,11 @@ def _filter(sos: NDArray, x: NDArray, zi: NDArray) -> tuple[NDArray, NDArray]:
     return y[:, 0], zf[:, :, 0]
 
 
-def _perceived(prob: _Problem, x: NDArray) -> NDArray:
-    """Each channel of ``x`` (K, 6) through its knot-rate filter, from the steady state of its first row."""
-    return np.stack([_filter(s, x[:, j], steady_state(s, x[0, j]))[0] for j, s in enumerate(prob.sos)], axis=1)
+def _perceived(prob: _Problem, x: NDArray, start: NDArray | None = None) -> NDArray:
+    """Each channel of ``x`` (K, 6) through its knot-rate filter, from the steady state of ``start`` (6,;
+    default the first row)."""
+    x0 = x[0] if start is None else start
+    return np.stack([_filter(s, x[:, j], steady_state(s, x0[j]))[0] for j, s in enumerate(prob.sos)], axis=1)
 
 
 def _demand(prob: _Problem, S: NDArray) -> PlatformDemand:
@@ -679,7 +681,9 @@ def _solve_segment(
     K = max(1, math.ceil((t[-1] - t[0]) / dt - 1e-9))
     tau = t[0] + dt * np.arange(K + 1 + N)
     V = _knot_means(t, target, tau, dt)
-    Pv = _perceived(prob, V)
+    # the vehicle has felt its first sample for ever, as the fidelity takes it (perception.perceive): the
+    # first knot's mean is over half a cell only, and a vibration's half cell is far from its first sample
+    Pv = _perceived(prob, V, target[0])
     T = [toeplitz_lower(markov(s, N)) for s in prob.sos]
     # the platform's filter states before the first knot's input, and that input: rest
     zi = [steady_state(s, REST_INPUT[j]) for j, s in enumerate(prob.sos)]
