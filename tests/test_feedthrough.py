@@ -19,14 +19,15 @@ G = 9.80665
 
 
 def test_the_split_passes_the_band_stops_below_it_and_integrates_exactly():
-    """Sines at 8 Hz (above the band's edge, 2.5-5 Hz), 1 Hz (below it) and 3.75 Hz (the raised
-    cosine's middle: half passed), in whole periods of a 30 s series at 50 Hz, away from its ends: the
-    band is ``x``, 0 and ``x / 2`` to 1e-3 of the amplitude, in phase (zero-phase), and its integrals are
-    the closed forms, ``-cos(w t) / w`` and ``-sin(w t) / w^2`` for ``sin(w t)``."""
+    """Sines at 8 Hz (above the band's edge, 2.5-5 Hz), 1 Hz (below it), 3.75 Hz (the raised cosine's
+    middle: half passed), 17.5 Hz (the middle of its top, 15-20 Hz at 50 Hz: half passed) and 21 Hz
+    (above it), in whole periods of a 30 s series at 50 Hz, away from its ends: the band is ``x``, 0,
+    ``x / 2``, ``x / 2`` and 0 to 1e-3 of the amplitude, in phase (zero-phase), and its integrals are the
+    closed forms, ``-cos(w t) / w`` and ``-sin(w t) / w^2`` for ``sin(w t)``."""
     fs = 50.0
     t = np.arange(0.0, 30.0, 1.0 / fs)
     inner = slice(250, -250)
-    for hz, passed in ((8.0, 1.0), (1.0, 0.0), (3.75, 0.5)):
+    for hz, passed in ((8.0, 1.0), (1.0, 0.0), (3.75, 0.5), (17.5, 0.5), (21.0, 0.0)):
         w = 2 * np.pi * hz
         x = np.sin(w * t)[:, None]
         u, ud, udd = ft.split(x, fs, 2.5)

@@ -10,11 +10,12 @@ cue splits the vehicle's specific force in two, with the whole flight known:
   it adds at every point of P, in P, is the part itself (to the small terms of P's rotation on ``u``);
 - the rest, which the window QPs target on their grid.
 
-The split is complementary (the two parts sum to the vehicle's specific force), zero-phase (an FFT band
-mask with a raised-cosine edge from ``feedthrough_hz`` to twice it), and its integrals are the spectral ones
-of the same band, so the translation's position, velocity and acceleration are consistent. Each segment's
-translation is faded in and out over half a period of ``feedthrough_hz`` at its ends (a quintic smoothstep, its
-derivatives by the product rule), so the platform starts and ends each segment at rest where the spline puts it.
+The split is complementary (the two parts sum to the vehicle's specific force) and zero-phase: an FFT band
+mask with a raised-cosine edge from ``feedthrough_hz`` to twice it, falling off again from 0.3 to 0.4 of
+the sample rate (:data:`TOP`). Its integrals are the spectral ones of the same band, so the translation's
+position, velocity and acceleration are consistent. Each segment's translation is faded in and out over
+half a period of ``feedthrough_hz`` at its ends (a quintic smoothstep, its derivatives by the product
+rule), so the platform starts and ends each segment at rest where the spline puts it.
 """
 
 import math
@@ -24,10 +25,16 @@ from numpy.typing import NDArray
 
 from auditor.core import frames
 
-__all__ = ["EDGE", "in_base", "split", "translation"]
+__all__ = ["EDGE", "TOP", "in_base", "split", "translation"]
 
 #: The band's edge: the mask rises from 0 at ``feedthrough_hz`` to 1 at this many times it.
 EDGE = 2.0
+#: The band's top, as fractions of the sample rate: the mask falls from 1 to 0 between them (a raised
+#: cosine). Near the log's Nyquist frequency its samples say least about the motion (what lies above it
+#: folds down there), and a spline through the samples, as replay resamples them for another frame rate,
+#: misplaces it most: passed whole, that part alone took the sample's replay at 60 Hz to 1.08 of the speed
+#: limit.
+TOP = (0.3, 0.4)
 
 
 def _mask(freqs: NDArray, lo_hz: float) -> NDArray:
@@ -38,9 +45,9 @@ def _mask(freqs: NDArray, lo_hz: float) -> NDArray:
 
 
 def split(x: NDArray, fs: float, lo_hz: float) -> NDArray:
-    """The part of ``x`` (n, k), sampled at ``fs`` Hz, above ``lo_hz``, twice integrated, once
-    integrated, and as it is: (3, n, k), each the zero-phase band of :func:`_mask` (its integrals
-    spectral, so each row is the derivative of the one before).
+    """The part of ``x`` (n, k), sampled at ``fs`` Hz, above ``lo_hz`` (and below :data:`TOP` of ``fs``),
+    twice integrated, once integrated, and as it is: (3, n, k), each the zero-phase band of :func:`_mask`
+    and :data:`TOP` (its integrals spectral, so each row is the derivative of the one before).
 
     The series is mirrored at both ends before the transform (``2 fs / lo_hz`` samples), so the FFT's
     wrap-around joins it to itself smoothly; the Nyquist bin is dropped (its derivative is not real).
@@ -55,6 +62,8 @@ def split(x: NDArray, fs: float, lo_hz: float) -> NDArray:
     spectrum = np.fft.rfft(padded, axis=0)
     freqs = np.fft.rfftfreq(size, 1.0 / fs)
     w = _mask(freqs, lo_hz)
+    top = np.clip((freqs - TOP[0] * fs) / ((TOP[1] - TOP[0]) * fs), 0.0, 1.0)
+    w = w * (0.5 + 0.5 * np.cos(np.pi * top))
     if size % 2 == 0:
         w[-1] = 0.0
     jw = 2j * np.pi * freqs
