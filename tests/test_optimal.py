@@ -425,6 +425,25 @@ def test_replay_plans_the_optimal_cue_at_scale_one_for_suggested(tmp_path, capsy
     assert plan["scale"] == 1.0 and max(plan["utilisation"].values()) <= 1.0
 
 
+def test_the_frames_as_sent_at_the_flights_rate_hold_every_limit():
+    """The optimal cue is for replay: its poses sent as frames at the flight's own rate, as the replay
+    checks them (backward differences, ``sent_demand``), hold every limit, and the replay plans them at
+    that rate. On the sample's 20-32 s the spline checked at its samples alone reached 1.012 of the
+    speed limit so (a backward difference looks half a sample back, between the samples checked)."""
+    from auditor.replay.plan import plan_frames, sent_demand
+
+    fl, pf = read_flight(SAMPLE), load_platform()
+    part = FlightSeries(fl.t_s[1000:1600] - fl.t_s[1000], fl.rpy[1000:1600], fl.omega_body[1000:1600],
+                        fl.f_body[1000:1600])  # fmt: skip
+    result = audit(part, pf, load_cueing("optimal"), series=True)
+    d = result.series
+    pose = np.column_stack([d.p_base, d.rpy_platform])
+    sent = sent_demand(part.t_s - part.t_s[0], pose)
+    assert worst_utilisation(pf, sent) <= 1.0
+    frames = plan_frames(result, pf, 50.0)
+    assert max(frames.utilisation.values()) <= 1.0
+
+
 def test_a_window_left_no_motion_within_the_limits_is_solved_again_from_the_one_before(monkeypatch):
     """A window whose every attempt crosses a limit on the full model (here made to, at 1.5 s: the check
     reports 2.0 for it however it is solved) sends the solve back to the window before, solved again

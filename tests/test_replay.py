@@ -529,3 +529,22 @@ def test_a_wrong_heave_zero_is_refused_once_engaged_before_any_frame(tmp_path):
                            "[replay] heave_zero_m"), out.stopped  # fmt: skip
     assert out.frames_sent == s["frames"] == 0 and 130 not in {m for m, _, _ in link.log}
     assert link.log[-1][0] == 210 and s["state"] == "idle"
+
+
+def test_frames_over_a_limit_as_sent_are_refused_naming_the_flights_own_rate():
+    """A flight whose frames as sent cross the speed limit is refused before anything is sent, in one
+    line that names the rate at which the frames are the audited samples themselves (the optimal cue
+    holds every limit as sent at that rate); at that rate the line does not suggest it again."""
+    from types import SimpleNamespace
+
+    from auditor.replay.plan import NotReplayable, plan_frames
+
+    t = np.arange(0.0, 4.0, 1.0 / 50.0)
+    pose = np.tile(np.asarray(PLATFORM.home, dtype=float), (t.size, 1))
+    pose[:, 0] += 0.02 * np.sin(2 * np.pi * t) * np.sin(np.pi * t / 4) ** 2  # 0.13 m/s at its peak
+    result = SimpleNamespace(series=SimpleNamespace(p_base=pose[:, :3], rpy_platform=pose[:, 3:]), gaps=(), t_s=t)
+    with pytest.raises(NotReplayable, match=r"speed limit .*\(at the flight's own 50 Hz the frames are its audited"):
+        plan_frames(result, PLATFORM, 60.0)
+    with pytest.raises(NotReplayable) as at_own:
+        plan_frames(result, PLATFORM, 50.0)
+    assert "speed limit" in str(at_own.value) and "own" not in str(at_own.value)

@@ -28,10 +28,13 @@ Per segment of the flight (each from rest at home, as the washout restarts at a 
    sampled on the flight's clock with its velocity and acceleration, plus the feedthrough (each leg
    row's cap in the QP lowered by what the feedthrough adds to it over the knot's cell).
 4. The motion each window keeps is checked on the full model (every limit, at the flight's samples it
-   covers) before the next window starts from it. Where it crosses a limit, that window is linearised
-   again about its own solution and solved with a margin :data:`SHRINK` times smaller, up to
-   :data:`MAX_SHRINKS` times; then the cue is refused (:class:`OptimalCueError`). The whole demand is
-   checked once more at the end. No demand leaves this module unchecked.
+   covers, and at those samples as frames sent at the flight's rate are received: the replay's backward
+   differences, which look between the samples) before the next window starts from it. Where it crosses
+   a limit, that window is linearised again about its own solution and solved with a margin
+   :data:`SHRINK` times smaller, up to :data:`MAX_SHRINKS` times (where only the frames cross, the
+   margin is cut by about as much as they do, :data:`SENT_ROOM`); then the cue is refused
+   (:class:`OptimalCueError`). The whole demand is checked once more at the end, both ways. No demand
+   leaves this module unchecked.
 
 The windows are solved one after another (each starts from the state the last one kept): that loop is
 inherently sequential. daqp and osqp are single-threaded, so the same inputs give the same demand bit for
@@ -63,7 +66,7 @@ from auditor.audit.optimal_qp import (
     toeplitz_lower,
 )
 from auditor.core import frames
-from auditor.core.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand, sent_demand
 from auditor.core.errors import ConfigError
 from auditor.core.frames import point_in_base
 from auditor.core.limits import Limit
@@ -125,6 +128,10 @@ ADVICE = (
 #: home, by the model's linearisation there; a flight whose vibration asks more has its whole feedthrough
 #: scaled down to it (``OptimalInfo.feedthrough_gain``), so the solved motion keeps the rest.
 FEED_SHARE = 0.75
+
+#: A window whose kept motion passes at its samples but not as frames sent at the flight's rate (its peaks
+#: between the samples) is solved again with its margin cut to this over the frames' utilisation.
+SENT_ROOM = 0.99
 
 #: A channel whose perceived motion beyond the knot grid (:func:`beyond_grid`) is this many thresholds
 #: RMS or more is warned of: that part alone is above the threshold, so it is felt, and no cue on the
@@ -435,10 +442,11 @@ def _solve(
         if not check:
             continue
         part = _sampled(t, seg.C, prob, feed=seg_feed)
-        # each window's kept motion was checked as it was kept; the whole, once more, as the audit will
-        worst = _worst_utilisation(prob.platform, part, prob.model, limits)
-        if worst > 1.0:
-            where = _crossing(prob.platform, part, prob.model, limits)
+        # each window's kept motion was checked as it was kept; the whole, once more, as the audit will and
+        # as frames at the flight's rate are sent
+        worst, crossed = _worst_of(prob, limits, part, _sent(t, part))
+        if worst > 1.0 and crossed is not None:
+            where = _crossing(prob.platform, crossed, prob.model, limits)
             raise OptimalCueError(
                 f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) in the "
                 f"segment at {t[0]:.2f}-{t[-1]:.2f} s: {ADVICE}"
@@ -714,10 +722,12 @@ def _solve_segment(
             # the last window has no next one (the demand ends with the flight)
             plan = tau[b + kc] + dt * np.arange(0.25, 1.0 + 1e-9, 0.25) if b + kc < K else np.empty(0)
             times = np.concatenate([t[rows], plan[plan > (t[rows[-1]] if rows.size else -np.inf)]])
-            worst = 0.0
+            worst = w_motion = w_sent = 0.0
+            crossed: PlatformDemand | None = None
             if check:
-                motion = _sampled(times, C, prob, t0=t[0], feed=feed)
-                worst = _worst_utilisation(prob.platform, motion, prob.model, limits)
+                motion, sent = _sampled(times, C, prob, t0=t[0], feed=feed), _as_sent(prob, C, t, rows, feed)
+                w_motion, w_sent = _worst_of(prob, limits, motion)[0], _worst_of(prob, limits, sent)[0]
+                worst, crossed = (w_motion, motion) if w_motion >= w_sent else (w_sent, sent)
             if worst <= 1.0:
                 break
             if attempt == MAX_SHRINKS:
@@ -727,6 +737,10 @@ def _solve_segment(
                 # before this window's solve, with a smaller margin
                 _restore(C, b, before)
                 margin *= SHRINK
+            elif w_motion <= 1.0:
+                # only the frames as sent cross, between the samples checked: by a little, so the margin is
+                # cut by about as much, not by SHRINK
+                margin *= max(SHRINK, SENT_ROOM / w_sent)
             elif attempt > 0:  # the first retry is linearised about the first try's solution, same margin
                 margin *= SHRINK
             shrinks += 1
@@ -734,7 +748,8 @@ def _solve_segment(
             # this window's start leaves no motion within the limits: the window before is solved again
             # with a smaller margin (its kept state the cause), up to MAX_BACKTRACKS windows back in all
             if not kept or backtracks >= MAX_BACKTRACKS * MAX_BACKTRACKS:
-                where = _crossing(prob.platform, _sampled(times, C, prob, t0=t[0], feed=feed), prob.model, limits)
+                assert crossed is not None  # worst > 1 was measured on it
+                where = _crossing(prob.platform, crossed, prob.model, limits)
                 raise OptimalCueError(
                     f"the optimal cue crosses a limit on the full model ({where}, utilisation {worst:.3f}) after "
                     f"{tau[b]:.2f} s, even at margin {margin:.3f}: {ADVICE}"
@@ -992,6 +1007,52 @@ def _sampled(
         dp, dv, da = ft.in_base(u, rpy, qd[:, 3:], qdd[:, 3:])
         p, v, a = p + dp, v + dv, a + da
     return PlatformDemand(t, p, rpy, v, qd[:, 3:], a, qdd[:, 3:])
+
+
+def _sent(t: NDArray, motion: PlatformDemand) -> PlatformDemand:
+    """``motion``'s poses as frames sent at the times ``t`` are received: their backward differences
+    (:func:`auditor.core.demand.sent_demand`, the replay's own check), from rest before the first."""
+    return sent_demand(t - t[0], np.column_stack([motion.p_base, motion.rpy]))
+
+
+def _as_sent(
+    prob: _Problem, C: NDArray, t: NDArray, rows: NDArray, feed: tuple[NDArray, NDArray] | None
+) -> PlatformDemand | None:
+    """The kept motion at the segment's samples ``rows`` as frames at the flight's rate are sent
+    (:func:`_sent`): differenced from the two samples before them (the motion kept so far, or rest at
+    home before the segment's first sample), which only seed the differences. A spline checked at its
+    samples can still pass its limits between them, where a backward difference looks (half a sample
+    back): the optimal cue is for replay, so it holds both. None for no rows."""
+    if rows.size == 0:
+        return None
+    lo = max(int(rows[0]) - 2, 0)
+    idx = np.arange(lo, int(rows[-1]) + 1)
+    motion = _sampled(t[idx], C, prob, t0=t[0], feed=feed)
+    pad = 2 - (int(rows[0]) - lo)  # samples before the segment's first: at rest where it starts
+    times = t[idx]
+    if pad:
+        step = t[1] - t[0] if t.shape[0] > 1 else 1.0
+        times = np.concatenate([times[0] - step * np.arange(pad, 0, -1), times])
+        motion = PlatformDemand._valid(
+            **{k: np.concatenate([np.repeat(getattr(motion, k)[:1], pad, axis=0), getattr(motion, k)])
+               for k in ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc")},
+            t_s=times,
+        )  # fmt: skip
+    return _sent(times, motion).rows(slice(2, None))
+
+
+def _worst_of(
+    prob: _Problem, limits: dict[str, Limit], *demands: PlatformDemand | None
+) -> tuple[float, PlatformDemand | None]:
+    """The largest utilisation of the ``demands`` on the full model, and the demand it is in."""
+    worst, crossed = 0.0, None
+    for d in demands:
+        if d is None or len(d) == 0:
+            continue
+        w = _worst_utilisation(prob.platform, d, prob.model, limits)
+        if crossed is None or w > worst:
+            worst, crossed = w, d
+    return worst, crossed
 
 
 def _crossing(platform: Platform, demand: PlatformDemand, model: str, limits: dict[str, Limit]) -> str:

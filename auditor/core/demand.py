@@ -152,3 +152,23 @@ def _about_point_reference(d: PlatformDemand, c: NDArray) -> tuple[NDArray, NDAr
     v = d.v_base - np.cross(omega, rc)
     a = d.a_base - np.cross(alpha, rc) - np.cross(omega, np.cross(omega, rc))
     return p, v, a
+
+
+def sent_demand(t_s: NDArray, pose: NDArray) -> PlatformDemand:
+    """The demand of frames as a platform receives them: one-sided (backward) differences.
+
+    Frame i's velocity is ``(pose[i] - pose[i-1]) / (t[i] - t[i-1])`` and its
+    acceleration the same difference of those velocities, so a one-frame
+    step shows at its full size (``np.gradient``'s central differences halve
+    it). Before the first frame the platform is taken at rest there (a replay
+    starts at neutral, at rest): frame 0 has velocity and acceleration 0.
+    Units: m, rad, s; poses are P in B.
+    """
+    t = np.asarray(t_s, dtype=float)
+    pose = np.asarray(pose, dtype=float)
+    dt = np.diff(t)[:, None]
+    v = np.zeros_like(pose)
+    v[1:] = np.diff(pose, axis=0) / dt
+    a = np.zeros_like(pose)
+    a[1:] = np.diff(v, axis=0) / dt
+    return PlatformDemand(t, pose[:, :3], pose[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import CubicSpline
 
 from auditor.audit import limits as lim
-from auditor.core.demand import PlatformDemand
+from auditor.core.demand import PlatformDemand, sent_demand
 from auditor.core.errors import AuditorError, ShapeError
 from auditor.core.limits import utilisations
 from auditor.core.validate import check_array, check_number, check_times, frozen
@@ -120,26 +120,6 @@ def utilisation_by_limit(platform, demand: PlatformDemand, model: str = "paper")
     return {k: float(np.max(v)) if v.size else 0.0 for k, v in u.items()}
 
 
-def sent_demand(t_s: NDArray, pose: NDArray) -> PlatformDemand:
-    """The demand of frames as a platform receives them: one-sided (backward) differences.
-
-    Frame i's velocity is ``(pose[i] - pose[i-1]) / (t[i] - t[i-1])`` and its
-    acceleration the same difference of those velocities, so a one-frame
-    step shows at its full size (``np.gradient``'s central differences halve
-    it). Before the first frame the platform is taken at rest there (a replay
-    starts at neutral, at rest): frame 0 has velocity and acceleration 0.
-    Units: m, rad, s; poses are P in B.
-    """
-    t = np.asarray(t_s, dtype=float)
-    pose = np.asarray(pose, dtype=float)
-    dt = np.diff(t)[:, None]
-    v = np.zeros_like(pose)
-    v[1:] = np.diff(pose, axis=0) / dt
-    a = np.zeros_like(pose)
-    a[1:] = np.diff(v, axis=0) / dt
-    return PlatformDemand(t, pose[:, :3], pose[:, 3:], v[:, :3], v[:, 3:], a[:, :3], a[:, 3:])
-
-
 def ramp(start, end, duration_s: float, rate_hz: float) -> tuple[NDArray, PlatformDemand]:
     """A minimum-jerk move from pose ``start`` to ``end``: its frame times from 0 (n,) and its demand
     with exact derivatives (the last frame at ``end``, at rest)."""
@@ -214,9 +194,18 @@ def plan_frames(result, platform, rate_hz: float = 60.0, model: str = "paper") -
     over = {k: u for k, u in worst.items() if u > 1.0}
     if over:
         name = max(over, key=over.get)  # type: ignore[arg-type]
+        own = _own_rate(result.t_s)
+        at_own = own > 0 and abs(own - rate_hz) <= 1e-6 * rate_hz
+        hint = "" if at_own else f" (at the flight's own {own:.6g} Hz the frames are its audited samples)"
         raise NotReplayable(f"the frames as sent at {rate_hz:g} Hz would exceed the {name} limit "
-                            f"({over[name]:.2f} of it) though the audit passed: try another --rate")  # fmt: skip
+                            f"({over[name]:.2f} of it) though the audit passed: try another --rate{hint}")  # fmt: skip
     return Frames(t, pose, phase, rate_hz, t_in.size * period, t_out.size * period, worst, max_step)
+
+
+def _own_rate(t_s: NDArray) -> float:
+    """The rate of the audited samples, Hz (their median step; 0 for fewer than two)."""
+    t = np.asarray(t_s, dtype=float)
+    return float(1.0 / np.median(np.diff(t))) if t.shape[0] > 1 else 0.0
 
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
