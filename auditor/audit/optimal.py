@@ -1010,9 +1010,10 @@ def _sampled(
 
 
 def _sent(t: NDArray, motion: PlatformDemand) -> PlatformDemand:
-    """``motion``'s poses as frames sent at the times ``t`` are received: their backward differences
-    (:func:`auditor.core.demand.sent_demand`, the replay's own check), from rest before the first."""
-    return sent_demand(t - t[0], np.column_stack([motion.p_base, motion.rpy]))
+    """``motion``'s poses as frames sent at the times ``t`` (s, the flight's clock) are received: their
+    backward differences (:func:`auditor.core.demand.sent_demand`, the replay's own check), from rest
+    before the first."""
+    return sent_demand(t, np.column_stack([motion.p_base, motion.rpy]))
 
 
 def _as_sent(
@@ -1026,19 +1027,15 @@ def _as_sent(
     if rows.size == 0:
         return None
     lo = max(int(rows[0]) - 2, 0)
-    idx = np.arange(lo, int(rows[-1]) + 1)
-    motion = _sampled(t[idx], C, prob, t0=t[0], feed=feed)
+    times = t[lo : int(rows[-1]) + 1]
+    motion = _sampled(times, C, prob, t0=t[0], feed=feed)
+    pose = np.column_stack([motion.p_base, motion.rpy])
     pad = 2 - (int(rows[0]) - lo)  # samples before the segment's first: at rest where it starts
-    times = t[idx]
     if pad:
         step = t[1] - t[0] if t.shape[0] > 1 else 1.0
         times = np.concatenate([times[0] - step * np.arange(pad, 0, -1), times])
-        motion = PlatformDemand._valid(
-            **{k: np.concatenate([np.repeat(getattr(motion, k)[:1], pad, axis=0), getattr(motion, k)])
-               for k in ("p_base", "rpy", "v_base", "rpy_rate", "a_base", "rpy_acc")},
-            t_s=times,
-        )  # fmt: skip
-    return _sent(times, motion).rows(slice(2, None))
+        pose = np.concatenate([np.repeat(pose[:1], pad, axis=0), pose])
+    return sent_demand(times, pose).rows(slice(2, None))
 
 
 def _worst_of(
