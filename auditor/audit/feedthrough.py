@@ -37,17 +37,19 @@ EDGE = 2.0
 TOP = (0.3, 0.4)
 
 
-def _mask(freqs: NDArray, lo_hz: float) -> NDArray:
-    """The band mask on ``freqs`` (Hz): 0 below ``lo_hz``, a raised cosine up to ``EDGE lo_hz``, then 1."""
+def _mask(freqs: NDArray, lo_hz: float, fs: float) -> NDArray:
+    """The band mask on ``freqs`` (Hz): 0 below ``lo_hz``, a raised cosine up to ``EDGE lo_hz``, then 1,
+    and down again by a raised cosine between the :data:`TOP` fractions of the sample rate ``fs``."""
     hi = EDGE * lo_hz
     x = np.clip((freqs - lo_hz) / (hi - lo_hz), 0.0, 1.0)
-    return 0.5 - 0.5 * np.cos(np.pi * x)
+    top = np.clip((freqs - TOP[0] * fs) / ((TOP[1] - TOP[0]) * fs), 0.0, 1.0)
+    return (0.5 - 0.5 * np.cos(np.pi * x)) * (0.5 + 0.5 * np.cos(np.pi * top))
 
 
 def split(x: NDArray, fs: float, lo_hz: float) -> NDArray:
     """The part of ``x`` (n, k), sampled at ``fs`` Hz, above ``lo_hz`` (and below :data:`TOP` of ``fs``),
     twice integrated, once integrated, and as it is: (3, n, k), each the zero-phase band of :func:`_mask`
-    and :data:`TOP` (its integrals spectral, so each row is the derivative of the one before).
+    (its integrals spectral, so each row is the derivative of the one before).
 
     The series is mirrored at both ends before the transform (``2 fs / lo_hz`` samples), so the FFT's
     wrap-around joins it to itself smoothly; the Nyquist bin is dropped (its derivative is not real).
@@ -61,9 +63,7 @@ def split(x: NDArray, fs: float, lo_hz: float) -> NDArray:
     size = padded.shape[0]
     spectrum = np.fft.rfft(padded, axis=0)
     freqs = np.fft.rfftfreq(size, 1.0 / fs)
-    w = _mask(freqs, lo_hz)
-    top = np.clip((freqs - TOP[0] * fs) / ((TOP[1] - TOP[0]) * fs), 0.0, 1.0)
-    w = w * (0.5 + 0.5 * np.cos(np.pi * top))
+    w = _mask(freqs, lo_hz, fs)
     if size % 2 == 0:
         w[-1] = 0.0
     jw = 2j * np.pi * freqs

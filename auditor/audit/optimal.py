@@ -74,6 +74,7 @@ from auditor.core.series import FlightSeries
 from auditor.platform import Platform, inverse_dynamics, inverse_kinematics
 from cueing import CueingParams, CueResult
 from cueing.params import OptimalParams
+from cueing.result import sample_rate
 from perception.models import discrete
 from perception.params import PerceptionParams
 
@@ -397,8 +398,6 @@ def _feedthrough(flight: FlightSeries, target: NDArray, prob: _Problem) -> tuple
     """The flight's feedthrough in P (n, 9: :func:`~auditor.audit.feedthrough.translation` per segment, of
     the target's specific force) and its gain: 1, or less where the band would take more than
     :data:`FEED_SHARE` of a leg's margin at home (by the model's Jacobian there), as it is then scaled."""
-    from cueing.result import sample_rate
-
     t = np.asarray(flight.t_s, dtype=float)
     n = t.shape[0]
     fs = sample_rate(flight) if n > 1 else 1.0
@@ -444,7 +443,7 @@ def _solve(
         part = _sampled(t, seg.C, prob, feed=seg_feed)
         # each window's kept motion was checked as it was kept; the whole, once more, as the audit will and
         # as frames at the flight's rate are sent
-        worst, crossed = _worst_of(prob, limits, part, _sent(t, part))
+        worst, crossed = _worst_of(prob, limits, part, sent_demand(t, np.column_stack([part.p_base, part.rpy])))
         if worst > 1.0 and crossed is not None:
             where = _crossing(prob.platform, crossed, prob.model, limits)
             raise OptimalCueError(
@@ -1009,21 +1008,15 @@ def _sampled(
     return PlatformDemand(t, p, rpy, v, qd[:, 3:], a, qdd[:, 3:])
 
 
-def _sent(t: NDArray, motion: PlatformDemand) -> PlatformDemand:
-    """``motion``'s poses as frames sent at the times ``t`` (s, the flight's clock) are received: their
-    backward differences (:func:`auditor.core.demand.sent_demand`, the replay's own check), from rest
-    before the first."""
-    return sent_demand(t, np.column_stack([motion.p_base, motion.rpy]))
-
-
 def _as_sent(
     prob: _Problem, C: NDArray, t: NDArray, rows: NDArray, feed: tuple[NDArray, NDArray] | None
 ) -> PlatformDemand | None:
-    """The kept motion at the segment's samples ``rows`` as frames at the flight's rate are sent
-    (:func:`_sent`): differenced from the two samples before them (the motion kept so far, or rest at
-    home before the segment's first sample), which only seed the differences. A spline checked at its
-    samples can still pass its limits between them, where a backward difference looks (half a sample
-    back): the optimal cue is for replay, so it holds both. None for no rows."""
+    """The kept motion at the segment's samples ``rows`` as frames at the flight's rate are received
+    (:func:`auditor.core.demand.sent_demand`, the replay's own check): differenced from the two samples
+    before them (the motion kept so far, or rest at home before the segment's first sample), which only
+    seed the differences. A spline checked at its samples can still pass its limits between them, where a
+    backward difference looks (half a sample back): the optimal cue is for replay, so it holds both. None
+    for no rows."""
     if rows.size == 0:
         return None
     lo = max(int(rows[0]) - 2, 0)

@@ -32,7 +32,7 @@ from auditor.audit import limits as lim
 from auditor.core.demand import PlatformDemand, sent_demand
 from auditor.core.errors import AuditorError, ShapeError
 from auditor.core.limits import utilisations
-from auditor.core.validate import check_array, check_number, check_times, frozen
+from auditor.core.validate import check_array, check_number, check_times, frozen, uniform_rate
 from auditor.platform import inverse_dynamics
 
 #: A ramp's worst utilisation of any limit may be at most this.
@@ -194,18 +194,12 @@ def plan_frames(result, platform, rate_hz: float = 60.0, model: str = "paper") -
     over = {k: u for k, u in worst.items() if u > 1.0}
     if over:
         name = max(over, key=over.get)  # type: ignore[arg-type]
-        own = _own_rate(result.t_s)
-        at_own = own > 0 and abs(own - rate_hz) <= 1e-6 * rate_hz
+        own = uniform_rate(result.t_s)  # one segment: flight_poses refuses gaps
+        at_own = abs(own - rate_hz) <= 1e-6 * rate_hz
         hint = "" if at_own else f" (at the flight's own {own:.6g} Hz the frames are its audited samples)"
         raise NotReplayable(f"the frames as sent at {rate_hz:g} Hz would exceed the {name} limit "
                             f"({over[name]:.2f} of it) though the audit passed: try another --rate{hint}")  # fmt: skip
     return Frames(t, pose, phase, rate_hz, t_in.size * period, t_out.size * period, worst, max_step)
-
-
-def _own_rate(t_s: NDArray) -> float:
-    """The rate of the audited samples, Hz (their median step; 0 for fewer than two)."""
-    t = np.asarray(t_s, dtype=float)
-    return float(1.0 / np.median(np.diff(t))) if t.shape[0] > 1 else 0.0
 
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
